@@ -1,0 +1,171 @@
+"""Load a contract from YAML and report every problem as `FILE:LINE: field.path: message`.
+
+YAML is composed with the safe loader to keep each node's line, so schema errors from pydantic and
+semantic findings from `checks` both point at the line that needs editing. Duplicate keys (which YAML
+loaders otherwise resolve silently, last one wins) are errors too.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import yaml
+from pydantic import BaseModel, ValidationError
+
+from ..errors import ContractError, Issue
+from ..layout import Layout, canonical_layout
+from . import model as m
+from .checks import semantic_findings
+from .model import Contract
+
+# Discriminator keys: pydantic puts the tag value in an error's location; it is not a YAML key.
+_TAG_KEYS = ("kind", "convention")
+
+
+@dataclass(frozen=True)
+class LoadedContract:
+    contract: Contract
+    path: Path
+    text: str
+    sha256: str
+
+    @property
+    def base_dir(self) -> Path:
+        return self.path.parent
+
+
+@lru_cache(maxsize=1)
+def _known_keys() -> tuple[str, ...]:
+    keys: set[str] = set()
+    for obj in vars(m).values():
+        if isinstance(obj, type) and issubclass(obj, BaseModel):
+            keys.update(obj.model_fields)
+    return tuple(sorted(keys))
+
+
+def _line_of(node: yaml.Node | None) -> int | None:
+    return node.start_mark.line + 1 if node is not None else None
+
+
+def _locate(root: yaml.Node, loc: tuple) -> tuple[yaml.Node, tuple]:
+    """Walk `loc` down the YAML node tree; return the deepest node reached and the loc actually used
+    (discriminator tags that are not keys are skipped)."""
+    node, used = root, []
+    items = list(loc)
+    k = 0
+    while k < len(items):
+        el = items[k]
+        nxt = None
+        if isinstance(node, yaml.MappingNode) and isinstance(el, str):
+            for kn, vn in node.value:
+                if kn.value == el:
+                    nxt = (kn, vn)
+                    break
+        elif isinstance(node, yaml.SequenceNode) and isinstance(el, int) and 0 <= el < len(node.value):
+            nxt = (None, node.value[el])
+        if nxt is None:
+            # a union tag (e.g. 'joints' for kind: joints) sits in the loc but not in the YAML
+            if isinstance(el, str) and k + 1 < len(items):
+                k += 1
+                continue
+            used.append(el)
+            break
+        key_node, val_node = nxt
+        used.append(el)
+        # point at the key for an unknown key, at the value otherwise
+        node = val_node if k + 1 < len(items) else (key_node or val_node)
+        k += 1
+    return node, tuple(used)
+
+
+def _fmt_loc(loc: tuple) -> str:
+    out = ""
+    for el in loc:
+        out += f"[{el}]" if isinstance(el, int) else (f".{el}" if out else str(el))
+    return out
+
+
+def _duplicate_keys(node: yaml.Node, path: tuple, file: str) -> list[Issue]:
+    issues: list[Issue] = []
+    if isinstance(node, yaml.MappingNode):
+        seen: dict[str, int] = {}
+        for kn, vn in node.value:
+            if kn.value in seen:
+                issues.append(Issue(file, _line_of(kn), _fmt_loc(path + (kn.value,)),
+                                    f"duplicate key (first at line {seen[kn.value]})"))
+            else:
+                seen[kn.value] = _line_of(kn)
+            issues.extend(_duplicate_keys(vn, path + (kn.value,), file))
+    elif isinstance(node, yaml.SequenceNode):
+        for i, vn in enumerate(node.value):
+            issues.extend(_duplicate_keys(vn, path + (i,), file))
+    return issues
+
+
+def _pydantic_message(err: dict) -> str:
+    t = err["type"]
+    if t == "extra_forbidden":
+        key = str(err["loc"][-1])
+        close = difflib.get_close_matches(key, _known_keys(), n=1, cutoff=0.75)
+        return f"unknown key {key!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
+    if t == "missing":
+        return f"missing required key {err['loc'][-1]!r}"
+    msg = err["msg"]
+    return msg.removeprefix("Value error, ")
+
+
+def parse_contract_text(text: str, file: str, base_dir: Path | None = None,
+                        layout: Layout | None = None, semantic: bool = True) -> Contract:
+    """Parse and check a contract; raises ContractError with every issue found."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        problem = getattr(e, "problem", None) or str(e)
+        raise ContractError([Issue(file, line, "", f"invalid YAML: {problem}")]) from None
+    if root is None or not isinstance(root, yaml.MappingNode):
+        raise ContractError([Issue(file, _line_of(root) or 1, "", "a contract must be a YAML mapping")])
+    issues = _duplicate_keys(root, (), file)
+    data = yaml.safe_load(text)
+    try:
+        contract = Contract.model_validate(data)
+    except ValidationError as e:
+        for err in e.errors():
+            node, used = _locate(root, tuple(err["loc"]))
+            issues.append(Issue(file, _line_of(node), _fmt_loc(used), _pydantic_message(err)))
+        raise ContractError(sorted(issues, key=lambda i: (i.line or 0, i.field))) from None
+    if semantic:
+        for loc, msg in semantic_findings(contract, layout or canonical_layout(), base_dir or Path(".")):
+            node, used = _locate(root, loc)
+            issues.append(Issue(file, _line_of(node), _fmt_loc(loc), msg))
+    if issues:
+        raise ContractError(sorted(issues, key=lambda i: (i.line or 0, i.field)))
+    return contract
+
+
+def load_contract(path: str | Path, layout: Layout | None = None) -> LoadedContract:
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise ContractError([Issue(str(p), None, "", f"cannot read contract: {e.strerror}")]) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError:
+        raise ContractError([Issue(str(p), None, "", "contract is not UTF-8 text")]) from None
+    contract = parse_contract_text(text, str(p), p.parent, layout)
+    return LoadedContract(contract, p, text, hashlib.sha256(raw).hexdigest())
+
+
+def check_contract_file(path: str | Path) -> list[Issue]:
+    """All issues of one contract file; empty when it is valid."""
+    try:
+        load_contract(path)
+    except ContractError as e:
+        return e.issues
+    return []

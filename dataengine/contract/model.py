@@ -1,0 +1,448 @@
+"""The frame-contract schema (pydantic). `contracts/schema.json` is generated from it.
+
+A contract says, for one source dataset, what every recorded field means: where it lives (stream and path
+inside the message), its unit, the canonical segment it fills, its frame (parent frame, TCP offset or URDF
+frame), its rotation convention, its gripper range and direction, and, for actions, the control type and
+temporal semantics. Unknown keys are errors everywhere: a typo must never be silently ignored.
+
+Checks that need more than the document itself (the canonical layout, the unit table, the URDF) live in
+`checks.py`, so this module stays a pure schema.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from ..rotations import RotationConvention
+from ..thresholds import TierThresholds
+
+CANONICAL_VIEWS = ("primary", "wrist_left", "wrist_right")
+SourceFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap", "mcap", "hdf5", "lerobot", "zarr"]
+Role = Literal["state", "action"]
+SyncMode = Literal["asof", "interp", "hold"]
+StampSource = Literal["header", "receive"]
+
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+class Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+# --- rotation conventions (discriminated by `convention`) -------------------------------------------------
+
+
+class QuatRotation(Strict):
+    convention: Literal["quat"]
+    order: Literal["wxyz", "xyzw"] = Field(description="component order; ROS and scipy use xyzw")
+
+    def to_convention(self) -> RotationConvention:
+        return RotationConvention("quat", quat_order=self.order)
+
+
+class EulerRotation(Strict):
+    convention: Literal["euler"]
+    sequence: str = Field(pattern=r"^[xyz]{3}$", description="axis order, e.g. xyz or zyx")
+    frame: Literal["intrinsic", "extrinsic"] = Field(
+        description="intrinsic: rotate about the moving axes; extrinsic: about the fixed axes")
+    unit: Literal["rad", "deg"]
+
+    @field_validator("sequence")
+    @classmethod
+    def _proper(cls, v: str) -> str:
+        if v[0] == v[1] or v[1] == v[2]:
+            raise ValueError("consecutive axes must differ (e.g. xyz, zyz)")
+        return v
+
+    def to_convention(self) -> RotationConvention:
+        return RotationConvention("euler", euler_seq=self.sequence,
+                                  euler_intrinsic=self.frame == "intrinsic", degrees=self.unit == "deg")
+
+
+class AxisAngleRotation(Strict):
+    convention: Literal["axis_angle"]
+    unit: Literal["rad", "deg"] = Field(description="unit of the vector's magnitude (a rotation vector)")
+
+    def to_convention(self) -> RotationConvention:
+        return RotationConvention("axis_angle", degrees=self.unit == "deg")
+
+
+class MatrixRotation(Strict):
+    convention: Literal["matrix"]
+    layout: Literal["row_major", "column_major"] = Field(description="how the 9 entries are flattened")
+
+    def to_convention(self) -> RotationConvention:
+        return RotationConvention("matrix", layout="rows" if self.layout == "row_major" else "columns")
+
+
+class Rot6dRotation(Strict):
+    convention: Literal["rot6d"]
+    layout: Literal["rows", "columns"] = Field(description="first two rows or first two columns of R")
+
+    def to_convention(self) -> RotationConvention:
+        return RotationConvention("rot6d", layout=self.layout)
+
+
+RotationSpec = Annotated[
+    QuatRotation | EulerRotation | AxisAngleRotation | MatrixRotation | Rot6dRotation,
+    Field(discriminator="convention"),
+]
+
+
+class FixedRotation(Strict):
+    """A constant rotation written in any convention, e.g. `{convention: euler, sequence: xyz, ...,
+    value: [0, 0, 90]}`."""
+
+    rotation: RotationSpec
+    value: list[float]
+
+    @model_validator(mode="after")
+    def _width(self) -> FixedRotation:
+        w = self.rotation.to_convention().width
+        if len(self.value) != w:
+            raise ValueError(f"{self.rotation.convention} rotation needs {w} values, got {len(self.value)}")
+        return self
+
+
+class Transform(Strict):
+    """A rigid offset: translation `xyz` (in `unit`) then an optional rotation (identity when omitted)."""
+
+    xyz: list[float] = Field(min_length=3, max_length=3)
+    unit: str = "m"
+    rotation: FixedRotation | None = None
+
+
+class StaticFrame(Strict):
+    """A named frame fixed relative to its parent, e.g. an arm's mounting on the base."""
+
+    name: str
+    parent: str
+    transform: Transform
+
+
+# --- source -----------------------------------------------------------------------------------------------
+
+
+class RobotSpec(Strict):
+    name: str
+    embodiment: str = Field(description="profile / embodiment id used in the mixture, e.g. mm30_dual_piper")
+    urdf: str | None = Field(None, description="path relative to this contract, or example-robot-data://<pkg>/...")
+    base: Literal["fixed", "omni", "differential", "legged"] = "fixed"
+    arms: Literal[1, 2] = 1
+
+
+class EpisodeSplit(Strict):
+    """How source files become episodes."""
+
+    mode: Literal["per_file", "per_group", "topic", "marker"] = Field(
+        "per_file", description="per_file: one bag/file is one episode; per_group: one HDF5 demo / LeRobot "
+                                "episode / zarr slice each; topic: a new episode at each message on `topic`; "
+                                "marker: at each message on `topic` whose `path` equals `value`")
+    topic: str | None = None
+    path: str | None = None
+    value: str | int | float | bool | None = None
+
+    @model_validator(mode="after")
+    def _needs(self) -> EpisodeSplit:
+        if self.mode in ("topic", "marker") and not self.topic:
+            raise ValueError(f"episode split `{self.mode}` needs `topic`")
+        if self.mode == "marker" and (self.path is None or self.value is None):
+            raise ValueError("episode split `marker` needs `path` and `value`")
+        return self
+
+
+class SourceSpec(Strict):
+    format: SourceFormat
+    files: list[str] = Field(min_length=1, description="globs relative to the contract's directory")
+    revision: str | None = Field(None, description="upstream revision (git commit, dataset version)")
+    sha256: str | None = Field(None, pattern=r"^[0-9a-f]{64}$", description="checksum pinning the source")
+    schema_version: str | None = Field(None, description="source schema, e.g. LeRobot codebase_version")
+    control_hz: float = Field(gt=0, le=1000, description="the control clock every stream is synced to")
+    robot: RobotSpec
+    episodes: EpisodeSplit = EpisodeSplit()
+    time_key: str | None = Field(None, description="grid formats (HDF5, LeRobot, zarr): key or column holding "
+                                                   "each sample's time; absent: sample index / control_hz")
+    time_unit: Literal["s", "ms", "us", "ns"] = "s"
+    hook: str | None = Field(None, description="name of a registered source hook (entry point "
+                                               "`dataengine.hooks`); a last resort, never a module path")
+
+    @model_validator(mode="after")
+    def _pinned(self) -> SourceSpec:
+        if not (self.revision or self.sha256):
+            raise ValueError("pin the source with `revision` or `sha256`")
+        return self
+
+
+class CameraSpec(Strict):
+    view: Literal["primary", "wrist_left", "wrist_right"]
+    stream: str = Field(description="topic, HDF5 key or LeRobot video key")
+    encoding: Literal["jpeg", "png", "raw", "video"] = "jpeg"
+    timestamp: StampSource = "header"
+    max_age_s: float | None = Field(None, gt=0, description="as-of staleness limit; default: tier stale_max_age_s")
+    required: bool = True
+
+
+class LanguageSpec(Strict):
+    source: Literal["constant", "stream", "metadata", "none"]
+    value: str | None = Field(None, description="the instruction, for source: constant")
+    stream: str | None = Field(None, description="topic or key holding the instruction, for source: stream")
+    key: str | None = Field(None, description="metadata key (HDF5 attr, LeRobot task), for source: metadata")
+
+    @model_validator(mode="after")
+    def _needs(self) -> LanguageSpec:
+        need = {"constant": "value", "stream": "stream", "metadata": "key"}.get(self.source)
+        if need and getattr(self, need) in (None, ""):
+            raise ValueError(f"language source `{self.source}` needs `{need}`")
+        return self
+
+
+# --- action semantics -------------------------------------------------------------------------------------
+
+
+class ActionSemantics(Strict):
+    """What a recorded command means. Canonical: action[t] acts on the step from state t to t+1."""
+
+    type: Literal["joint_target", "pose_target", "delta", "velocity"]
+    delay_steps: int | None = Field(None, ge=-100, le=100, description="command takes effect this many steps "
+                                                                        "after it was recorded")
+    delay_s: float | None = Field(None, ge=-10, le=10, description="the same delay in seconds")
+    delta_reference: Literal["state", "previous_action"] | None = Field(
+        None, description="for type delta: what the delta is added to")
+    rotation_delta_frame: Literal["body", "world"] = "body"
+
+    @model_validator(mode="after")
+    def _consistent(self) -> ActionSemantics:
+        if self.delay_steps is not None and self.delay_s is not None:
+            raise ValueError("give the delay as `delay_steps` or `delay_s`, not both")
+        if self.type == "delta" and self.delta_reference is None:
+            raise ValueError("a delta action needs `delta_reference` (state or previous_action)")
+        if self.type != "delta" and self.delta_reference is not None:
+            raise ValueError("`delta_reference` only applies to type delta")
+        return self
+
+
+# --- fields -----------------------------------------------------------------------------------------------
+
+
+class _FieldBase(Strict):
+    name: str = Field(description="identifier, unique in the contract")
+    role: Role
+    stream: str = Field(description="topic (ROS/MCAP), dataset key (HDF5/zarr) or column (LeRobot)")
+    timestamp: StampSource = Field("header", description="header.stamp or the bag's receive time")
+    sync: SyncMode = "interp"
+    max_age_s: float | None = Field(None, gt=0, description="as-of staleness limit; default: tier stale_max_age_s")
+    action: ActionSemantics | None = Field(None, description="required for role action")
+
+    @field_validator("name")
+    @classmethod
+    def _ident(cls, v: str) -> str:
+        if not _IDENT.match(v):
+            raise ValueError("must be an identifier (letters, digits, _)")
+        return v
+
+    @model_validator(mode="after")
+    def _action_iff_role(self):
+        if self.role == "action" and self.action is None:
+            raise ValueError("an action field needs `action:` (type and temporal semantics)")
+        if self.role == "state" and self.action is not None:
+            raise ValueError("`action:` only applies to role action")
+        return self
+
+
+class ValueSelect(Strict):
+    """Which entries of the value at `path` to take: by JointState name or by index."""
+
+    names: list[str] | None = Field(None, min_length=1)
+    indices: list[int] | None = Field(None, min_length=1)
+
+    @model_validator(mode="after")
+    def _one(self) -> ValueSelect:
+        if self.names is not None and self.indices is not None:
+            raise ValueError("select by `names` or by `indices`, not both")
+        return self
+
+
+class JointsField(_FieldBase):
+    """Joint positions (or targets) to a joints/hand/torso/head/lift segment."""
+
+    kind: Literal["joints"]
+    target: str = Field(description="canonical segment, e.g. left.joints")
+    path: str = Field("position", description="dotted path inside the message, e.g. position")
+    select: ValueSelect = Field(description="JointState names or array indices, in slot order")
+    unit: str
+    offset: int = Field(0, ge=0, description="first slot of the segment this field fills")
+    urdf_joints: list[str] | None = Field(None, description="URDF joint names in the same order, when they "
+                                                            "differ from `select.names` (used for FK)")
+    urdf_parent: str | None = Field(None, description="frame the URDF root sits in for FK of these joints "
+                                                      "(default: canonical_frame); e.g. an arm's mount frame "
+                                                      "when one single-arm URDF serves both arms")
+
+    @property
+    def width(self) -> int:
+        s = self.select
+        return len(s.names) if s.names is not None else len(s.indices or [])
+
+
+class ValuePath(Strict):
+    path: str = Field("", description="dotted path inside the message, e.g. pose.position; empty: the value itself")
+    unit: str
+    indices: list[int] | None = Field(None, description="entries to take when the path holds an array")
+    stream: str | None = Field(None, description="another stream than the field's (e.g. a separate HDF5 key)")
+    scale: float = Field(1.0, description="extra factor before the unit, e.g. a controller's output range for "
+                                          "normalised [-1, 1] commands")
+
+
+class OrientationPath(Strict):
+    path: str = Field("", description="dotted path inside the message, e.g. pose.orientation; empty: the value")
+    rotation: RotationSpec
+    indices: list[int] | None = None
+    stream: str | None = Field(None, description="another stream than the field's (e.g. a separate HDF5 key)")
+    scale: float = Field(1.0, description="extra factor on Euler or axis-angle values (normalised commands)")
+
+
+class FrameSpec(Strict):
+    parent: str = Field(description="frame the pose is expressed in: the canonical frame or one of `frames`")
+    link: str | None = Field(None, description="URDF link whose pose is recorded (e.g. the flange); enables the "
+                                               "FK cross-check")
+    tcp: Transform | None = Field(None, description="offset from the recorded link to the TCP")
+
+
+class PoseField(_FieldBase):
+    """An end-effector pose to `<arm>.eef` (fills eef_pos and eef_rot6d)."""
+
+    kind: Literal["pose"]
+    target: Literal["left.eef", "right.eef"]
+    position: ValuePath
+    orientation: OrientationPath
+    frame: FrameSpec
+
+
+class FkPoseField(Strict):
+    """An end-effector pose computed by FK from a joints field (the source records no pose)."""
+
+    kind: Literal["fk_pose"]
+    name: str
+    role: Role
+    target: Literal["left.eef", "right.eef"]
+    joints: str = Field(description="name of the joints field to run FK on")
+    link: str = Field(description="URDF link whose pose FK computes")
+    parent: str = Field(description="frame the URDF root sits in: the canonical frame or one of `frames`")
+    tcp: Transform | None = None
+
+
+class GripperField(_FieldBase):
+    """Gripper opening, normalised with the declared range and direction to 0 = closed, 1 = open."""
+
+    kind: Literal["gripper"]
+    target: Literal["left.gripper", "right.gripper"]
+    path: str = "position"
+    select: ValueSelect | None = Field(None, description="one name or index when the path holds an array")
+    unit: str
+    closed: float = Field(description="raw value when fully closed")
+    open: float = Field(description="raw value when fully open; may be below `closed` (inverted range)")
+
+    @model_validator(mode="after")
+    def _range(self) -> GripperField:
+        if self.closed == self.open:
+            raise ValueError("`closed` and `open` must differ")
+        if self.select is not None and len((self.select.names or []) + (self.select.indices or [])) != 1:
+            raise ValueError("a gripper field selects exactly one value")
+        return self
+
+
+class BaseVelocityField(_FieldBase):
+    """Planar base twist (vx, vy, wz) to body.base_vel, rotated into the base frame when needed."""
+
+    kind: Literal["base_velocity"]
+    target: Literal["body.base_vel"] = "body.base_vel"
+    linear: ValuePath = Field(description="path to the linear velocity; x and y are used")
+    angular: ValuePath = Field(description="path to the angular velocity; z is used")
+    frame: Literal["base", "odom"] = Field("base", description="frame the twist is expressed in; odom twists are "
+                                                               "rotated by the base yaw")
+    base_pose: str | None = Field(None, description="base_pose field supplying yaw, for frame: odom")
+
+
+class BasePoseField(_FieldBase):
+    """Planar base pose to body.base_pose, made relative to the first retained frame."""
+
+    kind: Literal["base_pose"]
+    target: Literal["body.base_pose"] = "body.base_pose"
+    position: ValuePath
+    orientation: OrientationPath
+
+
+class ScalarField(_FieldBase):
+    """Plain values (lift height, auxiliary channels) to a segment, converted by unit."""
+
+    kind: Literal["scalar"]
+    target: str
+    path: str
+    select: ValueSelect | None = None
+    unit: str
+    offset: int = Field(0, ge=0)
+    labels: list[str] | None = Field(None, description="what each value is, for body.aux")
+
+    @property
+    def width(self) -> int:
+        if self.select is None:
+            return 1
+        return len(self.select.names or self.select.indices or [])
+
+
+FieldSpec = Annotated[
+    JointsField | PoseField | FkPoseField | GripperField | BaseVelocityField | BasePoseField | ScalarField,
+    Field(discriminator="kind"),
+]
+
+
+class ControlSpec(Strict):
+    supervision: Literal["joint", "eef"] = Field(
+        description="which representation supervises the action (the source's control mode)")
+    action_source: Literal["stream", "next_state"] = Field(
+        "stream", description="next_state: the source has no action stream; action[t] = state[t+1]")
+
+
+# --- the contract -----------------------------------------------------------------------------------------
+
+
+class Contract(Strict):
+    """One source dataset or subset, described completely enough to convert it without code."""
+
+    contract_version: Literal[1] = 1
+    name: str = Field(pattern=r"^[a-z0-9][a-z0-9_.-]*$", description="profile id, lowercase")
+    description: str | None = None
+    source: SourceSpec
+    canonical_frame: str = Field("base_link", description="the parent frame of every canonical pose")
+    frames: list[StaticFrame] = Field(default_factory=list)
+    cameras: list[CameraSpec] = Field(default_factory=list)
+    language: LanguageSpec
+    control: ControlSpec
+    fields: list[FieldSpec] = Field(min_length=1)
+    tiers: TierThresholds = Field(default_factory=TierThresholds)
+
+    @model_validator(mode="after")
+    def _unique(self) -> Contract:
+        names = [f.name for f in self.fields]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise ValueError(f"duplicate field names: {', '.join(dup)}")
+        views = [c.view for c in self.cameras]
+        dupv = sorted({v for v in views if views.count(v) > 1})
+        if dupv:
+            raise ValueError(f"camera view mapped twice: {', '.join(dupv)}")
+        fnames = [f.name for f in self.frames]
+        if len(set(fnames)) != len(fnames) or self.canonical_frame in fnames:
+            raise ValueError("static frame names must be unique and differ from canonical_frame")
+        return self
+
+    def field(self, name: str):
+        for f in self.fields:
+            if f.name == name:
+                return f
+        raise KeyError(name)
+
+    def fields_by_role(self, role: Role) -> list:
+        return [f for f in self.fields if f.role == role]

@@ -1,0 +1,49 @@
+"""Errors that reach the user as one line, never as a traceback.
+
+Each carries where it happened (file, line, episode, field) so the CLI can print `FILE:LINE: field: msg`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+class EngineError(Exception):
+    """Base class for expected, user-facing failures (exit code 2 unless a subclass says otherwise)."""
+
+    exit_code = 2
+
+
+@dataclass(frozen=True)
+class Issue:
+    """One problem in one input file, printable as `FILE:LINE: field.path: message`."""
+
+    file: str
+    line: int | None
+    field: str
+    message: str
+
+    def __str__(self) -> str:
+        loc = f"{self.file}:{self.line}" if self.line is not None else f"{self.file}"
+        field = f" {self.field}:" if self.field else ""
+        return f"{loc}:{field} {self.message}"
+
+
+class ContractError(EngineError):
+    """A contract failed to load or validate; holds every issue found, not just the first."""
+
+    def __init__(self, issues: list[Issue]):
+        self.issues = list(issues)
+        super().__init__("\n".join(str(i) for i in self.issues))
+
+
+class LayoutError(EngineError):
+    """The canonical layout file is inconsistent."""
+
+
+class UnitError(EngineError):
+    """A unit is unknown or has the wrong physical dimension for its slot."""
+
+
+class KinematicsError(EngineError):
+    """A URDF is missing or unreadable, or a joint or frame name is not in it."""

@@ -1,0 +1,193 @@
+"""Forward kinematics from URDFs: pinocchio computes, yourdfpy inspects.
+
+Joints are always addressed by name. Two pinocchio details make index-based mapping wrong:
+- mimic joints are ordinary joints in the model (Panda: nq = 9 for 8 actuated joints), so their value is
+  derived here from the master joint with the URDF's multiplier and offset;
+- continuous (unbounded) joints take two q entries (cos, sin), so nq can exceed the joint count.
+"""
+
+from __future__ import annotations
+
+import difflib
+import importlib.metadata
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .errors import KinematicsError
+
+ERD_SCHEME = "example-robot-data://"
+
+
+def example_robot_data_root() -> Path:
+    """URDFs shipped by the example-robot-data wheel (it has no Python module)."""
+    try:
+        dist = importlib.metadata.distribution("example-robot-data")
+    except importlib.metadata.PackageNotFoundError:
+        raise KinematicsError("example-robot-data is not installed; it provides example-robot-data:// URDFs") from None
+    return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
+
+
+def resolve_urdf(ref: str, base_dir: str | Path | None = None) -> Path:
+    """A URDF reference from a contract as a path: `example-robot-data://<pkg>/urdf/x.urdf`, absolute,
+    or relative to the contract's directory. Raises KinematicsError when the file does not exist."""
+    if ref.startswith(ERD_SCHEME):
+        p = example_robot_data_root() / ref[len(ERD_SCHEME):]
+    else:
+        p = Path(ref)
+        if not p.is_absolute() and base_dir is not None:
+            p = Path(base_dir) / p
+    if not p.is_file():
+        raise KinematicsError(f"URDF not found: {ref} (looked at {p})")
+    return p
+
+
+def _suggest(name: str, options) -> str:
+    close = difflib.get_close_matches(name, list(options), n=3)
+    return f"; did you mean {', '.join(close)}?" if close else ""
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    name: str
+    type: str  # revolute, continuous, prismatic, fixed, floating, planar
+    parent: str
+    child: str
+    lower: float | None
+    upper: float | None
+    mimic_of: str | None = None
+    multiplier: float = 1.0
+    offset: float = 0.0
+
+
+@dataclass(frozen=True)
+class URDFInfo:
+    """What a contract check needs to know about a robot, read with yourdfpy."""
+
+    path: Path
+    robot_name: str
+    base_link: str
+    joints: dict[str, JointInfo]
+    links: tuple[str, ...]
+    actuated: tuple[str, ...]  # yourdfpy's actuated joints: movable and not mimic
+
+    @property
+    def movable(self) -> list[str]:
+        return [j.name for j in self.joints.values() if j.type not in ("fixed",)]
+
+    def require_joint(self, name: str) -> JointInfo:
+        if name not in self.joints:
+            raise KinematicsError(f"joint {name!r} is not in {self.path.name}{_suggest(name, self.joints)}")
+        return self.joints[name]
+
+    def require_frame(self, name: str) -> None:
+        if name not in self.links:
+            raise KinematicsError(f"frame {name!r} is not a link of {self.path.name}{_suggest(name, self.links)}")
+
+
+@lru_cache(maxsize=32)
+def inspect_urdf(path: str | Path) -> URDFInfo:
+    import yourdfpy  # imported lazily: ~1 s
+
+    p = Path(path)
+    try:
+        rob = yourdfpy.URDF.load(str(p), load_meshes=False, build_scene_graph=False,
+                                 build_collision_scene_graph=False, load_collision_meshes=False)
+    except Exception as e:  # yourdfpy raises assorted lxml/value errors on bad files
+        raise KinematicsError(f"cannot parse URDF {p}: {e}") from None
+    joints = {}
+    for j in rob.robot.joints:
+        lim = j.limit
+        joints[j.name] = JointInfo(
+            name=j.name, type=j.type, parent=j.parent, child=j.child,
+            lower=None if lim is None or lim.lower is None else float(lim.lower),
+            upper=None if lim is None or lim.upper is None else float(lim.upper),
+            mimic_of=j.mimic.joint if j.mimic is not None else None,
+            multiplier=float(j.mimic.multiplier) if j.mimic is not None and j.mimic.multiplier is not None else 1.0,
+            offset=float(j.mimic.offset) if j.mimic is not None and j.mimic.offset is not None else 0.0,
+        )
+    links = tuple(link.name for link in rob.robot.links)
+    children = {j.child for j in joints.values()}
+    roots = [link for link in links if link not in children]
+    return URDFInfo(p, rob.robot.name, roots[0] if roots else links[0], joints, links,
+                    tuple(rob.actuated_joint_names))
+
+
+class KinematicModel:
+    """Batched FK for named frames of one URDF, with joints given by name."""
+
+    def __init__(self, urdf_path: str | Path):
+        import pinocchio as pin
+
+        self.path = Path(urdf_path)
+        if not self.path.is_file():
+            raise KinematicsError(f"URDF not found: {self.path}")
+        self.info = inspect_urdf(self.path)
+        try:
+            self._model = pin.buildModelFromUrdf(str(self.path))
+        except Exception as e:
+            raise KinematicsError(f"pinocchio cannot build {self.path}: {e}") from None
+        self._data = self._model.createData()
+        self._pin = pin
+        m = self._model
+        # name -> (first q index, nq) for every 1-dof / continuous joint pinocchio made
+        self._slots: dict[str, tuple[int, int]] = {}
+        for jid in range(1, m.njoints):
+            self._slots[m.names[jid]] = (m.joints[jid].idx_q, m.joints[jid].nq)
+        self.joint_names = list(self._slots)
+
+    @property
+    def nq(self) -> int:
+        return self._model.nq
+
+    def frame_id(self, frame: str) -> int:
+        if not self._model.existFrame(frame):
+            names = [f.name for f in self._model.frames]
+            raise KinematicsError(f"frame {frame!r} is not in {self.path.name}{_suggest(frame, names)}")
+        return self._model.getFrameId(frame)
+
+    def q_batch(self, names: list[str], values: np.ndarray) -> np.ndarray:
+        """(N, len(names)) joint values by name -> (N, nq) pinocchio configurations.
+
+        Joints not given stay at 0 (continuous: cos 1, sin 0); mimic joints not given follow their master.
+        """
+        values = np.asarray(values, dtype=np.float64)
+        if values.ndim == 1:
+            values = values[None]
+        if values.shape[1] != len(names):
+            raise ValueError(f"{len(names)} joint names but {values.shape[1]} values per row")
+        given = {}
+        for k, name in enumerate(names):
+            if name not in self._slots:
+                raise KinematicsError(f"joint {name!r} is not in {self.path.name}{_suggest(name, self._slots)}")
+            given[name] = values[:, k]
+        for name, ji in self.info.joints.items():
+            if ji.mimic_of and name not in given and ji.mimic_of in given and name in self._slots:
+                given[name] = ji.multiplier * given[ji.mimic_of] + ji.offset
+        q = np.tile(self._pin.neutral(self._model), (len(values), 1))
+        for name, v in given.items():
+            i, nq = self._slots[name]
+            if nq == 1:
+                q[:, i] = v
+            elif nq == 2:  # continuous joint: (cos, sin)
+                q[:, i], q[:, i + 1] = np.cos(v), np.sin(v)
+            else:
+                raise KinematicsError(f"joint {name!r} has {nq} configuration entries; only 1-dof joints map by name")
+        return q
+
+    def fk(self, names: list[str], values: np.ndarray, frames: list[str]) -> dict[str, np.ndarray]:
+        """Poses (N, 4, 4) of each frame in the URDF root frame, one FK pass per configuration."""
+        pin, m, d = self._pin, self._model, self._data
+        fids = [self.frame_id(f) for f in frames]
+        q = self.q_batch(names, values)
+        out = {f: np.empty((len(q), 4, 4)) for f in frames}
+        for k in range(len(q)):  # pinocchio has no batched FK; its per-call cost is ~2 us
+            pin.forwardKinematics(m, d, q[k])
+            for f, fid in zip(frames, fids, strict=True):
+                out[f][k] = pin.updateFramePlacement(m, d, fid).homogeneous
+        return out
+
+    def fk_frame(self, names: list[str], values: np.ndarray, frame: str) -> np.ndarray:
+        return self.fk(names, values, [frame])[frame]

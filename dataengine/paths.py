@@ -1,0 +1,25 @@
+"""Where the project's declarative data lives.
+
+`contracts/` sits at the top of the checkout, beside the packages; an installed copy can point elsewhere
+with MMABC_CONTRACTS_DIR.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+def contracts_dir() -> Path:
+    override = os.environ.get("MMABC_CONTRACTS_DIR")
+    return Path(override) if override else REPO_ROOT / "contracts"
+
+
+def canonical_layout_path() -> Path:
+    return contracts_dir() / "canonical80.yaml"
+
+
+def contract_schema_path() -> Path:
+    return contracts_dir() / "schema.json"

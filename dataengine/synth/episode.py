@@ -1,0 +1,313 @@
+"""Ground-truth motion of one synthetic episode, the streams a robot would record of it, and the planted
+defects.
+
+All motion is analytic in a warped time s(t) (constant during stationary prefix/suffix), so every value
+the engine should recover on the control grid is known exactly: joint angles, TCP poses from the robot's
+own NumPy FK, gripper opening, base pose and body-frame twist.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .. import rotations as rot
+from ..layout import Layout
+from . import robot
+
+CONTROL_HZ = 25.0
+JOINT_HZ = 100.0
+BASE_HZ = 50.0
+CAMERA_HZ = 15.0
+VIEWS = ("primary", "wrist_left", "wrist_right")
+GRIP_CLOSED_RAW, GRIP_OPEN_RAW = 1000.0, 0.0  # inverted on purpose: the device counts up as it closes
+STALE_S = 0.2
+T0_NS = 1_700_000_000_000_000_000  # a realistic epoch origin, spaced per episode
+
+# Where each frame-level defect sits in an episode (seconds from its start); disjoint by design.
+DEFECT_WINDOWS = {
+    "nan_burst": (2.0, 2.3),
+    "frozen_joint": (2.5, 5.0),
+    "timestamp_jump_back": (5.3, 5.6),
+    "gap": (6.0, 6.6),
+    "gripper_chatter": (7.0, 7.8),
+}
+JUMP_BACK_S = 0.3
+STATIONARY_PREFIX_S = 1.5
+STATIONARY_SUFFIX_S = 1.5
+FRAME_DEFECTS = ("stationary_prefix_suffix", "nan_burst", "timestamp_jump_back", "gap", "frozen_joint",
+                 "gripper_chatter")
+EPISODE_DEFECTS = ("all_stationary", "no_language", "truncated_file")
+TASKS = ("pick up the red cube and place it in the bin", "open the drawer and put the cup inside",
+         "hand the bottle from the left gripper to the right", "push the cart to the table and wipe it",
+         "fold the towel on the counter", "stack the two bowls by the sink")
+
+
+@dataclass
+class Stream:
+    """One recorded stream: header stamps, receive stamps and values in source units."""
+
+    header_ns: np.ndarray
+    recv_ns: np.ndarray
+    values: dict[str, np.ndarray]
+
+
+@dataclass
+class Episode:
+    index: int
+    duration_s: float
+    t0_ns: int
+    language: str | None
+    defects: list[dict]
+    streams: dict[str, Stream]
+    grid_ns: np.ndarray
+    truth_state: np.ndarray
+    truth_action: np.ndarray
+    valid: np.ndarray
+    camera_frame: dict[str, np.ndarray]
+    episode_defects: set[str] = field(default_factory=set)
+
+
+class Motion:
+    """Smooth, seeded motion of both arms, both grippers and the base as functions of time."""
+
+    def __init__(self, rng: np.random.Generator, duration_s: float, prefix_s: float, suffix_s: float,
+                 frozen: bool):
+        self.dur, self.pre, self.move = duration_s, prefix_s, max(duration_s - prefix_s - suffix_s, 0.0)
+        self.frozen = frozen
+        self.q0 = {a: rng.uniform(-0.4, 0.4, robot.N_ARM_JOINTS) for a in robot.ARMS}
+        self.qa = {a: rng.uniform(0.25, 0.6, robot.N_ARM_JOINTS) for a in robot.ARMS}
+        self.qf = {a: rng.uniform(0.12, 0.3, robot.N_ARM_JOINTS) for a in robot.ARMS}
+        self.qp = {a: rng.uniform(0, 2 * np.pi, robot.N_ARM_JOINTS) for a in robot.ARMS}
+        self.gp = {a: rng.uniform(0, 2 * np.pi) for a in robot.ARMS}
+        self.base0 = np.array([rng.uniform(-3, 3), rng.uniform(-3, 3)])
+        self.yaw0 = rng.uniform(2.6, 3.0)  # near +pi so yaw wraps: unwrapping gets exercised
+        self.bx, self.by, self.byaw = rng.uniform(0.2, 0.5), rng.uniform(0.1, 0.3), rng.uniform(0.4, 0.8)
+        self.fx, self.fy, self.fyaw = rng.uniform(0.05, 0.12), rng.uniform(0.05, 0.12), rng.uniform(0.05, 0.1)
+
+    def s(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Warped time and its derivative: still during prefix and suffix (and for all-stationary)."""
+        if self.frozen:
+            return np.zeros_like(t), np.zeros_like(t)
+        s = np.clip(t - self.pre, 0.0, self.move)
+        ds = ((t > self.pre) & (t < self.pre + self.move)).astype(np.float64)
+        return s, ds
+
+    def q(self, arm: str, t: np.ndarray) -> np.ndarray:
+        s, _ = self.s(t)
+        phase = 2 * np.pi * self.qf[arm][None] * s[:, None] + self.qp[arm][None]
+        return self.q0[arm][None] + self.qa[arm][None] * (np.sin(phase) - np.sin(self.qp[arm][None]))
+
+    def grip(self, arm: str, t: np.ndarray) -> np.ndarray:
+        s, _ = self.s(t)
+        return 0.5 + 0.5 * np.tanh(3.0 * np.sin(2 * np.pi * 0.15 * s + self.gp[arm]))
+
+    def base(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(xy (N,2) in odom, yaw (N,) wrapped to (-pi, pi], body twist (N,3) vx, vy, wz)."""
+        s, ds = self.s(t)
+        wx, wy, wyaw = 2 * np.pi * self.fx, 2 * np.pi * self.fy, 2 * np.pi * self.fyaw
+        x = self.base0[0] + self.bx * (1 - np.cos(wx * s))
+        y = self.base0[1] + self.by * np.sin(wy * s)
+        yaw = self.yaw0 + self.byaw * np.sin(wyaw * s)
+        xd, yd = self.bx * wx * np.sin(wx * s) * ds, self.by * wy * np.cos(wy * s) * ds
+        yawd = self.byaw * wyaw * np.cos(wyaw * s) * ds
+        c, sn = np.cos(yaw), np.sin(yaw)
+        twist = np.stack([c * xd + sn * yd, -sn * xd + c * yd, yawd], axis=-1)
+        return np.stack([x, y], -1), np.angle(np.exp(1j * yaw)), twist
+
+    def unwrapped_yaw(self, t: np.ndarray) -> np.ndarray:
+        s, _ = self.s(t)
+        return self.yaw0 + self.byaw * np.sin(2 * np.pi * self.fyaw * s)
+
+
+def tcp_in_base(arm: str, q: np.ndarray) -> np.ndarray:
+    return robot.mount_transform(arm) @ robot.flange_in_arm_base(q) @ robot.tcp_transform()
+
+
+def _times(rate: float, duration_s: float) -> np.ndarray:
+    """Sample times in seconds and exact integer nanoseconds (rates divide 1e9 evenly or nearly)."""
+    n = int(np.floor(duration_s * rate + 1e-9))
+    return np.arange(n) / rate
+
+
+def _ns(t: np.ndarray, t0_ns: int) -> np.ndarray:
+    return t0_ns + np.round(t * 1e9).astype(np.int64)
+
+
+def _in(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
+    return (t >= window[0] - 1e-9) & (t < window[1] - 1e-9)
+
+
+def build_episode(index: int, seed: int, duration_s: float, layout: Layout, frame_defects: list[str],
+                  episode_defects: set[str], grid_only: bool) -> Episode:
+    """Plan, record and ground-truth one episode.
+
+    `grid_only` records every stream on the control grid (HDF5/LeRobot style) instead of at sensor rates.
+    """
+    rng = np.random.default_rng([seed, index])
+    stationary = "stationary_prefix_suffix" in frame_defects
+    motion = Motion(rng, duration_s, STATIONARY_PREFIX_S if stationary else 0.0,
+                    STATIONARY_SUFFIX_S if stationary else 0.0, "all_stationary" in episode_defects)
+    t0_ns = T0_NS + index * 3_600_000_000_000
+    dt = 1.0 / CONTROL_HZ
+    tg = _times(CONTROL_HZ, duration_s)
+    grid_ns = _ns(tg, t0_ns)
+    language = None if "no_language" in episode_defects else TASKS[int(rng.integers(len(TASKS)))]
+    lat = lambda n: rng.integers(1_000_000, 4_000_000, n)  # noqa: E731  receive latency, 1-4 ms
+
+    rate = {"joint": CONTROL_HZ, "base": CONTROL_HZ, "camera": CONTROL_HZ} if grid_only else \
+        {"joint": JOINT_HZ, "base": BASE_HZ, "camera": CAMERA_HZ}
+    streams: dict[str, Stream] = {}
+    defects: list[dict] = []
+    tj = _times(rate["joint"], duration_s)
+    frozen_w = DEFECT_WINDOWS["frozen_joint"] if "frozen_joint" in frame_defects else None
+    chatter_w = DEFECT_WINDOWS["gripper_chatter"] if "gripper_chatter" in frame_defects else None
+
+    def recorded_q(arm: str, t: np.ndarray) -> np.ndarray:
+        q = motion.q(arm, t)
+        if frozen_w and arm == "left":  # a stuck encoder: the reading holds while the arm moves
+            m = _in(t, frozen_w)
+            q[m, 2] = motion.q(arm, np.array([frozen_w[0]]))[0, 2]
+        return q
+
+    def recorded_grip(arm: str, t: np.ndarray) -> np.ndarray:
+        g = motion.grip(arm, t)
+        if chatter_w and arm == "left":
+            m = _in(t, chatter_w)
+            g[m] = (np.floor((t[m] - chatter_w[0]) / 0.08 + 1e-9) % 2 == 0).astype(np.float64)
+        return g
+
+    def grip_raw(frac):
+        return GRIP_CLOSED_RAW + frac * (GRIP_OPEN_RAW - GRIP_CLOSED_RAW)
+
+    for arm in robot.ARMS:
+        q = recorded_q(arm, tj)
+        g = recorded_grip(arm, tj)
+        pos = np.concatenate([np.degrees(q), grip_raw(g)[:, None]], axis=1)
+        if "nan_burst" in frame_defects and arm == "left":
+            pos[_in(tj, DEFECT_WINDOWS["nan_burst"])] = np.nan
+        streams[f"/{arm}_arm/joint_states"] = Stream(_ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)), {"position": pos})
+        # command: the joint target for the next control step, and a binary gripper command
+        qc = motion.q(arm, tj + dt)
+        gc = np.where(motion.grip(arm, tj + dt) > 0.5, 1.0, 0.0)
+        streams[f"/{arm}_arm/joint_cmd"] = Stream(
+            _ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)),
+            {"position": np.concatenate([np.degrees(qc), grip_raw(gc)[:, None]], axis=1)})
+        # flange pose in the arm's mount frame, mm and xyzw with random (valid) sign flips
+        fl = robot.flange_in_arm_base(motion.q(arm, tj))
+        quat = Rotation.from_matrix(fl[:, :3, :3]).as_quat()
+        quat *= np.where(rng.random(len(quat)) < 0.3, -1.0, 1.0)[:, None]
+        streams[f"/{arm}_arm/flange_pose"] = Stream(_ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)),
+                                                    {"position": fl[:, :3, 3] * 1000.0, "orientation": quat})
+    tb = _times(rate["base"], duration_s)
+    xy, yaw, tw = motion.base(tb)
+    yaw_q = Rotation.from_euler("z", yaw[:, None]).as_quat()
+    streams["/odom"] = Stream(_ns(tb, t0_ns), _ns(tb, t0_ns) + lat(len(tb)),
+                              {"position": np.c_[xy, np.zeros(len(tb))], "orientation": yaw_q,
+                               "linear": np.c_[tw[:, :2], np.zeros(len(tb))],
+                               "angular": np.c_[np.zeros((len(tb), 2)), tw[:, 2]]})
+    _, _, twc = motion.base(tb + dt)
+    # cmd_vel is a bare Twist: no header, its time is the receive time (no latency, so truth stays exact)
+    streams["/cmd_vel"] = Stream(_ns(tb, t0_ns), _ns(tb, t0_ns),
+                                 {"linear": np.c_[twc[:, :2], np.zeros(len(tb))],
+                                  "angular": np.c_[np.zeros((len(tb), 2)), twc[:, 2]]})
+    tc = _times(rate["camera"], duration_s)
+    for view in VIEWS:
+        streams[f"/cam_{view}/image/compressed"] = Stream(_ns(tc, t0_ns), _ns(tc, t0_ns) + lat(len(tc)),
+                                                          {"frame": np.arange(len(tc))})
+    if language is not None:
+        streams["/task/instruction"] = Stream(np.array([t0_ns]), np.array([t0_ns]), {"data": np.array([language])})
+
+    # --- frame-level defects on the recorded streams ---
+    invalid = np.zeros(len(tg), dtype=bool)
+
+    def note(kind: str, window: tuple[float, float], stream: str, detail: str, flag: tuple[float, float] | None):
+        frames = np.flatnonzero(_in(tg, flag or window))
+        defects.append({"kind": kind, "episode": index, "stream": stream, "detail": detail,
+                        "time_range_s": [window[0], window[1]],
+                        "frames": [int(frames[0]), int(frames[-1]) + 1] if len(frames) else [0, 0]})
+        if flag is not None:
+            invalid[_in(tg, flag)] = True
+
+    if "nan_burst" in frame_defects:
+        w = DEFECT_WINDOWS["nan_burst"]
+        note("nan_burst", w, "/left_arm/joint_states", "position is NaN", w)
+    if "frozen_joint" in frame_defects:
+        note("frozen_joint", frozen_w, "/left_arm/joint_states", "left_joint3 holds its value", None)
+    if "gripper_chatter" in frame_defects:
+        note("gripper_chatter", chatter_w, "/left_arm/joint_states", "gripper toggles every 0.08 s", None)
+    if "timestamp_jump_back" in frame_defects:
+        w = DEFECT_WINDOWS["timestamp_jump_back"]
+        s = streams["/left_arm/joint_states"]
+        m = _in((s.header_ns - t0_ns) / 1e9, w)
+        s.header_ns = s.header_ns.copy()
+        s.header_ns[m] -= int(JUMP_BACK_S * 1e9)
+        note("timestamp_jump_back", w, "/left_arm/joint_states", f"header stamps jump back {JUMP_BACK_S} s",
+             (w[0] - JUMP_BACK_S, w[1]))
+    if "gap" in frame_defects:
+        w = DEFECT_WINDOWS["gap"]
+        for name, s in streams.items():
+            if name == "/task/instruction":
+                continue
+            keep = ~_in((s.recv_ns - t0_ns) / 1e9, w) & ~_in((s.header_ns - t0_ns) / 1e9, w)
+            streams[name] = Stream(s.header_ns[keep], s.recv_ns[keep], {k: v[keep] for k, v in s.values.items()})
+        note("gap", w, "*", "no message on any stream", w)
+    if stationary:
+        note("stationary_prefix", (0.0, STATIONARY_PREFIX_S), "*", "robot still", None)
+        note("stationary_suffix", (duration_s - STATIONARY_SUFFIX_S, duration_s), "*", "robot still", None)
+    for kind in sorted(episode_defects):
+        defects.append({"kind": kind, "episode": index, "stream": "*", "detail": "", "time_range_s": None,
+                        "frames": None})
+
+    # --- ground truth on the control grid (what the engine should recover from the records) ---
+    st = np.zeros((len(tg), layout.dims))
+    ac = np.zeros((len(tg), layout.dims))
+    for arm in robot.ARMS:
+        js = layout.segment(f"{arm}.joints")
+        q = recorded_q(arm, tg)
+        st[:, js.start:js.start + robot.N_ARM_JOINTS] = q
+        tcp = tcp_in_base(arm, motion.q(arm, tg))  # the pose stream is not frozen: it carries the real motion
+        st[:, layout.slice(f"{arm}.eef_pos")] = tcp[:, :3, 3]
+        st[:, layout.slice(f"{arm}.eef_rot6d")] = rot.matrix_to_rot6d(tcp[:, :3, :3])
+        st[:, layout.slice(f"{arm}.gripper")] = recorded_grip(arm, tg)[:, None]
+        ac[:, js.start:js.start + robot.N_ARM_JOINTS] = motion.q(arm, tg + dt)
+        ac[:, layout.slice(f"{arm}.gripper")] = (motion.grip(arm, tg + dt) > 0.5)[:, None]
+    xy, _, tw = motion.base(tg)
+    yaw_u = motion.unwrapped_yaw(tg)
+    c0, s0 = np.cos(yaw_u[0]), np.sin(yaw_u[0])
+    d = xy - xy[0]
+    st[:, layout.slice("body.base_vel")] = tw
+    st[:, layout.slice("body.base_pose")] = np.c_[c0 * d[:, 0] + s0 * d[:, 1], -s0 * d[:, 0] + c0 * d[:, 1],
+                                                   yaw_u - yaw_u[0]]
+    ac[:, layout.slice("body.base_vel")] = motion.base(tg + dt)[2]
+
+    camera_frame = {}
+    for view in VIEWS:
+        s = streams[f"/cam_{view}/image/compressed"]
+        k = np.searchsorted(s.header_ns, grid_ns, side="right") - 1
+        age = grid_ns - s.header_ns[np.clip(k, 0, None)]
+        idx = np.where((k >= 0) & (age <= int(STALE_S * 1e9)), s.values["frame"][np.clip(k, 0, None)], -1)
+        camera_frame[view] = idx.astype(np.int64)
+    st[invalid] = np.nan
+    ac[invalid] = np.nan
+    return Episode(index, duration_s, t0_ns, language, defects, streams, grid_ns, st, ac, ~invalid,
+                   camera_frame, set(episode_defects))
+
+
+def masks(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """State and action masks of the synthetic robot (joint-space supervision)."""
+    state = np.zeros(layout.dims, dtype=bool)
+    action = np.zeros(layout.dims, dtype=bool)
+    for arm in robot.ARMS:
+        js = layout.segment(f"{arm}.joints")
+        for m in (state, action):
+            m[js.start:js.start + robot.N_ARM_JOINTS] = True
+            m[layout.slice(f"{arm}.gripper")] = True
+        state[layout.slice(f"{arm}.eef_pos")] = True
+        state[layout.slice(f"{arm}.eef_rot6d")] = True
+    state[layout.slice("body.base_vel")] = True
+    state[layout.slice("body.base_pose")] = True
+    action[layout.slice("body.base_vel")] = True
+    return state, action
