@@ -62,13 +62,15 @@ def matrix_to_rot6d(r: np.ndarray, layout: Literal["rows", "columns"] = "columns
 
 
 def rot6d_to_matrix(x: np.ndarray, layout: Literal["rows", "columns"] = "columns") -> np.ndarray:
-    """(..., 6) -> (..., 3, 3) by Gram-Schmidt. Degenerate inputs (zero or parallel vectors) give NaN."""
+    """(..., 6) -> (..., 3, 3) by Gram-Schmidt (re-orthogonalised). Degenerate inputs (zero or parallel vectors) give NaN."""
     x = np.asarray(x, dtype=np.float64)
     a1, a2 = x[..., 0:3], x[..., 3:6]
     with np.errstate(invalid="ignore", divide="ignore"):
         n1 = np.linalg.norm(a1, axis=-1, keepdims=True)
         b1 = a1 / n1
         a2p = a2 - np.sum(b1 * a2, axis=-1, keepdims=True) * b1
+        # a second pass ("twice is enough") keeps b2 orthogonal to b1 when a2 is nearly parallel to a1
+        a2p = a2p - np.sum(b1 * a2p, axis=-1, keepdims=True) * b1
         n2 = np.linalg.norm(a2p, axis=-1, keepdims=True)
         b2 = a2p / n2
         # relative degeneracy: a2 (almost) parallel to a1 carries no second axis

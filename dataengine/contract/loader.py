@@ -52,34 +52,29 @@ def _line_of(node: yaml.Node | None) -> int | None:
 
 
 def _locate(root: yaml.Node, loc: tuple) -> tuple[yaml.Node, tuple]:
-    """Walk `loc` down the YAML node tree; return the deepest node reached and the loc actually used
-    (discriminator tags that are not keys are skipped)."""
-    node, used = root, []
+    """Walk `loc` down the YAML node tree; return the node to report (the key of the deepest element found,
+    so a missing key points at its parent's key) and the loc actually used (discriminator tags that pydantic
+    puts in a location but that are not YAML keys are skipped)."""
+    node, anchor, used = root, root, []
     items = list(loc)
     k = 0
     while k < len(items):
         el = items[k]
         nxt = None
         if isinstance(node, yaml.MappingNode) and isinstance(el, str):
-            for kn, vn in node.value:
-                if kn.value == el:
-                    nxt = (kn, vn)
-                    break
+            nxt = next(((kn, vn) for kn, vn in node.value if kn.value == el), None)
         elif isinstance(node, yaml.SequenceNode) and isinstance(el, int) and 0 <= el < len(node.value):
-            nxt = (None, node.value[el])
+            nxt = (node.value[el], node.value[el])
         if nxt is None:
-            # a union tag (e.g. 'joints' for kind: joints) sits in the loc but not in the YAML
-            if isinstance(el, str) and k + 1 < len(items):
+            if isinstance(el, str) and k + 1 < len(items):  # a union tag such as 'joints' for kind: joints
                 k += 1
                 continue
             used.append(el)
             break
-        key_node, val_node = nxt
+        anchor, node = nxt
         used.append(el)
-        # point at the key for an unknown key, at the value otherwise
-        node = val_node if k + 1 < len(items) else (key_node or val_node)
         k += 1
-    return node, tuple(used)
+    return anchor, tuple(used)
 
 
 def _fmt_loc(loc: tuple) -> str:
@@ -131,12 +126,20 @@ def parse_contract_text(text: str, file: str, base_dir: Path | None = None,
     if root is None or not isinstance(root, yaml.MappingNode):
         raise ContractError([Issue(file, _line_of(root) or 1, "", "a contract must be a YAML mapping")])
     issues = _duplicate_keys(root, (), file)
-    data = yaml.safe_load(text)
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:  # e.g. a python/object tag: composes, but safe loading refuses it
+        mark = getattr(e, "problem_mark", None)
+        raise ContractError([Issue(file, mark.line + 1 if mark else None, "",
+                                   f"invalid YAML: {getattr(e, 'problem', None) or e}")]) from None
     try:
         contract = Contract.model_validate(data)
     except ValidationError as e:
         for err in e.errors():
-            node, used = _locate(root, tuple(err["loc"]))
+            loc = tuple(err["loc"])
+            if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
+                loc += (str(err.get("ctx", {}).get("discriminator", "")).strip("'"),)  # point at `kind:`
+            node, used = _locate(root, loc)
             issues.append(Issue(file, _line_of(node), _fmt_loc(used), _pydantic_message(err)))
         raise ContractError(sorted(issues, key=lambda i: (i.line or 0, i.field))) from None
     if semantic:
