@@ -18,8 +18,12 @@ from rich.table import Table
 
 from .errors import EngineError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
-                  help="MM-ABC data engine: robot demonstrations to the masked 80-D canonical format.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="MM-ABC data engine: robot demonstrations to the masked 80-D canonical format.",
+)
 contract_app = typer.Typer(no_args_is_help=True, help="Check frame contracts and export their schema.")
 app.add_typer(contract_app, name="contract")
 
@@ -36,11 +40,23 @@ def layout(as_json: Annotated[bool, typer.Option("--json", help="print JSON inst
     if as_json:
         print(json.dumps(lay.to_dict(), indent=2))
         return
-    t = Table(title=f"canonical layout ({lay.dims} dims: " + ", ".join(f"{k} {v}" for k, v in lay.blocks.items()) + ")")
+    t = Table(
+        title=f"canonical layout ({lay.dims} dims: "
+        + ", ".join(f"{k} {v}" for k, v in lay.blocks.items())
+        + ")"
+    )
     for col in ("segment", "range", "size", "kind", "group", "unit", "normalization"):
         t.add_column(col)
     for s in lay.segments:
-        t.add_row(s.name, f"{s.start}-{s.stop - 1}", str(s.size), s.kind, s.group, ", ".join(s.units), s.normalization)
+        t.add_row(
+            s.name,
+            f"{s.start}-{s.stop - 1}",
+            str(s.size),
+            s.kind,
+            s.group,
+            ", ".join(s.units),
+            s.normalization,
+        )
     out.print(t)
 
 
@@ -90,11 +106,17 @@ def contract_schema(
 @app.command()
 def synth(
     out_dir: Annotated[Path, typer.Argument(help="output directory (source/, contract.yaml, truth.json)")],
-    fmt: Annotated[str, typer.Option("--format", help="ros2-mcap, ros2-sqlite3, ros1, hdf5 or lerobot")] = "ros2-mcap",
+    fmt: Annotated[
+        str, typer.Option("--format", help="ros2-mcap, ros2-sqlite3, ros1, hdf5 or lerobot")
+    ] = "ros2-mcap",
     episodes: Annotated[int, typer.Option("--episodes", min=1, max=1000)] = 3,
     seed: Annotated[int, typer.Option("--seed")] = 0,
-    defects: Annotated[bool, typer.Option("--defects", help="plant known defects (listed in truth.json)")] = False,
-    duration: Annotated[float, typer.Option("--duration", help="seconds per episode", min=2.0, max=600.0)] = 10.0,
+    defects: Annotated[
+        bool, typer.Option("--defects", help="plant known defects (listed in truth.json)")
+    ] = False,
+    duration: Annotated[
+        float, typer.Option("--duration", help="seconds per episode", min=2.0, max=600.0)
+    ] = 10.0,
     width: Annotated[int, typer.Option("--width", min=32, max=1920)] = 160,
     height: Annotated[int, typer.Option("--height", min=32, max=1080)] = 120,
     force: Annotated[bool, typer.Option("--force", help="replace an existing output directory")] = False,
@@ -102,16 +124,27 @@ def synth(
     """Write synthetic sources with ground truth for a dual-arm mobile manipulator."""
     from .synth import SynthConfig, write_synthetic
 
-    cfg = SynthConfig(fmt=fmt, episodes=episodes, seed=seed, defects=defects, duration_s=duration,
-                      width=width, height=height)
+    cfg = SynthConfig(
+        fmt=fmt,
+        episodes=episodes,
+        seed=seed,
+        defects=defects,
+        duration_s=duration,
+        width=width,
+        height=height,
+    )
     summary = write_synthetic(out_dir, cfg, force=force, progress=True)
-    print(f"wrote {summary['episodes']} {fmt} episodes to {out_dir}/source "
-          f"({summary['bytes'] / 1e6:.1f} MB); contract {out_dir}/contract.yaml; truth {out_dir}/truth.json")
+    print(
+        f"wrote {summary['episodes']} {fmt} episodes to {out_dir}/source "
+        f"({summary['bytes'] / 1e6:.1f} MB); contract {out_dir}/contract.yaml; truth {out_dir}/truth.json"
+    )
 
 
 @app.command()
 def demo(
-    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path("build/demo"),
+    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
+        "build/demo"
+    ),
     episodes: Annotated[int, typer.Option("--episodes", min=4)] = 4,
 ):
     """Run everything that exists end to end on built-in synthetic sources."""
@@ -122,12 +155,15 @@ def demo(
     out.rule("MM-ABC data engine demo")
     for fmt in FORMATS:
         d = out_dir / fmt
-        s = write_synthetic(d, SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True), force=True,
-                            progress=True)
+        s = write_synthetic(
+            d, SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True), force=True, progress=True
+        )
         issues = check_contract_file(d / "contract.yaml")
         status = "[green]contract ok[/]" if not issues else "[red]contract invalid[/]"
-        out.print(f"{fmt:13s} {s['episodes']} episodes, {s['bytes'] / 1e6:6.1f} MB, "
-                  f"{len(s['defects'])} planted defects  {status}")
+        out.print(
+            f"{fmt:13s} {s['episodes']} episodes, {s['bytes'] / 1e6:6.1f} MB, "
+            f"{len(s['defects'])} planted defects  {status}"
+        )
         for i in issues:
             err.print(str(i))
         if issues:
@@ -139,8 +175,10 @@ def demo(
         out.print(f"shipped contract {f.name}: " + ("[green]ok[/]" if not issues else "[red]invalid[/]"))
         for i in issues:
             err.print(str(i))
-    out.print(f"\nsources, contracts and ground truth are under {out_dir}/. "
-              "Conversion, validation and inspection arrive with their issues.")
+    out.print(
+        f"\nsources, contracts and ground truth are under {out_dir}/. "
+        "Conversion, validation and inspection arrive with their issues."
+    )
 
 
 def main() -> None:

@@ -9,7 +9,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def normalize_gripper(values, closed: float, open: float, tolerance: float = 0.02) -> tuple[np.ndarray, np.ndarray]:
+def normalize_gripper(
+    values, closed: float, open: float, tolerance: float = 0.02
+) -> tuple[np.ndarray, np.ndarray]:
     """Return (fraction in [0, 1], out_of_range mask).
 
     Values beyond the declared range by more than `tolerance` (as a fraction of the range) are flagged,

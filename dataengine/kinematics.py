@@ -26,7 +26,9 @@ def example_robot_data_root() -> Path:
     try:
         dist = importlib.metadata.distribution("example-robot-data")
     except importlib.metadata.PackageNotFoundError:
-        raise KinematicsError("example-robot-data is not installed; it provides example-robot-data:// URDFs") from None
+        raise KinematicsError(
+            "example-robot-data is not installed; it provides example-robot-data:// URDFs"
+        ) from None
     return Path(str(dist.locate_file("cmeel.prefix/share/example-robot-data/robots")))
 
 
@@ -34,7 +36,7 @@ def resolve_urdf(ref: str, base_dir: str | Path | None = None) -> Path:
     """A URDF reference from a contract as a path: `example-robot-data://<pkg>/urdf/x.urdf`, absolute,
     or relative to the contract's directory. Raises KinematicsError when the file does not exist."""
     if ref.startswith(ERD_SCHEME):
-        p = example_robot_data_root() / ref[len(ERD_SCHEME):]
+        p = example_robot_data_root() / ref[len(ERD_SCHEME) :]
     else:
         p = Path(ref)
         if not p.is_absolute() and base_dir is not None:
@@ -84,7 +86,9 @@ class URDFInfo:
 
     def require_frame(self, name: str) -> None:
         if name not in self.links:
-            raise KinematicsError(f"frame {name!r} is not a link of {self.path.name}{_suggest(name, self.links)}")
+            raise KinematicsError(
+                f"frame {name!r} is not a link of {self.path.name}{_suggest(name, self.links)}"
+            )
 
 
 @lru_cache(maxsize=32)
@@ -93,26 +97,37 @@ def inspect_urdf(path: str | Path) -> URDFInfo:
 
     p = Path(path)
     try:
-        rob = yourdfpy.URDF.load(str(p), load_meshes=False, build_scene_graph=False,
-                                 build_collision_scene_graph=False, load_collision_meshes=False)
+        rob = yourdfpy.URDF.load(
+            str(p),
+            load_meshes=False,
+            build_scene_graph=False,
+            build_collision_scene_graph=False,
+            load_collision_meshes=False,
+        )
     except Exception as e:  # yourdfpy raises assorted lxml/value errors on bad files
         raise KinematicsError(f"cannot parse URDF {p}: {e}") from None
     joints = {}
     for j in rob.robot.joints:
         lim = j.limit
         joints[j.name] = JointInfo(
-            name=j.name, type=j.type, parent=j.parent, child=j.child,
+            name=j.name,
+            type=j.type,
+            parent=j.parent,
+            child=j.child,
             lower=None if lim is None or lim.lower is None else float(lim.lower),
             upper=None if lim is None or lim.upper is None else float(lim.upper),
             mimic_of=j.mimic.joint if j.mimic is not None else None,
-            multiplier=float(j.mimic.multiplier) if j.mimic is not None and j.mimic.multiplier is not None else 1.0,
+            multiplier=float(j.mimic.multiplier)
+            if j.mimic is not None and j.mimic.multiplier is not None
+            else 1.0,
             offset=float(j.mimic.offset) if j.mimic is not None and j.mimic.offset is not None else 0.0,
         )
     links = tuple(link.name for link in rob.robot.links)
     children = {j.child for j in joints.values()}
     roots = [link for link in links if link not in children]
-    return URDFInfo(p, rob.robot.name, roots[0] if roots else links[0], joints, links,
-                    tuple(rob.actuated_joint_names))
+    return URDFInfo(
+        p, rob.robot.name, roots[0] if roots else links[0], joints, links, tuple(rob.actuated_joint_names)
+    )
 
 
 class KinematicModel:
@@ -161,7 +176,9 @@ class KinematicModel:
         given = {}
         for k, name in enumerate(names):
             if name not in self._slots:
-                raise KinematicsError(f"joint {name!r} is not in {self.path.name}{_suggest(name, self._slots)}")
+                raise KinematicsError(
+                    f"joint {name!r} is not in {self.path.name}{_suggest(name, self._slots)}"
+                )
             given[name] = values[:, k]
         for name, ji in self.info.joints.items():
             if ji.mimic_of and name not in given and ji.mimic_of in given and name in self._slots:
@@ -174,7 +191,9 @@ class KinematicModel:
             elif nq == 2:  # continuous joint: (cos, sin)
                 q[:, i], q[:, i + 1] = np.cos(v), np.sin(v)
             else:
-                raise KinematicsError(f"joint {name!r} has {nq} configuration entries; only 1-dof joints map by name")
+                raise KinematicsError(
+                    f"joint {name!r} has {nq} configuration entries; only 1-dof joints map by name"
+                )
         return q
 
     def fk(self, names: list[str], values: np.ndarray, frames: list[str]) -> dict[str, np.ndarray]:

@@ -17,8 +17,17 @@ from .paths import canonical_layout_path
 
 GROUPS = ("left", "right", "body")
 KINDS = (
-    "joints", "eef_pos", "eef_rot6d", "gripper", "hand",
-    "base_vel", "base_pose", "torso", "lift", "head", "aux",
+    "joints",
+    "eef_pos",
+    "eef_rot6d",
+    "gripper",
+    "hand",
+    "base_vel",
+    "base_pose",
+    "torso",
+    "lift",
+    "head",
+    "aux",
 )
 NORMALIZATIONS = ("mean_std", "min_max", "identity")
 
@@ -49,9 +58,16 @@ class Segment:
 
     def as_dict(self) -> dict:
         return {
-            "name": self.name, "start": self.start, "stop": self.stop, "size": self.size,
-            "kind": self.kind, "group": self.group, "units": list(self.units),
-            "normalization": self.normalization, "components": list(self.components), "doc": self.doc,
+            "name": self.name,
+            "start": self.start,
+            "stop": self.stop,
+            "size": self.size,
+            "kind": self.kind,
+            "group": self.group,
+            "units": list(self.units),
+            "normalization": self.normalization,
+            "components": list(self.components),
+            "doc": self.doc,
         }
 
 
@@ -124,7 +140,11 @@ class Layout:
         return out
 
     def to_dict(self) -> dict:
-        return {"dims": self.dims, "blocks": dict(self.blocks), "segments": [s.as_dict() for s in self.segments]}
+        return {
+            "dims": self.dims,
+            "blocks": dict(self.blocks),
+            "segments": [s.as_dict() for s in self.segments],
+        }
 
 
 def parse_layout(doc: dict, source: str = "<layout>") -> Layout:
@@ -177,7 +197,7 @@ def parse_layout(doc: dict, source: str = "<layout>") -> Layout:
     for s in segs:
         if s.start < 0 or s.stop > dims:
             raise fail(f"{s.name}: range [{s.start}, {s.stop}) outside 0..{dims}")
-        covered[s.start:s.stop] += 1
+        covered[s.start : s.stop] += 1
     if (covered > 1).any():
         raise fail(f"overlapping segments at dims {np.flatnonzero(covered > 1).tolist()}")
     if (covered == 0).any():

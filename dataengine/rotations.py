@@ -224,10 +224,15 @@ def rotation_angle(r: np.ndarray) -> np.ndarray:
     """Geodesic angle (rad) of each rotation matrix, robust near 0 and pi."""
     r = np.asarray(r, dtype=np.float64)
     c = (np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0
-    s = np.linalg.norm(
-        np.stack([r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], -1),
-        axis=-1,
-    ) / 2.0
+    s = (
+        np.linalg.norm(
+            np.stack(
+                [r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], -1
+            ),
+            axis=-1,
+        )
+        / 2.0
+    )
     return np.arctan2(s, c)
 
 

@@ -11,8 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def delay_to_steps(control_hz: float, steps: int | None = None, seconds: float | None = None,
-                   tolerance: float = 1e-6) -> int:
+def delay_to_steps(
+    control_hz: float, steps: int | None = None, seconds: float | None = None, tolerance: float = 1e-6
+) -> int:
     """A delay given in steps or seconds, as whole control steps.
 
     A seconds value that is not a whole number of steps is refused: rounding it would silently shift the
@@ -24,7 +25,9 @@ def delay_to_steps(control_hz: float, steps: int | None = None, seconds: float |
         return int(steps or 0)
     k = seconds * control_hz
     if abs(k - round(k)) > tolerance:
-        raise ValueError(f"delay {seconds} s is {k:.4f} steps at {control_hz} Hz, not a whole number of steps")
+        raise ValueError(
+            f"delay {seconds} s is {k:.4f} steps at {control_hz} Hz, not a whole number of steps"
+        )
     return int(round(k))
 
 

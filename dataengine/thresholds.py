@@ -14,17 +14,31 @@ class TierThresholds(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     # Tier 0 / segmenting
-    min_length_steps: int = Field(ACTION_CHUNK + 16, ge=1, description="shortest retained segment, in control steps")
+    min_length_steps: int = Field(
+        ACTION_CHUNK + 16, ge=1, description="shortest retained segment, in control steps"
+    )
     require_language: bool = Field(True, description="reject episodes without a language instruction")
     # Tier 1, physical
     eef_speed_max_mps: float = Field(2.0, gt=0, description="TCP speed limit, m/s")
-    workspace_min_m: list[float] = Field([-2.0, -2.0, -1.0], min_length=3, max_length=3,
-                                         description="workspace box lower corner in the canonical frame, m")
-    workspace_max_m: list[float] = Field([2.0, 2.0, 2.5], min_length=3, max_length=3,
-                                         description="workspace box upper corner in the canonical frame, m")
+    workspace_min_m: list[float] = Field(
+        [-2.0, -2.0, -1.0],
+        min_length=3,
+        max_length=3,
+        description="workspace box lower corner in the canonical frame, m",
+    )
+    workspace_max_m: list[float] = Field(
+        [2.0, 2.0, 2.5],
+        min_length=3,
+        max_length=3,
+        description="workspace box upper corner in the canonical frame, m",
+    )
     rotation_tol: float = Field(1e-3, gt=0, description="max |R^T R - I| entry and |det R - 1|")
-    frozen_max_s: float = Field(2.0, gt=0, description="a channel exactly constant longer than this while others move")
-    gripper_max_switch_hz: float = Field(2.0, gt=0, description="open/close switches per second over the window")
+    frozen_max_s: float = Field(
+        2.0, gt=0, description="a channel exactly constant longer than this while others move"
+    )
+    gripper_max_switch_hz: float = Field(
+        2.0, gt=0, description="open/close switches per second over the window"
+    )
     gripper_switch_window_s: float = Field(2.0, gt=0)
     fk_pos_tol_m: float = Field(0.01, gt=0, description="recorded EEF vs FK(joints), position")
     fk_rot_tol_rad: float = Field(0.05, gt=0, description="recorded EEF vs FK(joints), geodesic angle")
@@ -34,8 +48,12 @@ class TierThresholds(BaseModel):
     stale_max_age_s: float = Field(0.2, gt=0, description="default max age of an as-of sample in sync")
     # Tier 3, stationary
     stationary_window_s: float = Field(0.5, gt=0)
-    stationary_eef_eps_m: float = Field(0.002, gt=0, description="EEF displacement over the window below this is still")
+    stationary_eef_eps_m: float = Field(
+        0.002, gt=0, description="EEF displacement over the window below this is still"
+    )
     stationary_joint_eps_rad: float = Field(0.005, gt=0)
     stationary_base_eps_m: float = Field(0.002, gt=0)
-    stationary_max_fraction: float = Field(0.8, gt=0, le=1, description="reject when more frames than this are still")
+    stationary_max_fraction: float = Field(
+        0.8, gt=0, le=1, description="reject when more frames than this are still"
+    )
     min_total_displacement_m: float = Field(0.02, gt=0, description="reject when EEF and base barely move")

@@ -58,7 +58,9 @@ KIND_DIMENSIONS: dict[str, frozenset[str]] = {
     "base_vel": frozenset({"linear_velocity", "angular_velocity"}),
     # A gripper is normalised from its declared closed/open values, so any unit works.
     "gripper": frozenset({"angle", "length", "dimensionless", "raw"}),
-    "aux": frozenset({"angle", "length", "linear_velocity", "angular_velocity", "dimensionless", "raw", "time"}),
+    "aux": frozenset(
+        {"angle", "length", "linear_velocity", "angular_velocity", "dimensionless", "raw", "time"}
+    ),
     "eef_rot6d": frozenset({"dimensionless"}),
 }
 

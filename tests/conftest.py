@@ -32,5 +32,7 @@ def repo() -> Path:
 def shared_data() -> Path:
     """../shared/data, the real third-party fixtures; tests using it skip with a reason when it is absent."""
     if not SHARED_DATA.is_dir():
-        pytest.skip(f"third-party fixtures not found at {SHARED_DATA.resolve()} (../shared/data beside the checkout)")
+        pytest.skip(
+            f"third-party fixtures not found at {SHARED_DATA.resolve()} (../shared/data beside the checkout)"
+        )
     return SHARED_DATA.resolve()

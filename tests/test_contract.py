@@ -38,8 +38,9 @@ def _synth_contract(tmp_path: Path, fmt="ros2-mcap") -> str:
 
 
 def test_schema_file_is_current():
-    assert contract_schema_path().read_text() == contract_schema_text(), \
+    assert contract_schema_path().read_text() == contract_schema_text(), (
         "contracts/schema.json is stale: run `dataengine contract schema --write`"
+    )
     schema = json.loads(contract_schema_path().read_text())
     assert schema["additionalProperties"] is False
     assert {"source", "fields", "control", "language"} <= set(schema["required"])
@@ -82,46 +83,141 @@ def _one_issue(path: Path):
 
 # (description, substitution old -> new, the text whose line the error must point at, field, message regex)
 BREAKAGES = [
-    ("typo key", ("  control_hz: 20\n", "  control_hz: 20\n  contol_hz: 20\n"), "contol_hz", "source.contol_hz",
-     r"unknown key 'contol_hz' \(did you mean 'control_hz'\?\)"),
-    ("unknown unit", ("    unit: rad\n    target: right.joints", "    unit: radian\n    target: right.joints"),
-     "unit: radian", "fields[0].unit", r"unknown unit 'radian'"),
-    ("wrong dimension", ("    unit: rad\n    target: right.joints", "    unit: mm/s\n    target: right.joints"),
-     "unit: mm/s", "fields[0].unit", r"unit 'mm/s' is a linear_velocity"),
-    ("unknown segment", ("    target: right.joints", "    target: right.elbow"), "target: right.elbow",
-     "fields[0].target", r"unknown canonical segment 'right.elbow'"),
-    ("overlap", ("  - name: eef\n", "  - {name: q2, kind: joints, role: state, stream: obs/q2, select: {indices: [0, 1]},\n"
-                                     "     unit: rad, offset: 5, target: right.joints}\n  - name: eef\n"),
-     "target: right.joints}", "fields[1].target", r"state slots right.joints.5..right.joints.6 are already "
-     r"filled by field 'q'"),
-    ("missing urdf", ("example-robot-data://panda_description/urdf/panda.urdf", "urdf/missing_panda.urdf"),
-     "urdf/missing_panda.urdf", "source.robot.urdf", r"URDF not found: urdf/missing_panda.urdf"),
-    ("joint not in urdf", ("panda_joint6, panda_joint7]", "panda_joint6, panda_joint77]"), "urdf_joints:",
-     "fields[0].urdf_joints[6]", r"joint 'panda_joint77' is not in panda.urdf; did you mean 'panda_joint7'|"
-     r"joint 'panda_joint77' is not in panda.urdf; did you mean panda_joint7"),
-    ("link not in urdf", ("link: panda_hand", "link: panda_hnd"), "link: panda_hnd", "fields[1].frame.link",
-     r"frame 'panda_hnd' is not a link of panda.urdf; did you mean panda_hand"),
-    ("bad enum", ("order: xyzw", "order: xwyz"), "order: xwyz", "fields[1].orientation.rotation.order",
-     r"Input should be 'wxyz' or 'xyzw'"),
-    ("unknown kind", ("kind: gripper", "kind: grabber"), "kind: grabber", "fields[2].kind",
-     r"does not match any of the expected tags"),
-    ("missing key", ("  control_hz: 20\n", ""), "source:", "source.control_hz", r"missing required key 'control_hz'"),
-    ("unknown frame", ("frame: {parent: world}", "frame: {parent: wrld}"), "parent: wrld",
-     "fields[3].frame.parent", r"unknown frame 'wrld'"),
-    ("two delays", ("action: {type: delta, delta_reference: state}",
-                    "action: {type: delta, delta_reference: state, delay_steps: 1, delay_s: 0.05}"),
-     "action: {type: delta, delta_reference: state, delay", "fields[3].action", r"not both"),
-    ("action type", ("action: {type: joint_target}", "action: {type: velocity}"), "action: {type: velocity}",
-     "fields[4].action.type", r"a gripper action cannot be velocity"),
-    ("duplicate key", ("  control_hz: 20\n", "  control_hz: 20\n  control_hz: 30\n"), "control_hz: 30",
-     "source.control_hz", r"duplicate key \(first at line \d+\)"),
-    ("language none", ("language: {source: metadata, key: problem_info.language_instruction}",
-                       "language: {source: none}"), "language: {source: none}", "language.source",
-     r"tiers.require_language is true"),
-    ("bad split", ("episodes: {mode: per_group}", "episodes: {mode: topic, topic: /episode}"), "episodes:",
-     "source.episodes.mode", r"does not apply to hdf5"),
-    ("tier typo", ("  min_length_steps: 40", "  min_lenght_steps: 40"), "min_lenght_steps", "tiers.min_lenght_steps",
-     r"unknown key 'min_lenght_steps' \(did you mean 'min_length_steps'\?\)"),
+    (
+        "typo key",
+        ("  control_hz: 20\n", "  control_hz: 20\n  contol_hz: 20\n"),
+        "contol_hz",
+        "source.contol_hz",
+        r"unknown key 'contol_hz' \(did you mean 'control_hz'\?\)",
+    ),
+    (
+        "unknown unit",
+        ("    unit: rad\n    target: right.joints", "    unit: radian\n    target: right.joints"),
+        "unit: radian",
+        "fields[0].unit",
+        r"unknown unit 'radian'",
+    ),
+    (
+        "wrong dimension",
+        ("    unit: rad\n    target: right.joints", "    unit: mm/s\n    target: right.joints"),
+        "unit: mm/s",
+        "fields[0].unit",
+        r"unit 'mm/s' is a linear_velocity",
+    ),
+    (
+        "unknown segment",
+        ("    target: right.joints", "    target: right.elbow"),
+        "target: right.elbow",
+        "fields[0].target",
+        r"unknown canonical segment 'right.elbow'",
+    ),
+    (
+        "overlap",
+        (
+            "  - name: eef\n",
+            "  - {name: q2, kind: joints, role: state, stream: obs/q2, select: {indices: [0, 1]},\n"
+            "     unit: rad, offset: 5, target: right.joints}\n  - name: eef\n",
+        ),
+        "target: right.joints}",
+        "fields[1].target",
+        r"state slots right.joints.5..right.joints.6 are already "
+        r"filled by field 'q'",
+    ),
+    (
+        "missing urdf",
+        ("example-robot-data://panda_description/urdf/panda.urdf", "urdf/missing_panda.urdf"),
+        "urdf/missing_panda.urdf",
+        "source.robot.urdf",
+        r"URDF not found: urdf/missing_panda.urdf",
+    ),
+    (
+        "joint not in urdf",
+        ("panda_joint6, panda_joint7]", "panda_joint6, panda_joint77]"),
+        "urdf_joints:",
+        "fields[0].urdf_joints[6]",
+        r"joint 'panda_joint77' is not in panda.urdf; did you mean 'panda_joint7'|"
+        r"joint 'panda_joint77' is not in panda.urdf; did you mean panda_joint7",
+    ),
+    (
+        "link not in urdf",
+        ("link: panda_hand", "link: panda_hnd"),
+        "link: panda_hnd",
+        "fields[1].frame.link",
+        r"frame 'panda_hnd' is not a link of panda.urdf; did you mean panda_hand",
+    ),
+    (
+        "bad enum",
+        ("order: xyzw", "order: xwyz"),
+        "order: xwyz",
+        "fields[1].orientation.rotation.order",
+        r"Input should be 'wxyz' or 'xyzw'",
+    ),
+    (
+        "unknown kind",
+        ("kind: gripper", "kind: grabber"),
+        "kind: grabber",
+        "fields[2].kind",
+        r"does not match any of the expected tags",
+    ),
+    (
+        "missing key",
+        ("  control_hz: 20\n", ""),
+        "source:",
+        "source.control_hz",
+        r"missing required key 'control_hz'",
+    ),
+    (
+        "unknown frame",
+        ("frame: {parent: world}", "frame: {parent: wrld}"),
+        "parent: wrld",
+        "fields[3].frame.parent",
+        r"unknown frame 'wrld'",
+    ),
+    (
+        "two delays",
+        (
+            "action: {type: delta, delta_reference: state}",
+            "action: {type: delta, delta_reference: state, delay_steps: 1, delay_s: 0.05}",
+        ),
+        "action: {type: delta, delta_reference: state, delay",
+        "fields[3].action",
+        r"not both",
+    ),
+    (
+        "action type",
+        ("action: {type: joint_target}", "action: {type: velocity}"),
+        "action: {type: velocity}",
+        "fields[4].action.type",
+        r"a gripper action cannot be velocity",
+    ),
+    (
+        "duplicate key",
+        ("  control_hz: 20\n", "  control_hz: 20\n  control_hz: 30\n"),
+        "control_hz: 30",
+        "source.control_hz",
+        r"duplicate key \(first at line \d+\)",
+    ),
+    (
+        "language none",
+        ("language: {source: metadata, key: problem_info.language_instruction}", "language: {source: none}"),
+        "language: {source: none}",
+        "language.source",
+        r"tiers.require_language is true",
+    ),
+    (
+        "bad split",
+        ("episodes: {mode: per_group}", "episodes: {mode: topic, topic: /episode}"),
+        "episodes:",
+        "source.episodes.mode",
+        r"does not apply to hdf5",
+    ),
+    (
+        "tier typo",
+        ("  min_length_steps: 40", "  min_lenght_steps: 40"),
+        "min_lenght_steps",
+        "tiers.min_lenght_steps",
+        r"unknown key 'min_lenght_steps' \(did you mean 'min_length_steps'\?\)",
+    ),
 ]
 
 
@@ -159,7 +255,9 @@ def test_yaml_is_loaded_safely(tmp_path):
 
 def test_all_issues_reported_at_once(tmp_path):
     text = _synth_contract(tmp_path)
-    text = text.replace("unit: deg", "unit: degree", 1).replace("target: left.joints", "target: right.joints", 1)
+    text = text.replace("unit: deg", "unit: degree", 1).replace(
+        "target: left.joints", "target: right.joints", 1
+    )
     issues = check_contract_file(_write(tmp_path, text))
     msgs = " | ".join(str(i) for i in issues)
     assert "unknown unit 'degree'" in msgs and "already filled" in msgs
@@ -167,12 +265,16 @@ def test_all_issues_reported_at_once(tmp_path):
 
 def test_cli_contract_check_exit_codes(tmp_path):
     good = [str(PANDA)]
-    r = subprocess.run([sys.executable, "-m", "dataengine.cli", "contract", "check", *good], capture_output=True,
-                       text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", "contract", "check", *good], capture_output=True, text=True
+    )
     assert r.returncode == 0 and r.stdout.strip().endswith(": ok")
     bad = _write(tmp_path, PANDA.read_text().replace("unit: rad\n", "unit: rads\n", 1))
-    r = subprocess.run([sys.executable, "-m", "dataengine.cli", "contract", "check", str(PANDA), str(bad)],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", "contract", "check", str(PANDA), str(bad)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
     errs = r.stderr.strip().splitlines()
@@ -181,6 +283,9 @@ def test_cli_contract_check_exit_codes(tmp_path):
 
 
 def test_cli_schema_check_passes():
-    r = subprocess.run([sys.executable, "-m", "dataengine.cli", "contract", "schema", "--check"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", "contract", "schema", "--check"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr

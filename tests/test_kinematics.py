@@ -11,8 +11,9 @@ from dataengine.synth import robot
 def _yourdfpy(path):
     import yourdfpy
 
-    return yourdfpy.URDF.load(str(path), load_meshes=False, build_collision_scene_graph=False,
-                              load_collision_meshes=False)
+    return yourdfpy.URDF.load(
+        str(path), load_meshes=False, build_collision_scene_graph=False, load_collision_meshes=False
+    )
 
 
 def _random_cfg(info, names, rng):
@@ -47,8 +48,9 @@ def test_fk_matches_yourdfpy_piper(shared_data):
 
 
 def test_fk_matches_yourdfpy_panda_with_mimic_finger(shared_data):
-    km = _cross_check(shared_data / "urdf/panda/urdf/panda.urdf", ["panda_hand", "panda_leftfinger",
-                                                                   "panda_rightfinger"])
+    km = _cross_check(
+        shared_data / "urdf/panda/urdf/panda.urdf", ["panda_hand", "panda_leftfinger", "panda_rightfinger"]
+    )
     assert km.nq == 9 and len(km.info.actuated) == 8  # the mimic finger is a joint in pinocchio
 
 

@@ -13,10 +13,22 @@ from dataengine.paths import canonical_layout_path
 
 # DESIGN.md's table, written out independently of contracts/canonical80.yaml
 EXPECTED = [
-    ("left.joints", 0, 7), ("left.eef_pos", 7, 10), ("left.eef_rot6d", 10, 16), ("left.gripper", 16, 17),
-    ("left.hand", 17, 29), ("right.joints", 29, 36), ("right.eef_pos", 36, 39), ("right.eef_rot6d", 39, 45),
-    ("right.gripper", 45, 46), ("right.hand", 46, 58), ("body.base_vel", 58, 61), ("body.base_pose", 61, 64),
-    ("body.torso", 64, 68), ("body.lift", 68, 69), ("body.head", 69, 72), ("body.aux", 72, 80),
+    ("left.joints", 0, 7),
+    ("left.eef_pos", 7, 10),
+    ("left.eef_rot6d", 10, 16),
+    ("left.gripper", 16, 17),
+    ("left.hand", 17, 29),
+    ("right.joints", 29, 36),
+    ("right.eef_pos", 36, 39),
+    ("right.eef_rot6d", 39, 45),
+    ("right.gripper", 45, 46),
+    ("right.hand", 46, 58),
+    ("body.base_vel", 58, 61),
+    ("body.base_pose", 61, 64),
+    ("body.torso", 64, 68),
+    ("body.lift", 68, 69),
+    ("body.head", 69, 72),
+    ("body.aux", 72, 80),
 ]
 
 
@@ -81,7 +93,9 @@ def test_layout_group_must_be_contiguous():
 
 
 def test_cli_layout_json():
-    r = subprocess.run([sys.executable, "-m", "dataengine.cli", "layout", "--json"], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", "layout", "--json"], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     assert doc["dims"] == 80

@@ -22,12 +22,18 @@ def _rot(q):
 
 
 CONVENTIONS = [
-    C("quat", quat_order="xyzw"), C("quat", quat_order="wxyz"),
-    C("euler", euler_seq="xyz", euler_intrinsic=False), C("euler", euler_seq="zyx", euler_intrinsic=True),
-    C("euler", euler_seq="zyz", euler_intrinsic=True, degrees=True), C("euler", euler_seq="yxz", degrees=True),
-    C("axis_angle"), C("axis_angle", degrees=True),
-    C("matrix", layout="rows"), C("matrix", layout="columns"),
-    C("rot6d", layout="rows"), C("rot6d", layout="columns"),
+    C("quat", quat_order="xyzw"),
+    C("quat", quat_order="wxyz"),
+    C("euler", euler_seq="xyz", euler_intrinsic=False),
+    C("euler", euler_seq="zyx", euler_intrinsic=True),
+    C("euler", euler_seq="zyz", euler_intrinsic=True, degrees=True),
+    C("euler", euler_seq="yxz", degrees=True),
+    C("axis_angle"),
+    C("axis_angle", degrees=True),
+    C("matrix", layout="rows"),
+    C("matrix", layout="columns"),
+    C("rot6d", layout="rows"),
+    C("rot6d", layout="columns"),
 ]
 
 
@@ -79,7 +85,9 @@ def test_6d_decode_of_any_input_is_a_rotation(x, layout):
     # decoding keeps the first axis' direction (Gram-Schmidt), and encoding a rotation is a fixed point
     first = m[:, 0] if layout == "columns" else m[0, :]
     np.testing.assert_allclose(first, a1 / n1, atol=1e-9)
-    np.testing.assert_allclose(R.rot6d_to_matrix(R.matrix_to_rot6d(m[None], layout), layout)[0], m, atol=1e-12)
+    np.testing.assert_allclose(
+        R.rot6d_to_matrix(R.matrix_to_rot6d(m[None], layout), layout)[0], m, atol=1e-12
+    )
 
 
 def test_6d_degenerate_input_is_nan_not_garbage():
@@ -112,8 +120,7 @@ def test_svd_projection_fixes_reflections():
 
 
 @settings(max_examples=100, deadline=None)
-@given(qs=arrays(np.float64, (20, 4), elements=st.floats(-1, 1, allow_nan=False)),
-       flips=arrays(np.bool_, 20))
+@given(qs=arrays(np.float64, (20, 4), elements=st.floats(-1, 1, allow_nan=False)), flips=arrays(np.bool_, 20))
 def test_quat_continuity_never_changes_the_rotation(qs, flips):
     assume((np.linalg.norm(qs, axis=1) > 1e-3).all())
     qs = qs / np.linalg.norm(qs, axis=1, keepdims=True)

@@ -8,10 +8,21 @@ from dataengine.temporal import action_from_next_state, apply_delay, delay_ns, d
 from dataengine.units import check_dimension, from_si, get_unit, to_si
 
 
-@pytest.mark.parametrize("unit, raw, si", [
-    ("deg", 180.0, np.pi), ("rad", 1.5, 1.5), ("mm", 250.0, 0.25), ("cm", 12.0, 0.12), ("m", 2.0, 2.0),
-    ("mm/s", 500.0, 0.5), ("deg/s", 90.0, np.pi / 2), ("ms", 40.0, 0.04), ("ns", 1e9, 1.0), ("percent", 50, 0.5),
-])
+@pytest.mark.parametrize(
+    "unit, raw, si",
+    [
+        ("deg", 180.0, np.pi),
+        ("rad", 1.5, 1.5),
+        ("mm", 250.0, 0.25),
+        ("cm", 12.0, 0.12),
+        ("m", 2.0, 2.0),
+        ("mm/s", 500.0, 0.5),
+        ("deg/s", 90.0, np.pi / 2),
+        ("ms", 40.0, 0.04),
+        ("ns", 1e9, 1.0),
+        ("percent", 50, 0.5),
+    ],
+)
 def test_units_convert_to_si_and_back(unit, raw, si):
     assert to_si(raw, unit) == pytest.approx(si, rel=1e-15)
     assert from_si(si, unit) == pytest.approx(raw, rel=1e-15)

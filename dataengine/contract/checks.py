@@ -71,7 +71,9 @@ def field_slots(f, layout: Layout) -> list[int]:
         return list(range(s.start + f.offset, min(s.start + f.offset + f.width, s.stop)))
     if isinstance(f, (PoseField, FkPoseField)):
         arm = f.target.split(".")[0]
-        return list(layout.segment(f"{arm}.eef_pos").indices) + list(layout.segment(f"{arm}.eef_rot6d").indices)
+        return list(layout.segment(f"{arm}.eef_pos").indices) + list(
+            layout.segment(f"{arm}.eef_rot6d").indices
+        )
     return list(layout.segment(f.target).indices)
 
 
@@ -84,11 +86,17 @@ def _segment_checks(i: int, f, layout: Layout) -> Iterator[Finding]:
             return
         seg = layout.segment(f.target)
         if seg.kind not in kinds:
-            yield loc + ("target",), f"a {f.kind} field cannot fill {seg.name} (kind {seg.kind}); " \
-                                     f"allowed kinds: {', '.join(sorted(kinds))}"
+            yield (
+                loc + ("target",),
+                f"a {f.kind} field cannot fill {seg.name} (kind {seg.kind}); "
+                f"allowed kinds: {', '.join(sorted(kinds))}",
+            )
             return
         if f.offset + f.width > seg.size:
-            yield loc + ("select",), f"{f.width} values from slot {f.offset} overflow {seg.name} ({seg.size} slots)"
+            yield (
+                loc + ("select",),
+                f"{f.width} values from slot {f.offset} overflow {seg.name} ({seg.size} slots)",
+            )
         yield from _unit(loc + ("unit",), f.unit, KIND_DIMENSIONS[seg.kind])
         if isinstance(f, JointsField) and f.urdf_joints is not None and len(f.urdf_joints) != f.width:
             yield loc + ("urdf_joints",), f"{len(f.urdf_joints)} URDF joints for {f.width} selected values"
@@ -125,7 +133,10 @@ def _frame_checks(c: Contract) -> Iterator[Finding]:
         seen, cur = {fr.name}, fr.parent
         while cur != c.canonical_frame:
             if cur in seen or cur not in parents:
-                yield ("frames", i, "parent"), f"frame {fr.name!r} does not lead to {c.canonical_frame!r} (cycle)"
+                yield (
+                    ("frames", i, "parent"),
+                    f"frame {fr.name!r} does not lead to {c.canonical_frame!r} (cycle)",
+                )
                 break
             seen.add(cur)
             cur = parents[cur]
@@ -139,8 +150,10 @@ def _frame_checks(c: Contract) -> Iterator[Finding]:
         elif isinstance(f, JointsField) and f.urdf_parent is not None:
             parent, sub = f.urdf_parent, ("urdf_parent",)
         if parent is not None and parent not in known:
-            yield ("fields", i) + sub, f"unknown frame {parent!r}; declare it under `frames` or use " \
-                                       f"{c.canonical_frame!r}"
+            yield (
+                ("fields", i) + sub,
+                f"unknown frame {parent!r}; declare it under `frames` or use {c.canonical_frame!r}",
+            )
 
 
 def _overlap_checks(c: Contract, layout: Layout) -> Iterator[Finding]:
@@ -153,8 +166,11 @@ def _overlap_checks(c: Contract, layout: Layout) -> Iterator[Finding]:
             clash = sorted(d for d in field_slots(f, layout) if d in owner)
             if clash:
                 other = owner[clash[0]]
-                yield ("fields", i, "target"), f"{role} slots {names[clash[0]]}..{names[clash[-1]]} are already " \
-                                               f"filled by field {other!r}"
+                yield (
+                    ("fields", i, "target"),
+                    f"{role} slots {names[clash[0]]}..{names[clash[-1]]} are already "
+                    f"filled by field {other!r}",
+                )
             for d in field_slots(f, layout):
                 owner.setdefault(d, f.name)
 
@@ -165,38 +181,59 @@ def _control_checks(c: Contract) -> Iterator[Finding]:
         if f.role == "action" and not isinstance(f, FkPoseField):
             allowed = ACTION_TYPES[f.kind]
             if f.action.type not in allowed:
-                yield ("fields", i, "action", "type"), f"a {f.kind} action cannot be {f.action.type}; " \
-                                                       f"allowed: {', '.join(sorted(allowed))}"
+                yield (
+                    ("fields", i, "action", "type"),
+                    f"a {f.kind} action cannot be {f.action.type}; allowed: {', '.join(sorted(allowed))}",
+                )
     joint_act = [f for f in actions if isinstance(f, JointsField) and f.target.endswith(".joints")]
     eef_act = [f for f in actions if isinstance(f, (PoseField, FkPoseField))]
     if c.control.action_source == "next_state":
         if actions:
-            yield ("control", "action_source"), "action_source next_state derives actions from the state; " \
-                                                f"remove the action fields ({', '.join(f.name for f in actions)})"
+            yield (
+                ("control", "action_source"),
+                "action_source next_state derives actions from the state; "
+                f"remove the action fields ({', '.join(f.name for f in actions)})",
+            )
         states = c.fields_by_role("state")
-        rep = [f for f in states if (isinstance(f, JointsField) and f.target.endswith(".joints"))] \
-            if c.control.supervision == "joint" else [f for f in states if isinstance(f, (PoseField, FkPoseField))]
+        rep = (
+            [f for f in states if (isinstance(f, JointsField) and f.target.endswith(".joints"))]
+            if c.control.supervision == "joint"
+            else [f for f in states if isinstance(f, (PoseField, FkPoseField))]
+        )
         if not rep:
-            yield ("control", "supervision"), f"supervision {c.control.supervision} with next_state needs a " \
-                                              f"{c.control.supervision} state field"
+            yield (
+                ("control", "supervision"),
+                f"supervision {c.control.supervision} with next_state needs a "
+                f"{c.control.supervision} state field",
+            )
     else:
         if c.control.supervision == "joint" and not joint_act:
-            yield ("control", "supervision"), "supervision joint needs at least one action joints field " \
-                                              "targeting <arm>.joints"
+            yield (
+                ("control", "supervision"),
+                "supervision joint needs at least one action joints field targeting <arm>.joints",
+            )
         if c.control.supervision == "eef" and not eef_act:
             yield ("control", "supervision"), "supervision eef needs at least one action pose field"
     if c.language.source == "none" and c.tiers.require_language:
-        yield ("language", "source"), "language source none, but tiers.require_language is true " \
-                                      "(set it false to keep episodes without an instruction)"
+        yield (
+            ("language", "source"),
+            "language source none, but tiers.require_language is true "
+            "(set it false to keep episodes without an instruction)",
+        )
     lo, hi = c.tiers.workspace_min_m, c.tiers.workspace_max_m
     if any(a >= b for a, b in zip(lo, hi, strict=True)):
         yield ("tiers", "workspace_max_m"), "workspace_max_m must exceed workspace_min_m on every axis"
     if c.source.episodes.mode not in SPLITS_BY_FORMAT[c.source.format]:
-        yield ("source", "episodes", "mode"), f"split {c.source.episodes.mode!r} does not apply to " \
-                                              f"{c.source.format}; use {', '.join(sorted(SPLITS_BY_FORMAT[c.source.format]))}"
+        yield (
+            ("source", "episodes", "mode"),
+            f"split {c.source.episodes.mode!r} does not apply to "
+            f"{c.source.format}; use {', '.join(sorted(SPLITS_BY_FORMAT[c.source.format]))}",
+        )
     if c.source.hook is not None and c.source.hook not in registered_hooks():
-        yield ("source", "hook"), f"no hook named {c.source.hook!r} is registered (entry point group " \
-                                  "dataengine.hooks)"
+        yield (
+            ("source", "hook"),
+            f"no hook named {c.source.hook!r} is registered (entry point group dataengine.hooks)",
+        )
 
 
 def _reference_checks(c: Contract) -> Iterator[Finding]:
@@ -207,17 +244,27 @@ def _reference_checks(c: Contract) -> Iterator[Finding]:
             if not isinstance(j, JointsField):
                 yield ("fields", i, "joints"), f"{f.joints!r} is not a joints field of this contract"
             elif j.role != f.role or j.target.split(".")[0] != f.target.split(".")[0]:
-                yield ("fields", i, "joints"), f"{f.joints!r} must have role {f.role} and the same arm as {f.target}"
+                yield (
+                    ("fields", i, "joints"),
+                    f"{f.joints!r} must have role {f.role} and the same arm as {f.target}",
+                )
         if isinstance(f, BaseVelocityField) and f.frame == "odom":
             b = by_name.get(f.base_pose or "")
             if not isinstance(b, BasePoseField):
-                yield ("fields", i, "base_pose"), "an odom-frame twist needs `base_pose`: the name of a base_pose field"
+                yield (
+                    ("fields", i, "base_pose"),
+                    "an odom-frame twist needs `base_pose`: the name of a base_pose field",
+                )
 
 
 def _urdf_checks(c: Contract, base_dir: Path) -> Iterator[Finding]:
-    needs = [(i, f) for i, f in enumerate(c.fields)
-             if isinstance(f, FkPoseField) or (isinstance(f, PoseField) and f.frame.link)
-             or (isinstance(f, JointsField) and f.urdf_joints)]
+    needs = [
+        (i, f)
+        for i, f in enumerate(c.fields)
+        if isinstance(f, FkPoseField)
+        or (isinstance(f, PoseField) and f.frame.link)
+        or (isinstance(f, JointsField) and f.urdf_joints)
+    ]
     if c.source.robot.urdf is None:
         for i, f in needs:
             yield ("fields", i, "kind"), f"field {f.name!r} uses URDF names, but source.robot.urdf is not set"
@@ -229,8 +276,11 @@ def _urdf_checks(c: Contract, base_dir: Path) -> Iterator[Finding]:
         return
     fk_joint_fields = {f.joints for f in c.fields if isinstance(f, FkPoseField)}
     # joints of an arm whose recorded pose names a URDF link are FK-checked too
-    linked_arms = {f.target.split(".")[0] for f in c.fields
-                   if isinstance(f, PoseField) and f.frame.link and f.role == "state"}
+    linked_arms = {
+        f.target.split(".")[0]
+        for f in c.fields
+        if isinstance(f, PoseField) and f.frame.link and f.role == "state"
+    }
     for i, f in enumerate(c.fields):
         if isinstance(f, JointsField) and f.target.endswith(".joints"):
             used = f.name in fk_joint_fields or (f.role == "state" and f.target.split(".")[0] in linked_arms)

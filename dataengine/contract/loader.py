@@ -90,8 +90,14 @@ def _duplicate_keys(node: yaml.Node, path: tuple, file: str) -> list[Issue]:
         seen: dict[str, int] = {}
         for kn, vn in node.value:
             if kn.value in seen:
-                issues.append(Issue(file, _line_of(kn), _fmt_loc(path + (kn.value,)),
-                                    f"duplicate key (first at line {seen[kn.value]})"))
+                issues.append(
+                    Issue(
+                        file,
+                        _line_of(kn),
+                        _fmt_loc(path + (kn.value,)),
+                        f"duplicate key (first at line {seen[kn.value]})",
+                    )
+                )
             else:
                 seen[kn.value] = _line_of(kn)
             issues.extend(_duplicate_keys(vn, path + (kn.value,), file))
@@ -113,8 +119,9 @@ def _pydantic_message(err: dict) -> str:
     return msg.removeprefix("Value error, ")
 
 
-def parse_contract_text(text: str, file: str, base_dir: Path | None = None,
-                        layout: Layout | None = None, semantic: bool = True) -> Contract:
+def parse_contract_text(
+    text: str, file: str, base_dir: Path | None = None, layout: Layout | None = None, semantic: bool = True
+) -> Contract:
     """Parse and check a contract; raises ContractError with every issue found."""
     try:
         root = yaml.compose(text, Loader=yaml.SafeLoader)
@@ -130,8 +137,16 @@ def parse_contract_text(text: str, file: str, base_dir: Path | None = None,
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:  # e.g. a python/object tag: composes, but safe loading refuses it
         mark = getattr(e, "problem_mark", None)
-        raise ContractError([Issue(file, mark.line + 1 if mark else None, "",
-                                   f"invalid YAML: {getattr(e, 'problem', None) or e}")]) from None
+        raise ContractError(
+            [
+                Issue(
+                    file,
+                    mark.line + 1 if mark else None,
+                    "",
+                    f"invalid YAML: {getattr(e, 'problem', None) or e}",
+                )
+            ]
+        ) from None
     try:
         contract = Contract.model_validate(data)
     except ValidationError as e:

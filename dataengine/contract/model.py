@@ -47,7 +47,8 @@ class EulerRotation(Strict):
     convention: Literal["euler"]
     sequence: str = Field(pattern=r"^[xyz]{3}$", description="axis order, e.g. xyz or zyx")
     frame: Literal["intrinsic", "extrinsic"] = Field(
-        description="intrinsic: rotate about the moving axes; extrinsic: about the fixed axes")
+        description="intrinsic: rotate about the moving axes; extrinsic: about the fixed axes"
+    )
     unit: Literal["rad", "deg"]
 
     @field_validator("sequence")
@@ -58,8 +59,12 @@ class EulerRotation(Strict):
         return v
 
     def to_convention(self) -> RotationConvention:
-        return RotationConvention("euler", euler_seq=self.sequence,
-                                  euler_intrinsic=self.frame == "intrinsic", degrees=self.unit == "deg")
+        return RotationConvention(
+            "euler",
+            euler_seq=self.sequence,
+            euler_intrinsic=self.frame == "intrinsic",
+            degrees=self.unit == "deg",
+        )
 
 
 class AxisAngleRotation(Strict):
@@ -129,7 +134,9 @@ class StaticFrame(Strict):
 class RobotSpec(Strict):
     name: str
     embodiment: str = Field(description="profile / embodiment id used in the mixture, e.g. mm30_dual_piper")
-    urdf: str | None = Field(None, description="path relative to this contract, or example-robot-data://<pkg>/...")
+    urdf: str | None = Field(
+        None, description="path relative to this contract, or example-robot-data://<pkg>/..."
+    )
     base: Literal["fixed", "omni", "differential", "legged"] = "fixed"
     arms: Literal[1, 2] = 1
 
@@ -138,9 +145,11 @@ class EpisodeSplit(Strict):
     """How source files become episodes."""
 
     mode: Literal["per_file", "per_group", "topic", "marker"] = Field(
-        "per_file", description="per_file: one bag/file is one episode; per_group: one HDF5 demo / LeRobot "
-                                "episode / zarr slice each; topic: a new episode at each message on `topic`; "
-                                "marker: at each message on `topic` whose `path` equals `value`")
+        "per_file",
+        description="per_file: one bag/file is one episode; per_group: one HDF5 demo / LeRobot "
+        "episode / zarr slice each; topic: a new episode at each message on `topic`; "
+        "marker: at each message on `topic` whose `path` equals `value`",
+    )
     topic: str | None = None
     path: str | None = None
     value: str | int | float | bool | None = None
@@ -163,11 +172,17 @@ class SourceSpec(Strict):
     control_hz: float = Field(gt=0, le=1000, description="the control clock every stream is synced to")
     robot: RobotSpec
     episodes: EpisodeSplit = EpisodeSplit()
-    time_key: str | None = Field(None, description="grid formats (HDF5, LeRobot, zarr): key or column holding "
-                                                   "each sample's time; absent: sample index / control_hz")
+    time_key: str | None = Field(
+        None,
+        description="grid formats (HDF5, LeRobot, zarr): key or column holding "
+        "each sample's time; absent: sample index / control_hz",
+    )
     time_unit: Literal["s", "ms", "us", "ns"] = "s"
-    hook: str | None = Field(None, description="name of a registered source hook (entry point "
-                                               "`dataengine.hooks`); a last resort, never a module path")
+    hook: str | None = Field(
+        None,
+        description="name of a registered source hook (entry point "
+        "`dataengine.hooks`); a last resort, never a module path",
+    )
 
     @model_validator(mode="after")
     def _pinned(self) -> SourceSpec:
@@ -181,7 +196,9 @@ class CameraSpec(Strict):
     stream: str = Field(description="topic, HDF5 key or LeRobot video key")
     encoding: Literal["jpeg", "png", "raw", "video"] = "jpeg"
     timestamp: StampSource = "header"
-    max_age_s: float | None = Field(None, gt=0, description="as-of staleness limit; default: tier stale_max_age_s")
+    max_age_s: float | None = Field(
+        None, gt=0, description="as-of staleness limit; default: tier stale_max_age_s"
+    )
     required: bool = True
 
 
@@ -206,11 +223,13 @@ class ActionSemantics(Strict):
     """What a recorded command means. Canonical: action[t] acts on the step from state t to t+1."""
 
     type: Literal["joint_target", "pose_target", "delta", "velocity"]
-    delay_steps: int | None = Field(None, ge=-100, le=100, description="command takes effect this many steps "
-                                                                        "after it was recorded")
+    delay_steps: int | None = Field(
+        None, ge=-100, le=100, description="command takes effect this many steps after it was recorded"
+    )
     delay_s: float | None = Field(None, ge=-10, le=10, description="the same delay in seconds")
     delta_reference: Literal["state", "previous_action"] | None = Field(
-        None, description="for type delta: what the delta is added to")
+        None, description="for type delta: what the delta is added to"
+    )
     rotation_delta_frame: Literal["body", "world"] = "body"
 
     @model_validator(mode="after")
@@ -233,7 +252,9 @@ class _FieldBase(Strict):
     stream: str = Field(description="topic (ROS/MCAP), dataset key (HDF5/zarr) or column (LeRobot)")
     timestamp: StampSource = Field("header", description="header.stamp or the bag's receive time")
     sync: SyncMode = "interp"
-    max_age_s: float | None = Field(None, gt=0, description="as-of staleness limit; default: tier stale_max_age_s")
+    max_age_s: float | None = Field(
+        None, gt=0, description="as-of staleness limit; default: tier stale_max_age_s"
+    )
     action: ActionSemantics | None = Field(None, description="required for role action")
 
     @field_validator("name")
@@ -274,11 +295,16 @@ class JointsField(_FieldBase):
     select: ValueSelect = Field(description="JointState names or array indices, in slot order")
     unit: str
     offset: int = Field(0, ge=0, description="first slot of the segment this field fills")
-    urdf_joints: list[str] | None = Field(None, description="URDF joint names in the same order, when they "
-                                                            "differ from `select.names` (used for FK)")
-    urdf_parent: str | None = Field(None, description="frame the URDF root sits in for FK of these joints "
-                                                      "(default: canonical_frame); e.g. an arm's mount frame "
-                                                      "when one single-arm URDF serves both arms")
+    urdf_joints: list[str] | None = Field(
+        None,
+        description="URDF joint names in the same order, when they differ from `select.names` (used for FK)",
+    )
+    urdf_parent: str | None = Field(
+        None,
+        description="frame the URDF root sits in for FK of these joints "
+        "(default: canonical_frame); e.g. an arm's mount frame "
+        "when one single-arm URDF serves both arms",
+    )
 
     @property
     def width(self) -> int:
@@ -287,16 +313,23 @@ class JointsField(_FieldBase):
 
 
 class ValuePath(Strict):
-    path: str = Field("", description="dotted path inside the message, e.g. pose.position; empty: the value itself")
+    path: str = Field(
+        "", description="dotted path inside the message, e.g. pose.position; empty: the value itself"
+    )
     unit: str
     indices: list[int] | None = Field(None, description="entries to take when the path holds an array")
     stream: str | None = Field(None, description="another stream than the field's (e.g. a separate HDF5 key)")
-    scale: float = Field(1.0, description="extra factor before the unit, e.g. a controller's output range for "
-                                          "normalised [-1, 1] commands")
+    scale: float = Field(
+        1.0,
+        description="extra factor before the unit, e.g. a controller's output range for "
+        "normalised [-1, 1] commands",
+    )
 
 
 class OrientationPath(Strict):
-    path: str = Field("", description="dotted path inside the message, e.g. pose.orientation; empty: the value")
+    path: str = Field(
+        "", description="dotted path inside the message, e.g. pose.orientation; empty: the value"
+    )
     rotation: RotationSpec
     indices: list[int] | None = None
     stream: str | None = Field(None, description="another stream than the field's (e.g. a separate HDF5 key)")
@@ -305,8 +338,9 @@ class OrientationPath(Strict):
 
 class FrameSpec(Strict):
     parent: str = Field(description="frame the pose is expressed in: the canonical frame or one of `frames`")
-    link: str | None = Field(None, description="URDF link whose pose is recorded (e.g. the flange); enables the "
-                                               "FK cross-check")
+    link: str | None = Field(
+        None, description="URDF link whose pose is recorded (e.g. the flange); enables the FK cross-check"
+    )
     tcp: Transform | None = Field(None, description="offset from the recorded link to the TCP")
 
 
@@ -360,8 +394,9 @@ class BaseVelocityField(_FieldBase):
     target: Literal["body.base_vel"] = "body.base_vel"
     linear: ValuePath = Field(description="path to the linear velocity; x and y are used")
     angular: ValuePath = Field(description="path to the angular velocity; z is used")
-    frame: Literal["base", "odom"] = Field("base", description="frame the twist is expressed in; odom twists are "
-                                                               "rotated by the base yaw")
+    frame: Literal["base", "odom"] = Field(
+        "base", description="frame the twist is expressed in; odom twists are rotated by the base yaw"
+    )
     base_pose: str | None = Field(None, description="base_pose field supplying yaw, for frame: odom")
 
 
@@ -400,9 +435,11 @@ FieldSpec = Annotated[
 
 class ControlSpec(Strict):
     supervision: Literal["joint", "eef"] = Field(
-        description="which representation supervises the action (the source's control mode)")
+        description="which representation supervises the action (the source's control mode)"
+    )
     action_source: Literal["stream", "next_state"] = Field(
-        "stream", description="next_state: the source has no action stream; action[t] = state[t+1]")
+        "stream", description="next_state: the source has no action stream; action[t] = state[t+1]"
+    )
 
 
 # --- the contract -----------------------------------------------------------------------------------------

@@ -25,8 +25,11 @@ from .contracts import ROS_FORMATS, contract_yaml
 
 FORMATS = ("ros2-mcap", "ros2-sqlite3", "ros1", "hdf5", "lerobot")
 TOLERANCE = {"ros2-mcap": 1e-9, "ros2-sqlite3": 1e-9, "ros1": 1e-9, "hdf5": 1e-9, "lerobot": 1e-5}
-EXPECTED_REJECT = {"all_stationary": "tier3_stationary", "no_language": "tier0_language_missing",
-                   "truncated_file": "tier0_unreadable"}
+EXPECTED_REJECT = {
+    "all_stationary": "tier3_stationary",
+    "no_language": "tier0_language_missing",
+    "truncated_file": "tier0_unreadable",
+}
 
 
 @dataclass(frozen=True)
@@ -43,12 +46,16 @@ class SynthConfig:
         if self.fmt not in FORMATS:
             raise EngineError(f"synth: unknown --format {self.fmt!r}; choose one of {', '.join(FORMATS)}")
         if self.defects and self.episodes < 4:
-            raise EngineError("synth: --defects needs --episodes >= 4 (three episode-level defects plus "
-                              "at least one episode carrying the frame-level ones)")
+            raise EngineError(
+                "synth: --defects needs --episodes >= 4 (three episode-level defects plus "
+                "at least one episode carrying the frame-level ones)"
+            )
         if self.defects and self.duration_s < 10.0:
             raise EngineError("synth: --defects needs --duration >= 10 s to fit every planted defect")
         if self.width % 16 or self.height % 8:
-            raise EngineError("synth: --width must be a multiple of 16 and --height of 8 (code blocks, yuv420p)")
+            raise EngineError(
+                "synth: --width must be a multiple of 16 and --height of 8 (code blocks, yuv420p)"
+            )
 
 
 def plan_defects(cfg: SynthConfig) -> tuple[dict[int, list[str]], dict[int, set[str]]]:
@@ -75,7 +82,9 @@ def _truncate(path: Path, fraction: float = 0.5) -> None:
         f.truncate(int(size * fraction))
 
 
-def _episode_source(cfg: SynthConfig, ep: E.Episode, src: Path, lerobot_state: dict) -> tuple[list[Path], Path]:
+def _episode_source(
+    cfg: SynthConfig, ep: E.Episode, src: Path, lerobot_state: dict
+) -> tuple[list[Path], Path]:
     """Write one episode; returns (files written, the file a truncation defect cuts)."""
     name = f"episode_{ep.index:03d}"
     if cfg.fmt in ROS_FORMATS:
@@ -91,7 +100,9 @@ def _episode_source(cfg: SynthConfig, ep: E.Episode, src: Path, lerobot_state: d
     return files, files[0]
 
 
-def write_synthetic(out_dir: str | Path, cfg: SynthConfig, force: bool = False, progress: bool = False) -> dict:
+def write_synthetic(
+    out_dir: str | Path, cfg: SynthConfig, force: bool = False, progress: bool = False
+) -> dict:
     cfg.check()
     out = Path(out_dir)
     if out.exists() and any(out.iterdir()) and not force:
@@ -111,8 +122,9 @@ def write_synthetic(out_dir: str | Path, cfg: SynthConfig, force: bool = False, 
         with bar as p:
             task = p.add_task(f"synth {cfg.fmt}", total=cfg.episodes) if p else None
             for i in range(cfg.episodes):
-                ep = E.build_episode(i, cfg.seed, cfg.duration_s, layout, frame_defects[i], whole_defects[i],
-                                     grid_only)
+                ep = E.build_episode(
+                    i, cfg.seed, cfg.duration_s, layout, frame_defects[i], whole_defects[i], grid_only
+                )
                 files, storage = _episode_source(cfg, ep, src, lerobot_state)
                 if "truncated_file" in ep.episode_defects:
                     cut.append(storage)
@@ -125,27 +137,36 @@ def write_synthetic(out_dir: str | Path, cfg: SynthConfig, force: bool = False, 
                     p.advance(task)
         if cfg.fmt == "lerobot":
             writers.fix_lerobot_global_index(src, lerobot_state["rows"])
-            writers.write_lerobot_meta(src, lerobot_state["rows"], lerobot_state["tasks"], cfg.width, cfg.height)
+            writers.write_lerobot_meta(
+                src, lerobot_state["rows"], lerobot_state["tasks"], cfg.width, cfg.height
+            )
         for f in cut:  # after the global index rewrite, which must read every parquet
             _truncate(f)
         (tmp / "robot.urdf").write_text(robot.urdf_text())
         (tmp / "contract.yaml").write_text(contract_yaml(cfg.fmt, cfg.seed))
         state_mask, action_mask = E.masks(layout)
         truth = {
-            "generator": "dataengine synth", "config": asdict(cfg), "format": cfg.fmt, "seed": cfg.seed,
-            "control_hz": E.CONTROL_HZ, "layout_dims": layout.dims,
-            "rates_hz": {"joint_states": E.CONTROL_HZ if grid_only else E.JOINT_HZ,
-                         "odom_cmd_vel": E.CONTROL_HZ if grid_only else E.BASE_HZ,
-                         "cameras": E.CONTROL_HZ if grid_only else E.CAMERA_HZ},
+            "generator": "dataengine synth",
+            "config": asdict(cfg),
+            "format": cfg.fmt,
+            "seed": cfg.seed,
+            "control_hz": E.CONTROL_HZ,
+            "layout_dims": layout.dims,
+            "rates_hz": {
+                "joint_states": E.CONTROL_HZ if grid_only else E.JOINT_HZ,
+                "odom_cmd_vel": E.CONTROL_HZ if grid_only else E.BASE_HZ,
+                "cameras": E.CONTROL_HZ if grid_only else E.CAMERA_HZ,
+            },
             "tolerance": TOLERANCE[cfg.fmt],
-            "state_mask": state_mask.tolist(), "action_mask": action_mask.tolist(),
+            "state_mask": state_mask.tolist(),
+            "action_mask": action_mask.tolist(),
             "notes": {
                 "state/action": "canonical 80-D on the control grid; null where the engine must report the frame "
-                                "invalid (NaN burst, timestamp jump, gap)",
+                "invalid (NaN burst, timestamp jump, gap)",
                 "base_pose": "relative to the episode's first grid frame; re-base on the first retained frame",
                 "action": "action[t] acts on the step t -> t+1: joint targets = state joints at t+1",
                 "camera_frame": "index drawn in the pixels of the camera frame that is current at each step "
-                                "(-1: none within the staleness limit)",
+                "(-1: none within the staleness limit)",
             },
             "defects": all_defects,
             "episodes": truth_eps,
@@ -190,8 +211,13 @@ def _progress(enabled: bool, cfg: SynthConfig):
         return _NoProgress()
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    transient=True)
+    return Progress(
+        TextColumn("{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        transient=True,
+    )
 
 
 def tree_digest(root: str | Path) -> str:

@@ -37,12 +37,23 @@ DEFECT_WINDOWS = {
 JUMP_BACK_S = 0.3
 STATIONARY_PREFIX_S = 1.5
 STATIONARY_SUFFIX_S = 1.5
-FRAME_DEFECTS = ("stationary_prefix_suffix", "nan_burst", "timestamp_jump_back", "gap", "frozen_joint",
-                 "gripper_chatter")
+FRAME_DEFECTS = (
+    "stationary_prefix_suffix",
+    "nan_burst",
+    "timestamp_jump_back",
+    "gap",
+    "frozen_joint",
+    "gripper_chatter",
+)
 EPISODE_DEFECTS = ("all_stationary", "no_language", "truncated_file")
-TASKS = ("pick up the red cube and place it in the bin", "open the drawer and put the cup inside",
-         "hand the bottle from the left gripper to the right", "push the cart to the table and wipe it",
-         "fold the towel on the counter", "stack the two bowls by the sink")
+TASKS = (
+    "pick up the red cube and place it in the bin",
+    "open the drawer and put the cup inside",
+    "hand the bottle from the left gripper to the right",
+    "push the cart to the table and wipe it",
+    "fold the towel on the counter",
+    "stack the two bowls by the sink",
+)
 
 
 @dataclass
@@ -73,8 +84,9 @@ class Episode:
 class Motion:
     """Smooth, seeded motion of both arms, both grippers and the base as functions of time."""
 
-    def __init__(self, rng: np.random.Generator, duration_s: float, prefix_s: float, suffix_s: float,
-                 frozen: bool):
+    def __init__(
+        self, rng: np.random.Generator, duration_s: float, prefix_s: float, suffix_s: float, frozen: bool
+    ):
         self.dur, self.pre, self.move = duration_s, prefix_s, max(duration_s - prefix_s - suffix_s, 0.0)
         self.frozen = frozen
         self.q0 = {a: rng.uniform(-0.4, 0.4, robot.N_ARM_JOINTS) for a in robot.ARMS}
@@ -140,16 +152,28 @@ def _in(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
     return (t >= window[0] - 1e-9) & (t < window[1] - 1e-9)
 
 
-def build_episode(index: int, seed: int, duration_s: float, layout: Layout, frame_defects: list[str],
-                  episode_defects: set[str], grid_only: bool) -> Episode:
+def build_episode(
+    index: int,
+    seed: int,
+    duration_s: float,
+    layout: Layout,
+    frame_defects: list[str],
+    episode_defects: set[str],
+    grid_only: bool,
+) -> Episode:
     """Plan, record and ground-truth one episode.
 
     `grid_only` records every stream on the control grid (HDF5/LeRobot style) instead of at sensor rates.
     """
     rng = np.random.default_rng([seed, index])
     stationary = "stationary_prefix_suffix" in frame_defects
-    motion = Motion(rng, duration_s, STATIONARY_PREFIX_S if stationary else 0.0,
-                    STATIONARY_SUFFIX_S if stationary else 0.0, "all_stationary" in episode_defects)
+    motion = Motion(
+        rng,
+        duration_s,
+        STATIONARY_PREFIX_S if stationary else 0.0,
+        STATIONARY_SUFFIX_S if stationary else 0.0,
+        "all_stationary" in episode_defects,
+    )
     t0_ns = T0_NS + index * 3_600_000_000_000
     dt = 1.0 / CONTROL_HZ
     tg = _times(CONTROL_HZ, duration_s)
@@ -157,8 +181,11 @@ def build_episode(index: int, seed: int, duration_s: float, layout: Layout, fram
     language = None if "no_language" in episode_defects else TASKS[int(rng.integers(len(TASKS)))]
     lat = lambda n: rng.integers(1_000_000, 4_000_000, n)  # noqa: E731  receive latency, 1-4 ms
 
-    rate = {"joint": CONTROL_HZ, "base": CONTROL_HZ, "camera": CONTROL_HZ} if grid_only else \
-        {"joint": JOINT_HZ, "base": BASE_HZ, "camera": CAMERA_HZ}
+    rate = (
+        {"joint": CONTROL_HZ, "base": CONTROL_HZ, "camera": CONTROL_HZ}
+        if grid_only
+        else {"joint": JOINT_HZ, "base": BASE_HZ, "camera": CAMERA_HZ}
+    )
     streams: dict[str, Stream] = {}
     defects: list[dict] = []
     tj = _times(rate["joint"], duration_s)
@@ -188,46 +215,73 @@ def build_episode(index: int, seed: int, duration_s: float, layout: Layout, fram
         pos = np.concatenate([np.degrees(q), grip_raw(g)[:, None]], axis=1)
         if "nan_burst" in frame_defects and arm == "left":
             pos[_in(tj, DEFECT_WINDOWS["nan_burst"])] = np.nan
-        streams[f"/{arm}_arm/joint_states"] = Stream(_ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)), {"position": pos})
+        streams[f"/{arm}_arm/joint_states"] = Stream(
+            _ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)), {"position": pos}
+        )
         # command: the joint target for the next control step, and a binary gripper command
         qc = motion.q(arm, tj + dt)
         gc = np.where(motion.grip(arm, tj + dt) > 0.5, 1.0, 0.0)
         streams[f"/{arm}_arm/joint_cmd"] = Stream(
-            _ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)),
-            {"position": np.concatenate([np.degrees(qc), grip_raw(gc)[:, None]], axis=1)})
+            _ns(tj, t0_ns),
+            _ns(tj, t0_ns) + lat(len(tj)),
+            {"position": np.concatenate([np.degrees(qc), grip_raw(gc)[:, None]], axis=1)},
+        )
         # flange pose in the arm's mount frame, mm and xyzw with random (valid) sign flips
         fl = robot.flange_in_arm_base(motion.q(arm, tj))
         quat = Rotation.from_matrix(fl[:, :3, :3]).as_quat()
         quat *= np.where(rng.random(len(quat)) < 0.3, -1.0, 1.0)[:, None]
-        streams[f"/{arm}_arm/flange_pose"] = Stream(_ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)),
-                                                    {"position": fl[:, :3, 3] * 1000.0, "orientation": quat})
+        streams[f"/{arm}_arm/flange_pose"] = Stream(
+            _ns(tj, t0_ns),
+            _ns(tj, t0_ns) + lat(len(tj)),
+            {"position": fl[:, :3, 3] * 1000.0, "orientation": quat},
+        )
     tb = _times(rate["base"], duration_s)
     xy, yaw, tw = motion.base(tb)
     yaw_q = Rotation.from_euler("z", yaw[:, None]).as_quat()
-    streams["/odom"] = Stream(_ns(tb, t0_ns), _ns(tb, t0_ns) + lat(len(tb)),
-                              {"position": np.c_[xy, np.zeros(len(tb))], "orientation": yaw_q,
-                               "linear": np.c_[tw[:, :2], np.zeros(len(tb))],
-                               "angular": np.c_[np.zeros((len(tb), 2)), tw[:, 2]]})
+    streams["/odom"] = Stream(
+        _ns(tb, t0_ns),
+        _ns(tb, t0_ns) + lat(len(tb)),
+        {
+            "position": np.c_[xy, np.zeros(len(tb))],
+            "orientation": yaw_q,
+            "linear": np.c_[tw[:, :2], np.zeros(len(tb))],
+            "angular": np.c_[np.zeros((len(tb), 2)), tw[:, 2]],
+        },
+    )
     _, _, twc = motion.base(tb + dt)
     # cmd_vel is a bare Twist: no header, its time is the receive time (no latency, so truth stays exact)
-    streams["/cmd_vel"] = Stream(_ns(tb, t0_ns), _ns(tb, t0_ns),
-                                 {"linear": np.c_[twc[:, :2], np.zeros(len(tb))],
-                                  "angular": np.c_[np.zeros((len(tb), 2)), twc[:, 2]]})
+    streams["/cmd_vel"] = Stream(
+        _ns(tb, t0_ns),
+        _ns(tb, t0_ns),
+        {"linear": np.c_[twc[:, :2], np.zeros(len(tb))], "angular": np.c_[np.zeros((len(tb), 2)), twc[:, 2]]},
+    )
     tc = _times(rate["camera"], duration_s)
     for view in VIEWS:
-        streams[f"/cam_{view}/image/compressed"] = Stream(_ns(tc, t0_ns), _ns(tc, t0_ns) + lat(len(tc)),
-                                                          {"frame": np.arange(len(tc))})
+        streams[f"/cam_{view}/image/compressed"] = Stream(
+            _ns(tc, t0_ns), _ns(tc, t0_ns) + lat(len(tc)), {"frame": np.arange(len(tc))}
+        )
     if language is not None:
-        streams["/task/instruction"] = Stream(np.array([t0_ns]), np.array([t0_ns]), {"data": np.array([language])})
+        streams["/task/instruction"] = Stream(
+            np.array([t0_ns]), np.array([t0_ns]), {"data": np.array([language])}
+        )
 
     # --- frame-level defects on the recorded streams ---
     invalid = np.zeros(len(tg), dtype=bool)
 
-    def note(kind: str, window: tuple[float, float], stream: str, detail: str, flag: tuple[float, float] | None):
+    def note(
+        kind: str, window: tuple[float, float], stream: str, detail: str, flag: tuple[float, float] | None
+    ):
         frames = np.flatnonzero(_in(tg, flag or window))
-        defects.append({"kind": kind, "episode": index, "stream": stream, "detail": detail,
-                        "time_range_s": [window[0], window[1]],
-                        "frames": [int(frames[0]), int(frames[-1]) + 1] if len(frames) else [0, 0]})
+        defects.append(
+            {
+                "kind": kind,
+                "episode": index,
+                "stream": stream,
+                "detail": detail,
+                "time_range_s": [window[0], window[1]],
+                "frames": [int(frames[0]), int(frames[-1]) + 1] if len(frames) else [0, 0],
+            }
+        )
         if flag is not None:
             invalid[_in(tg, flag)] = True
 
@@ -244,22 +298,37 @@ def build_episode(index: int, seed: int, duration_s: float, layout: Layout, fram
         m = _in((s.header_ns - t0_ns) / 1e9, w)
         s.header_ns = s.header_ns.copy()
         s.header_ns[m] -= int(JUMP_BACK_S * 1e9)
-        note("timestamp_jump_back", w, "/left_arm/joint_states", f"header stamps jump back {JUMP_BACK_S} s",
-             (w[0] - JUMP_BACK_S, w[1]))
+        note(
+            "timestamp_jump_back",
+            w,
+            "/left_arm/joint_states",
+            f"header stamps jump back {JUMP_BACK_S} s",
+            (w[0] - JUMP_BACK_S, w[1]),
+        )
     if "gap" in frame_defects:
         w = DEFECT_WINDOWS["gap"]
         for name, s in streams.items():
             if name == "/task/instruction":
                 continue
             keep = ~_in((s.recv_ns - t0_ns) / 1e9, w) & ~_in((s.header_ns - t0_ns) / 1e9, w)
-            streams[name] = Stream(s.header_ns[keep], s.recv_ns[keep], {k: v[keep] for k, v in s.values.items()})
+            streams[name] = Stream(
+                s.header_ns[keep], s.recv_ns[keep], {k: v[keep] for k, v in s.values.items()}
+            )
         note("gap", w, "*", "no message on any stream", w)
     if stationary:
         note("stationary_prefix", (0.0, STATIONARY_PREFIX_S), "*", "robot still", None)
         note("stationary_suffix", (duration_s - STATIONARY_SUFFIX_S, duration_s), "*", "robot still", None)
     for kind in sorted(episode_defects):
-        defects.append({"kind": kind, "episode": index, "stream": "*", "detail": "", "time_range_s": None,
-                        "frames": None})
+        defects.append(
+            {
+                "kind": kind,
+                "episode": index,
+                "stream": "*",
+                "detail": "",
+                "time_range_s": None,
+                "frames": None,
+            }
+        )
 
     # --- ground truth on the control grid (what the engine should recover from the records) ---
     st = np.zeros((len(tg), layout.dims))
@@ -267,20 +336,21 @@ def build_episode(index: int, seed: int, duration_s: float, layout: Layout, fram
     for arm in robot.ARMS:
         js = layout.segment(f"{arm}.joints")
         q = recorded_q(arm, tg)
-        st[:, js.start:js.start + robot.N_ARM_JOINTS] = q
+        st[:, js.start : js.start + robot.N_ARM_JOINTS] = q
         tcp = tcp_in_base(arm, motion.q(arm, tg))  # the pose stream is not frozen: it carries the real motion
         st[:, layout.slice(f"{arm}.eef_pos")] = tcp[:, :3, 3]
         st[:, layout.slice(f"{arm}.eef_rot6d")] = rot.matrix_to_rot6d(tcp[:, :3, :3])
         st[:, layout.slice(f"{arm}.gripper")] = recorded_grip(arm, tg)[:, None]
-        ac[:, js.start:js.start + robot.N_ARM_JOINTS] = motion.q(arm, tg + dt)
+        ac[:, js.start : js.start + robot.N_ARM_JOINTS] = motion.q(arm, tg + dt)
         ac[:, layout.slice(f"{arm}.gripper")] = (motion.grip(arm, tg + dt) > 0.5)[:, None]
     xy, _, tw = motion.base(tg)
     yaw_u = motion.unwrapped_yaw(tg)
     c0, s0 = np.cos(yaw_u[0]), np.sin(yaw_u[0])
     d = xy - xy[0]
     st[:, layout.slice("body.base_vel")] = tw
-    st[:, layout.slice("body.base_pose")] = np.c_[c0 * d[:, 0] + s0 * d[:, 1], -s0 * d[:, 0] + c0 * d[:, 1],
-                                                   yaw_u - yaw_u[0]]
+    st[:, layout.slice("body.base_pose")] = np.c_[
+        c0 * d[:, 0] + s0 * d[:, 1], -s0 * d[:, 0] + c0 * d[:, 1], yaw_u - yaw_u[0]
+    ]
     ac[:, layout.slice("body.base_vel")] = motion.base(tg + dt)[2]
 
     camera_frame = {}
@@ -292,8 +362,20 @@ def build_episode(index: int, seed: int, duration_s: float, layout: Layout, fram
         camera_frame[view] = idx.astype(np.int64)
     st[invalid] = np.nan
     ac[invalid] = np.nan
-    return Episode(index, duration_s, t0_ns, language, defects, streams, grid_ns, st, ac, ~invalid,
-                   camera_frame, set(episode_defects))
+    return Episode(
+        index,
+        duration_s,
+        t0_ns,
+        language,
+        defects,
+        streams,
+        grid_ns,
+        st,
+        ac,
+        ~invalid,
+        camera_frame,
+        set(episode_defects),
+    )
 
 
 def masks(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
@@ -303,7 +385,7 @@ def masks(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
     for arm in robot.ARMS:
         js = layout.segment(f"{arm}.joints")
         for m in (state, action):
-            m[js.start:js.start + robot.N_ARM_JOINTS] = True
+            m[js.start : js.start + robot.N_ARM_JOINTS] = True
             m[layout.slice(f"{arm}.gripper")] = True
         state[layout.slice(f"{arm}.eef_pos")] = True
         state[layout.slice(f"{arm}.eef_rot6d")] = True

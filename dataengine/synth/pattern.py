@@ -26,8 +26,11 @@ def render_frame(index: int, width: int, height: int, view: str = "primary") -> 
         raise ValueError(f"frame index {index} does not fit in {BITS} bits")
     img = np.empty((height, width, 3), dtype=np.uint8)
     tint = np.array(VIEW_TINT.get(view, (128, 128, 128)), dtype=np.float64)
-    ramp = np.linspace(0.3, 1.0, width)[None, :, None] * np.linspace(1.0, 0.6, height - height // 2)[:, None, None]
-    img[height // 2:] = (ramp * tint).astype(np.uint8)
+    ramp = (
+        np.linspace(0.3, 1.0, width)[None, :, None]
+        * np.linspace(1.0, 0.6, height - height // 2)[:, None, None]
+    )
+    img[height // 2 :] = (ramp * tint).astype(np.uint8)
     img[: height // 2] = 0
     for b in range(BITS):
         if (index >> b) & 1:
@@ -44,7 +47,7 @@ def decode_frame(img: np.ndarray) -> int:
     for b in range(BITS):
         rs, cs = _block(h, w, b)
         hh, ww = rs.stop - rs.start, cs.stop - cs.start
-        patch = gray[rs.start + hh // 4: rs.stop - hh // 4, cs.start + ww // 4: cs.stop - ww // 4]
+        patch = gray[rs.start + hh // 4 : rs.stop - hh // 4, cs.start + ww // 4 : cs.stop - ww // 4]
         if patch.mean() > 127:
             value |= 1 << b
     return value

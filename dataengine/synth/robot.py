@@ -85,27 +85,39 @@ def urdf_text() -> str:
     lines = ['<?xml version="1.0"?>', '<robot name="synth_dual_arm_mobile">', '  <link name="base_link"/>']
     for arm in ARMS:
         xyz, yaw = MOUNTS[arm]
-        lines += [f'  <link name="{arm}_arm_base"/>',
-                  f'  <joint name="{arm}_mount" type="fixed"><parent link="base_link"/>'
-                  f'<child link="{arm}_arm_base"/><origin xyz="{f(xyz)}" rpy="0 0 {yaw!r}"/></joint>']
+        lines += [
+            f'  <link name="{arm}_arm_base"/>',
+            f'  <joint name="{arm}_mount" type="fixed"><parent link="base_link"/>'
+            f'<child link="{arm}_arm_base"/><origin xyz="{f(xyz)}" rpy="0 0 {yaw!r}"/></joint>',
+        ]
         parent = f"{arm}_arm_base"
         for k, j in enumerate(ARM_CHAIN):
             link = f"{arm}_link{k + 1}"
-            lines += [f'  <link name="{link}"/>',
-                      f'  <joint name="{arm}_{j.name}" type="revolute"><parent link="{parent}"/>'
-                      f'<child link="{link}"/><origin xyz="{f(j.xyz)}" rpy="{f(j.rpy)}"/>'
-                      f'<axis xyz="{f(j.axis)}"/><limit lower="{j.lower!r}" upper="{j.upper!r}" effort="10" '
-                      f'velocity="3"/></joint>']
+            lines += [
+                f'  <link name="{link}"/>',
+                f'  <joint name="{arm}_{j.name}" type="revolute"><parent link="{parent}"/>'
+                f'<child link="{link}"/><origin xyz="{f(j.xyz)}" rpy="{f(j.rpy)}"/>'
+                f'<axis xyz="{f(j.axis)}"/><limit lower="{j.lower!r}" upper="{j.upper!r}" effort="10" '
+                f'velocity="3"/></joint>',
+            ]
             parent = link
-        lines += [f'  <link name="{arm}_flange"/>',
-                  f'  <joint name="{arm}_flange_joint" type="fixed"><parent link="{parent}"/>'
-                  f'<child link="{arm}_flange"/><origin xyz="{f(FLANGE_XYZ)}" rpy="0 0 0"/></joint>']
+        lines += [
+            f'  <link name="{arm}_flange"/>',
+            f'  <joint name="{arm}_flange_joint" type="fixed"><parent link="{parent}"/>'
+            f'<child link="{arm}_flange"/><origin xyz="{f(FLANGE_XYZ)}" rpy="0 0 0"/></joint>',
+        ]
         for side, mult in (("a", None), ("b", -1.0)):
-            lines += [f'  <link name="{arm}_finger_{side}"/>',
-                      f'  <joint name="{arm}_finger_{side}_joint" type="prismatic"><parent link="{arm}_flange"/>'
-                      f'<child link="{arm}_finger_{side}"/><origin xyz="0.02 0 0" rpy="0 0 0"/>'
-                      f'<axis xyz="0 1 0"/><limit lower="-0.04" upper="0.04" effort="5" velocity="0.1"/>'
-                      + (f'<mimic joint="{arm}_finger_a_joint" multiplier="{mult!r}" offset="0.0"/>' if mult else "")
-                      + "</joint>"]
+            lines += [
+                f'  <link name="{arm}_finger_{side}"/>',
+                f'  <joint name="{arm}_finger_{side}_joint" type="prismatic"><parent link="{arm}_flange"/>'
+                f'<child link="{arm}_finger_{side}"/><origin xyz="0.02 0 0" rpy="0 0 0"/>'
+                f'<axis xyz="0 1 0"/><limit lower="-0.04" upper="0.04" effort="5" velocity="0.1"/>'
+                + (
+                    f'<mimic joint="{arm}_finger_a_joint" multiplier="{mult!r}" offset="0.0"/>'
+                    if mult
+                    else ""
+                )
+                + "</joint>",
+            ]
     lines.append("</robot>")
     return "\n".join(lines) + "\n"

@@ -53,7 +53,9 @@ class _RosMessages:
         return self.T["geometry_msgs/msg/Point"](x=float(v[0]), y=float(v[1]), z=float(v[2]))
 
     def quat(self, q):
-        return self.T["geometry_msgs/msg/Quaternion"](x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3]))
+        return self.T["geometry_msgs/msg/Quaternion"](
+            x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])
+        )
 
     def serialize(self, msg, msgtype: str) -> bytes:
         return self.ts.serialize_ros1(msg, msgtype) if self.ros1 else self.ts.serialize_cdr(msg, msgtype)
@@ -68,16 +70,21 @@ def _ros_records(ep: Episode, m: _RosMessages, width: int, height: int):
             arm = topic.split("/")[1].removesuffix("_arm")
             mt = "sensor_msgs/msg/JointState"
             for k in range(n):
-                msg = T[mt](header=m.header(int(s.header_ns[k]), f"{arm}_arm_base", k), name=ARM_JOINTS[arm],
-                            position=s.values["position"][k].astype(np.float64),
-                            velocity=np.zeros(0), effort=np.zeros(0))
+                msg = T[mt](
+                    header=m.header(int(s.header_ns[k]), f"{arm}_arm_base", k),
+                    name=ARM_JOINTS[arm],
+                    position=s.values["position"][k].astype(np.float64),
+                    velocity=np.zeros(0),
+                    effort=np.zeros(0),
+                )
                 yield int(s.recv_ns[k]), topic, mt, m.serialize(msg, mt)
         elif topic.endswith("/flange_pose"):
             arm = topic.split("/")[1].removesuffix("_arm")
             mt = "geometry_msgs/msg/PoseStamped"
             for k in range(n):
-                pose = T["geometry_msgs/msg/Pose"](position=m.point(s.values["position"][k]),
-                                                   orientation=m.quat(s.values["orientation"][k]))
+                pose = T["geometry_msgs/msg/Pose"](
+                    position=m.point(s.values["position"][k]), orientation=m.quat(s.values["orientation"][k])
+                )
                 msg = T[mt](header=m.header(int(s.header_ns[k]), f"{arm}_arm_base", k), pose=pose)
                 yield int(s.recv_ns[k]), topic, mt, m.serialize(msg, mt)
         elif topic == "/odom":
@@ -85,15 +92,24 @@ def _ros_records(ep: Episode, m: _RosMessages, width: int, height: int):
             cov = np.zeros(36)
             for k in range(n):
                 pose = T["geometry_msgs/msg/PoseWithCovariance"](
-                    pose=T["geometry_msgs/msg/Pose"](position=m.point(s.values["position"][k]),
-                                                     orientation=m.quat(s.values["orientation"][k])),
-                    covariance=cov)
+                    pose=T["geometry_msgs/msg/Pose"](
+                        position=m.point(s.values["position"][k]),
+                        orientation=m.quat(s.values["orientation"][k]),
+                    ),
+                    covariance=cov,
+                )
                 twist = T["geometry_msgs/msg/TwistWithCovariance"](
-                    twist=T["geometry_msgs/msg/Twist"](linear=m.vec3(s.values["linear"][k]),
-                                                       angular=m.vec3(s.values["angular"][k])),
-                    covariance=cov)
-                msg = T[mt](header=m.header(int(s.header_ns[k]), "odom", k), child_frame_id="base_link",
-                            pose=pose, twist=twist)
+                    twist=T["geometry_msgs/msg/Twist"](
+                        linear=m.vec3(s.values["linear"][k]), angular=m.vec3(s.values["angular"][k])
+                    ),
+                    covariance=cov,
+                )
+                msg = T[mt](
+                    header=m.header(int(s.header_ns[k]), "odom", k),
+                    child_frame_id="base_link",
+                    pose=pose,
+                    twist=twist,
+                )
                 yield int(s.recv_ns[k]), topic, mt, m.serialize(msg, mt)
         elif topic == "/cmd_vel":
             mt = "geometry_msgs/msg/Twist"
@@ -106,8 +122,11 @@ def _ros_records(ep: Episode, m: _RosMessages, width: int, height: int):
             for k in range(n):
                 img = render_frame(int(s.values["frame"][k]), width, height, view)
                 ok, buf = cv2.imencode(".jpg", img, [cv2.IMWRITE_JPEG_QUALITY, JPEG_QUALITY])
-                msg = T[mt](header=m.header(int(s.header_ns[k]), f"cam_{view}", k), format="jpeg",
-                            data=np.frombuffer(buf.tobytes(), dtype=np.uint8))
+                msg = T[mt](
+                    header=m.header(int(s.header_ns[k]), f"cam_{view}", k),
+                    format="jpeg",
+                    data=np.frombuffer(buf.tobytes(), dtype=np.uint8),
+                )
                 yield int(s.recv_ns[k]), topic, mt, m.serialize(msg, mt)
         elif topic == "/task/instruction":
             mt = "std_msgs/msg/String"
@@ -189,29 +208,74 @@ def write_hdf5(ep: Episode, path: Path, width: int, height: int) -> list[Path]:
         demo.create_dataset("timestamp_ns", data=g["timestamp_ns"], **kw)
         demo.create_dataset("actions", data=grid_actions(g), **kw)
         obs = demo.create_group("obs")
-        for key in ("left_joint_pos", "left_gripper", "left_flange_pos", "left_flange_quat", "right_joint_pos",
-                    "right_gripper", "right_flange_pos", "right_flange_quat", "base_pos", "base_quat",
-                    "base_twist"):
+        for key in (
+            "left_joint_pos",
+            "left_gripper",
+            "left_flange_pos",
+            "left_flange_quat",
+            "right_joint_pos",
+            "right_gripper",
+            "right_flange_pos",
+            "right_flange_quat",
+            "base_pos",
+            "base_quat",
+            "base_twist",
+        ):
             obs.create_dataset(key, data=g[key], **kw)
         for view in VIEWS:
-            imgs = np.stack([render_frame(int(i), width, height, view)[..., ::-1] for i in g[f"{view}_frame"]])
-            obs.create_dataset(f"{view}_image", data=imgs, chunks=(1, height, width, 3), compression="gzip",
-                               compression_opts=4, **kw)
+            imgs = np.stack(
+                [render_frame(int(i), width, height, view)[..., ::-1] for i in g[f"{view}_frame"]]
+            )
+            obs.create_dataset(
+                f"{view}_image",
+                data=imgs,
+                chunks=(1, height, width, 3),
+                compression="gzip",
+                compression_opts=4,
+                **kw,
+            )
     return [path]
 
 
 STATE_LAYOUT = [  # LeRobot observation.state columns, in order, with their source units
-    *(f"left_joint{i + 1}.deg" for i in range(6)), "left_gripper.raw",
-    *(f"right_joint{i + 1}.deg" for i in range(6)), "right_gripper.raw",
-    "left_flange.x_mm", "left_flange.y_mm", "left_flange.z_mm", "left_flange.qx", "left_flange.qy",
-    "left_flange.qz", "left_flange.qw",
-    "right_flange.x_mm", "right_flange.y_mm", "right_flange.z_mm", "right_flange.qx", "right_flange.qy",
-    "right_flange.qz", "right_flange.qw",
-    "base.vx", "base.vy", "base.wz", "odom.x", "odom.y", "odom.z", "odom.qx", "odom.qy", "odom.qz", "odom.qw",
+    *(f"left_joint{i + 1}.deg" for i in range(6)),
+    "left_gripper.raw",
+    *(f"right_joint{i + 1}.deg" for i in range(6)),
+    "right_gripper.raw",
+    "left_flange.x_mm",
+    "left_flange.y_mm",
+    "left_flange.z_mm",
+    "left_flange.qx",
+    "left_flange.qy",
+    "left_flange.qz",
+    "left_flange.qw",
+    "right_flange.x_mm",
+    "right_flange.y_mm",
+    "right_flange.z_mm",
+    "right_flange.qx",
+    "right_flange.qy",
+    "right_flange.qz",
+    "right_flange.qw",
+    "base.vx",
+    "base.vy",
+    "base.wz",
+    "odom.x",
+    "odom.y",
+    "odom.z",
+    "odom.qx",
+    "odom.qy",
+    "odom.qz",
+    "odom.qw",
 ]
-ACTION_LAYOUT = [*(f"left_joint{i + 1}_cmd.deg" for i in range(6)), "left_gripper_cmd.raw",
-                 *(f"right_joint{i + 1}_cmd.deg" for i in range(6)), "right_gripper_cmd.raw",
-                 "base_cmd.vx", "base_cmd.vy", "base_cmd.wz"]
+ACTION_LAYOUT = [
+    *(f"left_joint{i + 1}_cmd.deg" for i in range(6)),
+    "left_gripper_cmd.raw",
+    *(f"right_joint{i + 1}_cmd.deg" for i in range(6)),
+    "right_gripper_cmd.raw",
+    "base_cmd.vx",
+    "base_cmd.vy",
+    "base_cmd.wz",
+]
 
 
 def _encode_mp4(path: Path, frames: list[int], view: str, width: int, height: int, fps: float) -> None:
@@ -231,31 +295,50 @@ def _encode_mp4(path: Path, frames: list[int], view: str, width: int, height: in
             c.mux(p)
 
 
-def write_lerobot_episode(ep: Episode, root: Path, tasks: dict[str, int], width: int, height: int) -> tuple[list[Path], dict]:
+def write_lerobot_episode(
+    ep: Episode, root: Path, tasks: dict[str, int], width: int, height: int
+) -> tuple[list[Path], dict]:
     """One episode into a LeRobot v2.1 tree under `root`; returns its files and its episodes.jsonl row."""
     import pyarrow as pa
     import pyarrow.parquet as pq
 
     g = _grid(ep)
     n = len(g["timestamp_ns"])
-    state = np.concatenate([g["left_joint_pos"], g["left_gripper"], g["right_joint_pos"], g["right_gripper"],
-                            g["left_flange_pos"], g["left_flange_quat"], g["right_flange_pos"],
-                            g["right_flange_quat"], g["base_twist"], g["base_pos"], g["base_quat"]], axis=1)
+    state = np.concatenate(
+        [
+            g["left_joint_pos"],
+            g["left_gripper"],
+            g["right_joint_pos"],
+            g["right_gripper"],
+            g["left_flange_pos"],
+            g["left_flange_quat"],
+            g["right_flange_pos"],
+            g["right_flange_quat"],
+            g["base_twist"],
+            g["base_pos"],
+            g["base_quat"],
+        ],
+        axis=1,
+    )
     assert state.shape[1] == len(STATE_LAYOUT)
     task = ep.language or ""
     task_index = tasks.setdefault(task, len(tasks))
     ts = ((g["timestamp_ns"] - ep.t0_ns) / 1e9).astype(np.float32)
-    table = pa.table({
-        "observation.state": pa.FixedSizeListArray.from_arrays(pa.array(state.astype(np.float32).ravel()),
-                                                               len(STATE_LAYOUT)),
-        "action": pa.FixedSizeListArray.from_arrays(pa.array(grid_actions(g).astype(np.float32).ravel()),
-                                                    len(ACTION_LAYOUT)),
-        "timestamp": pa.array(ts),
-        "frame_index": pa.array(np.arange(n, dtype=np.int64)),
-        "episode_index": pa.array(np.full(n, ep.index, dtype=np.int64)),
-        "index": pa.array(np.zeros(n, dtype=np.int64)),  # global index, filled by the dataset writer
-        "task_index": pa.array(np.full(n, task_index, dtype=np.int64)),
-    })
+    table = pa.table(
+        {
+            "observation.state": pa.FixedSizeListArray.from_arrays(
+                pa.array(state.astype(np.float32).ravel()), len(STATE_LAYOUT)
+            ),
+            "action": pa.FixedSizeListArray.from_arrays(
+                pa.array(grid_actions(g).astype(np.float32).ravel()), len(ACTION_LAYOUT)
+            ),
+            "timestamp": pa.array(ts),
+            "frame_index": pa.array(np.arange(n, dtype=np.int64)),
+            "episode_index": pa.array(np.full(n, ep.index, dtype=np.int64)),
+            "index": pa.array(np.zeros(n, dtype=np.int64)),  # global index, filled by the dataset writer
+            "task_index": pa.array(np.full(n, task_index, dtype=np.int64)),
+        }
+    )
     files = []
     data = root / "data" / "chunk-000" / f"episode_{ep.index:06d}.parquet"
     data.parent.mkdir(parents=True, exist_ok=True)
@@ -278,18 +361,33 @@ def fix_lerobot_global_index(root: Path, episode_rows: list[dict]) -> None:
     for row in sorted(episode_rows, key=lambda r: r["episode_index"]):
         p = root / "data" / "chunk-000" / f"episode_{row['episode_index']:06d}.parquet"
         t = pq.read_table(p)
-        t = t.set_column(t.schema.get_field_index("index"), "index",
-                         pa.array(np.arange(start, start + t.num_rows, dtype=np.int64)))
+        t = t.set_column(
+            t.schema.get_field_index("index"),
+            "index",
+            pa.array(np.arange(start, start + t.num_rows, dtype=np.int64)),
+        )
         pq.write_table(t, p)
         start += t.num_rows
 
 
-def write_lerobot_meta(root: Path, episode_rows: list[dict], tasks: dict[str, int], width: int, height: int) -> list[Path]:
+def write_lerobot_meta(
+    root: Path, episode_rows: list[dict], tasks: dict[str, int], width: int, height: int
+) -> list[Path]:
     total = sum(r["length"] for r in episode_rows)
-    video = {"dtype": "video", "shape": [height, width, 3], "names": ["height", "width", "channels"],
-             "info": {"video.fps": CONTROL_HZ, "video.height": height, "video.width": width,
-                      "video.codec": "h264", "video.pix_fmt": "yuv420p", "video.is_depth_map": False,
-                      "has_audio": False}}
+    video = {
+        "dtype": "video",
+        "shape": [height, width, 3],
+        "names": ["height", "width", "channels"],
+        "info": {
+            "video.fps": CONTROL_HZ,
+            "video.height": height,
+            "video.width": width,
+            "video.codec": "h264",
+            "video.pix_fmt": "yuv420p",
+            "video.is_depth_map": False,
+            "has_audio": False,
+        },
+    }
     features = {
         "observation.state": {"dtype": "float32", "shape": [len(STATE_LAYOUT)], "names": [STATE_LAYOUT]},
         "action": {"dtype": "float32", "shape": [len(ACTION_LAYOUT)], "names": [ACTION_LAYOUT]},
@@ -301,10 +399,16 @@ def write_lerobot_meta(root: Path, episode_rows: list[dict], tasks: dict[str, in
         "task_index": {"dtype": "int64", "shape": [1], "names": None},
     }
     info = {
-        "codebase_version": "v2.1", "robot_type": "synth_dual_arm_mobile",
-        "total_episodes": len(episode_rows), "total_frames": total, "total_tasks": len(tasks),
-        "total_videos": len(episode_rows) * len(VIEWS), "total_chunks": 1, "chunks_size": 1000,
-        "fps": CONTROL_HZ, "splits": {"train": f"0:{len(episode_rows)}"},
+        "codebase_version": "v2.1",
+        "robot_type": "synth_dual_arm_mobile",
+        "total_episodes": len(episode_rows),
+        "total_frames": total,
+        "total_tasks": len(tasks),
+        "total_videos": len(episode_rows) * len(VIEWS),
+        "total_chunks": 1,
+        "chunks_size": 1000,
+        "fps": CONTROL_HZ,
+        "splits": {"train": f"0:{len(episode_rows)}"},
         "data_path": "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet",
         "video_path": "videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4",
         "features": features,
@@ -312,8 +416,13 @@ def write_lerobot_meta(root: Path, episode_rows: list[dict], tasks: dict[str, in
     meta = root / "meta"
     meta.mkdir(parents=True, exist_ok=True)
     (meta / "info.json").write_text(json.dumps(info, indent=4) + "\n")
-    (meta / "episodes.jsonl").write_text("".join(json.dumps(r) + "\n" for r in
-                                                 sorted(episode_rows, key=lambda r: r["episode_index"])))
-    (meta / "tasks.jsonl").write_text("".join(json.dumps({"task_index": i, "task": t}) + "\n"
-                                              for t, i in sorted(tasks.items(), key=lambda kv: kv[1])))
+    (meta / "episodes.jsonl").write_text(
+        "".join(json.dumps(r) + "\n" for r in sorted(episode_rows, key=lambda r: r["episode_index"]))
+    )
+    (meta / "tasks.jsonl").write_text(
+        "".join(
+            json.dumps({"task_index": i, "task": t}) + "\n"
+            for t, i in sorted(tasks.items(), key=lambda kv: kv[1])
+        )
+    )
     return [meta / "info.json", meta / "episodes.jsonl", meta / "tasks.jsonl"]

@@ -1,0 +1,32 @@
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.mark.parametrize("module, name", [("validator.cli", "dataengine-validate"), ("model.cli", "mmabc")])
+def test_placeholder_entry_points_exit_2(module, name):
+    r = subprocess.run(
+        [sys.executable, "-c", f"import {module} as m; m.main()"], capture_output=True, text=True
+    )
+    assert r.returncode == 2 and f"{name}: not yet available" in r.stderr
+
+
+def test_help_lists_commands():
+    r = run("dataengine.cli", "--help")
+    assert r.returncode == 0
+    for cmd in ("layout", "contract", "synth", "demo"):
+        assert cmd in r.stdout
+
+
+def test_demo_runs_end_to_end(tmp_path):
+    r = run("dataengine.cli", "demo", "--out", str(tmp_path / "demo"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    for fmt in ("ros2-mcap", "ros2-sqlite3", "ros1", "hdf5", "lerobot"):
+        assert (tmp_path / "demo" / fmt / "truth.json").is_file()
+        assert any(fmt in line and "contract ok" in line for line in r.stdout.splitlines()), r.stdout
+    assert "shipped contract panda_robomimic_lift.yaml: ok" in r.stdout
