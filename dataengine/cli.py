@@ -104,6 +104,112 @@ def contract_schema(
 
 
 @app.command()
+def audit(
+    sources: Annotated[
+        list[Path], typer.Argument(help="bags, bag directories, .mcap, .hdf5, LeRobot or zarr roots")
+    ],
+    as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of tables")] = False,
+    draft: Annotated[
+        Path | None, typer.Option("--draft-contract", help="write a contract draft here")
+    ] = None,
+):
+    """Audit sources before writing a contract: streams, rates, joints, cameras, episodes."""
+    from .audit import audit_source, draft_contract, draft_yaml
+
+    results = []
+    for src in sources:
+        if not src.exists():
+            print(f"{src}: no such file or directory", file=sys.stderr)
+            raise typer.Exit(2)
+        results.append(_audit_with_progress(audit_source, src))
+    if as_json:
+        print(json.dumps(results, indent=2, default=str))
+    else:
+        for a in results:
+            _print_audit(a)
+    if draft is not None:
+        doc, notes = draft_contract(results[0], draft.parent)
+        tmp = draft.with_suffix(draft.suffix + ".tmp")
+        tmp.write_text(draft_yaml(doc, notes))
+        tmp.replace(draft)
+        n_todo = draft.read_text().count("TODO:")
+        err.print(
+            f"wrote {draft}: {n_todo} TODO value(s) to fill in, then `dataengine contract check {draft}`"
+        )
+
+
+def _audit_with_progress(fn, src: Path) -> dict:
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    with Progress(
+        TextColumn(f"audit {src.name}"), BarColumn(), MofNCompleteColumn(), transient=True, console=err
+    ) as p:
+        task = p.add_task("read", total=None)
+
+        def cb(done: int, total: int) -> None:
+            p.update(task, completed=done, total=total)
+
+        return fn(src, cb)
+
+
+def _print_audit(a: dict) -> None:
+    head = f"{a['path']}  [bold]{a['format']}[/]"
+    if a.get("codebase_version"):
+        head += f" {a['codebase_version']}"
+    if a.get("fps"):
+        head += f"  {a['fps']} fps"
+    eps = a.get("episodes")
+    dur = a.get("duration_s")
+    out.print(
+        head
+        + f"  episodes {eps}"
+        + (f", {dur:.1f} s" if dur else "")
+        + (
+            f", lengths {a['lengths'][:8]}{'...' if len(a['lengths']) > 8 else ''}"
+            if a.get("lengths")
+            else ""
+        )
+    )
+    t = Table(show_edge=False)
+    for col in ("stream", "type", "shape", "count", "rate Hz", "dt p5/p95 ms", "span s", "details"):
+        t.add_column(col)
+    for s in a["streams"]:
+        rate = s.get("rate_hz")
+        p5, p95 = s.get("dt_p5_s"), s.get("dt_p95_s")
+        det = []
+        if s.get("joint_names"):
+            det.append("joints: " + ", ".join(s["joint_names"]))
+        if s.get("resolution"):
+            det.append(f"{s['resolution'][0]}x{s['resolution'][1]} {s.get('encoding', '')}")
+        if s.get("type") == "video" and s.get("info"):
+            i = s["info"]
+            det.append(f"{i.get('video.width')}x{i.get('video.height')} {i.get('video.codec')}")
+        names = s.get("names")
+        if isinstance(names, dict):
+            names = next(iter(names.values()), None)
+        if names and s.get("type") != "video" and not s.get("joint_names"):
+            flat = names[0] if isinstance(names[0], list) else names
+            det.append("names: " + ", ".join(map(str, flat))[:100])
+        if s.get("declared") is not None and s["declared"] != s["count"]:
+            det.append(f"declared {s['declared']}")
+        t.add_row(
+            s["name"],
+            str(s.get("type")),
+            str(s.get("shape", "")) if s.get("shape") is not None else "",
+            str(s.get("count", "")),
+            f"{rate:.1f}" if rate else "",
+            f"{p5 * 1e3:.1f}/{p95 * 1e3:.1f}" if p5 is not None else "",
+            f"{s['span_s']:.1f}" if s.get("span_s") else "",
+            "; ".join(det),
+        )
+    out.print(t)
+    for n in a.get("notes", []) + a.get("problems", []):
+        out.print(f"[yellow]note:[/] {n}")
+    if a.get("tasks"):
+        out.print("tasks: " + "; ".join(a["tasks"][:5]))
+
+
+@app.command()
 def synth(
     out_dir: Annotated[Path, typer.Argument(help="output directory (source/, contract.yaml, truth.json)")],
     fmt: Annotated[

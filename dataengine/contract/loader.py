@@ -107,6 +107,20 @@ def _duplicate_keys(node: yaml.Node, path: tuple, file: str) -> list[Issue]:
     return issues
 
 
+def _todos(node: yaml.Node, path: tuple, file: str) -> list[Issue]:
+    """Draft markers (`TODO: ...` values) left in a contract, one issue each."""
+    out: list[Issue] = []
+    if isinstance(node, yaml.ScalarNode) and isinstance(node.value, str) and node.value.startswith("TODO"):
+        out.append(Issue(file, _line_of(node), _fmt_loc(path), f"unresolved {node.value}"))
+    elif isinstance(node, yaml.MappingNode):
+        for kn, vn in node.value:
+            out.extend(_todos(vn, path + (kn.value,), file))
+    elif isinstance(node, yaml.SequenceNode):
+        for i, vn in enumerate(node.value):
+            out.extend(_todos(vn, path + (i,), file))
+    return out
+
+
 def _pydantic_message(err: dict) -> str:
     t = err["type"]
     if t == "extra_forbidden":
@@ -133,6 +147,9 @@ def parse_contract_text(
     if root is None or not isinstance(root, yaml.MappingNode):
         raise ContractError([Issue(file, _line_of(root) or 1, "", "a contract must be a YAML mapping")])
     issues = _duplicate_keys(root, (), file)
+    todos = _todos(root, (), file)
+    if todos:  # a draft: report what is left to fill in, and nothing else
+        raise ContractError(issues + todos)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:  # e.g. a python/object tag: composes, but safe loading refuses it

@@ -298,12 +298,14 @@ def build_episode(
         m = _in((s.header_ns - t0_ns) / 1e9, w)
         s.header_ns = s.header_ns.copy()
         s.header_ns[m] -= int(JUMP_BACK_S * 1e9)
+        # ambiguous from the first revisited stamp; no valid stamp until the window ends
+        first_revisited = float((s.header_ns[m].min() - t0_ns) / 1e9)
         note(
             "timestamp_jump_back",
             w,
             "/left_arm/joint_states",
             f"header stamps jump back {JUMP_BACK_S} s",
-            (w[0] - JUMP_BACK_S, w[1]),
+            (first_revisited, w[1]),
         )
     if "gap" in frame_defects:
         w = DEFECT_WINDOWS["gap"]

@@ -1,0 +1,300 @@
+"""LeRobot datasets, codebase v2.1 (one parquet and one MP4 per episode) and v3.0 (episodes packed into
+shared files, located through `meta/episodes/*.parquet`).
+
+Episodes come from the metadata. Everything the metadata promises is checked against what is on disk:
+missing data or video files and row counts that disagree become errors, for the episode concerned or, for
+dataset-wide counts, in `dataset_problems`.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .grid import row_times_ns, select
+from .types import (
+    AdapterError,
+    EpisodeError,
+    EpisodeRef,
+    ImageRef,
+    ImageStream,
+    RawEpisode,
+    RawStream,
+    ReadOptions,
+    StreamRequest,
+)
+
+
+def _info(root: Path) -> dict:
+    p = root / "meta" / "info.json"
+    try:
+        return json.loads(p.read_text())
+    except OSError:
+        raise AdapterError(f"{root}: not a LeRobot dataset (no meta/info.json)") from None
+    except ValueError as e:
+        raise AdapterError(f"{p}: invalid JSON: {e}") from None
+
+
+def version(root: Path) -> str:
+    return str(_info(root).get("codebase_version", "?"))
+
+
+def _episode_rows(root: Path, info: dict) -> list[dict]:
+    import pyarrow.parquet as pq
+
+    if str(info.get("codebase_version", "")).startswith("v2"):
+        p = root / "meta" / "episodes.jsonl"
+        if not p.is_file():
+            raise AdapterError(f"{root}: meta/episodes.jsonl is missing")
+        return [json.loads(line) for line in p.read_text().splitlines() if line.strip()]
+    files = sorted((root / "meta" / "episodes").glob("chunk-*/file-*.parquet"))
+    if not files:
+        raise AdapterError(f"{root}: meta/episodes/chunk-*/file-*.parquet is missing")
+    rows: list[dict] = []
+    for f in files:
+        t = pq.read_table(f, columns=[c for c in pq.read_schema(f).names if not c.startswith("stats/")])
+        rows.extend(t.to_pylist())
+    return sorted(rows, key=lambda r: r["episode_index"])
+
+
+def _tasks(root: Path, info: dict) -> dict[int, str]:
+    import pyarrow.parquet as pq
+
+    if str(info.get("codebase_version", "")).startswith("v2"):
+        p = root / "meta" / "tasks.jsonl"
+        if not p.is_file():
+            return {}
+        rows = [json.loads(x) for x in p.read_text().splitlines() if x.strip()]
+        return {int(r["task_index"]): r["task"] for r in rows}
+    p = root / "meta" / "tasks.parquet"
+    if not p.is_file():
+        return {}
+    rows = pq.read_table(p).to_pylist()
+    return {int(r["task_index"]): r.get("task", r.get("__index_level_0__")) for r in rows}
+
+
+def video_keys(info: dict) -> list[str]:
+    return [k for k, v in info.get("features", {}).items() if v.get("dtype") == "video"]
+
+
+def _data_path(root: Path, info: dict, row: dict) -> Path:
+    chunks = int(info.get("chunks_size", 1000))
+    if str(info.get("codebase_version", "")).startswith("v2"):
+        ep = int(row["episode_index"])
+        return root / info["data_path"].format(episode_chunk=ep // chunks, episode_index=ep)
+    return root / info["data_path"].format(
+        chunk_index=row["data/chunk_index"], file_index=row["data/file_index"]
+    )
+
+
+def _video_path(root: Path, info: dict, row: dict, key: str) -> tuple[Path, float]:
+    chunks = int(info.get("chunks_size", 1000))
+    if str(info.get("codebase_version", "")).startswith("v2"):
+        ep = int(row["episode_index"])
+        return root / info["video_path"].format(
+            episode_chunk=ep // chunks, video_key=key, episode_index=ep
+        ), 0.0
+    return (
+        root
+        / info["video_path"].format(
+            video_key=key,
+            chunk_index=row[f"videos/{key}/chunk_index"],
+            file_index=row[f"videos/{key}/file_index"],
+        ),
+        float(row.get(f"videos/{key}/from_timestamp", 0.0)),
+    )
+
+
+def episodes(root: Path, fmt: str = "lerobot", split: dict | None = None) -> list[EpisodeRef]:
+    info = _info(root)
+    return [
+        EpisodeRef(fmt, root, f"episode_{int(r['episode_index']):06d}", r) for r in _episode_rows(root, info)
+    ]
+
+
+def dataset_problems(root: Path) -> list[EpisodeError]:
+    """Dataset-wide disagreements between info.json, the episode metadata and the files on disk."""
+    info = _info(root)
+    rows = _episode_rows(root, info)
+    out: list[EpisodeError] = []
+
+    def bad(field: str, msg: str) -> None:
+        out.append(EpisodeError(str(root / "meta" / "info.json"), "*", field, "count_mismatch", msg))
+
+    if info.get("total_episodes") != len(rows):
+        bad(
+            "total_episodes",
+            f"info.json declares {info.get('total_episodes')} episodes, the episode metadata "
+            f"lists {len(rows)}",
+        )
+    declared_frames = sum(int(r["length"]) for r in rows)
+    if info.get("total_frames") != declared_frames:
+        bad(
+            "total_frames",
+            f"info.json declares {info.get('total_frames')} frames, the episodes sum to {declared_frames}",
+        )
+    for split, spec in (info.get("splits") or {}).items():
+        try:
+            a, b = (int(x) for x in str(spec).split(":"))
+        except ValueError:
+            continue
+        if b > len(rows) or a < 0:
+            bad(f"splits.{split}", f"split {split} = {spec} reaches past the {len(rows)} episodes")
+    present = [r for r in rows if _data_path(root, info, r).is_file()]
+    if len(present) < len(rows):
+        out.append(
+            EpisodeError(
+                str(root),
+                "*",
+                "data",
+                "missing_data",
+                f"{len(rows) - len(present)} of {len(rows)} episodes have no data file",
+            )
+        )
+    for key in video_keys(info):
+        missing = {
+            str(_video_path(root, info, r, key)[0].relative_to(root))
+            for r in present
+            if not _video_path(root, info, r, key)[0].is_file()
+        }
+        if missing:
+            out.append(
+                EpisodeError(
+                    str(root),
+                    "*",
+                    key,
+                    "missing_video",
+                    f"video {key}: {len(missing)} file(s) missing, e.g. {sorted(missing)[0]}",
+                )
+            )
+    return out
+
+
+def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> RawEpisode:
+    import pyarrow.parquet as pq
+
+    root, row = ref.source, ref.key
+    ep = RawEpisode(str(root), ref.episode_id, ref.format)
+    info = _info(root)
+    idx = int(row["episode_index"])
+    ep.metadata.update(
+        episode_index=idx,
+        length=int(row["length"]),
+        robot_type=info.get("robot_type"),
+        fps=info.get("fps"),
+        codebase_version=info.get("codebase_version"),
+    )
+    tasks = row.get("tasks") or []
+    ep.metadata["task"] = tasks[0] if tasks else None
+    data = _data_path(root, info, row)
+    if not data.is_file():
+        ep.error("data", "missing_data", f"data file {data.relative_to(root)} is missing")
+        return ep
+    try:
+        table = pq.read_table(data)
+    except Exception as e:
+        ep.error("data", "unreadable", f"{data.relative_to(root)}: {type(e).__name__}: {e}")
+        return ep
+    if str(info.get("codebase_version", "")).startswith("v3"):
+        import pyarrow.compute as pc
+
+        table = table.filter(pc.equal(table.column("episode_index"), idx))
+    n = table.num_rows
+    if n == 0:
+        ep.error("", "empty", "the episode has no rows")
+        return ep
+    if n != int(row["length"]):
+        ep.error(
+            "length", "count_mismatch", f"metadata says {row['length']} frames, the parquet has {n} rows"
+        )
+    if "task_index" in table.column_names and ep.metadata["task"] is None:
+        ep.metadata["task"] = _tasks(root, info).get(int(table.column("task_index")[0].as_py()))
+    tcol = opts.time_key or ("timestamp" if "timestamp" in table.column_names else None)
+    times = table.column(tcol).to_numpy() if tcol and tcol in table.column_names else None
+    if tcol and times is None:
+        ep.error(tcol, "missing_stream", f"time column {tcol!r} is not in the parquet")
+        return ep
+    t = row_times_ns(n, opts if opts.time_key else ReadOptions(opts.control_hz, "timestamp", "s"), times)
+    features = info.get("features", {})
+    for req in requests:
+        if req.image:
+            _video_stream(ep, root, info, row, req, t, times)
+            continue
+        if req.stream not in table.column_names:
+            ep.error(
+                req.stream,
+                "missing_stream",
+                f"column {req.stream!r} is not in the parquet (columns: {', '.join(table.column_names)})",
+            )
+            continue
+        col = table.column(req.stream)
+        vals = np.array(col.to_pylist(), dtype=np.float64)
+        names = features.get(req.stream, {}).get("names")
+        flat = names[0] if names and isinstance(names[0], list) else names
+        if isinstance(flat, dict):  # some datasets give {"motors": [...]}
+            flat = next(iter(flat.values()))
+        s = RawStream(req.stream, f"parquet:{col.type}", t, t)
+        for fr in req.fields:
+            v = select(ep, req.stream, vals, fr, list(flat) if isinstance(flat, list) else None)
+            if v is not None:
+                s.values[fr.key] = v
+        ep.streams[req.stream] = s
+    return ep
+
+
+def _video_stream(ep, root, info, row, req, t, times) -> None:
+    key = req.stream
+    if key not in video_keys(info):
+        ep.error(
+            key,
+            "missing_stream",
+            f"{key!r} is not a video feature (video features: {', '.join(video_keys(info)) or 'none'})",
+        )
+        return
+    path, t0 = _video_path(root, info, row, key)
+    if not path.is_file():
+        ep.error(key, "missing_video", f"video file {path.relative_to(root)} is missing")
+        return
+    fps = float(info.get("fps", 30))
+    rel = np.arange(len(t)) / fps if times is None else np.asarray(times, dtype=np.float64)
+    frames = [
+        ImageRef("video", file=str(path), key=key, index=i, timestamp_s=t0 + float(ts))
+        for i, ts in enumerate(rel)
+    ]
+    ep.images[key] = ImageStream(key, t, t, frames)
+
+
+def audit(root: Path, progress=None) -> dict:
+    import pyarrow.parquet as pq
+
+    info = _info(root)
+    rows = _episode_rows(root, info)
+    feats = []
+    for k, v in info.get("features", {}).items():
+        feats.append(
+            {
+                "name": k,
+                "type": v.get("dtype"),
+                "shape": v.get("shape"),
+                "names": v.get("names"),
+                "info": v.get("info"),
+            }
+        )
+    lengths = [int(r["length"]) for r in rows]
+    files = sorted({_data_path(root, info, r) for r in rows if _data_path(root, info, r).is_file()})
+    present_rows = sum(pq.read_metadata(f).num_rows for f in files)
+    return {
+        "format": "lerobot",
+        "path": str(root),
+        "codebase_version": info.get("codebase_version"),
+        "robot_type": info.get("robot_type"),
+        "fps": info.get("fps"),
+        "episodes": len(rows),
+        "lengths": lengths,
+        "rows_on_disk": present_rows,
+        "streams": feats,
+        "tasks": sorted(set(_tasks(root, info).values()) - {None}),
+        "problems": [str(p) for p in dataset_problems(root)],
+    }

@@ -1,0 +1,517 @@
+"""ROS 1 `.bag`, ROS 2 bag directories (sqlite3 or MCAP storage) and bare `.mcap` files, via rosbags.
+
+rosbags' `AnyReader` does the reading. Where it disagrees with the bag's own message counts (it can report
+messages it then never iterates, e.g. when a bag's metadata.yaml lists topics in another order than the
+storage's ids), the storage is read again directly, with the `mcap` library for MCAP and with sqlite3 for
+`.db3`, and the episode records which reader produced it. A disagreement that no reader resolves is an
+episode error, never a silently empty episode.
+
+Camera messages are not deserialized: their header stamp is read from the serialized bytes, and the frame
+is kept as its compressed bytes (or as a lazy reference to the message).
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import struct
+from collections.abc import Iterator
+from pathlib import Path
+
+import numpy as np
+
+from .paths import PathError, as_vector, joint_indices, resolve
+from .types import (
+    AdapterError,
+    EpisodeRef,
+    FieldRequest,
+    ImageRef,
+    ImageStream,
+    RawEpisode,
+    RawStream,
+    ReadOptions,
+    StreamRequest,
+)
+
+FORMATS = ("ros1", "ros2-sqlite3", "ros2-mcap", "mcap")
+_STAMPED_IMAGE = {"sensor_msgs/msg/CompressedImage", "sensor_msgs/msg/Image"}
+
+
+def _typestore(path: Path):
+    from rosbags.typesys import Stores, get_typestore
+
+    return get_typestore(Stores.ROS1_NOETIC if path.suffix == ".bag" else Stores.ROS2_HUMBLE)
+
+
+def is_ros_source(path: Path) -> bool:
+    return path.suffix in (".bag", ".mcap") or (path.is_dir() and (path / "metadata.yaml").is_file())
+
+
+def storage_files(path: Path) -> list[Path]:
+    if path.is_dir():
+        return sorted(p for p in path.iterdir() if p.suffix in (".mcap", ".db3"))
+    return [path]
+
+
+def _open(path: Path):
+    from rosbags.highlevel import AnyReader
+
+    try:
+        reader = AnyReader([path], default_typestore=_typestore(path))
+        reader.open()
+    except Exception as e:  # rosbags raises many error types for damaged files
+        raise AdapterError(f"{path}: cannot open bag: {type(e).__name__}: {e}") from None
+    return reader
+
+
+def _header_stamp_raw(raw: bytes, ros1: bool) -> int:
+    """Header stamp from the serialized bytes of a header-first message, without deserializing it."""
+    if ros1:  # seq uint32, sec uint32, nsec uint32
+        _, sec, nsec = struct.unpack_from("<III", raw, 0)
+    else:  # 4-byte CDR encapsulation, then sec int32, nanosec uint32
+        endian = "<" if raw[1] & 1 else ">"
+        sec, nsec = struct.unpack_from(endian + "iI", raw, 4)
+    return sec * 1_000_000_000 + nsec
+
+
+def _stamp_of(msg) -> int | None:
+    h = getattr(msg, "header", None)
+    st = getattr(h, "stamp", None) if h is not None else None
+    if st is None:
+        return None
+    sec = getattr(st, "sec", None)
+    if sec is None:  # ROS 1 style naming in some decoders
+        sec, nsec = getattr(st, "secs", 0), getattr(st, "nsecs", 0)
+    else:
+        nsec = st.nanosec
+    return int(sec) * 1_000_000_000 + int(nsec)
+
+
+class _FieldExtractor:
+    """Pulls one FieldRequest out of successive messages, caching JointState name lookups."""
+
+    def __init__(self, req: FieldRequest):
+        self.req = req
+        self.rows: list[np.ndarray | None] = []
+        self.problem: tuple[str, str] | None = None
+        self._names_key: tuple | None = None
+        self._idx: list[int] = []
+        head, _, _ = req.path.rpartition(".")
+        self._names_path = (head + ".name") if head else "name"
+        self.width = len(req.names) if req.names else len(req.indices) if req.indices else None
+
+    def _fail(self, code: str, msg: str) -> None:
+        if self.problem is None:
+            self.problem = (code, msg)
+        self.rows.append(None)
+
+    def add(self, msg) -> None:
+        r = self.req
+        if r.text:
+            try:
+                self.rows.append(str(resolve(msg, r.path)))
+            except PathError as e:
+                self._fail("bad_path", str(e))
+            return
+        try:
+            v = as_vector(resolve(msg, r.path))
+        except PathError as e:
+            return self._fail("bad_path", str(e))
+        if r.names:
+            try:
+                names = tuple(resolve(msg, self._names_path))
+            except PathError:
+                return self._fail("bad_path", f"no `name` list next to {r.path!r} to select joints by name")
+            if names != self._names_key:
+                idx, missing = joint_indices(names, r.names)
+                if missing:
+                    return self._fail(
+                        "missing_joint",
+                        f"joint(s) {', '.join(missing)} not in the message's "
+                        f"name list ({', '.join(names) or 'empty'})",
+                    )
+                self._names_key, self._idx = names, idx
+            if max(self._idx) >= len(v):
+                return self._fail("short_array", f"{r.path!r} has {len(v)} values for {len(names)} names")
+            v = v[self._idx]
+        elif r.indices:
+            if max(r.indices) >= len(v) or min(r.indices) < -len(v):
+                return self._fail(
+                    "short_array",
+                    f"{r.path or 'value'} has {len(v)} entries, index {max(r.indices)} requested",
+                )
+            v = v[list(r.indices)]
+        self.rows.append(v)
+
+    def array(self) -> np.ndarray:
+        if self.req.text:
+            return np.array([x if x is not None else "" for x in self.rows], dtype=object)
+        width = self.width or max((len(x) for x in self.rows if x is not None), default=0)
+        out = np.full((len(self.rows), width), np.nan)
+        for i, x in enumerate(self.rows):
+            if x is not None and len(x) == width:
+                out[i] = x
+        return out
+
+
+class _Collector:
+    """Accumulates one requested stream while messages arrive."""
+
+    def __init__(self, req: StreamRequest, msgtype: str):
+        self.req, self.msgtype = req, msgtype
+        self.header: list[int] = []
+        self.recv: list[int] = []
+        self.frames: list[ImageRef] = []
+        self.fields = [_FieldExtractor(f) for f in req.fields]
+        self.has_header = True
+        self.failed = False  # messages do not decode: reported once, the rest skipped
+
+
+def episodes(path: Path, fmt: str, split: dict | None = None) -> list[EpisodeRef]:
+    """One bag = one episode, or one episode per span between split messages (topic/marker)."""
+    split = split or {"mode": "per_file"}
+    if split["mode"] == "per_file":
+        return [EpisodeRef(fmt, path, path.stem if path.is_file() else path.name, None)]
+    reader = _open(path)
+    try:
+        conns = [c for c in reader.connections if c.topic == split["topic"]]
+        if not conns:
+            raise AdapterError(f"{path}: split topic {split['topic']!r} is not in the bag")
+        marks: list[int] = []
+        for conn, t, raw in reader.messages(connections=conns):
+            if split["mode"] == "topic":
+                marks.append(t)
+            else:
+                v = resolve(reader.deserialize(raw, conn.msgtype), split["path"] or "")
+                if v == split["value"]:
+                    marks.append(t)
+        start, end = reader.start_time, reader.end_time + 1
+    finally:
+        reader.close()
+    bounds = sorted({start, *marks, end})
+    refs = []
+    for k, (a, b) in enumerate(zip(bounds[:-1], bounds[1:], strict=True)):
+        refs.append(EpisodeRef(fmt, path, f"{path.stem if path.is_file() else path.name}#{k}", (a, b)))
+    return refs
+
+
+def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions | None = None) -> RawEpisode:
+    keep_image_bytes = (opts or ReadOptions()).keep_image_bytes
+    ep = RawEpisode(str(ref.source), ref.episode_id, ref.format)
+    try:
+        reader = _open(ref.source)
+    except AdapterError as e:
+        ep.error("", "unreadable", str(e).split(": ", 1)[-1])
+        return ep
+    try:
+        _read_into(ep, reader, ref, requests, keep_image_bytes)
+    except Exception as e:  # a truncated chunk can surface mid-iteration
+        ep.error("", "unreadable", f"bag damaged while reading: {type(e).__name__}: {e}")
+    finally:
+        try:
+            reader.close()
+        except Exception:
+            pass
+    return ep
+
+
+def _read_into(
+    ep: RawEpisode, reader, ref: EpisodeRef, requests: list[StreamRequest], keep_bytes: bool
+) -> None:
+    ros1 = ref.source.suffix == ".bag"
+    by_topic = {c.topic: c for c in reader.connections}
+    wanted = {}
+    for req in requests:
+        conn = by_topic.get(req.stream)
+        if conn is None:
+            ep.error(
+                req.stream,
+                "missing_stream",
+                f"topic {req.stream!r} is not in the bag (topics: {', '.join(sorted(by_topic)) or 'none'})",
+            )
+            continue
+        wanted.setdefault(req.stream, []).append(_Collector(req, conn.msgtype))
+    if not wanted:
+        return
+    conns = [c for c in reader.connections if c.topic in wanted]
+    span = {} if ref.key is None else {"start": ref.key[0], "stop": ref.key[1]}
+    counts = dict.fromkeys(wanted, 0)
+    for conn, t, raw in reader.messages(connections=conns, **span):
+        counts[conn.topic] += 1
+        _ingest(wanted[conn.topic], conn.msgtype, t, raw, reader, ros1, keep_bytes, ep)
+    expected = {c.topic: c.msgcount for c in conns}
+    short = {t: (counts[t], expected[t]) for t in wanted if span == {} and counts[t] < expected[t]}
+    if short:
+        _fallback(ep, ref, wanted, short, ros1, keep_bytes)
+    _finish(ep, wanted)
+
+
+def _ingest(
+    cols: list[_Collector],
+    msgtype: str,
+    t: int,
+    raw: bytes,
+    reader,
+    ros1: bool,
+    keep_bytes: bool,
+    ep: RawEpisode,
+    msg=None,
+) -> None:
+    for col in cols:
+        if col.failed:
+            continue
+        if col.req.image:
+            col.recv.append(t)
+            if msg is None and msgtype in _STAMPED_IMAGE:
+                col.header.append(_header_stamp_raw(raw, ros1))
+                data = None
+                if keep_bytes:
+                    m = reader.deserialize(raw, msgtype) if reader is not None else None
+                    data = bytes(m.data) if m is not None else None
+                encoding = "jpeg" if msgtype.endswith("CompressedImage") else "raw"
+                col.frames.append(ImageRef(encoding, data=data, key=col.req.stream, index=len(col.frames)))
+            else:
+                m = msg if msg is not None else reader.deserialize(raw, msgtype)
+                st = _stamp_of(m)
+                col.header.append(st if st is not None else t)
+                col.has_header &= st is not None
+                col.frames.append(
+                    ImageRef(
+                        str(getattr(m, "format", "raw") or "raw"),
+                        data=bytes(m.data) if keep_bytes else None,
+                        key=col.req.stream,
+                        index=len(col.frames),
+                    )
+                )
+            continue
+        if msg is None:
+            try:
+                msg = reader.deserialize(raw, msgtype)
+            except Exception as e:
+                ep.error(col.req.stream, "unknown_type", f"cannot decode {msgtype}: {type(e).__name__}: {e}")
+                for c in cols:
+                    c.failed = True
+                return
+        st = _stamp_of(msg)
+        col.has_header &= st is not None
+        col.header.append(st if st is not None else t)
+        col.recv.append(t)
+        for fx in col.fields:
+            fx.add(msg)
+
+
+def _finish(ep: RawEpisode, wanted: dict[str, list[_Collector]]) -> None:
+    for topic, cols in wanted.items():
+        for col in cols:
+            header = np.asarray(col.header, dtype=np.int64) if col.has_header else None
+            recv = np.asarray(col.recv, dtype=np.int64)
+            if col.req.image:
+                ep.images[topic] = ImageStream(topic, header, recv, col.frames)
+                continue
+            s = ep.streams.get(topic) or RawStream(topic, col.msgtype, header, recv)
+            for fx in col.fields:
+                if fx.problem:
+                    code, msg = fx.problem
+                    ep.error(fx.req.key, code, f"{topic}: {msg}")
+                s.values[fx.req.key] = fx.array()
+            ep.streams[topic] = s
+            if len(recv) == 0 and not col.failed:
+                ep.error(topic, "empty_stream", f"topic {topic!r} has no message in this episode")
+
+
+# --- fallbacks when rosbags iterates fewer messages than the bag declares -----------------------------
+
+
+def _fallback(ep, ref, wanted, short, ros1, keep_bytes) -> None:
+    files = storage_files(ref.source)
+    detail = ", ".join(f"{t}: {got} of {exp}" for t, (got, exp) in sorted(short.items()))
+    for cols in wanted.values():  # start over for every requested topic: mixing readers is not safe
+        for col in cols:
+            col.__init__(col.req, col.msgtype)
+    got: dict[str, int] = dict.fromkeys(wanted, 0)
+    used = None
+    try:
+        if files and all(f.suffix == ".mcap" for f in files):
+            used = "mcap"
+            for f in files:
+                for topic, t, msg in _iter_mcap(f, set(wanted)):
+                    got[topic] += 1
+                    _ingest(wanted[topic], wanted[topic][0].msgtype, t, b"", None, ros1, keep_bytes, ep, msg)
+        elif files and all(f.suffix == ".db3" for f in files):
+            used = "sqlite3"
+            ts = _typestore(ref.source)
+            for f in files:
+                for topic, msgtype, t, raw in _iter_sqlite(f, set(wanted)):
+                    got[topic] += 1
+                    msg = ts.deserialize_cdr(raw, msgtype)
+                    _ingest(wanted[topic], msgtype, t, raw, None, ros1, keep_bytes, ep, msg)
+    except Exception as e:
+        ep.error(
+            "",
+            "count_mismatch",
+            f"rosbags iterated fewer messages than declared ({detail}); the "
+            f"{used or 'direct'} fallback failed: {type(e).__name__}: {e}",
+        )
+        return
+    still = {t: exp for t, (_, exp) in short.items() if got[t] != exp}
+    if used is None or still:
+        ep.error(
+            "",
+            "count_mismatch",
+            f"rosbags iterated fewer messages than declared ({detail}) and no fallback reader recovered them",
+        )
+        return
+    ep.metadata["reader"] = f"{used} (rosbags iterated {detail})"
+
+
+def _iter_mcap(path: Path, topics: set[str]) -> Iterator[tuple[str, int, object]]:
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    with open(path, "rb") as f:
+        r = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, channel, message, msg in r.iter_decoded_messages(
+            topics=sorted(topics), log_time_order=True
+        ):
+            yield channel.topic, message.log_time, msg
+
+
+def _iter_sqlite(path: Path, topics: set[str]) -> Iterator[tuple[str, str, int, bytes]]:
+    con = sqlite3.connect(f"file:{path}?mode=ro", uri=True)
+    try:
+        ids = {row[0]: (row[1], row[2]) for row in con.execute("SELECT id, name, type FROM topics")}
+        for tid, t, data in con.execute("SELECT topic_id, timestamp, data FROM messages ORDER BY timestamp"):
+            name, msgtype = ids[tid]
+            if name in topics:
+                yield name, msgtype, int(t), bytes(data)
+    finally:
+        con.close()
+
+
+# --- audit ------------------------------------------------------------------------------------------------
+
+
+def audit(path: Path, progress=None) -> dict:
+    """Topics with type, count, rate and span; JointState names; camera resolution and encoding.
+
+    Iterates log times without deserializing (fast); decodes only each topic's first message. When rosbags
+    iterates fewer messages than it declares, the direct storage reader's times are used and that is noted.
+    """
+    reader = _open(path)
+    ros1 = path.suffix == ".bag"
+    try:
+        conns = list(reader.connections)
+        times: dict[str, list[int]] = {c.topic: [] for c in conns}
+        first: dict[str, tuple[str, bytes]] = {}
+        total = sum(c.msgcount for c in conns)
+        done = 0
+        for conn, t, raw in reader.messages(connections=conns) if conns else []:
+            times[conn.topic].append(t)
+            first.setdefault(conn.topic, (conn.msgtype, raw))
+            done += 1
+            if progress and done % 5000 == 0:
+                progress(done, total)
+        notes = []
+        declared = {c.topic: c.msgcount for c in conns}
+        if any(len(times[t]) < n for t, n in declared.items()):
+            got = _audit_fallback(path, set(declared))
+            if got is not None:
+                notes.append(
+                    "rosbags iterated "
+                    + ", ".join(
+                        f"{t}: {len(times[t])} of {n}"
+                        for t, n in sorted(declared.items())
+                        if len(times[t]) < n
+                    )
+                    + "; read with the storage's own reader"
+                )
+                for topic, (ts, msgtype, msg) in got.items():
+                    times[topic] = ts
+                    if msg is not None:
+                        first[topic] = (msgtype, msg)
+        topics = []
+        for c in sorted(conns, key=lambda c: c.topic):
+            ts = np.asarray(times[c.topic], dtype=np.int64)
+            entry = {"name": c.topic, "type": c.msgtype, "count": int(len(ts)), "declared": int(c.msgcount)}
+            entry.update(_rate(ts))
+            if c.topic in first:
+                msgtype, payload = first[c.topic]
+                entry.update(_describe_first(reader, msgtype, payload, ros1))
+            topics.append(entry)
+        return {
+            "format": "ros1" if ros1 else ("mcap" if path.suffix == ".mcap" else "ros2"),
+            "path": str(path),
+            "storage": [p.name for p in storage_files(path)],
+            "episodes": 1,
+            "duration_s": (reader.end_time - reader.start_time) / 1e9 if total else 0.0,
+            "start_ns": int(reader.start_time) if total else None,
+            "messages": int(sum(len(v) for v in times.values())),
+            "streams": topics,
+            "notes": notes,
+        }
+    except Exception as e:
+        raise AdapterError(f"{path}: cannot read bag: {type(e).__name__}: {e}") from None
+    finally:
+        reader.close()
+
+
+def _rate(ts: np.ndarray) -> dict:
+    if len(ts) < 2:
+        return {"rate_hz": None, "dt_p5_s": None, "dt_p95_s": None, "span_s": 0.0}
+    dt = np.diff(np.sort(ts)) / 1e9
+    med = float(np.median(dt))
+    return {
+        "rate_hz": (1.0 / med) if med > 0 else None,
+        "dt_p5_s": float(np.percentile(dt, 5)),
+        "dt_p95_s": float(np.percentile(dt, 95)),
+        "span_s": float((ts.max() - ts.min()) / 1e9),
+    }
+
+
+def _describe_first(reader, msgtype: str, payload, ros1: bool) -> dict:
+    out: dict = {}
+    try:
+        msg = (
+            payload
+            if not isinstance(payload, (bytes, bytearray, memoryview))
+            else reader.deserialize(payload, msgtype)
+        )
+    except Exception as e:
+        return {"decodes": f"no ({type(e).__name__})"}
+    out["decodes"] = "ok"
+    out["has_header"] = _stamp_of(msg) is not None
+    if msgtype.endswith("JointState"):
+        out["joint_names"] = [str(n) for n in msg.name]
+    if msgtype.endswith("CompressedImage"):
+        import cv2
+
+        img = cv2.imdecode(np.frombuffer(bytes(msg.data), np.uint8), cv2.IMREAD_COLOR)
+        out["encoding"] = str(msg.format)
+        out["resolution"] = [int(img.shape[1]), int(img.shape[0])] if img is not None else None
+    elif msgtype.endswith("msg/Image"):
+        out["encoding"] = str(msg.encoding)
+        out["resolution"] = [int(msg.width), int(msg.height)]
+    return out
+
+
+def _audit_fallback(path: Path, topics: set[str]):
+    files = storage_files(path)
+    out: dict[str, tuple[list[int], str, object]] = {}
+    try:
+        if files and all(f.suffix == ".mcap" for f in files):
+            for f in files:
+                for topic, t, msg in _iter_mcap(f, topics):
+                    ts, _, m = out.get(topic, ([], "", None))
+                    ts.append(t)
+                    out[topic] = (ts, type(msg).__name__, m if m is not None else msg)
+            return out
+        if files and all(f.suffix == ".db3" for f in files):
+            ts_store = _typestore(path)
+            for f in files:
+                for topic, msgtype, t, raw in _iter_sqlite(f, topics):
+                    ts, _, m = out.get(topic, ([], msgtype, None))
+                    ts.append(t)
+                    out[topic] = (ts, msgtype, m if m is not None else ts_store.deserialize_cdr(raw, msgtype))
+            return out
+    except Exception:
+        return None
+    return None

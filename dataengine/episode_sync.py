@@ -1,0 +1,130 @@
+"""Contract-driven synchronisation of one raw episode onto its control grid.
+
+The grid spans the time every state stream covers (latest first sample to earliest last sample), at the
+contract's `control_hz`. Each field is resampled with its declared mode, timestamp source and max age;
+orientations are turned into rotation matrices first so they are slerped on SO(3), never interpolated
+component-wise. Cameras are matched as-of. The language instruction is resolved from its declared source.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from adapters.types import EpisodeError, RawEpisode
+
+from . import rotations
+from .contract import LoadedContract
+from .contract.model import BasePoseField, BaseVelocityField, FkPoseField, PoseField
+from .sources import field_requests
+from .sync import FrameMatch, StreamDiagnostics, Synced, control_grid, match_frames, resample
+
+
+@dataclass
+class SyncedEpisode:
+    episode_id: str
+    grid_ns: np.ndarray
+    values: dict[str, Synced] = field(default_factory=dict)  # request key -> resampled values
+    cameras: dict[str, FrameMatch] = field(default_factory=dict)  # canonical view -> frame match
+    language: str | None = None
+    errors: list[EpisodeError] = field(default_factory=list)
+
+    @property
+    def diagnostics(self) -> list[StreamDiagnostics]:
+        return [s.diagnostics for s in self.values.values()] + [m.diagnostics for m in self.cameras.values()]
+
+    def valid(self) -> np.ndarray:
+        """Frames where every synced value is valid (cameras excluded)."""
+        ok = np.ones(len(self.grid_ns), dtype=bool)
+        for s in self.values.values():
+            ok &= s.valid
+        return ok
+
+
+def _field_of(c, key: str):
+    return c.field(key.split(".")[0])
+
+
+def _orientation_spec(f, key: str):
+    if isinstance(f, (PoseField, BasePoseField)) and key.endswith(".orientation"):
+        return f.orientation
+    return None
+
+
+def _resolve_language(lc: LoadedContract, raw: RawEpisode) -> str | None:
+    lang = lc.contract.language
+    if lang.source == "constant":
+        return lang.value
+    if lang.source == "metadata":
+        v = raw.metadata.get(lang.key)
+        return str(v) if v not in (None, "") else None
+    if lang.source == "stream":
+        s = raw.streams.get(lang.stream)
+        if s is None or "language" not in s.values:
+            return None
+        texts = [t for t in s.values["language"] if t]
+        return texts[0] if texts else None
+    return None
+
+
+def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
+    c = lc.contract
+    tiers = c.tiers
+    out = SyncedEpisode(raw.episode_id, np.zeros(0, dtype=np.int64), errors=list(raw.errors))
+
+    def err(fld: str, code: str, msg: str) -> None:
+        out.errors.append(EpisodeError(raw.source, raw.episode_id, fld, code, msg))
+
+    reqs = [(s, fr) for s, fr in field_requests(c)]
+    # the grid: where all state streams overlap
+    starts, ends = [], []
+    for stream, fr in reqs:
+        f = _field_of(c, fr.key)
+        s = raw.streams.get(stream)
+        if f.role != "state" or s is None or len(s) == 0:
+            continue
+        st = s.stamps(f.timestamp)
+        starts.append(int(st.min()))
+        ends.append(int(st.max()))
+    if not starts:
+        err("", "no_state", "no state stream has samples: nothing to sync")
+        return out
+    out.grid_ns = control_grid(max(starts), min(ends), c.source.control_hz)
+    if len(out.grid_ns) == 0:
+        err("", "empty", "the state streams do not overlap in time")
+        return out
+    for stream, fr in reqs:
+        f = _field_of(c, fr.key)
+        s = raw.streams.get(stream)
+        if isinstance(f, FkPoseField) or s is None or fr.key not in s.values:
+            continue  # missing streams and values were reported by the reader
+        vals = s.values[fr.key]
+        max_age = (
+            f.max_age_s if f.max_age_s is not None else (None if f.sync == "hold" else tiers.stale_max_age_s)
+        )
+        spec = _orientation_spec(f, fr.key)
+        if spec is not None:
+            conv = spec.rotation.to_convention()
+            if vals.shape[1] != conv.width:
+                err(
+                    fr.key,
+                    "bad_shape",
+                    f"{stream}: {spec.rotation.convention} needs {conv.width} values, got {vals.shape[1]}",
+                )
+                continue
+            scaled = vals * spec.scale if conv.kind in ("euler", "axis_angle") else vals
+            vals = rotations.to_matrix(scaled, conv)
+        out.values[fr.key] = resample(
+            s.stamps(f.timestamp), vals, out.grid_ns, f.sync, max_age, stream, rotation=spec is not None
+        )
+        if isinstance(f, BaseVelocityField) and out.values[fr.key].values.shape[1] == 0:
+            err(fr.key, "bad_shape", f"{stream}: no values")
+    for cam in c.cameras:
+        im = raw.images.get(cam.stream)
+        if im is None:
+            continue
+        max_age = cam.max_age_s if cam.max_age_s is not None else tiers.stale_max_age_s
+        out.cameras[cam.view] = match_frames(im.stamps(cam.timestamp), out.grid_ns, max_age, cam.stream)
+    out.language = _resolve_language(lc, raw)
+    return out

@@ -1,0 +1,174 @@
+"""The adapter registry and the bridge from a contract to reader requests.
+
+`dataengine` owns this mapping (adapters know nothing of contracts): it turns a contract's source globs into
+paths, lists episodes with the right reader, and asks each reader for exactly the streams and values the
+contract's fields and cameras name, under keys the canonicaliser looks up again.
+"""
+
+from __future__ import annotations
+
+import glob
+from dataclasses import dataclass
+from pathlib import Path
+from types import ModuleType
+
+from adapters import hdf5, lerobot, ros, zarr_store
+from adapters.types import (
+    AdapterError,
+    EpisodeError,
+    EpisodeRef,
+    FieldRequest,
+    RawEpisode,
+    ReadOptions,
+    StreamRequest,
+)
+
+from .contract import LoadedContract
+from .contract.model import (
+    BasePoseField,
+    BaseVelocityField,
+    Contract,
+    FkPoseField,
+    GripperField,
+    JointsField,
+    PoseField,
+    ScalarField,
+)
+from .errors import EngineError
+
+READERS: dict[str, ModuleType] = {
+    "ros1": ros,
+    "ros2-sqlite3": ros,
+    "ros2-mcap": ros,
+    "mcap": ros,
+    "hdf5": hdf5,
+    "lerobot": lerobot,
+    "zarr": zarr_store,
+}
+
+
+class SourceError(EngineError):
+    """A source named by a contract cannot be found or opened."""
+
+
+def reader_for(fmt: str) -> ModuleType:
+    try:
+        return READERS[fmt]
+    except KeyError:
+        raise SourceError(f"no reader for source format {fmt!r}; known: {', '.join(READERS)}") from None
+
+
+def resolve_files(lc: LoadedContract) -> list[Path]:
+    """The contract's `source.files` globs, relative to its directory, sorted and de-duplicated."""
+    out: list[Path] = []
+    for pattern in lc.contract.source.files:
+        p = Path(pattern)
+        full = str(p if p.is_absolute() else lc.base_dir / p)
+        hits = sorted(Path(h) for h in glob.glob(full))
+        out.extend(h for h in hits if h not in out)
+    if not out:
+        raise SourceError(
+            f"{lc.path}: source.files {lc.contract.source.files} match nothing under {lc.base_dir}"
+        )
+    return out
+
+
+def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
+    return ReadOptions(
+        control_hz=c.source.control_hz,
+        time_key=c.source.time_key,
+        time_unit=c.source.time_unit,
+        keep_image_bytes=keep_image_bytes,
+    )
+
+
+@dataclass
+class EpisodeListing:
+    refs: list[EpisodeRef]
+    problems: list[EpisodeError]  # sources that could not be listed, dataset-wide inconsistencies
+
+
+def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> EpisodeListing:
+    """Every episode of the contract's sources. An unopenable source becomes a problem, not an exception,
+    so the other sources are still listed."""
+    c = lc.contract
+    mod = reader_for(c.source.format)
+    split = c.source.episodes.model_dump()
+    refs: list[EpisodeRef] = []
+    problems: list[EpisodeError] = []
+    for path in sources if sources is not None else resolve_files(lc):
+        try:
+            refs.extend(mod.episodes(path, c.source.format, split))
+            if mod is lerobot:
+                problems.extend(lerobot.dataset_problems(path))
+        except AdapterError as e:
+            problems.append(EpisodeError(str(path), "*", "", "unreadable", str(e).split(": ", 1)[-1]))
+    return EpisodeListing(refs, problems)
+
+
+# --- contract -> requests -----------------------------------------------------------------------------
+
+
+def _sel(select) -> dict:
+    if select is None:
+        return {}
+    return {
+        "names": tuple(select.names) if select.names else None,
+        "indices": tuple(select.indices) if select.indices else None,
+    }
+
+
+def field_requests(c: Contract) -> list[tuple[str, FieldRequest]]:
+    """(stream, request) for every value the contract's fields read. Keys: the field name, or
+    `<field>.<part>` for multi-part fields (position, orientation, linear, angular)."""
+    out: list[tuple[str, FieldRequest]] = []
+    for f in c.fields:
+        if isinstance(f, (JointsField, ScalarField, GripperField)):
+            out.append((f.stream, FieldRequest(f.name, f.path, **_sel(f.select))))
+        elif isinstance(f, (PoseField, BasePoseField)):
+            for part in ("position", "orientation"):
+                vp = getattr(f, part)
+                out.append(
+                    (
+                        vp.stream or f.stream,
+                        FieldRequest(
+                            f"{f.name}.{part}", vp.path, indices=tuple(vp.indices) if vp.indices else None
+                        ),
+                    )
+                )
+        elif isinstance(f, BaseVelocityField):
+            for part in ("linear", "angular"):
+                vp = getattr(f, part)
+                out.append(
+                    (
+                        vp.stream or f.stream,
+                        FieldRequest(
+                            f"{f.name}.{part}", vp.path, indices=tuple(vp.indices) if vp.indices else None
+                        ),
+                    )
+                )
+        elif isinstance(f, FkPoseField):
+            continue  # computed from another field
+    return out
+
+
+def stream_requests(c: Contract, cameras: bool = True) -> list[StreamRequest]:
+    by_stream: dict[str, list[FieldRequest]] = {}
+    for stream, fr in field_requests(c):
+        by_stream.setdefault(stream, []).append(fr)
+    if c.language.source == "stream":
+        by_stream.setdefault(c.language.stream, []).append(FieldRequest("language", "data", text=True))
+    reqs = [StreamRequest(s, tuple(frs)) for s, frs in by_stream.items()]
+    if cameras:
+        reqs += [StreamRequest(cam.stream, image=True) for cam in c.cameras]
+    return reqs
+
+
+def read_episode(
+    lc: LoadedContract, ref: EpisodeRef, keep_image_bytes: bool = False, cameras: bool = True
+) -> RawEpisode:
+    """Read one episode with exactly the contract's streams. Problems are in `RawEpisode.errors`."""
+    c = lc.contract
+    return reader_for(c.source.format).read(
+        ref, stream_requests(c, cameras), read_options(c, keep_image_bytes)
+    )
