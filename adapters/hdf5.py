@@ -46,9 +46,14 @@ def _demos(f) -> list[str]:
 
 
 def episodes(path: Path, fmt: str = "hdf5", split: dict | None = None) -> list[EpisodeRef]:
+    """Demo groups as episodes. A file that does not open still yields one episode, so that reading it
+    reports the problem for that episode instead of hiding it."""
     mode = (split or {}).get("mode", "per_group")
-    with _open(path) as f:
-        demos = _demos(f)
+    try:
+        with _open(path) as f:
+            demos = _demos(f)
+    except AdapterError:
+        return [EpisodeRef(fmt, path, path.stem, None)]
     if not demos:
         raise AdapterError(f"{path}: no data/demo_N groups (not a robomimic/robosuite HDF5 file)")
     if mode == "per_file":

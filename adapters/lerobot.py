@@ -75,6 +75,16 @@ def _tasks(root: Path, info: dict) -> dict[int, str]:
     return {int(r["task_index"]): r.get("task", r.get("__index_level_0__")) for r in rows}
 
 
+def feature_names(feature: dict) -> list[str] | None:
+    """A feature's per-value names: LeRobot writes them as a list, a list of lists or {"motors": [...]}."""
+    names = feature.get("names")
+    if isinstance(names, dict):
+        names = next(iter(names.values()), None)
+    if names and isinstance(names[0], list):
+        names = names[0]
+    return [str(n) for n in names] if isinstance(names, list) else None
+
+
 def video_keys(info: dict) -> list[str]:
     return [k for k, v in info.get("features", {}).items() if v.get("dtype") == "video"]
 
@@ -220,7 +230,8 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
     features = info.get("features", {})
     for req in requests:
         if req.image:
-            _video_stream(ep, root, info, row, req, t, times)
+            fidx = table.column("frame_index").to_numpy() if "frame_index" in table.column_names else None
+            _video_stream(ep, root, info, row, req, t, fidx)
             continue
         if req.stream not in table.column_names:
             ep.error(
@@ -231,20 +242,19 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
             continue
         col = table.column(req.stream)
         vals = np.array(col.to_pylist(), dtype=np.float64)
-        names = features.get(req.stream, {}).get("names")
-        flat = names[0] if names and isinstance(names[0], list) else names
-        if isinstance(flat, dict):  # some datasets give {"motors": [...]}
-            flat = next(iter(flat.values()))
+        flat = feature_names(features.get(req.stream, {}))
         s = RawStream(req.stream, f"parquet:{col.type}", t, t)
         for fr in req.fields:
-            v = select(ep, req.stream, vals, fr, list(flat) if isinstance(flat, list) else None)
+            v = select(ep, req.stream, vals, fr, flat)
             if v is not None:
                 s.values[fr.key] = v
         ep.streams[req.stream] = s
     return ep
 
 
-def _video_stream(ep, root, info, row, req, t, times) -> None:
+def _video_stream(ep, root, info, row, req, t, frame_index) -> None:
+    """Frames are referenced by position in the video (frame_index / fps past the episode's start in the
+    file), not by the timestamp column: a timestamp defect must not make the reader pick wrong frames."""
     key = req.stream
     if key not in video_keys(info):
         ep.error(
@@ -258,10 +268,9 @@ def _video_stream(ep, root, info, row, req, t, times) -> None:
         ep.error(key, "missing_video", f"video file {path.relative_to(root)} is missing")
         return
     fps = float(info.get("fps", 30))
-    rel = np.arange(len(t)) / fps if times is None else np.asarray(times, dtype=np.float64)
+    pos = np.arange(len(t)) if frame_index is None else np.asarray(frame_index)
     frames = [
-        ImageRef("video", file=str(path), key=key, index=i, timestamp_s=t0 + float(ts))
-        for i, ts in enumerate(rel)
+        ImageRef("video", file=str(path), key=key, index=int(i), timestamp_s=t0 + float(i) / fps) for i in pos
     ]
     ep.images[key] = ImageStream(key, t, t, frames)
 

@@ -88,3 +88,60 @@ def joint_indices(msg_names, wanted: tuple[str, ...]) -> tuple[list[int], list[s
         else:
             missing.append(n)
     return idx, missing
+
+
+def compile_path(path: str):
+    """A fast accessor for `path`: `operator.attrgetter` when the path is attributes only (the common case),
+    else the general resolver. Raises PathError like `resolve`."""
+    import operator
+
+    tokens = parse_path(path)
+    if not tokens:
+        return lambda obj: obj
+    if all(kind == "attr" for kind, _ in tokens):
+        getter = operator.attrgetter(".".join(str(arg) for _, arg in tokens))
+
+        def get(obj):
+            try:
+                return getter(obj)
+            except AttributeError:
+                return resolve(obj, path)  # raises PathError naming the missing field
+
+        return get
+    return lambda obj: resolve(obj, path)
+
+
+class VectorConverter:
+    """`as_vector` with the conversion chosen once per value type (arrays pass through, geometry messages
+    read their x, y, z[, w] fields), so the per-message cost stays small."""
+
+    def __init__(self):
+        self._by_type: dict[type, object] = {}
+
+    def __call__(self, value) -> np.ndarray:
+        fn = self._by_type.get(type(value))
+        if fn is None:
+            fn = self._by_type[type(value)] = self._choose(value)
+        return fn(value)
+
+    @staticmethod
+    def field_getter(value):
+        """attrgetter of a geometry value's vector fields (x, y, z[, w]), or None."""
+        import operator
+
+        for names in _VECTOR_FIELDS:
+            if all(hasattr(value, n) for n in names):
+                return operator.attrgetter(*names)
+        return None
+
+    @staticmethod
+    def _choose(value):
+        if isinstance(value, np.ndarray):
+            return lambda v: v.astype(np.float64, copy=False).ravel()
+        for names in _VECTOR_FIELDS:
+            if all(hasattr(value, n) for n in names):
+                import operator
+
+                getter = operator.attrgetter(*names)
+                return lambda v: np.array(getter(v), dtype=np.float64)
+        return as_vector

@@ -12,6 +12,7 @@ is kept as its compressed bytes (or as a lazy reference to the message).
 
 from __future__ import annotations
 
+import gc
 import sqlite3
 import struct
 from collections.abc import Iterator
@@ -19,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .paths import PathError, as_vector, joint_indices, resolve
+from .paths import PathError, VectorConverter, compile_path, joint_indices, resolve
 from .types import (
     AdapterError,
     EpisodeRef,
@@ -73,6 +74,20 @@ def _header_stamp_raw(raw: bytes, ros1: bool) -> int:
     return sec * 1_000_000_000 + nsec
 
 
+def _batch_stamps(msgs: list) -> np.ndarray | None:
+    """header.stamp of every message as int64 ns, or None when the type has no header."""
+    if not msgs:
+        return np.zeros(0, dtype=np.int64)
+    try:
+        stamps = [m.header.stamp for m in msgs]
+        sec = np.fromiter((st.sec for st in stamps), dtype=np.int64, count=len(stamps))
+        nsec = np.fromiter((st.nanosec for st in stamps), dtype=np.int64, count=len(stamps))
+    except AttributeError:
+        got = [_stamp_of(m) for m in msgs]
+        return None if any(g is None for g in got) else np.asarray(got, dtype=np.int64)
+    return sec * 1_000_000_000 + nsec
+
+
 def _stamp_of(msg) -> int | None:
     h = getattr(msg, "header", None)
     st = getattr(h, "stamp", None) if h is not None else None
@@ -86,18 +101,73 @@ def _stamp_of(msg) -> int | None:
     return int(sec) * 1_000_000_000 + int(nsec)
 
 
+class _Irregular(Exception):
+    """Messages differ (name lists, widths): extract them one by one."""
+
+
 class _FieldExtractor:
     """Pulls one FieldRequest out of successive messages, caching JointState name lookups."""
 
     def __init__(self, req: FieldRequest):
         self.req = req
-        self.rows: list[np.ndarray | None] = []
+        self.rows: list = []
         self.problem: tuple[str, str] | None = None
-        self._names_key: tuple | None = None
+        self._names_key: list | None = None
         self._idx: list[int] = []
         head, _, _ = req.path.rpartition(".")
-        self._names_path = (head + ".name") if head else "name"
+        self._get = compile_path(req.path)
+        self._get_names = compile_path((head + ".name") if head else "name")
+        self._vec = VectorConverter()
+        self._sel = list(req.indices) if req.indices else None
+        self._batch: np.ndarray | None = None
         self.width = len(req.names) if req.names else len(req.indices) if req.indices else None
+
+    def extract_all(self, msgs: list) -> None:
+        """Batch extraction: one list comprehension per field when the messages are regular (same
+        JointState name list, same array width), which is most of the time; per message otherwise."""
+        r = self.req
+        try:
+            if not msgs:
+                return
+            values = [self._get(m) for m in msgs]
+            if r.text:
+                self.rows = [str(v) for v in values]
+                return
+            first = values[0]
+            if isinstance(first, np.ndarray):
+                if r.names:
+                    names = [self._get_names(m) for m in msgs]
+                    n0 = names[0]
+                    if not all(n == n0 for n in names):
+                        raise _Irregular
+                    idx, missing = joint_indices(n0, r.names)
+                    if missing or not idx:
+                        raise _Irregular
+                    arr = np.stack(values)
+                    if max(idx) >= arr.shape[1]:
+                        raise _Irregular
+                    self._batch = arr[:, idx].astype(np.float64)
+                    return
+                arr = np.stack(values).astype(np.float64).reshape(len(values), -1)
+            elif isinstance(first, (int, float, np.number, bool)):
+                arr = np.asarray(values, dtype=np.float64)[:, None]
+            else:
+                getter = VectorConverter.field_getter(first)
+                if getter is None:
+                    raise _Irregular
+                arr = np.array([getter(v) for v in values], dtype=np.float64)
+            if r.names:
+                raise _Irregular
+            if self._sel is not None:
+                if max(self._sel) >= arr.shape[1] or min(self._sel) < -arr.shape[1]:
+                    raise _Irregular
+                arr = arr[:, self._sel]
+            self._batch = arr
+        except (_Irregular, PathError, ValueError, TypeError):
+            self._batch = None
+            self.rows = []
+            for m in msgs:
+                self.add(m)
 
     def _fail(self, code: str, msg: str) -> None:
         if self.problem is None:
@@ -106,22 +176,23 @@ class _FieldExtractor:
 
     def add(self, msg) -> None:
         r = self.req
+        try:
+            value = self._get(msg)
+        except PathError as e:
+            return self._fail("bad_path", str(e))
         if r.text:
-            try:
-                self.rows.append(str(resolve(msg, r.path)))
-            except PathError as e:
-                self._fail("bad_path", str(e))
+            self.rows.append(str(value))
             return
         try:
-            v = as_vector(resolve(msg, r.path))
+            v = self._vec(value)
         except PathError as e:
             return self._fail("bad_path", str(e))
         if r.names:
             try:
-                names = tuple(resolve(msg, self._names_path))
+                names = self._get_names(msg)
             except PathError:
                 return self._fail("bad_path", f"no `name` list next to {r.path!r} to select joints by name")
-            if names != self._names_key:
+            if names != self._names_key:  # list compare in C; re-index only when the name list changes
                 idx, missing = joint_indices(names, r.names)
                 if missing:
                     return self._fail(
@@ -129,23 +200,27 @@ class _FieldExtractor:
                         f"joint(s) {', '.join(missing)} not in the message's "
                         f"name list ({', '.join(names) or 'empty'})",
                     )
-                self._names_key, self._idx = names, idx
-            if max(self._idx) >= len(v):
+                self._names_key, self._idx = list(names), idx
+            if self._idx and max(self._idx) >= len(v):
                 return self._fail("short_array", f"{r.path!r} has {len(v)} values for {len(names)} names")
             v = v[self._idx]
-        elif r.indices:
-            if max(r.indices) >= len(v) or min(r.indices) < -len(v):
+        elif self._sel is not None:
+            if max(self._sel) >= len(v) or min(self._sel) < -len(v):
                 return self._fail(
                     "short_array",
-                    f"{r.path or 'value'} has {len(v)} entries, index {max(r.indices)} requested",
+                    f"{r.path or 'value'} has {len(v)} entries, index {max(self._sel)} requested",
                 )
-            v = v[list(r.indices)]
+            v = v[self._sel]
         self.rows.append(v)
 
     def array(self) -> np.ndarray:
+        if getattr(self, "_batch", None) is not None:
+            return self._batch
         if self.req.text:
             return np.array([x if x is not None else "" for x in self.rows], dtype=object)
         width = self.width or max((len(x) for x in self.rows if x is not None), default=0)
+        if self.rows and all(x is not None and len(x) == width for x in self.rows):
+            return np.stack(self.rows).astype(np.float64, copy=False)
         out = np.full((len(self.rows), width), np.nan)
         for i, x in enumerate(self.rows):
             if x is not None and len(x) == width:
@@ -162,6 +237,7 @@ class _Collector:
         self.recv: list[int] = []
         self.frames: list[ImageRef] = []
         self.fields = [_FieldExtractor(f) for f in req.fields]
+        self.msgs: list = []  # deserialized messages; fields are extracted in one batch at the end
         self.has_header = True
         self.failed = False  # messages do not decode: reported once, the rest skipped
 
@@ -202,11 +278,15 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions | Non
     except AdapterError as e:
         ep.error("", "unreadable", str(e).split(": ", 1)[-1])
         return ep
+    gc_was = gc.isenabled()
+    gc.disable()  # messages are kept until the batch extraction; cyclic GC passes over them cost ~2x here
     try:
         _read_into(ep, reader, ref, requests, keep_image_bytes)
     except Exception as e:  # a truncated chunk can surface mid-iteration
         ep.error("", "unreadable", f"bag damaged while reading: {type(e).__name__}: {e}")
     finally:
+        if gc_was:
+            gc.enable()
         try:
             reader.close()
         except Exception:
@@ -291,24 +371,25 @@ def _ingest(
                 for c in cols:
                     c.failed = True
                 return
-        st = _stamp_of(msg)
-        col.has_header &= st is not None
-        col.header.append(st if st is not None else t)
+        # hot path: keep the message and its log time; stamps and values are extracted in batch later
         col.recv.append(t)
-        for fx in col.fields:
-            fx.add(msg)
+        col.msgs.append(msg)
 
 
 def _finish(ep: RawEpisode, wanted: dict[str, list[_Collector]]) -> None:
     for topic, cols in wanted.items():
         for col in cols:
-            header = np.asarray(col.header, dtype=np.int64) if col.has_header else None
             recv = np.asarray(col.recv, dtype=np.int64)
+            if col.req.image:
+                header = np.asarray(col.header, dtype=np.int64) if col.has_header else None
+            else:
+                header = _batch_stamps(col.msgs)
             if col.req.image:
                 ep.images[topic] = ImageStream(topic, header, recv, col.frames)
                 continue
             s = ep.streams.get(topic) or RawStream(topic, col.msgtype, header, recv)
             for fx in col.fields:
+                fx.extract_all(col.msgs)
                 if fx.problem:
                     code, msg = fx.problem
                     ep.error(fx.req.key, code, f"{topic}: {msg}")

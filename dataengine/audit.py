@@ -12,12 +12,11 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-import yaml
-
 from adapters import hdf5, lerobot, ros, zarr_store
 from adapters.types import AdapterError
 
 from .errors import EngineError
+from .yamlio import dump_yaml
 
 TODO = "TODO"
 
@@ -218,6 +217,7 @@ def draft_contract(audit: dict, contract_dir: Path) -> tuple[dict, list[str]]:
             time_key="timestamp",
             time_unit="s",
             schema_version=audit["codebase_version"],
+            episodes={"mode": "per_group"},
         )
         language = {"source": "metadata", "key": "task"}
         for s in audit["streams"]:
@@ -291,4 +291,4 @@ def draft_yaml(doc: dict, notes: list[str]) -> str:
         "# Fill every `TODO:` value, then run `dataengine contract check` on this file.",
     ]
     head += [f"#   unmapped: {n}" for n in notes]
-    return "\n".join(head) + "\n" + yaml.safe_dump(doc, sort_keys=False, width=110)
+    return "\n".join(head) + "\n" + dump_yaml(doc)

@@ -171,8 +171,10 @@ def _print_audit(a: dict) -> None:
         )
     )
     t = Table(show_edge=False)
-    for col in ("stream", "type", "shape", "count", "rate Hz", "dt p5/p95 ms", "span s", "details"):
-        t.add_column(col)
+    longest = max((len(s["name"]) for s in a["streams"]), default=6)
+    t.add_column("stream", no_wrap=True, min_width=min(longest, 60))  # topic names must stay whole
+    for col in ("type", "shape", "count", "rate Hz", "dt p5/p95 ms", "span s", "details"):
+        t.add_column(col, overflow="fold")
     for s in a["streams"]:
         rate = s.get("rate_hz")
         p5, p95 = s.get("dt_p5_s"), s.get("dt_p95_s")

@@ -1,0 +1,148 @@
+"""`dataengine audit` on real and synthetic sources, and contract drafts that pass once filled in."""
+
+import json
+import re
+import subprocess
+import sys
+
+import pytest
+import yaml
+
+from dataengine.audit import AuditError, audit_source, detect_format, draft_contract, draft_yaml
+from dataengine.contract import check_contract_file
+from dataengine.synth import SynthConfig, write_synthetic
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def synth_mcap(tmp_path_factory):
+    d = tmp_path_factory.mktemp("audit") / "s"
+    write_synthetic(d, SynthConfig(fmt="ros2-mcap", episodes=1, seed=5))
+    return d / "source" / "episode_000"
+
+
+def test_audit_husky_bag(shared_data):
+    bag = shared_data / "rosbag1/robot_localization_husky/test1.bag"
+    r = _cli("audit", str(bag), "--json")
+    assert r.returncode == 0, r.stderr
+    (a,) = json.loads(r.stdout)
+    s = {x["name"]: x for x in a["streams"]}
+    assert a["format"] == "ros1" and a["messages"] == 16806
+    assert s["/imu/data"]["count"] == 11865 and s["/imu/data"]["rate_hz"] == pytest.approx(30, rel=0.02)
+    assert s["/husky_velocity_controller/odom"]["rate_hz"] == pytest.approx(10, rel=0.05)
+    assert s["/fix"]["type"] == "sensor_msgs/msg/NavSatFix"
+    assert s["/imu/data"]["span_s"] == pytest.approx(395.3, abs=0.5)
+    assert s["/imu/data"]["dt_p5_s"] <= s["/imu/data"]["dt_p95_s"]
+    table = _cli("audit", str(bag))
+    assert (
+        table.returncode == 0
+        and "/husky_velocity_controller/odom" in table.stdout
+        and "11865" in table.stdout
+    )
+
+
+def test_audit_so101_v3(shared_data):
+    a = audit_source(shared_data / "lerobot/so101_v30")
+    assert a["format"] == "lerobot" and a["codebase_version"] == "v3.0" and a["fps"] == 30
+    assert a["episodes"] == 6 and a["lengths"] == [383, 386, 379, 382, 90, 162] and a["rows_on_disk"] == 1782
+    feats = {f["name"]: f for f in a["streams"]}
+    assert feats["observation.images.wrist"]["type"] == "video"
+    assert feats["observation.images.wrist"]["info"]["video.codec"] == "av1"
+    assert (
+        feats["observation.state"]["shape"] == [6]
+        and a["tasks"] == ["pick and place"]
+        and a["problems"] == []
+    )
+    doc, notes = draft_contract(a, shared_data)
+    assert doc["source"]["control_hz"] == 30.0 and doc["cameras"][0]["view"] == "primary"
+
+
+def test_audit_synthetic_mcap(synth_mcap):
+    a = audit_source(synth_mcap)
+    s = {x["name"]: x for x in a["streams"]}
+    assert a["format"] == "ros2-mcap"
+    assert s["/left_arm/joint_states"]["joint_names"] == [f"left_joint{i}" for i in range(1, 7)] + [
+        "left_gripper"
+    ]
+    assert s["/left_arm/joint_states"]["rate_hz"] == pytest.approx(100, rel=0.02)
+    assert s["/odom"]["rate_hz"] == pytest.approx(50, rel=0.02)
+    cam = s["/cam_primary/image/compressed"]
+    assert cam["resolution"] == [160, 120] and cam["encoding"] == "jpeg"
+    assert cam["rate_hz"] == pytest.approx(15, rel=0.05)
+    assert s["/cmd_vel"]["has_header"] is False and s["/odom"]["has_header"] is True
+    assert a["duration_s"] == pytest.approx(10, abs=0.05)
+
+
+def _fill(text: str) -> str:
+    """Answer each TODO the way the engineer who knows this robot would."""
+    views = iter(["primary", "wrist_left", "wrist_right"])
+    answers = [
+        (r"TODO: primary \| wrist_left \| wrist_right", lambda: next(views)),
+        (r"TODO: pin the upstream revision or sha256", lambda: "synthetic-5"),
+        (r"TODO: control rate in Hz[^']*", lambda: "25"),
+        (r"TODO: robot name", lambda: "synth"),
+        (r"TODO: profile id", lambda: "synth"),
+        (r"TODO: joint \| eef", lambda: "joint"),
+        (r"TODO: m/s \(REP 103\)", lambda: "m/s"),
+        (r"TODO: rad/s \(REP 103\)", lambda: "rad/s"),
+        (r"TODO: m \(REP 103\) or mm", lambda: "mm"),
+        (r"TODO: m \(REP 103\)", lambda: "m"),
+        (r"TODO: the frame the pose is expressed in", lambda: "base_link"),
+        (r"TODO: rad \(REP 103\) or deg: check the driver", lambda: "deg"),
+    ]
+    out = text
+    for pat, val in answers:
+        out = re.sub(r"'" + pat + r"'", lambda _m, v=val: str(v()), out)
+    return out
+
+
+def test_draft_contract_reports_only_todos_then_passes(synth_mcap, tmp_path):
+    draft = tmp_path / "draft.yaml"
+    r = _cli("audit", str(synth_mcap), "--draft-contract", str(draft))
+    assert r.returncode == 0, r.stderr
+    issues = check_contract_file(draft)
+    assert issues and all(i.message.startswith("unresolved TODO") for i in issues)
+    text = draft.read_text()
+    assert len(issues) == text.count("TODO:") - text.count("# Fill every `TODO:`")
+    filled = _fill(text)
+    assert "TODO:" not in filled.split("\n", 2)[2]
+    p = tmp_path / "filled.yaml"
+    p.write_text(filled)
+    assert check_contract_file(p) == []
+    doc = yaml.safe_load(filled)
+    kinds = sorted(f["kind"] for f in doc["fields"])
+    assert kinds.count("joints") == 4 and kinds.count("pose") == 2 and "base_pose" in kinds
+    assert doc["language"] == {"source": "stream", "stream": "/task/instruction"}
+    assert {f["target"] for f in doc["fields"] if f["kind"] == "joints"} == {"left.joints", "right.joints"}
+
+
+def test_draft_of_a_lerobot_dataset_passes_once_filled(shared_data, tmp_path):
+    a = audit_source(shared_data / "lerobot/so101_v30")
+    doc, notes = draft_contract(a, tmp_path)
+    text = draft_yaml(doc, notes)
+    p = tmp_path / "so101.yaml"
+    p.write_text(text)
+    assert all(i.message.startswith("unresolved TODO") for i in check_contract_file(p))
+    doc["source"]["revision"] = "4af86b6480a2"
+    doc["source"]["robot"] = {"name": "so101", "embodiment": "so101_follower"}
+    doc["control"]["supervision"] = "joint"
+    for f in doc["fields"]:
+        f["unit"], f["target"] = "rad", "right.joints"
+        if f["role"] == "action":
+            f["action"]["type"] = "joint_target"
+    p.write_text(draft_yaml(doc, []))
+    assert check_contract_file(p) == []
+
+
+def test_audit_errors_are_one_line(tmp_path):
+    with pytest.raises(AuditError, match="unknown source format"):
+        detect_format(tmp_path)
+    r = _cli("audit", str(tmp_path / "nope.bag"))
+    assert r.returncode == 2 and "no such file" in r.stderr and "Traceback" not in r.stderr
+    bad = tmp_path / "bad.bag"
+    bad.write_bytes(b"#ROSBAG V2.0\n" + b"\0" * 50)
+    r = _cli("audit", str(bad))
+    assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and str(bad) in r.stderr
