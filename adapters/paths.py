@@ -90,16 +90,24 @@ def joint_indices(msg_names, wanted: tuple[str, ...]) -> tuple[list[int], list[s
     return idx, missing
 
 
-def compile_path(path: str):
-    """A fast accessor for `path`: `operator.attrgetter` when the path is attributes only (the common case),
-    else the general resolver. Raises PathError like `resolve`."""
+def raw_getter(path: str):
+    """`operator.attrgetter` for an attributes-only path (it raises AttributeError), else None."""
     import operator
 
     tokens = parse_path(path)
+    if tokens and all(kind == "attr" for kind, _ in tokens):
+        return operator.attrgetter(".".join(str(arg) for _, arg in tokens))
+    return None
+
+
+def compile_path(path: str):
+    """A fast accessor for `path`: `operator.attrgetter` when the path is attributes only (the common case),
+    else the general resolver. Raises PathError like `resolve`."""
+    tokens = parse_path(path)
     if not tokens:
         return lambda obj: obj
-    if all(kind == "attr" for kind, _ in tokens):
-        getter = operator.attrgetter(".".join(str(arg) for _, arg in tokens))
+    getter = raw_getter(path)
+    if getter is not None:
 
         def get(obj):
             try:

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .paths import PathError, VectorConverter, compile_path, joint_indices, resolve
+from .paths import PathError, VectorConverter, compile_path, joint_indices, raw_getter, resolve
 from .types import (
     AdapterError,
     EpisodeRef,
@@ -129,14 +129,17 @@ class _FieldExtractor:
         try:
             if not msgs:
                 return
-            values = [self._get(m) for m in msgs]
+            fast = raw_getter(r.path)
+            values = [fast(m) for m in msgs] if fast is not None else [self._get(m) for m in msgs]
             if r.text:
                 self.rows = [str(v) for v in values]
                 return
             first = values[0]
             if isinstance(first, np.ndarray):
                 if r.names:
-                    names = [self._get_names(m) for m in msgs]
+                    head = r.path.rpartition(".")[0]
+                    gn = raw_getter((head + ".name") if head else "name")
+                    names = [gn(m) for m in msgs]
                     n0 = names[0]
                     if not all(n == n0 for n in names):
                         raise _Irregular
@@ -163,7 +166,7 @@ class _FieldExtractor:
                     raise _Irregular
                 arr = arr[:, self._sel]
             self._batch = arr
-        except (_Irregular, PathError, ValueError, TypeError):
+        except (_Irregular, PathError, AttributeError, ValueError, TypeError):
             self._batch = None
             self.rows = []
             for m in msgs:
