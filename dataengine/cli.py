@@ -276,6 +276,7 @@ def demo(
             err.print(str(i))
         if issues:
             raise typer.Exit(2)
+        out.print("              " + _demo_read_and_sync(d))
     for f in sorted(contracts_dir().glob("*.yaml")):
         if f.name == "canonical80.yaml":
             continue
@@ -285,7 +286,34 @@ def demo(
             err.print(str(i))
     out.print(
         f"\nsources, contracts and ground truth are under {out_dir}/. "
-        "Conversion, validation and inspection arrive with their issues."
+        "Conversion (pass 1/2), validation and inspection arrive with their issues."
+    )
+
+
+def _demo_read_and_sync(d: Path) -> str:
+    """Read every episode through its contract, sync it, and compare the valid frames with the truth."""
+    import numpy as np
+
+    from .contract import load_contract
+    from .episode_sync import sync_episode
+    from .sources import list_episodes, read_episode
+
+    lc = load_contract(d / "contract.yaml")
+    truth = json.loads((d / "truth.json").read_text())
+    listing = list_episodes(lc)
+    ok, errors, agree = 0, [], 0
+    for ref, t in zip(listing.refs, truth["episodes"], strict=False):
+        raw = read_episode(lc, ref)
+        if raw.ok:
+            ok += 1
+        errors.extend(e.code for e in raw.errors)
+        se = sync_episode(lc, raw)
+        if len(se.grid_ns) == t["num_frames"] and np.array_equal(se.valid(), np.array(t["valid"])):
+            agree += 1
+    codes = ", ".join(sorted(set(errors + [p.code for p in listing.problems]))) or "none"
+    return (
+        f"read {ok}/{len(truth['episodes'])} clean (reported: {codes}); sync validity = truth in "
+        f"{agree}/{len(truth['episodes'])} episodes"
     )
 
 
