@@ -117,6 +117,15 @@ def _video_path(root: Path, info: dict, row: dict, key: str) -> tuple[Path, floa
     )
 
 
+def _snap_to_frames(ts: np.ndarray, fps: float) -> np.ndarray:
+    """LeRobot stores `timestamp` as float32 seconds, nominally frame_index / fps. Values within 1/1000 of a
+    frame of that grid are snapped onto it, removing float32 rounding (about 1 us at 10 s) while keeping real
+    timing defects, which are far larger."""
+    k = np.round(ts * fps)
+    near = np.abs(ts * fps - k) < 1e-3
+    return np.where(near, k / fps, ts)
+
+
 def episodes(root: Path, fmt: str = "lerobot", split: dict | None = None) -> list[EpisodeRef]:
     info = _info(root)
     return [
@@ -226,6 +235,8 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
     if tcol and times is None:
         ep.error(tcol, "missing_stream", f"time column {tcol!r} is not in the parquet")
         return ep
+    if times is not None and tcol == "timestamp":
+        times = _snap_to_frames(np.asarray(times, dtype=np.float64), float(info.get("fps", 30)))
     t = row_times_ns(n, opts if opts.time_key else ReadOptions(opts.control_hz, "timestamp", "s"), times)
     features = info.get("features", {})
     for req in requests:

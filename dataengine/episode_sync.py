@@ -114,7 +114,9 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
                 )
                 continue
             scaled = vals * spec.scale if conv.kind in ("euler", "axis_angle") else vals
-            vals = rotations.to_matrix(scaled, conv)
+            vals = rotations.to_matrix(
+                scaled, conv, orthonormalize=False
+            )  # canonicalize measures, then projects
         out.values[fr.key] = resample(
             s.stamps(f.timestamp), vals, out.grid_ns, f.sync, max_age, stream, rotation=spec is not None
         )
