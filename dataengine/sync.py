@@ -46,6 +46,10 @@ class Synced:
     values: np.ndarray  # (T, k) or (T, 3, 3) for rotations; NaN where invalid
     valid: np.ndarray  # (T,) bool
     diagnostics: StreamDiagnostics
+    # why a grid point is invalid, per frame (Tier 2 reads these)
+    stale: np.ndarray | None = None  # no sample recent enough (a gap), or past the last sample
+    ambiguous: np.ndarray | None = None  # revisited by a backward timestamp jump
+    non_finite: np.ndarray | None = None  # the sample held NaN/inf
 
 
 @dataclass
@@ -141,8 +145,8 @@ def resample(
         )
         ok = fresh & finite[k0c]
         out[ok] = v[k0c[ok]]
-        stale = int(np.count_nonzero(has & ~fresh))
-        non_finite = int(np.count_nonzero(fresh & ~finite[k0c]))
+        stale_m = has & ~fresh
+        nonfin_m = fresh & ~finite[k0c]
     else:
         exact = has & (age == 0)
         k1 = np.clip(k0 + 1, 0, len(s) - 1)
@@ -164,12 +168,11 @@ def resample(
                 w = w.reshape((-1,) + (1,) * (v.ndim - 1))
                 out[ok_interp] = (1.0 - w) * v[i0] + w * v[i1]
         ok = ok_exact | ok_interp
-        stale = int(np.count_nonzero(has & ~exact & ~near))
-        non_finite = int(
-            np.count_nonzero((exact & ~finite[k0c]) | (~exact & near & ~(finite[k0c] & finite[k1])))
-        )
+        stale_m = has & ~exact & ~near
+        nonfin_m = (exact & ~finite[k0c]) | (~exact & near & ~(finite[k0c] & finite[k1]))
     amb = _flag_spans(grid, spans)
     ok &= ~amb
+    stale, non_finite = int(np.count_nonzero(stale_m)), int(np.count_nonzero(nonfin_m))
     out[~ok] = np.nan
     valid[:] = ok
     ages = age[has] / 1e9
@@ -186,7 +189,7 @@ def resample(
         int(np.count_nonzero(amb)),
         float(np.percentile(ages, 95)) if len(ages) else None,
     )
-    return Synced(out, valid, diag)
+    return Synced(out, valid, diag, stale_m & ~amb, amb, nonfin_m & ~amb)
 
 
 def match_frames(stamps_ns, grid_ns: np.ndarray, max_age_s: float, stream: str = "") -> FrameMatch:

@@ -67,11 +67,12 @@ def test_synth_layout_contract_and_truth(synth, fmt):
         "no_language",
         "truncated_file",
     }
-    assert [e["expected"] for e in t["episodes"]] == [
-        "retain",
-        "tier3_stationary",
-        "tier0_language_missing",
-        "tier0_unreadable",
+    # episode 0 carries every frame-level defect: its longest clean run is too short to keep
+    assert [e["expected"]["reason"] for e in t["episodes"]] == [
+        "seg_too_short",
+        "t3_stationary",
+        "t0_language_missing",
+        "t0_unreadable",
     ]
     assert t["episodes"][2]["language"] is None and t["episodes"][0]["language"]
     mask = np.array(t["state_mask"])

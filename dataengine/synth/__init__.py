@@ -19,17 +19,13 @@ import numpy as np
 
 from ..errors import EngineError
 from ..layout import canonical_layout
+from ..thresholds import TierThresholds
 from . import episode as E
 from . import robot, writers
 from .contracts import ROS_FORMATS, contract_yaml
 
 FORMATS = ("ros2-mcap", "ros2-sqlite3", "ros1", "hdf5", "lerobot")
 TOLERANCE = {"ros2-mcap": 1e-9, "ros2-sqlite3": 1e-9, "ros1": 1e-9, "hdf5": 1e-9, "lerobot": 1e-5}
-EXPECTED_REJECT = {
-    "all_stationary": "tier3_stationary",
-    "no_language": "tier0_language_missing",
-    "truncated_file": "tier0_unreadable",
-}
 
 
 @dataclass(frozen=True)
@@ -194,7 +190,7 @@ def _episode_truth(ep: E.Episode, files: list[Path], root: Path) -> dict:
         "action": _nan_to_none(ep.truth_action),
         "camera_frame": {v: a.tolist() for v, a in ep.camera_frame.items()},
         "defects": [d["kind"] for d in ep.defects],
-        "expected": next((EXPECTED_REJECT[k] for k in sorted(ep.episode_defects)), "retain"),
+        "expected": E.expected_decision(ep, TierThresholds().min_length_steps),
     }
 
 

@@ -326,6 +326,12 @@ def contract_dict(fmt: str, seed: int) -> dict:
         "language": language,
         "control": {"supervision": "joint", "action_source": "stream"},
         "fields": _ros_fields() if ros else _grid_fields(fmt),
+        # noise-free synthetic data: stillness is exact, so the stationary thresholds can be tight
+        "tiers": {
+            "stationary_joint_eps_rad": 1e-4,
+            "stationary_eef_eps_m": 1e-4,
+            "stationary_base_eps_m": 1e-4,
+        },
     }
 
 

@@ -269,9 +269,14 @@ def build_episode(
     invalid = np.zeros(len(tg), dtype=bool)
 
     def note(
-        kind: str, window: tuple[float, float], stream: str, detail: str, flag: tuple[float, float] | None
+        kind: str,
+        window: tuple[float, float],
+        stream: str,
+        detail: str,
+        flag: tuple[float, float] | None,
+        frames_range: tuple[int, int] | None = None,
     ):
-        frames = np.flatnonzero(_in(tg, flag or window))
+        frames = np.flatnonzero(_in(tg, flag or window)) if frames_range is None else np.arange(*frames_range)
         defects.append(
             {
                 "kind": kind,
@@ -291,7 +296,16 @@ def build_episode(
     if "frozen_joint" in frame_defects:
         note("frozen_joint", frozen_w, "/left_arm/joint_states", "left_joint3 holds its value", None)
     if "gripper_chatter" in frame_defects:
-        note("gripper_chatter", chatter_w, "/left_arm/joint_states", "gripper toggles every 0.08 s", None)
+        sw = _switch_frames(recorded_grip("left", tg))
+        sw = sw[_in(tg[sw], chatter_w)]
+        note(
+            "gripper_chatter",
+            chatter_w,
+            "/left_arm/joint_states",
+            "gripper toggles every 0.08 s",
+            None,
+            (int(sw[0]), int(sw[-1]) + 1),
+        )
     if "timestamp_jump_back" in frame_defects:
         w = DEFECT_WINDOWS["timestamp_jump_back"]
         s = streams["/left_arm/joint_states"]
@@ -318,8 +332,26 @@ def build_episode(
             )
         note("gap", w, "*", "no message on any stream", w)
     if stationary:
-        note("stationary_prefix", (0.0, STATIONARY_PREFIX_S), "*", "robot still", None)
-        note("stationary_suffix", (duration_s - STATIONARY_SUFFIX_S, duration_s), "*", "robot still", None)
+        # the robot is still before/after these times; the frame it leaves from and the frame it arrives at
+        # belong to the motion, so the trimmed frames are all still frames but those two
+        n_still = int(np.count_nonzero(tg < STATIONARY_PREFIX_S - 1e-9))
+        first_rest = int(np.flatnonzero(tg >= duration_s - STATIONARY_SUFFIX_S - 1e-9)[0])
+        note(
+            "stationary_prefix",
+            (0.0, STATIONARY_PREFIX_S),
+            "*",
+            "robot still (trimmed frames)",
+            None,
+            (0, n_still - 1),
+        )
+        note(
+            "stationary_suffix",
+            (duration_s - STATIONARY_SUFFIX_S, duration_s),
+            "*",
+            "robot still (trimmed frames)",
+            None,
+            (first_rest + 1, len(tg)),
+        )
     for kind in sorted(episode_defects):
         defects.append(
             {
@@ -378,6 +410,63 @@ def build_episode(
         camera_frame,
         set(episode_defects),
     )
+
+
+def _switch_frames(g: np.ndarray) -> np.ndarray:
+    """Grid frames where the gripper flips between open (> 0.6) and closed (< 0.4), with hysteresis."""
+    state, out = g[0] >= 0.5, []
+    for k in range(1, len(g)):
+        new = True if g[k] > 0.6 else False if g[k] < 0.4 else state
+        if new != state:
+            out.append(k)
+        state = new
+    return np.asarray(out, dtype=int)
+
+
+def expected_decision(ep: Episode, min_length: int) -> dict:
+    """What the engine must decide, from the planted defects alone: the longest run free of frame-level
+    defects, trimmed of the stationary prefix/suffix, or the episode-level rejection."""
+    for kind, reason in (
+        ("truncated_file", "t0_unreadable"),
+        ("no_language", "t0_language_missing"),
+        ("all_stationary", "t3_stationary"),
+    ):
+        if kind in ep.episode_defects:
+            return {"status": "rejected", "reason": reason, "segment": None, "retained": None}
+    n = len(ep.grid_ns)
+    bad = np.zeros(n, dtype=bool)
+    trims = {}
+    for d in ep.defects:
+        if d["kind"] in ("stationary_prefix", "stationary_suffix"):
+            trims[d["kind"]] = d["frames"]
+        elif d["frames"]:
+            bad[d["frames"][0] : d["frames"][1]] = True
+    runs, k = [], 0
+    while k < n:
+        if bad[k]:
+            k += 1
+            continue
+        j = k
+        while j < n and not bad[j]:
+            j += 1
+        runs.append((k, j))
+        k = j
+    a, b = max(runs, key=lambda r: (r[1] - r[0], -r[0])) if runs else (0, 0)
+    if b - a < min_length:
+        return {"status": "rejected", "reason": "seg_too_short", "segment": [a, b], "retained": None}
+    ra, rb = a, b
+    if "stationary_prefix" in trims and a < trims["stationary_prefix"][1]:
+        ra = trims["stationary_prefix"][1]
+    if "stationary_suffix" in trims and b > trims["stationary_suffix"][0]:
+        rb = trims["stationary_suffix"][0]
+    if rb - ra < min_length:
+        return {
+            "status": "rejected",
+            "reason": "t3_too_short_after_trim",
+            "segment": [a, b],
+            "retained": None,
+        }
+    return {"status": "retained", "reason": None, "segment": [a, b], "retained": [ra, rb]}
 
 
 def masks(layout: Layout) -> tuple[np.ndarray, np.ndarray]:

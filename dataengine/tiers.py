@@ -1,0 +1,547 @@
+"""Quality tiers (paper, Section 5.4): small detectors, each returning a per-frame mask or an episode verdict
+with its reason code, threshold and measured value; then segmenting and stationary trimming.
+
+- Tier 0, episode: unreadable, field missing, too short, state/action length mismatch, no finite frame,
+  required camera missing, language missing.
+- Tier 1, per frame: non-finite input, EEF speed, workspace, invalid rotation, frozen channel, gripper
+  chatter, gripper out of range, FK disagreement (recorded EEF vs FK of the joints).
+- Tier 2, per frame: backward timestamp jumps, gaps / stale streams, jitter.
+- Segmenting keeps the longest contiguous frame run free of Tier 1-2 flags; interior frames are never
+  removed. Tier 3 trims stationary prefix and suffix and rejects stationary or motionless episodes.
+
+Thresholds come from `TierThresholds` (defaults in one place, overridden by the contract's `tiers:`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from adapters.types import RawEpisode
+
+from . import rotations
+from .canonicalize import CanonicalEpisode
+from .contract.model import Contract
+from .episode_sync import SyncedEpisode
+from .layout import Layout, canonical_layout
+from .sources import field_requests
+from .thresholds import TierThresholds
+
+FIELD_ERRORS = {
+    "missing_stream",
+    "missing_joint",
+    "unknown_type",
+    "bad_path",
+    "short_array",
+    "bad_shape",
+    "empty_stream",
+    "count_mismatch",
+}
+
+
+@dataclass(frozen=True)
+class Finding:
+    tier: int
+    code: str
+    message: str
+    threshold: float | str | None = None
+    value: float | None = None
+    frames: np.ndarray | None = None  # (T,) bool for per-frame findings; None for episode verdicts
+
+    def intervals(self) -> list[list[int]]:
+        return mask_intervals(self.frames) if self.frames is not None else []
+
+    def as_dict(self) -> dict:
+        return {
+            "tier": self.tier,
+            "code": self.code,
+            "message": self.message,
+            "threshold": self.threshold,
+            "value": self.value,
+            "intervals": self.intervals(),
+            "frames": int(self.frames.sum()) if self.frames is not None else None,
+        }
+
+
+def mask_intervals(mask: np.ndarray) -> list[list[int]]:
+    """Half-open [start, stop) runs of True."""
+    m = np.asarray(mask, dtype=bool)
+    if not m.any():
+        return []
+    d = np.diff(np.r_[0, m.astype(np.int8), 0])
+    return [[int(a), int(b)] for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True)]
+
+
+def _per_frame(tier, code, mask, message, threshold=None, value=None) -> Finding | None:
+    if not mask.any():
+        return None
+    return Finding(tier, code, message, threshold, None if value is None else float(value), mask)
+
+
+# --- Tier 0 -------------------------------------------------------------------------------------------------
+
+
+def tier0(
+    c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, th: TierThresholds
+) -> list[Finding]:
+    out: list[Finding] = []
+    unreadable = [e for e in raw.errors if e.code == "unreadable"]
+    if unreadable:
+        return [Finding(0, "t0_unreadable", unreadable[0].message)]
+    cams = {cam.stream for cam in c.cameras}
+    lang_stream = c.language.stream if c.language.source == "stream" else None
+    field_streams = {s for s, _ in field_requests(c)}
+    for e in raw.errors:
+        if (
+            e.code in FIELD_ERRORS
+            and e.field not in cams
+            and e.field != lang_stream
+            and (e.field in field_streams or e.field in {f.name for f in c.fields} or "." in e.field)
+        ):
+            out.append(Finding(0, "t0_field_missing", f"{e.field}: {e.message}"))
+            break
+    for cam in c.cameras:
+        im = raw.images.get(cam.stream)
+        if cam.required and (im is None or len(im) == 0):
+            why = next((e.message for e in raw.errors if e.field == cam.stream), "no frames")
+            out.append(Finding(0, "t0_camera_missing", f"camera {cam.view} ({cam.stream}): {why}"))
+    if th.require_language and not se.language:
+        out.append(Finding(0, "t0_language_missing", f"no language instruction ({c.language.source})"))
+    n = len(se.grid_ns)
+    if n < th.min_length_steps:
+        out.append(Finding(0, "t0_too_short", f"{n} control steps", th.min_length_steps, n))
+    mism = length_mismatch(c, raw)
+    if mism is not None:
+        out.append(mism)
+    if ce is not None and n and ce.defect.all():
+        out.append(
+            Finding(0, "t0_non_finite", "no frame has valid values for every mapped field", None, float(n))
+        )
+    return out
+
+
+def length_mismatch(c: Contract, raw: RawEpisode) -> Finding | None:
+    """State and action streams must cover the same span (grid formats: the same number of rows)."""
+    spans = {"state": [], "action": []}
+    for stream, fr in field_requests(c):
+        f = c.field(fr.key.split(".")[0])
+        s = raw.streams.get(stream)
+        if s is not None and len(s):
+            st = s.stamps(getattr(f, "timestamp", "header"))
+            spans[f.role].append((len(s), int(st.min()), int(st.max())))
+    if not spans["state"] or not spans["action"]:
+        return None
+    grid = c.source.format in ("hdf5", "lerobot", "zarr")
+    if grid:
+        ns = {n for n, _, _ in spans["state"]}
+        na = {n for n, _, _ in spans["action"]}
+        if ns != na:
+            return Finding(
+                0,
+                "t0_length_mismatch",
+                f"state rows {sorted(ns)} vs action rows {sorted(na)}",
+                0,
+                float(abs(max(ns) - max(na))),
+            )
+        return None
+    s0, s1 = max(a for _, a, _ in spans["state"]), min(b for _, _, b in spans["state"])
+    a0, a1 = max(a for _, a, _ in spans["action"]), min(b for _, _, b in spans["action"])
+    miss = max(0, s1 - s0 - max(0, min(s1, a1) - max(s0, a0))) / 1e9
+    tol = max(2.0 / c.source.control_hz, 0.05 * (s1 - s0) / 1e9)
+    if miss > tol:
+        return Finding(
+            0, "t0_length_mismatch", f"actions leave {miss:.2f} s of the state span uncovered", tol, miss
+        )
+    return None
+
+
+# --- Tier 1 -------------------------------------------------------------------------------------------------
+
+
+def _binarize(g: np.ndarray, lo: float = 0.4, hi: float = 0.6) -> np.ndarray:
+    """Open/closed with hysteresis; NaN keeps the previous state."""
+    out = np.zeros(len(g), dtype=np.int8)
+    cur = 1 if (np.isfinite(g[0]) and g[0] >= 0.5) else 0
+    for k, v in enumerate(g):  # sequential by nature (hysteresis); episodes are short
+        if v > hi:
+            cur = 1
+        elif v < lo:
+            cur = 0
+        out[k] = cur
+    return out
+
+
+def gripper_switches(g: np.ndarray) -> np.ndarray:
+    """Frames at which the binarized gripper changes state."""
+    b = _binarize(g)
+    return np.flatnonzero(np.diff(b) != 0) + 1
+
+
+def chatter_mask(g: np.ndarray, hz: float, max_switch_hz: float, window_s: float) -> tuple[np.ndarray, float]:
+    """Gripper chatter: a burst of open/close switches, each within 1/max_switch_hz of the previous one,
+    with more than max_switch_hz * window_s switches. Flags the frames from the burst's first switch to
+    its last. Returns the mask and the fastest burst's switch rate."""
+    ev = gripper_switches(g)
+    mask = np.zeros(len(g), dtype=bool)
+    if len(ev) < 2:
+        return mask, 0.0
+    max_gap = hz / max_switch_hz
+    need = int(np.floor(max_switch_hz * window_s)) + 1
+    worst = 0.0
+    groups = np.split(ev, np.flatnonzero(np.diff(ev) > max_gap) + 1)
+    for grp in groups:
+        if len(grp) >= 2:
+            worst = max(worst, (len(grp) - 1) * hz / max(grp[-1] - grp[0], 1))
+        if len(grp) >= need:
+            mask[grp[0] : grp[-1] + 1] = True
+    return mask, worst
+
+
+def frozen_mask(x: np.ndarray, min_frames: int, moving: np.ndarray) -> np.ndarray:
+    """Frames of runs where a channel is exactly constant for more than `min_frames` while the rest of the
+    robot moves, for channels that do change somewhere in the episode (a joint that never moves is unused,
+    not frozen). `moving[k]`: some other channel changes between k-1 and k."""
+    T = len(x)
+    mask = np.zeros(T, dtype=bool)
+    for j in range(x.shape[1]):
+        col = x[:, j]
+        fin = np.isfinite(col)
+        if fin.sum() < 2 or np.nanmax(col) == np.nanmin(col):
+            continue
+        same = np.r_[False, (col[1:] == col[:-1]) & fin[1:] & fin[:-1]]
+        for a, b in mask_intervals(same):
+            start = a - 1  # the run includes the frame it repeats
+            if b - start > min_frames and moving[a:b].mean() > 0.5:
+                mask[start:b] = True
+    return mask
+
+
+def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
+    out: list[Finding | None] = []
+    T, hz = ce.num_frames, c.source.control_hz
+    st = ce.state
+    if T == 0:
+        return []
+    for arm in ("left", "right"):
+        ps = lay.slice(f"{arm}.eef_pos")
+        if not ce.state_mask[ps].all():
+            continue
+        p = st[:, ps]
+        speed = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1) * hz]
+        m = np.nan_to_num(speed) > th.eef_speed_max_mps
+        out.append(
+            _per_frame(
+                1,
+                "t1_eef_speed",
+                m,
+                f"{arm} TCP faster than {th.eef_speed_max_mps} m/s",
+                th.eef_speed_max_mps,
+                np.nanmax(speed[m]) if m.any() else None,
+            )
+        )
+        lo, hi = np.array(th.workspace_min_m), np.array(th.workspace_max_m)
+        outside = np.isfinite(p).all(axis=1) & ((p < lo) | (p > hi)).any(axis=1)
+        out.append(
+            _per_frame(
+                1,
+                "t1_workspace",
+                outside,
+                f"{arm} TCP outside the workspace box",
+                f"{th.workspace_min_m}..{th.workspace_max_m}",
+            )
+        )
+        if arm in ce.fk_eef and arm in ce.recorded_eef:
+            rec, fk = ce.recorded_eef[arm], ce.fk_eef[arm]
+            both = np.isfinite(rec).all(axis=(1, 2)) & np.isfinite(fk).all(axis=(1, 2))
+            dpos = np.where(both, np.linalg.norm(np.nan_to_num(rec[:, :3, 3] - fk[:, :3, 3]), axis=1), 0.0)
+            drot = np.zeros(T)
+            if both.any():
+                drot[both] = rotations.rotation_angle(rotations.relative(fk[both, :3, :3], rec[both, :3, :3]))
+            m = both & ((dpos > th.fk_pos_tol_m) | (drot > th.fk_rot_tol_rad))
+            out.append(
+                _per_frame(
+                    1,
+                    "t1_fk_disagreement",
+                    m,
+                    f"{arm} recorded TCP vs FK(joints): up to {dpos.max() * 1e3:.1f} mm, "
+                    f"{np.degrees(drot.max()):.1f} deg",
+                    f"{th.fk_pos_tol_m} m / {th.fk_rot_tol_rad} rad",
+                    float(dpos.max()),
+                )
+            )
+    for name, err in ce.rotation_error.items():
+        m = err > th.rotation_tol
+        out.append(
+            _per_frame(
+                1,
+                "t1_rotation_invalid",
+                m,
+                f"{name}: rotation not orthonormal (det/orthogonality)",
+                th.rotation_tol,
+                err.max() if m.any() else None,
+            )
+        )
+    # frozen channels: arm joints, hand joints, TCP position
+    kinds = [s for s in lay.segments if s.kind in ("joints", "hand", "eef_pos")]
+    cols = np.concatenate([np.flatnonzero(ce.state_mask[s.slice]) + s.start for s in kinds]) if kinds else []
+    cols = np.asarray(cols, dtype=int)
+    if len(cols):
+        x = st[:, cols]
+        m = np.zeros(T, dtype=bool)
+        for j in range(len(cols)):
+            others = np.r_[False, (np.abs(np.diff(np.delete(x, j, axis=1), axis=0)) > 0).any(axis=1)]
+            m |= frozen_mask(x[:, j : j + 1], int(round(th.frozen_max_s * hz)), others)
+        out.append(
+            _per_frame(
+                1,
+                "t1_frozen",
+                m,
+                f"a channel is exactly constant for more than {th.frozen_max_s} s while the robot moves",
+                th.frozen_max_s,
+                m.sum() / hz if m.any() else None,
+            )
+        )
+    for arm in ("left", "right"):
+        gs = lay.slice(f"{arm}.gripper")
+        if ce.state_mask[gs].all():
+            m, rate = chatter_mask(st[:, gs.start], hz, th.gripper_max_switch_hz, th.gripper_switch_window_s)
+            out.append(
+                _per_frame(
+                    1,
+                    "t1_gripper_chatter",
+                    m,
+                    f"{arm} gripper switches {rate:.1f}/s",
+                    th.gripper_max_switch_hz,
+                    rate,
+                )
+            )
+    for name, oor in ce.gripper_out_of_range.items():
+        out.append(_per_frame(1, "t1_gripper_range", oor, f"{name}: outside its declared closed/open range"))
+    return [f for f in out if f is not None]
+
+
+# --- Tier 2 -------------------------------------------------------------------------------------------------
+
+
+def tier2(c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThresholds) -> list[Finding]:
+    T = len(se.grid_ns)
+    amb = np.zeros(T, dtype=bool)
+    stale = np.zeros(T, dtype=bool)
+    nonfin = np.zeros(T, dtype=bool)
+    jumps, worst_age = 0, 0.0
+    for s in se.values.values():
+        if s.ambiguous is not None:
+            amb |= s.ambiguous
+            stale |= s.stale
+            nonfin |= s.non_finite
+        jumps += s.diagnostics.backward_jumps
+        worst_age = max(worst_age, s.diagnostics.p95_age_s or 0.0)
+    out: list[Finding | None] = [
+        _per_frame(
+            2, "t2_non_monotonic", amb, f"{jumps} backward timestamp jump(s): revisited span is ambiguous"
+        ),
+        _per_frame(
+            2,
+            "t2_gap",
+            stale & ~amb,
+            f"no sample within max age (gap or stale stream; p95 age {worst_age:.3f} s)",
+            th.stale_max_age_s,
+        ),
+        _per_frame(1, "t1_non_finite", nonfin & ~amb & ~stale, "NaN/inf in a mapped field"),
+    ]
+    # anything else the canonicaliser could not fill (before a stream's first sample, delay shifts)
+    other = ce.defect & ~amb & ~stale & ~nonfin
+    out.append(_per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames"))
+    return [f for f in out if f is not None]
+
+
+# --- segmenting and Tier 3 ----------------------------------------------------------------------------------
+
+
+def longest_segment(bad: np.ndarray) -> tuple[int, int]:
+    """[start, stop) of the longest run without a flagged frame (the earliest on ties); (0, 0) if none."""
+    runs = mask_intervals(~np.asarray(bad, dtype=bool))
+    if not runs:
+        return 0, 0
+    a, b = max(runs, key=lambda r: (r[1] - r[0], -r[0]))
+    return a, b
+
+
+def _motion_channels(ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """State channels that show motion, each with its stillness threshold."""
+    cols, eps = [], []
+    for s in lay.segments:
+        m = np.flatnonzero(ce.state_mask[s.slice]) + s.start
+        if s.kind in ("joints", "hand", "torso", "head"):
+            e = th.stationary_joint_eps_rad
+        elif s.kind == "eef_pos":
+            e = th.stationary_eef_eps_m
+        elif s.kind == "base_pose":
+            e = th.stationary_base_eps_m
+        elif s.kind in ("lift",):
+            e = th.stationary_eef_eps_m
+        else:
+            continue
+        cols.extend(m.tolist())
+        eps.extend([e] * len(m))
+    return np.asarray(cols, dtype=int), np.asarray(eps)
+
+
+def stationary_trim(x: np.ndarray, eps: np.ndarray) -> tuple[int, int]:
+    """Stationary prefix and suffix lengths. Frames that stay within `eps` of the segment's first frame are
+    still; all but the last of them are trimmed, so the retained segment starts at the pose the motion leaves
+    from (whose action is the first move). Symmetrically at the end, the first frame of the final rest is
+    kept as the pose the motion arrives at."""
+    if len(x) == 0 or x.shape[1] == 0:
+        return 0, 0
+    d0 = (np.abs(x - x[0]) / eps).max(axis=1)
+    moved = np.flatnonzero(d0 > 1.0)
+    if len(moved) == 0:
+        return len(x), 0
+    prefix = max(int(moved[0]) - 1, 0)
+    d1 = (np.abs(x - x[-1]) / eps).max(axis=1)
+    last_moved = int(np.flatnonzero(d1 > 1.0)[-1])
+    suffix = max(len(x) - 1 - last_moved - 1, 0)
+    return prefix, suffix
+
+
+def still_fraction(x: np.ndarray, eps: np.ndarray, window: int) -> float:
+    """Fraction of frames whose displacement over the next `window` frames stays within eps."""
+    if len(x) <= window:
+        return 1.0
+    disp = (np.abs(x[window:] - x[:-window]) / eps).max(axis=1)
+    return float((disp <= 1.0).mean())
+
+
+@dataclass
+class Decision:
+    status: str  # retained | rejected
+    reason: str | None
+    findings: list[Finding] = field(default_factory=list)
+    segment: tuple[int, int] = (0, 0)  # longest valid segment, [start, stop) in source frames
+    retained: tuple[int, int] = (0, 0)  # after Tier 3 trims
+    trim_prefix: int = 0
+    trim_suffix: int = 0
+
+    @property
+    def retained_frames(self) -> int:
+        return self.retained[1] - self.retained[0]
+
+
+def decide(
+    c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, layout: Layout | None = None
+) -> Decision:
+    lay = layout or canonical_layout()
+    th = c.tiers
+    t0 = tier0(c, raw, se, ce, th)
+    if any(f.code == "t0_unreadable" for f in t0) or ce is None:
+        return Decision("rejected", t0[0].code if t0 else "t0_unreadable", t0)
+    frame_findings = tier1(c, ce, th, lay) + tier2(c, se, ce, th)
+    findings = t0 + frame_findings
+    if t0:
+        return Decision("rejected", t0[0].code, findings)
+    bad = ce.defect.copy()
+    for f in frame_findings:
+        bad |= f.frames
+    a, b = longest_segment(bad)
+    dec = Decision("retained", None, findings, (a, b), (a, b))
+    if b - a < th.min_length_steps:
+        dec.status, dec.reason = "rejected", "seg_too_short"
+        dec.findings.append(
+            Finding(
+                0, "seg_too_short", f"longest valid segment {b - a} frames", th.min_length_steps, float(b - a)
+            )
+        )
+        return dec
+    cols, eps = _motion_channels(ce, th, lay)
+    x = ce.state[a:b][:, cols]
+    pre, suf = stationary_trim(x, eps)
+    if pre >= b - a:
+        dec.status, dec.reason = "rejected", "t3_stationary"
+        dec.findings.append(
+            Finding(3, "t3_stationary", "no motion beyond the stillness thresholds", None, 1.0)
+        )
+        return dec
+    dec.trim_prefix, dec.trim_suffix = pre, suf
+    ra, rb = a + pre, b - suf
+    dec.retained = (ra, rb)
+    if pre:
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_trim_prefix",
+                f"{pre} stationary frames trimmed",
+                None,
+                float(pre),
+                _frames(len(bad), a, ra),
+            )
+        )
+    if suf:
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_trim_suffix",
+                f"{suf} stationary frames trimmed",
+                None,
+                float(suf),
+                _frames(len(bad), rb, b),
+            )
+        )
+    if rb - ra < th.min_length_steps:
+        dec.status, dec.reason = "rejected", "t3_too_short_after_trim"
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_too_short_after_trim",
+                f"{rb - ra} frames after trimming",
+                th.min_length_steps,
+                float(rb - ra),
+            )
+        )
+        return dec
+    xs = ce.state[ra:rb][:, cols]
+    frac = still_fraction(xs, eps, max(1, int(round(th.stationary_window_s * c.source.control_hz))))
+    if frac > th.stationary_max_fraction:
+        dec.status, dec.reason = "rejected", "t3_stationary"
+        dec.findings.append(
+            Finding(3, "t3_stationary", f"{frac:.0%} of frames are still", th.stationary_max_fraction, frac)
+        )
+        return dec
+    disp = _total_displacement(ce, ra, rb, lay)
+    if disp < th.min_total_displacement_m:
+        dec.status, dec.reason = "rejected", "t3_negligible_motion"
+        dec.findings.append(
+            Finding(
+                3, "t3_negligible_motion", f"EEF/base travel {disp:.4f} m", th.min_total_displacement_m, disp
+            )
+        )
+    return dec
+
+
+def _frames(n: int, a: int, b: int) -> np.ndarray:
+    m = np.zeros(n, dtype=bool)
+    m[a:b] = True
+    return m
+
+
+def _total_displacement(ce: CanonicalEpisode, a: int, b: int, lay: Layout) -> float:
+    """Largest path length of any TCP or of the base over the segment; joint-only sources use the joint
+    path in radians (a joint-space trajectory still moves the robot)."""
+    best = 0.0
+    for name in ("left.eef_pos", "right.eef_pos"):
+        sl = lay.slice(name)
+        if ce.state_mask[sl].all():
+            best = max(best, float(np.nansum(np.linalg.norm(np.diff(ce.state[a:b, sl], axis=0), axis=1))))
+    sl = lay.slice("body.base_pose")
+    if ce.state_mask[sl].all():
+        xy = ce.state[a:b, sl][:, :2]
+        best = max(best, float(np.nansum(np.linalg.norm(np.diff(xy, axis=0), axis=1))))
+    if best == 0.0:
+        for name in ("left.joints", "right.joints"):
+            sl = lay.slice(name)
+            m = ce.state_mask[sl]
+            if m.any():
+                q = ce.state[a:b, sl][:, m]
+                best = max(best, float(np.nansum(np.abs(np.diff(q, axis=0)).max(axis=1))))
+    return best
