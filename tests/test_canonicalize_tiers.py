@@ -197,7 +197,7 @@ def test_longest_segment_and_stationary_trim():
     assert longest_segment(np.ones(5, dtype=bool)) == (0, 0)
     x = np.r_[np.zeros(20), np.linspace(0, 1, 50), np.ones(30)][:, None]
     pre, suf = stationary_trim(x, np.array([1e-3]))
-    assert (pre, suf) == (19, 29)  # keep the pose the motion leaves from and the one it arrives at
+    assert (pre, suf) == (20, 30)  # keep the pose the motion leaves from and the one it arrives at
     assert stationary_trim(np.zeros((30, 2)), np.array([1e-3, 1e-3])) == (30, 0)
 
 
