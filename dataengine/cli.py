@@ -248,6 +248,143 @@ def synth(
     )
 
 
+def _progress_bar(label: str):
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
+
+    return Progress(
+        TextColumn(label),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn("{task.fields[note]}"),
+        TimeElapsedColumn(),
+        TextColumn("ETA"),
+        TimeRemainingColumn(),
+        transient=True,
+        console=err,
+        redirect_stdout=False,
+        redirect_stderr=False,
+    )
+
+
+def _run_plan(
+    contract: Path, out_dir: Path, sources: list[Path] | None, executor: str, workers: int | None
+) -> dict:
+    from .contract import load_contract
+    from .plan import plan
+    from .sources import list_episodes
+
+    lc = load_contract(contract)
+    total = len(list_episodes(lc, [s.resolve() for s in sources] if sources else None).refs)
+    counts = {"retained": 0, "rejected": 0, "frames": 0}
+    with _progress_bar("pass 1 (plan)") as p:
+        task = p.add_task("plan", total=total, note="")
+
+        def on_row(r):
+            counts[r["status"]] += 1
+            counts["frames"] += r["source_frames"] or 0
+            fps = counts["frames"] / max(p.tasks[0].elapsed or 1e-9, 1e-9)
+            p.update(
+                task,
+                advance=1,
+                note=f"retained {counts['retained']} rejected {counts['rejected']} {fps:,.0f} frames/s",
+            )
+
+        return plan(contract, out_dir, sources, executor, workers, on_row)
+
+
+def _run_write(out_dir: Path, executor: str, workers: int | None) -> dict:
+    import pyarrow.parquet as pq
+
+    from .writer import write
+
+    rows = (
+        pq.read_table(out_dir / "meta" / "manifest.parquet", columns=["status"]).column("status").to_pylist()
+    )
+    with _progress_bar("pass 2 (write)") as p:
+        task = p.add_task("write", total=rows.count("retained"), note="")
+        return write(out_dir, executor, workers, on_episode=lambda r: p.update(task, advance=1))
+
+
+def _print_summary(s: dict) -> None:
+    out.print(
+        f"episodes {s['episodes']}: [green]{s['retained']} retained[/], [red]{s['rejected']} rejected[/]; "
+        f"{s['retained_frames']} frames ({s['retained_hours'] * 3600:.1f} s), {s['trimmed_frames']} trimmed"
+    )
+    t = Table(show_edge=False)
+    for col in ("episode", "status", "reason", "retained frames"):
+        t.add_column(col)
+    for e in s["episodes_detail"]:
+        t.add_row(
+            e["episode"],
+            e["status"],
+            e["reason"] or "",
+            f"{e['retained'][0]}-{e['retained'][1]}" if e["status"] == "retained" else "",
+        )
+    out.print(t)
+    for p in s.get("problems", []):
+        out.print(f"[yellow]note:[/] {p}")
+
+
+ExecutorOpt = Annotated[str, typer.Option("--executor", help="local (process pool) or ray")]
+WorkersOpt = Annotated[
+    int | None, typer.Option("--workers", min=1, help="parallel workers (default: CPU count)")
+]
+
+
+@app.command("plan")
+def plan_cmd(
+    contract: Annotated[Path, typer.Argument(help="frame contract")],
+    sources: Annotated[
+        list[Path] | None, typer.Argument(help="source files (default: the contract's)")
+    ] = None,
+    out_dir: Annotated[Path, typer.Option("-o", "--out", help="output dataset directory")] = Path("out"),
+    executor: ExecutorOpt = "local",
+    workers: WorkersOpt = None,
+):
+    """Pass 1: decide every episode (Tier 0-3) and write meta/manifest.parquet; decodes no image."""
+    _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
+    out.print(f"manifest: {out_dir}/meta/manifest.parquet; summary: {out_dir}/meta/plan_summary.json")
+
+
+@app.command("write")
+def write_cmd(
+    out_dir: Annotated[Path, typer.Argument(help="a directory planned with `dataengine plan`")],
+    executor: ExecutorOpt = "local",
+    workers: WorkersOpt = None,
+):
+    """Pass 2: write the retained segments (parquet + AV1 video); resumes where a previous run stopped."""
+    r = _run_write(out_dir, executor, workers)
+    out.print(
+        f"wrote {r['written']} episode(s), {r['skipped']} already done; {r['episodes']} episodes, "
+        f"{r['frames']} frames in {out_dir}"
+    )
+
+
+@app.command()
+def convert(
+    contract: Annotated[Path, typer.Argument(help="frame contract")],
+    sources: Annotated[
+        list[Path] | None, typer.Argument(help="source files (default: the contract's)")
+    ] = None,
+    out_dir: Annotated[Path, typer.Option("-o", "--out", help="output dataset directory")] = Path("out"),
+    executor: ExecutorOpt = "local",
+    workers: WorkersOpt = None,
+):
+    """`plan` then `write`."""
+    _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
+    r = _run_write(out_dir, executor, workers)
+    out.print(
+        f"wrote {r['written']} episode(s), {r['skipped']} already done; {r['frames']} frames in {out_dir}"
+    )
+
+
 @app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(

@@ -350,6 +350,20 @@ def tier2(c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThreshol
         ),
         _per_frame(1, "t1_non_finite", nonfin & ~amb & ~stale, "NaN/inf in a mapped field"),
     ]
+    cam_stale = np.zeros(T, dtype=bool)
+    for cam in c.cameras:
+        m = se.cameras.get(cam.view)
+        if cam.required and m is not None:
+            cam_stale |= ~m.valid
+    out.append(
+        _per_frame(
+            2,
+            "t2_camera_stale",
+            cam_stale,
+            "a required camera has no frame within its max age",
+            th.stale_max_age_s,
+        )
+    )
     # anything else the canonicaliser could not fill (before a stream's first sample, delay shifts)
     other = ce.defect & ~amb & ~stale & ~nonfin
     out.append(_per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames"))

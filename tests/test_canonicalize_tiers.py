@@ -79,7 +79,10 @@ def test_every_planted_defect_is_found_at_its_exact_frames(runs, fmt):
         for f in dec.findings:
             if f.code in codes and f.frames is not None:
                 mask |= f.frames
-        assert mask_intervals(mask) == [d["frames"]], (d["kind"], [(f.code, f.intervals()) for f in dec.findings])
+        assert mask_intervals(mask) == [d["frames"]], (
+            d["kind"],
+            [(f.code, f.intervals()) for f in dec.findings],
+        )
         seen.add(d["kind"])
     assert seen == set(DEFECT_CODES)
     # and nothing is flagged in a clean stretch: every Tier 1-2 flag lies inside a planted defect
@@ -89,7 +92,7 @@ def test_every_planted_defect_is_found_at_its_exact_frames(runs, fmt):
         planted = np.zeros(ce.num_frames, dtype=bool)
         for d in truth["defects"]:
             if d["episode"] == i and d["frames"]:
-                planted[d["frames"][0]:d["frames"][1]] = True
+                planted[d["frames"][0] : d["frames"][1]] = True
         for f in dec.findings:
             if f.frames is not None and f.tier in (1, 2):
                 assert not (f.frames & ~planted).any(), (i, f.code, f.intervals())
@@ -137,7 +140,9 @@ def test_rebase_is_relative_to_the_first_retained_frame(runs):
     np.testing.assert_allclose(r[start, sl], 0.0, atol=1e-12)
     st = np.array([[np.nan if v is None else v for v in row] for row in truth["episodes"][1]["state"]])
     # truth is relative to frame 0: re-basing it on `start` must give the same numbers
-    np.testing.assert_allclose(r[start + 5:start + 50, sl], rebase(st, start)[start + 5:start + 50, sl], atol=1e-9)
+    np.testing.assert_allclose(
+        r[start + 5 : start + 50, sl], rebase(st, start)[start + 5 : start + 50, sl], atol=1e-9
+    )
 
 
 def test_frame_chain_to_canonical(runs):
@@ -175,7 +180,9 @@ def test_chatter_needs_a_fast_burst():
     assert mask_intervals(m) == [[50, 69]] and rate > 10  # first to last switch
     slow = np.r_[np.zeros(50), np.ones(50), np.zeros(50), np.ones(50)]  # a switch every 2 s is normal use
     assert not chatter_mask(slow, 25.0, 2.0, 2.0)[0].any()
-    hyst = np.r_[np.zeros(10), np.tile([0.45, 0.55], 20), np.zeros(10)]  # dithering inside the hysteresis band
+    hyst = np.r_[
+        np.zeros(10), np.tile([0.45, 0.55], 20), np.zeros(10)
+    ]  # dithering inside the hysteresis band
     assert not chatter_mask(hyst, 25.0, 2.0, 2.0)[0].any()
 
 
@@ -203,8 +210,15 @@ def test_longest_segment_and_stationary_trim():
 
 def _ce(state, mask):
     T = len(state)
-    return CanonicalEpisode("x", np.arange(T, dtype=np.int64) * 40_000_000, state, np.zeros_like(state), mask,
-                            np.zeros(80, dtype=bool), np.zeros(T, dtype=bool))
+    return CanonicalEpisode(
+        "x",
+        np.arange(T, dtype=np.int64) * 40_000_000,
+        state,
+        np.zeros_like(state),
+        mask,
+        np.zeros(80, dtype=bool),
+        np.zeros(T, dtype=bool),
+    )
 
 
 class _C:  # the few contract attributes tier1 reads

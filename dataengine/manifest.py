@@ -1,0 +1,140 @@
+"""The manifest: one row per source episode with every decision (pass 1) and, after pass 2, where each
+retained episode was written and the sha256 of its files. Stored as `meta/manifest.parquet`."""
+
+from __future__ import annotations
+
+import io
+import json
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from . import __version__
+from .atomic import write_bytes
+from .pipeline import EpisodeOutcome, episode_uid
+from .tiers import mask_intervals
+
+SCHEMA = pa.schema(
+    [
+        ("episode_uid", pa.string()),
+        ("source", pa.string()),
+        ("episode_key", pa.string()),
+        ("profile", pa.string()),
+        ("embodiment", pa.string()),
+        ("status", pa.string()),
+        ("reason", pa.string()),
+        ("tier", pa.int8()),
+        ("findings", pa.string()),  # JSON list: tier, code, message, threshold, value, intervals
+        ("errors", pa.string()),  # JSON list of reader errors (file, episode, field, code, message)
+        ("source_frames", pa.int64()),
+        ("source_t0_ns", pa.int64()),
+        ("segment_start", pa.int64()),
+        ("segment_stop", pa.int64()),
+        ("retained_start", pa.int64()),
+        ("retained_stop", pa.int64()),
+        ("trim_prefix", pa.int64()),
+        ("trim_suffix", pa.int64()),
+        ("defect_intervals", pa.string()),  # JSON [[start, stop), ...] of flagged source frames
+        ("duration_s", pa.float64()),
+        ("language", pa.string()),
+        ("sync_diagnostics", pa.string()),  # JSON list of per-stream diagnostics
+        ("contract_sha256", pa.string()),
+        ("engine_version", pa.string()),
+        # pass 2
+        ("episode_index", pa.int64()),
+        ("dataset_from_index", pa.int64()),
+        ("outputs", pa.string()),  # JSON {relative path: sha256}
+    ]
+)
+
+TIER_OF = {"t0": 0, "seg": 0, "t1": 1, "t2": 2, "t3": 3}
+
+
+def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_sha: str, hz: float) -> dict:
+    d = o.decision
+    T = len(o.synced.grid_ns)
+    bad = np.zeros(T, dtype=bool)
+    for f in d.findings:
+        if f.frames is not None and f.tier in (1, 2):
+            bad |= f.frames
+    if o.canonical is not None:
+        bad |= o.canonical.defect
+    ra, rb = d.retained if d.status == "retained" else (0, 0)
+    return {
+        "episode_uid": episode_uid(o.ref, contract_sha),
+        "source": str(o.ref.source),
+        "episode_key": o.ref.episode_id,
+        "profile": profile,
+        "embodiment": embodiment,
+        "status": d.status,
+        "reason": d.reason,
+        "tier": TIER_OF.get((d.reason or "").split("_")[0]) if d.reason else None,
+        "findings": json.dumps([f.as_dict() for f in d.findings], default=float),
+        "errors": json.dumps(
+            [
+                {"file": e.file, "episode": e.episode, "field": e.field, "code": e.code, "message": e.message}
+                for e in o.raw.errors
+            ]
+        ),
+        "source_frames": T,
+        "source_t0_ns": int(o.synced.grid_ns[0]) if T else None,
+        "segment_start": d.segment[0],
+        "segment_stop": d.segment[1],
+        "retained_start": ra,
+        "retained_stop": rb,
+        "trim_prefix": d.trim_prefix,
+        "trim_suffix": d.trim_suffix,
+        "defect_intervals": json.dumps(mask_intervals(bad)),
+        "duration_s": (rb - ra) / hz,
+        "language": o.synced.language,
+        "sync_diagnostics": json.dumps([x.as_dict() for x in o.synced.diagnostics], default=float),
+        "contract_sha256": contract_sha,
+        "engine_version": __version__,
+        "episode_index": None,
+        "dataset_from_index": None,
+        "outputs": None,
+    }
+
+
+def to_table(rows: list[dict]) -> pa.Table:
+    return pa.Table.from_pylist(rows, schema=SCHEMA)
+
+
+def write_manifest(path: Path, rows: list[dict]) -> None:
+    buf = io.BytesIO()
+    pq.write_table(to_table(rows), buf)
+    write_bytes(path, buf.getvalue())
+
+
+def read_manifest(path: Path) -> list[dict]:
+    return pq.read_table(path).to_pylist()
+
+
+def summary(rows: list[dict]) -> dict:
+    """The short human summary of a plan: counts, hours, reasons."""
+    kept = [r for r in rows if r["status"] == "retained"]
+    reasons: dict[str, int] = {}
+    for r in rows:
+        if r["status"] != "retained":
+            reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+    trimmed = sum((r["trim_prefix"] or 0) + (r["trim_suffix"] or 0) for r in kept)
+    return {
+        "episodes": len(rows),
+        "retained": len(kept),
+        "rejected": len(rows) - len(kept),
+        "rejected_by_reason": dict(sorted(reasons.items())),
+        "retained_frames": int(sum(r["retained_stop"] - r["retained_start"] for r in kept)),
+        "retained_hours": float(sum(r["duration_s"] for r in kept) / 3600.0),
+        "trimmed_frames": int(trimmed),
+        "episodes_detail": [
+            {
+                "episode": r["episode_key"],
+                "status": r["status"],
+                "reason": r["reason"],
+                "retained": [r["retained_start"], r["retained_stop"]],
+            }
+            for r in rows
+        ],
+    }

@@ -1,0 +1,74 @@
+"""Pass 1 (`dataengine plan`): decide every episode and record it in the manifest, decoding no image."""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from pathlib import Path
+
+from adapters.types import EpisodeRef
+
+from .atomic import DirectoryLock, OutputError, write_text
+from .contract import LoadedContract, load_contract
+from .executors import run_units
+from .manifest import row_from_outcome, summary, write_manifest
+from .pipeline import process
+from .sources import list_episodes
+
+PLAN_FILE = "plan.json"
+
+
+@lru_cache(maxsize=4)
+def _contract(path: str, sha: str) -> LoadedContract:
+    lc = load_contract(path)
+    if lc.sha256 != sha:
+        raise OutputError(
+            f"{path}: the contract changed since the plan was made (sha256 differs); plan again"
+        )
+    return lc
+
+
+def plan_unit(contract_path: str, contract_sha: str, ref: EpisodeRef) -> dict:
+    lc = _contract(contract_path, contract_sha)
+    c = lc.contract
+    o = process(lc, ref, with_images=False)
+    return row_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
+
+
+def plan(
+    contract_path: Path,
+    out: Path,
+    sources: list[Path] | None = None,
+    executor: str = "local",
+    workers: int | None = None,
+    on_row=None,
+) -> dict:
+    lc = load_contract(contract_path)
+    out = Path(out)
+    with DirectoryLock(out):
+        listing = list_episodes(lc, [Path(s).resolve() for s in sources] if sources else None)
+        units = [(str(lc.path.resolve()), lc.sha256, ref) for ref in listing.refs]
+        rows = []
+        for row in run_units(plan_unit, units, executor, workers):
+            rows.append(row)
+            if on_row:
+                on_row(row)
+        meta = out / "meta"
+        write_manifest(meta / "manifest.parquet", rows)
+        s = summary(rows)
+        s["problems"] = [str(p) for p in listing.problems]
+        s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
+        write_text(meta / "plan_summary.json", json.dumps(s, indent=2) + "\n")
+        write_text(
+            meta / PLAN_FILE,
+            json.dumps(
+                {
+                    "contract_path": str(lc.path.resolve()),
+                    "contract_sha256": lc.sha256,
+                    "sources": [str(p) for p in (sources or [])],
+                },
+                indent=2,
+            )
+            + "\n",
+        )
+    return s
