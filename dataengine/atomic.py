@@ -19,9 +19,9 @@ def tmp_name(path: Path) -> Path:
 
 def write_bytes(path: Path, data: bytes) -> None:
     """Write to a hidden temporary sibling, fsync, then rename over `path` (atomic on POSIX)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
     tmp = tmp_name(path)
     try:
+        path.parent.mkdir(parents=True, exist_ok=True)
         with open(tmp, "wb") as f:
             f.write(data)
             f.flush()
@@ -70,7 +70,12 @@ class DirectoryLock:
         self.held = False
 
     def __enter__(self):
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as e:
+            raise OutputError(
+                f"{self.path.parent}: cannot create the output directory ({e.strerror})"
+            ) from None
         for _ in range(2):
             try:
                 fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)

@@ -302,11 +302,13 @@ def _run_plan(
 def _run_write(out_dir: Path, executor: str, workers: int | None) -> dict:
     import pyarrow.parquet as pq
 
+    from .atomic import OutputError
     from .writer import write
 
-    rows = (
-        pq.read_table(out_dir / "meta" / "manifest.parquet", columns=["status"]).column("status").to_pylist()
-    )
+    manifest = out_dir / "meta" / "manifest.parquet"
+    if not manifest.is_file():
+        raise OutputError(f"{out_dir}: no plan here (run `dataengine plan` first)")
+    rows = pq.read_table(manifest, columns=["status"]).column("status").to_pylist()
     with _progress_bar("pass 2 (write)") as p:
         task = p.add_task("write", total=rows.count("retained"), note="")
         return write(out_dir, executor, workers, on_episode=lambda r: p.update(task, advance=1))

@@ -1,0 +1,246 @@
+"""Two-pass conversion end to end on synthetic sources with every defect kind: manifest decisions, the
+written LeRobot-v3 dataset against the ground truth, determinism across workers, kill -9 and resume, the
+concurrent-writer lock, and pass 1 decoding no image."""
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from dataengine.canonicalize import rebase
+from dataengine.layout import canonical_layout
+from dataengine.plan import plan
+from dataengine.synth import SynthConfig, tree_digest, write_synthetic
+from dataengine.synth.pattern import decode_frame
+from dataengine.writer import write
+
+LAY = canonical_layout()
+
+
+def _cli(*args, **kw):
+    return subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True, **kw
+    )
+
+
+def _outputs_digest(out: Path) -> str:
+    """Digest of everything a consumer reads (the lock and temporaries excluded by construction)."""
+    return tree_digest(out)
+
+
+@pytest.fixture(scope="module")
+def src(tmp_path_factory):
+    d = tmp_path_factory.mktemp("convert") / "src"
+    write_synthetic(d, SynthConfig(fmt="ros2-mcap", episodes=9, seed=3, defects=True))
+    return d
+
+
+@pytest.fixture(scope="module")
+def converted(src, tmp_path_factory):
+    out = tmp_path_factory.mktemp("convert") / "out"
+    r = _cli("convert", str(src / "contract.yaml"), "-o", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def test_manifest_records_every_decision(src, converted):
+    truth = json.loads((src / "truth.json").read_text())
+    rows = pq.read_table(converted / "meta" / "manifest.parquet").to_pylist()
+    assert len(rows) == 9 and len({r["episode_uid"] for r in rows}) == 9
+    for r, e in zip(rows, truth["episodes"], strict=True):
+        x = e["expected"]
+        assert (r["status"], r["reason"]) == (x["status"], x["reason"])
+        if x["retained"]:
+            assert [r["retained_start"], r["retained_stop"]] == x["retained"]
+            assert r["outputs"] and all(len(v) == 64 for v in json.loads(r["outputs"]).values())
+        assert r["contract_sha256"] and r["engine_version"]
+        assert bool(json.loads(r["sync_diagnostics"])) == (x["reason"] != "t0_unreadable")
+    jump = next(
+        r for r, e in zip(rows, truth["episodes"], strict=True) if "timestamp_jump_back" in e["defects"]
+    )
+    codes = {f["code"]: f for f in json.loads(jump["findings"])}
+    assert codes["t2_non_monotonic"]["intervals"] and "backward" in codes["t2_non_monotonic"]["message"]
+    s = json.loads((converted / "meta" / "plan_summary.json").read_text())
+    assert s["retained"] == 6 and s["rejected_by_reason"] == {
+        "t0_language_missing": 1,
+        "t0_unreadable": 1,
+        "t3_stationary": 1,
+    }
+
+
+def test_written_dataset_is_consistent_and_equals_the_truth(src, converted):
+    import av
+
+    truth = json.loads((src / "truth.json").read_text())
+    info = json.loads((converted / "meta" / "info.json").read_text())
+    eps = pq.read_table(converted / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+    rows = [
+        r
+        for r in pq.read_table(converted / "meta" / "manifest.parquet").to_pylist()
+        if r["status"] == "retained"
+    ]
+    assert info["codebase_version"] == "v3.0" and info["total_episodes"] == len(eps) == 6
+    assert info["features"]["observation.state"]["shape"] == [80]
+    total = 0
+    for e, r in zip(eps, rows, strict=True):
+        data = pq.read_table(
+            converted
+            / info["data_path"].format(chunk_index=e["data/chunk_index"], file_index=e["data/file_index"])
+        )
+        n = data.num_rows
+        assert n == e["length"] == e["dataset_to_index"] - e["dataset_from_index"]
+        assert data.column("index").to_pylist() == list(range(e["dataset_from_index"], e["dataset_to_index"]))
+        assert e["dataset_from_index"] == total
+        total += n
+        ts = data.column("timestamp").to_numpy()
+        np.testing.assert_allclose(ts, np.arange(n) / info["fps"], atol=1e-6)
+        assert (np.diff(data.column("source_timestamp_ns").to_numpy()) > 0).all()
+        t = truth["episodes"][int(r["episode_key"].split("_")[-1])]
+        a, b = t["expected"]["retained"]
+        st_truth = np.array([[np.nan if v is None else v for v in row] for row in t["state"]])
+        want = rebase(st_truth, a)[a:b]
+        got = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
+        np.testing.assert_allclose(got, want, atol=2e-6)  # float32 on disk
+        mask = np.array(data.column("observation.state_mask")[0].as_py())
+        np.testing.assert_array_equal(mask, truth["state_mask"])
+        for view in ("primary", "wrist_left", "wrist_right"):
+            key = f"observation.images.{view}"
+            path = converted / info["video_path"].format(
+                video_key=key,
+                chunk_index=e[f"videos/{key}/chunk_index"],
+                file_index=e[f"videos/{key}/file_index"],
+            )
+            with av.open(str(path)) as c:
+                s = c.streams.video[0]
+                assert s.codec_context.name in ("libdav1d", "av1")
+                frames = list(c.decode(s))
+            assert len(frames) == n
+            assert [f.width for f in frames[:1]] == [info["features"][key]["shape"][1]]
+            pts = np.array([float(f.pts * f.time_base) for f in frames])
+            np.testing.assert_allclose(
+                pts, e[f"videos/{key}/from_timestamp"] + np.arange(n) / info["fps"], atol=1e-3
+            )
+            content = [decode_frame(frames[k].to_ndarray(format="rgb24")) for k in range(0, n, 9)]
+            assert content == [t["camera_frame"][view][a + k] for k in range(0, n, 9)]
+    assert info["total_frames"] == total
+    stats = json.loads((converted / "meta" / "stats.json").read_text())
+    assert stats["observation.state"]["count"] == [total]
+    canon = json.loads((converted / "meta" / "canonical.json").read_text())
+    assert (
+        canon["layout"]["dims"] == 80
+        and canon["profiles"]["synth_ros2_mcap"]["state_mask"] == truth["state_mask"]
+    )
+    assert (converted / "meta" / "contract.yaml").read_text() == (src / "contract.yaml").read_text()
+
+
+def test_pass1_decodes_no_image(src, tmp_path, monkeypatch):
+    import cv2
+
+    import adapters.video
+
+    def boom(*a, **k):
+        raise AssertionError("pass 1 decoded an image")
+
+    monkeypatch.setattr(cv2, "imdecode", boom)
+    monkeypatch.setattr(adapters.video, "VideoReader", boom)
+    s = plan(src / "contract.yaml", tmp_path / "p", workers=1)
+    assert s["retained"] == 6
+
+
+def test_workers_give_byte_identical_output(src, converted, tmp_path):
+    r = _cli("convert", str(src / "contract.yaml"), "-o", str(tmp_path / "w2"), "--workers", "2")
+    assert r.returncode == 0, r.stderr
+    assert _outputs_digest(tmp_path / "w2") == _outputs_digest(converted)
+
+
+def test_rerun_skips_done_episodes_and_redoes_damaged_ones(converted, tmp_path):
+    out = tmp_path / "again"
+    shutil.copytree(converted, out)
+    before = _outputs_digest(out)
+    r = write(out, workers=1)
+    assert r["written"] == 0 and r["skipped"] == 6
+    victim = next((out / "data" / "chunk-000").glob("file-002.parquet"))
+    victim.write_bytes(b"garbage")
+    r = write(out, workers=1)
+    assert r["written"] == 1 and _outputs_digest(out) == before
+
+
+@pytest.mark.parametrize("after_done", [0, 3])
+def test_kill_9_during_pass_2_then_resume_is_byte_identical(src, converted, tmp_path, after_done):
+    out = tmp_path / "killed"
+    assert _cli("plan", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "dataengine.cli", "write", str(out), "--workers", "1"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    done = out / "meta" / "done"
+    deadline = time.time() + 120
+    while time.time() < deadline and proc.poll() is None:
+        n = len(list(done.glob("*.json"))) if done.is_dir() else 0
+        if n >= after_done and any(out.rglob(".*.tmp-*")) or n > after_done:
+            break
+        time.sleep(0.01)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    # nothing partial is visible: every non-hidden file that exists is complete (done records last)
+    for f in out.rglob("*"):
+        if f.is_file() and not f.name.startswith("."):
+            assert f.stat().st_size > 0
+    r = _cli("write", str(out), "--workers", "1")  # a stale lock from the killed pid is taken over
+    assert r.returncode == 0, r.stderr
+    assert not any(out.rglob(".*.tmp-*"))
+    assert _outputs_digest(out) == _outputs_digest(converted)
+
+
+def test_a_second_writer_refuses(src, converted, tmp_path):
+    out = tmp_path / "locked"
+    shutil.copytree(converted, out)
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / ".dataengine.lock").write_text(str(holder.pid))
+        r = _cli("write", str(out))
+        assert r.returncode == 2
+        assert f"another writer (pid {holder.pid})" in r.stderr and "Traceback" not in r.stderr
+    finally:
+        holder.kill()
+        holder.wait()
+    r = _cli("write", str(out))  # its holder is gone: the stale lock is taken over
+    assert r.returncode == 0, r.stderr
+
+
+def test_whole_run_failures_are_one_line(src, tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = _cli("plan", str(src / "contract.yaml"), "-o", str(blocker / "out"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    r = _cli("write", str(tmp_path / "nothing"))
+    assert r.returncode == 2 and "no plan here" in r.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text((src / "contract.yaml").read_text().replace("unit: deg", "unit: degs", 1))
+    r = _cli("convert", str(bad), "-o", str(tmp_path / "o"))
+    assert r.returncode == 2 and "unknown unit 'degs'" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_ray_executor_matches_local(src, converted, tmp_path):
+    pytest.importorskip("ray")
+    r = _cli(
+        "convert",
+        str(src / "contract.yaml"),
+        "-o",
+        str(tmp_path / "ray"),
+        "--executor",
+        "ray",
+        "--workers",
+        "2",
+    )
+    assert r.returncode == 0, r.stderr
+    assert _outputs_digest(tmp_path / "ray") == _outputs_digest(converted)
