@@ -389,71 +389,47 @@ def convert(
 
 @app.command()
 def demo(
-    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
-        "build/demo"
-    ),
-    episodes: Annotated[int, typer.Option("--episodes", min=4)] = 4,
+    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path("build/demo"),
+    episodes: Annotated[int, typer.Option("--episodes", min=4)] = 9,
+    workers: WorkersOpt = None,
 ):
-    """Run everything that exists end to end on built-in synthetic sources."""
+    """Synthetic sources in every format -> convert (plan + write) -> decisions checked against the truth."""
     from .contract import check_contract_file
     from .paths import contracts_dir
     from .synth import FORMATS, SynthConfig, write_synthetic
 
     out.rule("MM-ABC data engine demo")
+    first = None
     for fmt in FORMATS:
         d = out_dir / fmt
-        s = write_synthetic(
-            d, SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True), force=True, progress=True
-        )
-        issues = check_contract_file(d / "contract.yaml")
-        status = "[green]contract ok[/]" if not issues else "[red]contract invalid[/]"
-        out.print(
-            f"{fmt:13s} {s['episodes']} episodes, {s['bytes'] / 1e6:6.1f} MB, "
-            f"{len(s['defects'])} planted defects  {status}"
-        )
-        for i in issues:
-            err.print(str(i))
-        if issues:
-            raise typer.Exit(2)
-        out.print("              " + _demo_read_and_sync(d))
+        s = write_synthetic(d / "src", SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True), force=True,
+                            progress=True)
+        ds = d / "dataset"
+        if ds.exists():
+            import shutil
+
+            shutil.rmtree(ds)
+        summary = _run_plan(d / "src" / "contract.yaml", ds, None, "local", workers)
+        w = _run_write(ds, "local", workers)
+        truth = json.loads((d / "src" / "truth.json").read_text())
+        agree = sum((e["status"], e["reason"]) == (t["expected"]["status"], t["expected"]["reason"])
+                    for e, t in zip(summary["episodes_detail"], truth["episodes"], strict=True))
+        reasons = ", ".join(f"{k} x{v}" for k, v in summary["rejected_by_reason"].items()) or "none"
+        out.print(f"{fmt:13s} {s['episodes']} episodes, {len(s['defects'])} planted defects -> "
+                  f"[green]{summary['retained']} retained[/] ({w['frames']} frames), "
+                  f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}")
+        first = first or (fmt, summary, ds)
+    fmt, summary, ds = first
+    out.rule(f"plan summary, {fmt}")
+    _print_summary(summary)
     for f in sorted(contracts_dir().glob("*.yaml")):
         if f.name == "canonical80.yaml":
             continue
         issues = check_contract_file(f)
-        out.print(f"shipped contract {f.name}: " + ("[green]ok[/]" if not issues else "[red]invalid[/]"))
-        for i in issues:
-            err.print(str(i))
-    out.print(
-        f"\nsources, contracts and ground truth are under {out_dir}/. "
-        "Conversion (pass 1/2), validation and inspection arrive with their issues."
-    )
-
-
-def _demo_read_and_sync(d: Path) -> str:
-    """Read every episode through its contract, sync it, and compare the valid frames with the truth."""
-    import numpy as np
-
-    from .contract import load_contract
-    from .episode_sync import sync_episode
-    from .sources import list_episodes, read_episode
-
-    lc = load_contract(d / "contract.yaml")
-    truth = json.loads((d / "truth.json").read_text())
-    listing = list_episodes(lc)
-    ok, errors, agree = 0, [], 0
-    for ref, t in zip(listing.refs, truth["episodes"], strict=False):
-        raw = read_episode(lc, ref)
-        if raw.ok:
-            ok += 1
-        errors.extend(e.code for e in raw.errors)
-        se = sync_episode(lc, raw)
-        if len(se.grid_ns) == t["num_frames"] and np.array_equal(se.valid(), np.array(t["valid"])):
-            agree += 1
-    codes = ", ".join(sorted(set(errors + [p.code for p in listing.problems]))) or "none"
-    return (
-        f"read {ok}/{len(truth['episodes'])} clean (reported: {codes}); sync validity = truth in "
-        f"{agree}/{len(truth['episodes'])} episodes"
-    )
+        out.print(f"shipped contract {f.name}: " + ("[green]ok[/]" if not issues else
+                                                    f"[yellow]not checkable here[/] ({issues[0].message})"))
+    out.print(f"\ndatasets (LeRobot v3 layout, masked 80-D) are under {out_dir}/<format>/dataset; "
+              "validation and inspection arrive with their issues.")
 
 
 def main() -> None:

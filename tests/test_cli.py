@@ -24,9 +24,11 @@ def test_help_lists_commands():
 
 
 def test_demo_runs_end_to_end(tmp_path):
-    r = run("dataengine.cli", "demo", "--out", str(tmp_path / "demo"))
+    r = run("dataengine.cli", "demo", "--out", str(tmp_path / "demo"), "--episodes", "4")
     assert r.returncode == 0, r.stdout + r.stderr
     for fmt in ("ros2-mcap", "ros2-sqlite3", "ros1", "hdf5", "lerobot"):
-        assert (tmp_path / "demo" / fmt / "truth.json").is_file()
-        assert any(fmt in line and "contract ok" in line for line in r.stdout.splitlines()), r.stdout
+        assert (tmp_path / "demo" / fmt / "src" / "truth.json").is_file()
+        assert (tmp_path / "demo" / fmt / "dataset" / "meta" / "info.json").is_file()
+        assert any(line.startswith(fmt) for line in r.stdout.splitlines()), r.stdout
+    assert r.stdout.count("decisions = truth in 4/4") == 5, r.stdout
     assert "shipped contract panda_robomimic_lift.yaml: ok" in r.stdout
