@@ -389,7 +389,9 @@ def convert(
 
 @app.command()
 def demo(
-    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path("build/demo"),
+    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
+        "build/demo"
+    ),
     episodes: Annotated[int, typer.Option("--episodes", min=4)] = 9,
     workers: WorkersOpt = None,
 ):
@@ -402,8 +404,12 @@ def demo(
     first = None
     for fmt in FORMATS:
         d = out_dir / fmt
-        s = write_synthetic(d / "src", SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True), force=True,
-                            progress=True)
+        s = write_synthetic(
+            d / "src",
+            SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True),
+            force=True,
+            progress=True,
+        )
         ds = d / "dataset"
         if ds.exists():
             import shutil
@@ -412,12 +418,16 @@ def demo(
         summary = _run_plan(d / "src" / "contract.yaml", ds, None, "local", workers)
         w = _run_write(ds, "local", workers)
         truth = json.loads((d / "src" / "truth.json").read_text())
-        agree = sum((e["status"], e["reason"]) == (t["expected"]["status"], t["expected"]["reason"])
-                    for e, t in zip(summary["episodes_detail"], truth["episodes"], strict=True))
+        agree = sum(
+            (e["status"], e["reason"]) == (t["expected"]["status"], t["expected"]["reason"])
+            for e, t in zip(summary["episodes_detail"], truth["episodes"], strict=True)
+        )
         reasons = ", ".join(f"{k} x{v}" for k, v in summary["rejected_by_reason"].items()) or "none"
-        out.print(f"{fmt:13s} {s['episodes']} episodes, {len(s['defects'])} planted defects -> "
-                  f"[green]{summary['retained']} retained[/] ({w['frames']} frames), "
-                  f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}")
+        out.print(
+            f"{fmt:13s} {s['episodes']} episodes, {len(s['defects'])} planted defects -> "
+            f"[green]{summary['retained']} retained[/] ({w['frames']} frames), "
+            f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}"
+        )
         first = first or (fmt, summary, ds)
     fmt, summary, ds = first
     out.rule(f"plan summary, {fmt}")
@@ -426,10 +436,14 @@ def demo(
         if f.name == "canonical80.yaml":
             continue
         issues = check_contract_file(f)
-        out.print(f"shipped contract {f.name}: " + ("[green]ok[/]" if not issues else
-                                                    f"[yellow]not checkable here[/] ({issues[0].message})"))
-    out.print(f"\ndatasets (LeRobot v3 layout, masked 80-D) are under {out_dir}/<format>/dataset; "
-              "validation and inspection arrive with their issues.")
+        out.print(
+            f"shipped contract {f.name}: "
+            + ("[green]ok[/]" if not issues else f"[yellow]not checkable here[/] ({issues[0].message})")
+        )
+    out.print(
+        f"\ndatasets (LeRobot v3 layout, masked 80-D) are under {out_dir}/<format>/dataset; "
+        "validation and inspection arrive with their issues."
+    )
 
 
 def main() -> None:

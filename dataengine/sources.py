@@ -64,7 +64,7 @@ def resolve_files(lc: LoadedContract) -> list[Path]:
     for pattern in lc.contract.source.files:
         p = Path(pattern)
         full = str(p if p.is_absolute() else lc.base_dir / p)
-        hits = sorted(Path(h) for h in glob.glob(full))
+        hits = sorted(Path(h).resolve() for h in glob.glob(full))  # absolute: one identity per source
         out.extend(h for h in hits if h not in out)
     if not out:
         raise SourceError(

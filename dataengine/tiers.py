@@ -86,7 +86,7 @@ def tier0(
     c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, th: TierThresholds
 ) -> list[Finding]:
     out: list[Finding] = []
-    unreadable = [e for e in raw.errors if e.code == "unreadable"]
+    unreadable = [e for e in raw.errors if e.code in ("unreadable", "missing_data")]
     if unreadable:
         return [Finding(0, "t0_unreadable", unreadable[0].message)]
     cams = {cam.stream for cam in c.cameras}

@@ -49,7 +49,7 @@ UNITS: dict[str, Unit] = {
 # Which physical dimensions may fill each canonical segment kind. Joints may be revolute or prismatic.
 KIND_DIMENSIONS: dict[str, frozenset[str]] = {
     "joints": frozenset({"angle", "length"}),
-    "hand": frozenset({"angle", "length"}),
+    "hand": frozenset({"angle", "length", "dimensionless"}),  # dexterous hands often report 0..1 closure
     "torso": frozenset({"angle", "length"}),
     "head": frozenset({"angle"}),
     "lift": frozenset({"length"}),

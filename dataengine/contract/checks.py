@@ -195,12 +195,16 @@ def _control_checks(c: Contract) -> Iterator[Finding]:
                 f"remove the action fields ({', '.join(f.name for f in actions)})",
             )
         states = c.fields_by_role("state")
-        rep = (
+        arm = (
             [f for f in states if (isinstance(f, JointsField) and f.target.endswith(".joints"))]
             if c.control.supervision == "joint"
             else [f for f in states if isinstance(f, (PoseField, FkPoseField))]
         )
-        if not rep:
+        base = [f for f in states if isinstance(f, (BaseVelocityField, BasePoseField))]
+        arms_declared = any(
+            isinstance(f, (JointsField, PoseField, FkPoseField, GripperField)) for f in states
+        )
+        if not arm and (arms_declared or not base):
             yield (
                 ("control", "supervision"),
                 f"supervision {c.control.supervision} with next_state needs a "

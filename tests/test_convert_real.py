@@ -1,0 +1,117 @@
+"""Real fixtures convert with the shipped example contracts; every decision is explained."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from dataengine.contract import check_contract_file
+from dataengine.paths import contracts_dir
+
+
+def _convert(name: str, out):
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dataengine.cli",
+            "convert",
+            str(contracts_dir() / f"{name}.yaml"),
+            "-o",
+            str(out),
+            "--workers",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    return pq.read_table(out / "meta" / "manifest.parquet").to_pylist(), json.loads(
+        (out / "meta" / "info.json").read_text()
+    )
+
+
+def test_real_contracts_pass_check(shared_data):
+    for name in (
+        "so101_follower_v30",
+        "unitree_g1_inspire_v21",
+        "robosuite_lift_panda",
+        "husky_base_odometry",
+    ):
+        assert check_contract_file(contracts_dir() / f"{name}.yaml") == [], name
+
+
+def test_so101_v30_joint_states_never_move(shared_data, tmp_path):
+    """The SO-101 fixture's observation.state is constant in every episode (min == max in its own stats):
+    the engine rejects all six as stationary instead of training on frozen states."""
+    rows, info = _convert("so101_follower_v30", tmp_path / "so101")
+    assert len(rows) == 6 and {r["reason"] for r in rows} == {"t3_stationary"}
+    assert info["total_episodes"] == 0
+
+
+def test_g1_v21_subset(shared_data, tmp_path):
+    import av
+
+    rows, info = _convert("unitree_g1_inspire_v21", tmp_path / "g1")
+    kept = [r for r in rows if r["status"] == "retained"]
+    assert len(rows) == 100 and {r["episode_key"] for r in kept} == {"episode_000029", "episode_000030"}
+    assert {r["reason"] for r in rows if r["status"] != "retained"} == {"t0_unreadable"}  # data files absent
+    assert info["total_episodes"] == 2
+    eps = pq.read_table(tmp_path / "g1" / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    for e in eps:
+        data = pq.read_table(
+            tmp_path / "g1" / info["data_path"].format(chunk_index=0, file_index=e["episode_index"])
+        )
+        st = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
+        mask = np.array(data.column("observation.state_mask")[0].as_py())
+        assert mask.sum() == 26 and np.isfinite(st).all()
+        key = "observation.images.primary"
+        with av.open(
+            str(
+                tmp_path
+                / "g1"
+                / info["video_path"].format(video_key=key, chunk_index=0, file_index=e["episode_index"])
+            )
+        ) as c:
+            n = sum(1 for _ in c.decode(c.streams.video[0]))
+        assert n == e["length"] == data.num_rows
+        assert info["features"][key]["shape"] == [480, 640, 3]
+
+
+def test_robosuite_lift_eef_from_fk_and_delta_actions(shared_data, tmp_path):
+    rows, info = _convert("robosuite_lift_panda", tmp_path / "lift")
+    (r,) = rows
+    assert r["status"] == "retained" and r["retained_stop"] - r["retained_start"] > 300
+    data = pq.read_table(tmp_path / "lift" / info["data_path"].format(chunk_index=0, file_index=0))
+    st = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
+    ac = np.stack(data.column("action").to_numpy(zero_copy_only=False))
+    amask = np.array(data.column("action_mask")[0].as_py())
+    assert amask[36:45].all() and not amask[29:36].any()  # EEF-controlled: joints do not supervise
+    # a delta target stays within one controller step (<= 0.05 m * sqrt(3)) of the current TCP
+    step = np.linalg.norm(ac[:, 36:39] - st[:, 36:39], axis=1)
+    assert step.max() <= 0.05 * np.sqrt(3) + 1e-6 and step.mean() > 1e-4
+    assert 0.2 < np.linalg.norm(st[0, 36:39]) < 1.0  # a plausible Panda TCP from FK
+
+
+def test_husky_base_only_with_a_real_odometry_gap(shared_data, tmp_path):
+    rows, info = _convert("husky_base_odometry", tmp_path / "husky")
+    (r,) = rows
+    findings = {f["code"]: f for f in json.loads(r["findings"])}
+    assert findings["t2_gap"]["intervals"]  # the bag's odometry pauses about 194 s in
+    assert r["status"] == "retained" and r["retained_start"] >= findings["t2_gap"]["intervals"][0][1]
+    data = pq.read_table(tmp_path / "husky" / info["data_path"].format(chunk_index=0, file_index=0))
+    st = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
+    np.testing.assert_allclose(st[0, 61:64], 0.0, atol=1e-6)  # base pose relative to the first retained frame
+    assert np.abs(st[:, 58]).max() > 0.1  # it drives
+    amask = np.array(data.column("action_mask")[0].as_py())
+    assert amask[58:61].all() and amask.sum() == 6  # base twist and pose from the next state
+
+
+@pytest.mark.parametrize("name", ["mm30_dual_piper", "panda_robomimic_lift"])
+def test_template_contracts_without_local_data_still_check(name):
+    # these describe sources that are not in ../shared/data; they must at least be valid contracts
+    issues = check_contract_file(contracts_dir() / f"{name}.yaml")
+    assert issues == [] or all("URDF not found" in i.message for i in issues)
