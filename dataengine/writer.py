@@ -126,6 +126,53 @@ def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float) -> 
         raise
 
 
+def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
+    """Copy an already-encoded source video's packets for the retained frames instead of re-encoding.
+
+    Only when it is exact: the frames are one contiguous run of the source video, the run starts on a
+    keyframe, the packets need no reordering (no B-frames), and the source frame rate is the control rate.
+    Returns False (and writes nothing) otherwise, and the caller re-encodes.
+    """
+    import av
+
+    refs = [stream.frames[int(i)] for i in positions]
+    if not refs or refs[0].encoding != "video" or len({r.file for r in refs}) != 1:
+        return False
+    idx = np.array([r.index for r in refs])
+    if not (np.diff(idx) == 1).all():
+        return False
+    start_s = refs[0].timestamp_s
+    with av.open(refs[0].file) as src:
+        s = src.streams.video[0]
+        if abs(float(s.average_rate or 0) - fps) > 1e-6:
+            return False
+        tb = float(s.time_base)
+        packets = [p for p in src.demux(s) if p.size and p.pts is not None]
+        frame_of = lambda p: int(round(p.pts * tb * fps - start_s * fps))  # noqa: E731
+        chosen = [p for p in packets if 0 <= frame_of(p) < len(refs)]
+        if len(chosen) != len(refs) or not chosen[0].is_keyframe:
+            return False
+        pts = [p.pts for p in chosen]
+        if pts != sorted(pts) or any(p.dts is not None and p.dts != p.pts for p in chosen):
+            return False  # reordered (B-frames): a cut could orphan references
+        tmp = tmp_name(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            with av.open(str(tmp), "w", format="mp4") as dst:
+                o = dst.add_stream_from_template(s)
+                base = chosen[0].pts
+                for p in chosen:
+                    p.pts -= base
+                    p.dts = p.pts
+                    p.stream = o
+                    dst.mux(p)
+            commit(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+    return True
+
+
 # --- one episode ------------------------------------------------------------------------------------------
 
 
@@ -188,9 +235,10 @@ def write_unit(out: str, contract_path: str, contract_sha: str, ref, row: dict, 
                 f"{ref.source}: episode {ref.episode_id}: camera {cam.view} has no frame for "
                 f"{int((pos < 0).sum())} retained steps"
             )
-        frames, fmt = decode_frames(im, pos)
         rel = VIDEO_PATH.format(video_key=view_key(cam.view), **loc)
-        encode_video(out / rel, frames, fmt, fps)
+        if not stream_copy(im, pos, fps, out / rel):
+            frames, fmt = decode_frames(im, pos)
+            encode_video(out / rel, frames, fmt, fps)
         outputs[rel] = sha256_file(out / rel)
     # the done record is written last: its presence means every file above is complete
     write_text(
@@ -273,6 +321,7 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
     fps = c.source.control_hz
     names = lay.slot_names()
     shapes: dict[str, list[int]] = {}
+    codecs: dict[str, str] = {}
     ep_rows = []
     states, actions = [], []
     for r in kept:
@@ -302,6 +351,7 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
 
                     with VideoReader(out / rel) as v:
                         shapes[key] = [v.size[1], v.size[0], 3]
+                        codecs[key] = {"libdav1d": "av1"}.get(v.codec, v.codec)
         e["meta/episodes/chunk_index"], e["meta/episodes/file_index"] = 0, 0
         ep_rows.append(e)
     total = sum(e["length"] for e in ep_rows)
@@ -361,15 +411,7 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
     )
     write_bytes(meta / "episodes" / "chunk-000" / "file-000.parquet", buf.getvalue())
     buf = io.BytesIO()
-    pq.write_table(
-        pa.table(
-            {
-                "task_index": pa.array(list(tasks.values()), pa.int64()),
-                "task": pa.array(list(tasks.keys()), pa.string()),
-            }
-        ),
-        buf,
-    )
+    pq.write_table(_tasks_table(tasks), buf)
     write_bytes(meta / "tasks.parquet", buf.getvalue())
     write_text(meta / "stats.json", json.dumps(_stats(states, actions), indent=1) + "\n")
     canonical = {
@@ -388,6 +430,48 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
     write_text(meta / "contract.sha256", lc.sha256 + "\n")
     by_uid = {r["episode_uid"]: r for r in kept}
     write_manifest(meta / "manifest.parquet", [by_uid.get(r["episode_uid"], r) for r in rows])
+
+
+def _tasks_table(tasks: dict[str, int]) -> pa.Table:
+    """LeRobot v3 reads tasks.parquet with pandas and takes each task string from the frame's index, so the
+    table carries the pandas index metadata (written here without depending on pandas)."""
+    t = pa.table(
+        {
+            "task_index": pa.array(list(tasks.values()), pa.int64()),
+            "__index_level_0__": pa.array(list(tasks.keys()), pa.string()),
+        }
+    )
+    meta = {
+        "index_columns": ["__index_level_0__"],
+        "column_indexes": [
+            {
+                "name": None,
+                "field_name": None,
+                "pandas_type": "unicode",
+                "numpy_type": "object",
+                "metadata": {"encoding": "UTF-8"},
+            }
+        ],
+        "columns": [
+            {
+                "name": "task_index",
+                "field_name": "task_index",
+                "pandas_type": "int64",
+                "numpy_type": "int64",
+                "metadata": None,
+            },
+            {
+                "name": None,
+                "field_name": "__index_level_0__",
+                "pandas_type": "unicode",
+                "numpy_type": "object",
+                "metadata": None,
+            },
+        ],
+        "creator": {"library": "pyarrow", "version": pa.__version__},
+        "pandas_version": "2.3.3",
+    }
+    return t.replace_schema_metadata({"pandas": json.dumps(meta)})
 
 
 def _mask_of(kept, out: Path, column: str) -> list[bool] | None:

@@ -244,3 +244,32 @@ def test_ray_executor_matches_local(src, converted, tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert _outputs_digest(tmp_path / "ray") == _outputs_digest(converted)
+
+
+def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
+    """Source videos (H.264, keyframe every 10 frames, no B-frames) are copied packet for packet when the
+    retained segment starts on a keyframe, and re-encoded to AV1 otherwise; content is exact either way."""
+    from adapters.video import VideoReader
+
+    src = tmp_path / "lr"
+    write_synthetic(src, SynthConfig(fmt="lerobot", episodes=9, seed=0, defects=True))
+    out = tmp_path / "o"
+    assert _cli("convert", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
+    truth = json.loads((src / "truth.json").read_text())
+    seen = set()
+    for r in pq.read_table(out / "meta" / "manifest.parquet").to_pylist():
+        if r["status"] != "retained":
+            continue
+        a = r["retained_start"]
+        e = truth["episodes"][int(r["episode_key"].split("_")[-1])]
+        path = out / f"videos/observation.images.wrist_left/chunk-000/file-{r['episode_index']:03d}.mp4"
+        with VideoReader(path) as v:
+            n = v.frame_count
+            frames = v.frames([k / 25 for k in range(n)], fmt="bgr24")
+            codec = v.codec
+        assert n == r["retained_stop"] - a
+        assert [decode_frame(f) for f in frames] == e["camera_frame"]["wrist_left"][a : a + n]
+        expect = "h264" if a % 10 == 0 else "libdav1d"
+        assert codec == expect, (r["episode_key"], a, codec)
+        seen.add(codec)
+    assert seen == {"h264", "libdav1d"}

@@ -286,7 +286,7 @@ def _encode_mp4(path: Path, frames: list[int], view: str, width: int, height: in
         s.width, s.height, s.pix_fmt = width, height, "yuv420p"
         s.codec_context.gop_size = 10
         # one thread and fixed options keep the bytes identical run to run
-        s.options = {"crf": "18", "preset": "veryfast", "threads": "1", "bframes": "0"}
+        s.options = {"crf": "18", "preset": "veryfast", "threads": "1", "x264-params": "bframes=0"}
         for i in frames:
             vf = av.VideoFrame.from_ndarray(render_frame(int(i), width, height, view), format="bgr24")
             for p in s.encode(vf):

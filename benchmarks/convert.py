@@ -1,0 +1,137 @@
+"""Conversion benchmarks on synthetic 3-camera ROS 2 MCAP sources (ratios from one run, same machine):
+
+1. pass 1 (plan) vs pass 2 (write) time on the same source;
+2. full conversion vs the floor: a bare rosbags read of the same bags plus PyAV AV1 encoding of the same
+   camera frames, nothing else;
+3. --workers 2 vs --workers 1;
+4. scaling over 1x, 4x and 16x episodes: time per frame and peak memory (each run in a fresh process).
+
+Usage: python benchmarks/convert.py [--width 320 --height 240]
+"""
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dataengine.synth import SynthConfig, write_synthetic
+
+PY = sys.executable
+
+
+def run_cli(*args) -> tuple[float, float]:
+    """Wall seconds and peak RSS (MiB) of one CLI run in its own process."""
+    t = time.perf_counter()
+    p = subprocess.Popen(
+        [PY, "-m", "dataengine.cli", *args], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE
+    )
+    _, status, usage = os.wait4(p.pid, 0)
+    wall = time.perf_counter() - t
+    if status != 0:
+        raise SystemExit(f"{args}: failed: {p.stderr.read().decode()[-500:]}")
+    return wall, usage.ru_maxrss / 1024
+
+
+def floor(src: Path, fps: float) -> float:
+    """Bare read of every bag (deserialize all messages) + AV1 encode of the frames the dataset holds: one per
+    control step and camera (the as-of frame), as LeRobot needs one video frame per row."""
+    import av
+    import cv2
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    os.environ.setdefault("SVT_LOG", "1")
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    t = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, bag in enumerate(sorted((src / "source").iterdir())):
+            frames: dict[str, list] = {}
+            stamps: dict[str, list] = {}
+            with AnyReader([bag], default_typestore=ts) as r:
+                t0, t1 = r.start_time, r.end_time
+                for conn, t_ns, raw in r.messages():
+                    m = r.deserialize(raw, conn.msgtype)
+                    if conn.msgtype.endswith("CompressedImage"):
+                        frames.setdefault(conn.topic, []).append(bytes(m.data))
+                        stamps.setdefault(conn.topic, []).append(t_ns)
+            grid = np.arange(t0, t1, int(1e9 / fps))
+            for j, topic in enumerate(sorted(frames)):
+                pick = np.clip(np.searchsorted(np.array(stamps[topic]), grid, side="right") - 1, 0, None)
+                jpgs = [frames[topic][i] for i in pick]
+                with av.open(f"{tmp}/{k}_{j}.mp4", "w", format="mp4") as c:
+                    first = cv2.imdecode(np.frombuffer(jpgs[0], np.uint8), cv2.IMREAD_COLOR)
+                    s = c.add_stream("libsvtav1", rate=int(fps))
+                    s.width, s.height, s.pix_fmt = first.shape[1], first.shape[0], "yuv420p"
+                    s.codec_context.gop_size = 2
+                    s.options = {"crf": "30", "preset": "10"}
+                    for b in jpgs:
+                        img = cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_COLOR)
+                        for p in s.encode(av.VideoFrame.from_ndarray(img, format="bgr24")):
+                            c.mux(p)
+                    for p in s.encode():
+                        c.mux(p)
+    return time.perf_counter() - t
+
+
+def frames_of(out: Path) -> int:
+    return json.loads((out / "meta" / "info.json").read_text())["total_frames"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--width", type=int, default=320)
+    ap.add_argument("--height", type=int, default=240)
+    ap.add_argument("--episodes", type=int, default=4)
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cfg = dict(fmt="ros2-mcap", seed=0, duration_s=10.0, width=a.width, height=a.height)
+        src = tmp / "src"
+        write_synthetic(src, SynthConfig(episodes=a.episodes, **cfg))
+        contract = str(src / "contract.yaml")
+        out = tmp / "o1"
+        t1, _ = run_cli("plan", contract, "-o", str(out), "--workers", "1")
+        t2, _ = run_cli("write", str(out), "--workers", "1")
+        n = frames_of(out)
+        t_floor = floor(src, 25.0)
+        t_start, _ = run_cli("--help")
+        tw2 = sum(
+            run_cli(cmd, *args, "--workers", "2")[0]
+            for cmd, args in (("plan", (contract, "-o", str(tmp / "o2"))), ("write", (str(tmp / "o2"),)))
+        )
+        print(
+            f"source: {a.episodes} x 10 s episodes, 3 cameras {a.width}x{a.height} JPEG @15 Hz, control 25 Hz; "
+            f"{n} frames written"
+        )
+        print(f"   (process start-up and imports alone: {t_start:.2f} s per command)")
+        print(
+            f"1. pass 1 {t1:.2f} s vs pass 2 {t2:.2f} s: pass 1 is {t2 / t1:.1f}x cheaper (goal >= 50x); "
+            f"without start-up {(t2 - t_start) / max(t1 - t_start, 1e-3):.1f}x"
+        )
+        print(
+            f"2. convert {t1 + t2:.2f} s vs floor (bare read + AV1 encode) {t_floor:.2f} s: "
+            f"{(t1 + t2) / t_floor:.2f}x the floor (goal <= 1.5x)"
+        )
+        print(f"3. --workers 2: {tw2:.2f} s vs --workers 1: {t1 + t2:.2f} s: speed-up {(t1 + t2) / tw2:.2f}x")
+        print("4. scaling (fresh process per run, --workers 1):")
+        print("   episodes | frames | wall s | ms/frame | peak RSS MiB")
+        for mult in (1, 4, 16):
+            s = tmp / f"scale{mult}"
+            write_synthetic(s, SynthConfig(episodes=mult, **{**cfg, "width": 160, "height": 120}))
+            o = tmp / f"os{mult}"
+            tp, mp = run_cli("plan", str(s / "contract.yaml"), "-o", str(o), "--workers", "1")
+            tw, mw = run_cli("write", str(o), "--workers", "1")
+            fr = frames_of(o)
+            print(
+                f"   {mult:8d} | {fr:6d} | {tp + tw:6.2f} | {1e3 * (tp + tw) / fr:8.2f} | {max(mp, mw):8.0f}"
+            )
+
+
+if __name__ == "__main__":
+    main()
