@@ -273,3 +273,28 @@ def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
         assert codec == expect, (r["episode_key"], a, codec)
         seen.add(codec)
     assert seen == {"h264", "libdav1d"}
+
+
+def test_per_episode_failures_are_recorded_not_raised(tmp_path):
+    """A contract field missing from the episodes and a NaN burst over a whole episode are manifest rows
+    with a reason; the run itself succeeds."""
+    import h5py
+    import yaml
+
+    src = tmp_path / "h"
+    write_synthetic(src, SynthConfig(fmt="hdf5", episodes=3, seed=1))
+    with h5py.File(src / "source" / "episode_001.hdf5", "r+") as f:
+        f["data/demo_0/obs/left_joint_pos"][...] = np.nan
+    r = _cli("plan", str(src / "contract.yaml"), "-o", str(tmp_path / "p1"))
+    assert r.returncode == 0, r.stderr
+    rows = pq.read_table(tmp_path / "p1" / "meta" / "manifest.parquet").to_pylist()
+    assert [x["reason"] for x in rows] == [None, "t0_non_finite", None]
+    doc = yaml.safe_load((src / "contract.yaml").read_text())
+    doc["fields"][0]["stream"] = "obs/left_joint_position"
+    (src / "contract.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    r = _cli("plan", str(src / "contract.yaml"), "-o", str(tmp_path / "p2"))
+    assert r.returncode == 0, r.stderr
+    rows = pq.read_table(tmp_path / "p2" / "meta" / "manifest.parquet").to_pylist()
+    assert {x["reason"] for x in rows} == {"t0_field_missing"}
+    f = json.loads(rows[0]["findings"])[0]
+    assert "obs/left_joint_position" in f["message"]
