@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import batch_decode
 from .paths import PathError, VectorConverter, compile_path, joint_indices, raw_getter, resolve
 from .types import (
     AdapterError,
@@ -241,6 +242,7 @@ class _Collector:
         self.frames: list[ImageRef] = []
         self.fields = [_FieldExtractor(f) for f in req.fields]
         self.msgs: list = []  # deserialized messages; fields are extracted in one batch at the end
+        self.raws: list = []  # serialized messages, decoded at the end (batch_decode or rosbags)
         self.has_header = True
         self.failed = False  # messages do not decode: reported once, the rest skipped
 
@@ -325,7 +327,11 @@ def _read_into(
     short = {t: (counts[t], expected[t]) for t in wanted if span == {} and counts[t] < expected[t]}
     if short:
         _fallback(ep, ref, wanted, short, ros1, keep_bytes)
-    _finish(ep, wanted)
+        _finish(ep, wanted)
+        return
+    store = reader.typestore
+    codec = (reader.deserialize, store.serialize_ros1 if ros1 else store.serialize_cdr, ros1)
+    _finish(ep, wanted, codec)
 
 
 def _ingest(
@@ -366,25 +372,49 @@ def _ingest(
                     )
                 )
             continue
-        if msg is None:
-            try:
-                msg = reader.deserialize(raw, msgtype)
-            except Exception as e:
-                ep.error(col.req.stream, "unknown_type", f"cannot decode {msgtype}: {type(e).__name__}: {e}")
-                for c in cols:
-                    c.failed = True
-                return
-        # hot path: keep the message and its log time; stamps and values are extracted in batch later
         col.recv.append(t)
-        col.msgs.append(msg)
+        if msg is None:  # hot path: keep the bytes; they are decoded in one batch at the end
+            col.raws.append(raw)
+        else:
+            col.msgs.append(msg)
 
 
-def _finish(ep: RawEpisode, wanted: dict[str, list[_Collector]]) -> None:
+def _decode_collected(ep: RawEpisode, col: _Collector, codec) -> bool:
+    """Turn a collector's raw bytes into values: batch decoding when the layout is fixed, else rosbags.
+    Returns False when the messages do not decode (reported once)."""
+    if not col.raws:
+        return True
+    deserialize, serialize, ros1 = codec
+    fast = None
+    try:
+        fast = batch_decode.decode(col.raws, col.msgtype, list(col.req.fields), deserialize, serialize, ros1)
+    except Exception:  # any surprise in the fast path: the general path decides
+        fast = None
+    if fast is not None:
+        col.batch = fast
+        col.raws = []
+        return True
+    try:
+        col.msgs = [deserialize(r, col.msgtype) for r in col.raws]
+    except Exception as e:
+        ep.error(col.req.stream, "unknown_type", f"cannot decode {col.msgtype}: {type(e).__name__}: {e}")
+        col.failed = True
+        return False
+    col.raws = []
+    return True
+
+
+def _finish(ep: RawEpisode, wanted: dict[str, list[_Collector]], codec=None) -> None:
     for topic, cols in wanted.items():
         for col in cols:
+            if codec is not None and not col.req.image and not _decode_collected(ep, col, codec):
+                continue
             recv = np.asarray(col.recv, dtype=np.int64)
+            batch = getattr(col, "batch", None)
             if col.req.image:
                 header = np.asarray(col.header, dtype=np.int64) if col.has_header else None
+            elif batch is not None:
+                header = batch[0]
             else:
                 header = _batch_stamps(col.msgs)
             if col.req.image:
@@ -392,7 +422,10 @@ def _finish(ep: RawEpisode, wanted: dict[str, list[_Collector]]) -> None:
                 continue
             s = ep.streams.get(topic) or RawStream(topic, col.msgtype, header, recv)
             for fx in col.fields:
-                fx.extract_all(col.msgs)
+                if batch is not None:
+                    fx._batch = batch[1][fx.req.key]
+                else:
+                    fx.extract_all(col.msgs)
                 if fx.problem:
                     code, msg = fx.problem
                     ep.error(fx.req.key, code, f"{topic}: {msg}")

@@ -1,0 +1,181 @@
+"""Batch decoding of fixed-layout messages straight from their serialized bytes.
+
+Most robot streams repeat one layout: a JointState with the same name list, a PoseStamped with the same
+frame_id, an Odometry. When every message of a topic has the same byte length, the byte offset of each
+requested float64 is found once, with rosbags' own serializer (serialize the first message with the value
+replaced by a sentinel and find the sentinel), and the column is then read for all messages at once with
+NumPy. Nothing here re-implements CDR: offsets come from rosbags, and the result is checked against rosbags'
+deserialisation of the first, middle and last messages. Any doubt (lengths differ, a string or name list
+region differs between messages, a non-float64 leaf, a mismatch) returns None and the caller deserialises
+every message with rosbags as usual.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+
+import numpy as np
+
+from .paths import PathError, joint_indices, parse_path, resolve
+from .types import FieldRequest
+
+_SENTINEL = 987654.3212345678
+
+
+def _replace_leaf(obj, tokens: tuple, fn):
+    """A copy of `obj` with the value at `tokens` replaced by fn(value); rosbags messages are dataclasses."""
+    if not tokens:
+        return fn(obj)
+    kind, arg = tokens[0]
+    if kind != "attr" or not dataclasses.is_dataclass(obj):
+        raise PathError("only attribute paths are batch-decoded")
+    return dataclasses.replace(obj, **{arg: _replace_leaf(getattr(obj, arg), tokens[1:], fn)})
+
+
+def _offset_of(
+    msg, msgtype: str, serialize, tokens: tuple, element: int | None, attr: str | None
+) -> int | None:
+    """Byte offset of one float64 leaf: an array element, a geometry attribute, or the value itself."""
+
+    def put(value):
+        if element is not None:
+            arr = np.array(value, dtype=np.float64, copy=True)
+            arr[element] = _SENTINEL
+            return arr
+        if attr is not None:
+            return dataclasses.replace(value, **{attr: _SENTINEL})
+        return _SENTINEL
+
+    try:
+        raw = serialize(_replace_leaf(msg, tokens, put), msgtype)
+    except Exception:
+        return None
+    for fmt in ("<d", ">d"):
+        pos = bytes(raw).find(struct.pack(fmt, _SENTINEL))
+        if pos >= 0:
+            return pos
+    return None
+
+
+def _stamp_offsets(msg, msgtype: str, serialize) -> tuple[int, int] | None:
+    hdr = getattr(msg, "header", None)
+    if hdr is None or not dataclasses.is_dataclass(hdr) or not hasattr(hdr.stamp, "sec"):
+        return None
+    st = hdr.stamp
+    try:
+        marked = dataclasses.replace(
+            msg,
+            header=dataclasses.replace(hdr, stamp=dataclasses.replace(st, sec=0x1234567, nanosec=0x7654321)),
+        )
+        raw = bytes(serialize(marked, msgtype))
+    except Exception:
+        return None
+    a, b = raw.find(struct.pack("<i", 0x1234567)), raw.find(struct.pack("<I", 0x7654321))
+    return (a, b) if a >= 0 and b >= 0 else None
+
+
+def decode(raws: list[bytes], msgtype: str, requests: list[FieldRequest], deserialize, serialize, ros1: bool):
+    """(header_ns or None, {key: (N, k) float64}) for all messages, or None to fall back."""
+    n = len(raws)
+    if n < 4 or any(r.text for r in requests):
+        return None
+    length = len(raws[0])
+    if any(len(r) != length for r in raws):
+        return None
+    first = deserialize(raws[0], msgtype)
+    plan: dict[str, list[int]] = {}
+    for req in requests:
+        tokens = parse_path(req.path)
+        try:
+            value = resolve(first, req.path)
+        except PathError:
+            return None
+        offs: list[int | None]
+        if isinstance(value, np.ndarray):
+            if value.dtype != np.float64 or value.ndim != 1:
+                return None
+            if req.names:
+                head = req.path.rpartition(".")[0]
+                try:
+                    names = list(resolve(first, (head + ".name") if head else "name"))
+                except PathError:
+                    return None
+                idx, missing = joint_indices(names, req.names)
+                if missing:
+                    return None
+            else:
+                idx = list(req.indices) if req.indices else list(range(len(value)))
+            if any(i >= len(value) or i < 0 for i in idx):
+                return None
+            offs = [_offset_of(first, msgtype, serialize, tokens, i, None) for i in idx]
+        elif isinstance(value, float):
+            if req.names or req.indices:
+                return None
+            offs = [_offset_of(first, msgtype, serialize, tokens, None, None)]
+        elif dataclasses.is_dataclass(value):
+            fields = [f.name for f in dataclasses.fields(value)]
+            attrs = [a for a in ("x", "y", "z", "w") if a in fields]
+            if len(attrs) < 3 or any(not isinstance(getattr(value, a), float) for a in attrs):
+                return None
+            if req.names:
+                return None
+            picked = [attrs[i] for i in req.indices] if req.indices else attrs
+            offs = [_offset_of(first, msgtype, serialize, tokens, None, a) for a in picked]
+        else:
+            return None
+        if any(o is None for o in offs):
+            return None
+        plan[req.key] = offs  # type: ignore[assignment]
+    buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(n, length)
+    big_endian = not ros1 and raws[0][1] == 0  # CDR encapsulation: 0x0000 big, 0x0001 little endian
+    f8 = ">f8" if big_endian else "<f8"
+    # the bytes before the first value hold strings and name lists: they must be the same everywhere
+    stamps = _stamp_offsets(first, msgtype, serialize)
+    first_value = min(min(v) for v in plan.values()) if plan else length
+    head = np.ones(first_value, dtype=bool)
+    if stamps is not None:
+        head[stamps[0] : stamps[0] + 4] = False
+        head[stamps[1] : stamps[1] + 4] = False
+    if ros1 and stamps is not None:
+        head[: min(4, first_value)] = False  # the ROS 1 header's seq counts up
+    if head.any() and not (buf[:, :first_value][:, head] == buf[0, :first_value][head]).all():
+        return None
+    values = {}
+    for key, offs in plan.items():
+        cols = [buf[:, o : o + 8].copy().view(f8)[:, 0] for o in offs]
+        values[key] = np.stack(cols, axis=1).astype(np.float64)
+    header = None
+    if stamps is not None:
+        i4 = ">i4" if big_endian else "<i4"
+        u4 = ">u4" if big_endian else "<u4"
+        sec = buf[:, stamps[0] : stamps[0] + 4].copy().view(i4)[:, 0].astype(np.int64)
+        nsec = buf[:, stamps[1] : stamps[1] + 4].copy().view(u4)[:, 0].astype(np.int64)
+        header = sec * 1_000_000_000 + nsec
+    # check against rosbags on three messages
+    for i in sorted({0, n // 2, n - 1}):
+        m = deserialize(raws[i], msgtype)
+        for req in requests:
+            v = resolve(m, req.path)
+            if isinstance(v, np.ndarray):
+                if req.names:
+                    head_path = req.path.rpartition(".")[0]
+                    idx, _ = joint_indices(
+                        list(resolve(m, (head_path + ".name") if head_path else "name")), req.names
+                    )
+                else:
+                    idx = list(req.indices) if req.indices else list(range(len(v)))
+                ref = np.asarray(v, dtype=np.float64)[idx]
+            elif isinstance(v, float):
+                ref = np.array([v])
+            else:
+                attrs = [a for a in ("x", "y", "z", "w") if hasattr(v, a)]
+                picked = [attrs[j] for j in req.indices] if req.indices else attrs
+                ref = np.array([getattr(v, a) for a in picked], dtype=np.float64)
+            if not np.array_equal(ref, values[req.key][i], equal_nan=True):
+                return None
+        if header is not None:
+            st = m.header.stamp
+            if header[i] != st.sec * 1_000_000_000 + st.nanosec:
+                return None
+    return header, values
