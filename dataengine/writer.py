@@ -159,7 +159,7 @@ def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
         path.parent.mkdir(parents=True, exist_ok=True)
         try:
             with av.open(str(tmp), "w", format="mp4") as dst:
-                o = dst.add_stream_from_template(s)
+                o = dst.add_stream_from_template(s, opaque=True)  # copy codec data, no encoder needed
                 base = chosen[0].pts
                 for p in chosen:
                     p.pts -= base
