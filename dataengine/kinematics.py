@@ -130,6 +130,26 @@ def inspect_urdf(path: str | Path) -> URDFInfo:
     )
 
 
+def _mimic_joints(path: Path) -> dict[str, tuple[str, float, float]]:
+    """joint -> (master, multiplier, offset) for every <mimic> in a URDF."""
+    import xml.etree.ElementTree as ET
+
+    out = {}
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as e:
+        raise KinematicsError(f"cannot parse URDF {path}: {e}") from None
+    for j in root.iter("joint"):
+        m = j.find("mimic")
+        if m is not None and m.get("joint"):
+            out[j.get("name")] = (
+                m.get("joint"),
+                float(m.get("multiplier", 1.0)),
+                float(m.get("offset", 0.0)),
+            )
+    return out
+
+
 class KinematicModel:
     """Batched FK for named frames of one URDF, with joints given by name."""
 
@@ -139,7 +159,7 @@ class KinematicModel:
         self.path = Path(urdf_path)
         if not self.path.is_file():
             raise KinematicsError(f"URDF not found: {self.path}")
-        self.info = inspect_urdf(self.path)
+        self._mimic = _mimic_joints(self.path)  # parsed directly: FK must not pay for yourdfpy's import
         try:
             self._model = pin.buildModelFromUrdf(str(self.path))
         except Exception as e:
@@ -152,6 +172,11 @@ class KinematicModel:
         for jid in range(1, m.njoints):
             self._slots[m.names[jid]] = (m.joints[jid].idx_q, m.joints[jid].nq)
         self.joint_names = list(self._slots)
+
+    @property
+    def info(self) -> URDFInfo:
+        """yourdfpy's view of the robot (joint types, limits, links); loaded on first use."""
+        return inspect_urdf(self.path)
 
     @property
     def nq(self) -> int:
@@ -180,9 +205,9 @@ class KinematicModel:
                     f"joint {name!r} is not in {self.path.name}{_suggest(name, self._slots)}"
                 )
             given[name] = values[:, k]
-        for name, ji in self.info.joints.items():
-            if ji.mimic_of and name not in given and ji.mimic_of in given and name in self._slots:
-                given[name] = ji.multiplier * given[ji.mimic_of] + ji.offset
+        for name, (master, mult, off) in self._mimic.items():
+            if name not in given and master in given and name in self._slots:
+                given[name] = mult * given[master] + off
         q = np.tile(self._pin.neutral(self._model), (len(values), 1))
         for name, v in given.items():
             i, nq = self._slots[name]

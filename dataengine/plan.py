@@ -20,7 +20,8 @@ PLAN_FILE = "plan.json"
 
 @lru_cache(maxsize=4)
 def _contract(path: str, sha: str) -> LoadedContract:
-    lc = load_contract(path)
+    """A contract checked in full when the plan was made, pinned by its sha256: schema-checked only."""
+    lc = load_contract(path, semantic=False)
     if lc.sha256 != sha:
         raise OutputError(
             f"{path}: the contract changed since the plan was made (sha256 differs); plan again"

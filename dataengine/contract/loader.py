@@ -183,7 +183,9 @@ def parse_contract_text(
     return contract
 
 
-def load_contract(path: str | Path, layout: Layout | None = None) -> LoadedContract:
+def load_contract(path: str | Path, layout: Layout | None = None, semantic: bool = True) -> LoadedContract:
+    """Load and check a contract. `semantic=False` skips the checks that need the layout, units and URDF;
+    only for a contract whose sha256 was already checked in full (pass 2, workers)."""
     p = Path(path)
     try:
         raw = p.read_bytes()
@@ -193,7 +195,7 @@ def load_contract(path: str | Path, layout: Layout | None = None) -> LoadedContr
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ContractError([Issue(str(p), None, "", "contract is not UTF-8 text")]) from None
-    contract = parse_contract_text(text, str(p), p.parent, layout)
+    contract = parse_contract_text(text, str(p), p.parent, layout, semantic=semantic)
     return LoadedContract(contract, p, text, hashlib.sha256(raw).hexdigest())
 
 
