@@ -243,6 +243,7 @@ class _Collector:
         self.fields = [_FieldExtractor(f) for f in req.fields]
         self.msgs: list = []  # deserialized messages; fields are extracted in one batch at the end
         self.raws: list = []  # serialized messages, decoded at the end (batch_decode or rosbags)
+        self.batch: tuple | None = None  # (header_ns, {key: values}) when batch decoding succeeded
         self.has_header = True
         self.failed = False  # messages do not decode: reported once, the rest skipped
 
@@ -284,7 +285,7 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions | Non
         ep.error("", "unreadable", str(e).split(": ", 1)[-1])
         return ep
     gc_was = gc.isenabled()
-    gc.disable()  # messages are kept until the batch extraction; cyclic GC passes over them cost ~2x here
+    gc.disable()  # messages are held until batch extraction; cyclic GC passes over them would cost ~2x
     try:
         _read_into(ep, reader, ref, requests, keep_image_bytes)
     except Exception as e:  # a truncated chunk can surface mid-iteration
@@ -410,7 +411,7 @@ def _finish(ep: RawEpisode, wanted: dict[str, list[_Collector]], codec=None) -> 
             if codec is not None and not col.req.image and not _decode_collected(ep, col, codec):
                 continue
             recv = np.asarray(col.recv, dtype=np.int64)
-            batch = getattr(col, "batch", None)
+            batch = col.batch
             if col.req.image:
                 header = np.asarray(col.header, dtype=np.int64) if col.has_header else None
             elif batch is not None:
