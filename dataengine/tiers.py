@@ -324,7 +324,35 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
 # --- Tier 2 -------------------------------------------------------------------------------------------------
 
 
-def tier2(c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThresholds) -> list[Finding]:
+def timing_masks(
+    stamps_ns: np.ndarray, grid_ns: np.ndarray, gap_factor: float, jitter_frac: float
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Grid points inside a sample interval that is a gap (dt > gap_factor x the stream's median dt) or
+    jittered (|dt - median| / median > jitter_frac, short of a gap). Backward steps are Tier 2's
+    non-monotonic finding, not jitter. Returns (gap mask, jitter mask, largest dt, worst deviation)."""
+    gap = np.zeros(len(grid_ns), dtype=bool)
+    jit = np.zeros(len(grid_ns), dtype=bool)
+    s = np.asarray(stamps_ns, dtype=np.int64)
+    if len(s) < 3:
+        return gap, jit, 0.0, 0.0
+    dt = np.diff(s).astype(np.float64)
+    fwd = dt > 0
+    if not fwd.any():
+        return gap, jit, 0.0, 0.0
+    nominal = float(np.median(dt[fwd]))
+    dev = np.where(fwd, np.abs(dt - nominal) / nominal, 0.0)
+    is_gap = fwd & (dt > gap_factor * nominal)
+    is_jit = fwd & ~is_gap & (dev > jitter_frac)
+    for mask, sel in ((gap, is_gap), (jit, is_jit)):
+        for i in np.flatnonzero(sel):  # grid points strictly inside (s_i, s_i+1)
+            mask[np.searchsorted(grid_ns, s[i], "right") : np.searchsorted(grid_ns, s[i + 1], "left")] = True
+    worst_dev = float(dev[is_jit].max()) if is_jit.any() else 0.0
+    return gap, jit, float(dt[fwd].max() / 1e9), worst_dev
+
+
+def tier2(
+    c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThresholds, raw: RawEpisode | None = None
+) -> list[Finding]:
     T = len(se.grid_ns)
     amb = np.zeros(T, dtype=bool)
     stale = np.zeros(T, dtype=bool)
@@ -337,6 +365,24 @@ def tier2(c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThreshol
             nonfin |= s.non_finite
         jumps += s.diagnostics.backward_jumps
         worst_age = max(worst_age, s.diagnostics.p95_age_s or 0.0)
+    # gaps and jitter from each mapped stream's own sample times (header or receive, as the contract says)
+    dt_gap = np.zeros(T, dtype=bool)
+    jitter = np.zeros(T, dtype=bool)
+    max_dt, worst_dev = 0.0, 0.0
+    if raw is not None and T:
+        seen = set()
+        for stream, fr in field_requests(c):
+            f = c.field(fr.key.split(".")[0])
+            src = getattr(f, "timestamp", "header")
+            rs = raw.streams.get(stream)
+            if rs is None or (stream, src) in seen:
+                continue
+            seen.add((stream, src))
+            g, j, mdt, dev = timing_masks(rs.stamps(src), se.grid_ns, th.gap_factor, th.jitter_max_frac)
+            dt_gap |= g
+            jitter |= j
+            max_dt, worst_dev = max(max_dt, mdt), max(worst_dev, dev)
+    gaps = (stale | dt_gap) & ~amb
     out: list[Finding | None] = [
         _per_frame(
             2, "t2_non_monotonic", amb, f"{jumps} backward timestamp jump(s): revisited span is ambiguous"
@@ -344,9 +390,19 @@ def tier2(c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThreshol
         _per_frame(
             2,
             "t2_gap",
-            stale & ~amb,
-            f"no sample within max age (gap or stale stream; p95 age {worst_age:.3f} s)",
-            th.stale_max_age_s,
+            gaps,
+            f"gap: no sample within max age or dt above {th.gap_factor}x nominal (largest dt {max_dt:.3f} s, "
+            f"p95 age {worst_age:.3f} s)",
+            th.gap_factor,
+            max_dt,
+        ),
+        _per_frame(
+            2,
+            "t2_jitter",
+            jitter & ~gaps & ~amb,
+            f"sample interval deviates up to {worst_dev:.0%} from nominal",
+            th.jitter_max_frac,
+            worst_dev,
         ),
         _per_frame(1, "t1_non_finite", nonfin & ~amb & ~stale, "NaN/inf in a mapped field"),
     ]
@@ -451,7 +507,7 @@ def decide(
     t0 = tier0(c, raw, se, ce, th)
     if any(f.code == "t0_unreadable" for f in t0) or ce is None:
         return Decision("rejected", t0[0].code if t0 else "t0_unreadable", t0)
-    frame_findings = tier1(c, ce, th, lay) + tier2(c, se, ce, th)
+    frame_findings = tier1(c, ce, th, lay) + tier2(c, se, ce, th, raw)
     findings = t0 + frame_findings
     if t0:
         return Decision("rejected", t0[0].code, findings)

@@ -241,3 +241,22 @@ def test_speed_workspace_and_rotation_detectors():
     assert found["t1_eef_speed"].value > 20 and found["t1_eef_speed"].threshold == 2.0
     assert mask_intervals(found["t1_workspace"].frames) == [[80, 100]]  # the jump stays inside the box
     assert mask_intervals(found["t1_rotation_invalid"].frames) == [[30, 31]]
+
+
+def test_timing_masks_gap_and_jitter():
+    from dataengine.sync import control_grid
+    from dataengine.tiers import timing_masks
+
+    ms = 1_000_000
+    s = np.arange(0, 2000, 20, dtype=np.int64) * ms  # 50 Hz
+    s = np.r_[s[:50], s[50:] + 500 * ms]  # a 0.52 s gap after 0.98 s
+    s[20] += 15 * ms  # one late sample: intervals of 35 ms and 5 ms around it
+    grid = control_grid(0, int(s[-1]), 25.0)
+    gap, jit, max_dt, dev = timing_masks(s, grid, 3.0, 0.5)
+    g = grid / ms
+    assert mask_intervals(gap) == [[int(np.searchsorted(g, 980, "right")), int(np.searchsorted(g, 1500))]]
+    assert max_dt == pytest.approx(0.52)
+    assert jit.any() and (g[jit] > 380).all() and (g[jit] < 420).all() and dev == pytest.approx(0.75)
+    back = np.r_[s[:30], s[25:]]  # a backward step is not jitter
+    _, jit2, _, _ = timing_masks(back, grid, 3.0, 0.5)
+    assert not (jit2 & (g > 500) & (g < 700)).any()
