@@ -5,7 +5,7 @@ frame_id, an Odometry. When every message of a topic has the same byte length, t
 requested float64 is found once, with rosbags' own serializer (serialize the first message with the value
 replaced by a sentinel and find the sentinel), and the column is then read for all messages at once with
 NumPy. Nothing here re-implements CDR: offsets come from rosbags, and the result is checked against rosbags'
-deserialisation of the first, middle and last messages. Any doubt (lengths differ, a string or name list
+deserialisation of 16 messages spread over the stream. Any doubt (lengths differ, a string or name list
 region differs between messages, a non-float64 leaf, a mismatch) returns None and the caller deserialises
 every message with rosbags as usual.
 """
@@ -152,8 +152,8 @@ def decode(raws: list[bytes], msgtype: str, requests: list[FieldRequest], deseri
         sec = buf[:, stamps[0] : stamps[0] + 4].copy().view(i4)[:, 0].astype(np.int64)
         nsec = buf[:, stamps[1] : stamps[1] + 4].copy().view(u4)[:, 0].astype(np.int64)
         header = sec * 1_000_000_000 + nsec
-    # check against rosbags on three messages
-    for i in sorted({0, n // 2, n - 1}):
+    # check against rosbags on 16 messages spread over the stream (first and last included)
+    for i in sorted({int(k) for k in np.linspace(0, n - 1, min(n, 16))}):
         m = deserialize(raws[i], msgtype)
         for req in requests:
             v = resolve(m, req.path)
