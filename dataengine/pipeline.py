@@ -12,7 +12,8 @@ from .canonicalize import CanonicalEpisode, canonicalize
 from .contract import LoadedContract
 from .episode_sync import SyncedEpisode, sync_episode
 from .sources import read_episode
-from .tiers import Decision, decide
+from .sync import control_grid
+from .tiers import Decision, Finding, decide
 
 
 @dataclass
@@ -51,3 +52,12 @@ def process(lc: LoadedContract, ref: EpisodeRef, with_images: bool = False) -> E
     # without canonical values only the Tier 0 verdicts apply (unreadable, field missing, too short, ...)
     d = decide(lc.contract, raw, se, ce)
     return EpisodeOutcome(ref, raw, se, ce, d)
+
+
+def failed_outcome(ref: EpisodeRef, message: str) -> EpisodeOutcome:
+    """The outcome of an episode the engine itself failed on: rejected, with the error as its reason."""
+    raw = RawEpisode(str(ref.source), ref.episode_id, ref.format)
+    raw.error("", "engine_error", message)
+    se = SyncedEpisode(ref.episode_id, control_grid(0, -1, 1.0))
+    d = Decision("rejected", "t0_engine_error", [Finding(0, "t0_engine_error", message)])
+    return EpisodeOutcome(ref, raw, se, None, d)

@@ -10,9 +10,10 @@ from adapters.types import EpisodeRef
 
 from .atomic import DirectoryLock, OutputError, write_text
 from .contract import LoadedContract, load_contract
+from .errors import EngineError
 from .executors import run_units
 from .manifest import row_from_outcome, summary, write_manifest
-from .pipeline import process
+from .pipeline import failed_outcome, process
 from .sources import list_episodes
 
 PLAN_FILE = "plan.json"
@@ -32,7 +33,12 @@ def _contract(path: str, sha: str) -> LoadedContract:
 def plan_unit(contract_path: str, contract_sha: str, ref: EpisodeRef) -> dict:
     lc = _contract(contract_path, contract_sha)
     c = lc.contract
-    o = process(lc, ref, with_images=False)
+    try:
+        o = process(lc, ref, with_images=False)
+    except EngineError:
+        raise
+    except Exception as e:  # one pathological episode must not stop a corpus-sized run: record it
+        o = failed_outcome(ref, f"{type(e).__name__}: {e}")
     return row_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
 
 

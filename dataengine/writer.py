@@ -178,6 +178,15 @@ def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
 
 def write_unit(out: str, contract_path: str, contract_sha: str, ref, row: dict, task_index: int) -> dict:
     """Write one retained episode; return {relative path: sha256} of its files. Runs in a worker."""
+    import av
+
+    try:
+        return _write_episode(Path(out), contract_path, contract_sha, ref, row, task_index)
+    except (OSError, av.error.FFmpegError) as e:  # disk full, unwritable directory, encoder failure
+        raise OutputError(f"{ref.source}: episode {ref.episode_id}: cannot write its output: {e}") from None
+
+
+def _write_episode(out: Path, contract_path: str, contract_sha: str, ref, row: dict, task_index: int) -> dict:
     out = Path(out)
     lc = _contract(contract_path, contract_sha)
     c = lc.contract

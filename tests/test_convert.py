@@ -298,3 +298,22 @@ def test_per_episode_failures_are_recorded_not_raised(tmp_path):
     assert {x["reason"] for x in rows} == {"t0_field_missing"}
     f = json.loads(rows[0]["findings"])[0]
     assert "obs/left_joint_position" in f["message"]
+
+
+def test_an_engine_failure_on_one_episode_is_recorded_and_the_run_goes_on(src, tmp_path, monkeypatch):
+    import dataengine.pipeline as pipeline
+
+    real = pipeline.canonicalize
+
+    def flaky(lc, se, *a, **k):
+        if se.episode_id == "episode_002":
+            raise ZeroDivisionError("simulated bug")
+        return real(lc, se, *a, **k)
+
+    monkeypatch.setattr(pipeline, "canonicalize", flaky)
+    s = plan(src / "contract.yaml", tmp_path / "p", workers=1)
+    rows = pq.read_table(tmp_path / "p" / "meta" / "manifest.parquet").to_pylist()
+    bad = next(r for r in rows if r["episode_key"] == "episode_002")
+    assert bad["status"] == "rejected" and bad["reason"] == "t0_engine_error"
+    assert "ZeroDivisionError: simulated bug" in json.loads(bad["findings"])[0]["message"]
+    assert s["retained"] == 5
