@@ -506,7 +506,10 @@ def decide(
     th = c.tiers
     t0 = tier0(c, raw, se, ce, th)
     if any(f.code == "t0_unreadable" for f in t0) or ce is None:
-        return Decision("rejected", t0[0].code if t0 else "t0_unreadable", t0)
+        if not t0:  # no Tier 0 verdict explains the missing canonical values: say what did
+            why = next((e.message for e in raw.errors), "no canonical values")
+            t0 = [Finding(0, "t0_engine_error", why)]
+        return Decision("rejected", t0[0].code, t0)
     frame_findings = tier1(c, ce, th, lay) + tier2(c, se, ce, th, raw)
     findings = t0 + frame_findings
     if t0:
