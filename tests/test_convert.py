@@ -189,7 +189,8 @@ def test_kill_9_during_pass_2_then_resume_is_byte_identical(src, converted, tmp_
         if n >= after_done and any(out.rglob(".*.tmp-*")) or n > after_done:
             break
         time.sleep(0.01)
-    os.kill(proc.pid, signal.SIGKILL)
+    if proc.poll() is None:  # on a fast machine it may have finished: resume must then be a no-op
+        os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     # nothing partial is visible: every non-hidden file that exists is complete (done records last)
     for f in out.rglob("*"):
