@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import struct
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -75,14 +76,23 @@ def _stamp_offsets(msg, msgtype: str, serialize) -> tuple[int, int] | None:
     return (a, b) if a >= 0 and b >= 0 else None
 
 
-def decode(raws: list[bytes], msgtype: str, requests: list[FieldRequest], deserialize, serialize, ros1: bool):
+def decode(
+    raws: Sequence[bytes], msgtype: str, requests: list[FieldRequest], deserialize, serialize, ros1: bool
+):
     """(header_ns or None, {key: (N, k) float64}) for all messages, or None to fall back."""
     n = len(raws)
     if n < 4 or any(r.text for r in requests):
         return None
     length = len(raws[0])
-    if any(len(r) != length for r in raws):
+    packed = getattr(raws, "packed", None)  # adapters.mcap_index hands its messages over without copies
+    if packed is not None:
+        buf = packed()
+        if buf is None:
+            return None
+    elif any(len(r) != length for r in raws):
         return None
+    else:
+        buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(n, length)
     first = deserialize(raws[0], msgtype)
     plan: dict[str, list[int]] = {}
     for req in requests:
@@ -127,7 +137,6 @@ def decode(raws: list[bytes], msgtype: str, requests: list[FieldRequest], deseri
         if any(o is None for o in offs):
             return None
         plan[req.key] = offs  # type: ignore[assignment]
-    buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(n, length)
     big_endian = not ros1 and raws[0][1] == 0  # CDR encapsulation: 0x0000 big, 0x0001 little endian
     f8 = ">f8" if big_endian else "<f8"
     # the bytes before the first value hold strings and name lists: they must be the same everywhere

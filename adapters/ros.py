@@ -6,6 +6,9 @@ storage's ids), the storage is read again directly, with the `mcap` library for 
 `.db3`, and the episode records which reader produced it. A disagreement that no reader resolves is an
 episode error, never a silently empty episode.
 
+MCAP storage is first located through the file's own message indexes (adapters.mcap_index), which skips
+rosbags' per-bag start-up and per-record walk; rosbags reads whatever that path does not recognise.
+
 Camera messages are not deserialized: their header stamp is read from the serialized bytes, and the frame
 is kept as its compressed bytes (or as a lazy reference to the message).
 """
@@ -20,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import batch_decode
+from . import batch_decode, mcap_index
 from .paths import PathError, VectorConverter, compile_path, joint_indices, raw_getter, resolve
 from .types import (
     AdapterError,
@@ -277,8 +280,18 @@ def episodes(path: Path, fmt: str, split: dict | None = None) -> list[EpisodeRef
 
 
 def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions | None = None) -> RawEpisode:
-    keep_image_bytes = (opts or ReadOptions()).keep_image_bytes
+    opts = opts or ReadOptions()
+    keep_image_bytes = opts.keep_image_bytes
     ep = RawEpisode(str(ref.source), ref.episode_id, ref.format)
+    if opts.indexed_mcap and ref.source.suffix != ".bag":
+        files = storage_files(ref.source)
+        if (
+            files
+            and all(f.suffix == ".mcap" for f in files)
+            and _read_indexed(ep, files, ref, requests, keep_image_bytes)
+        ):
+            return ep
+        ep = RawEpisode(str(ref.source), ref.episode_id, ref.format)
     try:
         reader = _open(ref.source)
     except AdapterError as e:
@@ -333,6 +346,41 @@ def _read_into(
     store = reader.typestore
     codec = (reader.deserialize, store.serialize_ros1 if ros1 else store.serialize_cdr, ros1)
     _finish(ep, wanted, codec)
+
+
+def _read_indexed(
+    ep: RawEpisode, files: list[Path], ref: EpisodeRef, requests: list[StreamRequest], keep_bytes: bool
+) -> bool:
+    """The MCAP fast path (adapters.mcap_index); False when it does not apply and rosbags should read."""
+    bag = mcap_index.read(files, ref.key)
+    if bag is None or any(r.stream not in bag.topics for r in requests):
+        return False  # missing topics are reported by the rosbags path, which also knows metadata.yaml
+    store = bag.typestore
+    deserialize = store.deserialize_cdr
+    for req in requests:
+        tm = bag.topics[req.stream]
+        col = _Collector(req, tm.msgtype)
+        col.recv = tm.log_ns
+        if req.image and tm.msgtype in _STAMPED_IMAGE:
+            stamps = tm.header_stamps()
+            if stamps is None:
+                return False
+            col.header = stamps
+            encoding = "jpeg" if tm.msgtype.endswith("CompressedImage") else "raw"
+            data = [bytes(deserialize(r, tm.msgtype).data) for r in tm.raws()] if keep_bytes else None
+            col.frames = [
+                ImageRef(encoding, data=data[i] if data else None, key=req.stream, index=i)
+                for i in range(len(tm))
+            ]
+        elif req.image:
+            col.recv = []
+            for t, raw in zip(tm.log_ns.tolist(), tm.raws(), strict=True):
+                _ingest([col], tm.msgtype, t, raw, None, False, keep_bytes, ep, deserialize(raw, tm.msgtype))
+        else:
+            col.raws = tm.raws()
+        _finish(ep, {req.stream: [col]}, (deserialize, store.serialize_cdr, False))
+    ep.metadata["reader"] = "mcap-index"
+    return True
 
 
 def _ingest(

@@ -110,9 +110,21 @@ def main() -> None:
             f"{n} frames written"
         )
         print(f"   (process start-up and imports alone: {t_start:.2f} s per command)")
+        # per-episode cost: the slope between a.episodes and 4x as many, which cancels process start-up,
+        # imports and the one-off contract check (a corpus has thousands of episodes)
+        big = tmp / "src4x"
+        write_synthetic(big, SynthConfig(episodes=4 * a.episodes, **cfg))
+        t1b, _ = run_cli("plan", str(big / "contract.yaml"), "-o", str(tmp / "o4x"), "--workers", "1")
+        t2b, _ = run_cli("write", str(tmp / "o4x"), "--workers", "1")
+        k = 3 * a.episodes
+        e1, e2 = (t1b - t1) / k, (t2b - t2) / k
         print(
-            f"1. pass 1 {t1:.2f} s vs pass 2 {t2:.2f} s: pass 1 is {t2 / t1:.1f}x cheaper (goal >= 50x); "
-            f"without start-up {(t2 - t_start) / max(t1 - t_start, 1e-3):.1f}x"
+            f"1. pass 1 vs pass 2, whole commands: {a.episodes} episodes {t1:.2f} s vs {t2:.2f} s "
+            f"({t2 / t1:.1f}x); {4 * a.episodes} episodes {t1b:.2f} s vs {t2b:.2f} s ({t2b / t1b:.1f}x)"
+        )
+        print(
+            f"   per episode (slope from {a.episodes} to {4 * a.episodes} episodes): pass 1 {1e3 * e1:.0f} ms vs "
+            f"pass 2 {1e3 * e2:.0f} ms: pass 1 is {e2 / max(e1, 1e-4):.0f}x cheaper (goal >= 50x)"
         )
         print(
             f"2. convert {t1 + t2:.2f} s vs floor (bare read + AV1 encode) {t_floor:.2f} s: "

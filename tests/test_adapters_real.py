@@ -125,18 +125,22 @@ def test_talker_bags_rosbags_iterates_none_and_we_recover_all(shared_data, stora
     path = shared_data / f"rosbag2/rosbag2_talker_{storage}"
     with AnyReader([path], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as r:
         assert r.message_count == 20 and sum(1 for _ in r.messages()) == 0  # the upstream quirk
-    ep = ros.read(
-        _ref(f"ros2-{storage}", path),
-        [
-            StreamRequest("/topic", (FieldRequest("text", "data", text=True),)),
-            StreamRequest("/rosout", (FieldRequest("level", "level"),)),
-        ],
-    )
+    requests = [
+        StreamRequest("/topic", (FieldRequest("text", "data", text=True),)),
+        StreamRequest("/rosout", (FieldRequest("level", "level"),)),
+    ]
+    # rosbags only (for MCAP the indexed reader is turned off): the fallback reader recovers the messages
+    ep = ros.read(_ref(f"ros2-{storage}", path), requests, ReadOptions(indexed_mcap=False))
     assert ep.ok, ep.errors
     texts = list(ep.streams["/topic"].values["text"])
     assert texts == [f"Hello, world! {i}" for i in range(10)]
     assert len(ep.streams["/rosout"]) == 10
     assert "rosbags iterated /rosout: 0 of 10, /topic: 0 of 10" in ep.metadata["reader"]
+    if storage == "mcap":  # the default path reads the file's message indexes and never meets the quirk
+        fast = ros.read(_ref("ros2-mcap", path), requests)
+        assert fast.ok and fast.metadata["reader"] == "mcap-index"
+        assert list(fast.streams["/topic"].values["text"]) == texts
+        assert np.array_equal(fast.streams["/rosout"].values["level"], ep.streams["/rosout"].values["level"])
     a = ros.audit(path)
     assert _counts(a) == {"/topic": 10, "/rosout": 10, "/parameter_events": 0} and a["notes"]
 

@@ -1,0 +1,271 @@
+"""Indexed MCAP reading: every requested message located through the file's own summary and message indexes.
+
+An MCAP file written by rosbag2 (or any indexed writer) ends with a summary: channels, schemas, statistics
+and, per chunk, the file offset of one MessageIndex record per channel. A MessageIndex is a plain array of
+(log_time, offset) pairs, so NumPy reads every message's position and time at once, and the header stamp of
+every camera message is gathered from its first bytes without touching the pixels. rosbags' AnyReader would
+parse metadata.yaml, compile the typestore and walk every record in Python; for pass 1 (no pixels) that is
+most of the reading time.
+
+Only the layout is read here; values are still decoded by rosbags (or its serializer-checked batch decoder),
+with the types registered from the file's own schemas. Anything this path does not recognise (no summary, no
+message index, an unknown compression or encoding, counts that disagree with the statistics, a record that is
+not the message its index says) returns None, and the caller reads the file with rosbags as before.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import mmap
+import struct
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+_OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x05, 0x06, 0x07
+_MSG_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, record length, channel_id, sequence, log_time, publish_time
+
+
+@dataclass
+class TopicMessages:
+    """All messages of one topic, in log-time order."""
+
+    msgtype: str
+    log_ns: np.ndarray  # int64
+    chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]]  # (chunk bytes as uint8, data start, data length)
+    order: np.ndarray  # permutation of the concatenated chunk entries into log-time order
+    _flat_cache: tuple | None = None
+
+    def __len__(self) -> int:
+        return len(self.log_ns)
+
+    def _flat(self) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, np.ndarray]:
+        if self._flat_cache is None:
+            which = np.concatenate(
+                [np.zeros(0, dtype=np.int64)]
+                + [np.full(len(s), k, dtype=np.int64) for k, (_, s, _) in enumerate(self.chunks)]
+            )
+            start = np.concatenate([np.zeros(0, dtype=np.int64)] + [s for _, s, _ in self.chunks])
+            length = np.concatenate([np.zeros(0, dtype=np.int64)] + [n for _, _, n in self.chunks])
+            self._flat_cache = (
+                [b for b, _, _ in self.chunks],
+                which[self.order],
+                start[self.order],
+                length[self.order],
+            )
+        return self._flat_cache
+
+    def raws(self) -> RawMessages:
+        return RawMessages(self)
+
+    def lengths(self) -> np.ndarray:
+        return self._flat()[3]
+
+    def gather(self, offset: int, width: int) -> np.ndarray | None:
+        """(N, width) uint8: bytes [offset, offset + width) of every message, or None if one is shorter."""
+        bufs, which, start, length = self._flat()
+        if len(start) and int(length.min()) < offset + width:
+            return None
+        out = np.empty((len(start), width), dtype=np.uint8)
+        cols = np.arange(offset, offset + width)
+        for k, b in enumerate(bufs):
+            sel = which == k
+            if sel.any():
+                out[sel] = b[start[sel][:, None] + cols]
+        return out
+
+    def header_stamps(self) -> np.ndarray | None:
+        """The CDR header stamp (int32 sec, uint32 nanosec after the 4-byte encapsulation) of every message."""
+        head = self.gather(0, 12)
+        if head is None:
+            return None
+        little = head[:, 1] & 1
+        if len(head) and not (little == little[0]).all():
+            return None
+        big = len(head) and not little[0]
+        sec = head[:, 4:8].copy().view(">i4" if big else "<i4")[:, 0].astype(np.int64)
+        nsec = head[:, 8:12].copy().view(">u4" if big else "<u4")[:, 0].astype(np.int64)
+        return sec * 1_000_000_000 + nsec
+
+
+class RawMessages(Sequence):
+    """The serialized messages of one topic as a sequence of bytes, copied out only when asked for;
+    `packed()` gives all of them as one (N, length) array when they share one length (batch decoding)."""
+
+    def __init__(self, tm: TopicMessages):
+        self._tm = tm
+        self._bufs, self._which, self._start, self._length = tm._flat()
+
+    def __len__(self) -> int:
+        return len(self._start)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[k] for k in range(*i.indices(len(self)))]
+        s, n = int(self._start[i]), int(self._length[i])
+        return self._bufs[int(self._which[i])][s : s + n].tobytes()
+
+    def lengths(self) -> np.ndarray:
+        return self._length
+
+    def packed(self) -> np.ndarray | None:
+        if len(self) == 0 or not (self._length == self._length[0]).all():
+            return None
+        views = [memoryview(b) for b in self._bufs]  # one join of slices beats fancy indexing here
+        pieces = zip(self._which.tolist(), self._start.tolist(), self._length.tolist(), strict=True)
+        joined = b"".join([views[w][s : s + n] for w, s, n in pieces])
+        return np.frombuffer(joined, dtype=np.uint8).reshape(len(self), int(self._length[0]))
+
+
+@dataclass
+class IndexedBag:
+    topics: dict[str, TopicMessages]  # every topic of the file(s), requested or not, with its type
+    typestore: object  # rosbags typestore with the files' schemas registered
+
+
+_STORES: dict[str, object] = {}  # schema set digest -> typestore: bags of one dataset share their types
+
+
+def _typestore_for(schemas: dict[str, str]):
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    digest = hashlib.sha256(repr(sorted(schemas.items())).encode()).hexdigest()
+    store = _STORES.get(digest)
+    if store is None:
+        store = get_typestore(Stores.ROS2_HUMBLE)
+        types: dict = {}
+        for name, text in schemas.items():
+            types.update(get_types_from_msg(text, name))
+        store.register(types)
+        _STORES[digest] = store
+    return store
+
+
+def _u64(buf, pos: int) -> int:
+    return struct.unpack_from("<Q", buf, pos)[0]
+
+
+def _chunk_records(mm, ci) -> np.ndarray | None:
+    """The records region of one chunk as uint8, decompressed where needed."""
+    pos = ci.chunk_start_offset
+    if mm[pos] != _OP_CHUNK:
+        return None
+    pos += 1 + 8 + 8 + 8 + 8 + 4  # opcode, length, start time, end time, uncompressed size, crc
+    (clen,) = struct.unpack_from("<I", mm, pos)
+    compression = bytes(mm[pos + 4 : pos + 4 + clen]).decode()
+    pos += 4 + clen
+    rlen = _u64(mm, pos)
+    pos += 8
+    if compression == "":
+        return np.frombuffer(mm, dtype=np.uint8, count=rlen, offset=pos)
+    data = mm[pos : pos + rlen]
+    if compression == "zstd":
+        import zstandard
+
+        raw = zstandard.ZstdDecompressor().decompress(data, max_output_size=ci.uncompressed_size)
+    elif compression == "lz4":
+        import lz4.frame
+
+        raw = lz4.frame.decompress(data)
+    else:
+        return None
+    if len(raw) != ci.uncompressed_size:
+        return None
+    return np.frombuffer(raw, dtype=np.uint8)
+
+
+def _message_index(mm, pos: int, channel: int) -> np.ndarray | None:
+    if mm[pos] != _OP_MESSAGE_INDEX or struct.unpack_from("<H", mm, pos + 9)[0] != channel:
+        return None
+    (n,) = struct.unpack_from("<I", mm, pos + 11)
+    return np.frombuffer(mm, dtype="<u8", count=n // 8, offset=pos + 15).reshape(-1, 2)
+
+
+def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: dict) -> bool:
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as f:
+        summary = make_reader(f).get_summary()
+        if summary is None or not summary.chunk_indexes or summary.statistics is None:
+            return False
+        mm = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+    channels = summary.channels
+    for ch in channels.values():
+        sc = summary.schemas.get(ch.schema_id)
+        if ch.message_encoding != "cdr" or sc is None or sc.encoding != "ros2msg":
+            return False
+        schemas[sc.name] = sc.data.decode()
+    found = dict.fromkeys(channels, 0)
+    parts: dict[int, list] = {c: [] for c in channels}
+    for ci in summary.chunk_indexes:
+        if not ci.message_index_offsets:
+            if ci.uncompressed_size > 0:
+                return False  # a chunk without its message index: walk it with rosbags instead
+            continue
+        recs = None
+        for cid, off in ci.message_index_offsets.items():
+            if cid not in channels:
+                return False
+            idx = _message_index(mm, off, cid)
+            if idx is None:
+                return False
+            found[cid] += len(idx)
+            if len(idx) == 0:
+                continue
+            if recs is None:
+                recs = _chunk_records(mm, ci)
+                if recs is None:
+                    return False
+            log = idx[:, 0].astype(np.int64)
+            at = idx[:, 1].astype(np.int64)
+            if int(at.max()) + _MSG_HEAD > len(recs):
+                return False
+            head = recs[at[:, None] + np.arange(11)]
+            length = head[:, 1:9].copy().view("<u8")[:, 0].astype(np.int64)
+            chan = head[:, 9:11].copy().view("<u2")[:, 0]
+            if not ((head[:, 0] == _OP_MESSAGE).all() and (chan == cid).all()):
+                return False
+            if span is not None:
+                keep = (log >= span[0]) & (log < span[1])
+                log, at, length = log[keep], at[keep], length[keep]
+            # position in the file orders ties in log time as the file does
+            parts[cid].append(
+                (recs, log, at + _MSG_HEAD, length - (_MSG_HEAD - 9), ci.chunk_start_offset + at)
+            )
+    declared = summary.statistics.channel_message_counts
+    if any(declared.get(c, 0) != n for c, n in found.items()):
+        return False
+    for cid, ch in channels.items():
+        msgtype = summary.schemas[ch.schema_id].name
+        into.setdefault(ch.topic, []).append((msgtype, parts[cid]))
+    return True
+
+
+def read(files: list[Path], span: tuple[int, int] | None = None) -> IndexedBag | None:
+    """Every topic of the MCAP file(s) located through their indexes, or None: read with rosbags instead."""
+    per_topic: dict[str, list] = {}
+    schemas: dict[str, str] = {}
+    try:
+        for f in files:
+            if not _read_file(f, span, per_topic, schemas):
+                return None
+        topics: dict[str, TopicMessages] = {}
+        for topic, entries in per_topic.items():
+            types = {t for t, _ in entries}
+            if len(types) != 1:
+                return None
+            pieces = [p for _, ps in entries for p in ps]
+            if pieces:
+                log = np.concatenate([p[1] for p in pieces])
+                pos = np.concatenate([np.full(len(p[1]), k, dtype=np.int64) for k, p in enumerate(pieces)])
+                filepos = np.concatenate([p[4] for p in pieces])
+                order = np.lexsort((filepos, pos, log))
+            else:
+                log, order = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+            chunks = [(p[0], p[2], p[3]) for p in pieces]
+            topics[topic] = TopicMessages(types.pop(), log[order], chunks, order)
+        return IndexedBag(topics, _typestore_for(schemas))
+    except Exception:  # a damaged or unusual file: rosbags reads it and reports what is wrong
+        return None
