@@ -207,6 +207,41 @@ def canonicalize(lc: LoadedContract, se: SyncedEpisode, layout: Layout | None = 
     return ce
 
 
+def profile_masks(c: Contract, layout: Layout | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The (state, action) slot masks the contract defines: the same for every episode of the source,
+    whatever its data (canonicalize sets exactly these; a test holds them equal)."""
+    lay = layout or canonical_layout()
+    smask = np.zeros(lay.dims, dtype=bool)
+    amask = np.zeros(lay.dims, dtype=bool)
+
+    def slots(f) -> list[slice]:
+        if isinstance(f, (JointsField, ScalarField)):
+            return [_joint_slots(lay, f)]
+        if isinstance(f, (PoseField, FkPoseField)):
+            return list(_pose_slots(lay, f.target))
+        if isinstance(f, GripperField):
+            return [lay.slice(f.target)]
+        if isinstance(f, BaseVelocityField):
+            return [lay.slice("body.base_vel")]
+        if isinstance(f, BasePoseField):
+            return [lay.slice("body.base_pose")]
+        raise TypeError(f"no slots for field kind {type(f).__name__}")
+
+    for f in c.fields:
+        if f.role == "state":
+            for sl in slots(f):
+                smask[sl] = True
+    if c.control.action_source == "next_state":
+        amask = _supervised_slots(lay, c, smask)
+    else:
+        for f in c.fields:
+            if f.role == "action":
+                for sl in slots(f):
+                    amask[sl] = True
+        amask[_unsupervised_slots(lay, c)] = False
+    return smask, amask
+
+
 def _supervised_slots(lay: Layout, c: Contract, smask: np.ndarray) -> np.ndarray:
     keep = smask.copy()
     keep[_unsupervised_slots(lay, c)] = False

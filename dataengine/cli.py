@@ -388,6 +388,22 @@ def convert(
 
 
 @app.command()
+def stats(
+    dataset: Annotated[Path, typer.Argument(help="a converted dataset directory")],
+):
+    """Recompute meta/stats.json and meta/normalization.json from the written parquet."""
+    from .stats import compute
+
+    with _progress_bar("statistics") as p:
+        task = p.add_task("stats", total=None, note="")
+        r = compute(dataset, progress=lambda i, n: p.update(task, completed=i, total=n))
+    out.print(
+        f"stats of {r['frames']} frames in {r['files']} data file(s), profile {r['profile']}: "
+        f"{dataset}/meta/stats.json, {dataset}/meta/normalization.json"
+    )
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
         "build/demo"

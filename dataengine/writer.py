@@ -35,13 +35,14 @@ from .atomic import (
     write_bytes,
     write_text,
 )
-from .canonicalize import rebase
+from .canonicalize import profile_masks, rebase
 from .executors import run_units
 from .layout import canonical_layout
 from .manifest import read_manifest, write_manifest
 from .pipeline import process
 from .plan import PLAN_FILE, _contract
 from .sources import list_episodes
+from .stats import compute as compute_stats
 
 os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its whole configuration per stream otherwise
 
@@ -332,12 +333,8 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
     shapes: dict[str, list[int]] = {}
     codecs: dict[str, str] = {}
     ep_rows = []
-    states, actions = [], []
     for r in kept:
         loc = _loc(r["episode_index"])
-        t = pq.read_table(out / DATA_PATH.format(**loc), columns=["observation.state", "action"])
-        states.append(np.stack(t.column("observation.state").to_numpy(zero_copy_only=False)))
-        actions.append(np.stack(t.column("action").to_numpy(zero_copy_only=False)))
         n = r["retained_stop"] - r["retained_start"]
         e = {
             "episode_index": r["episode_index"],
@@ -422,21 +419,24 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
     buf = io.BytesIO()
     pq.write_table(_tasks_table(tasks), buf)
     write_bytes(meta / "tasks.parquet", buf.getvalue())
-    write_text(meta / "stats.json", json.dumps(_stats(states, actions), indent=1) + "\n")
+    smask, amask = profile_masks(c, lay)
     canonical = {
         "layout": lay.to_dict(),
         "profiles": {
             c.name: {
                 "embodiment": c.source.robot.embodiment,
-                "state_mask": _mask_of(kept, out, "observation.state_mask"),
-                "action_mask": _mask_of(kept, out, "action_mask"),
+                "state_mask": smask.tolist(),
+                "action_mask": amask.tolist(),
                 "control": c.control.model_dump(),
+                "control_hz": fps,
+                "thresholds": c.tiers.model_dump(),
             }
         },
     }
     write_text(meta / "canonical.json", json.dumps(canonical, indent=1) + "\n")
     write_text(meta / "contract.yaml", lc.text)
     write_text(meta / "contract.sha256", lc.sha256 + "\n")
+    compute_stats(out)  # recomputed from the parquet just written, never from memory
     by_uid = {r["episode_uid"]: r for r in kept}
     write_manifest(meta / "manifest.parquet", [by_uid.get(r["episode_uid"], r) for r in rows])
 
@@ -481,26 +481,3 @@ def _tasks_table(tasks: dict[str, int]) -> pa.Table:
         "pandas_version": "2.3.3",
     }
     return t.replace_schema_metadata({"pandas": json.dumps(meta)})
-
-
-def _mask_of(kept, out: Path, column: str) -> list[bool] | None:
-    if not kept:
-        return None
-    t = pq.read_table(out / DATA_PATH.format(**_loc(kept[0]["episode_index"])), columns=[column])
-    return [bool(x) for x in t.column(column)[0].as_py()]
-
-
-def _stats(states: list[np.ndarray], actions: list[np.ndarray]) -> dict:
-    out = {}
-    for key, parts in (("observation.state", states), ("action", actions)):
-        if not parts:
-            continue
-        x = np.concatenate(parts).astype(np.float64)
-        out[key] = {
-            "min": x.min(0).tolist(),
-            "max": x.max(0).tolist(),
-            "mean": x.mean(0).tolist(),
-            "std": x.std(0).tolist(),
-            "count": [int(len(x))],
-        }
-    return out

@@ -36,3 +36,32 @@ def shared_data() -> Path:
             f"third-party fixtures not found at {SHARED_DATA.resolve()} (../shared/data beside the checkout)"
         )
     return SHARED_DATA.resolve()
+
+
+@pytest.fixture(scope="session")
+def synth_dataset(tmp_path_factory) -> Path:
+    """A converted synthetic dataset (ROS 2 MCAP, 8 episodes with planted defects: 5 retained, 730 frames).
+    Shared by the stats and validator tests: copy it before changing anything."""
+    import subprocess
+    import sys
+
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    root = tmp_path_factory.mktemp("synth_dataset")
+    write_synthetic(root / "src", SynthConfig(fmt="ros2-mcap", episodes=8, seed=3, defects=True))
+    out = root / "dataset"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dataengine.cli",
+            "convert",
+            str(root / "src" / "contract.yaml"),
+            "-o",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    return out
