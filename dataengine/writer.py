@@ -37,6 +37,7 @@ from .atomic import (
 )
 from .canonicalize import profile_masks, rebase
 from .executors import run_units
+from .kinematics import resolve_urdf
 from .layout import canonical_layout
 from .manifest import read_manifest, write_manifest
 from .pipeline import process
@@ -420,6 +421,15 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
     pq.write_table(_tasks_table(tasks), buf)
     write_bytes(meta / "tasks.parquet", buf.getvalue())
     smask, amask = profile_masks(c, lay)
+    urdf = None
+    if c.source.robot.urdf:  # a copy of the robot description keeps the dataset self-describing
+        src = resolve_urdf(c.source.robot.urdf, lc.base_dir)
+        write_bytes(meta / "robot.urdf", src.read_bytes())
+        urdf = {
+            "file": "meta/robot.urdf",
+            "source": c.source.robot.urdf,
+            "sha256": sha256_file(meta / "robot.urdf"),
+        }
     canonical = {
         "layout": lay.to_dict(),
         "profiles": {
@@ -430,6 +440,7 @@ def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str,
                 "control": c.control.model_dump(),
                 "control_hz": fps,
                 "thresholds": c.tiers.model_dump(),
+                "urdf": urdf,
             }
         },
     }

@@ -1,8 +1,71 @@
-"""`dataengine-validate` entry point; the checks are not implemented yet."""
+"""`dataengine-validate DATASET... [--json report.json] [--junit junit.xml] [--sample N] [--workers N]`.
+
+Exit codes: 0 every check passed, 1 a check failed, 2 usage error (e.g. a path that is not a directory).
+"""
+
+from __future__ import annotations
 
 import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .core import validate
+from .report import CHECKS, Report
+
+app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+out = Console(width=None if sys.stdout.isatty() else 120)
+err = Console(stderr=True)
+
+
+def _table(rep: Report) -> Table:
+    t = Table(title=f"dataengine-validate: {len(rep.datasets)} dataset(s), {rep.episodes_checked} episode(s)")
+    for col in ("check", "checked", "failed", "status", "what"):
+        t.add_column(col)
+    for code, tally in rep.tallies.items():
+        status = "failed" if tally.failed else ("skipped" if tally.checked == 0 else "passed")
+        style = {"failed": "red", "skipped": "yellow", "passed": "green"}[status]
+        note = tally.skipped if status == "skipped" and tally.skipped else CHECKS[code]
+        t.add_row(code, str(tally.checked), str(tally.failed), f"[{style}]{status}[/]", note)
+    return t
+
+
+@app.command()
+def main_cmd(
+    datasets: Annotated[list[Path], typer.Argument(help="converted dataset directories")],
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the report as JSON")] = None,
+    junit: Annotated[Path | None, typer.Option("--junit", help="write a JUnit XML report")] = None,
+    sample: Annotated[
+        int | None, typer.Option("--sample", min=1, help="check N random episodes per dataset")
+    ] = None,
+    workers: Annotated[int | None, typer.Option("--workers", min=1, help="parallel workers")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="seed of --sample and of the random seeks")] = 0,
+):
+    """Check converted datasets independently of the engine that wrote them."""
+    for d in datasets:
+        if not d.is_dir():
+            err.print(f"error: {d}: not a dataset directory")
+            raise typer.Exit(2)
+    rep = validate(datasets, sample, workers, seed)
+    out.print(_table(rep))
+    for f in rep.failures:
+        out.print(f"[red]FAIL[/] {f.line()}", highlight=False, soft_wrap=True)
+    for code, n in rep.dropped.items():
+        out.print(f"[red]FAIL[/] {code}: ... and {n} more")
+    if json_out:
+        json_out.write_text(rep.to_json())
+    if junit:
+        junit.write_text(rep.to_junit())
+    out.print("[green]valid[/]" if rep.ok else f"[red]invalid[/]: {', '.join(rep.failed_checks())}")
+    raise typer.Exit(0 if rep.ok else 1)
 
 
 def main() -> None:
-    print("dataengine-validate: not yet available (the validator lands with its own issue)", file=sys.stderr)
-    sys.exit(2)
+    try:
+        app()
+    except SystemExit as e:
+        code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
+        sys.exit(code)

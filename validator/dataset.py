@@ -1,0 +1,83 @@
+"""Loading a dataset directory for checking: every metadata file, each problem a `meta.files` failure."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import yaml
+
+from .report import Failure
+
+EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
+REQUIRED = (
+    "meta/info.json",
+    "meta/canonical.json",
+    "meta/contract.yaml",
+    "meta/stats.json",
+    "meta/tasks.parquet",
+    "meta/manifest.parquet",
+    EPISODES_FILE,
+)
+
+
+@dataclass
+class Dataset:
+    root: Path
+    info: dict | None = None
+    canonical: dict | None = None
+    contract: dict | None = None
+    stats: dict | None = None
+    tasks: dict[str, int] | None = None  # task string -> task_index
+    manifest: list[dict] | None = None
+    episodes: list[dict] | None = None
+    problems: list[Failure] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return str(self.root)
+
+    @property
+    def fps(self) -> float:
+        return float(self.info["fps"])
+
+    @property
+    def profile(self) -> dict | None:
+        profiles = (self.canonical or {}).get("profiles") or {}
+        return next(iter(profiles.values()), None)
+
+
+def _tasks(path: Path) -> dict[str, int]:
+    t = pq.read_table(path)
+    cols = t.column_names
+    text_col = next((c for c in ("__index_level_0__", "task") if c in cols), None)
+    if text_col is None or "task_index" not in cols:
+        raise ValueError(f"columns {cols}: no task text and task_index")
+    return dict(zip(t.column(text_col).to_pylist(), t.column("task_index").to_pylist(), strict=True))
+
+
+def load(root: Path) -> Dataset:
+    ds = Dataset(Path(root))
+    readers = {
+        "meta/info.json": ("info", lambda p: json.loads(p.read_text())),
+        "meta/canonical.json": ("canonical", lambda p: json.loads(p.read_text())),
+        "meta/contract.yaml": ("contract", lambda p: yaml.safe_load(p.read_text())),
+        "meta/stats.json": ("stats", lambda p: json.loads(p.read_text())),
+        "meta/tasks.parquet": ("tasks", _tasks),
+        "meta/manifest.parquet": ("manifest", lambda p: pq.read_table(p).to_pylist()),
+        EPISODES_FILE: ("episodes", lambda p: pq.read_table(p).to_pylist()),
+    }
+    for rel, (attr, read) in readers.items():
+        p = ds.root / rel
+        if not p.is_file():
+            ds.problems.append(Failure("meta.files", ds.name, None, rel, "the file", "missing"))
+            continue
+        try:
+            setattr(ds, attr, read(p))
+        except Exception as e:  # any parse error of any of the formats is the same finding
+            ds.problems.append(
+                Failure("meta.files", ds.name, None, rel, "a readable file", f"{type(e).__name__}: {e}")
+            )
+    return ds

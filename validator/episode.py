@@ -1,0 +1,348 @@
+"""Checks of one episode: its parquet rows, values, time, rotations, contract compliance, videos and output
+hashes. Runs in a worker; returns its report and its partial statistics."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+
+from . import rot6d
+from .contract_view import ContractView, LayoutView
+from .report import Failure, Report
+from .stats_check import Partial
+from .video import check_video
+
+ROT_TOL = 1e-4  # float32 storage of exact rotations leaves ~1e-7
+JOINT_TOL = 1e-3
+GRIPPER_TOL = 1e-6
+MAX_STEP_RAD = np.pi / 2
+FEATURES = {"observation.state": "observation.state_mask", "action": "action_mask"}
+
+
+@dataclass
+class Context:
+    """Everything an episode check needs, small and picklable."""
+
+    root: Path
+    dataset: str
+    fps: float
+    dims: int
+    data_path: str
+    video_path: str | None
+    video_shapes: dict[str, tuple[int, int]]
+    layout: dict
+    profile_masks: dict[str, np.ndarray]  # feature -> (D,) bool, from canonical.json
+    contract: ContractView
+    limits: dict[str, tuple[float, float]]
+    tasks: dict[str, int]
+    gap_factor: float
+    synthetic: bool
+    quantiles: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # stats.json values to verify
+    seed: int = 0
+
+
+def _hash(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def _first(mask: np.ndarray) -> int:
+    return int(np.flatnonzero(mask)[0])
+
+
+def check_episode(ctx: Context, ep: dict, manifest_row: dict | None) -> tuple[Report, Partial | None]:
+    rep = Report()
+    e = int(ep["episode_index"])
+    ds = ctx.dataset
+
+    def fail(check, where, expected, actual, message=""):
+        rep.fail(Failure(check, ds, e, where, str(expected), str(actual), message))
+
+    rep.episodes_checked = 1
+    rel = ctx.data_path.format(
+        chunk_index=ep.get("data/chunk_index", 0), file_index=ep.get("data/file_index", 0)
+    )
+    rep.ran("schema.parquet")
+    try:
+        t = pq.read_table(ctx.root / rel)
+    except Exception as exc:
+        fail("schema.parquet", rel, "a readable parquet file", f"{type(exc).__name__}: {exc}")
+        return rep, None
+    need = {
+        "observation.state": ("list", "float"),
+        "action": ("list", "float"),
+        "observation.state_mask": ("list", "bool"),
+        "action_mask": ("list", "bool"),
+        "timestamp": ("scalar", "float"),
+        "frame_index": ("scalar", "int64"),
+        "episode_index": ("scalar", "int64"),
+        "index": ("scalar", "int64"),
+        "task_index": ("scalar", "int64"),
+        "source_timestamp_ns": ("scalar", "int64"),
+    }
+    for col, (kind, dtype) in need.items():
+        if col not in t.column_names:
+            fail("schema.parquet", f"{rel} column {col}", "present", "missing")
+            return rep, None
+        typ = t.schema.field(col).type
+        if kind == "list":
+            size = getattr(typ, "list_size", None)
+            if size != ctx.dims or str(typ.value_type) != dtype:
+                fail(
+                    "schema.parquet", f"{rel} column {col}", f"fixed_size_list<{dtype}>[{ctx.dims}]", str(typ)
+                )
+                return rep, None
+        elif str(typ) != dtype:
+            fail("schema.parquet", f"{rel} column {col}", dtype, str(typ))
+            return rep, None
+    n = t.num_rows
+
+    def col(name):
+        return t.column(name).to_numpy()
+
+    def mat(name, dtype):
+        return (
+            t.column(name)
+            .combine_chunks()
+            .values.to_numpy(zero_copy_only=False)
+            .reshape(n, ctx.dims)
+            .astype(dtype)
+        )
+
+    # --- counts and indices ---
+    rep.ran("schema.counts")
+    if n != ep["length"]:
+        fail("schema.counts", rel, f"{ep['length']} rows (episodes metadata)", f"{n}")
+    rep.ran("schema.index")
+    fi, idx, epi, ti = col("frame_index"), col("index"), col("episode_index"), col("task_index")
+    ar = np.arange(n)
+    checks = [
+        ("frame_index", fi, ar),
+        ("index", idx, ep["dataset_from_index"] + ar),
+        ("episode_index", epi, np.full(n, e)),
+    ]
+    task = (ep.get("tasks") or [None])[0]
+    if task in ctx.tasks:
+        checks.append(("task_index", ti, np.full(n, ctx.tasks[task])))
+    else:
+        fail("schema.index", f"{rel} task", "a task listed in meta/tasks.parquet", repr(task))
+    for name, got, want in checks:
+        bad = got != want
+        if bad.any():
+            k = _first(bad)
+            fail("schema.index", f"{rel} row {k} {name}", int(want[k]), int(got[k]))
+    # --- values ---
+    x = {k: mat(k, np.float64) for k in FEATURES}
+    m = {k: mat(v, bool) for k, v in FEATURES.items()}
+    for key in FEATURES:
+        rep.ran("values.finite")
+        bad = m[key] & ~np.isfinite(x[key])
+        if bad.any():
+            r, d = np.argwhere(bad)[0]
+            fail("values.finite", f"{rel} frame {r} {key}[{d}]", "a finite value", x[key][r, d])
+        rep.ran("values.masked_zero")
+        bad = ~m[key] & (x[key] != 0)
+        if bad.any():
+            r, d = np.argwhere(bad)[0]
+            fail("values.masked_zero", f"{rel} frame {r} {key}[{d}]", 0, x[key][r, d])
+    # --- time ---
+    rep.ran("time.timestamp")
+    ts = col("timestamp").astype(np.float64)
+    want = (fi / ctx.fps).astype(np.float32).astype(np.float64)
+    bad = np.abs(ts - fi / ctx.fps) > 1e-6 + np.spacing(np.abs(want).astype(np.float32)).astype(np.float64)
+    if bad.any():
+        k = _first(bad)
+        fail("time.timestamp", f"{rel} frame {k}", f"{fi[k] / ctx.fps:.6f} s", f"{ts[k]:.6f} s")
+    src = col("source_timestamp_ns").astype(np.int64)
+    dt = np.diff(src)
+    rep.ran("time.source_monotonic")
+    if (dt <= 0).any():
+        k = _first(dt <= 0) + 1
+        fail("time.source_monotonic", f"{rel} frame {k}", f"> {src[k - 1]} ns", f"{src[k]} ns")
+    rep.ran("time.gap")
+    limit = ctx.gap_factor * 1e9 / ctx.fps
+    if (dt > limit).any():
+        k = _first(dt > limit) + 1
+        fail("time.gap", f"{rel} frame {k}", f"step <= {limit / 1e9:.3f} s", f"{dt[k - 1] / 1e9:.3f} s")
+    # --- rotations ---
+    lay = LayoutView(ctx.layout)
+    for arm in ("left", "right"):
+        sl = list(lay.range(f"{arm}.eef_rot6d"))
+        for key in FEATURES:
+            if not m[key][:, sl].all(axis=1).any():
+                continue
+            rows = m[key][:, sl].all(axis=1) & np.isfinite(x[key][:, sl]).all(axis=1)
+            six = x[key][rows][:, sl]
+            where = f"{rel} {key} {arm}.eef_rot6d"
+            rep.ran("rot.orthonormal")
+            err = rot6d.orthonormality_error(six)
+            if (err > ROT_TOL).any():
+                k = _first(err > ROT_TOL)
+                fail(
+                    "rot.orthonormal",
+                    f"{where} frame {int(np.flatnonzero(rows)[k])}",
+                    f"error <= {ROT_TOL}",
+                    f"{err[k]:.3g}",
+                )
+            rep.ran("rot.roundtrip")
+            ok = err <= ROT_TOL
+            if ok.any():
+                back = rot6d.from_matrix(rot6d.to_matrix(six[ok]))
+                dev = np.abs(back - six[ok]).max(axis=1)
+                if (dev > ROT_TOL).any():
+                    k = _first(dev > ROT_TOL)
+                    fail(
+                        "rot.roundtrip",
+                        f"{where} frame {int(np.flatnonzero(rows)[ok][k])}",
+                        f"<= {ROT_TOL}",
+                        f"{dev[k]:.3g}",
+                    )
+            rep.ran("rot.continuity")
+            r = rot6d.to_matrix(six)
+            ang = rot6d.step_angles(r)
+            if (ang > MAX_STEP_RAD).any():
+                k = _first(ang > MAX_STEP_RAD)
+                fail(
+                    "rot.continuity",
+                    f"{where} frame {int(np.flatnonzero(rows)[k + 1])}",
+                    f"step <= {np.degrees(MAX_STEP_RAD):.0f} deg",
+                    f"{np.degrees(ang[k]):.1f} deg",
+                )
+    # --- contract compliance ---
+    cv = ctx.contract
+    allowed = {"observation.state": cv.state_slots, "action": cv.action_slots}
+    for key in FEATURES:
+        rep.ran("contract.mask_profile")
+        prof = ctx.profile_masks.get(key)
+        if prof is None:
+            fail("contract.mask_profile", f"canonical.json {key}", "a profile mask", "none")
+        else:
+            bad = (m[key] != prof[None, :]).any(axis=1)
+            if bad.any():
+                k = _first(bad)
+                d = int(np.flatnonzero(m[key][k] != prof)[0])
+                fail(
+                    "contract.mask_profile", f"{rel} frame {k} {key}[{d}]", bool(prof[d]), bool(m[key][k, d])
+                )
+        rep.ran("contract.slots")
+        extra = m[key].any(axis=0) & ~allowed[key]
+        if extra.any():
+            d = int(np.flatnonzero(extra)[0])
+            fail("contract.slots", f"{rel} {key}[{d}]", "masked (the contract maps nothing here)", "unmasked")
+    rep.ran("contract.control_mode")
+    wrong = m["action"].any(axis=0) & cv.forbidden_in_action
+    if wrong.any():
+        d = int(np.flatnonzero(wrong)[0])
+        fail(
+            "contract.control_mode",
+            f"{rel} action[{d}]",
+            f"masked under {cv.supervision} supervision",
+            "unmasked",
+        )
+    if ctx.limits:
+        for slot, joint in cv.joint_slots.items():
+            if joint not in ctx.limits:
+                continue
+            lo, hi = ctx.limits[joint]
+            for key in FEATURES:
+                if not m[key][:, slot].any():
+                    continue
+                rep.ran("contract.joint_limits")
+                v = np.where(m[key][:, slot], x[key][:, slot], (lo + hi) / 2)
+                bad = (v < lo - JOINT_TOL) | (v > hi + JOINT_TOL)
+                if bad.any():
+                    k = _first(bad)
+                    fail(
+                        "contract.joint_limits",
+                        f"{rel} frame {k} {key}[{slot}] ({joint})",
+                        f"within [{lo:.4f}, {hi:.4f}] rad",
+                        f"{v[k]:.4f}",
+                    )
+    for slot in cv.gripper_slots:
+        for key in FEATURES:
+            if not m[key][:, slot].any():
+                continue
+            rep.ran("contract.gripper_range")
+            v = np.where(m[key][:, slot], x[key][:, slot], 0.5)
+            bad = (v < -GRIPPER_TOL) | (v > 1 + GRIPPER_TOL)
+            if bad.any():
+                k = _first(bad)
+                fail(
+                    "contract.gripper_range", f"{rel} frame {k} {key}[{slot}]", "within [0, 1]", f"{v[k]:.4f}"
+                )
+    # --- videos ---
+    rng = np.random.default_rng([ctx.seed, e])
+    codes = {}
+    for key, shape in sorted(ctx.video_shapes.items()):
+        if f"videos/{key}/chunk_index" not in ep or ep.get(f"videos/{key}/chunk_index") is None:
+            rep.ran("video.open")
+            fail("video.open", f"episodes metadata videos/{key}", "a video reference", "none")
+            continue
+        vrel = ctx.video_path.format(
+            video_key=key,
+            chunk_index=ep[f"videos/{key}/chunk_index"],
+            file_index=ep[f"videos/{key}/file_index"],
+        )
+        view = key.rsplit(".", 1)[-1]
+        vr = check_video(
+            ctx.root / vrel,
+            vrel,
+            view,
+            n,
+            ctx.fps,
+            float(ep[f"videos/{key}/from_timestamp"]),
+            shape,
+            ctx.synthetic,
+            rng,
+            ds,
+            e,
+        )
+        for c, k in vr.checked.items():
+            rep.ran(c, k)
+        for f in vr.failures:
+            rep.fail(f)
+        if vr.codes is not None:
+            codes[view] = vr.codes
+    if len(codes) > 1:  # synthetic cameras share one clock: every view shows the same counter per row
+        views = sorted(codes)
+        ref = codes[views[0]]
+        for v in views[1:]:
+            rep.ran("video.content")
+            k = min(len(ref), len(codes[v]))  # a length difference is video.frames' finding
+            differ = np.flatnonzero(codes[v][:k] != ref[:k])
+            if len(differ):
+                j = int(differ[0])
+                fail(
+                    "video.content",
+                    f"{v} vs {views[0]} frame {j}",
+                    f"counter {ref[j]} in every view",
+                    f"{codes[v][j]}",
+                )
+    # --- output hashes ---
+    if manifest_row is not None and manifest_row.get("outputs"):
+        try:
+            outputs = json.loads(manifest_row["outputs"])
+        except ValueError:
+            outputs = None
+            fail(
+                "manifest.sha256",
+                "manifest outputs",
+                "JSON {file: sha256}",
+                repr(manifest_row["outputs"])[:80],
+            )
+        for f, sha in (outputs or {}).items():
+            rep.ran("manifest.sha256")
+            p = ctx.root / f
+            got = _hash(p) if p.is_file() else "missing"
+            if got != sha:
+                fail("manifest.sha256", f, sha, got)
+    partial = Partial.of(x, m, ctx.quantiles)
+    return rep, partial

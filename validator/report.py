@@ -1,0 +1,158 @@
+"""Check codes, failures and the report (rich table, JSON, JUnit XML)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from xml.etree import ElementTree as ET
+
+# Stable check codes: CI jobs and the mutation suite refer to them. Order is the report's order.
+CHECKS: dict[str, str] = {
+    "meta.files": "required metadata files exist and parse",
+    "schema.info": "info.json declares the canonical features (80-D state/action, masks, time, videos)",
+    "schema.parquet": "every data file reads and its columns match the declared features",
+    "schema.counts": "total_frames, total_episodes, total_tasks, episode lengths and row ranges",
+    "schema.index": "index continuity, frame_index, episode_index and task_index per row",
+    "values.finite": "every unmasked entry is finite",
+    "values.masked_zero": "every masked entry is exactly 0",
+    "time.timestamp": "timestamp == frame_index / fps (within 1e-6 s beyond float32 rounding)",
+    "time.source_monotonic": "source_timestamp_ns strictly increases",
+    "time.gap": "no source time step above the contract's gap factor x nominal",
+    "video.open": "every referenced video file opens with one video stream",
+    "video.frames": "decoded frame count per episode and view equals the parquet rows",
+    "video.pts": "frame k is presented at from_timestamp + k / fps",
+    "video.seek": "seeking to random frames decodes the same picture as sequential decoding",
+    "video.resolution": "frames decode at the declared height and width",
+    "video.content": "synthetic sources: the frame's code blocks and tint match its view and order",
+    "rot.orthonormal": "6-D slots: unit columns, orthogonal, det = 1",
+    "rot.roundtrip": "6-D -> matrix -> 6-D reproduces the stored values",
+    "rot.continuity": "no rotation jump above 90 deg between consecutive frames (a reflection shows here)",
+    "contract.slots": "every unmasked slot is one the contract maps",
+    "contract.mask_profile": "row masks equal the profile masks in canonical.json",
+    "contract.control_mode": "the action mask supervises only what the control mode declares",
+    "contract.joint_limits": "joint slots within the URDF limits (when the dataset carries a URDF)",
+    "contract.gripper_range": "gripper slots within [0, 1]",
+    "stats.match": "meta/stats.json equals statistics recomputed from the parquet",
+    "manifest.episodes": "retained manifest rows and episodes on disk match one to one",
+    "manifest.sha256": "the sha256 the manifest records for every output file verifies",
+}
+
+MAX_LISTED = 20  # failures per check kept in full; the rest are counted
+
+
+@dataclass
+class Failure:
+    check: str
+    dataset: str
+    episode: int | None
+    where: str  # "frame 12", a file, a field
+    expected: str
+    actual: str
+    message: str = ""
+
+    def line(self) -> str:
+        ep = f"episode {self.episode}: " if self.episode is not None else ""
+        return (
+            f"{self.check}: {self.dataset}: {ep}{self.where}: expected {self.expected}, got {self.actual}"
+            + (f" ({self.message})" if self.message else "")
+        )
+
+
+@dataclass
+class Tally:
+    checked: int = 0
+    failed: int = 0
+    skipped: str = ""  # why a check did not run (e.g. "no URDF in the dataset")
+
+
+@dataclass
+class Report:
+    datasets: list[str] = field(default_factory=list)
+    tallies: dict[str, Tally] = field(default_factory=lambda: {c: Tally() for c in CHECKS})
+    failures: list[Failure] = field(default_factory=list)
+    dropped: dict[str, int] = field(default_factory=dict)  # failures beyond MAX_LISTED per check
+    episodes_checked: int = 0
+    sampled: bool = False
+
+    def ran(self, check: str, n: int = 1) -> None:
+        self.tallies[check].checked += n
+
+    def skip(self, check: str, why: str) -> None:
+        if not self.tallies[check].skipped:
+            self.tallies[check].skipped = why
+
+    def fail(self, f: Failure) -> None:
+        self.tallies[f.check].failed += 1
+        self._keep(f)
+
+    def _keep(self, f: Failure) -> None:
+        if sum(1 for x in self.failures if x.check == f.check) < MAX_LISTED:
+            self.failures.append(f)
+        else:
+            self.dropped[f.check] = self.dropped.get(f.check, 0) + 1
+
+    def merge(self, other: Report) -> None:
+        for c, t in other.tallies.items():
+            mine = self.tallies[c]
+            mine.checked += t.checked
+            mine.failed += t.failed
+            mine.skipped = mine.skipped or t.skipped
+        for f in other.failures:
+            self._keep(f)
+        for c, n in other.dropped.items():
+            self.dropped[c] = self.dropped.get(c, 0) + n
+        self.episodes_checked += other.episodes_checked
+
+    @property
+    def ok(self) -> bool:
+        return all(t.failed == 0 for t in self.tallies.values())
+
+    def failed_checks(self) -> list[str]:
+        return [c for c, t in self.tallies.items() if t.failed]
+
+    def to_dict(self) -> dict:
+        return {
+            "ok": self.ok,
+            "datasets": self.datasets,
+            "episodes_checked": self.episodes_checked,
+            "sampled": self.sampled,
+            "checks": {
+                c: {"description": CHECKS[c], **asdict(t), "status": _status(t)}
+                for c, t in self.tallies.items()
+            },
+            "failures": [asdict(f) for f in self.failures],
+            "failures_not_listed": self.dropped,
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1) + "\n"
+
+    def to_junit(self) -> str:
+        suite = ET.Element(
+            "testsuite",
+            name="dataengine-validate",
+            tests=str(len(CHECKS)),
+            failures=str(len(self.failed_checks())),
+            skipped=str(sum(1 for t in self.tallies.values() if _status(t) == "skipped")),
+        )
+        for c, t in self.tallies.items():
+            case = ET.SubElement(suite, "testcase", classname="dataengine-validate", name=c)
+            if t.failed:
+                lines = [f.line() for f in self.failures if f.check == c]
+                more = self.dropped.get(c, 0)
+                if more:
+                    lines.append(f"... and {more} more")
+                el = ET.SubElement(case, "failure", message=f"{t.failed} of {t.checked} failed: {CHECKS[c]}")
+                el.text = "\n".join(lines)
+            elif _status(t) == "skipped":
+                ET.SubElement(case, "skipped", message=t.skipped or "nothing to check")
+        ET.indent(suite)
+        return ET.tostring(suite, encoding="unicode", xml_declaration=True) + "\n"
+
+
+def _status(t: Tally) -> str:
+    if t.failed:
+        return "failed"
+    if t.checked == 0:
+        return "skipped"
+    return "passed"

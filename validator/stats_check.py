@@ -1,0 +1,140 @@
+"""Statistics recomputed from the parquet, independently of the engine's accumulators, and compared with
+meta/stats.json.
+
+Count, min and max are exact; mean and population std merge per episode with the pairwise (Chan) update and
+must agree within 1e-6 relative. Quantiles are checked against the error bound stats.json states
+(`quantile_relative_error` alpha, `quantile_zero_threshold` z): if |q - v| <= alpha |v| + z for the element v of
+rank r = floor(q (n - 1)), then v lies within tol = alpha (|q| + z) / (1 - alpha) + z of q, so exactly r or fewer
+values may be below q - tol and more than r at or below q + tol. Both counts merge per episode, so no
+episode's values are kept.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .report import Failure, Report
+
+QUANTILES = {"q01": 0.01, "q10": 0.10, "q50": 0.50, "q90": 0.90, "q99": 0.99}
+
+
+@dataclass
+class Moments:
+    n: np.ndarray
+    mean: np.ndarray
+    m2: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+
+    @classmethod
+    def of(cls, x: np.ndarray, m: np.ndarray) -> Moments:
+        n = m.sum(axis=0)
+        mean = np.where(n > 0, np.where(m, x, 0).sum(axis=0) / np.maximum(n, 1), 0.0)
+        m2 = (np.where(m, x - mean, 0) ** 2).sum(axis=0)
+        lo = np.where(m, x, np.inf).min(axis=0) if len(x) else np.full(x.shape[1], np.inf)
+        hi = np.where(m, x, -np.inf).max(axis=0) if len(x) else np.full(x.shape[1], -np.inf)
+        return cls(n, mean, m2, lo, hi)
+
+    def merge(self, o: Moments) -> Moments:
+        n = self.n + o.n
+        d = o.mean - self.mean
+        safe = np.maximum(n, 1)
+        mean = np.where(n > 0, self.mean + d * o.n / safe, 0.0)
+        m2 = self.m2 + o.m2 + d**2 * self.n * o.n / safe
+        return Moments(n, mean, m2, np.minimum(self.lo, o.lo), np.maximum(self.hi, o.hi))
+
+
+@dataclass
+class Partial:
+    frames: int
+    moments: dict[str, Moments]
+    below: dict[str, dict[str, np.ndarray]]  # feature -> quantile -> count of values below q - tol
+    upto: dict[str, dict[str, np.ndarray]]  # ... at or below q + tol
+
+    @classmethod
+    def of(cls, x: dict, m: dict, targets: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]) -> Partial:
+        mom, below, upto = {}, {}, {}
+        for key in x:
+            ok = m[key] & np.isfinite(x[key])
+            mom[key] = Moments.of(x[key], ok)
+            below[key], upto[key] = {}, {}
+            for q, (value, tol) in targets.get(key, {}).items():
+                below[key][q] = (ok & (x[key] < value - tol)).sum(axis=0)
+                upto[key][q] = (ok & (x[key] <= value + tol)).sum(axis=0)
+        return cls(len(next(iter(x.values()))), mom, below, upto)
+
+    def merge(self, o: Partial) -> Partial:
+        return Partial(
+            self.frames + o.frames,
+            {k: v.merge(o.moments[k]) for k, v in self.moments.items()},
+            {k: {q: c + o.below[k][q] for q, c in v.items()} for k, v in self.below.items()},
+            {k: {q: c + o.upto[k][q] for q, c in v.items()} for k, v in self.upto.items()},
+        )
+
+
+def targets(stats: dict) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The quantile values stats.json claims, each with the tolerance its stated bound allows."""
+    out = {}
+    for key, s in stats.items():
+        if not isinstance(s, dict):
+            continue
+        alpha = float((s.get("quantile_relative_error") or [0.0])[0])
+        z = float((s.get("quantile_zero_threshold") or [0.0])[0])
+        out[key] = {}
+        for q in QUANTILES:
+            if q in s:
+                v = np.asarray(s[q], dtype=np.float64)
+                out[key][q] = (v, alpha * (np.abs(v) + z) / (1 - alpha) + z + 1e-12)
+    return out
+
+
+def compare(stats: dict, total: Partial, rep: Report, dataset: str) -> None:
+    def fail(where, expected, actual, message=""):
+        rep.fail(Failure("stats.match", dataset, None, where, str(expected), str(actual), message))
+
+    for key, mom in total.moments.items():
+        s = stats.get(key)
+        rep.ran("stats.match")
+        if not isinstance(s, dict):
+            if total.frames:
+                fail(f"stats.json {key}", "statistics of the feature", "none")
+            continue
+        has = mom.n > 0
+        std = np.sqrt(np.where(has, mom.m2 / np.maximum(mom.n, 1), 0.0))
+        want = {
+            "min": np.where(has, mom.lo, 0.0),
+            "max": np.where(has, mom.hi, 0.0),
+            "mean": np.where(has, mom.mean, 0.0),
+            "std": std,
+        }
+        if s.get("count") != [total.frames]:
+            fail(f"stats.json {key}.count", [total.frames], s.get("count"))
+        if "count_per_dim" in s and list(s["count_per_dim"]) != mom.n.tolist():
+            d = int(np.flatnonzero(np.asarray(s["count_per_dim"]) != mom.n)[0])
+            fail(f"stats.json {key}.count_per_dim[{d}]", int(mom.n[d]), s["count_per_dim"][d])
+        scale = 1.0 + np.abs(want["mean"]) + std
+        for name, value in want.items():
+            got = np.asarray(s.get(name, []), dtype=np.float64)
+            if got.shape != value.shape:
+                fail(f"stats.json {key}.{name}", f"{len(value)} values", f"{got.shape}")
+                continue
+            tol = 0.0 if name in ("min", "max") else 1e-6 * scale
+            bad = ~(np.abs(got - value) <= tol)
+            if bad.any():
+                d = int(np.flatnonzero(bad)[0])
+                fail(f"stats.json {key}.{name}[{d}]", f"{value[d]:.9g}", f"{got[d]:.9g}")
+        for q in QUANTILES:
+            if q not in total.below.get(key, {}):
+                fail(f"stats.json {key}.{q}", "a quantile", "none")
+                continue
+            rank = np.floor(QUANTILES[q] * (mom.n - 1))
+            ok = ~has | ((total.below[key][q] <= rank) & (total.upto[key][q] > rank))
+            if not ok.all():
+                d = int(np.flatnonzero(~ok)[0])
+                fail(
+                    f"stats.json {key}.{q}[{d}]",
+                    f"the rank-{int(rank[d])} value within the stated bound",
+                    f"{np.asarray(s[q])[d]:.9g}",
+                )

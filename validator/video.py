@@ -1,0 +1,138 @@
+"""Video checks of one episode and view: open, count, presentation times, resolution, seeking and (for
+synthetic sources) the picture content. Each file is decoded once, front to back; seeks come after."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import av
+import numpy as np
+
+from . import pattern
+from .report import Failure
+
+SEEKS = 3  # random frames per episode and view
+PTS_TOL_S = 1e-4
+
+
+@dataclass
+class VideoResult:
+    checked: dict[str, int] = field(default_factory=dict)
+    failures: list[Failure] = field(default_factory=list)
+    codes: np.ndarray | None = None  # synthetic: the code of every frame
+
+
+def _signature(frame) -> np.ndarray:
+    return frame.to_ndarray(format="rgb24")[::4, ::4].copy()
+
+
+def check_video(
+    path: Path,
+    rel: str,
+    view: str,
+    rows: int,
+    fps: float,
+    from_ts: float,
+    shape: tuple[int, int] | None,
+    synthetic: bool,
+    rng: np.random.Generator,
+    dataset: str,
+    episode: int,
+) -> VideoResult:
+    res = VideoResult()
+
+    def ran(check: str) -> None:
+        res.checked[check] = res.checked.get(check, 0) + 1
+
+    def fail(check: str, where: str, expected, actual, message: str = "") -> None:
+        res.failures.append(Failure(check, dataset, episode, where, str(expected), str(actual), message))
+
+    ran("video.open")
+    try:
+        container = av.open(str(path))
+    except Exception as e:
+        fail("video.open", rel, "a video file that opens", f"{type(e).__name__}: {e}")
+        return res
+    with container:
+        if len(container.streams.video) != 1:
+            fail("video.open", rel, "one video stream", f"{len(container.streams.video)}")
+            return res
+        stream = container.streams.video[0]
+        targets = sorted({int(k) for k in rng.integers(0, max(rows, 1), SEEKS)}) if rows else []
+        signatures: dict[int, np.ndarray] = {}
+        codes: list[int] = []
+        bad_pts = bad_res = bad_tint = None
+        n = 0
+        error = None
+        try:
+            for frame in container.decode(stream):
+                t = float(frame.time) if frame.time is not None else float("nan")
+                expected = from_ts + n / fps
+                if bad_pts is None and not abs(t - expected) <= PTS_TOL_S:
+                    bad_pts = (n, expected, t)
+                if shape is not None and bad_res is None and (frame.height, frame.width) != shape:
+                    bad_res = (n, shape, (frame.height, frame.width))
+                if synthetic:
+                    rgb = frame.to_ndarray(format="rgb24")
+                    codes.append(pattern.read_code(rgb))
+                    tv = pattern.tint_view(rgb)
+                    if bad_tint is None and tv != view:
+                        bad_tint = (n, tv)
+                if n in targets:
+                    signatures[n] = _signature(frame)
+                n += 1
+        except Exception as e:  # a truncated or corrupt file stops decoding
+            error = f"decoding stopped after {n} frames: {type(e).__name__}: {e}"
+        ran("video.frames")
+        if error or n != rows:
+            fail("video.frames", rel, f"{rows} frames", f"{n}", error or "")
+        ran("video.pts")
+        if bad_pts:
+            k, e, t = bad_pts
+            fail("video.pts", f"{rel} frame {k}", f"{e:.6f} s", f"{t:.6f} s")
+        if shape is not None:
+            ran("video.resolution")
+            if bad_res:
+                k, e, a = bad_res
+                fail("video.resolution", f"{rel} frame {k}", f"{e[0]}x{e[1]} (HxW)", f"{a[0]}x{a[1]}")
+        if synthetic:
+            ran("video.content")
+            c = np.asarray(codes)
+            back = np.flatnonzero(np.diff(c) < 0) if len(c) > 1 else []
+            if bad_tint:
+                fail("video.content", f"{rel} frame {bad_tint[0]}", f"the {view} tint", f"{bad_tint[1]} tint")
+            elif len(back):
+                k = int(back[0]) + 1
+                fail(
+                    "video.content",
+                    f"{rel} frame {k}",
+                    f"code >= {c[k - 1]}",
+                    f"{c[k]}",
+                    "picture order goes back",
+                )
+            res.codes = c
+        for k in targets:
+            if k >= n or k not in signatures:
+                continue
+            ran("video.seek")
+            got = _seek(container, stream, from_ts + k / fps)
+            if got is None:
+                fail("video.seek", f"{rel} frame {k}", "a frame after seeking", "none")
+            elif not np.array_equal(_signature(got), signatures[k]):
+                fail("video.seek", f"{rel} frame {k}", "the sequentially decoded picture", "another picture")
+    return res
+
+
+def _seek(container, stream, t: float):
+    target = int(round(t / stream.time_base))
+    try:
+        container.seek(target, stream=stream, backward=True, any_frame=False)
+        for frame in container.decode(stream):
+            if frame.pts is None:
+                continue
+            if frame.pts >= target - 1:
+                return frame if abs(frame.pts - target) <= 1 else None
+    except Exception:
+        return None
+    return None
