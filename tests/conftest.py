@@ -65,3 +65,20 @@ def synth_dataset(tmp_path_factory) -> Path:
     )
     assert r.returncode == 0, r.stderr
     return out
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The mutation suite's detection table (tests/test_validator.py), whenever it ran."""
+    try:
+        from test_validator import DETECTIONS
+    except ImportError:
+        return
+    if not DETECTIONS:
+        return
+    tr = terminalreporter
+    tr.section("validator mutation suite: detections")
+    tr.write_line(f"{'dataset':10s} {'planted defect':52s} {'expected check':24s} caught by")
+    for base, name, expect, got in sorted(DETECTIONS):
+        tr.write_line(f"{base:10s} {name:52s} {expect:24s} {got}")
+    caught = sum(e in g.split(", ") for _, _, e, g in DETECTIONS)
+    tr.write_line(f"detected {caught}/{len(DETECTIONS)} by the expected check")

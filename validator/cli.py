@@ -69,3 +69,7 @@ def main() -> None:
     except SystemExit as e:
         code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)
         sys.exit(code)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

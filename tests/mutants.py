@@ -1,0 +1,483 @@
+"""Planted defects for the validator's mutation suite: each takes a copy of a valid converted dataset and
+breaks exactly one thing.
+
+Most defects are planted the way an engine bug would produce them: the wrong values are written, and then
+the manifest's sha256 records and meta/stats.json are brought up to date with them (`restamp`), so only the
+check aimed at the defect can see it. The hash and stats defects break exactly those records instead.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import av
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from dataengine.layout import canonical_layout
+from dataengine.stats import compute as engine_stats
+
+LAY = canonical_layout()
+EPISODES = "meta/episodes/chunk-000/file-000.parquet"
+LISTS = {
+    "observation.state": np.float32,
+    "action": np.float32,
+    "observation.state_mask": bool,
+    "action_mask": bool,
+}
+
+
+def _json(p: Path) -> dict:
+    return json.loads(p.read_text())
+
+
+def episodes(ds: Path) -> list[dict]:
+    return pq.read_table(ds / EPISODES).to_pylist()
+
+
+def data_file(ds: Path, episode: int) -> Path:
+    info = _json(ds / "meta/info.json")
+    e = episodes(ds)[episode]
+    return ds / info["data_path"].format(chunk_index=e["data/chunk_index"], file_index=e["data/file_index"])
+
+
+def video_file(ds: Path, episode: int, view: str) -> Path:
+    info = _json(ds / "meta/info.json")
+    e = episodes(ds)[episode]
+    key = f"observation.images.{view}"
+    return ds / info["video_path"].format(
+        video_key=key, chunk_index=e[f"videos/{key}/chunk_index"], file_index=e[f"videos/{key}/file_index"]
+    )
+
+
+def edit_rows(ds: Path, episode: int, fn: Callable[[dict], None]) -> None:
+    path = data_file(ds, episode)
+    t = pq.read_table(path)
+    cols = {}
+    for name in t.column_names:
+        c = t.column(name)
+        cols[name] = (
+            np.stack(c.to_numpy(zero_copy_only=False)).copy() if name in LISTS else c.to_numpy().copy()
+        )
+    fn(cols)
+    arrays = []
+    for f in t.schema:
+        v = cols[f.name]
+        if f.name in LISTS:
+            arrays.append(
+                pa.FixedSizeListArray.from_arrays(pa.array(v.astype(LISTS[f.name]).ravel()), v.shape[1])
+            )
+        else:
+            arrays.append(pa.array(v, type=f.type))
+    pq.write_table(pa.Table.from_arrays(arrays, schema=t.schema), path)
+
+
+def edit_table(path: Path, fn: Callable[[list[dict]], list[dict] | None]) -> None:
+    t = pq.read_table(path)
+    rows = t.to_pylist()
+    new = fn(rows)
+    rows = rows if new is None else new
+    pq.write_table(pa.Table.from_pylist(rows, schema=t.schema), path)
+
+
+def edit_json(path: Path, fn: Callable[[dict], None]) -> None:
+    d = _json(path)
+    fn(d)
+    path.write_text(json.dumps(d, indent=1))
+
+
+def restamp(ds: Path) -> None:
+    """Bring the manifest's sha256 records and stats.json up to date with the files as they now are."""
+
+    def fix(rows):
+        for r in rows:
+            if r.get("outputs"):
+                outs = json.loads(r["outputs"])
+                outs = {f: hashlib.sha256((ds / f).read_bytes()).hexdigest() for f in outs}
+                r["outputs"] = json.dumps(outs, sort_keys=True)
+        return rows
+
+    edit_table(ds / "meta/manifest.parquet", fix)
+    engine_stats(ds)
+
+
+def first_unmasked(ds: Path, feature: str = "observation.state") -> int:
+    prof = next(iter(_json(ds / "meta/canonical.json")["profiles"].values()))
+    return int(np.flatnonzero(prof["state_mask" if feature == "observation.state" else "action_mask"])[0])
+
+
+def _reencode_without(path: Path, drop: int) -> None:
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        rate = s.average_rate
+        frames = [f.to_ndarray(format="rgb24") for f in c.decode(s)]
+    del frames[drop]
+    tmp = path.with_suffix(".tmp.mp4")
+    with av.open(str(tmp), "w", format="mp4") as c:
+        s = c.add_stream("libsvtav1", rate=rate)
+        s.width, s.height, s.pix_fmt = frames[0].shape[1], frames[0].shape[0], "yuv420p"
+        s.options = {"crf": "30", "preset": "10"}
+        s.codec_context.gop_size = 2
+        for img in frames:
+            for p in s.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
+                c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+    tmp.replace(path)
+
+
+# --- the defects -------------------------------------------------------------------------------------------
+
+
+def nan_unmasked(ds):
+    d = first_unmasked(ds)
+    edit_rows(ds, 0, lambda c: c["observation.state"].__setitem__((10, d), np.nan))
+    restamp(ds)
+
+
+def nonzero_masked(ds):
+    prof = next(iter(_json(ds / "meta/canonical.json")["profiles"].values()))
+    d = int(np.flatnonzero(~np.asarray(prof["state_mask"]))[0])
+    edit_rows(ds, 0, lambda c: c["observation.state"].__setitem__((5, d), 0.5))
+    restamp(ds)
+
+
+def wrong_total_frames(ds):
+    edit_json(ds / "meta/info.json", lambda d: d.__setitem__("total_frames", d["total_frames"] + 1))
+
+
+def row_range_off_by_one(ds):
+    def fn(rows):
+        rows[1]["dataset_to_index"] += 1
+
+    edit_table(ds / EPISODES, fn)
+
+
+def duplicated_index(ds):
+    edit_rows(ds, 1, lambda c: c["index"].__setitem__(3, c["index"][2]))
+    restamp(ds)
+
+
+def timestamp_drift(ds):
+    def fn(c):
+        c["timestamp"] = (c["timestamp"] * 1.001).astype(np.float32)
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
+def truncated_video(ds):
+    p = video_file(ds, 0, "primary")
+    data = p.read_bytes()
+    p.write_bytes(data[: int(len(data) * 0.6)])
+    restamp(ds)
+
+
+def dropped_video_frame(ds):
+    _reencode_without(video_file(ds, 0, "primary"), 7)
+    restamp(ds)
+
+
+def swapped_video_files(ds):
+    a, b = video_file(ds, 0, "primary"), video_file(ds, 1, "primary")
+    tmp = a.with_suffix(".swap")
+    a.rename(tmp)
+    b.rename(a)
+    tmp.rename(b)
+
+
+def swapped_views(ds):
+    a, b = video_file(ds, 0, "primary"), video_file(ds, 0, "wrist_left")
+    tmp = a.with_suffix(".swap")
+    a.rename(tmp)
+    b.rename(a)
+    tmp.rename(b)
+    restamp(ds)
+
+
+def _rot_arm(ds) -> str:
+    prof = next(iter(_json(ds / "meta/canonical.json")["profiles"].values()))
+    for arm in ("left", "right"):
+        if prof["state_mask"][LAY.slice(f"{arm}.eef_rot6d").start]:
+            return arm
+    raise ValueError("no rotation slots in this dataset")
+
+
+def non_orthonormal_6d(ds):
+    sl = LAY.slice(f"{_rot_arm(ds)}.eef_rot6d")
+
+    def fn(c):
+        c["observation.state"][10:20, sl.start : sl.start + 3] *= 1.05
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
+def reflection(ds):
+    """R -> [-a1, a2, a1 x a2]: a det = -1 matrix; its 6-D columns stay orthonormal, so it shows as a 180 deg
+    jump where it starts and ends."""
+    sl = LAY.slice(f"{_rot_arm(ds)}.eef_rot6d")
+
+    def fn(c):
+        c["observation.state"][30:60, sl.start : sl.start + 3] *= -1
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
+def mask_differs(ds):
+    d = first_unmasked(ds)
+
+    def fn(c):
+        c["observation.state_mask"][:, d] = False
+        c["observation.state"][:, d] = 0.0
+
+    edit_rows(ds, 1 if len(episodes(ds)) > 1 else 0, fn)
+    restamp(ds)
+
+
+def stale_stats(ds):
+    """stats.json of the dataset as it was before its last episode was written."""
+    tmp = ds.parent / (ds.name + "_stale")
+    shutil.copytree(ds, tmp)
+
+    def drop_last(rows):
+        return rows[:-1]
+
+    edit_table(tmp / EPISODES, drop_last)
+    engine_stats(tmp)
+    shutil.copy(tmp / "meta/stats.json", ds / "meta/stats.json")
+    shutil.rmtree(tmp)
+
+
+def episode_not_in_manifest(ds):
+    def fn(rows):
+        i = next(k for k, r in enumerate(rows) if r["status"] == "retained")
+        return rows[:i] + rows[i + 1 :]
+
+    edit_table(ds / "meta/manifest.parquet", fn)
+
+
+def sha256_mismatch(ds):
+    """The manifest records another hash than the file has (one hex digit differs)."""
+
+    def fn(rows):
+        r = next(r for r in rows if r.get("outputs"))
+        outs = json.loads(r["outputs"])
+        f = sorted(outs)[0]
+        outs[f] = ("0" if outs[f][0] != "0" else "1") + outs[f][1:]
+        r["outputs"] = json.dumps(outs, sort_keys=True)
+
+    edit_table(ds / "meta/manifest.parquet", fn)
+
+
+def gripper_out_of_range(ds):
+    prof = next(iter(_json(ds / "meta/canonical.json")["profiles"].values()))
+    g = next(
+        LAY.slice(f"{a}.gripper").start
+        for a in ("left", "right")
+        if prof["state_mask"][LAY.slice(f"{a}.gripper").start]
+    )
+    edit_rows(ds, 0, lambda c: c["observation.state"].__setitem__((12, g), 1.3))
+    restamp(ds)
+
+
+def joint_beyond_limit(ds):
+    slot, upper = _first_limited_joint(ds)
+    edit_rows(ds, 0, lambda c: c["observation.state"].__setitem__((15, slot), upper + 0.5))
+    restamp(ds)
+
+
+def _first_limited_joint(ds) -> tuple[int, float]:
+    from xml.etree import ElementTree as ET
+
+    import yaml
+
+    contract = yaml.safe_load((ds / "meta/contract.yaml").read_text())
+    limits = {}
+    for j in ET.parse(ds / "meta/robot.urdf").getroot().iter("joint"):
+        lim = j.find("limit")
+        if j.get("type") == "revolute" and lim is not None and lim.get("upper"):
+            limits[j.get("name")] = float(lim.get("upper"))
+    for f in contract["fields"]:
+        if f["kind"] == "joints" and f["role"] == "state":
+            names = f.get("urdf_joints") or f["select"].get("names") or []
+            seg = LAY.segment(f["target"])
+            for k, n in enumerate(names):
+                if n in limits:
+                    return seg.start + f.get("offset", 0) + k, limits[n]
+    raise ValueError("no limited joint mapped")
+
+
+def corrupt_parquet_footer(ds):
+    p = data_file(ds, 0)
+    data = bytearray(p.read_bytes())
+    data[-8:-4] = b"\xff\xff\xff\x7f"  # footer length
+    p.write_bytes(bytes(data))
+    restamp_hash_only(ds)
+
+
+def restamp_hash_only(ds):
+    def fix(rows):
+        for r in rows:
+            if r.get("outputs"):
+                outs = json.loads(r["outputs"])
+                r["outputs"] = json.dumps(
+                    {f: hashlib.sha256((ds / f).read_bytes()).hexdigest() for f in outs}, sort_keys=True
+                )
+        return rows
+
+    edit_table(ds / "meta/manifest.parquet", fix)
+
+
+def missing_meta_file(ds):
+    (ds / "meta/tasks.parquet").unlink()
+
+
+def unmapped_slot_unmasked(ds):
+    d = LAY.slice("body.torso").start
+
+    def fn(c):
+        c["observation.state_mask"][:, d] = True
+        c["observation.state"][:, d] = 0.1
+
+    for e in range(len(episodes(ds))):
+        edit_rows(ds, e, fn)
+    edit_json(
+        ds / "meta/canonical.json",
+        lambda j: next(iter(j["profiles"].values()))["state_mask"].__setitem__(d, True),
+    )
+    restamp(ds)
+
+
+def control_mode_violation(ds):
+    """Joint-supervised source whose action also claims to supervise the EEF slots."""
+    prof = next(iter(_json(ds / "meta/canonical.json")["profiles"].values()))
+    sup = prof["control"]["supervision"]
+    seg = "left.eef_pos" if sup == "joint" else "left.joints"
+    d = LAY.slice(seg).start
+
+    def fn(c):
+        c["action_mask"][:, d] = True
+        c["action"][:, d] = 0.1
+
+    for e in range(len(episodes(ds))):
+        edit_rows(ds, e, fn)
+    edit_json(
+        ds / "meta/canonical.json",
+        lambda j: next(iter(j["profiles"].values()))["action_mask"].__setitem__(d, True),
+    )
+    restamp(ds)
+
+
+def source_time_backwards(ds):
+    edit_rows(ds, 0, lambda c: c["source_timestamp_ns"].__setitem__(20, c["source_timestamp_ns"][19] - 1))
+    restamp(ds)
+
+
+def source_time_gap(ds):
+    def fn(c):
+        c["source_timestamp_ns"][50:] += 1_000_000_000
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
+def wrong_resolution(ds):
+    def fn(d):
+        for f in d["features"].values():
+            if f.get("dtype") == "video":
+                f["shape"] = [f["shape"][0] // 2, f["shape"][1] // 2, 3]
+                f["info"]["video.height"], f["info"]["video.width"] = f["shape"][0], f["shape"][1]
+
+    edit_json(ds / "meta/info.json", fn)
+
+
+def video_time_offset(ds):
+    def fn(rows):
+        for k in rows[0]:
+            if k.endswith("/from_timestamp") and rows[0][k] is not None:
+                rows[0][k] = 0.5
+
+    edit_table(ds / EPISODES, fn)
+
+
+def wrong_task_index(ds):
+    edit_rows(ds, 0, lambda c: c["task_index"].__setitem__(slice(None), 7))
+    restamp(ds)
+
+
+def wrong_codebase_version(ds):
+    edit_json(ds / "meta/info.json", lambda d: d.__setitem__("codebase_version", "v2.1"))
+
+
+def stray_data_file(ds):
+    src = data_file(ds, 0)
+    shutil.copy(src, src.parent / "file-999.parquet")
+
+
+@dataclass(frozen=True)
+class Mutant:
+    name: str
+    plant: Callable[[Path], None]
+    expect: str  # the check that must catch it
+    also: tuple[str, ...] = ()  # other checks the same defect legitimately trips
+    needs: tuple[str, ...] = ()  # what the base dataset must have: video, rotation, urdf, gripper, episodes2
+
+
+MUTANTS = [
+    Mutant("nan in an unmasked slot", nan_unmasked, "values.finite"),
+    Mutant("non-zero value in a masked slot", nonzero_masked, "values.masked_zero"),
+    Mutant("wrong total_frames", wrong_total_frames, "schema.counts"),
+    Mutant("episode row range off by one", row_range_off_by_one, "schema.counts", needs=("episodes2",)),
+    Mutant("duplicated index", duplicated_index, "schema.index", needs=("episodes2",)),
+    Mutant("timestamp drift", timestamp_drift, "time.timestamp"),
+    Mutant("truncated video", truncated_video, "video.open", ("video.frames",), needs=("video",)),
+    Mutant(
+        "video with one frame dropped",
+        dropped_video_frame,
+        "video.frames",
+        ("video.content",),
+        needs=("video",),
+    ),
+    Mutant(
+        "video files of two episodes swapped",
+        swapped_video_files,
+        "manifest.sha256",
+        ("video.frames", "video.content", "video.seek"),
+        needs=("video", "episodes2"),
+    ),
+    Mutant("views of one episode swapped", swapped_views, "video.content", needs=("video", "synthetic")),
+    Mutant(
+        "non-orthonormal 6-D", non_orthonormal_6d, "rot.orthonormal", ("rot.continuity",), needs=("rotation",)
+    ),
+    Mutant("reflection (det = -1)", reflection, "rot.continuity", needs=("rotation",)),
+    Mutant("mask differs from the profile", mask_differs, "contract.mask_profile"),
+    Mutant("stale stats.json", stale_stats, "stats.match", needs=("episodes2",)),
+    Mutant("episode on disk missing from the manifest", episode_not_in_manifest, "manifest.episodes"),
+    Mutant("sha256 mismatch", sha256_mismatch, "manifest.sha256"),
+    Mutant("gripper outside [0, 1]", gripper_out_of_range, "contract.gripper_range", needs=("gripper",)),
+    Mutant("joint beyond its URDF limit", joint_beyond_limit, "contract.joint_limits", needs=("urdf",)),
+    Mutant("corrupt parquet footer", corrupt_parquet_footer, "schema.parquet"),
+    Mutant("missing meta file", missing_meta_file, "meta.files", ("schema.counts", "schema.index")),
+    Mutant("unmapped slot unmasked", unmapped_slot_unmasked, "contract.slots"),
+    Mutant(
+        "action supervises what the control mode does not",
+        control_mode_violation,
+        "contract.control_mode",
+        ("contract.slots",),
+    ),
+    Mutant("source time goes backwards", source_time_backwards, "time.source_monotonic"),
+    Mutant("gap in source time", source_time_gap, "time.gap"),
+    Mutant("declared resolution wrong", wrong_resolution, "video.resolution", needs=("video",)),
+    Mutant("video time offset", video_time_offset, "video.pts", ("video.seek",), needs=("video",)),
+    Mutant("task_index not in tasks", wrong_task_index, "schema.index"),
+    Mutant("wrong codebase_version", wrong_codebase_version, "schema.info"),
+    Mutant("file on disk no episode owns", stray_data_file, "manifest.episodes"),
+]
