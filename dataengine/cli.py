@@ -412,12 +412,15 @@ def demo(
     workers: WorkersOpt = None,
 ):
     """Synthetic sources in every format -> convert (plan + write) -> decisions checked against the truth."""
+    from validator.core import validate
+
     from .contract import check_contract_file
     from .paths import contracts_dir
     from .synth import FORMATS, SynthConfig, write_synthetic
 
     out.rule("MM-ABC data engine demo")
     first = None
+    failures = 0
     for fmt in FORMATS:
         d = out_dir / fmt
         s = write_synthetic(
@@ -439,11 +442,20 @@ def demo(
             for e, t in zip(summary["episodes_detail"], truth["episodes"], strict=True)
         )
         reasons = ", ".join(f"{k} x{v}" for k, v in summary["rejected_by_reason"].items()) or "none"
+        rep = validate([ds], workers=workers)  # the independent checker, as a CI job would run it
+        checked = sum(t.checked for t in rep.tallies.values())
+        verdict = (
+            f"[green]valid[/] ({checked} checks)"
+            if rep.ok
+            else f"[red]INVALID[/]: {'; '.join(f.line() for f in rep.failures[:3])}"
+        )
         out.print(
             f"{fmt:13s} {s['episodes']} episodes, {len(s['defects'])} planted defects -> "
             f"[green]{summary['retained']} retained[/] ({w['frames']} frames), "
-            f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}"
+            f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}; "
+            f"{verdict}"
         )
+        failures += not rep.ok
         first = first or (fmt, summary, ds)
     fmt, summary, ds = first
     out.rule(f"plan summary, {fmt}")
@@ -458,8 +470,10 @@ def demo(
         )
     out.print(
         f"\ndatasets (LeRobot v3 layout, masked 80-D) are under {out_dir}/<format>/dataset; "
-        "validation and inspection arrive with their issues."
+        f"check one yourself with `dataengine-validate {out_dir}/{fmt}/dataset`."
     )
+    if failures:
+        raise typer.Exit(1)
 
 
 def main() -> None:

@@ -8,7 +8,7 @@ def run(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, cwd=cwd)
 
 
-@pytest.mark.parametrize("module, name", [("validator.cli", "dataengine-validate"), ("model.cli", "mmabc")])
+@pytest.mark.parametrize("module, name", [("model.cli", "mmabc")])
 def test_placeholder_entry_points_exit_2(module, name):
     r = subprocess.run(
         [sys.executable, "-c", f"import {module} as m; m.main()"], capture_output=True, text=True
@@ -19,7 +19,7 @@ def test_placeholder_entry_points_exit_2(module, name):
 def test_help_lists_commands():
     r = run("dataengine.cli", "--help")
     assert r.returncode == 0
-    for cmd in ("layout", "contract", "synth", "demo"):
+    for cmd in ("layout", "contract", "synth", "demo", "stats"):
         assert cmd in r.stdout
 
 

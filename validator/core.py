@@ -209,8 +209,8 @@ def validate_dataset(root: Path, sample: int | None = None, workers: int = 1, se
         eps = [eps[i] for i in sorted(rng.choice(len(eps), sample, replace=False))]
         rep.sampled = True
     units = [(ctx, e, rows.get(int(e["episode_index"]))) for e in eps]
-    if workers > 1 and len(units) > 1:
-        with ProcessPoolExecutor(min(workers, len(units)), mp_context=get_context("fork")) as pool:
+    if workers > 1 and len(units) > 1:  # forkserver: forking a process that already runs threads can hang
+        with ProcessPoolExecutor(min(workers, len(units)), mp_context=get_context("forkserver")) as pool:
             results = list(pool.map(_run_episode, units))
     else:
         results = [_run_episode(u) for u in units]
