@@ -2,38 +2,48 @@
 test fixtures), not from the engine's code: the top half of the picture is a 2 x 8 grid of black/white
 blocks spelling a 16-bit frame counter (bit b at row b // 8, column b % 8, least significant first); the
 bottom half is a gradient tinted per view, BGR primary (40, 160, 220), wrist_left (60, 200, 90),
-wrist_right (200, 90, 60), scaled by a ramp between 0.3 and 1.0."""
+wrist_right (200, 90, 60), scaled by a ramp between 0.3 and 1.0.
+
+Both are read from the decoded YUV 4:2:0 planes directly (no RGB conversion of the whole picture): the
+code from the luma of each block's central patch, the tint from the mean Y, U and V of the bottom half,
+converted to RGB with BT.601 (limited range) once.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
 TINT_BGR = {"primary": (40, 160, 220), "wrist_left": (60, 200, 90), "wrist_right": (200, 90, 60)}
+_WEIGHTS = 1 << np.arange(16).reshape(2, 8)
 
 
-def read_code(rgb: np.ndarray) -> int:
-    """The counter spelled by the code blocks of an (H, W, 3) RGB frame."""
-    h, w = rgb.shape[:2]
-    gray = rgb.astype(np.float32).mean(axis=2)
+def planes(yuv420: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split PyAV's (3h/2, w) yuv420p array into Y (h, w), U and V (h/2, w/2)."""
+    q = (h // 2) * (w // 2)
+    chroma = yuv420[h:].ravel()
+    return yuv420[:h], chroma[:q].reshape(h // 2, w // 2), chroma[q : 2 * q].reshape(h // 2, w // 2)
+
+
+def read_code(y: np.ndarray) -> int:
+    """The counter spelled by the code blocks, from the luma plane (H, W)."""
+    h, w = y.shape
     bh, bw = (h // 2) // 2, w // 8
-    code = 0
-    for bit in range(16):
-        r, c = divmod(bit, 8)
-        y0, x0 = r * bh, c * bw
-        patch = gray[y0 + bh // 4 : y0 + bh - bh // 4, x0 + bw // 4 : x0 + bw - bw // 4]
-        if patch.mean() > 127:
-            code |= 1 << bit
-    return code
+    grid = y[: 2 * bh, : 8 * bw].reshape(2, bh, 8, bw)[:, bh // 4 : bh - bh // 4, :, bw // 4 : bw - bw // 4]
+    bits = grid.mean(axis=(1, 3)) > 127
+    return int((bits * _WEIGHTS).sum())
 
 
-def tint_view(rgb: np.ndarray) -> str | None:
+def tint_view(y: np.ndarray, u: np.ndarray, v: np.ndarray) -> str | None:
     """The view whose tint the bottom half carries (direction of its mean colour), or None if none fits."""
-    h = rgb.shape[0]
-    mean = rgb[h // 2 + 2 :].reshape(-1, 3).astype(np.float64).mean(axis=0)[::-1]  # as BGR
+    h = y.shape[0]
+    my = float(y[h // 2 + 2 :].mean()) - 16.0
+    mu = float(u[h // 4 + 1 :].mean()) - 128.0
+    mv = float(v[h // 4 + 1 :].mean()) - 128.0
+    bgr = np.array([1.164 * my + 2.017 * mu, 1.164 * my - 0.392 * mu - 0.813 * mv, 1.164 * my + 1.596 * mv])
     best, score = None, -1.0
-    for view, bgr in TINT_BGR.items():
-        t = np.asarray(bgr, dtype=np.float64)
-        cos = float(mean @ t / (np.linalg.norm(mean) * np.linalg.norm(t) + 1e-9))
+    for view, tint in TINT_BGR.items():
+        t = np.asarray(tint, dtype=np.float64)
+        cos = float(bgr @ t / (np.linalg.norm(bgr) * np.linalg.norm(t) + 1e-9))
         if cos > score:
             best, score = view, cos
     return best if score > 0.97 else None

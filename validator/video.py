@@ -24,7 +24,7 @@ class VideoResult:
 
 
 def _signature(frame) -> np.ndarray:
-    return frame.to_ndarray(format="rgb24")[::4, ::4].copy()
+    return frame.to_ndarray(format="yuv420p")[::2, ::2].copy()
 
 
 def check_video(
@@ -74,9 +74,9 @@ def check_video(
                 if shape is not None and bad_res is None and (frame.height, frame.width) != shape:
                     bad_res = (n, shape, (frame.height, frame.width))
                 if synthetic:
-                    rgb = frame.to_ndarray(format="rgb24")
-                    codes.append(pattern.read_code(rgb))
-                    tv = pattern.tint_view(rgb)
+                    y, u, v = pattern.planes(frame.to_ndarray(format="yuv420p"), frame.height, frame.width)
+                    codes.append(pattern.read_code(y))
+                    tv = pattern.tint_view(y, u, v)
                     if bad_tint is None and tv != view:
                         bad_tint = (n, tv)
                 if n in targets:

@@ -91,6 +91,9 @@ class Motion:
         self.frozen = frozen
         self.q0 = {a: rng.uniform(-0.4, 0.4, robot.N_ARM_JOINTS) for a in robot.ARMS}
         self.qa = {a: rng.uniform(0.25, 0.6, robot.N_ARM_JOINTS) for a in robot.ARMS}
+        # q stays within q0 +- 2 qa: keep that inside 95 % of the URDF limits (the validator checks them)
+        reach = np.array([min(-j.lower, j.upper) for j in robot.ARM_CHAIN]) * 0.95
+        self.qa = {a: np.minimum(self.qa[a], (reach - np.abs(self.q0[a])) / 2) for a in robot.ARMS}
         self.qf = {a: rng.uniform(0.12, 0.3, robot.N_ARM_JOINTS) for a in robot.ARMS}
         self.qp = {a: rng.uniform(0, 2 * np.pi, robot.N_ARM_JOINTS) for a in robot.ARMS}
         self.gp = {a: rng.uniform(0, 2 * np.pi) for a in robot.ARMS}
