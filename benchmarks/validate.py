@@ -19,15 +19,17 @@ from dataengine.synth import SynthConfig, write_synthetic
 from validator.core import validate
 
 
-def floor(ds: Path) -> float:
-    """Read every data file and decode every frame of every video once (rgb24 conversion included)."""
+def floor(ds: Path, as_array: bool) -> float:
+    """Read every data file and decode every frame of every video once; `as_array` also converts each frame
+    to an RGB array (what a reader of the pixels gets), otherwise frames are only decoded."""
     t = time.perf_counter()
     for p in sorted((ds / "data").rglob("*.parquet")):
         pq.read_table(p).to_pydict()
     for p in sorted((ds / "videos").rglob("*.mp4")):
         with av.open(str(p)) as c:
             for f in c.decode(c.streams.video[0]):
-                f.to_ndarray(format="rgb24")
+                if as_array:
+                    f.to_ndarray(format="rgb24")
     return time.perf_counter() - t
 
 
@@ -67,13 +69,15 @@ def main() -> None:
             capture_output=True,
         )
         info = json.loads((ds / "meta" / "info.json").read_text())
-        t_floor = best(lambda: floor(ds))
+        t_floor = best(lambda: floor(ds, as_array=False))
+        t_floor_rgb = best(lambda: floor(ds, as_array=True))
         t_full = best(lambda: validate([ds], workers=1))
         t_full2 = best(lambda: validate([ds], workers=2))
         print(
             f"dataset: {info['total_episodes']} episodes, {info['total_frames']} frames, 3 views {a.width}x{a.height} AV1"
         )
         print(f"floor (read every parquet + decode every frame once): {t_floor:.2f} s")
+        print(f"   the same with every frame converted to an RGB array: {t_floor_rgb:.2f} s")
         print(f"validate, full, 1 worker : {t_full:.2f} s = {t_full / t_floor:.2f}x the floor (goal <= 2x)")
         print(f"validate, full, 2 workers: {t_full2:.2f} s = {t_full2 / t_floor:.2f}x the floor")
         print("--sample (1 worker): n | s | s per sampled episode")
