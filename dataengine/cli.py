@@ -404,6 +404,38 @@ def stats(
 
 
 @app.command()
+def mix(
+    datasets: Annotated[list[Path], typer.Argument(help="converted datasets, one profile each")],
+    out_file: Annotated[Path, typer.Option("-o", "--out", help="mixture file to write")] = Path(
+        "mixture.json"
+    ),
+    alpha: Annotated[float, typer.Option("--alpha", help="duration exponent: weight = hours ** alpha")] = 0.4,
+    cap: Annotated[float, typer.Option("--cap", help="largest probability of one profile")] = 0.2,
+):
+    """The training mixture: p = CapNorm(hours ** alpha; cap), written as mixture.json for the loader."""
+    from .atomic import write_text
+    from .mixture import build
+
+    doc = build(datasets, alpha, cap)
+    write_text(out_file, json.dumps(doc, indent=1) + "\n")
+    t = Table(title=f"mixture (alpha {alpha}, cap {cap})", show_edge=False)
+    for col in ("profile", "embodiment", "hours", "episodes", "weight", "p", ""):
+        t.add_column(col)
+    for q in sorted(doc["profiles"], key=lambda q: -q["probability"]):
+        t.add_row(
+            q["profile"],
+            str(q["embodiment"]),
+            f"{q['hours']:.4f}",
+            str(q["episodes"]),
+            f"{q['raw_weight']:.4f}",
+            f"{q['probability']:.4f}",
+            "capped" if q["capped"] else "",
+        )
+    out.print(t)
+    out.print(f"mixture: {out_file} (sha256 {doc['sha256'][:12]})")
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
         "build/demo"

@@ -1,0 +1,105 @@
+"""The training mixture over profiles (paper, Section 5): p~_i = h_i ** alpha, p = CapNorm(p~; cap).
+
+A profile is one converted dataset (one source subset with one embodiment and control configuration); h_i
+is its cleaned hours, from what was written. CapNorm normalises, caps every probability at `cap` and gives
+the excess to the uncapped profiles in proportion to their weights, until none exceeds the cap. It is
+computed exactly by water-filling: with the profiles sorted by weight, the capped set is a prefix, and the
+uncapped ones share 1 - |capped| * cap in proportion to their weights.
+
+`mixture.json` is what a training job consumes: per profile its dataset, embodiment, hours, episodes and
+frames, raw weight, probability, whether it is capped, its stats and normalisation files and contract sha256,
+and a sha256 over all of it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .errors import EngineError
+
+
+class MixtureError(EngineError):
+    """An impossible mixture (e.g. a cap below 1 / number of profiles); usage error, exit 2."""
+
+
+def capnorm(weights, cap: float) -> tuple[np.ndarray, np.ndarray]:
+    """(probabilities, capped flags). Raises MixtureError when no distribution can respect the cap."""
+    w = np.asarray(weights, dtype=np.float64)
+    n = len(w)
+    if n == 0:
+        raise MixtureError("mixture: no profiles")
+    if (w <= 0).any() or not np.isfinite(w).all():
+        raise MixtureError("mixture: every profile needs a positive, finite weight (hours > 0)")
+    if not 0 < cap <= 1:
+        raise MixtureError(f"mixture: --cap must be in (0, 1], got {cap}")
+    if n * cap < 1 - 1e-12:
+        raise MixtureError(
+            f"mixture: cap {cap} is infeasible for {n} profile(s): at least {int(np.ceil(1 / cap - 1e-12))} are "
+            "needed for the capped probabilities to sum to 1"
+        )
+    order = np.argsort(-w, kind="stable")
+    capped = np.zeros(n, dtype=bool)
+    for k in range(n + 1):  # k largest capped; the rest share what is left in proportion to their weight
+        rest = order[k:]
+        left = 1.0 - k * cap
+        if len(rest) == 0:
+            break
+        share = w[rest] * (left / w[rest].sum())
+        if share.max() <= cap * (1 + 1e-12):
+            break
+        capped[order[k]] = True
+    p = np.where(capped, cap, 0.0)
+    rest = ~capped
+    if rest.any():
+        p[rest] = w[rest] * ((1.0 - capped.sum() * cap) / w[rest].sum())
+    return p, capped
+
+
+def _profile(ds: Path, alpha: float) -> dict:
+    meta = ds / "meta"
+    try:
+        info = json.loads((meta / "info.json").read_text())
+        canonical = json.loads((meta / "canonical.json").read_text())
+        sha = (meta / "contract.sha256").read_text().strip()
+    except (OSError, ValueError) as e:
+        raise MixtureError(f"{ds}: not a converted dataset ({e})") from None
+    name, prof = next(iter(canonical["profiles"].items()))
+    frames, fps = int(info["total_frames"]), float(info["fps"])
+    hours = frames / fps / 3600.0
+    if frames == 0:
+        raise MixtureError(f"{ds}: profile {name} has no retained frames; leave it out of the mixture")
+    for f in ("stats.json", "normalization.json"):
+        if not (meta / f).is_file():
+            raise MixtureError(f"{ds}: meta/{f} is missing (run `dataengine stats {ds}`)")
+    return {
+        "profile": name,
+        "dataset": str(ds.resolve()),
+        "embodiment": prof.get("embodiment"),
+        "hours": hours,
+        "episodes": int(info["total_episodes"]),
+        "frames": frames,
+        "control_hz": fps,
+        "raw_weight": hours**alpha,
+        "stats": str((meta / "stats.json").resolve()),
+        "normalization": str((meta / "normalization.json").resolve()),
+        "contract_sha256": sha,
+    }
+
+
+def build(datasets: list[Path], alpha: float = 0.4, cap: float = 0.2) -> dict:
+    profiles = [_profile(Path(d), alpha) for d in datasets]
+    names = [p["profile"] for p in profiles]
+    dup = sorted({n for n in names if names.count(n) > 1})
+    if dup:
+        raise MixtureError(f"mixture: profile {dup[0]!r} appears twice; each dataset must be its own profile")
+    p, capped = capnorm([q["raw_weight"] for q in profiles], cap)
+    for q, pi, ci in zip(profiles, p, capped, strict=True):
+        q["probability"] = float(pi)
+        q["capped"] = bool(ci)
+    doc = {"alpha": alpha, "cap": cap, "rule": "p = CapNorm(hours ** alpha; cap)", "profiles": profiles}
+    doc["sha256"] = hashlib.sha256(json.dumps(doc, sort_keys=True).encode()).hexdigest()
+    return doc
