@@ -436,6 +436,24 @@ def mix(
 
 
 @app.command()
+def report(
+    datasets: Annotated[list[Path], typer.Argument(help="converted datasets")],
+    out_dir: Annotated[Path, typer.Option("-o", "--out", help="report directory")] = Path("report"),
+    mixture: Annotated[
+        Path | None, typer.Option("--mixture", help="mixture.json from `dataengine mix`")
+    ] = None,
+    validation: Annotated[
+        Path | None, typer.Option("--validation", help="JSON report of dataengine-validate")
+    ] = None,
+):
+    """Corpus report: a static HTML page with plots (hours, mixture, rejections, trims, distributions)."""
+    from .report import build
+
+    page = build(datasets, out_dir, mixture, validation)
+    out.print(f"report: {page} (open it in a browser)")
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
         "build/demo"

@@ -56,7 +56,7 @@ def capnorm(weights, cap: float) -> tuple[np.ndarray, np.ndarray]:
     rest = ~capped
     if rest.any():
         p[rest] = w[rest] * ((1.0 - capped.sum() * cap) / w[rest].sum())
-    return p, capped
+    return p, p >= cap * (1 - 1e-12)  # at the cap, whether water-filling put it there or its weight did
 
 
 def _profile(ds: Path, alpha: float) -> dict:
