@@ -454,6 +454,39 @@ def report(
 
 
 @app.command()
+def view(
+    target: Annotated[Path, typer.Argument(help="a converted dataset, or with --source a frame contract")],
+    sources: Annotated[
+        list[Path] | None, typer.Argument(help="with --source: source files (default: the contract's)")
+    ] = None,
+    episode: Annotated[
+        int, typer.Option("--episode", min=0, help="episode index (dataset) or position (source)")
+    ] = 0,
+    source: Annotated[
+        bool, typer.Option("--source", help="TARGET is a contract: show a source episode before conversion")
+    ] = False,
+    save: Annotated[Path | None, typer.Option("--save", help="write a .rrd file")] = None,
+    serve: Annotated[
+        bool, typer.Option("--serve", help="serve the recording on 127.0.0.1 until Ctrl-C")
+    ] = False,
+    port: Annotated[int, typer.Option("--port", help="port of --serve")] = 9876,
+):
+    """Inspect one episode in rerun: cameras, every slot (action over state), 3-D poses, the robot, decisions."""
+    from .view import from_dataset, from_source, record, serve_file
+
+    v = from_source(target, sources, episode) if source else from_dataset(target, episode)
+    if not save and not serve:
+        raise EngineError("view: give --save FILE.rrd or --serve")
+    path = save or Path("build") / "view" / (v.name.replace("/", "_") + ".rrd")
+    rec = record(v, path)
+    rec.flush()
+    rec.disconnect()
+    out.print(f"recording: {path}  (open it with `rerun {path}`)")
+    if serve:
+        serve_file(path, port)
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
         "build/demo"

@@ -196,7 +196,9 @@ def _distributions(p: Profile, out: Path) -> str | None:
     ]
     cols = 6
     rows = int(np.ceil(len(cells) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(2.2 * cols, 1.8 * rows), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(
+        rows, cols, figsize=(2.2 * cols, 1.8 * rows), squeeze=False, layout="constrained"
+    )
     for ax in axes.ravel():
         ax.axis("off")
     for ax, (s, k) in zip(axes.ravel(), cells, strict=False):

@@ -1,0 +1,117 @@
+"""Episodes in rerun: .rrd files read back with rerun.chunk.RrdReader; entity paths and rows per timeline."""
+
+import json
+import socket
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+from dataengine.layout import canonical_layout
+from dataengine.view import from_dataset, from_source, record, start_server
+
+LAY = canonical_layout()
+
+
+def _read(path):
+    from rerun.chunk import RrdReader
+
+    rd = RrdReader(str(path))
+    rows, batches = {}, {}
+    for ch in rd.stream():
+        rows[ch.entity_path] = rows.get(ch.entity_path, 0) + ch.num_rows
+        batches.setdefault(ch.entity_path, []).append(ch.to_record_batch())
+    return rd.store().schema(), rows, batches
+
+
+def _save(v, path):
+    rec = record(v, path)
+    rec.flush()
+    rec.disconnect()
+    return _read(path)
+
+
+def test_converted_episode(synth_dataset, tmp_path):
+    v = from_dataset(synth_dataset, 1)
+    n = len(v.state)
+    schema, rows, batches = _save(v, tmp_path / "ep.rrd")
+    assert {"frame", "time", "source_frame"} <= {c.name for c in schema.index_columns()}
+    for view in ("primary", "wrist_left", "wrist_right"):  # asset (static) + one frame reference per row
+        assert rows[f"/cameras/{view}"] == n + 1
+    state_slots = {f"/slots/{p}/state" for p in _slot_paths(v.state_mask)}
+    action_slots = {f"/slots/{p}/action" for p in _slot_paths(v.action_mask)}
+    assert state_slots and action_slots
+    assert {p for p in rows if p.endswith("/state")} == state_slots
+    assert {p for p in rows if p.endswith("/action")} == action_slots
+    assert all(rows[p] == n for p in state_slots | action_slots)
+    assert "/slots/left/eef_pos/x/state" in state_slots and "/slots/body/base_vel/wz/action" in action_slots
+    for e in ("/world/base", "/world/base/left_eef", "/world/base/right_eef"):
+        assert rows[e] == n
+    assert rows["/world/base/left_eef_path"] == 1
+    assert any(p.startswith("/robot/joints/left_joint") for p in rows)  # the URDF, driven by the state
+    texts = [t for b in batches["/decisions"] for t in b.column("TextLog:text").to_pylist()]
+    flat = " ".join(x for t in texts for x in t)
+    assert f"retained {v.retained[0]}..{v.retained[1]}" in flat
+    # the time timeline is a duration since the first row, not a wall-clock timestamp
+    b = batches["/slots/left/eef_pos/x/state"][0]
+    assert pa.types.is_duration(b.schema.field("time").type)
+    src = b.column("source_frame").to_numpy()
+    assert src[0] == v.retained[0] and len(src) == n
+    values = np.concatenate([np.asarray(x, dtype=float) for x in b.column(b.schema.names[-1]).to_pylist()])
+    np.testing.assert_allclose(values, v.state[:, LAY.slice("left.eef_pos").start], rtol=1e-6)
+
+
+def _slot_paths(mask):
+    out = []
+    for s in LAY.segments:
+        for k in range(s.size):
+            if mask[s.start + k]:
+                out.append(s.name.replace(".", "/") + "/" + (s.components[k] if s.components else str(k)))
+    return out
+
+
+def test_source_episode_shows_why_frames_are_cut(tmp_path):
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(tmp_path / "s", SynthConfig(fmt="ros2-mcap", episodes=4, seed=3, defects=True))
+    truth = json.loads((tmp_path / "s" / "truth.json").read_text())
+    k = next(i for i, e in enumerate(truth["episodes"]) if "gap" in e["defects"])
+    v = from_source(tmp_path / "s" / "contract.yaml", None, k)
+    assert len(v.state) == v.source_total == 250  # every source step, cut or not
+    schema, rows, batches = _save(v, tmp_path / "src.rrd")
+    gap = next(f for f in v.findings if f["code"] == "t2_gap")
+    texts = " ".join(
+        x for b in batches["/decisions"] for t in b.column("TextLog:text").to_pylist() for x in t
+    )
+    assert "t2_gap" in texts and f"frames {gap['intervals'][0][0]}..{gap['intervals'][0][1]}" in texts
+    b = batches["/decisions/frames/t2_gap"][0]
+    y = np.concatenate([np.asarray(x) for x in b.column(b.schema.names[-1]).to_pylist()])
+    a, e = gap["intervals"][0]
+    assert y[a:e].min() == 1 and y[:a].max() == 0
+    assert rows["/cameras/primary"] > 200  # decoded source frames, one per row with a camera frame
+
+
+def test_serve_binds_localhost_only(synth_dataset, tmp_path):
+    v = from_dataset(synth_dataset, 0)
+    _save(v, tmp_path / "ep.rrd")
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = start_server(tmp_path / "ep.rrd", port)
+    try:
+        listening = [
+            line.split()[1]
+            for line in open("/proc/net/tcp").read().splitlines()[1:]
+            if line.split()[3] == "0A"
+        ]
+        ours = [addr for addr in listening if int(addr.split(":")[1], 16) == port]
+        assert ours and all(addr.split(":")[0] == "0100007F" for addr in ours), ours
+    finally:
+        del server
+
+
+def test_view_errors_name_the_problem(synth_dataset):
+    from dataengine.errors import EngineError
+
+    with pytest.raises(EngineError, match="no episode 99"):
+        from_dataset(synth_dataset, 99)
