@@ -551,11 +551,52 @@ def demo(
             f"shipped contract {f.name}: "
             + ("[green]ok[/]" if not issues else f"[yellow]not checkable here[/] ({issues[0].message})")
         )
+    # validate -> mix -> report -> view, as a training team would run them
+    from .atomic import write_text
+    from .mixture import MixtureError
+    from .mixture import build as build_mixture
+    from .report import build as build_report
+    from .view import from_dataset, record
+
+    datasets = [out_dir / f / "dataset" for f in FORMATS]
+    rep = validate(datasets, workers=workers)
+    write_text(out_dir / "validation.json", rep.to_json())
+    with_frames = [d for d in datasets if json.loads((d / "meta" / "info.json").read_text())["total_frames"]]
+    try:
+        mixture = build_mixture(with_frames)
+        write_text(out_dir / "mixture.json", json.dumps(mixture, indent=1) + "\n")
+    except MixtureError as e:  # e.g. too few datasets with retained frames for the cap
+        mixture = None
+        out.print(f"[yellow]no mixture[/]: {e}")
+    page = build_report(
+        datasets,
+        out_dir / "report",
+        out_dir / "mixture.json" if mixture else None,
+        out_dir / "validation.json",
+    )
+    rrd = out_dir / "episode.rrd"
+    if with_frames:
+        rec = record(from_dataset(with_frames[0], 0), rrd)
+        rec.flush()
+        rec.disconnect()
+    out.rule("outputs")
+    out.print(
+        f"validation of all {len(datasets)} datasets: {'[green]valid[/]' if rep.ok else '[red]INVALID[/]'} -> {out_dir}/validation.json"
+    )
+    if mixture:
+        out.print(
+            "mixture (CapNorm(h^0.4; 0.2)): "
+            + ", ".join(f"{q['profile']} {q['probability']:.1%}" for q in mixture["profiles"])
+            + f" -> {out_dir}/mixture.json"
+        )
+    out.print(f"corpus report: {page} (open it in a browser)")
+    if with_frames:
+        out.print(f"episode 0 of {with_frames[0].parent.name} in rerun: {rrd} (open it with `rerun {rrd}`)")
     out.print(
         f"\ndatasets (LeRobot v3 layout, masked 80-D) are under {out_dir}/<format>/dataset; "
         f"check one yourself with `dataengine-validate {out_dir}/{fmt}/dataset`."
     )
-    if failures:
+    if failures or not rep.ok:
         raise typer.Exit(1)
 
 

@@ -1,3 +1,4 @@
+import json
 import subprocess
 import sys
 
@@ -24,11 +25,20 @@ def test_help_lists_commands():
 
 
 def test_demo_runs_end_to_end(tmp_path):
-    r = run("dataengine.cli", "demo", "--out", str(tmp_path / "demo"), "--episodes", "4")
+    r = run("dataengine.cli", "demo", "--out", str(tmp_path / "demo"), "--episodes", "6")
     assert r.returncode == 0, r.stdout + r.stderr
     for fmt in ("ros2-mcap", "ros2-sqlite3", "ros1", "hdf5", "lerobot"):
         assert (tmp_path / "demo" / fmt / "src" / "truth.json").is_file()
         assert (tmp_path / "demo" / fmt / "dataset" / "meta" / "info.json").is_file()
         assert any(line.startswith(fmt) for line in r.stdout.splitlines()), r.stdout
-    assert r.stdout.count("decisions = truth in 4/4") == 5, r.stdout
+    assert r.stdout.count("decisions = truth in 6/6") == 5, r.stdout
     assert "shipped contract panda_robomimic_lift.yaml: ok" in r.stdout
+    # validate -> mix -> report -> view
+    assert r.stdout.count("valid (") == 5 and "validation of all 5 datasets: valid" in r.stdout
+    assert json.loads((tmp_path / "demo" / "validation.json").read_text())["ok"]
+    mix = json.loads((tmp_path / "demo" / "mixture.json").read_text())
+    assert len(mix["profiles"]) == 5 and abs(sum(q["probability"] for q in mix["profiles"]) - 1) < 1e-9
+    assert (tmp_path / "demo" / "report" / "index.html").is_file() and (
+        tmp_path / "demo" / "episode.rrd"
+    ).is_file()
+    assert "rerun " in r.stdout
