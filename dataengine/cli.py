@@ -487,6 +487,21 @@ def view(
 
 
 @app.command()
+def sample(
+    source: Annotated[Path, typer.Argument(help="a converted dataset or a mixture.json")],
+    n: Annotated[int, typer.Option("--n", min=1, help="samples to draw")] = 4,
+    save: Annotated[Path, typer.Option("--save", help="PNG to write")] = Path("samples.png"),
+    seed: Annotated[int, typer.Option("--seed")] = 0,
+    image_size: Annotated[int, typer.Option("--image-size")] = 224,
+):
+    """Draw training samples as the loader gives them: each view now and at +32/+64, and the action chunk."""
+    from .sample_plot import plot_samples
+
+    plot_samples(source, n, save, seed, image_size)
+    out.print(f"samples: {save}")
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
         "build/demo"
