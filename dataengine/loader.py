@@ -1,0 +1,470 @@
+"""Training data loader: mixture-weighted 64-step chunks with multi-view frames, future frames, masks and
+normalisation, read from converted datasets (and the `mixture.json` of `dataengine mix`).
+
+One sample at step n of an episode (paper, Sections 4.1, 4.4, 4.5); V = 3 canonical views (primary,
+wrist_left, wrist_right), H = W = `image_size` (default 224), D = 80, T = 64 (`chunk`):
+
+    images          uint8   (V, 3, H, W)   the frame of each view at n (zeros where the view is missing)
+    image_mask      bool    (V,)           the view exists in the dataset
+    future_images   uint8   (V, 2, 3, H, W) frames at n + 32 and n + 64 (`future_offsets`)
+    future_mask     bool    (V, 2)         q: the future frame exists (past the episode end: False, zeros)
+    state           float32 (D,)           s_n, normalised; masked dims exactly 0
+    state_mask      bool    (D,)
+    actions         float32 (T, D)         X = a_n .. a_{n+T-1}, normalised; 0 where masked or padded
+    action_mask     bool    (T, D)         the profile's action mask and not padding
+    action_is_pad   bool    (T,)           steps past the episode end (LeRobot's convention)
+    profile_id, embodiment_id  int64       indices into the mixture's profiles and embodiments
+    control_hz      float32
+    n               int64                  the step, for traceability with
+    episode_uid     str                    the manifest row it came from
+    task            str                    the language instruction
+
+`collate` stacks these into a batch (strings as lists); `make_dataloader` builds a torch DataLoader.
+The manipulation / body split of the 80 dims is `SPLIT`, from the layout (58 + 22).
+
+Normalisation (per profile and dim, from meta/normalization.json): q01/q99 -> [-1, 1] by default, or
+mean/std; dims whose layout segment says `identity` (6-D rotation, gripper) pass through; masked dims are 0.
+`denormalize` is the exact inverse on unmasked dims.
+
+Video frames are decoded on demand: each worker keeps an LRU of open PyAV containers and seeks to the
+keyframe before the wanted frame (our files have a keyframe every 2 frames), decodes forward to it and
+resizes with OpenCV. Nothing is decoded from an episode's start per sample.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import EngineError
+from .layout import canonical_layout
+
+VIEWS = ("primary", "wrist_left", "wrist_right")
+CHUNK = 64
+FUTURE = (32, 64)
+_LAY = canonical_layout()
+SPLIT = {"manipulation": slice(0, _LAY.group_slice("right").stop), "body": _LAY.group_slice("body")}
+
+
+# --- normalisation ---------------------------------------------------------------------------------------
+
+
+class Normalizer:
+    """Per-dim affine map of one profile and feature: y = (x - offset) / scale on the normalised dims."""
+
+    def __init__(self, norm: dict, feature: str, mode: str = "quantile"):
+        f = norm["features"][feature]
+        eps = float(norm.get("eps", 1e-8))
+        self.mask = np.asarray(f["mask"], dtype=bool)
+        identity = np.asarray(norm["identity"], dtype=bool)
+        if mode == "quantile":
+            lo, hi = np.asarray(f["quantile"]["low"]), np.asarray(f["quantile"]["high"])
+            self.offset, self.scale = (lo + hi) / 2, np.maximum((hi - lo) / 2, eps)
+        elif mode == "mean_std":
+            self.offset, self.scale = (
+                np.asarray(f["mean_std"]["mean"]),
+                np.maximum(np.asarray(f["mean_std"]["std"]), eps),
+            )
+        else:
+            raise EngineError(f"normalisation mode {mode!r}: choose quantile or mean_std")
+        self.offset = np.where(identity, 0.0, self.offset)
+        self.scale = np.where(identity, 1.0, self.scale)
+
+    def normalize(self, x: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        m = self.mask if mask is None else (mask & self.mask)
+        return np.where(m, (x - self.offset) / self.scale, 0.0)
+
+    def denormalize(self, y: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        m = self.mask if mask is None else (mask & self.mask)
+        return np.where(m, y * self.scale + self.offset, 0.0)
+
+
+# --- datasets on disk ------------------------------------------------------------------------------------
+
+
+@dataclass
+class Episode:
+    index: int
+    uid: str
+    length: int
+    data: Path
+    videos: dict[str, tuple[Path, float]]  # view -> (file, from_timestamp)
+    task: str
+
+
+@dataclass
+class Profile:
+    name: str
+    root: Path
+    embodiment: str
+    fps: float
+    episodes: list[Episode]
+    state_norm: Normalizer
+    action_norm: Normalizer
+    state_mask: np.ndarray
+    action_mask: np.ndarray
+
+
+def open_profile(root: Path, mode: str = "quantile") -> Profile:
+    import pyarrow.parquet as pq
+
+    root = Path(root)
+    meta = root / "meta"
+    try:
+        info = json.loads((meta / "info.json").read_text())
+        canonical = json.loads((meta / "canonical.json").read_text())
+        norm = json.loads((meta / "normalization.json").read_text())
+        eps = pq.read_table(meta / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+        rows = pq.read_table(
+            meta / "manifest.parquet", columns=["episode_uid", "episode_index", "status"]
+        ).to_pylist()
+    except (OSError, ValueError) as e:
+        raise EngineError(f"{root}: not a converted dataset with statistics ({e})") from None
+    uid = {r["episode_index"]: r["episode_uid"] for r in rows if r["status"] == "retained"}
+    name, prof = next(iter(canonical["profiles"].items()))
+    episodes = []
+    for e in sorted(eps, key=lambda e: e["episode_index"]):
+        if not e.get("length"):
+            continue
+        videos = {}
+        for view in VIEWS:
+            key = f"observation.images.{view}"
+            if e.get(f"videos/{key}/chunk_index") is not None:
+                videos[view] = (
+                    root
+                    / info["video_path"].format(
+                        video_key=key,
+                        chunk_index=e[f"videos/{key}/chunk_index"],
+                        file_index=e[f"videos/{key}/file_index"],
+                    ),
+                    float(e[f"videos/{key}/from_timestamp"]),
+                )
+        episodes.append(
+            Episode(
+                e["episode_index"],
+                uid.get(e["episode_index"], ""),
+                int(e["length"]),
+                root
+                / info["data_path"].format(
+                    chunk_index=e["data/chunk_index"], file_index=e["data/file_index"]
+                ),
+                videos,
+                (e.get("tasks") or [""])[0],
+            )
+        )
+    return Profile(
+        name,
+        root,
+        str(prof.get("embodiment")),
+        float(info["fps"]),
+        episodes,
+        Normalizer(norm, "observation.state", mode),
+        Normalizer(norm, "action", mode),
+        np.asarray(prof["state_mask"], dtype=bool),
+        np.asarray(prof["action_mask"], dtype=bool),
+    )
+
+
+class _LRU(OrderedDict):
+    def __init__(self, size: int, opener, closer=None):
+        super().__init__()
+        self.size, self.opener, self.closer = size, opener, closer
+
+    def get_or_open(self, key):
+        if key in self:
+            self.move_to_end(key)
+            return self[key]
+        value = self.opener(key)
+        self[key] = value
+        while len(self) > self.size:
+            _, old = self.popitem(last=False)
+            if self.closer:
+                self.closer(old)
+        return value
+
+
+class FrameReader:
+    """Frames by index from our AV1 files, through an LRU of open containers (one per worker)."""
+
+    def __init__(self, size: int = 224, cache: int = 16):
+        import av
+
+        self.size = size
+        self._av = av
+        self.files = _LRU(cache, lambda p: av.open(str(p)), lambda c: c.close())
+        self.decoded = 0  # frames decoded, for the benchmark
+
+    def frames(self, path: Path, indices: list[int], fps: float, from_ts: float) -> dict[int, np.ndarray]:
+        """{index: (3, size, size) uint8} for the wanted indices that exist (ascending decode)."""
+        import cv2
+
+        c = self.files.get_or_open(path)
+        s = c.streams.video[0]
+        out: dict[int, np.ndarray] = {}
+        for k in sorted(set(indices)):
+            target = int(round((from_ts + k / fps) / s.time_base))
+            c.seek(target, stream=s, backward=True, any_frame=False)
+            for frame in c.decode(s):
+                self.decoded += 1
+                if frame.pts is None or frame.pts < target - 1:
+                    continue
+                if abs(frame.pts - target) <= 1:
+                    img = frame.to_ndarray(format="rgb24")
+                    if img.shape[0] != self.size or img.shape[1] != self.size:
+                        img = cv2.resize(img, (self.size, self.size), interpolation=cv2.INTER_AREA)
+                    out[k] = np.ascontiguousarray(img.transpose(2, 0, 1))
+                break
+        return out
+
+
+class _Rows:
+    """Per-worker cache of episode arrays (state, action), read once per episode."""
+
+    def __init__(self, cache: int = 64):
+        self.cache = _LRU(cache, self._read)
+
+    @staticmethod
+    def _read(path: Path):
+        import pyarrow.parquet as pq
+
+        t = pq.read_table(path, columns=["observation.state", "action"])
+        n = t.num_rows
+        st = (
+            t.column("observation.state").combine_chunks().values.to_numpy().reshape(n, -1).astype(np.float64)
+        )
+        ac = t.column("action").combine_chunks().values.to_numpy().reshape(n, -1).astype(np.float64)
+        return st, ac
+
+    def get(self, path: Path):
+        return self.cache.get_or_open(path)
+
+
+class SampleBuilder:
+    """Builds one sample (see the module docstring); holds the per-worker caches."""
+
+    frame_reader = None  # a FrameReader class to use instead (benchmarks swap in a naive one)
+
+    def __init__(self, profiles: list[Profile], image_size: int = 224, chunk: int = CHUNK, future=FUTURE):
+        self.profiles, self.size, self.chunk, self.future = profiles, image_size, chunk, tuple(future)
+        self.embodiments = sorted({p.embodiment for p in profiles})
+        self._frames: FrameReader | None = None
+        self._rows: _Rows | None = None
+
+    def _caches(self):
+        if self._frames is None:  # opened lazily: each DataLoader worker gets its own
+            self._frames, self._rows = (self.frame_reader or FrameReader)(self.size), _Rows()
+        return self._frames, self._rows
+
+    def build(self, pi: int, ei: int, n: int) -> dict:
+        p = self.profiles[pi]
+        ep = p.episodes[ei]
+        frames, rows = self._caches()
+        st, ac = rows.get(ep.data)
+        d, T, L = st.shape[1], self.chunk, ep.length
+        steps = n + np.arange(T)
+        pad = steps >= L
+        chunk = np.zeros((T, d))
+        chunk[~pad] = ac[steps[~pad]]
+        amask = p.action_mask[None, :] & ~pad[:, None]
+        actions = np.where(amask, p.action_norm.normalize(chunk), 0.0)
+        V, S = len(VIEWS), self.size
+        images = np.zeros((V, 3, S, S), dtype=np.uint8)
+        future = np.zeros((V, len(self.future), 3, S, S), dtype=np.uint8)
+        image_mask = np.zeros(V, dtype=bool)
+        future_mask = np.zeros((V, len(self.future)), dtype=bool)
+        for v, view in enumerate(VIEWS):
+            if view not in ep.videos:
+                continue
+            path, from_ts = ep.videos[view]
+            want = [n] + [n + f for f in self.future if n + f < L]
+            got = frames.frames(path, want, p.fps, from_ts)
+            if n in got:
+                images[v], image_mask[v] = got[n], True
+            for j, f in enumerate(self.future):
+                if n + f in got:
+                    future[v, j], future_mask[v, j] = got[n + f], True
+        return {
+            "images": images,
+            "image_mask": image_mask,
+            "future_images": future,
+            "future_mask": future_mask,
+            "state": p.state_norm.normalize(st[n], p.state_mask).astype(np.float32),
+            "state_mask": p.state_mask.copy(),
+            "actions": actions.astype(np.float32),
+            "action_mask": amask,
+            "action_is_pad": pad,
+            "profile_id": np.int64(pi),
+            "embodiment_id": np.int64(self.embodiments.index(p.embodiment)),
+            "control_hz": np.float32(p.fps),
+            "n": np.int64(n),
+            "episode_uid": ep.uid,
+            "task": ep.task,
+        }
+
+
+# --- datasets ---------------------------------------------------------------------------------------------
+
+
+def _torch_dataset_bases():
+    from torch.utils.data import Dataset, IterableDataset
+
+    return Dataset, IterableDataset
+
+
+def _profiles_from(source, mode: str) -> tuple[list[Profile], np.ndarray]:
+    """Datasets (one or more dataset directories) or a mixture.json -> profiles and their probabilities."""
+    paths = [Path(s) for s in (source if isinstance(source, (list, tuple)) else [source])]
+    if len(paths) == 1 and paths[0].suffix == ".json":
+        try:
+            mix = json.loads(paths[0].read_text())
+        except (OSError, ValueError) as e:
+            raise EngineError(f"{paths[0]}: cannot read the mixture ({e})") from None
+        profiles = [open_profile(Path(q["dataset"]), mode) for q in mix["profiles"]]
+        probs = np.array([q["probability"] for q in mix["profiles"]], dtype=np.float64)
+    else:
+        profiles = [open_profile(p, mode) for p in paths]
+        hours = np.array([sum(e.length for e in p.episodes) / p.fps for p in profiles])
+        probs = hours / hours.sum() if hours.sum() else np.full(len(profiles), 1 / max(len(profiles), 1))
+    for p in profiles:
+        if not p.episodes:
+            raise EngineError(f"{p.root}: profile {p.name} has no episodes to sample")
+    return profiles, probs / probs.sum()
+
+
+class EpisodeDataset(_torch_dataset_bases()[0]):
+    """Map-style: every (profile, episode, n) of the datasets, in order; for evaluation and inspection."""
+
+    def __init__(self, source, image_size: int = 224, mode: str = "quantile", chunk: int = CHUNK):
+        self.profiles, _ = _profiles_from(source, mode)
+        self.builder = SampleBuilder(self.profiles, image_size, chunk)
+        self.index = [
+            (pi, ei, ep.length) for pi, p in enumerate(self.profiles) for ei, ep in enumerate(p.episodes)
+        ]
+        self.offsets = np.cumsum([0] + [n for _, _, n in self.index])
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def locate(self, i: int) -> tuple[int, int, int]:
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        k = int(np.searchsorted(self.offsets, i, side="right") - 1)
+        pi, ei, _ = self.index[k]
+        return pi, ei, int(i - self.offsets[k])
+
+    def __getitem__(self, i: int) -> dict:
+        return self.builder.build(*self.locate(i))
+
+
+class MixtureIterableDataset(_torch_dataset_bases()[1]):
+    """An endless stream following the mixture: profile by its probability, episode by its number of valid
+    start frames, then n uniformly. One global sequence is drawn from (seed, epoch); stream s of
+    S = world_size x num_workers takes its elements s, s + S, s + 2S, ..., so ranks and workers are disjoint,
+    deterministic, and together are exactly the single-process stream."""
+
+    BLOCK = 4096
+
+    def __init__(
+        self,
+        source,
+        seed: int = 0,
+        epoch: int = 0,
+        rank: int = 0,
+        world_size: int = 1,
+        image_size: int = 224,
+        mode: str = "quantile",
+        chunk: int = CHUNK,
+        limit: int | None = None,
+    ):
+        self.profiles, self.probs = _profiles_from(source, mode)
+        self.builder = SampleBuilder(self.profiles, image_size, chunk)
+        self.seed, self.epoch, self.rank, self.world = seed, epoch, rank, world_size
+        self.limit = limit  # samples per stream (None: endless)
+        self._ep_p = [np.array([e.length for e in p.episodes], dtype=np.float64) for p in self.profiles]
+        self._ep_p = [w / w.sum() for w in self._ep_p]
+
+    def set_epoch(self, epoch: int) -> None:
+        self.epoch = epoch
+
+    def draws(self, stream: int, streams: int):
+        """(profile, episode, n) of one stream, without building samples."""
+        rng = np.random.default_rng([self.seed, self.epoch])
+        produced = 0
+        pos = 0
+        while self.limit is None or produced < self.limit:
+            u = rng.random((self.BLOCK, 3))  # one block of the global sequence: every stream draws it alike
+            mine = np.flatnonzero((pos + np.arange(self.BLOCK)) % streams == stream)
+            pos += self.BLOCK
+            cum = np.cumsum(self.probs)
+            for k in mine:
+                pi = min(int(np.searchsorted(cum, u[k, 0], side="right")), len(self.profiles) - 1)
+                w = self._ep_p[pi]
+                ei = min(int(np.searchsorted(np.cumsum(w), u[k, 1], side="right")), len(w) - 1)
+                n = min(
+                    int(u[k, 2] * self.profiles[pi].episodes[ei].length),
+                    self.profiles[pi].episodes[ei].length - 1,
+                )
+                yield pi, ei, n
+                produced += 1
+                if self.limit is not None and produced >= self.limit:
+                    return
+
+    def _stream(self) -> tuple[int, int]:
+        from torch.utils.data import get_worker_info
+
+        wi = get_worker_info()
+        nw, w = (wi.num_workers, wi.id) if wi is not None else (1, 0)
+        return self.rank * nw + w, self.world * nw
+
+    def __iter__(self):
+        stream, streams = self._stream()
+        for pi, ei, n in self.draws(stream, streams):
+            yield self.builder.build(pi, ei, n)
+
+
+def collate(samples: list[dict]) -> dict:
+    """Stack a list of samples into a batch of tensors; strings become lists."""
+    import torch
+
+    out = {}
+    for key in samples[0]:
+        values = [s[key] for s in samples]
+        if isinstance(values[0], str):
+            out[key] = values
+        else:
+            out[key] = torch.from_numpy(np.stack(values))
+    return out
+
+
+def make_dataloader(
+    source,
+    batch_size: int = 8,
+    num_workers: int = 2,
+    seed: int = 0,
+    epoch: int = 0,
+    rank: int = 0,
+    world_size: int = 1,
+    image_size: int = 224,
+    mode: str = "quantile",
+    pin_memory: bool = False,
+    prefetch_factor: int | None = 2,
+    limit: int | None = None,
+):
+    """A DataLoader over MixtureIterableDataset (a mixture.json or dataset directories)."""
+    from torch.utils.data import DataLoader
+
+    ds = MixtureIterableDataset(source, seed, epoch, rank, world_size, image_size, mode, limit=limit)
+    return DataLoader(
+        ds,
+        batch_size=batch_size,
+        num_workers=num_workers,
+        collate_fn=collate,
+        pin_memory=pin_memory,
+        prefetch_factor=prefetch_factor if num_workers > 0 else None,
+        persistent_workers=num_workers > 0,
+        multiprocessing_context="forkserver" if num_workers > 0 else None,
+    )
