@@ -16,7 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from dataengine.loader import FrameReader, SampleBuilder, make_dataloader
+from dataengine.loader import FrameReader, make_dataloader
 from dataengine.synth import SynthConfig, write_synthetic
 
 LEROBOT_PY = Path("build/lerobot-venv/bin/python")
@@ -47,8 +47,9 @@ class NaiveFrameReader(FrameReader):
 
 
 def ours(ds: Path, samples: int, naive: bool = False) -> float:
-    SampleBuilder.frame_reader = NaiveFrameReader if naive else None
     dl = make_dataloader(ds, batch_size=8, num_workers=2, seed=0, limit=samples // 2, image_size=224)
+    if naive:  # set on the instance: it travels to the workers with the dataset
+        dl.dataset.builder.frame_reader = NaiveFrameReader
     it = iter(dl)
     next(it)  # workers started and warm
     t = time.perf_counter()
@@ -57,7 +58,6 @@ def ours(ds: Path, samples: int, naive: bool = False) -> float:
         got += len(b["n"])
     dt = time.perf_counter() - t
     del it, dl
-    SampleBuilder.frame_reader = None
     return (got - 8) / dt
 
 

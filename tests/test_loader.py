@@ -180,3 +180,32 @@ def test_dataloader_with_workers_and_ranks(synth_dataset, tmp_path):
 def test_collate_keeps_strings_as_lists(ds):
     b = collate([ds[0], ds[1]])
     assert b["state"].shape == (2, 80) and b["task"] == [ds[0]["task"], ds[1]["task"]]
+
+
+def test_sample_command_draws_a_grid(synth_dataset, tmp_path):
+    import subprocess
+    import sys
+
+    import cv2
+
+    out = tmp_path / "samples.png"
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dataengine.cli",
+            "sample",
+            str(synth_dataset),
+            "--n",
+            "2",
+            "--save",
+            str(out),
+            "--image-size",
+            "64",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    img = cv2.imread(str(out))
+    assert img is not None and img.shape[1] > 1000 and img.std() > 20
