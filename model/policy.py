@@ -1,0 +1,155 @@
+"""The MM-ABC policy: backbone -> DeepStack context -> MM-APT, trained by flow matching on clean chunks.
+
+Flow (paper eq. flow, toy_heads, action_loss, total_loss): z_t = (1 - t) eps + t x, t ~ Beta(1.5, 1) clipped
+at 0.999, so t = 1 is clean. The x-head predicts x directly (the `v` option predicts v = x - eps and converts
+x_hat = z_t + d(t) v_hat, the paper's ablation); d(t) = max(1 - t, 0.05). The masked action loss weighs each
+example by d(t)^-2 normalised to unit minibatch mean and gives each active stream (M, B) equal weight; it is
+averaged over `draws` noise/time draws that share one context. L = 1.0 L_action + 0.05 L_future.
+Masked and padded entries of the noisy input are zeroed, so they cannot influence anything.
+
+Sampling: `euler_steps` uniform Euler steps from Gaussian noise with velocity (x_hat - z_t) / d(t); the last
+step (t = 1 - 1/steps, where d(t) = 1/steps) lands exactly on x_hat, which is returned as is.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from .backbone import build_backbone, build_prompt, tapped_states
+from .config import ModelConfig
+from .mmapt import MMAPT, DeepStackContext
+from .teacher import RandomConvTeacher
+
+
+class MMABC(nn.Module):
+    def __init__(self, cfg: ModelConfig, with_future: bool = True, backbone_device=None):
+        super().__init__()
+        self.cfg = cfg
+        self.backbone = build_backbone(cfg, backbone_device)
+        self.context = DeepStackContext(cfg)
+        self.expert = MMAPT(cfg)
+        # training only: the future stream's teacher; `sample` never needs it
+        self.teacher = RandomConvTeacher(cfg) if with_future else None
+
+    # --- observation -> context ---
+    def encode(self, images, image_mask, tasks):
+        prompt, ok = build_prompt(images, image_mask, tasks, self.cfg)
+        prompt = {k: v.to(images.device) for k, v in prompt.items()}
+        states = tapped_states(self.backbone, prompt, self.cfg.taps)
+        ctx = self.context(states)
+        return ctx, ok.to(images.device)
+
+    @staticmethod
+    def body_active(action_mask: torch.Tensor, cfg: ModelConfig) -> torch.Tensor:
+        return action_mask[:, :, cfg.manip_dims :].any(dim=(1, 2))
+
+    def d(self, t: torch.Tensor) -> torch.Tensor:
+        return torch.clamp(1 - t, min=self.cfg.d_min)
+
+    def denoise(self, z, t, batch, kv, ctx_ok, future=False):
+        """x_hat from z_t (the head's output converted for `pred: v`)."""
+        mask = batch["action_mask"]
+        z = z * mask
+        out, fut = self.expert(
+            z,
+            t,
+            batch["state"],
+            batch["state_mask"],
+            batch["action_is_pad"],
+            self.body_active(mask, self.cfg),
+            kv,
+            ctx_ok,
+            future=future,
+        )
+        if self.cfg.pred == "v":
+            out = z + self.d(t)[:, None, None] * out
+        return out * mask, fut
+
+    def action_loss(self, x_hat, x, mask, t) -> torch.Tensor:
+        cfg = self.cfg
+        w = self.d(t) ** -2
+        w = w / w.mean()
+        per_stream = []
+        active = []
+        for sl in (slice(0, cfg.manip_dims), slice(cfg.manip_dims, None)):
+            m = mask[..., sl].float()
+            cnt = m.sum(dim=(1, 2))
+            err = ((x_hat[..., sl] - x[..., sl]) ** 2 * m).sum(dim=(1, 2))
+            per_stream.append(torch.where(cnt > 0, err / cnt.clamp(min=1), torch.zeros_like(err)))
+            active.append(cnt > 0)
+        act = torch.stack(active, 1).float()
+        n_active = act.sum(1)
+        per_example = torch.stack(per_stream, 1).sum(1) / n_active.clamp(min=1)
+        return (w * per_example * (n_active > 0)).mean()
+
+    def future_loss(self, pred, batch) -> torch.Tensor:
+        """eq. future_loss: masked mean of 1 - stabilised cosine against the frozen teacher's grids."""
+        cfg = self.cfg
+        fi, fm = batch["future_images"], batch["future_mask"]  # (B, V, R, 3, H, W), (B, V, R)
+        b, v, r = fm.shape
+        with torch.no_grad():
+            feats = self.teacher(fi.reshape(b * v * r, *fi.shape[3:]))  # (N, cells, D)
+        cells = feats.shape[1]
+        target = feats.reshape(b, v, r, cells, -1).permute(0, 2, 1, 3, 4).reshape(b, r, v * cells, -1)
+        q = fm.permute(0, 2, 1)[..., None].expand(b, r, v, cells).reshape(b, r, v * cells)
+        q = q & torch.isfinite(target).all(-1)
+        per_h = cfg.future_queries
+        pred = pred.reshape(b, r, per_h, -1)[:, :, : v * cells]
+        delta = cfg.cos_delta
+        cos = (pred * target).sum(-1) / (
+            torch.sqrt((pred**2).sum(-1) + delta) * torch.sqrt((target**2).sum(-1) + delta)
+        )
+        qf = q.float()
+        return ((1 - cos) * qf).sum() / qf.sum().clamp(min=1)
+
+    def loss(self, batch, generator: torch.Generator | None = None) -> dict:
+        cfg = self.cfg
+        x, mask = batch["actions"], batch["action_mask"]
+        ctx, ctx_ok = self.encode(batch["images"], batch["image_mask"], batch["task"])
+        kv = self.expert.context_kv(ctx)  # once per observation: shared by the draws
+        beta = torch.distributions.Beta(cfg.t_alpha, cfg.t_beta)
+        bsz = x.shape[0]
+        l_action = 0.0
+        fut_pred = None
+        for k in range(cfg.draws):
+            u = torch.rand(bsz, generator=generator)
+            t = torch.clamp(_beta_icdf(beta, u), max=cfg.t_clip).to(x.device)
+            eps = torch.randn(x.shape, generator=generator).to(x.device)
+            z = (1 - t)[:, None, None] * eps + t[:, None, None] * x
+            want_future = self.teacher is not None and k == 0  # future supervision is evaluated once
+            x_hat, fut = self.denoise(z, t, batch, kv, ctx_ok, future=want_future)
+            if want_future:
+                fut_pred = fut
+            l_action = l_action + self.action_loss(x_hat, x, mask, t) / cfg.draws
+        l_future = self.future_loss(fut_pred, batch) if fut_pred is not None else torch.zeros(())
+        total = cfg.w_action * l_action + cfg.w_future * l_future
+        return {"loss": total, "action": l_action.detach(), "future": l_future.detach()}
+
+    @torch.no_grad()
+    def sample(self, batch, steps: int | None = None, generator: torch.Generator | None = None, kv=None):
+        """A clean chunk (B, T, 80) in the normalised space, from Gaussian noise in `steps` Euler steps."""
+        steps = steps or self.cfg.euler_steps
+        x = batch["action_mask"]
+        if kv is None:
+            ctx, ctx_ok = self.encode(batch["images"], batch["image_mask"], batch["task"])
+            kv = (self.expert.context_kv(ctx), ctx_ok)
+        kvs, ctx_ok = kv
+        z = torch.randn(x.shape, generator=generator).to(x.device)
+        bsz = x.shape[0]
+        for i in range(steps):
+            t = torch.full((bsz,), i / steps, device=z.device)
+            x_hat, _ = self.denoise(z, t, batch, kvs, ctx_ok)
+            if i == steps - 1:
+                return x_hat  # (x_hat - z) / d(t) * (1 / steps) with d(t) = 1 / steps: exactly x_hat
+            z = z + (1.0 / steps) * (x_hat - z) / self.d(t)[:, None, None]
+        return z
+
+
+def _beta_icdf(beta: torch.distributions.Beta, u: torch.Tensor) -> torch.Tensor:
+    """Beta(a, 1) samples by inversion (u^(1/a)), so a torch.Generator controls them; other shapes use
+    torch's sampler."""
+    a, b = float(beta.concentration1), float(beta.concentration0)
+    if b == 1.0:
+        return u ** (1.0 / a)
+    return beta.sample(u.shape)
