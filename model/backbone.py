@@ -28,7 +28,11 @@ def build_backbone(cfg: ModelConfig, device: str | torch.device | None = None) -
     if cfg.backbone_path:
         return Qwen3VLForConditionalGeneration.from_pretrained(cfg.backbone_path)
     qcfg = Qwen3VLConfig(
-        **cfg.backbone, image_token_id=IMG, video_token_id=VID, vision_start_token_id=VS, vision_end_token_id=VE
+        **cfg.backbone,
+        image_token_id=IMG,
+        video_token_id=VID,
+        vision_start_token_id=VS,
+        vision_end_token_id=VE,
     )
     if device == "meta":
         with torch.device("meta"):

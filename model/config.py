@@ -69,7 +69,9 @@ def _qwen3vl(hidden: int, layers: int, heads: int, kv: int, head_dim: int, inter
             num_key_value_heads=kv,
             head_dim=head_dim,
             max_position_embeddings=4096,
-            rope_parameters=dict(rope_type="default", rope_theta=1e6, mrope_section=sec, mrope_interleaved=True),
+            rope_parameters=dict(
+                rope_type="default", rope_theta=1e6, mrope_section=sec, mrope_interleaved=True
+            ),
         ),
         "vision_config": dict(vision, out_hidden_size=hidden),
     }

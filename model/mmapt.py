@@ -116,7 +116,9 @@ class Block(nn.Module):
         return out
 
 
-def joint_mask(groups: list[tuple[int, torch.Tensor]], key_ok: torch.Tensor, ctx_ok: torch.Tensor) -> torch.Tensor:
+def joint_mask(
+    groups: list[tuple[int, torch.Tensor]], key_ok: torch.Tensor, ctx_ok: torch.Tensor
+) -> torch.Tensor:
     """(B, Lq, Lk + Lc) bool: True where a query may read a key. `groups` gives per stream its id and the
     temporal segment of each of its tokens (L,), `key_ok` (B, Lq) which tokens are readable as keys
     (padding, inactive streams), `ctx_ok` (B, Lc) the valid context tokens."""
@@ -141,7 +143,9 @@ class MMAPT(nn.Module):
         w, T = cfg.width, cfg.chunk
         self.dims = (cfg.manip_dims, cfg.body_dims)
         self.enc_in = nn.ModuleList([nn.Linear(d, w) for d in self.dims])
-        self.enc_fuse = nn.ModuleList([nn.Sequential(nn.Linear(2 * w, w), nn.SiLU(), nn.Linear(w, w)) for _ in self.dims])
+        self.enc_fuse = nn.ModuleList(
+            [nn.Sequential(nn.Linear(2 * w, w), nn.SiLU(), nn.Linear(w, w)) for _ in self.dims]
+        )
         self.state_enc = nn.ModuleList(
             [nn.Sequential(nn.Linear(2 * cfg.state_dims, w), nn.SiLU(), nn.Linear(w, w)) for _ in self.dims]
         )
@@ -190,7 +194,11 @@ class MMAPT(nn.Module):
         if future:
             fq = self.future_q.reshape(-1, cfg.width)[None].expand(bsz, -1, -1)
             xs.append(fq)
-            fseg = torch.arange(cfg.horizons, device=z.device).repeat_interleave(cfg.future_queries).clamp(max=FAR)
+            fseg = (
+                torch.arange(cfg.horizons, device=z.device)
+                .repeat_interleave(cfg.future_queries)
+                .clamp(max=FAR)
+            )
             groups.append((FUT, fseg))
             key_ok.append(torch.ones(bsz, len(fseg), dtype=torch.bool, device=z.device))
         mask = joint_mask(groups, torch.cat(key_ok, dim=1), ctx_ok)

@@ -66,10 +66,10 @@ class MMABC(nn.Module):
             out = z + self.d(t)[:, None, None] * out
         return out * mask, fut
 
-    def action_loss(self, x_hat, x, mask, t) -> torch.Tensor:
+    def action_loss(self, x_hat, x, mask, t, w_mean=None) -> torch.Tensor:
         cfg = self.cfg
         w = self.d(t) ** -2
-        w = w / w.mean()
+        w = w / (w.mean() if w_mean is None else w_mean)
         per_stream = []
         active = []
         for sl in (slice(0, cfg.manip_dims), slice(cfg.manip_dims, None)):
@@ -101,27 +101,40 @@ class MMABC(nn.Module):
             torch.sqrt((pred**2).sum(-1) + delta) * torch.sqrt((target**2).sum(-1) + delta)
         )
         qf = q.float()
-        return ((1 - cos) * qf).sum() / qf.sum().clamp(min=1)
+        count = qf.sum().detach()
+        dist = torch.distributed
+        if dist.is_available() and dist.is_initialized() and dist.get_world_size() > 1:
+            # normalise by the global count, as one process would; DDP then averages over ranks
+            dist.all_reduce(count)
+            count = count / dist.get_world_size()
+        return ((1 - cos) * qf).sum() / count.clamp(min=1)
 
-    def loss(self, batch, generator: torch.Generator | None = None) -> dict:
+    def loss(
+        self, batch, generator: torch.Generator | None = None, rows=None, global_batch: int | None = None
+    ) -> dict:
+        """`rows` (with `global_batch`) pick this process's examples out of noise drawn for the global batch,
+        so data-parallel ranks see exactly the noise a single process would."""
         cfg = self.cfg
         x, mask = batch["actions"], batch["action_mask"]
         ctx, ctx_ok = self.encode(batch["images"], batch["image_mask"], batch["task"])
         kv = self.expert.context_kv(ctx)  # once per observation: shared by the draws
         beta = torch.distributions.Beta(cfg.t_alpha, cfg.t_beta)
         bsz = x.shape[0]
+        g_b = global_batch or bsz
+        rows = torch.arange(bsz) if rows is None else torch.as_tensor(rows)
         l_action = 0.0
         fut_pred = None
         for k in range(cfg.draws):
-            u = torch.rand(bsz, generator=generator)
-            t = torch.clamp(_beta_icdf(beta, u), max=cfg.t_clip).to(x.device)
-            eps = torch.randn(x.shape, generator=generator).to(x.device)
+            t_all = torch.clamp(_beta_icdf(beta, torch.rand(g_b, generator=generator)), max=cfg.t_clip)
+            t = t_all[rows].to(x.device)
+            w_mean = (self.d(t_all) ** -2).mean().to(x.device)  # the global minibatch's, on every rank
+            eps = torch.randn((g_b, *x.shape[1:]), generator=generator)[rows].to(x.device)
             z = (1 - t)[:, None, None] * eps + t[:, None, None] * x
             want_future = self.teacher is not None and k == 0  # future supervision is evaluated once
             x_hat, fut = self.denoise(z, t, batch, kv, ctx_ok, future=want_future)
             if want_future:
                 fut_pred = fut
-            l_action = l_action + self.action_loss(x_hat, x, mask, t) / cfg.draws
+            l_action = l_action + self.action_loss(x_hat, x, mask, t, w_mean) / cfg.draws
         l_future = self.future_loss(fut_pred, batch) if fut_pred is not None else torch.zeros(())
         total = cfg.w_action * l_action + cfg.w_future * l_future
         return {"loss": total, "action": l_action.detach(), "future": l_future.detach()}

@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from model.config import paper, tiny
-from model.mmapt import B, FAR, FUT, M, MMAPT, NEAR, joint_mask
+from model.mmapt import FAR, FUT, MMAPT, NEAR, B, M, joint_mask
 from model.policy import MMABC
 
 torch.set_num_threads(1)
@@ -148,7 +148,9 @@ def test_paper_config_parameter_count():
     from model.backbone import build_backbone
 
     n_backbone = sum(p.numel() for p in build_backbone(cfg, "meta").parameters())
-    print(f"paper(): backbone {n_backbone / 1e9:.3f} B, MM-APT (with the future stream) {n_expert / 1e6:.1f} M")
+    print(
+        f"paper(): backbone {n_backbone / 1e9:.3f} B, MM-APT (with the future stream) {n_expert / 1e6:.1f} M"
+    )
     assert 4.0e9 < n_backbone < 5.0e9  # Qwen3-VL-4B
     assert n_expert == expert_params_by_hand(cfg)
 
@@ -161,5 +163,9 @@ def expert_params_by_hand(c) -> int:
     enc = sum(lin(d, w) + lin(2 * w, w) + lin(w, w) for d in (c.manip_dims, c.body_dims))
     state = 2 * (lin(2 * c.state_dims, w) + lin(w, w))
     embed = 2 * (T + 1) * w + 2 * 2 * w + c.horizons * c.future_queries * w
-    dec = sum(2 * w + lin(w, w) + lin(w, d) for d in (c.manip_dims, c.body_dims)) + 2 * w + lin(w, c.teacher_dim)
+    dec = (
+        sum(2 * w + lin(w, w) + lin(w, d) for d in (c.manip_dims, c.body_dims))
+        + 2 * w
+        + lin(w, c.teacher_dim)
+    )
     return c.blocks * block + enc + state + embed + dec

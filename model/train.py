@@ -1,0 +1,174 @@
+"""Training: `mmabc train --mixture mixture.json --config tiny --steps N --out ckpt/ [--resume]`.
+
+AdamW with separate learning rates for the backbone and the rest (1e-5 / 1e-4), gradient clipping, bf16
+autocast when asked (default on CUDA), a CSV loss log and periodic safetensors checkpoints that carry the
+config, the layout and every profile's normalisation. Resume is exact: the data stream is deterministic
+per (seed, epoch) and skips what was consumed, and the noise of step k comes from a generator seeded by
+(seed, k). Under torchrun it runs with DDP (gloo on CPU, nccl on GPU); each rank takes its positions of the
+global sample sequence and its rows of the global noise, so ranks together see what one process would.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+
+import torch
+from torch import nn
+
+from .config import CONFIGS, ModelConfig
+from .policy import MMABC
+
+CKPT = "model.safetensors"
+STATE = "trainer_state.pt"
+
+
+class _LossModule(nn.Module):
+    """DDP wraps a module whose forward is the loss."""
+
+    def __init__(self, model: MMABC):
+        super().__init__()
+        self.model = model
+
+    def forward(self, batch, generator, rows, global_batch):
+        return self.model.loss(batch, generator, rows, global_batch)
+
+
+def save_checkpoint(out: Path, model: MMABC, step: int, profiles: list[dict]) -> None:
+    from safetensors.torch import save_file
+
+    from dataengine.layout import canonical_layout
+
+    out.mkdir(parents=True, exist_ok=True)
+    state = {
+        k: v.detach().cpu().contiguous()
+        for k, v in model.state_dict().items()
+        if not k.startswith("teacher.")
+    }
+    meta = {
+        "config": json.dumps(model.cfg.to_dict()),
+        "layout": json.dumps(canonical_layout().to_dict()),
+        "profiles": json.dumps(profiles),
+        "step": str(step),
+    }
+    tmp = out / (CKPT + ".tmp")
+    save_file(state, str(tmp), metadata=meta)
+    tmp.replace(out / CKPT)
+
+
+def load_checkpoint(path: Path, with_future: bool = False) -> tuple[MMABC, dict]:
+    from safetensors import safe_open
+    from safetensors.torch import load_file
+
+    path = Path(path)
+    f = path / CKPT if path.is_dir() else path
+    with safe_open(str(f), "pt") as h:
+        meta = h.metadata()
+    cfg = ModelConfig.from_dict(json.loads(meta["config"]))
+    model = MMABC(cfg, with_future=with_future)
+    missing, unexpected = model.load_state_dict(load_file(str(f)), strict=False)
+    bad = [k for k in missing if not k.startswith("teacher.")]
+    if bad or unexpected:
+        raise RuntimeError(
+            f"{f}: checkpoint does not fit the model (missing {bad[:3]}, unexpected {unexpected[:3]})"
+        )
+    return model, {"step": int(meta["step"]), "profiles": json.loads(meta["profiles"]), "config": cfg}
+
+
+def _profiles(ds) -> list[dict]:
+    return [
+        {"name": p.name, "dataset": str(p.root), "normalization": str(p.root / "meta" / "normalization.json")}
+        for p in ds.profiles
+    ]
+
+
+def train(
+    mixture: Path,
+    out: Path,
+    config: str = "tiny",
+    steps: int = 100,
+    batch_size: int = 8,
+    resume: bool = False,
+    backbone: str | None = None,
+    lr_backbone: float = 1e-5,
+    lr_expert: float = 1e-4,
+    seed: int = 0,
+    clip: float = 1.0,
+    bf16: bool | None = None,
+    ckpt_every: int = 50,
+    progress=None,
+) -> dict:
+    from dataengine.loader import MixtureIterableDataset, collate
+
+    out = Path(out)
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    device = (
+        torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+        if torch.cuda.is_available()
+        else torch.device("cpu")
+    )
+    if world > 1 and not torch.distributed.is_initialized():
+        torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    cfg = CONFIGS[config]()
+    if backbone:
+        cfg = ModelConfig.from_dict({**cfg.to_dict(), "backbone_path": backbone})
+    if batch_size % world:
+        raise ValueError(f"batch size {batch_size} does not split over {world} ranks")
+    local = batch_size // world
+    start = 0
+    torch.manual_seed(seed)
+    model = MMABC(cfg).to(device)
+    if resume and (out / CKPT).is_file():
+        loaded, info = load_checkpoint(out, with_future=True)
+        model.load_state_dict(loaded.state_dict(), strict=False)
+        start = info["step"]
+    back = [p for n, p in model.named_parameters() if n.startswith("backbone.") and p.requires_grad]
+    rest = [p for n, p in model.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
+    opt = torch.optim.AdamW([{"params": back, "lr": lr_backbone}, {"params": rest, "lr": lr_expert}])
+    if resume and (out / STATE).is_file() and start:
+        opt.load_state_dict(torch.load(out / STATE, weights_only=False)["optimizer"])
+    wrapped = _LossModule(model)
+    if world > 1:
+        wrapped = nn.parallel.DistributedDataParallel(wrapped, find_unused_parameters=True)
+    # each rank's stream: positions rank, rank + W, ... of the global sequence; skip what was consumed
+    ds = MixtureIterableDataset(mixture, seed=seed, rank=rank, world_size=world, image_size=cfg.image_size)
+    draws = ds.draws(rank, world)
+    for _ in range(start * local):
+        next(draws)
+    use_bf16 = (device.type == "cuda") if bf16 is None else bf16
+    log_path = out / "loss.csv"
+    out.mkdir(parents=True, exist_ok=True)
+    new_log = not (resume and log_path.is_file())
+    log = open(log_path, "w" if new_log else "a", newline="")
+    writer = csv.writer(log)
+    if new_log:
+        writer.writerow(["step", "loss", "action", "future"])
+    history, action_history = [], []
+    rows = [rank + world * j for j in range(local)]  # this rank's examples within the global batch
+    model.train()
+    for step in range(start, steps):
+        batch = collate([ds.builder.build(*next(draws)) for _ in range(local)])
+        batch = {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
+        gen = torch.Generator().manual_seed(seed * 1_000_003 + step)
+        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=use_bf16):
+            out_l = wrapped(batch, gen, rows, batch_size)
+        opt.zero_grad(set_to_none=True)
+        out_l["loss"].backward()
+        torch.nn.utils.clip_grad_norm_(model.parameters(), clip)
+        opt.step()
+        vals = [float(out_l["loss"].detach()), float(out_l["action"]), float(out_l["future"])]
+        history.append(vals[0])
+        action_history.append(vals[1])
+        if rank == 0:
+            writer.writerow([step + 1, *vals])
+            log.flush()
+            if progress:
+                progress(step + 1, steps, vals[0])
+            if (step + 1) % ckpt_every == 0 or step + 1 == steps:
+                save_checkpoint(out, model, step + 1, _profiles(ds))
+                torch.save({"optimizer": opt.state_dict(), "step": step + 1}, out / STATE)
+    log.close()
+    return {"steps": steps, "start": start, "history": history, "action": action_history, "out": str(out)}

@@ -1,0 +1,191 @@
+"""Training MM-ABC (tiny config) on a converted dataset: the loss falls, 5-step samples beat the mean chunk
+on held-out frames, resume is exact, DDP matches one process, and the CLI works end to end."""
+
+import json
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+
+from dataengine.loader import MixtureIterableDataset, collate
+from model.train import load_checkpoint, train
+
+torch.set_num_threads(1)
+
+
+@pytest.fixture(scope="module")
+def mixture(synth_dataset, tmp_path_factory):
+    from dataengine.mixture import build
+
+    p = tmp_path_factory.mktemp("mm") / "mixture.json"
+    p.write_text(json.dumps(build([synth_dataset], cap=1.0)))
+    return p
+
+
+def test_tiny_training_learns(mixture, tmp_path):
+    steps, bs = 300, 8  # about 3 min on one core; at 120 steps the samples do not yet beat the mean
+    r = train(mixture, tmp_path / "ck", "tiny", steps, bs, lr_expert=1e-3, lr_backbone=3e-4, ckpt_every=1000)
+    a = np.array(r["action"])
+    ratio = a[:5].mean() / a[-10:].mean()
+    print(f"action loss {a[:5].mean():.4f} -> {a[-10:].mean():.4f}: fell {ratio:.1f}x")
+    assert ratio >= 5
+    # held-out frames: never drawn in training, with a full chunk ahead
+    ds = MixtureIterableDataset(mixture, seed=0, image_size=64, limit=steps * bs)
+    seen = set(ds.draws(0, 1))
+    model, _ = load_checkpoint(tmp_path / "ck")
+    model.eval()
+    train_actions = [ds.builder.build(*d) for d in list(seen)[:200]]
+    mean_chunk = np.mean([s["actions"] for s in train_actions], axis=(0, 1))  # per dim, over time
+    p = ds.profiles[0]
+    rng = np.random.default_rng(1)
+    held = []
+    while len(held) < 24:
+        ei = int(rng.integers(len(p.episodes)))
+        n = int(rng.integers(0, p.episodes[ei].length - 64))
+        if (0, ei, n) not in seen:
+            held.append(ds.builder.build(0, ei, n))
+    b = collate(held)
+    x_hat = model.sample(b, generator=torch.Generator().manual_seed(0)).numpy()
+    m = b["action_mask"].numpy()
+    x = b["actions"].numpy()
+    mse_model = ((x_hat - x) ** 2)[m].mean()
+    mse_mean = ((mean_chunk[None, None] - x) ** 2)[m].mean()
+    print(f"held-out MSE: 5-step samples {mse_model:.4f}, mean chunk {mse_mean:.4f}")
+    assert mse_model < mse_mean
+
+
+def _params(path):
+    from safetensors.torch import load_file
+
+    return load_file(str(path / "model.safetensors"))
+
+
+def test_resume_is_exact(mixture, tmp_path):
+    train(mixture, tmp_path / "a", "tiny", 4, 4, ckpt_every=2)
+    train(mixture, tmp_path / "b", "tiny", 2, 4, ckpt_every=2)
+    r = train(mixture, tmp_path / "b", "tiny", 4, 4, resume=True, ckpt_every=2)
+    assert r["start"] == 2
+    a, b = _params(tmp_path / "a"), _params(tmp_path / "b")
+    assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
+    log = (tmp_path / "b" / "loss.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in log] == ["step", "1", "2", "3", "4"]
+
+
+def test_last_layer_is_taken_after_the_final_norm():
+    from model.backbone import build_backbone, build_prompt
+    from model.config import tiny
+
+    cfg = tiny()
+    bb = build_backbone(cfg).eval()
+    imgs = torch.randint(0, 255, (1, 3, 3, 64, 64), dtype=torch.uint8)
+    prompt, _ = build_prompt(imgs, torch.ones(1, 3, dtype=torch.bool), ["pick the cube"], cfg)
+    seen = {}
+    lm = bb.model.language_model
+    h = lm.layers[-1].register_forward_hook(
+        lambda m, i, o: seen.__setitem__("pre", o[0] if isinstance(o, tuple) else o)
+    )
+    with torch.no_grad():
+        hs = bb(**prompt, output_hidden_states=True).hidden_states
+    h.remove()
+    assert len(hs) == cfg.num_layers + 1
+    torch.testing.assert_close(hs[-1], lm.norm(seen["pre"]))  # H^{last} = post-norm output
+
+
+def _ddp_worker(rank, world, mixture, out, port):
+    os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), RANK=str(rank), WORLD_SIZE=str(world))
+    torch.set_num_threads(1)
+    train(mixture, out, "tiny", 2, 4, ckpt_every=2)
+    torch.distributed.destroy_process_group()
+
+
+def test_ddp_two_processes_match_one(mixture, tmp_path):
+    import socket
+
+    import torch.multiprocessing as mp
+
+    train(mixture, tmp_path / "single", "tiny", 2, 4, ckpt_every=2)
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    mp.start_processes(_ddp_worker, args=(2, mixture, tmp_path / "ddp", port), nprocs=2, start_method="spawn")
+    a, b = _params(tmp_path / "single"), _params(tmp_path / "ddp")
+    torch.manual_seed(0)
+    from model.config import tiny
+    from model.policy import MMABC
+
+    init = {k: v for k, v in MMABC(tiny()).state_dict().items() if k in a}
+    da = torch.cat([(a[k] - init[k]).flatten() for k in a])
+    db = torch.cat([(b[k] - init[k]).flatten() for k in a])
+    cos = float(da @ db / (da.norm() * db.norm()))
+    rel = float((da - db).norm() / da.norm())
+    print(f"DDP vs single process after 2 steps: update cosine {cos:.5f}, relative difference {rel:.2e}")
+    assert cos > 0.9999 and rel < 1e-3
+
+
+def test_cli_train_and_sample(mixture, synth_dataset, tmp_path):
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "model.cli",
+            "train",
+            "--mixture",
+            str(mixture),
+            "--steps",
+            "2",
+            "--batch-size",
+            "2",
+            "--out",
+            str(tmp_path / "ck"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "ck" / "model.safetensors").is_file() and (tmp_path / "ck" / "loss.csv").is_file()
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "model.cli",
+            "sample",
+            "--checkpoint",
+            str(tmp_path / "ck"),
+            "--dataset",
+            str(synth_dataset),
+            "--episode",
+            "1",
+            "--frame",
+            "5",
+            "--plot",
+            str(tmp_path / "p.png"),
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "MSE over" in r.stdout and (tmp_path / "p.png").stat().st_size > 10_000
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "model.cli",
+            "sample",
+            "--checkpoint",
+            str(tmp_path / "ck"),
+            "--dataset",
+            str(synth_dataset),
+            "--episode",
+            "99",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert r.returncode == 2 and "no episode 99" in r.stderr and "Traceback" not in r.stderr
