@@ -55,9 +55,27 @@ def patchify(images: torch.Tensor, cfg: ModelConfig) -> tuple[torch.Tensor, torc
     return pv, grid
 
 
-def tokens_of(text: str, max_text: int) -> list[int]:
+_TOKENIZERS: dict = {}
+
+
+def tokens_of(text: str, max_text: int, backbone_path: str | None = None) -> tuple[list[int], int]:
+    """The instruction's tokens: the checkpoint's own tokenizer when one is given and loads (untested here:
+    no real checkpoint is available), otherwise bytes (token = byte + 3)."""
+    tok = None
+    if backbone_path:
+        if backbone_path not in _TOKENIZERS:
+            try:
+                from transformers import AutoTokenizer
+
+                _TOKENIZERS[backbone_path] = AutoTokenizer.from_pretrained(backbone_path)
+            except Exception:  # no tokenizer files beside the weights
+                _TOKENIZERS[backbone_path] = None
+        tok = _TOKENIZERS[backbone_path]
+    if tok is not None:
+        ids = tok(text, add_special_tokens=False)["input_ids"][:max_text]
+        return ids + [tok.pad_token_id or 0] * (max_text - len(ids)), len(ids)
     ids = [b + 3 for b in text.encode("utf-8")][:max_text]
-    return ids + [PAD] * (max_text - len(ids))
+    return ids + [PAD] * (max_text - len(ids)), len(ids)
 
 
 def build_prompt(images: torch.Tensor, image_mask: torch.Tensor, tasks: list[str], cfg: ModelConfig):
@@ -71,9 +89,9 @@ def build_prompt(images: torch.Tensor, image_mask: torch.Tensor, tasks: list[str
         for j in range(v):
             row += [VS] + [IMG] * per + [VE]
             ok += [bool(image_mask[k, j])] * (per + 2)
-        text = tokens_of(tasks[k], cfg.max_text)
+        text, real = tokens_of(tasks[k], cfg.max_text, cfg.backbone_path)
         row += [SEP] + text
-        ok += [True] + [t != PAD for t in text]
+        ok += [True] + [i < real for i in range(len(text))]
         ids.append(row)
         valid.append(ok)
     input_ids = torch.tensor(ids, dtype=torch.long)

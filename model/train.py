@@ -78,10 +78,13 @@ def load_checkpoint(path: Path, with_future: bool = False) -> tuple[MMABC, dict]
 
 
 def _profiles(ds) -> list[dict]:
-    return [
-        {"name": p.name, "dataset": str(p.root), "normalization": str(p.root / "meta" / "normalization.json")}
-        for p in ds.profiles
-    ]
+    """Each profile's dataset and its normalisation itself (not a path): a checkpoint stays usable after the
+    datasets move."""
+    out = []
+    for p in ds.profiles:
+        f = p.root / "meta" / "normalization.json"
+        out.append({"name": p.name, "dataset": str(p.root), "normalization": json.loads(f.read_text())})
+    return out
 
 
 def train(

@@ -2,19 +2,14 @@ import json
 import subprocess
 import sys
 
-import pytest
-
 
 def run(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, cwd=cwd)
 
 
-@pytest.mark.parametrize("module, name", [("model.cli", "mmabc")])
-def test_placeholder_entry_points_exit_2(module, name):
-    r = subprocess.run(
-        [sys.executable, "-c", f"import {module} as m; m.main()"], capture_output=True, text=True
-    )
-    assert r.returncode == 2 and f"{name}: not yet available" in r.stderr
+def test_mmabc_help_lists_its_commands():
+    r = subprocess.run([sys.executable, "-m", "model.cli", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0 and "train" in r.stdout and "sample" in r.stdout
 
 
 def test_help_lists_commands():
