@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -43,12 +44,14 @@ def train_cmd(
     torch.set_num_threads(
         max(1, int(__import__("os").environ.get("OMP_NUM_THREADS", "0")) or torch.get_num_threads())
     )
+    lead = int(os.environ.get("RANK", "0")) == 0  # under torchrun only rank 0 reports
     with Progress(
         TextColumn("[bold]train"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total} loss {task.fields[loss]}"),
         TimeRemainingColumn(),
         console=out,
+        disable=not lead,
         transient=False,
     ) as p:
         task = p.add_task("train", total=steps, loss="-")
@@ -68,7 +71,7 @@ def train_cmd(
             progress=lambda i, n, loss: p.update(task, completed=i, loss=f"{loss:.4f}"),
         )
     h = r["history"]
-    if h:
+    if h and lead:
         out.print(
             f"steps {r['start']}..{r['steps']}: loss {h[0]:.4f} -> {h[-1]:.4f}; checkpoint {out_dir}/model.safetensors, log {out_dir}/loss.csv"
         )

@@ -113,7 +113,8 @@ def train(
         if torch.cuda.is_available()
         else torch.device("cpu")
     )
-    if world > 1 and not torch.distributed.is_initialized():
+    own_group = world > 1 and not torch.distributed.is_initialized()
+    if own_group:
         torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
     cfg = CONFIGS[config]()
     if backbone:
@@ -174,4 +175,6 @@ def train(
                 save_checkpoint(out, model, step + 1, _profiles(ds))
                 torch.save({"optimizer": opt.state_dict(), "step": step + 1}, out / STATE)
     log.close()
+    if own_group:
+        torch.distributed.destroy_process_group()
     return {"steps": steps, "start": start, "history": history, "action": action_history, "out": str(out)}

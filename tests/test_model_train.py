@@ -97,8 +97,7 @@ def test_last_layer_is_taken_after_the_final_norm():
 def _ddp_worker(rank, world, mixture, out, port):
     os.environ.update(MASTER_ADDR="127.0.0.1", MASTER_PORT=str(port), RANK=str(rank), WORLD_SIZE=str(world))
     torch.set_num_threads(1)
-    train(mixture, out, "tiny", 2, 4, ckpt_every=2)
-    torch.distributed.destroy_process_group()
+    train(mixture, out, "tiny", 2, 4, ckpt_every=2)  # joins and leaves the process group itself
 
 
 def test_ddp_two_processes_match_one(mixture, tmp_path):
