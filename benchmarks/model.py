@@ -79,7 +79,7 @@ def main() -> None:
             z = torch.randn(one["action_mask"].shape, generator=torch.Generator().manual_seed(0))
             steps = cfg.euler_steps
             for i in range(steps):
-                ctx, ok = model.encode(one["images"], one["image_mask"], one["task"])
+                ctx, ok = model.encode_batch(one)
                 kv = model.expert.context_kv(ctx)
                 tt = torch.full((1,), i / steps)
                 x_hat, _ = model.denoise(z, tt, one, kv, ok)

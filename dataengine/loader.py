@@ -18,6 +18,8 @@ wrist_left, wrist_right), H = W = `image_size` (default 224), D = 80, T = 64 (`c
     n               int64                  the step, for traceability with
     episode_uid     str                    the manifest row it came from
     task            str                    the language instruction
+    embodiment      str                    the profile's embodiment name
+    control         str                    its supervision kind (contract `control.supervision`)
 
 `collate` stacks these into a batch (strings as lists); `make_dataloader` builds a torch DataLoader.
 The manipulation / body split of the 80 dims is `SPLIT`, from the layout (58 + 22).
@@ -107,6 +109,7 @@ class Profile:
     action_norm: Normalizer
     state_mask: np.ndarray
     action_mask: np.ndarray
+    control: str = ""  # the contract's supervision kind ("joint", "ee", ...), for the model's prompt
 
 
 def open_profile(root: Path, mode: str = "quantile") -> Profile:
@@ -166,6 +169,7 @@ def open_profile(root: Path, mode: str = "quantile") -> Profile:
         Normalizer(norm, "action", mode),
         np.asarray(prof["state_mask"], dtype=bool),
         np.asarray(prof["action_mask"], dtype=bool),
+        str((prof.get("control") or {}).get("supervision", "")),
     )
 
 
@@ -303,6 +307,8 @@ class SampleBuilder:
             "n": np.int64(n),
             "episode_uid": ep.uid,
             "task": ep.task,
+            "embodiment": p.embodiment,
+            "control": p.control,
         }
 
 

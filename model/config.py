@@ -12,11 +12,14 @@ class ModelConfig:
     num_layers: int = 36
     taps: tuple[int, ...] = (11, 19, 27, 35)  # zero-indexed layers; the last is the context's base
     backbone: dict = field(default_factory=dict)
-    backbone_path: str | None = None
+    backbone_path: str | None = (
+        None  # weights to start from (training); never re-read from a trained checkpoint
+    )
+    processor_path: str | None = None  # tokenizer / image processor files; defaults to backbone_path
     image_size: int = 224
     patch: int = 16
     merge: int = 2
-    max_text: int = 48
+    max_text: int = 96  # instruction tokens (bytes without a tokenizer), metadata included
     # MM-APT
     width: int = 1024
     blocks: int = 16
@@ -74,6 +77,11 @@ def _qwen3vl(hidden: int, layers: int, heads: int, kv: int, head_dim: int, inter
             ),
         ),
         "vision_config": dict(vision, out_hidden_size=hidden),
+        # the vision token ids of our byte vocabulary (model/prompt.py); a real checkpoint brings its own
+        "image_token_id": 1000,
+        "video_token_id": 1001,
+        "vision_start_token_id": 1002,
+        "vision_end_token_id": 1003,
     }
 
 

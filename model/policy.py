@@ -16,29 +16,53 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from .backbone import build_backbone, build_prompt, tapped_states
+from .backbone import build_backbone, tapped_states
 from .config import ModelConfig
 from .mmapt import MMAPT, DeepStackContext
-from .teacher import RandomConvTeacher
+from .prompt import PromptBuilder, instruction
+from .teacher import GeometryTeacher, RandomConvTeacher
+
+
+def prompt_texts(batch: dict) -> list[str]:
+    """Each example's instruction with its embodiment and control metadata (paper, Section 4.1)."""
+    n = len(batch["task"])
+    emb = batch.get("embodiment") or [""] * n
+    ctl = batch.get("control") or [""] * n
+    hz = batch["control_hz"].tolist() if "control_hz" in batch else [0.0] * n
+    return [instruction(batch["task"][k], emb[k], ctl[k], hz[k]) for k in range(n)]
 
 
 class MMABC(nn.Module):
-    def __init__(self, cfg: ModelConfig, with_future: bool = True, backbone_device=None):
+    def __init__(
+        self,
+        cfg: ModelConfig,
+        with_future: bool = True,
+        backbone_device=None,
+        teacher: GeometryTeacher | None = None,
+    ):
         super().__init__()
         self.cfg = cfg
         self.backbone = build_backbone(cfg, backbone_device)
+        self.prompt = PromptBuilder(cfg)
         self.context = DeepStackContext(cfg)
         self.expert = MMAPT(cfg)
-        # training only: the future stream's teacher; `sample` never needs it
-        self.teacher = RandomConvTeacher(cfg) if with_future else None
+        # training only: the future stream's frozen teacher (the random-conv stand-in unless one is given);
+        # `sample` never needs it
+        self.teacher = (teacher if teacher is not None else RandomConvTeacher(cfg)) if with_future else None
+        if self.teacher is not None:
+            self.teacher.requires_grad_(False)
 
     # --- observation -> context ---
-    def encode(self, images, image_mask, tasks):
-        prompt, ok = build_prompt(images, image_mask, tasks, self.cfg)
+    def encode(self, images, image_mask, texts):
+        prompt, ok = self.prompt(images, image_mask, texts)
         prompt = {k: v.to(images.device) for k, v in prompt.items()}
         states = tapped_states(self.backbone, prompt, self.cfg.taps)
         ctx = self.context(states)
         return ctx, ok.to(images.device)
+
+    def encode_batch(self, batch: dict):
+        """The context of a loader batch: its views and its instructions with their metadata."""
+        return self.encode(batch["images"], batch["image_mask"], prompt_texts(batch))
 
     @staticmethod
     def body_active(action_mask: torch.Tensor, cfg: ModelConfig) -> torch.Tensor:
@@ -116,7 +140,7 @@ class MMABC(nn.Module):
         so data-parallel ranks see exactly the noise a single process would."""
         cfg = self.cfg
         x, mask = batch["actions"], batch["action_mask"]
-        ctx, ctx_ok = self.encode(batch["images"], batch["image_mask"], batch["task"])
+        ctx, ctx_ok = self.encode_batch(batch)
         kv = self.expert.context_kv(ctx)  # once per observation: shared by the draws
         beta = torch.distributions.Beta(cfg.t_alpha, cfg.t_beta)
         bsz = x.shape[0]
@@ -145,7 +169,7 @@ class MMABC(nn.Module):
         steps = steps or self.cfg.euler_steps
         x = batch["action_mask"]
         if kv is None:
-            ctx, ctx_ok = self.encode(batch["images"], batch["image_mask"], batch["task"])
+            ctx, ctx_ok = self.encode_batch(batch)
             kv = (self.expert.context_kv(ctx), ctx_ok)
         kvs, ctx_ok = kv
         z = torch.randn(x.shape, generator=generator).to(x.device)

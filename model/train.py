@@ -11,6 +11,7 @@ global sample sequence and its rows of the global noise, so ranks together see w
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 import os
 from pathlib import Path
@@ -18,8 +19,10 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from .backbone import from_checkpoint
 from .config import CONFIGS, ModelConfig
 from .policy import MMABC
+from .teacher import load_teacher
 
 CKPT = "model.safetensors"
 STATE = "trainer_state.pt"
@@ -55,26 +58,65 @@ def save_checkpoint(out: Path, model: MMABC, step: int, profiles: list[dict]) ->
     }
     tmp = out / (CKPT + ".tmp")
     save_file(state, str(tmp), metadata=meta)
+    _save_prompt_files(out, model)
     tmp.replace(out / CKPT)
 
 
-def load_checkpoint(path: Path, with_future: bool = False) -> tuple[MMABC, dict]:
+def _save_prompt_files(out: Path, model: MMABC) -> None:
+    """The tokenizer and image processor the model was trained with, beside its weights, so the checkpoint
+    is self-contained (written once: they do not change during training)."""
+    p = model.prompt
+    if p.processor is not None and not (out / "processor_config.json").is_file():
+        p.processor.save_pretrained(str(out))
+        return
+    if p.tokenizer is not None and not (out / "tokenizer_config.json").is_file():
+        p.tokenizer.save_pretrained(str(out))
+    if p.image_processor is not None and not (out / "preprocessor_config.json").is_file():
+        p.image_processor.save_pretrained(str(out))
+
+
+def _read(path: Path) -> tuple[dict, dict, Path]:
     from safetensors import safe_open
     from safetensors.torch import load_file
 
     path = Path(path)
     f = path / CKPT if path.is_dir() else path
+    if not f.is_file():
+        raise FileNotFoundError(f"{f}: no checkpoint")
     with safe_open(str(f), "pt") as h:
         meta = h.metadata()
-    cfg = ModelConfig.from_dict(json.loads(meta["config"]))
-    model = MMABC(cfg, with_future=with_future)
-    missing, unexpected = model.load_state_dict(load_file(str(f)), strict=False)
+    return load_file(str(f)), meta, f
+
+
+def _fit(model: MMABC, state: dict, f: Path) -> None:
+    missing, unexpected = model.load_state_dict(state, strict=False)
     bad = [k for k in missing if not k.startswith("teacher.")]
     if bad or unexpected:
         raise RuntimeError(
             f"{f}: checkpoint does not fit the model (missing {bad[:3]}, unexpected {unexpected[:3]})"
         )
+
+
+def load_checkpoint(path: Path, with_future: bool = False, teacher=None) -> tuple[MMABC, dict]:
+    """The trained model: its backbone is rebuilt from the architecture in the config and filled from the
+    checkpoint (the original backbone files are not needed), its prompt from the files saved beside it."""
+    state, meta, f = _read(path)
+    cfg = _trained_config(meta, f.parent)
+    model = MMABC(cfg, with_future=with_future, teacher=teacher)
+    _fit(model, state, f)
     return model, {"step": int(meta["step"]), "profiles": json.loads(meta["profiles"]), "config": cfg}
+
+
+def _trained_config(meta: dict, here: Path) -> ModelConfig:
+    cfg = ModelConfig.from_dict(json.loads(meta["config"]))
+    has_files = (here / "tokenizer_config.json").is_file() or (here / "preprocessor_config.json").is_file()
+    return dataclasses.replace(cfg, backbone_path=None, processor_path=str(here) if has_files else None)
+
+
+def _architecture(cfg: ModelConfig) -> dict:
+    d = cfg.to_dict()
+    d.pop("backbone_path"), d.pop("processor_path")
+    return d
 
 
 def _profiles(ds) -> list[dict]:
@@ -95,6 +137,7 @@ def train(
     batch_size: int = 8,
     resume: bool = False,
     backbone: str | None = None,
+    teacher: str | None = None,
     lr_backbone: float = 1e-5,
     lr_expert: float = 1e-4,
     seed: int = 0,
@@ -118,17 +161,26 @@ def train(
         torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
     cfg = CONFIGS[config]()
     if backbone:
-        cfg = ModelConfig.from_dict({**cfg.to_dict(), "backbone_path": backbone})
+        cfg = from_checkpoint(cfg, backbone)
+    geometry = load_teacher(teacher, cfg) if teacher else None
     if batch_size % world:
         raise ValueError(f"batch size {batch_size} does not split over {world} ranks")
     local = batch_size // world
     start = 0
+    resuming = resume and (out / CKPT).is_file()
+    if resuming:
+        state, meta, f = _read(out)
+        saved = _trained_config(meta, f.parent)
+        if _architecture(saved) != _architecture(cfg):
+            raise ValueError(
+                f"{f}: trained with another model config; resume with its --config and --backbone"
+            )
+        cfg = saved  # the backbone's weights come from the checkpoint, not from --backbone
     torch.manual_seed(seed)
-    model = MMABC(cfg).to(device)
-    if resume and (out / CKPT).is_file():
-        loaded, info = load_checkpoint(out, with_future=True)
-        model.load_state_dict(loaded.state_dict(), strict=False)
-        start = info["step"]
+    model = MMABC(cfg, teacher=geometry).to(device)
+    if resuming:
+        _fit(model, state, f)
+        start = int(meta["step"])
     back = [p for n, p in model.named_parameters() if n.startswith("backbone.") and p.requires_grad]
     rest = [p for n, p in model.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
     opt = torch.optim.AdamW([{"params": back, "lr": lr_backbone}, {"params": rest, "lr": lr_expert}])

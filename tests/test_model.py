@@ -29,7 +29,7 @@ def _gen(seed=0):
 
 def test_last_euler_step_returns_x_hat_exactly(setup):
     cfg, m, b = setup
-    ctx, ok = m.encode(b["images"], b["image_mask"], b["task"])
+    ctx, ok = m.encode_batch(b)
     kv = m.expert.context_kv(ctx)
     g = _gen(3)
     z = torch.randn(b["action_mask"].shape, generator=g)
@@ -45,7 +45,7 @@ def test_last_euler_step_returns_x_hat_exactly(setup):
 
 def test_cached_context_kv_equals_recomputing(setup):
     cfg, m, b = setup
-    ctx, ok = m.encode(b["images"], b["image_mask"], b["task"])
+    ctx, ok = m.encode_batch(b)
     cached = m.sample(b, generator=_gen(1), kv=(m.expert.context_kv(ctx), ok))
     fresh = m.sample(b, generator=_gen(1))
     assert torch.equal(cached, fresh)

@@ -75,13 +75,14 @@ def test_resume_is_exact(mixture, tmp_path):
 
 
 def test_last_layer_is_taken_after_the_final_norm():
-    from model.backbone import build_backbone, build_prompt
+    from model.backbone import build_backbone
     from model.config import tiny
+    from model.prompt import PromptBuilder
 
     cfg = tiny()
     bb = build_backbone(cfg).eval()
     imgs = torch.randint(0, 255, (1, 3, 3, 64, 64), dtype=torch.uint8)
-    prompt, _ = build_prompt(imgs, torch.ones(1, 3, dtype=torch.bool), ["pick the cube"], cfg)
+    prompt, _ = PromptBuilder(cfg)(imgs, torch.ones(1, 3, dtype=torch.bool), ["pick the cube"])
     seen = {}
     lm = bb.model.language_model
     h = lm.layers[-1].register_forward_hook(
