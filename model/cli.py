@@ -54,7 +54,7 @@ def train_cmd(
         max(1, int(__import__("os").environ.get("OMP_NUM_THREADS", "0")) or torch.get_num_threads())
     )
     lead = int(os.environ.get("RANK", "0")) == 0  # under torchrun only rank 0 reports
-    with Progress(
+    p = Progress(
         TextColumn("[bold]train"),
         BarColumn(),
         TextColumn("{task.completed}/{task.total} loss {task.fields[loss]}"),
@@ -62,8 +62,15 @@ def train_cmd(
         console=out,
         disable=not lead,
         transient=False,
-    ) as p:
-        task = p.add_task("train", total=steps, loss="-")
+    )
+    task = p.add_task("train", total=steps, loss="-")
+
+    def report(i: int, n: int, loss: float) -> None:
+        if not p.live.is_started:  # shown once training runs, so a setup error prints alone
+            p.start()
+        p.update(task, completed=i, loss=f"{loss:.4f}")
+
+    try:
         r = train(
             mixture,
             out_dir,
@@ -78,8 +85,11 @@ def train_cmd(
             seed=seed,
             bf16=bf16,
             ckpt_every=ckpt_every,
-            progress=lambda i, n, loss: p.update(task, completed=i, loss=f"{loss:.4f}"),
+            progress=report,
         )
+    finally:
+        if p.live.is_started:
+            p.stop()
     h = r["history"]
     if h and lead:
         out.print(
