@@ -8,8 +8,8 @@ Logged, on three timelines (`frame`, the row; `time`, a duration since the episo
 - slots/<group>/<segment>/<component>/{state,action}: every unmasked canonical slot, grouped by segment so
   each segment's view overlays action on state;
 - world/base (base pose), world/base/<arm>_eef (TCP in the base frame) as 3-D transforms, with trajectory
-  line strips; robot/, the URDF the dataset carries, its joints driven by the joint states (in its own
-  root frame);
+  line strips; robot/, the URDF the dataset carries, its joints driven by the joint states, its root link
+  mounted on world/base);
 - decisions: the retained range, the stationary trims and every defect interval with its reason code, as
   text on the source timeline and as 0/1 series.
 A blueprint lays out cameras, the 3-D view, the decisions and one time-series view per segment.
@@ -312,9 +312,9 @@ def _yaw_mats(yaw: np.ndarray) -> np.ndarray:
 
 
 def _log_robot(v: EpisodeView, rec) -> None:
-    """The URDF under robot/, its joints driven by the state's joint slots (one transform per joint and row,
-    computed by rerun's own URDF joint model). It is drawn in its own root frame; the base pose moves
-    world/base, not the model."""
+    """The URDF under robot/, its joints driven by the state's joint slots (one transform column per joint,
+    computed by rerun's own URDF joint model), its root link mounted on world/base so it moves with the
+    base pose (the URDF's root is the contract's base frame)."""
     import rerun as rr
 
     if v.urdf is None:
@@ -332,6 +332,13 @@ def _log_robot(v: EpisodeView, rec) -> None:
             static=True,
         )
         return
+    # a frame relation, not an entity pose: the URDF's link frames hang below the base entity's frame
+    rec.log(
+        "robot/mount",
+        rr.Transform3D(parent_frame="tf#/world/base", child_frame=tree.root_link().name),
+        static=True,
+    )
+    rows = np.arange(len(v.state))
     for slot, name in sorted(v.joint_slots.items()):
         if not v.state_mask[slot]:
             continue
@@ -341,10 +348,12 @@ def _log_robot(v: EpisodeView, rec) -> None:
             joint = None
         if joint is None:
             continue
-        q = np.nan_to_num(v.state[:, slot])
-        for k in range(len(q)):
-            _at(v, rec, k)
-            rec.log(f"robot/joints/{name}", joint.compute_transform(float(q[k]), clamp=False))
+        q = np.nan_to_num(v.state[:, slot]).astype(float).tolist()
+        rec.send_columns(
+            f"robot/joints/{name}",
+            indexes=_index(v, rows),
+            columns=joint.compute_transform_columns(q, clamp=False),
+        )
 
 
 def _log_decisions(v: EpisodeView, rec) -> None:

@@ -48,7 +48,13 @@ def test_converted_episode(synth_dataset, tmp_path):
     for e in ("/world/base", "/world/base/left_eef", "/world/base/right_eef"):
         assert rows[e] == n
     assert rows["/world/base/left_eef_path"] == 1
-    assert any(p.startswith("/robot/joints/left_joint") for p in rows)  # the URDF, driven by the state
+    joints = [p for p in rows if p.startswith("/robot/joints/left_joint")]  # the URDF, driven by the state
+    assert joints and all(rows[p] == n for p in joints)
+    # its root link hangs below the base entity's frame, so the model moves with the base pose
+    mount = batches["/robot/mount"][0]
+    frames = {c: mount.column(c).to_pylist() for c in mount.schema.names if "frame" in c.lower()}
+    flat = {str(x) for col in frames.values() for x in col}
+    assert any("tf#/world/base" in x for x in flat), frames
     texts = [t for b in batches["/decisions"] for t in b.column("TextLog:text").to_pylist()]
     flat = " ".join(x for t in texts for x in t)
     assert f"retained {v.retained[0]}..{v.retained[1]}" in flat
