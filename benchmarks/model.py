@@ -105,13 +105,9 @@ def main() -> None:
         )
     p = paper()
     with torch.device("meta"):
-        e = MMAPT(p)
+        e, e_inf = MMAPT(p), MMAPT(p, future=False)  # inference builds no future stream
     n_expert = sum(x.numel() for x in e.parameters())
-    n_future = (
-        e.future_q.numel()
-        + sum(x.numel() for x in e.future_dec.parameters())
-        + sum(x.numel() for blk in e.blocks for x in blk.streams[2].parameters())
-    )
+    n_future = n_expert - sum(x.numel() for x in e_inf.parameters())
     ctx_tokens = 1 + 3 * ((p.image_size // p.patch) ** 2 // p.merge**2 + 2) + 1 + p.max_text
     fl = expert_flops(p, ctx_tokens)
     print(

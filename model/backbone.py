@@ -64,6 +64,7 @@ def build_backbone(cfg: ModelConfig, device: str | torch.device | None = None) -
 
 
 def tapped_states(backbone: nn.Module, prompt: dict, taps: tuple[int, ...]) -> list[torch.Tensor]:
-    out = backbone(**prompt, output_hidden_states=True)
+    # the inner model: the language-model head's logits over the whole vocabulary are never used
+    out = backbone.model(**prompt, output_hidden_states=True)
     hs = out.hidden_states
     return [hs[layer + 1] for layer in taps]

@@ -119,7 +119,7 @@ def tiny() -> ModelConfig:
     return ModelConfig(
         hidden=128,
         num_layers=4,
-        taps=(0, 1, 2, 3),
+        taps=(1, 2, 3),  # two injections for the two blocks (the paper: three, into blocks 0-2 of 16)
         backbone=_qwen3vl(128, 4, 4, 2, 32, 256, vision),
         image_size=64,
         width=64,

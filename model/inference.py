@@ -17,9 +17,10 @@ from .train import load_checkpoint
 def predict(
     checkpoint: Path, dataset: Path, episode: int, frame: int, plot: Path | None = None, seed: int = 0
 ) -> dict:
-    model, _ = load_checkpoint(checkpoint, with_future=False)  # inference never builds the future branch
+    model, info = load_checkpoint(checkpoint, with_future=False)  # inference never builds the future branch
     model.eval()
     ds = EpisodeDataset(dataset, image_size=model.cfg.image_size)
+    _use_trained_normalization(ds.profiles[0], info["profiles"])
     eps = ds.profiles[0].episodes
     ei = next((k for k, e in enumerate(eps) if e.index == episode), None)
     if ei is None:
@@ -70,3 +71,17 @@ def predict(
         Path(plot).parent.mkdir(parents=True, exist_ok=True)
         Path(plot).write_bytes(buf.getvalue())
     return r
+
+
+def _use_trained_normalization(profile, trained: list[dict]) -> None:
+    """A profile the model was trained on is normalised (and its prediction denormalised) exactly as in
+    training, with the statistics the checkpoint carries, even if the dataset's own were recomputed since.
+    A profile it never saw keeps the dataset's statistics."""
+    from dataengine.loader import Normalizer
+
+    for p in trained:
+        if p.get("name") == profile.name and "normalization" in p:
+            mode = p.get("mode", "quantile")
+            profile.state_norm = Normalizer(p["normalization"], "observation.state", mode)
+            profile.action_norm = Normalizer(p["normalization"], "action", mode)
+            return

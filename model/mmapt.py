@@ -1,8 +1,9 @@
 """Sparse DeepStack context and MM-APT, the two-stream masked joint-attention action transformer.
 
-Context: C_{-1} = H^{35}; C_i = C_{i-1} + g_i * P_i(LN(H^{l_i})) for (l_0, l_1, l_2) = (11, 19, 27), with
-zero-initialised gates g_i (the projections P_i are not); every block projects C_2 to its own K/V once per
-observation. The context is read-only: no action token writes to it.
+Context (paper eq. deepstack): C_{-1} = H^{35}; C_i = C_{i-1} + g_i * P_i(LN(H^{l_i})) for (l_0, l_1, l_2) =
+(11, 19, 27), with zero-initialised gates g_i (the projections P_i are not). Block i reads C_i for i = 0, 1,
+2 and later blocks retain C_2; each block projects its context to its own K/V once per observation. The
+context is read-only: no action token writes to it.
 
 Streams: M (manipulation, 58 dims) and B (body, 22 dims), each 65 tokens (state token + 64 actions), and
 during training F (future queries, 192 per horizon). Each stream has its own LayerNorms, Q/K/V, output
@@ -60,12 +61,14 @@ class DeepStackContext(nn.Module):
         self.proj = nn.ModuleList([nn.Linear(cfg.hidden, cfg.hidden) for _ in range(n)])
         self.gates = nn.Parameter(torch.zeros(n, cfg.hidden))  # zero: the context starts as H^35 alone
 
-    def forward(self, states: list[torch.Tensor]) -> torch.Tensor:
+    def forward(self, states: list[torch.Tensor]) -> list[torch.Tensor]:
+        """[C_0, C_1, C_2] from [H^{l_0}, H^{l_1}, H^{l_2}, H^{35}]: block i reads entry min(i, 2)."""
         *early, last = states
-        c = last
+        c, out = last, []
         for i, h in enumerate(early):
             c = c + self.gates[i] * self.proj[i](self.norms[i](h))
-        return c
+            out.append(c)
+        return out or [last]
 
 
 class StreamParams(nn.Module):
@@ -137,8 +140,12 @@ def joint_mask(
 
 
 class MMAPT(nn.Module):
-    def __init__(self, cfg: ModelConfig):
+    """`future=False` builds no future stream at all (inference: its queries, per-block parameters and
+    decoder do not exist)."""
+
+    def __init__(self, cfg: ModelConfig, future: bool = True):
         super().__init__()
+        self.has_future = future
         self.cfg = cfg
         w, T = cfg.width, cfg.chunk
         self.dims = (cfg.manip_dims, cfg.body_dims)
@@ -151,19 +158,23 @@ class MMAPT(nn.Module):
         )
         self.pos = nn.Parameter(torch.randn(2, T + 1, w) * 0.02)
         self.segment = nn.Parameter(torch.randn(2, 2, w) * 0.02)
-        self.future_q = nn.Parameter(torch.randn(cfg.horizons, cfg.future_queries, w) * 0.02)
-        self.blocks = nn.ModuleList([Block(cfg, 3) for _ in range(cfg.blocks)])
+        if future:
+            self.future_q = nn.Parameter(torch.randn(cfg.horizons, cfg.future_queries, w) * 0.02)
+        self.blocks = nn.ModuleList([Block(cfg, 3 if future else 2) for _ in range(cfg.blocks)])
         self.dec = nn.ModuleList(
             [nn.Sequential(nn.LayerNorm(w), nn.Linear(w, w), nn.SiLU(), nn.Linear(w, d)) for d in self.dims]
         )
-        self.future_dec = nn.Sequential(nn.LayerNorm(w), nn.Linear(w, cfg.teacher_dim))
+        if future:
+            self.future_dec = nn.Sequential(nn.LayerNorm(w), nn.Linear(w, cfg.teacher_dim))
         seg = torch.full((T + 1,), FAR)
         seg[: cfg.near + 1] = NEAR
         self.register_buffer("action_seg", seg, persistent=False)
 
-    def context_kv(self, context: torch.Tensor):
-        """Per-block context K/V: computed once per observation, reused across draws and Euler steps."""
-        return [blk.context_kv(context) for blk in self.blocks]
+    def context_kv(self, contexts: list[torch.Tensor] | torch.Tensor):
+        """Per-block context K/V: computed once per observation, reused across draws and Euler steps. Block i
+        projects contexts[min(i, last)] (a single tensor serves every block)."""
+        cs = [contexts] if torch.is_tensor(contexts) else contexts
+        return [blk.context_kv(cs[min(i, len(cs) - 1)]) for i, blk in enumerate(self.blocks)]
 
     def forward(
         self,
@@ -191,6 +202,8 @@ class MMAPT(nn.Module):
         ok_m = torch.cat([torch.ones(bsz, 1, dtype=torch.bool, device=z.device), ~pad], dim=1)
         ok_b = ok_m & body_active[:, None]
         key_ok = [ok_m, ok_b]
+        if future and not self.has_future:
+            raise ValueError("this expert was built without the future stream (inference)")
         if future:
             fq = self.future_q.reshape(-1, cfg.width)[None].expand(bsz, -1, -1)
             xs.append(fq)

@@ -8,7 +8,8 @@ averaged over `draws` noise/time draws that share one context. L = 1.0 L_action 
 Masked and padded entries of the noisy input are zeroed, so they cannot influence anything.
 
 Sampling: `euler_steps` uniform Euler steps from Gaussian noise with velocity (x_hat - z_t) / d(t); the last
-step (t = 1 - 1/steps, where d(t) = 1/steps) lands exactly on x_hat, which is returned as is.
+step (t = 1 - 1/steps, where d(t) = 1/steps as long as 1/steps >= d_min) lands exactly on x_hat, which is
+returned as is.
 """
 
 from __future__ import annotations
@@ -45,7 +46,7 @@ class MMABC(nn.Module):
         self.backbone = build_backbone(cfg, backbone_device)
         self.prompt = PromptBuilder(cfg)
         self.context = DeepStackContext(cfg)
-        self.expert = MMAPT(cfg)
+        self.expert = MMAPT(cfg, future=with_future)
         # training only: the future stream's frozen teacher (the random-conv stand-in unless one is given);
         # `sample` never needs it
         self.teacher = (teacher if teacher is not None else RandomConvTeacher(cfg)) if with_future else None
@@ -113,17 +114,20 @@ class MMABC(nn.Module):
         fi, fm = batch["future_images"], batch["future_mask"]  # (B, V, R, 3, H, W), (B, V, R)
         b, v, r = fm.shape
         with torch.no_grad():
-            feats = self.teacher(fi.reshape(b * v * r, *fi.shape[3:]))  # (N, cells, D)
+            feats = self.teacher(fi.reshape(b * v * r, *fi.shape[3:])).float()  # (N, cells, D)
         cells = feats.shape[1]
         target = feats.reshape(b, v, r, cells, -1).permute(0, 2, 1, 3, 4).reshape(b, r, v * cells, -1)
         q = fm.permute(0, 2, 1)[..., None].expand(b, r, v, cells).reshape(b, r, v * cells)
         q = q & torch.isfinite(target).all(-1)
+        target = torch.where(q[..., None], target, torch.zeros((), device=target.device))  # NaN * 0 is NaN
         per_h = cfg.future_queries
-        pred = pred.reshape(b, r, per_h, -1)[:, :, : v * cells]
+        # fp32 even under autocast: 2048-d dot products and 1 - cos near 0 lose too much in bf16
+        pred = pred.float().reshape(b, r, per_h, -1)[:, :, : v * cells]
         delta = cfg.cos_delta
         cos = (pred * target).sum(-1) / (
             torch.sqrt((pred**2).sum(-1) + delta) * torch.sqrt((target**2).sum(-1) + delta)
         )
+        cos = torch.where(q, cos, torch.ones((), device=cos.device))
         qf = q.float()
         count = qf.sum().detach()
         dist = torch.distributed
@@ -174,11 +178,13 @@ class MMABC(nn.Module):
         kvs, ctx_ok = kv
         z = torch.randn(x.shape, generator=generator).to(x.device)
         bsz = x.shape[0]
+        # the last step lands exactly on x_hat when d(1 - 1/steps) = 1/steps, i.e. 1/steps >= d_min
+        exact_last = 1.0 / steps >= self.cfg.d_min
         for i in range(steps):
             t = torch.full((bsz,), i / steps, device=z.device)
             x_hat, _ = self.denoise(z, t, batch, kvs, ctx_ok)
-            if i == steps - 1:
-                return x_hat  # (x_hat - z) / d(t) * (1 / steps) with d(t) = 1 / steps: exactly x_hat
+            if i == steps - 1 and exact_last:
+                return x_hat  # z + (1/steps) (x_hat - z) / (1/steps) is x_hat itself
             z = z + (1.0 / steps) * (x_hat - z) / self.d(t)[:, None, None]
         return z
 

@@ -16,6 +16,7 @@ machine); the VGGT adapter is tested against a stand-in with the same interface.
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import torch
@@ -26,10 +27,14 @@ from .config import ModelConfig
 
 
 class GeometryTeacher(nn.Module):
-    """Interface: forward((N, 3, H, W) uint8) -> (N, grid * grid, D) float, frozen, no gradients."""
+    """Interface: forward((N, 3, H, W) uint8) -> (N, grid * grid, D) float, frozen, no gradients. Always in
+    eval mode: `model.train()` must not switch a teacher's dropout or checkpointing on."""
 
     grid: int
     dim: int
+
+    def train(self, mode: bool = True):
+        return super().train(False)
 
 
 class RandomConvTeacher(GeometryTeacher):
@@ -97,6 +102,8 @@ def load_teacher(path: str | Path, cfg: ModelConfig, probe_size: int | None = No
     so a wrong teacher fails before training starts."""
     path = Path(path)
     if path.is_file():
+        if not zipfile.is_zipfile(path):  # checked first: torch logs a traceback of its own otherwise
+            raise ValueError(f"{path}: not a torch.export teacher program (not a .pt2 archive)")
         try:
             teacher: GeometryTeacher = ExportedTeacher(torch.export.load(str(path)).module(), cfg)
         except Exception as e:
@@ -112,9 +119,7 @@ def load_teacher(path: str | Path, cfg: ModelConfig, probe_size: int | None = No
             ) from None
         teacher = VGGTTeacher(VGGT.from_pretrained(str(path)), cfg)
     else:
-        raise FileNotFoundError(
-            f"{path}: no such teacher (a VGGT checkpoint directory or a .pt2 program)"
-        )
+        raise FileNotFoundError(f"{path}: no such teacher (a VGGT checkpoint directory or a .pt2 program)")
     teacher.requires_grad_(False)
     size = probe_size or cfg.image_size
     out = teacher(torch.zeros(1, 3, size, size, dtype=torch.uint8))

@@ -39,7 +39,11 @@ class _LossModule(nn.Module):
         return self.model.loss(batch, generator, rows, global_batch)
 
 
-def save_checkpoint(out: Path, model: MMABC, step: int, profiles: list[dict]) -> None:
+def save_checkpoint(
+    out: Path, model: MMABC, step: int, profiles: list[dict], trainer: dict | None = None, optimizer=None
+) -> None:
+    """model.safetensors (+ trainer_state.pt with the optimizer). The optimizer state is committed first and
+    both carry the step, so a save cut short between the two is detected at resume, never mixed silently."""
     from safetensors.torch import save_file
 
     from dataengine.layout import canonical_layout
@@ -55,7 +59,12 @@ def save_checkpoint(out: Path, model: MMABC, step: int, profiles: list[dict]) ->
         "layout": json.dumps(canonical_layout().to_dict()),
         "profiles": json.dumps(profiles),
         "step": str(step),
+        "trainer": json.dumps(trainer or {}),
     }
+    if optimizer is not None:
+        st = out / (STATE + ".tmp")
+        torch.save({"optimizer": optimizer.state_dict(), "step": step}, st)
+        st.replace(out / STATE)
     tmp = out / (CKPT + ".tmp")
     save_file(state, str(tmp), metadata=meta)
     _save_prompt_files(out, model)
@@ -88,7 +97,13 @@ def _read(path: Path) -> tuple[dict, dict, Path]:
     return load_file(str(f)), meta, f
 
 
+def _future_key(k: str) -> bool:
+    return k.startswith("expert.future_") or ".streams.2." in k
+
+
 def _fit(model: MMABC, state: dict, f: Path) -> None:
+    if not model.expert.has_future:  # inference: the training-only future stream is not built
+        state = {k: v for k, v in state.items() if not _future_key(k)}
     missing, unexpected = model.load_state_dict(state, strict=False)
     bad = [k for k in missing if not k.startswith("teacher.")]
     if bad or unexpected:
@@ -105,6 +120,25 @@ def load_checkpoint(path: Path, with_future: bool = False, teacher=None) -> tupl
     model = MMABC(cfg, with_future=with_future, teacher=teacher)
     _fit(model, state, f)
     return model, {"step": int(meta["step"]), "profiles": json.loads(meta["profiles"]), "config": cfg}
+
+
+def _check_resume(out: Path, meta: dict, now: dict) -> None:
+    step = int(meta["step"])
+    if not (out / STATE).is_file():
+        raise FileNotFoundError(f"{out / STATE}: missing, so step {step}'s optimizer state cannot be resumed")
+    saved_step = torch.load(out / STATE, weights_only=False).get("step")
+    if saved_step != step:
+        raise ValueError(
+            f"{out / STATE}: optimizer state of step {saved_step}, but {out / CKPT} is step {step} "
+            "(a save was cut short); resume is not exact"
+        )
+    was = json.loads(meta.get("trainer") or "{}")
+    for key, value in now.items():
+        if key in was and was[key] != value:
+            raise ValueError(
+                f"{out / CKPT}: trained with --{key.replace('_', '-')} {was[key]}, not {value}: "
+                "resume would not replay the same data and noise"
+            )
 
 
 def _trained_config(meta: dict, here: Path) -> ModelConfig:
@@ -125,7 +159,14 @@ def _profiles(ds) -> list[dict]:
     out = []
     for p in ds.profiles:
         f = p.root / "meta" / "normalization.json"
-        out.append({"name": p.name, "dataset": str(p.root), "normalization": json.loads(f.read_text())})
+        out.append(
+            {
+                "name": p.name,
+                "dataset": str(p.root),
+                "mode": "quantile",  # the loader's default, which training uses
+                "normalization": json.loads(f.read_text()),
+            }
+        )
     return out
 
 
@@ -184,7 +225,8 @@ def train(
     back = [p for n, p in model.named_parameters() if n.startswith("backbone.") and p.requires_grad]
     rest = [p for n, p in model.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
     opt = torch.optim.AdamW([{"params": back, "lr": lr_backbone}, {"params": rest, "lr": lr_expert}])
-    if resume and (out / STATE).is_file() and start:
+    if resuming:
+        _check_resume(out, meta, {"batch_size": batch_size, "seed": seed})
         opt.load_state_dict(torch.load(out / STATE, weights_only=False)["optimizer"])
     wrapped = _LossModule(model)
     if world > 1:
@@ -192,16 +234,21 @@ def train(
     # each rank's stream: positions rank, rank + W, ... of the global sequence; skip what was consumed
     ds = MixtureIterableDataset(mixture, seed=seed, rank=rank, world_size=world, image_size=cfg.image_size)
     draws = ds.draws(rank, world)
+    profiles = _profiles(ds)  # as the loader read them at the start
     for _ in range(start * local):
         next(draws)
     use_bf16 = (device.type == "cuda") if bf16 is None else bf16
     log_path = out / "loss.csv"
     out.mkdir(parents=True, exist_ok=True)
-    new_log = not (resume and log_path.is_file())
-    log = open(log_path, "w" if new_log else "a", newline="")
+    kept = []
+    if resuming and log_path.is_file() and rank == 0:
+        # steps logged after the last checkpoint are trained again: drop them rather than log them twice
+        with open(log_path, newline="") as fh:
+            kept = [r for r in list(csv.reader(fh))[1:] if r and int(r[0]) <= start]
+    log = open(log_path, "w", newline="") if rank == 0 else open(os.devnull, "w")
     writer = csv.writer(log)
-    if new_log:
-        writer.writerow(["step", "loss", "action", "future"])
+    writer.writerow(["step", "loss", "action", "future"])
+    writer.writerows(kept)
     history, action_history = [], []
     rows = [rank + world * j for j in range(local)]  # this rank's examples within the global batch
     model.train()
@@ -224,8 +271,8 @@ def train(
             if progress:
                 progress(step + 1, steps, vals[0])
             if (step + 1) % ckpt_every == 0 or step + 1 == steps:
-                save_checkpoint(out, model, step + 1, _profiles(ds))
-                torch.save({"optimizer": opt.state_dict(), "step": step + 1}, out / STATE)
+                trainer = {"batch_size": batch_size, "seed": seed}
+                save_checkpoint(out, model, step + 1, profiles, trainer, opt)
     log.close()
     if own_group:
         torch.distributed.destroy_process_group()

@@ -55,14 +55,90 @@ def test_zero_gates_make_early_layers_irrelevant(setup):
     cfg, m, b = setup
     hs = [torch.randn(2, 7, cfg.hidden) for _ in cfg.taps]
     other = [h + torch.randn_like(h) for h in hs[:-1]] + [hs[-1]]
-    assert torch.equal(m.context(hs), m.context(other))
+    assert all(torch.equal(a, b) for a, b in zip(m.context(hs), m.context(other), strict=True))
     with torch.no_grad():
         m.context.gates.fill_(0.1)
     try:
-        assert not torch.allclose(m.context(hs), m.context(other))
+        assert not torch.allclose(m.context(hs)[-1], m.context(other)[-1])
     finally:
         with torch.no_grad():
             m.context.gates.zero_()
+
+
+def test_block_i_reads_context_i_and_later_blocks_c2():
+    """eq. deepstack: C_i feeds block i for i = 0, 1, 2; later blocks retain C_2."""
+    from model.config import ModelConfig
+    from model.mmapt import DeepStackContext
+
+    cfg = ModelConfig.from_dict({**tiny().to_dict(), "taps": [0, 1, 2, 3], "blocks": 4})
+    torch.manual_seed(0)
+    ctx, expert = DeepStackContext(cfg), MMAPT(cfg, future=False)
+    with torch.no_grad():
+        ctx.gates.fill_(0.5)
+    hs = [torch.randn(1, 5, cfg.hidden) for _ in cfg.taps]
+
+    def keys(states):
+        return [k for k, _ in expert.context_kv(ctx(states))]
+
+    base = keys(hs)
+    for i in range(3):  # perturb H^{l_i}: blocks before i are untouched, block i and every later one change
+        other = list(hs)
+        other[i] = hs[i] + 1.0
+        changed = [not torch.equal(a, b) for a, b in zip(base, keys(other), strict=True)]
+        assert changed == [j >= i for j in range(4)], (i, changed)
+    cs = ctx(hs)
+    torch.testing.assert_close(cs[0], hs[3] + 0.5 * ctx.proj[0](ctx.norms[0](hs[0])))
+    torch.testing.assert_close(cs[2], cs[1] + 0.5 * ctx.proj[2](ctx.norms[2](hs[2])))
+
+
+def test_inference_expert_has_no_future_stream(setup):
+    cfg, m, _ = setup
+    inf = MMABC(cfg, with_future=False)
+    names = [n for n, _ in inf.named_parameters()]
+    assert inf.teacher is None and not any(
+        n.startswith("expert.future_") or ".streams.2." in n for n in names
+    )
+    full = sum(p.numel() for n, p in m.named_parameters() if not n.startswith("teacher."))
+    assert sum(p.numel() for p in inf.parameters()) < full
+
+
+def test_future_loss_ignores_invalid_teacher_vectors(setup):
+    cfg, m, b = setup
+    bsz, v, r = b["future_mask"].shape
+    pred = torch.randn(bsz, r * cfg.future_queries, cfg.teacher_dim)
+    clean = m.future_loss(pred, b)
+    assert torch.isfinite(clean)
+    real = m.teacher
+
+    class Broken(torch.nn.Module):  # one cell's vector is NaN and another's inf: q masks both
+        def forward(self, images):
+            f = real(images)
+            f[0, 0, 0], f[1, 3, 5] = float("nan"), float("inf")
+            return f
+
+    try:
+        m.teacher = Broken()
+        loss = m.future_loss(pred, b)
+    finally:
+        m.teacher = real
+    assert torch.isfinite(loss) and abs(float(loss) - float(clean)) < 0.05
+
+
+def test_sampling_with_many_steps_takes_the_last_euler_step(setup):
+    """Past 1/steps < d_min the last step no longer lands on x_hat: the sampler must take it."""
+    cfg, m, b = setup
+    steps = 25  # d(1 - 1/25) = 0.05 > 1/25
+    ctx, ok = m.encode_batch(b)
+    kv = m.expert.context_kv(ctx)
+    g = _gen(5)
+    z = torch.randn(b["action_mask"].shape, generator=g)
+    with torch.no_grad():
+        for i in range(steps):
+            t = torch.full((len(z),), i / steps)
+            x_hat, _ = m.denoise(z, t, b, kv, ok)
+            z = z + (1.0 / steps) * (x_hat - z) / m.d(t)[:, None, None]
+    torch.testing.assert_close(m.sample(b, steps=steps, generator=_gen(5)), z)
+    assert not torch.allclose(z, x_hat)
 
 
 def _expert_inputs(cfg, bsz=2, body=True):
@@ -153,19 +229,19 @@ def test_paper_config_parameter_count():
     )
     assert 4.0e9 < n_backbone < 5.0e9  # Qwen3-VL-4B
     assert n_expert == expert_params_by_hand(cfg)
+    with torch.device("meta"):
+        n_inference = sum(p.numel() for p in MMAPT(cfg, future=False).parameters())
+    assert n_inference == expert_params_by_hand(cfg, future=False)
 
 
-def expert_params_by_hand(c) -> int:
+def expert_params_by_hand(c, future: bool = True) -> int:
     w, f, h, T = c.width, c.ffn, c.hidden, c.chunk
     lin = lambda i, o: i * o + o  # noqa: E731
     stream = 2 * (2 * w) + lin(w, 3 * w) + lin(w, w) + lin(w, 2 * f) + lin(f, w)
-    block = 3 * stream + lin(h, 2 * w)
+    block = (3 if future else 2) * stream + lin(h, 2 * w)
     enc = sum(lin(d, w) + lin(2 * w, w) + lin(w, w) for d in (c.manip_dims, c.body_dims))
     state = 2 * (lin(2 * c.state_dims, w) + lin(w, w))
-    embed = 2 * (T + 1) * w + 2 * 2 * w + c.horizons * c.future_queries * w
-    dec = (
-        sum(2 * w + lin(w, w) + lin(w, d) for d in (c.manip_dims, c.body_dims))
-        + 2 * w
-        + lin(w, c.teacher_dim)
-    )
+    embed = 2 * (T + 1) * w + 2 * 2 * w + (c.horizons * c.future_queries * w if future else 0)
+    dec = sum(2 * w + lin(w, w) + lin(w, d) for d in (c.manip_dims, c.body_dims))
+    dec += 2 * w + lin(w, c.teacher_dim) if future else 0
     return c.blocks * block + enc + state + embed + dec

@@ -72,10 +72,54 @@ def test_resume_is_exact(mixture, tmp_path):
     assert a.keys() == b.keys() and all(torch.equal(a[k], b[k]) for k in a)
     log = (tmp_path / "b" / "loss.csv").read_text().splitlines()
     assert [line.split(",")[0] for line in log] == ["step", "1", "2", "3", "4"]
+    # a run that died after logging step 5 but before its checkpoint: step 5 is trained again, logged once
+    with open(tmp_path / "b" / "loss.csv", "a") as fh:
+        fh.write("5,9,9,9\n")
+    train(mixture, tmp_path / "b", "tiny", 5, 4, resume=True, ckpt_every=2)
+    log = (tmp_path / "b" / "loss.csv").read_text().splitlines()
+    assert [line.split(",")[0] for line in log] == ["step", "1", "2", "3", "4", "5"] and "9,9,9" not in log[
+        -1
+    ]
+
+
+def test_resume_refuses_what_would_not_be_exact(mixture, tmp_path):
+    ck = tmp_path / "ck"
+    train(mixture, ck, "tiny", 2, 2, ckpt_every=2)
+    with pytest.raises(ValueError, match="trained with --batch-size 2, not 4"):
+        train(mixture, ck, "tiny", 3, 4, resume=True)
+    with pytest.raises(ValueError, match="trained with --seed 0, not 1"):
+        train(mixture, ck, "tiny", 3, 2, resume=True, seed=1)
+    state = torch.load(ck / "trainer_state.pt", weights_only=False)
+    torch.save({**state, "step": 1}, ck / "trainer_state.pt")  # a save cut short between the two files
+    with pytest.raises(ValueError, match="optimizer state of step 1, but .* is step 2"):
+        train(mixture, ck, "tiny", 3, 2, resume=True)
+    (ck / "trainer_state.pt").unlink()
+    with pytest.raises(FileNotFoundError, match="trainer_state.pt: missing"):
+        train(mixture, ck, "tiny", 3, 2, resume=True)
+
+
+def test_sampling_uses_the_checkpoints_normalisation(mixture, synth_dataset, tmp_path):
+    """A dataset whose statistics were recomputed since training is still normalised as in training."""
+    from dataengine.loader import EpisodeDataset
+    from model.inference import _use_trained_normalization
+
+    train(mixture, tmp_path / "ck", "tiny", 1, 2, ckpt_every=1)
+    _, info = load_checkpoint(tmp_path / "ck")
+    p = EpisodeDataset(synth_dataset, image_size=64).profiles[0]
+    want = p.action_norm.scale.copy(), p.state_norm.offset.copy()
+    p.action_norm.scale = p.action_norm.scale * 3  # as if normalization.json had changed
+    p.state_norm.offset = p.state_norm.offset + 1
+    _use_trained_normalization(p, info["profiles"])
+    np.testing.assert_array_equal(p.action_norm.scale, want[0])
+    np.testing.assert_array_equal(p.state_norm.offset, want[1])
+    unseen = EpisodeDataset(synth_dataset, image_size=64).profiles[0]
+    unseen.name, before = "never_trained", unseen.action_norm
+    _use_trained_normalization(unseen, info["profiles"])
+    assert unseen.action_norm is before  # a profile the model never saw keeps its own statistics
 
 
 def test_last_layer_is_taken_after_the_final_norm():
-    from model.backbone import build_backbone
+    from model.backbone import build_backbone, tapped_states
     from model.config import tiny
     from model.prompt import PromptBuilder
 
@@ -90,9 +134,11 @@ def test_last_layer_is_taken_after_the_final_norm():
     )
     with torch.no_grad():
         hs = bb(**prompt, output_hidden_states=True).hidden_states
+        (tapped,) = tapped_states(bb, prompt, (cfg.num_layers - 1,))
     h.remove()
     assert len(hs) == cfg.num_layers + 1
     torch.testing.assert_close(hs[-1], lm.norm(seen["pre"]))  # H^{last} = post-norm output
+    torch.testing.assert_close(tapped, lm.norm(seen["pre"]))  # and that is what the context is built on
 
 
 def _ddp_worker(rank, world, mixture, out, port):
