@@ -330,6 +330,9 @@ def _print_summary(s: dict) -> None:
             f"{e['retained'][0]}-{e['retained'][1]}" if e["status"] == "retained" else "",
         )
     out.print(t)
+    for reason, example in s.get("reason_examples", {}).items():
+        n = s["rejected_by_reason"].get(reason, 0)
+        out.print(f"[red]{reason}[/] ({n} episode{'s' if n != 1 else ''}), e.g. {example}", highlight=False)
     for p in s.get("problems", []):
         out.print(f"[yellow]note:[/] {p}")
 
@@ -363,10 +366,16 @@ def write_cmd(
 ):
     """Pass 2: write the retained segments (parquet + AV1 video); resumes where a previous run stopped."""
     r = _run_write(out_dir, executor, workers)
+    _print_unreadable(r)
     out.print(
         f"wrote {r['written']} episode(s), {r['skipped']} already done; {r['episodes']} episodes, "
         f"{r['frames']} frames in {out_dir}"
     )
+
+
+def _print_unreadable(r: dict) -> None:
+    for message in r.get("unreadable", []):
+        out.print(f"[red]rejected in pass 2 (t0_unreadable):[/] {message}", highlight=False)
 
 
 @app.command()
@@ -382,6 +391,7 @@ def convert(
     """`plan` then `write`."""
     _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
     r = _run_write(out_dir, executor, workers)
+    _print_unreadable(r)
     out.print(
         f"wrote {r['written']} episode(s), {r['skipped']} already done; {r['frames']} frames in {out_dir}"
     )

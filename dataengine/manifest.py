@@ -112,19 +112,42 @@ def read_manifest(path: Path) -> list[dict]:
     return pq.read_table(path).to_pylist()
 
 
+def why(row: dict) -> str:
+    """One line on why an episode was rejected: its reason's message and, when the segment left was too
+    short, the finding that flagged the most frames (the root cause, e.g. every frame failing FK)."""
+    try:
+        fs = json.loads(row.get("findings") or "[]")
+    except ValueError:
+        return ""
+    own = next((f for f in fs if f.get("code") == row.get("reason")), None)
+    msg = (own or {}).get("message") or ""
+    if (row.get("reason") or "").startswith("seg_"):
+        flagged = [f for f in fs if f.get("intervals") and f.get("code") != row.get("reason")]
+        if flagged:
+            top = max(flagged, key=lambda f: sum(b - a for a, b in f["intervals"]))
+            n = sum(b - a for a, b in top["intervals"])
+            msg = (
+                msg + "; " if msg else ""
+            ) + f"{n} frames flagged by {top['code']}: {top.get('message', '')}"
+    return msg
+
+
 def summary(rows: list[dict]) -> dict:
-    """The short human summary of a plan: counts, hours, reasons."""
+    """The short human summary of a plan: counts, hours, reasons (with one example of each)."""
     kept = [r for r in rows if r["status"] == "retained"]
     reasons: dict[str, int] = {}
+    examples: dict[str, str] = {}
     for r in rows:
         if r["status"] != "retained":
             reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
+            examples.setdefault(r["reason"], f"{r['episode_key']}: {why(r)}")
     trimmed = sum((r["trim_prefix"] or 0) + (r["trim_suffix"] or 0) for r in kept)
     return {
         "episodes": len(rows),
         "retained": len(kept),
         "rejected": len(rows) - len(kept),
         "rejected_by_reason": dict(sorted(reasons.items())),
+        "reason_examples": dict(sorted(examples.items())),
         "retained_frames": int(sum(r["retained_stop"] - r["retained_start"] for r in kept)),
         "retained_hours": float(sum(r["duration_s"] for r in kept) / 3600.0),
         "trimmed_frames": int(trimmed),

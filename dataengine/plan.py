@@ -42,6 +42,18 @@ def plan_unit(contract_path: str, contract_sha: str, ref: EpisodeRef) -> dict:
     return row_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
 
 
+def _refuse_foreign_directory(out: Path) -> None:
+    """A dataset directory may be planned again (its stale files are replaced or removed by the writer);
+    any other non-empty directory is somebody's files, which the writer must not touch."""
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise EngineError(f"{out}: exists and is not a directory")
+    ours = (out / "meta" / PLAN_FILE).is_file() or (out / "meta" / "manifest.parquet").is_file()
+    if not ours and any(p.name != ".dataengine.lock" for p in out.iterdir()):
+        raise EngineError(f"{out}: not empty and not a dataset of ours; choose a new output directory")
+
+
 def plan(
     contract_path: Path,
     out: Path,
@@ -52,8 +64,15 @@ def plan(
 ) -> dict:
     lc = load_contract(contract_path)
     out = Path(out)
+    # checked before the output directory is created, so a bad call leaves nothing behind
+    for src in sources or []:
+        if not Path(src).exists():
+            raise EngineError(f"{src}: no such source file or directory")
+    _refuse_foreign_directory(out)
+    listing = list_episodes(lc, [Path(s).resolve() for s in sources] if sources else None)
+    if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
+        raise EngineError(str(listing.problems[0]))
     with DirectoryLock(out):
-        listing = list_episodes(lc, [Path(s).resolve() for s in sources] if sources else None)
         units = [(str(lc.path.resolve()), lc.sha256, ref) for ref in listing.refs]
         rows = []
         for row in run_units(plan_unit, units, executor, workers):
@@ -72,7 +91,8 @@ def plan(
                 {
                     "contract_path": str(lc.path.resolve()),
                     "contract_sha256": lc.sha256,
-                    "sources": [str(p) for p in (sources or [])],
+                    # absolute: pass 2 may run from another directory, and matches sources by path
+                    "sources": [str(Path(p).resolve()) for p in (sources or [])],
                 },
                 indent=2,
             )

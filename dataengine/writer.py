@@ -178,12 +178,35 @@ def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
 # --- one episode ------------------------------------------------------------------------------------------
 
 
-def write_unit(out: str, contract_path: str, contract_sha: str, ref, row: dict, task_index: int) -> dict:
-    """Write one retained episode; return {relative path: sha256} of its files. Runs in a worker."""
+class SourceReadError(Exception):
+    """The source cannot be read where pass 1 did not look (it decodes no image): the episode is rejected
+    in pass 2, not the run."""
+
+
+def _reading(what: str, fn, *args):
+    """`fn(*args)`, with failures to read the source raised as SourceReadError. A write failure (disk full,
+    permissions) stays an OSError and stops the run."""
+    from .errors import EngineError
+
+    try:
+        return fn(*args)
+    except FileNotFoundError as e:
+        raise SourceReadError(f"{what}: {e}") from None
+    except OSError:
+        raise
+    except (ValueError, EOFError, RuntimeError, EngineError) as e:  # av's InvalidDataError is a ValueError
+        raise SourceReadError(f"{what}: {type(e).__name__}: {e}") from None
+
+
+def write_unit(out: str, contract_path: str, contract_sha: str, ref, row: dict, task_index: int) -> tuple:
+    """Write one retained episode. Runs in a worker. Returns ("written", {relative path: sha256}) or
+    ("unreadable", message) when its source fails to read."""
     import av
 
     try:
-        return _write_episode(Path(out), contract_path, contract_sha, ref, row, task_index)
+        return "written", _write_episode(Path(out), contract_path, contract_sha, ref, row, task_index)
+    except SourceReadError as e:
+        return "unreadable", f"{ref.source}: episode {ref.episode_id}: {e}"
     except (OSError, av.error.FFmpegError) as e:  # disk full, unwritable directory, encoder failure
         raise OutputError(f"{ref.source}: episode {ref.episode_id}: cannot write its output: {e}") from None
 
@@ -193,7 +216,7 @@ def _write_episode(out: Path, contract_path: str, contract_sha: str, ref, row: d
     lc = _contract(contract_path, contract_sha)
     c = lc.contract
     lay = canonical_layout()
-    o = process(lc, ref, with_images=True)
+    o = _reading("source", process, lc, ref, True)
     d = o.decision
     if d.status != "retained" or list(d.retained) != [row["retained_start"], row["retained_stop"]]:
         raise OutputError(
@@ -247,22 +270,52 @@ def _write_episode(out: Path, contract_path: str, contract_sha: str, ref, row: d
                 f"{int((pos < 0).sum())} retained steps"
             )
         rel = VIDEO_PATH.format(video_key=view_key(cam.view), **loc)
-        if not stream_copy(im, pos, fps, out / rel):
-            frames, fmt = decode_frames(im, pos)
+        what = f"camera {cam.view}"
+        if not _reading(what, stream_copy, im, pos, fps, out / rel):
+            frames, fmt = _reading(what, decode_frames, im, pos)
             encode_video(out / rel, frames, fmt, fps)
         outputs[rel] = sha256_file(out / rel)
     # the done record is written last: its presence means every file above is complete
+    # with the indices written into the files: a later rejection renumbers the episodes after it
+    placed = {
+        "episode_index": ep_index,
+        "dataset_from_index": from_index,
+        "task_index": task_index,
+        # and what decided their content: another contract or another cut means another episode
+        "contract_sha256": contract_sha,
+        "retained": [row["retained_start"], row["retained_stop"]],
+    }
     write_text(
-        out / "meta" / "done" / f"{row['episode_uid']}.json", json.dumps({"outputs": outputs}, indent=1)
+        out / "meta" / "done" / f"{row['episode_uid']}.json",
+        json.dumps({"outputs": outputs, **placed}, indent=1),
     )
     return outputs
 
 
-def _verified(out: Path, row: dict) -> dict | None:
+def _verified(out: Path, row: dict, task_index: int, contract_sha: str) -> dict | None:
+    """The episode's outputs when its done record matches this plan (same place, contract and cut) and
+    every file it lists is intact; None when it must be written."""
     p = out / "meta" / "done" / f"{row['episode_uid']}.json"
     try:
-        outputs = json.loads(p.read_text())["outputs"]
+        rec = json.loads(p.read_text())
+        outputs = rec["outputs"]
+        placed = (
+            rec["episode_index"],
+            rec["dataset_from_index"],
+            rec["task_index"],
+            rec["contract_sha256"],
+            rec["retained"],
+        )
     except (OSError, ValueError, KeyError):
+        return None
+    want = (
+        row["episode_index"],
+        row["dataset_from_index"],
+        task_index,
+        contract_sha,
+        [row["retained_start"], row["retained_stop"]],
+    )
+    if placed != want:
         return None
     for rel, sha in outputs.items():
         f = out / rel
@@ -287,42 +340,96 @@ def write(out: Path, executor: str = "local", workers: int | None = None, on_epi
         lc = _contract(plan_info["contract_path"], plan_info["contract_sha256"])
         sources = [Path(s) for s in plan_info["sources"]] or None
         refs = {(str(r.source), r.episode_id): r for r in list_episodes(lc, sources).refs}
-        kept = [r for r in rows if r["status"] == "retained"]
-        tasks: dict[str, int] = {}
-        start = 0
-        for i, r in enumerate(kept):  # indices from the manifest alone: independent of workers and order
-            r["episode_index"], r["dataset_from_index"] = i, start
-            start += r["retained_stop"] - r["retained_start"]
-            tasks.setdefault(r["language"] or "", len(tasks))
-        todo, done = [], {}
-        for r in kept:
-            v = _verified(out, r)
-            if v is None:
-                ref = refs.get((r["source"], r["episode_key"]))
-                if ref is None:
-                    raise OutputError(
-                        f"{r['source']}: episode {r['episode_key']} is no longer in the sources"
+        fresh, unreadable = set(), []
+        while True:  # once, unless a source fails to read in pass 2: then again, renumbered without it
+            kept = [r for r in rows if r["status"] == "retained"]
+            tasks: dict[str, int] = {}
+            start = 0
+            for i, r in enumerate(kept):  # indices from the manifest alone: independent of workers and order
+                r["episode_index"], r["dataset_from_index"] = i, start
+                start += r["retained_stop"] - r["retained_start"]
+                tasks.setdefault(r["language"] or "", len(tasks))
+            todo, done = [], {}
+            for r in kept:
+                v = _verified(out, r, tasks[r["language"] or ""], plan_info["contract_sha256"])
+                if v is None:
+                    ref = refs.get((r["source"], r["episode_key"]))
+                    if ref is None:
+                        raise OutputError(
+                            f"{r['source']}: episode {r['episode_key']} is no longer in the sources"
+                        )
+                    todo.append(
+                        (
+                            str(out),
+                            plan_info["contract_path"],
+                            plan_info["contract_sha256"],
+                            ref,
+                            r,
+                            tasks[r["language"] or ""],
+                        )
                     )
-                todo.append(
-                    (
-                        str(out),
-                        plan_info["contract_path"],
-                        plan_info["contract_sha256"],
-                        ref,
-                        r,
-                        tasks[r["language"] or ""],
-                    )
-                )
-            else:
-                done[r["episode_uid"]] = v
-        for unit, outputs in zip(todo, run_units(write_unit, todo, executor, workers), strict=True):
-            done[unit[4]["episode_uid"]] = outputs
-            if on_episode:
-                on_episode(unit[4])
+                else:
+                    done[r["episode_uid"]] = v
+            failed = []
+            for unit, (kind, result) in zip(
+                todo, run_units(write_unit, todo, executor, workers), strict=True
+            ):
+                if kind == "unreadable":
+                    failed.append((unit[4], result))
+                    continue
+                fresh.add(unit[4]["episode_uid"])
+                done[unit[4]["episode_uid"]] = result
+                if on_episode:
+                    on_episode(unit[4])
+            if not failed:
+                break
+            for r, message in failed:
+                _reject_in_pass2(r, message)
+                unreadable.append(message)
+            write_manifest(meta / "manifest.parquet", rows)  # the decision is recorded before the rewrite
         for r in kept:
             r["outputs"] = json.dumps(done[r["episode_uid"]], sort_keys=True)
         finalize(out, lc, kept, rows, tasks)
-    return {"written": len(todo), "skipped": len(kept) - len(todo), "episodes": len(kept), "frames": start}
+        _remove_orphans(out, kept)
+    written = len(fresh & {r["episode_uid"] for r in kept})
+    return {
+        "written": written,
+        "skipped": len(kept) - written,
+        "episodes": len(kept),
+        "frames": start,
+        "unreadable": unreadable,
+    }
+
+
+def _reject_in_pass2(row: dict, message: str) -> None:
+    findings = json.loads(row.get("findings") or "[]")
+    findings.append({"tier": 0, "code": "t0_unreadable", "message": message + " (found in pass 2)"})
+    row.update(
+        status="rejected",
+        reason="t0_unreadable",
+        tier=0,
+        findings=json.dumps(findings),
+        retained_start=None,
+        retained_stop=None,
+        episode_index=None,
+        dataset_from_index=None,
+        outputs=None,
+    )
+
+
+def _remove_orphans(out: Path, kept: list[dict]) -> None:
+    """Files no retained episode owns: the parts an unreadable episode left, or files of a renumbered
+    episode's old place. Only under data/, videos/ and meta/done/, which the writer alone fills."""
+    owned = {rel for r in kept for rel in json.loads(r["outputs"])}
+    uids = {f"{r['episode_uid']}.json" for r in kept}
+    for top in ("data", "videos"):
+        for f in sorted((out / top).rglob("*")) if (out / top).is_dir() else []:
+            if f.is_file() and f.relative_to(out).as_posix() not in owned:
+                f.unlink()
+    done = out / "meta" / "done"
+    for f in sorted(done.glob("*.json")) if done.is_dir() else []:
+        if f.name not in uids:
+            f.unlink()
 
 
 def finalize(out: Path, lc, kept: list[dict], rows: list[dict], tasks: dict[str, int]) -> None:

@@ -318,3 +318,84 @@ def test_an_engine_failure_on_one_episode_is_recorded_and_the_run_goes_on(src, t
     assert bad["status"] == "rejected" and bad["reason"] == "t0_engine_error"
     assert "ZeroDivisionError: simulated bug" in json.loads(bad["findings"])[0]["message"]
     assert s["retained"] == 5
+
+
+def _retained(out):
+    return [
+        r for r in pq.read_table(out / "meta" / "manifest.parquet").to_pylist() if r["status"] == "retained"
+    ]
+
+
+def test_relative_source_paths_convert_from_any_directory(src, converted, tmp_path):
+    keys = [r["episode_key"] for r in _retained(converted)][:2]
+    r = _cli("convert", "contract.yaml", *[f"source/{k}" for k in keys], "-o", str(tmp_path / "rel"), cwd=src)
+    assert r.returncode == 0, r.stderr
+    assert [x["episode_key"] for x in _retained(tmp_path / "rel")] == keys
+    r = _cli("write", str(tmp_path / "rel"), cwd=tmp_path)  # pass 2 from elsewhere finds the same sources
+    assert r.returncode == 0 and "0 episode(s), 2 already done" in r.stdout, r.stdout + r.stderr
+
+
+def test_bad_calls_leave_nothing_behind(src, tmp_path):
+    r = _cli("convert", str(src / "contract.yaml"), str(src / "nofile.mcap"), "-o", str(tmp_path / "o1"))
+    assert (
+        r.returncode == 2 and "nofile.mcap: no such source file" in r.stderr and "Traceback" not in r.stderr
+    )
+    assert not (tmp_path / "o1").exists()
+    theirs = tmp_path / "theirs"
+    (theirs / "data").mkdir(parents=True)
+    (theirs / "data" / "keep.txt").write_text("not ours")
+    r = _cli("convert", str(src / "contract.yaml"), "-o", str(theirs))
+    assert r.returncode == 2 and "not empty and not a dataset of ours" in r.stderr
+    assert (theirs / "data" / "keep.txt").read_text() == "not ours"
+
+
+def test_a_reused_dataset_directory_ends_as_a_fresh_conversion(src, converted, tmp_path):
+    """Converting a subset (or after editing the contract) into an existing dataset rewrites what moved,
+    removes what no episode owns, and validates; nothing stale survives."""
+    from validator.core import validate
+
+    keys = [r["episode_key"] for r in _retained(converted)]
+    out = tmp_path / "reuse"
+    shutil.copytree(converted, out)
+    r = _cli("convert", str(src / "contract.yaml"), str(src / "source" / keys[2]), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    fresh = tmp_path / "fresh"
+    assert (
+        _cli(
+            "convert", str(src / "contract.yaml"), str(src / "source" / keys[2]), "-o", str(fresh)
+        ).returncode
+        == 0
+    )
+    assert _outputs_digest(out) == _outputs_digest(fresh)
+    assert validate([out], workers=1).ok
+    # an edited contract changes the content: the episodes are written again, not kept as "already done"
+    edited = src / "edited.yaml"  # beside the original: its URDF is found relative to it
+    edited.write_text((src / "contract.yaml").read_text() + "\n# edited\n")
+    try:
+        r = _cli("convert", str(edited), str(src / "source" / keys[2]), "-o", str(out))
+    finally:
+        edited.unlink()
+    assert r.returncode == 0 and "wrote 1 episode(s), 0 already done" in r.stdout, r.stdout + r.stderr
+
+
+def test_a_source_video_unreadable_in_pass_2_rejects_that_episode_only(tmp_path):
+    """Pass 1 decodes no image, so a truncated source video is found while writing: that episode becomes
+    t0_unreadable in the manifest, the others are renumbered and written, the dataset is complete."""
+    from validator.core import validate
+
+    src = tmp_path / "lr"
+    write_synthetic(src, SynthConfig(fmt="lerobot", episodes=4, seed=0))
+    videos = sorted((src / "source").rglob("*.mp4"))
+    victim = videos[1]
+    victim.write_bytes(victim.read_bytes()[: victim.stat().st_size // 3])
+    out = tmp_path / "o"
+    r = _cli("convert", str(src / "contract.yaml"), "-o", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    assert "rejected in pass 2 (t0_unreadable)" in r.stdout and victim.name in r.stdout.replace("\n", "")
+    rows = pq.read_table(out / "meta" / "manifest.parquet").to_pylist()
+    bad = [x for x in rows if x["reason"] == "t0_unreadable"]
+    assert len(bad) == 1 and bad[0]["status"] == "rejected" and "found in pass 2" in bad[0]["findings"]
+    kept = _retained(out)
+    assert [x["episode_index"] for x in kept] == list(range(len(kept))) and len(kept) == 3
+    assert len(list((out / "data").rglob("*.parquet"))) == 3  # the failed episode's parquet is gone
+    assert validate([out], workers=1).ok
