@@ -502,7 +502,7 @@ def sample(
     n: Annotated[int, typer.Option("--n", min=1, help="samples to draw")] = 4,
     save: Annotated[Path, typer.Option("--save", help="PNG to write")] = Path("samples.png"),
     seed: Annotated[int, typer.Option("--seed")] = 0,
-    image_size: Annotated[int, typer.Option("--image-size")] = 224,
+    image_size: Annotated[int, typer.Option("--image-size", min=16, help="frame side in pixels")] = 224,
 ):
     """Draw training samples as the loader gives them: each view now and at +32/+64, and the action chunk."""
     from .sample_plot import plot_samples

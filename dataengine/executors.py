@@ -20,6 +20,11 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def check_executor(executor: str) -> None:
+    if executor not in EXECUTORS:
+        raise EngineError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
+
+
 def run_units(
     fn: Callable,
     units: Iterable[tuple],
@@ -28,8 +33,7 @@ def run_units(
 ) -> Iterator:
     """Yield fn(*unit) for every unit, in order."""
     units = list(units)
-    if executor not in EXECUTORS:
-        raise EngineError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
+    check_executor(executor)
     workers = workers or default_workers()
     if executor == "ray":
         yield from _ray(fn, units, workers)

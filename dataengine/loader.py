@@ -44,6 +44,7 @@ import numpy as np
 
 from .errors import EngineError
 from .layout import canonical_layout
+from .tables import read_table
 
 VIEWS = ("primary", "wrist_left", "wrist_right")
 CHUNK = 64
@@ -113,7 +114,6 @@ class Profile:
 
 
 def open_profile(root: Path, mode: str = "quantile") -> Profile:
-    import pyarrow.parquet as pq
 
     root = Path(root)
     meta = root / "meta"
@@ -121,8 +121,8 @@ def open_profile(root: Path, mode: str = "quantile") -> Profile:
         info = json.loads((meta / "info.json").read_text())
         canonical = json.loads((meta / "canonical.json").read_text())
         norm = json.loads((meta / "normalization.json").read_text())
-        eps = pq.read_table(meta / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
-        rows = pq.read_table(
+        eps = read_table(meta / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+        rows = read_table(
             meta / "manifest.parquet", columns=["episode_uid", "episode_index", "status"]
         ).to_pylist()
     except (OSError, ValueError) as e:
@@ -204,6 +204,15 @@ class FrameReader:
 
     def frames(self, path: Path, indices: list[int], fps: float, from_ts: float) -> dict[int, np.ndarray]:
         """{index: (3, size, size) uint8} for the wanted indices that exist (ascending decode)."""
+        try:
+            return self._frames(path, indices, fps, from_ts)
+        except (OSError, EOFError, ValueError, self._av.error.FFmpegError) as e:  # damaged: name the file
+            broken = self.files.pop(path, None)
+            if broken is not None:
+                broken.close()
+            raise EngineError(f"{path}: cannot decode frames {sorted(set(indices))[:4]} ({e})") from None
+
+    def _frames(self, path: Path, indices: list[int], fps: float, from_ts: float) -> dict[int, np.ndarray]:
         import cv2
 
         c = self.files.get_or_open(path)
@@ -233,9 +242,8 @@ class _Rows:
 
     @staticmethod
     def _read(path: Path):
-        import pyarrow.parquet as pq
 
-        t = pq.read_table(path, columns=["observation.state", "action"])
+        t = read_table(path, columns=["observation.state", "action"])
         n = t.num_rows
         st = (
             t.column("observation.state").combine_chunks().values.to_numpy().reshape(n, -1).astype(np.float64)

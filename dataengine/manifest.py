@@ -14,6 +14,7 @@ import pyarrow.parquet as pq
 from . import __version__
 from .atomic import write_bytes
 from .pipeline import EpisodeOutcome, episode_uid
+from .tables import read_table
 from .tiers import mask_intervals
 
 SCHEMA = pa.schema(
@@ -109,7 +110,7 @@ def write_manifest(path: Path, rows: list[dict]) -> None:
 
 
 def read_manifest(path: Path) -> list[dict]:
-    return pq.read_table(path).to_pylist()
+    return read_table(path).to_pylist()
 
 
 def why(row: dict) -> str:

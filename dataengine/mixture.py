@@ -59,6 +59,25 @@ def capnorm(weights, cap: float) -> tuple[np.ndarray, np.ndarray]:
     return p, p >= cap * (1 - 1e-12)  # at the cap, whether water-filling put it there or its weight did
 
 
+def _check_statistics(ds: Path) -> None:
+    """The statistics training will read must parse and hold both features, or the mixture is refused
+    here rather than at the first training step."""
+    from .loader import Normalizer
+
+    meta = ds / "meta"
+    try:
+        json.loads((meta / "stats.json").read_text())
+        norm = json.loads((meta / "normalization.json").read_text())
+        for feature in ("observation.state", "action"):
+            for mode in ("quantile", "mean_std"):
+                Normalizer(norm, feature, mode)
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise MixtureError(
+            f"{ds}: meta/stats.json or normalization.json is unreadable ({type(e).__name__}: {e}); "
+            f"run `dataengine stats {ds}`"
+        ) from None
+
+
 def _profile(ds: Path, alpha: float) -> dict:
     meta = ds / "meta"
     try:
@@ -75,6 +94,7 @@ def _profile(ds: Path, alpha: float) -> dict:
     for f in ("stats.json", "normalization.json"):
         if not (meta / f).is_file():
             raise MixtureError(f"{ds}: meta/{f} is missing (run `dataengine stats {ds}`)")
+    _check_statistics(ds)
     return {
         "profile": name,
         "dataset": str(ds.resolve()),

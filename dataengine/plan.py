@@ -11,7 +11,7 @@ from adapters.types import EpisodeRef
 from .atomic import DirectoryLock, OutputError, write_text
 from .contract import LoadedContract, load_contract
 from .errors import EngineError
-from .executors import run_units
+from .executors import check_executor, run_units
 from .manifest import row_from_outcome, summary, write_manifest
 from .pipeline import failed_outcome, process
 from .sources import list_episodes
@@ -65,6 +65,7 @@ def plan(
     lc = load_contract(contract_path)
     out = Path(out)
     # checked before the output directory is created, so a bad call leaves nothing behind
+    check_executor(executor)
     for src in sources or []:
         if not Path(src).exists():
             raise EngineError(f"{src}: no such source file or directory")

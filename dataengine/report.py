@@ -19,6 +19,7 @@ import numpy as np
 
 from .atomic import write_bytes, write_text
 from .errors import EngineError
+from .tables import read_table
 
 MAX_FRAMES = 20_000  # per dataset, for the distributions (evenly spaced rows)
 TIER_COLORS = {0: "#9e9e9e", 1: "#e4572e", 2: "#f3a712", 3: "#4c8bf5"}
@@ -45,13 +46,12 @@ class Profile:
 
 
 def _load(ds: Path) -> Profile:
-    import pyarrow.parquet as pq
 
     meta = ds / "meta"
     try:
         info = json.loads((meta / "info.json").read_text())
         canonical = json.loads((meta / "canonical.json").read_text())
-        rows = pq.read_table(meta / "manifest.parquet").to_pylist()
+        rows = read_table(meta / "manifest.parquet").to_pylist()
     except (OSError, ValueError) as e:
         raise EngineError(f"{ds}: not a converted dataset ({e})") from None
     name, prof = next(iter(canonical["profiles"].items()))
@@ -77,7 +77,7 @@ def _load(ds: Path) -> Profile:
     p.action_mask = np.asarray(prof["action_mask"], dtype=bool)
     files = sorted((ds / "data").rglob("*.parquet"))
     if files:
-        parts = [pq.read_table(f, columns=["observation.state", "action"]) for f in files]
+        parts = [read_table(f, columns=["observation.state", "action"]) for f in files]
         n = sum(t.num_rows for t in parts)
         step = max(1, n // MAX_FRAMES)
         st = np.concatenate(
@@ -235,11 +235,20 @@ th{background:#f4f4f4}td:first-child,th:first-child{text-align:left}img{max-widt
 .ok{color:#2a9d4b;font-weight:600}.bad{color:#d62828;font-weight:600}.muted{color:#777}"""
 
 
+def _same_datasets(file: Path, theirs: list[str], ours: list[Path]) -> None:
+    """A mixture or validator report shown beside these datasets must be about them."""
+    have = {Path(d).resolve() for d in theirs if d}
+    missing = [str(d) for d in ours if Path(d).resolve() not in have]
+    if missing:
+        raise EngineError(
+            f"{file}: is not about {', '.join(missing)} (it covers {len(have)} other dataset(s))"
+        )
+
+
 def build(
     datasets: list[Path], out: Path, mixture_file: Path | None = None, validation_file: Path | None = None
 ) -> Path:
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     profiles = [_load(Path(d)) for d in datasets]
     mixture = None
     if mixture_file is not None:
@@ -247,12 +256,15 @@ def build(
             mixture = json.loads(Path(mixture_file).read_text())
         except (OSError, ValueError) as e:
             raise EngineError(f"{mixture_file}: cannot read the mixture ({e})") from None
+        _same_datasets(mixture_file, [q.get("dataset", "") for q in mixture.get("profiles", [])], datasets)
     validation = None
     if validation_file is not None:
         try:
             validation = json.loads(Path(validation_file).read_text())
         except (OSError, ValueError) as e:
             raise EngineError(f"{validation_file}: cannot read the validator report ({e})") from None
+        _same_datasets(validation_file, validation.get("datasets", []), datasets)
+    out.mkdir(parents=True, exist_ok=True)  # only once every input has been read
     _hours_and_mixture(profiles, mixture, out)
     _episodes(profiles, out)
     _trims_and_rates(profiles, out)

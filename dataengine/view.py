@@ -26,6 +26,7 @@ import numpy as np
 from .errors import EngineError
 from .layout import Layout, canonical_layout
 from .rotations import rot6d_to_matrix
+from .tables import read_table
 
 
 @dataclass
@@ -63,7 +64,6 @@ def _joint_slots(contract, lay: Layout) -> dict[int, str]:
 
 
 def from_dataset(root: Path, episode: int) -> EpisodeView:
-    import pyarrow.parquet as pq
 
     from .contract.loader import parse_contract_text
 
@@ -71,8 +71,8 @@ def from_dataset(root: Path, episode: int) -> EpisodeView:
     meta = root / "meta"
     try:
         info = json.loads((meta / "info.json").read_text())
-        eps = pq.read_table(meta / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
-        rows = pq.read_table(meta / "manifest.parquet").to_pylist()
+        eps = read_table(meta / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+        rows = read_table(meta / "manifest.parquet").to_pylist()
         canonical = json.loads((meta / "canonical.json").read_text())
     except (OSError, ValueError) as e:
         raise EngineError(f"{root}: not a converted dataset ({e})") from None
@@ -82,7 +82,7 @@ def from_dataset(root: Path, episode: int) -> EpisodeView:
     row = next((r for r in rows if r.get("episode_index") == episode and r["status"] == "retained"), None)
     if row is None:
         raise EngineError(f"{root}: episode {episode} has no retained row in meta/manifest.parquet")
-    t = pq.read_table(
+    t = read_table(
         root / info["data_path"].format(chunk_index=ep["data/chunk_index"], file_index=ep["data/file_index"])
     )
     state = np.stack(t.column("observation.state").to_numpy(zero_copy_only=False)).astype(np.float64)
@@ -234,9 +234,12 @@ def log_episode(v: EpisodeView, rec) -> None:
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     # cameras: the written AV1 file as an asset, one frame reference per row (nothing decoded or re-encoded)
     for view, path in sorted(v.videos.items()):
-        asset = rr.AssetVideo(path=path)
+        try:
+            asset = rr.AssetVideo(path=path)
+            ts = asset.read_frame_timestamps_nanos()
+        except (OSError, RuntimeError, ValueError) as e:  # a damaged video: say which, in one line
+            raise EngineError(f"{path}: unreadable video ({e})") from None
         rec.log(f"cameras/{view}", asset, static=True)
-        ts = asset.read_frame_timestamps_nanos()
         m = min(len(ts), n)
         rec.send_columns(
             f"cameras/{view}",

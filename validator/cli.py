@@ -55,10 +55,17 @@ def main_cmd(
         out.print(f"[red]FAIL[/] {f.line()}", highlight=False, soft_wrap=True)
     for code, n in rep.dropped.items():
         out.print(f"[red]FAIL[/] {code}: ... and {n} more")
-    if json_out:
-        json_out.write_text(rep.to_json())
-    if junit:
-        junit.write_text(rep.to_junit())
+    for path, text in (
+        (json_out, rep.to_json() if json_out else ""),
+        (junit, rep.to_junit() if junit else ""),
+    ):
+        if path:
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                path.write_text(text)
+            except OSError as e:  # an unwritable report path is a usage error, not a failed dataset
+                print(f"error: {path}: cannot write the report ({e.strerror or e})", file=sys.stderr)
+                raise typer.Exit(2) from None
     out.print("[green]valid[/]" if rep.ok else f"[red]invalid[/]: {', '.join(rep.failed_checks())}")
     raise typer.Exit(0 if rep.ok else 1)
 

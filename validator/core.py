@@ -190,7 +190,7 @@ def _run_episode(args):
 
 
 def validate_dataset(root: Path, sample: int | None = None, workers: int = 1, seed: int = 0) -> Report:
-    rep = Report(datasets=[str(root)])
+    rep = Report(datasets=[str(Path(root).resolve())])  # absolute: read from anywhere
     ds = load(root)
     for f in ds.problems:
         rep.fail(f)
