@@ -220,7 +220,11 @@ def synth(
     episodes: Annotated[int, typer.Option("--episodes", min=1, max=1000)] = 3,
     seed: Annotated[int, typer.Option("--seed")] = 0,
     defects: Annotated[
-        bool, typer.Option("--defects", help="plant known defects (listed in truth.json)")
+        bool,
+        typer.Option(
+            "--defects",
+            help="plant known defects (listed in truth.json); needs --episodes >= 4, --duration >= 10",
+        ),
     ] = False,
     duration: Annotated[
         float, typer.Option("--duration", help="seconds per episode", min=2.0, max=600.0)
@@ -516,7 +520,9 @@ def demo(
     out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
         "build/demo"
     ),
-    episodes: Annotated[int, typer.Option("--episodes", min=4)] = 9,
+    episodes: Annotated[
+        int, typer.Option("--episodes", min=6, help="per format; the first 4 carry planted defects")
+    ] = 9,
     workers: WorkersOpt = None,
 ):
     """Synthetic sources in every format -> convert (plan + write) -> decisions checked against the truth."""

@@ -75,7 +75,10 @@ def get_unit(name: str) -> Unit:
 def check_dimension(name: str, allowed: frozenset[str] | set[str]) -> Unit:
     u = get_unit(name)
     if u.dimension not in allowed:
-        raise UnitError(f"unit {name!r} is a {u.dimension}, expected one of: {', '.join(sorted(allowed))}")
+        article = "an" if u.dimension[:1] in "aeiou" else "a"
+        raise UnitError(
+            f"unit {name!r} is {article} {u.dimension}, expected one of: {', '.join(sorted(allowed))}"
+        )
     return u
 
 

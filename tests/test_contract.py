@@ -157,7 +157,7 @@ BREAKAGES = [
         ("kind: gripper", "kind: grabber"),
         "kind: grabber",
         "fields[2].kind",
-        r"does not match any of the expected tags",
+        r"kind .grabber. is not one of: joints, pose",
     ),
     (
         "missing key",
@@ -289,3 +289,21 @@ def test_cli_schema_check_passes():
         text=True,
     )
     assert r.returncode == 0, r.stderr
+
+
+def test_a_missing_or_unknown_kind_is_named_plainly(tmp_path):
+    from dataengine.contract.loader import parse_contract_text
+    from dataengine.errors import ContractError
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(tmp_path / "s", SynthConfig(fmt="hdf5", episodes=1, seed=0, duration_s=2.0))
+    text = (tmp_path / "s" / "contract.yaml").read_text()
+    lines = text.splitlines()
+    k = next(i for i, line in enumerate(lines) if line.strip() == "kind: joints")
+    for doc, want in (
+        ("\n".join(lines[:k] + lines[k + 1 :]), "missing required key 'kind'"),
+        (text.replace("kind: joints", "kind: jionts", 1), "kind 'jionts' is not one of: joints, pose"),
+    ):
+        with pytest.raises(ContractError) as e:
+            parse_contract_text(doc, "c.yaml", base_dir=tmp_path / "s")
+        assert want in str(e.value) and "discriminator" not in str(e.value)

@@ -129,6 +129,13 @@ def _pydantic_message(err: dict) -> str:
         return f"unknown key {key!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
     if t == "missing":
         return f"missing required key {err['loc'][-1]!r}"
+    if t in ("union_tag_not_found", "union_tag_invalid"):
+        ctx = err.get("ctx", {})
+        tag = str(ctx.get("discriminator", "")).strip("'")
+        choices = str(ctx.get("expected_tags", "")).replace("'", "")
+        if t == "union_tag_not_found":
+            return f"missing required key {tag!r}" + (f" (one of: {choices})" if choices else "")
+        return f"{tag} {ctx.get('tag')!r} is not one of: {choices}"
     msg = err["msg"]
     return msg.removeprefix("Value error, ")
 
