@@ -11,22 +11,23 @@ import torch
 from dataengine.layout import canonical_layout
 from dataengine.loader import EpisodeDataset, collate
 
-from .train import load_checkpoint
+from .train import checkpoint_config, load_checkpoint
 
 
 def predict(
     checkpoint: Path, dataset: Path, episode: int, frame: int, plot: Path | None = None, seed: int = 0
 ) -> dict:
-    model, info = load_checkpoint(checkpoint, with_future=False)  # inference never builds the future branch
-    model.eval()
-    ds = EpisodeDataset(dataset, image_size=model.cfg.image_size)
-    _use_trained_normalization(ds.profiles[0], info["profiles"])
+    # the request is checked against the dataset before the (slow) model is built
+    ds = EpisodeDataset(dataset, image_size=checkpoint_config(checkpoint).image_size)
     eps = ds.profiles[0].episodes
     ei = next((k for k, e in enumerate(eps) if e.index == episode), None)
     if ei is None:
-        raise ValueError(f"{dataset}: no episode {episode}")
+        raise ValueError(f"{dataset}: no episode {episode} (it has {len(eps)}: 0..{len(eps) - 1})")
     if not 0 <= frame < eps[ei].length:
         raise ValueError(f"{dataset}: episode {episode} has frames 0..{eps[ei].length - 1}, not {frame}")
+    model, info = load_checkpoint(checkpoint, with_future=False)  # inference never builds the future branch
+    model.eval()
+    _use_trained_normalization(ds.profiles[0], info["profiles"])
     s = ds.builder.build(0, ei, frame)
     b = collate([s])
     x_hat = model.sample(b, generator=torch.Generator().manual_seed(seed))[0].numpy().astype(np.float64)

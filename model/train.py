@@ -112,6 +112,19 @@ def _fit(model: MMABC, state: dict, f: Path) -> None:
         )
 
 
+def checkpoint_config(path: Path) -> ModelConfig:
+    """The model config of a checkpoint, from its metadata alone (no tensor is read)."""
+    from safetensors import safe_open
+
+    path = Path(path)
+    f = path / CKPT if path.is_dir() else path
+    if not f.is_file():
+        raise FileNotFoundError(f"{f}: no checkpoint")
+    with safe_open(str(f), "pt") as h:
+        meta = h.metadata()
+    return _trained_config(meta, f.parent)
+
+
 def load_checkpoint(path: Path, with_future: bool = False, teacher=None) -> tuple[MMABC, dict]:
     """The trained model: its backbone is rebuilt from the architecture in the config and filled from the
     checkpoint (the original backbone files are not needed), its prompt from the files saved beside it."""
