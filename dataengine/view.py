@@ -325,6 +325,7 @@ def _log_robot(v: EpisodeView, rec) -> None:
     try:
         from rerun.urdf import UrdfTree
 
+        _mesh_packages_on_path()
         # one path component: rerun escapes a prefix with slashes into a single name
         tree = UrdfTree.from_file_path(v.urdf, entity_path_prefix="robot")
         tree.log_urdf_to_recording(rec)
@@ -357,6 +358,22 @@ def _log_robot(v: EpisodeView, rec) -> None:
             indexes=_index(v, rows),
             columns=joint.compute_transform_columns(q, clamp=False),
         )
+
+
+def _mesh_packages_on_path() -> None:
+    """rerun resolves a URDF's package:// meshes through AMENT_PREFIX_PATH: add the example-robot-data
+    wheel's prefix (Panda, Talos, ...), after whatever the user has there."""
+    import os
+
+    from .kinematics import KinematicsError, example_robot_data_root
+
+    try:
+        prefix = str(example_robot_data_root().parents[2])  # .../cmeel.prefix
+    except KinematicsError:
+        return
+    have = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if prefix not in have:
+        os.environ["AMENT_PREFIX_PATH"] = os.pathsep.join([*have, prefix])
 
 
 def _log_decisions(v: EpisodeView, rec) -> None:

@@ -121,3 +121,26 @@ def test_view_errors_name_the_problem(synth_dataset):
 
     with pytest.raises(EngineError, match="no episode 99"):
         from_dataset(synth_dataset, 99)
+
+
+def test_package_meshes_of_the_example_robot_data_wheel_are_found(synth_dataset, tmp_path, monkeypatch):
+    """A URDF whose meshes are package://example-robot-data/... (the Panda) is drawn with them."""
+    import shutil
+
+    from dataengine.kinematics import example_robot_data_root
+
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    d = tmp_path / "d"
+    shutil.copytree(synth_dataset, d)
+    shutil.copy(
+        example_robot_data_root() / "panda_description" / "urdf" / "panda.urdf", d / "meta" / "robot.urdf"
+    )
+    _, _, batches = _save(from_dataset(d, 0), tmp_path / "ep.rrd")
+    kinds = {
+        c.split(":")[0]
+        for p, bs in batches.items()
+        if p.startswith("/robot")
+        for b in bs
+        for c in b.schema.names
+    }
+    assert "Asset3D" in kinds, kinds
