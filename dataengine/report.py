@@ -97,11 +97,11 @@ def _fig():
     return plt
 
 
-def _save(plt, fig, path: Path) -> None:
+def _save(plt, fig, path: Path, tight: bool = True) -> None:
     import io
 
     buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight" if tight else None)
     plt.close(fig)
     write_bytes(path, buf.getvalue())
 
@@ -196,9 +196,12 @@ def _distributions(p: Profile, out: Path) -> str | None:
     ]
     cols = 6
     rows = int(np.ceil(len(cells) / cols))
-    fig, axes = plt.subplots(
-        rows, cols, figsize=(2.2 * cols, 1.8 * rows), squeeze=False, layout="constrained"
+    # a fixed grid: constrained layout and tight bounding boxes over ~60 axes cost seconds
+    fig, axes = plt.subplots(rows, cols, figsize=(2.2 * cols, 1.8 * rows + 0.8), squeeze=False)
+    fig.subplots_adjust(
+        left=0.02, right=0.98, bottom=0.3 / (1.8 * rows + 0.8), top=1 - 0.75 / (1.8 * rows + 0.8)
     )
+    fig.subplots_adjust(wspace=0.12, hspace=0.55)
     for ax in axes.ravel():
         ax.axis("off")
     for ax, (s, k) in zip(axes.ravel(), cells, strict=False):
@@ -208,17 +211,21 @@ def _distributions(p: Profile, out: Path) -> str | None:
         lo = min(float(np.nanmin(d)) for d in data)
         hi = max(float(np.nanmax(d)) for d in data)
         bins = np.linspace(lo, hi if hi > lo else lo + 1e-6, 40)
-        if p.state_mask[k]:
-            ax.hist(p.state[:, k], bins=bins, color="#4c8bf5", alpha=0.6, label="state")
-        if p.action_mask[k]:
-            ax.hist(p.action[:, k], bins=bins, color="#e4572e", alpha=0.5, label="action")
+        # one filled step artist per series (np.histogram + stairs), not 40 bar patches: 5x faster to draw
+        for x, m, color, alpha, label in (
+            (p.state[:, k], p.state_mask[k], "#4c8bf5", 0.6, "state"),
+            (p.action[:, k], p.action_mask[k], "#e4572e", 0.5, "action"),
+        ):
+            if m:
+                counts, _ = np.histogram(x[np.isfinite(x)], bins=bins)
+                ax.stairs(counts, bins, fill=True, color=color, alpha=alpha, label=label)
         ax.set_title(f"{s['name']}.{comp}", fontsize=8)
         ax.tick_params(labelsize=6)
         ax.set_yticks([])
     axes.ravel()[0].legend(fontsize=6)
     fig.suptitle(f"{p.name}: state (blue) and action (red) per unmasked slot", fontsize=10)
     name = f"dist_{p.name}.png"
-    _save(plt, fig, out / name)
+    _save(plt, fig, out / name, tight=False)
     return name
 
 
