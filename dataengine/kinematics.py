@@ -95,7 +95,17 @@ class URDFInfo:
 def inspect_urdf(path: str | Path) -> URDFInfo:
     import yourdfpy  # imported lazily: ~1 s
 
+    import logging
+    import xml.etree.ElementTree as ET
+
     p = Path(path)
+    try:  # well-formed XML first: yourdfpy would log its parser's complaints and retry before failing
+        ET.parse(p)
+    except (ET.ParseError, OSError) as e:
+        raise KinematicsError(f"cannot parse URDF {p}: {e}") from None
+    quiet = logging.getLogger("yourdfpy")
+    level = quiet.level
+    quiet.setLevel(logging.CRITICAL)
     try:
         rob = yourdfpy.URDF.load(
             str(p),
@@ -105,7 +115,10 @@ def inspect_urdf(path: str | Path) -> URDFInfo:
             load_collision_meshes=False,
         )
     except Exception as e:  # yourdfpy raises assorted lxml/value errors on bad files
-        raise KinematicsError(f"cannot parse URDF {p}: {e}") from None
+        why = f"missing attribute {e}" if isinstance(e, KeyError) else f"{type(e).__name__}: {e}"
+        raise KinematicsError(f"cannot parse URDF {p}: {why}") from None
+    finally:
+        quiet.setLevel(level)
     joints = {}
     for j in rob.robot.joints:
         lim = j.limit

@@ -103,5 +103,8 @@ def test_unknown_names_and_missing_files_are_clear_errors(tmp_path):
         KinematicModel(tmp_path / "missing.urdf")
     bad = tmp_path / "bad.urdf"
     bad.write_text("<robot><link></robot>")
-    with pytest.raises(KinematicsError, match="cannot parse URDF"):
+    with pytest.raises(KinematicsError, match="cannot parse URDF .*bad.urdf: mismatched tag: line 1"):
+        inspect_urdf(bad)
+    bad.write_text('<robot name="x"><link/></robot>')  # well-formed, but a link without a name
+    with pytest.raises(KinematicsError, match="cannot parse URDF .*bad.urdf: missing attribute 'name'"):
         inspect_urdf(bad)
