@@ -93,10 +93,10 @@ class URDFInfo:
 
 @lru_cache(maxsize=32)
 def inspect_urdf(path: str | Path) -> URDFInfo:
-    import yourdfpy  # imported lazily: ~1 s
-
     import logging
     import xml.etree.ElementTree as ET
+
+    import yourdfpy  # imported lazily: ~1 s
 
     p = Path(path)
     try:  # well-formed XML first: yourdfpy would log its parser's complaints and retry before failing

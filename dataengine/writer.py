@@ -183,18 +183,30 @@ class SourceReadError(Exception):
     in pass 2, not the run."""
 
 
-def _reading(what: str, fn, *args):
-    """`fn(*args)`, with failures to read the source raised as SourceReadError. A write failure (disk full,
-    permissions) stays an OSError and stops the run."""
+def _reading(what: str, out: Path, fn, *args):
+    """`fn(*args)` (reading the source, maybe writing a copy into `out`), with failures to read the source
+    raised as SourceReadError. Engine errors (a missing URDF: configuration, not data) and failures to
+    write into `out` (disk full, permissions) pass through and stop the run."""
+    import errno
+
+    import av
+
+    from adapters.video import VideoError
+
     from .errors import EngineError
 
     try:
         return fn(*args)
-    except FileNotFoundError as e:
-        raise SourceReadError(f"{what}: {e}") from None
-    except OSError:
+    except EngineError:
         raise
-    except (ValueError, EOFError, RuntimeError, EngineError) as e:  # av's InvalidDataError is a ValueError
+    except OSError as e:
+        target = getattr(e, "filename", None)
+        ours = target is not None and Path(str(target)).resolve().is_relative_to(out.resolve())
+        if ours or e.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS):
+            raise
+        raise SourceReadError(f"{what}: {type(e).__name__}: {e}") from None
+    except (VideoError, ValueError, EOFError, RuntimeError, av.error.FFmpegError) as e:
+        # av's InvalidDataError is a ValueError; a truncated video is a VideoError or one of these
         raise SourceReadError(f"{what}: {type(e).__name__}: {e}") from None
 
 
@@ -216,7 +228,7 @@ def _write_episode(out: Path, contract_path: str, contract_sha: str, ref, row: d
     lc = _contract(contract_path, contract_sha)
     c = lc.contract
     lay = canonical_layout()
-    o = _reading("source", process, lc, ref, True)
+    o = _reading("source", out, process, lc, ref, True)
     d = o.decision
     if d.status != "retained" or list(d.retained) != [row["retained_start"], row["retained_stop"]]:
         raise OutputError(
@@ -271,8 +283,8 @@ def _write_episode(out: Path, contract_path: str, contract_sha: str, ref, row: d
             )
         rel = VIDEO_PATH.format(video_key=view_key(cam.view), **loc)
         what = f"camera {cam.view}"
-        if not _reading(what, stream_copy, im, pos, fps, out / rel):
-            frames, fmt = _reading(what, decode_frames, im, pos)
+        if not _reading(what, out, stream_copy, im, pos, fps, out / rel):
+            frames, fmt = _reading(what, out, decode_frames, im, pos)
             encode_video(out / rel, frames, fmt, fps)
         outputs[rel] = sha256_file(out / rel)
     # the done record is written last: its presence means every file above is complete
@@ -377,9 +389,10 @@ def write(out: Path, executor: str = "local", workers: int | None = None, on_epi
                 if kind == "unreadable":
                     failed.append((unit[4], result))
                     continue
+                first = unit[4]["episode_uid"] not in fresh  # a renumbered rewrite is not progress
                 fresh.add(unit[4]["episode_uid"])
                 done[unit[4]["episode_uid"]] = result
-                if on_episode:
+                if on_episode and first:
                     on_episode(unit[4])
             if not failed:
                 break
@@ -387,6 +400,7 @@ def write(out: Path, executor: str = "local", workers: int | None = None, on_epi
                 _reject_in_pass2(r, message)
                 unreadable.append(message)
             write_manifest(meta / "manifest.parquet", rows)  # the decision is recorded before the rewrite
+            _update_plan_summary(meta, rows)
         for r in kept:
             r["outputs"] = json.dumps(done[r["episode_uid"]], sort_keys=True)
         finalize(out, lc, kept, rows, tasks)
@@ -401,9 +415,27 @@ def write(out: Path, executor: str = "local", workers: int | None = None, on_epi
     }
 
 
+def _update_plan_summary(meta: Path, rows: list[dict]) -> None:
+    from .manifest import summary
+
+    try:
+        old = json.loads((meta / "plan_summary.json").read_text())
+    except (OSError, ValueError):
+        old = {}
+    new = summary(rows)
+    new.update({k: old[k] for k in ("problems", "contract") if k in old})
+    write_text(meta / "plan_summary.json", json.dumps(new, indent=2) + "\n")
+
+
 def _reject_in_pass2(row: dict, message: str) -> None:
     findings = json.loads(row.get("findings") or "[]")
-    findings.append({"tier": 0, "code": "t0_unreadable", "message": message + " (found in pass 2)"})
+    findings.append(
+        {
+            "tier": 0,
+            "code": "t0_unreadable",
+            "message": message + " (found in pass 2; once the source is repaired, plan again to retry it)",
+        }
+    )
     row.update(
         status="rejected",
         reason="t0_unreadable",

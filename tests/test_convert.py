@@ -399,3 +399,22 @@ def test_a_source_video_unreadable_in_pass_2_rejects_that_episode_only(tmp_path)
     assert [x["episode_index"] for x in kept] == list(range(len(kept))) and len(kept) == 3
     assert len(list((out / "data").rglob("*.parquet"))) == 3  # the failed episode's parquet is gone
     assert validate([out], workers=1).ok
+
+
+def test_a_configuration_error_in_pass_2_stops_the_run_and_rejects_nothing(tmp_path):
+    """A URDF gone between the passes is the setup's fault, not the data's: the run stops with one line,
+    the manifest keeps its decisions, and once the URDF is back the write completes."""
+    src = tmp_path / "h"
+    write_synthetic(src, SynthConfig(fmt="hdf5", episodes=2, seed=1))
+    out = tmp_path / "o"
+    assert _cli("plan", str(src / "contract.yaml"), "-o", str(out)).returncode == 0
+    before = pq.read_table(out / "meta" / "manifest.parquet").to_pylist()
+    (src / "robot.urdf").rename(tmp_path / "away.urdf")
+    r = _cli("write", str(out))
+    assert r.returncode == 2 and "URDF" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert pq.read_table(out / "meta" / "manifest.parquet").to_pylist() == before
+    (tmp_path / "away.urdf").rename(src / "robot.urdf")
+    r = _cli("write", str(out))
+    assert (
+        r.returncode == 0 and f"wrote {sum(x['status'] == 'retained' for x in before)} episode(s)" in r.stdout
+    )
