@@ -9,6 +9,7 @@ for every tapped layer, so H^{35} (the context's base) is the post-norm output o
 from __future__ import annotations
 
 import dataclasses
+import json
 from pathlib import Path
 
 import torch
@@ -35,7 +36,9 @@ def from_checkpoint(cfg: ModelConfig, path: str | Path) -> ModelConfig:
         )
     if vision.out_hidden_size != text.hidden_size:
         raise ValueError(f"{path}/config.json: vision out_hidden_size differs from the text hidden_size")
-    arch = qc.to_dict()
+    arch = json.loads(
+        json.dumps(qc.to_dict())
+    )  # JSON-shaped (int label keys as str), as checkpoints store it
     for key in ("architectures", "transformers_version", "dtype", "torch_dtype", "_name_or_path"):
         arch.pop(key, None)
     return dataclasses.replace(

@@ -22,7 +22,7 @@ that 3's patchify equals the image processor's pixels.
 
 from __future__ import annotations
 
-from functools import lru_cache
+import os
 
 import numpy as np
 import torch
@@ -58,43 +58,59 @@ def vision_ids(cfg: ModelConfig) -> dict[str, int]:
     }
 
 
-@lru_cache(maxsize=8)
+_LOADED: dict[tuple[str, str, int], object] = {}
+
+
+def _load(kind: str, source: str | None, loader):
+    """A loaded processor part, cached per (kind, directory, its modification time): a directory
+    replaced by a later save is loaded again. Failures are not cached: files may appear later."""
+    if not source:
+        return None
+    try:
+        stamp = os.stat(source).st_mtime_ns
+    except OSError:
+        return None
+    key = (kind, str(source), stamp)
+    if key not in _LOADED:
+        try:
+            value = loader(source)
+        except Exception:  # absent files, or (for the processor) torchvision missing
+            return None
+        if value is None:
+            return None
+        _LOADED[key] = value
+    return _LOADED[key]
+
+
 def load_processor(source: str | None):
     """The checkpoint's own processor, or None when it does not import or load here."""
-    if not source:
-        return None
-    try:
+
+    def load(src):
         from transformers import AutoProcessor, ProcessorMixin
 
-        proc = AutoProcessor.from_pretrained(source)
-    except Exception:  # torchvision missing (the video processor), or no processor files
-        return None
-    # without processor files AutoProcessor falls back to the bare tokenizer or image processor
-    return proc if isinstance(proc, ProcessorMixin) else None
+        proc = AutoProcessor.from_pretrained(src)
+        # without processor files AutoProcessor falls back to the bare tokenizer or image processor
+        return proc if isinstance(proc, ProcessorMixin) else None
+
+    return _load("processor", source, load)
 
 
-@lru_cache(maxsize=8)
 def load_tokenizer(source: str | None):
-    if not source:
-        return None
-    try:
+    def load(src):
         from transformers import AutoTokenizer
 
-        return AutoTokenizer.from_pretrained(source)
-    except Exception:  # no tokenizer files
-        return None
+        return AutoTokenizer.from_pretrained(src)
+
+    return _load("tokenizer", source, load)
 
 
-@lru_cache(maxsize=8)
 def load_image_processor(source: str | None):
-    if not source:
-        return None
-    try:
+    def load(src):
         from transformers import AutoImageProcessor
 
-        return AutoImageProcessor.from_pretrained(source)
-    except Exception:  # no preprocessor config
-        return None
+        return AutoImageProcessor.from_pretrained(src)
+
+    return _load("image_processor", source, load)
 
 
 def patchify(images: torch.Tensor, cfg: ModelConfig) -> tuple[torch.Tensor, torch.Tensor]:

@@ -25,7 +25,6 @@ from .policy import MMABC
 from .teacher import load_teacher
 
 CKPT = "model.safetensors"
-STATE = "trainer_state.pt"
 
 
 class _LossModule(nn.Module):
@@ -39,11 +38,18 @@ class _LossModule(nn.Module):
         return self.model.loss(batch, generator, rows, global_batch)
 
 
+def _state_file(out: Path, step: int) -> Path:
+    return out / f"trainer_state-{step:08d}.pt"
+
+
 def save_checkpoint(
     out: Path, model: MMABC, step: int, profiles: list[dict], trainer: dict | None = None, optimizer=None
 ) -> None:
-    """model.safetensors (+ trainer_state.pt with the optimizer). The optimizer state is committed first and
-    both carry the step, so a save cut short between the two is detected at resume, never mixed silently."""
+    """model.safetensors, its prompt files (prompt/) and the optimizer state of the same step
+    (trainer_state-STEP.pt). The new state is written before the checkpoint is committed and the old one
+    removed only after, so whenever the run is cut short the checkpoint on disk has its own state."""
+    import shutil
+
     from safetensors.torch import save_file
 
     from dataengine.layout import canonical_layout
@@ -54,34 +60,50 @@ def save_checkpoint(
         for k, v in model.state_dict().items()
         if not k.startswith("teacher.")
     }
+    prompt = _save_prompt_files(out, model)
     meta = {
         "config": json.dumps(model.cfg.to_dict()),
         "layout": json.dumps(canonical_layout().to_dict()),
         "profiles": json.dumps(profiles),
         "step": str(step),
         "trainer": json.dumps(trainer or {}),
+        "prompt": prompt,  # "prompt" when the tokenizer / image processor files are in out/prompt
     }
     if optimizer is not None:
-        st = out / (STATE + ".tmp")
-        torch.save({"optimizer": optimizer.state_dict(), "step": step}, st)
-        st.replace(out / STATE)
+        st = _state_file(out, step)
+        tmp_state = st.with_suffix(".tmp")
+        torch.save({"optimizer": optimizer.state_dict(), "step": step}, tmp_state)
+        tmp_state.replace(st)
     tmp = out / (CKPT + ".tmp")
     save_file(state, str(tmp), metadata=meta)
-    _save_prompt_files(out, model)
     tmp.replace(out / CKPT)
+    for old in out.glob("trainer_state-*.pt"):
+        if old.name != _state_file(out, step).name:
+            old.unlink()
+    if not prompt and (out / "prompt").is_dir():
+        shutil.rmtree(out / "prompt")  # a previous run's into the same directory: not this model's
 
 
-def _save_prompt_files(out: Path, model: MMABC) -> None:
-    """The tokenizer and image processor the model was trained with, beside its weights, so the checkpoint
-    is self-contained (written once: they do not change during training)."""
+def _save_prompt_files(out: Path, model: MMABC) -> str:
+    """The tokenizer and image processor the model was trained with, in out/prompt (replaced whole), so
+    the checkpoint is self-contained. Returns "prompt", or "" when the model has none (byte prompts)."""
+    import shutil
+
     p = model.prompt
-    if p.processor is not None and not (out / "processor_config.json").is_file():
-        p.processor.save_pretrained(str(out))
-        return
-    if p.tokenizer is not None and not (out / "tokenizer_config.json").is_file():
-        p.tokenizer.save_pretrained(str(out))
-    if p.image_processor is not None and not (out / "preprocessor_config.json").is_file():
-        p.image_processor.save_pretrained(str(out))
+    if p.processor is None and p.tokenizer is None and p.image_processor is None:
+        return ""
+    tmp = out / "prompt.tmp"
+    shutil.rmtree(tmp, ignore_errors=True)
+    if p.processor is not None:
+        p.processor.save_pretrained(str(tmp))
+    else:
+        if p.tokenizer is not None:
+            p.tokenizer.save_pretrained(str(tmp))
+        if p.image_processor is not None:
+            p.image_processor.save_pretrained(str(tmp))
+    shutil.rmtree(out / "prompt", ignore_errors=True)
+    tmp.replace(out / "prompt")
+    return "prompt"
 
 
 def _read(path: Path) -> tuple[dict, dict, Path]:
@@ -135,33 +157,36 @@ def load_checkpoint(path: Path, with_future: bool = False, teacher=None) -> tupl
     return model, {"step": int(meta["step"]), "profiles": json.loads(meta["profiles"]), "config": cfg}
 
 
-def _check_resume(out: Path, meta: dict, now: dict) -> None:
+def _check_resume(out: Path, meta: dict, now: dict) -> dict:
+    """The optimizer state of the checkpoint's step, once the run's settings are checked to match."""
     step = int(meta["step"])
-    if not (out / STATE).is_file():
-        raise FileNotFoundError(f"{out / STATE}: missing, so step {step}'s optimizer state cannot be resumed")
-    saved_step = torch.load(out / STATE, weights_only=False).get("step")
-    if saved_step != step:
-        raise ValueError(
-            f"{out / STATE}: optimizer state of step {saved_step}, but {out / CKPT} is step {step} "
-            "(a save was cut short); resume is not exact"
-        )
     was = json.loads(meta.get("trainer") or "{}")
     for key, value in now.items():
         if key in was and was[key] != value:
             raise ValueError(
                 f"{out / CKPT}: trained with --{key.replace('_', '-')} {was[key]}, not {value}: "
-                "resume would not replay the same data and noise"
+                "resume would not replay the same data, noise and targets"
             )
+    st = _state_file(out, step)
+    if not st.is_file():
+        raise FileNotFoundError(f"{st}: missing, so step {step}'s optimizer state cannot be resumed")
+    saved = torch.load(st, weights_only=False)
+    if saved.get("step") != step:
+        raise ValueError(f"{st}: holds the optimizer state of step {saved.get('step')}, not {step}")
+    return saved
 
 
 def _trained_config(meta: dict, here: Path) -> ModelConfig:
+    """The checkpoint's config, its prompt files (when the metadata says it has them) from beside it."""
     cfg = ModelConfig.from_dict(json.loads(meta["config"]))
-    has_files = (here / "tokenizer_config.json").is_file() or (here / "preprocessor_config.json").is_file()
-    return dataclasses.replace(cfg, backbone_path=None, processor_path=str(here) if has_files else None)
+    prompt = here / meta["prompt"] if meta.get("prompt") else None
+    if prompt is not None and not prompt.is_dir():
+        raise FileNotFoundError(f"{prompt}: the checkpoint's tokenizer and image processor are missing")
+    return dataclasses.replace(cfg, backbone_path=None, processor_path=str(prompt) if prompt else None)
 
 
 def _architecture(cfg: ModelConfig) -> dict:
-    d = cfg.to_dict()
+    d = json.loads(json.dumps(cfg.to_dict()))  # as it reads back from a checkpoint (int keys become str)
     d.pop("backbone_path"), d.pop("processor_path")
     return d
 
@@ -238,9 +263,13 @@ def train(
     back = [p for n, p in model.named_parameters() if n.startswith("backbone.") and p.requires_grad]
     rest = [p for n, p in model.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
     opt = torch.optim.AdamW([{"params": back, "lr": lr_backbone}, {"params": rest, "lr": lr_expert}])
+    settings = {
+        "batch_size": batch_size,
+        "seed": seed,
+        "teacher": str(Path(teacher).resolve()) if teacher else "random",
+    }
     if resuming:
-        _check_resume(out, meta, {"batch_size": batch_size, "seed": seed})
-        opt.load_state_dict(torch.load(out / STATE, weights_only=False)["optimizer"])
+        opt.load_state_dict(_check_resume(out, meta, settings)["optimizer"])
     wrapped = _LossModule(model)
     if world > 1:
         wrapped = nn.parallel.DistributedDataParallel(wrapped, find_unused_parameters=True)
@@ -284,8 +313,7 @@ def train(
             if progress:
                 progress(step + 1, steps, vals[0])
             if (step + 1) % ckpt_every == 0 or step + 1 == steps:
-                trainer = {"batch_size": batch_size, "seed": seed}
-                save_checkpoint(out, model, step + 1, profiles, trainer, opt)
+                save_checkpoint(out, model, step + 1, profiles, settings, opt)
     log.close()
     if own_group:
         torch.distributed.destroy_process_group()

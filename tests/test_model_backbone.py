@@ -200,7 +200,11 @@ def test_training_starts_from_the_checkpoint_and_stays_self_contained(
     start = load_file(str(own / "model.safetensors"))
     trained = load_file(str(ck / "model.safetensors"))
     assert all(torch.equal(trained["backbone." + k], v) for k, v in start.items())
-    assert (ck / "tokenizer_config.json").is_file() and (ck / "preprocessor_config.json").is_file()
+    assert (ck / "prompt" / "tokenizer_config.json").is_file()
+    assert (ck / "prompt" / "preprocessor_config.json").is_file()
+    # resuming with the same backbone continues (its config reads back equal from the checkpoint)
+    r = train(mixture, ck, "tiny", 3, 2, backbone=str(own), lr_backbone=0.0, resume=True, ckpt_every=3)
+    assert r["start"] == 2 and len(r["history"]) == 1
     shutil.rmtree(own)  # the checkpoint no longer needs the original files
     model, info = load_checkpoint(ck)
     assert model.prompt.mode != "bytes" and info["config"].backbone_path is None
@@ -223,7 +227,10 @@ def test_training_starts_from_the_checkpoint_and_stays_self_contained(
     assert "MSE over" in r.stdout
     # resuming under another config is refused, naming the checkpoint
     with pytest.raises(ValueError, match="another model config"):
-        train(mixture, ck, "tiny", 3, 2, resume=True)
+        train(mixture, ck, "tiny", 4, 2, resume=True)
+    # a fresh byte-prompt run into the same directory does not inherit the old tokenizer
+    train(mixture, ck, "tiny", 1, 2, ckpt_every=1)
+    assert not (ck / "prompt").exists() and load_checkpoint(ck)[0].prompt.mode == "bytes"
 
 
 # --- teachers ---------------------------------------------------------------------------------------------

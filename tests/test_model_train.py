@@ -89,12 +89,22 @@ def test_resume_refuses_what_would_not_be_exact(mixture, tmp_path):
         train(mixture, ck, "tiny", 3, 4, resume=True)
     with pytest.raises(ValueError, match="trained with --seed 0, not 1"):
         train(mixture, ck, "tiny", 3, 2, resume=True, seed=1)
-    state = torch.load(ck / "trainer_state.pt", weights_only=False)
-    torch.save({**state, "step": 1}, ck / "trainer_state.pt")  # a save cut short between the two files
-    with pytest.raises(ValueError, match="optimizer state of step 1, but .* is step 2"):
+    from model.config import tiny
+    from model.teacher import RandomConvTeacher
+
+    probe = torch.zeros(2, 3, 64, 64, dtype=torch.uint8)
+    n = torch.export.Dim("n", min=1)
+    program = torch.export.export(RandomConvTeacher(tiny()), (probe,), dynamic_shapes={"images": {0: n}})
+    torch.export.save(program, str(tmp_path / "t.pt2"))
+    with pytest.raises(ValueError, match="trained with --teacher random, not .*t.pt2"):
+        train(mixture, ck, "tiny", 3, 2, resume=True, teacher=str(tmp_path / "t.pt2"))
+    assert [p.name for p in ck.glob("trainer_state-*.pt")] == ["trainer_state-00000002.pt"]
+    state = torch.load(ck / "trainer_state-00000002.pt", weights_only=False)
+    torch.save({**state, "step": 1}, ck / "trainer_state-00000002.pt")
+    with pytest.raises(ValueError, match="holds the optimizer state of step 1, not 2"):
         train(mixture, ck, "tiny", 3, 2, resume=True)
-    (ck / "trainer_state.pt").unlink()
-    with pytest.raises(FileNotFoundError, match="trainer_state.pt: missing"):
+    (ck / "trainer_state-00000002.pt").unlink()  # e.g. a run killed while it wrote: the old one is gone
+    with pytest.raises(FileNotFoundError, match="trainer_state-00000002.pt: missing"):
         train(mixture, ck, "tiny", 3, 2, resume=True)
 
 
