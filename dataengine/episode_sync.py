@@ -42,6 +42,18 @@ class SyncedEpisode:
         return ok
 
 
+def default_max_age(stamps_ns, tiers) -> float:
+    """How old an as-of sample may be when the contract does not say: `stale_max_age_s`, or for a slow
+    stream `gap_factor` of its median period, so one dropped message of a 10 Hz stream is not stale
+    while the gap rule (the same factor) still calls it fine."""
+    import numpy as np
+
+    dt = np.diff(np.asarray(stamps_ns, dtype=np.int64))
+    dt = dt[dt > 0]
+    period = float(np.median(dt)) / 1e9 if len(dt) else 0.0
+    return max(tiers.stale_max_age_s, tiers.gap_factor * period)
+
+
 def _field_of(c, key: str):
     return c.field(key.split(".")[0])
 
@@ -100,8 +112,11 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
         if isinstance(f, FkPoseField) or s is None or fr.key not in s.values:
             continue  # missing streams and values were reported by the reader
         vals = s.values[fr.key]
+        stamps = s.stamps(f.timestamp)
         max_age = (
-            f.max_age_s if f.max_age_s is not None else (None if f.sync == "hold" else tiers.stale_max_age_s)
+            f.max_age_s
+            if f.max_age_s is not None
+            else (None if f.sync == "hold" else default_max_age(stamps, tiers))
         )
         spec = _orientation_spec(f, fr.key)
         if spec is not None:
@@ -118,7 +133,7 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
                 scaled, conv, orthonormalize=False
             )  # canonicalize measures, then projects
         out.values[fr.key] = resample(
-            s.stamps(f.timestamp), vals, out.grid_ns, f.sync, max_age, stream, rotation=spec is not None
+            stamps, vals, out.grid_ns, f.sync, max_age, stream, rotation=spec is not None
         )
         if isinstance(f, BaseVelocityField) and out.values[fr.key].values.shape[1] == 0:
             err(fr.key, "bad_shape", f"{stream}: no values")
@@ -126,7 +141,8 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
         im = raw.images.get(cam.stream)
         if im is None:
             continue
-        max_age = cam.max_age_s if cam.max_age_s is not None else tiers.stale_max_age_s
-        out.cameras[cam.view] = match_frames(im.stamps(cam.timestamp), out.grid_ns, max_age, cam.stream)
+        cam_stamps = im.stamps(cam.timestamp)
+        max_age = cam.max_age_s if cam.max_age_s is not None else default_max_age(cam_stamps, tiers)
+        out.cameras[cam.view] = match_frames(cam_stamps, out.grid_ns, max_age, cam.stream)
     out.language = _resolve_language(lc, raw)
     return out

@@ -44,6 +44,13 @@ class TierThresholds(BaseModel):
     fk_rot_tol_rad: float = Field(0.05, gt=0, description="recorded EEF vs FK(joints), geodesic angle")
     # Tier 2, time
     jitter_max_frac: float = Field(0.5, gt=0, description="|dt - nominal| / nominal flagged above this")
+    jitter_window: int = Field(10, ge=1, description="consecutive sample intervals jitter is judged over")
+    jitter_min_count: int = Field(
+        3,
+        ge=1,
+        description="jittered intervals within jitter_window for jitter to be a defect: an isolated late or "
+        "dropped message is not (sync holds the last sample; longer ones are gaps)",
+    )
     gap_factor: float = Field(3.0, gt=1, description="dt above gap_factor x nominal is a gap")
     stale_max_age_s: float = Field(0.2, gt=0, description="default max age of an as-of sample in sync")
     # Tier 3, stationary

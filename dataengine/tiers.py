@@ -325,10 +325,16 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
 
 
 def timing_masks(
-    stamps_ns: np.ndarray, grid_ns: np.ndarray, gap_factor: float, jitter_frac: float
+    stamps_ns: np.ndarray,
+    grid_ns: np.ndarray,
+    gap_factor: float,
+    jitter_frac: float,
+    jitter_window: int = 10,
+    jitter_min_count: int = 3,
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
     """Grid points inside a sample interval that is a gap (dt > gap_factor x the stream's median dt) or
-    jittered (|dt - median| / median > jitter_frac, short of a gap). Backward steps are Tier 2's
+    jittered (|dt - median| / median > jitter_frac, short of a gap) where jitter is sustained: at least
+    `jitter_min_count` jittered intervals among the `jitter_window` around it. Backward steps are Tier 2's
     non-monotonic finding, not jitter. Returns (gap mask, jitter mask, largest dt, worst deviation)."""
     gap = np.zeros(len(grid_ns), dtype=bool)
     jit = np.zeros(len(grid_ns), dtype=bool)
@@ -343,6 +349,8 @@ def timing_masks(
     dev = np.where(fwd, np.abs(dt - nominal) / nominal, 0.0)
     is_gap = fwd & (dt > gap_factor * nominal)
     is_jit = fwd & ~is_gap & (dev > jitter_frac)
+    around = np.convolve(is_jit.astype(np.int64), np.ones(jitter_window, dtype=np.int64), mode="same")
+    is_jit &= around >= jitter_min_count
     for mask, sel in ((gap, is_gap), (jit, is_jit)):
         for i in np.flatnonzero(sel):  # grid points strictly inside (s_i, s_i+1)
             mask[np.searchsorted(grid_ns, s[i], "right") : np.searchsorted(grid_ns, s[i + 1], "left")] = True
@@ -378,7 +386,14 @@ def tier2(
             if rs is None or (stream, src) in seen:
                 continue
             seen.add((stream, src))
-            g, j, mdt, dev = timing_masks(rs.stamps(src), se.grid_ns, th.gap_factor, th.jitter_max_frac)
+            g, j, mdt, dev = timing_masks(
+                rs.stamps(src),
+                se.grid_ns,
+                th.gap_factor,
+                th.jitter_max_frac,
+                th.jitter_window,
+                th.jitter_min_count,
+            )
             dt_gap |= g
             jitter |= j
             max_dt, worst_dev = max(max_dt, mdt), max(worst_dev, dev)

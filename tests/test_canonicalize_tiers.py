@@ -250,13 +250,17 @@ def test_timing_masks_gap_and_jitter():
     ms = 1_000_000
     s = np.arange(0, 2000, 20, dtype=np.int64) * ms  # 50 Hz
     s = np.r_[s[:50], s[50:] + 500 * ms]  # a 0.52 s gap after 0.98 s
-    s[20] += 15 * ms  # one late sample: intervals of 35 ms and 5 ms around it
+    s[20] += 15 * ms  # one late sample: intervals of 35 ms and 5 ms around it, isolated
+    s[71:81:2] += 15 * ms  # five late samples in a row of ten: sustained jitter
     grid = control_grid(0, int(s[-1]), 25.0)
     gap, jit, max_dt, dev = timing_masks(s, grid, 3.0, 0.5)
     g = grid / ms
     assert mask_intervals(gap) == [[int(np.searchsorted(g, 980, "right")), int(np.searchsorted(g, 1500))]]
     assert max_dt == pytest.approx(0.52)
-    assert jit.any() and (g[jit] > 380).all() and (g[jit] < 420).all() and dev == pytest.approx(0.75)
+    assert jit.any() and (g[jit] > 1880).all() and (g[jit] < 2100).all() and dev == pytest.approx(0.75)
+    assert not (jit & (g > 380) & (g < 420)).any()  # one late message is not jitter
+    _, jit1, _, _ = timing_masks(s, grid, 3.0, 0.5, jitter_window=1, jitter_min_count=1)
+    assert (jit1 & (g > 380) & (g < 420)).any()  # unless asked to flag every jittered interval
     back = np.r_[s[:30], s[25:]]  # a backward step is not jitter
     _, jit2, _, _ = timing_masks(back, grid, 3.0, 0.5)
     assert not (jit2 & (g > 500) & (g < 700)).any()

@@ -96,12 +96,30 @@ def test_robosuite_lift_eef_from_fk_and_delta_actions(shared_data, tmp_path):
     assert 0.2 < np.linalg.norm(st[0, 36:39]) < 1.0  # a plausible Panda TCP from FK
 
 
-def test_husky_base_only_with_a_real_odometry_gap(shared_data, tmp_path):
+def test_husky_base_only_drive_is_kept_whole(shared_data, tmp_path):
+    """The Husky odometry has two isolated intervals of about 2x its 10 Hz period (dropped messages) and
+    nothing near the 3x gap factor: the 200 s drive is kept whole, only stationary ends trimmed."""
+    from adapters import ros
+    from adapters.types import EpisodeRef, FieldRequest, StreamRequest
+
+    bag = shared_data / "rosbag1/robot_localization_husky/test1.bag"
+    topic = "/husky_velocity_controller/odom"
+    ep = ros.read(
+        EpisodeRef("ros1", bag, "test1"), [StreamRequest(topic, (FieldRequest("v", "twist.twist.linear"),))]
+    )
+    dt = np.diff(ep.streams[topic].header_ns) / 1e9
+    nominal = np.median(dt)
+    assert 1.9 < dt.max() / nominal < 3.0 and (dt > 1.5 * nominal).sum() == 2  # the ground truth
     rows, info = _convert("husky_base_odometry", tmp_path / "husky")
     (r,) = rows
-    findings = {f["code"]: f for f in json.loads(r["findings"])}
-    assert findings["t2_gap"]["intervals"]  # the bag's odometry pauses about 194 s in
-    assert r["status"] == "retained" and r["retained_start"] >= findings["t2_gap"]["intervals"][0][1]
+    codes = {f["code"] for f in json.loads(r["findings"])}
+    assert not codes & {"t2_gap", "t2_jitter"}, codes
+    assert r["status"] == "retained"
+    assert (
+        r["retained_start"] == r["trim_prefix"]
+        and r["retained_stop"] >= r["source_frames"] - r["trim_suffix"] - 1
+    )
+    assert r["retained_stop"] - r["retained_start"] > 0.95 * r["source_frames"]
     data = pq.read_table(tmp_path / "husky" / info["data_path"].format(chunk_index=0, file_index=0))
     st = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
     np.testing.assert_allclose(st[0, 61:64], 0.0, atol=1e-6)  # base pose relative to the first retained frame
