@@ -25,7 +25,7 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(BIN)/dataengine demo --out $(DEMO_OUT)
 	OMP_NUM_THREADS=1 $(BIN)/mmabc train --mixture $(DEMO_OUT)/mixture.json --config tiny --steps 40 \
-		--lr-expert 1e-3 --lr-backbone 3e-4 --out $(DEMO_OUT)/ckpt
+		--lr-expert 1e-3 --lr-backbone 3e-4 --out $(DEMO_OUT)/ckpt --force
 	OMP_NUM_THREADS=1 $(BIN)/mmabc sample --checkpoint $(DEMO_OUT)/ckpt --dataset $(DEMO_OUT)/ros2-mcap/dataset \
 		--episode 0 --frame 10 --plot $(DEMO_OUT)/sample.png
 	@echo "tiny MM-ABC checkpoint: $(DEMO_OUT)/ckpt; predicted vs recorded chunk: $(DEMO_OUT)/sample.png"

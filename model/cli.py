@@ -42,6 +42,9 @@ def train_cmd(
     seed: Annotated[int, typer.Option("--seed")] = 0,
     bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="autocast (default: on CUDA)")] = None,
     ckpt_every: Annotated[int, typer.Option("--ckpt-every", min=1)] = 50,
+    force: Annotated[
+        bool, typer.Option("--force", help="start over in an --out that holds a checkpoint")
+    ] = False,
 ):
     """Train MM-ABC on a mixture (under torchrun: DDP, gloo on CPU, nccl on GPU)."""
     import torch
@@ -86,11 +89,16 @@ def train_cmd(
             bf16=bf16,
             ckpt_every=ckpt_every,
             progress=report,
+            force=force,
         )
     finally:
         if p.live.is_started:
             p.stop()
     h = r["history"]
+    if lead and resume and not r["resumed"]:
+        out.print(f"no checkpoint in {out_dir} to resume: trained from step 0")
+    if lead and not h:
+        out.print(f"{out_dir} is already at step {r['start']} (--steps {steps}): nothing to train")
     if h and lead:
         out.print(
             f"steps {r['start']}..{r['steps']}: loss {h[0]:.4f} -> {h[-1]:.4f}; checkpoint {out_dir}/model.safetensors, log {out_dir}/loss.csv"

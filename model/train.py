@@ -224,6 +224,7 @@ def train(
     bf16: bool | None = None,
     ckpt_every: int = 50,
     progress=None,
+    force: bool = False,
 ) -> dict:
     from dataengine.loader import MixtureIterableDataset, collate
 
@@ -247,6 +248,11 @@ def train(
     local = batch_size // world
     start = 0
     resuming = resume and (out / CKPT).is_file()
+    if not resume and not force and (out / CKPT).is_file():
+        raise ValueError(
+            f"{out}: holds a checkpoint (step {checkpoint_step(out)}); pass --resume to continue it or "
+            "--force to start over"
+        )
     if resuming:
         state, meta, f = _read(out)
         saved = _trained_config(meta, f.parent)
@@ -267,6 +273,7 @@ def train(
         "batch_size": batch_size,
         "seed": seed,
         "teacher": str(Path(teacher).resolve()) if teacher else "random",
+        "mixture": _mixture_identity(mixture),
     }
     if resuming:
         opt.load_state_dict(_check_resume(out, meta, settings)["optimizer"])
@@ -317,4 +324,32 @@ def train(
     log.close()
     if own_group:
         torch.distributed.destroy_process_group()
-    return {"steps": steps, "start": start, "history": history, "action": action_history, "out": str(out)}
+    return {
+        "steps": steps,
+        "start": start,
+        "resumed": resuming,
+        "history": history,
+        "action": action_history,
+        "out": str(out),
+    }
+
+
+def _mixture_identity(mixture: Path) -> str:
+    """What the data stream depends on: a mixture file's own sha256 (its profiles and probabilities), or a
+    dataset's resolved path."""
+    p = Path(mixture)
+    if p.is_file():
+        try:
+            return str(json.loads(p.read_text()).get("sha256") or p.resolve())
+        except (OSError, ValueError):
+            return str(p.resolve())
+    return str(p.resolve())
+
+
+def checkpoint_step(path: Path) -> int:
+    from safetensors import safe_open
+
+    path = Path(path)
+    f = path / CKPT if path.is_dir() else path
+    with safe_open(str(f), "pt") as h:
+        return int(h.metadata()["step"])

@@ -229,7 +229,9 @@ def test_training_starts_from_the_checkpoint_and_stays_self_contained(
     with pytest.raises(ValueError, match="another model config"):
         train(mixture, ck, "tiny", 4, 2, resume=True)
     # a fresh byte-prompt run into the same directory does not inherit the old tokenizer
-    train(mixture, ck, "tiny", 1, 2, ckpt_every=1)
+    with pytest.raises(ValueError, match=r"holds a checkpoint \(step 3\); pass --resume .* or --force"):
+        train(mixture, ck, "tiny", 1, 2, ckpt_every=1)
+    train(mixture, ck, "tiny", 1, 2, ckpt_every=1, force=True)
     assert not (ck / "prompt").exists() and load_checkpoint(ck)[0].prompt.mode == "bytes"
 
 

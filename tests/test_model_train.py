@@ -89,6 +89,10 @@ def test_resume_refuses_what_would_not_be_exact(mixture, tmp_path):
         train(mixture, ck, "tiny", 3, 4, resume=True)
     with pytest.raises(ValueError, match="trained with --seed 0, not 1"):
         train(mixture, ck, "tiny", 3, 2, resume=True, seed=1)
+    other = tmp_path / "other.json"  # another mixture: another data stream
+    other.write_text(json.dumps({**json.loads(mixture.read_text()), "sha256": "0" * 64}))
+    with pytest.raises(ValueError, match="trained with --mixture"):
+        train(other, ck, "tiny", 3, 2, resume=True)
     from model.config import tiny
     from model.teacher import RandomConvTeacher
 
@@ -204,6 +208,18 @@ def test_cli_train_and_sample(mixture, synth_dataset, tmp_path):
     )
     assert r.returncode == 0, r.stderr
     assert (tmp_path / "ck" / "model.safetensors").is_file() and (tmp_path / "ck" / "loss.csv").is_file()
+    base = [sys.executable, "-m", "model.cli", "train", "--mixture", str(mixture), "--batch-size", "2"]
+    r = subprocess.run(
+        [*base, "--steps", "2", "--out", str(tmp_path / "ck")], capture_output=True, text=True, env=env
+    )
+    assert r.returncode == 2 and "holds a checkpoint (step 2)" in r.stderr and "Traceback" not in r.stderr
+    r = subprocess.run(
+        [*base, "--steps", "2", "--out", str(tmp_path / "ck"), "--resume"],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert r.returncode == 0 and "already at step 2" in r.stdout, r.stdout + r.stderr
     r = subprocess.run(
         [
             sys.executable,
