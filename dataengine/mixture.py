@@ -39,7 +39,7 @@ def capnorm(weights, cap: float) -> tuple[np.ndarray, np.ndarray]:
     if n * cap < 1 - 1e-12:
         raise MixtureError(
             f"mixture: cap {cap} is infeasible for {n} profile(s): at least {int(np.ceil(1 / cap - 1e-12))} are "
-            f"needed for the capped probabilities to sum to 1 (raise --cap to at least {1 / n:.3g})"
+            f"needed for the capped probabilities to sum to 1 (raise --cap to at least {np.ceil(1000 / n) / 1000:g})"
         )
     order = np.argsort(-w, kind="stable")
     capped = np.zeros(n, dtype=bool)

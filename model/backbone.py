@@ -59,7 +59,18 @@ def build_backbone(cfg: ModelConfig, device: str | torch.device | None = None) -
 
     if cfg.backbone_path:
         return Qwen3VLForConditionalGeneration.from_pretrained(cfg.backbone_path, dtype=torch.float32)
-    qcfg = Qwen3VLConfig.from_dict(cfg.backbone)
+    from .prompt import vision_ids
+
+    ids = vision_ids(cfg)  # the same defaults the prompt uses, for configs that do not name them
+    qcfg = Qwen3VLConfig.from_dict(
+        {
+            "image_token_id": ids["image"],
+            "video_token_id": ids["video"],
+            "vision_start_token_id": ids["start"],
+            "vision_end_token_id": ids["end"],
+            **cfg.backbone,
+        }
+    )
     if device == "meta":
         with torch.device("meta"):
             return Qwen3VLForConditionalGeneration(qcfg)

@@ -119,9 +119,15 @@ def sample_cmd(
 
     r = predict(checkpoint, dataset, episode, frame, plot, seed)
     out.print(
-        f"episode {episode} frame {frame}: MSE over {r['valid']} supervised entries {r['mse']:.5f} "
-        f"(normalised {r['mse_norm']:.4f})" + (f"; plot {plot}" if plot else "")
+        f"episode {episode} frame {frame}: normalised MSE {r['mse_norm']:.4f} over {r['valid']} supervised "
+        f"entries (MSE over all units {r['mse']:.5f})" + (f"; plot {plot}" if plot else ""),
+        highlight=False,
     )
+    per = "; ".join(
+        f"{name} {v:.4g}" + (f" {u}" if u and "," not in u else f" ({u})" if u else "")
+        for name, (v, u) in r["rmse"].items()
+    )
+    out.print(f"RMSE by segment: {per}", highlight=False)
 
 
 def main() -> None:

@@ -33,13 +33,22 @@ def predict(
     x_hat = model.sample(b, generator=torch.Generator().manual_seed(seed))[0].numpy().astype(np.float64)
     m = s["action_mask"]
     norm = ds.profiles[0].action_norm
-    pred = norm.denormalize(x_hat, m)
+    pred = _valid_rotations(norm.denormalize(x_hat, m), m)
     rec = norm.denormalize(s["actions"].astype(np.float64), m)
     valid = int(m.sum())
     r = {
         "valid": valid,
         "mse": float(((pred - rec) ** 2)[m].mean()) if valid else 0.0,
         "mse_norm": float(((x_hat - s["actions"]) ** 2)[m].mean()) if valid else 0.0,
+        # per segment, in its own units: one MSE over metres, radians and m/s together means little
+        "rmse": {
+            seg.name: (
+                float(np.sqrt(((pred - rec)[:, seg.start : seg.stop] ** 2)[mk].mean())),
+                ", ".join(dict.fromkeys(u for u in seg.units if u != "1")),
+            )
+            for seg in canonical_layout().segments
+            if (mk := m[:, seg.start : seg.stop]).any()
+        },
     }
     if plot:
         import matplotlib
@@ -72,6 +81,17 @@ def predict(
         Path(plot).parent.mkdir(parents=True, exist_ok=True)
         Path(plot).write_bytes(buf.getvalue())
     return r
+
+
+def _valid_rotations(pred: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Predicted 6-D rotations projected onto SO(3) (Gram-Schmidt), as a controller would use them."""
+    from dataengine.rotations import matrix_to_rot6d, rot6d_to_matrix
+
+    out = pred.copy()
+    for seg in canonical_layout().segments:
+        if seg.kind == "eef_rot6d" and mask[:, seg.start : seg.stop].all():
+            out[:, seg.start : seg.stop] = matrix_to_rot6d(rot6d_to_matrix(pred[:, seg.start : seg.stop]))
+    return np.nan_to_num(out)
 
 
 def _use_trained_normalization(profile, trained: list[dict]) -> None:
