@@ -44,14 +44,17 @@ def plot_samples(source: Path, n: int, save: Path, seed: int = 0, image_size: in
         ax = fig.add_subplot(grid[r, c:])
         m = s["action_mask"][0]
         t = np.arange(len(s["actions"]))
-        for d in np.flatnonzero(m)[:12]:
+        dims = np.flatnonzero(m)
+        shown = dims[:12]  # a readable legend; the title says how many are left out
+        for d in shown:
             ax.plot(t[~s["action_is_pad"]], s["actions"][~s["action_is_pad"], d], lw=0.8, label=names[d])
         pad = np.flatnonzero(s["action_is_pad"])
         if len(pad):
             ax.axvspan(pad[0], len(t), color="0.9")
-        ax.set_title(f"{s['episode_uid'][:8]} n={int(s['n'])}: {s['task'][:40]}", fontsize=7)
+        more = f" [{len(shown)}/{len(dims)} dims]" if len(dims) > len(shown) else ""
+        ax.set_title(f"{s['episode_uid'][:8]} n={int(s['n'])}{more}: {s['task'][:28]}", fontsize=7)
         ax.tick_params(labelsize=6)
-        if r == 0:
+        if len(shown):  # every row its own legend: rows can be different robots
             ax.legend(fontsize=5, ncol=2, loc="upper right")
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
