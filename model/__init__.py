@@ -2,7 +2,7 @@
 
 A Qwen3-VL backbone with sparse DeepStack context feeds MM-APT, a two-stream (manipulation, body) action
 transformer trained by flow matching on 64-step chunks of the masked 80-D canonical actions. It may import
-`dataengine`'s loader, layout and rotations (the 6-D convention) and nothing else of it.
+`dataengine`'s loader and layout and nothing else of it.
 
 Modules: config (paper / tiny), backbone (checkpoint, taps), prompt (processor, tokens, pixels), mmapt
 (context, blocks, mask), policy (flow loss, sampling), teacher (future-branch teachers), train (trainer,

@@ -29,9 +29,8 @@ def test_adapters_import_no_project_package():
     assert not bad, bad
 
 
-def test_model_uses_only_loader_layout_and_rotations_of_dataengine():
-    # the data it trains on, the 80-D layout and the 6-D rotation convention: shared definitions, not copies
-    allowed = {"dataengine.loader", "dataengine.layout", "dataengine.rotations"}
+def test_model_uses_only_loader_and_layout_of_dataengine():
+    allowed = {"dataengine.loader", "dataengine.layout"}
     bad = [
         (f, m)
         for f, m in _imports("model")
