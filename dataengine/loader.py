@@ -86,6 +86,18 @@ class Normalizer:
         return np.where(m, y * self.scale + self.offset, 0.0)
 
 
+def project_rotations(actions: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Denormalised (T, 80) actions with every fully supervised 6-D rotation segment projected onto SO(3)
+    (Gram-Schmidt, the layout's convention): what a controller would execute from a predicted chunk."""
+    from .rotations import matrix_to_rot6d, rot6d_to_matrix
+
+    out = np.array(actions, dtype=np.float64, copy=True)
+    for seg in canonical_layout().segments:
+        if seg.kind == "eef_rot6d" and mask[:, seg.start : seg.stop].all():
+            out[:, seg.start : seg.stop] = matrix_to_rot6d(rot6d_to_matrix(out[:, seg.start : seg.stop]))
+    return np.nan_to_num(out)
+
+
 # --- datasets on disk ------------------------------------------------------------------------------------
 
 

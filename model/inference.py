@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 from dataengine.layout import canonical_layout
-from dataengine.loader import EpisodeDataset, collate
+from dataengine.loader import EpisodeDataset, collate, project_rotations
 
 from .train import checkpoint_config, load_checkpoint
 
@@ -33,7 +33,7 @@ def predict(
     x_hat = model.sample(b, generator=torch.Generator().manual_seed(seed))[0].numpy().astype(np.float64)
     m = s["action_mask"]
     norm = ds.profiles[0].action_norm
-    pred = _valid_rotations(norm.denormalize(x_hat, m), m)
+    pred = project_rotations(norm.denormalize(x_hat, m), m)
     rec = norm.denormalize(s["actions"].astype(np.float64), m)
     valid = int(m.sum())
     r = {
@@ -81,17 +81,6 @@ def predict(
         Path(plot).parent.mkdir(parents=True, exist_ok=True)
         Path(plot).write_bytes(buf.getvalue())
     return r
-
-
-def _valid_rotations(pred: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """Predicted 6-D rotations projected onto SO(3) (Gram-Schmidt), as a controller would use them."""
-    from dataengine.rotations import matrix_to_rot6d, rot6d_to_matrix
-
-    out = pred.copy()
-    for seg in canonical_layout().segments:
-        if seg.kind == "eef_rot6d" and mask[:, seg.start : seg.stop].all():
-            out[:, seg.start : seg.stop] = matrix_to_rot6d(rot6d_to_matrix(pred[:, seg.start : seg.stop]))
-    return np.nan_to_num(out)
 
 
 def _use_trained_normalization(profile, trained: list[dict]) -> None:

@@ -266,14 +266,14 @@ def test_cli_train_and_sample(mixture, synth_dataset, tmp_path):
 
 def test_predicted_rotations_are_projected_onto_so3():
     from dataengine.layout import canonical_layout
+    from dataengine.loader import project_rotations
     from dataengine.rotations import rot6d_to_matrix
-    from model.inference import _valid_rotations
 
     sl = canonical_layout().slice("right.eef_rot6d")
     pred = np.random.default_rng(0).normal(size=(64, 80))
     mask = np.zeros((64, 80), dtype=bool)
     mask[:, sl] = True
-    out = _valid_rotations(pred, mask)
+    out = project_rotations(pred, mask)
     r = rot6d_to_matrix(out[:, sl])
     np.testing.assert_allclose(r @ np.swapaxes(r, 1, 2), np.broadcast_to(np.eye(3), r.shape), atol=1e-9)
     np.testing.assert_allclose(np.linalg.det(r), 1.0, atol=1e-9)
