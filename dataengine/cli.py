@@ -303,19 +303,36 @@ def _run_plan(
         return plan(contract, out_dir, sources, executor, workers, on_row)
 
 
-def _run_write(out_dir: Path, executor: str, workers: int | None) -> dict:
+DATA_FILE_MB, VIDEO_FILE_MB = 100.0, 500.0  # corpus.format's defaults (a test keeps them equal)
+
+
+def _run_write(
+    out_dir: Path,
+    executor: str,
+    workers: int | None,
+    data_mb: float = DATA_FILE_MB,
+    video_mb: float = VIDEO_FILE_MB,
+):
     import pyarrow.parquet as pq
 
     from .atomic import OutputError
+    from .corpus import format as fmt
     from .writer import write
 
-    manifest = out_dir / "meta" / "manifest.parquet"
+    manifest = out_dir / fmt.MANIFEST
     if not manifest.is_file():
         raise OutputError(f"{out_dir}: no plan here (run `dataengine plan` first)")
     rows = pq.read_table(manifest, columns=["status"]).column("status").to_pylist()
     with _progress_bar("pass 2 (write)") as p:
         task = p.add_task("write", total=rows.count("retained"), note="")
-        return write(out_dir, executor, workers, on_episode=lambda r: p.update(task, advance=1))
+        return write(
+            out_dir,
+            executor,
+            workers,
+            lambda _: p.update(task, advance=1),
+            data_mb=data_mb,
+            video_mb=video_mb,
+        )
 
 
 def _print_summary(s: dict) -> None:
@@ -342,6 +359,16 @@ def _print_summary(s: dict) -> None:
 
 
 ExecutorOpt = Annotated[str, typer.Option("--executor", help="local (process pool) or ray")]
+DataMbOpt = Annotated[
+    float,
+    typer.Option("--data-file-mb", min=0, help="pack episodes' rows into data files of at most this size"),
+]
+VideoMbOpt = Annotated[
+    float,
+    typer.Option(
+        "--video-file-mb", min=0, help="pack episodes' frames into video files of at most this size per view"
+    ),
+]
 WorkersOpt = Annotated[
     int | None, typer.Option("--workers", min=1, help="parallel workers (default: CPU count)")
 ]
@@ -367,18 +394,20 @@ def write_cmd(
     out_dir: Annotated[Path, typer.Argument(help="a directory planned with `dataengine plan`")],
     executor: ExecutorOpt = "local",
     workers: WorkersOpt = None,
+    data_mb: DataMbOpt = DATA_FILE_MB,
+    video_mb: VideoMbOpt = VIDEO_FILE_MB,
 ):
-    """Pass 2: write the retained segments (parquet + AV1 video); resumes where a previous run stopped."""
-    r = _run_write(out_dir, executor, workers)
+    """Pass 2: write the retained segments (parquet + AV1 video, packed); resumes where a run stopped."""
+    r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)
     out.print(
-        f"wrote {r['written']} episode(s), {r['skipped']} already done; {r['episodes']} episodes, "
-        f"{r['frames']} frames in {out_dir}"
+        f"wrote {r.written} episode(s), {r.skipped} already done; {r.episodes} episodes, "
+        f"{r.frames} frames in {r.files} data and video file(s) in {out_dir}"
     )
 
 
-def _print_unreadable(r: dict) -> None:
-    for message in r.get("unreadable", []):
+def _print_unreadable(r) -> None:
+    for message in r.unreadable:
         out.print(f"[red]rejected in pass 2 (t0_unreadable):[/] {message}", highlight=False)
 
 
@@ -391,13 +420,16 @@ def convert(
     out_dir: Annotated[Path, typer.Option("-o", "--out", help="output dataset directory")] = Path("out"),
     executor: ExecutorOpt = "local",
     workers: WorkersOpt = None,
+    data_mb: DataMbOpt = DATA_FILE_MB,
+    video_mb: VideoMbOpt = VIDEO_FILE_MB,
 ):
     """`plan` then `write`."""
     _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
-    r = _run_write(out_dir, executor, workers)
+    r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)
     out.print(
-        f"wrote {r['written']} episode(s), {r['skipped']} already done; {r['frames']} frames in {out_dir}"
+        f"wrote {r.written} episode(s), {r.skipped} already done; {r.frames} frames in {r.files} data and "
+        f"video file(s) in {out_dir}"
     )
 
 
@@ -565,7 +597,7 @@ def demo(
         )
         out.print(
             f"{fmt:13s} {s['episodes']} episodes, {len(s['defects'])} planted defects -> "
-            f"[green]{summary['retained']} retained[/] ({w['frames']} frames), "
+            f"[green]{summary['retained']} retained[/] ({w.frames} frames), "
             f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}; "
             f"{verdict}"
         )
@@ -584,6 +616,7 @@ def demo(
         )
     # validate -> mix -> report -> view, as a training team would run them
     from .atomic import write_text
+    from .corpus.meta import DatasetMeta
     from .mixture import MixtureError
     from .mixture import build as build_mixture
     from .report import build as build_report
@@ -592,7 +625,7 @@ def demo(
     datasets = [out_dir / f / "dataset" for f in FORMATS]
     rep = validate(datasets, workers=workers)
     write_text(out_dir / "validation.json", rep.to_json())
-    with_frames = [d for d in datasets if json.loads((d / "meta" / "info.json").read_text())["total_frames"]]
+    with_frames = [d for d in datasets if DatasetMeta(d).total_frames]
     try:
         mixture = build_mixture(with_frames)
         write_text(out_dir / "mixture.json", json.dumps(mixture, indent=1) + "\n")

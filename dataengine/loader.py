@@ -44,7 +44,6 @@ import numpy as np
 
 from .errors import EngineError
 from .layout import canonical_layout
-from .tables import read_table
 
 VIEWS = ("primary", "wrist_left", "wrist_right")
 CHUNK = 64
@@ -107,6 +106,7 @@ class Episode:
     uid: str
     length: int
     data: Path
+    data_row: int  # the episode's first row in `data` (a packed file holds many episodes)
     videos: dict[str, tuple[Path, float]]  # view -> (file, from_timestamp)
     task: str
 
@@ -126,62 +126,40 @@ class Profile:
 
 
 def open_profile(root: Path, mode: str = "quantile") -> Profile:
+    from .corpus.meta import DatasetMeta
 
-    root = Path(root)
-    meta = root / "meta"
+    ds = DatasetMeta(root)
     try:
-        info = json.loads((meta / "info.json").read_text())
-        canonical = json.loads((meta / "canonical.json").read_text())
-        norm = json.loads((meta / "normalization.json").read_text())
-        eps = read_table(meta / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
-        rows = read_table(
-            meta / "manifest.parquet", columns=["episode_uid", "episode_index", "status"]
-        ).to_pylist()
-    except (OSError, ValueError) as e:
-        raise EngineError(f"{root}: not a converted dataset with statistics ({e})") from None
+        norm = ds.normalization
+        eps = ds.episodes
+        rows = ds.manifest_columns(["episode_uid", "episode_index", "status"])
+    except EngineError as e:
+        raise EngineError(f"{ds.root}: not a converted dataset with statistics ({e})") from None
     uid = {r["episode_index"]: r["episode_uid"] for r in rows if r["status"] == "retained"}
-    name, prof = next(iter(canonical["profiles"].items()))
-    episodes = []
-    for e in sorted(eps, key=lambda e: e["episode_index"]):
-        if not e.get("length"):
-            continue
-        videos = {}
-        for view in VIEWS:
-            key = f"observation.images.{view}"
-            if e.get(f"videos/{key}/chunk_index") is not None:
-                videos[view] = (
-                    root
-                    / info["video_path"].format(
-                        video_key=key,
-                        chunk_index=e[f"videos/{key}/chunk_index"],
-                        file_index=e[f"videos/{key}/file_index"],
-                    ),
-                    float(e[f"videos/{key}/from_timestamp"]),
-                )
-        episodes.append(
-            Episode(
-                e["episode_index"],
-                uid.get(e["episode_index"], ""),
-                int(e["length"]),
-                root
-                / info["data_path"].format(
-                    chunk_index=e["data/chunk_index"], file_index=e["data/file_index"]
-                ),
-                videos,
-                (e.get("tasks") or [""])[0],
-            )
+    episodes = [
+        Episode(
+            e.index,
+            uid.get(e.index, ""),
+            e.length,
+            e.data_path,
+            e.data_row,
+            {v: (span.path, span.from_timestamp) for v, span in e.videos.items() if v in VIEWS},
+            e.task,
         )
+        for e in eps
+    ]
+    prof = ds.profile
     return Profile(
-        name,
-        root,
-        str(prof.get("embodiment")),
-        float(info["fps"]),
+        prof.name,
+        ds.root,
+        prof.embodiment,
+        ds.fps,
         episodes,
         Normalizer(norm, "observation.state", mode),
         Normalizer(norm, "action", mode),
-        np.asarray(prof["state_mask"], dtype=bool),
-        np.asarray(prof["action_mask"], dtype=bool),
-        str((prof.get("control") or {}).get("supervision", "")),
+        prof.state_mask,
+        prof.action_mask,
+        str(prof.control.get("supervision", "")),
     )
 
 
@@ -247,24 +225,24 @@ class FrameReader:
 
 
 class _Rows:
-    """Per-worker cache of episode arrays (state, action), read once per episode."""
+    """Per-worker cache of episode arrays (state, action), read once per episode from the row groups that
+    hold it."""
 
     def __init__(self, cache: int = 64):
-        self.cache = _LRU(cache, self._read)
+        from .corpus.meta import EpisodeRows
 
-    @staticmethod
-    def _read(path: Path):
+        self.reader = EpisodeRows()
+        self.cache = _LRU(cache, lambda key: self._read(*key))
 
-        t = read_table(path, columns=["observation.state", "action"])
-        n = t.num_rows
-        st = (
-            t.column("observation.state").combine_chunks().values.to_numpy().reshape(n, -1).astype(np.float64)
-        )
-        ac = t.column("action").combine_chunks().values.to_numpy().reshape(n, -1).astype(np.float64)
-        return st, ac
+    def _read(self, data: Path, data_row: int, length: int, index: int):
+        from .corpus.meta import EpisodeMeta, vectors
 
-    def get(self, path: Path):
-        return self.cache.get_or_open(path)
+        meta = EpisodeMeta(index, length, "", 0, 0, data, data_row, {})
+        t = self.reader.read(meta, ["observation.state", "action"])
+        return vectors(t, "observation.state"), vectors(t, "action")
+
+    def get(self, ep: Episode):
+        return self.cache.get_or_open((ep.data, ep.data_row, ep.length, ep.index))
 
 
 class SampleBuilder:
@@ -287,7 +265,7 @@ class SampleBuilder:
         p = self.profiles[pi]
         ep = p.episodes[ei]
         frames, rows = self._caches()
-        st, ac = rows.get(ep.data)
+        st, ac = rows.get(ep)
         d, T, L = st.shape[1], self.chunk, ep.length
         steps = n + np.arange(T)
         pad = steps >= L

@@ -59,53 +59,50 @@ def capnorm(weights, cap: float) -> tuple[np.ndarray, np.ndarray]:
     return p, p >= cap * (1 - 1e-12)  # at the cap, whether water-filling put it there or its weight did
 
 
-def _check_statistics(ds: Path) -> None:
+def _check_statistics(ds) -> None:
     """The statistics training will read must parse and hold both features, or the mixture is refused
     here rather than at the first training step."""
     from .loader import Normalizer
 
-    meta = ds / "meta"
     try:
-        json.loads((meta / "stats.json").read_text())
-        norm = json.loads((meta / "normalization.json").read_text())
+        ds.stats  # noqa: B018  (parsed here so a damaged file is refused now)
         for feature in ("observation.state", "action"):
             for mode in ("quantile", "mean_std"):
-                Normalizer(norm, feature, mode)
-    except (OSError, ValueError, KeyError, TypeError) as e:
+                Normalizer(ds.normalization, feature, mode)
+    except (EngineError, ValueError, KeyError, TypeError) as e:
         raise MixtureError(
-            f"{ds}: meta/stats.json or normalization.json is unreadable ({type(e).__name__}: {e}); "
-            f"run `dataengine stats {ds}`"
+            f"{ds.root}: meta/stats.json or normalization.json is unreadable ({type(e).__name__}: {e}); "
+            f"run `dataengine stats {ds.root}`"
         ) from None
 
 
-def _profile(ds: Path, alpha: float) -> dict:
-    meta = ds / "meta"
+def _profile(root: Path, alpha: float) -> dict:
+    from .corpus import format as fmt
+    from .corpus.meta import DatasetMeta
+
     try:
-        info = json.loads((meta / "info.json").read_text())
-        canonical = json.loads((meta / "canonical.json").read_text())
-        sha = (meta / "contract.sha256").read_text().strip()
-    except (OSError, ValueError) as e:
-        raise MixtureError(f"{ds}: not a converted dataset ({e})") from None
-    name, prof = next(iter(canonical["profiles"].items()))
-    frames, fps = int(info["total_frames"]), float(info["fps"])
-    hours = frames / fps / 3600.0
-    if frames == 0:
-        raise MixtureError(f"{ds}: profile {name} has no retained frames; leave it out of the mixture")
-    for f in ("stats.json", "normalization.json"):
-        if not (meta / f).is_file():
-            raise MixtureError(f"{ds}: meta/{f} is missing (run `dataengine stats {ds}`)")
+        ds = DatasetMeta(root)
+        sha = ds.contract_sha256
+    except EngineError as e:
+        raise MixtureError(f"{root}: not a converted dataset ({e})") from None
+    name = ds.profile.name
+    if ds.total_frames == 0:
+        raise MixtureError(f"{root}: profile {name} has no retained frames; leave it out of the mixture")
+    for rel in (fmt.STATS, fmt.NORMALIZATION):
+        if not ds.path(rel).is_file():
+            raise MixtureError(f"{root}: {rel} is missing (run `dataengine stats {root}`)")
     _check_statistics(ds)
     return {
         "profile": name,
-        "dataset": str(ds.resolve()),
-        "embodiment": prof.get("embodiment"),
-        "hours": hours,
-        "episodes": int(info["total_episodes"]),
-        "frames": frames,
-        "control_hz": fps,
-        "raw_weight": hours**alpha,
-        "stats": str((meta / "stats.json").resolve()),
-        "normalization": str((meta / "normalization.json").resolve()),
+        "dataset": str(ds.root.resolve()),
+        "embodiment": ds.profile.embodiment,
+        "hours": ds.hours,
+        "episodes": ds.total_episodes,
+        "frames": ds.total_frames,
+        "control_hz": ds.fps,
+        "raw_weight": ds.hours**alpha,
+        "stats": str(ds.path(fmt.STATS).resolve()),
+        "normalization": str(ds.path(fmt.NORMALIZATION).resolve()),
         "contract_sha256": sha,
     }
 

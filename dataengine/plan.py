@@ -10,17 +10,16 @@ from adapters.types import EpisodeRef
 
 from .atomic import DirectoryLock, OutputError, write_text
 from .contract import LoadedContract, load_contract
+from .corpus import format as fmt
 from .errors import EngineError
 from .executors import check_executor, run_units
 from .manifest import row_from_outcome, summary, write_manifest
 from .pipeline import failed_outcome, process
 from .sources import list_episodes
 
-PLAN_FILE = "plan.json"
-
 
 @lru_cache(maxsize=4)
-def _contract(path: str, sha: str) -> LoadedContract:
+def pinned_contract(path: str, sha: str) -> LoadedContract:
     """A contract checked in full when the plan was made, pinned by its sha256: schema-checked only."""
     lc = load_contract(path, semantic=False)
     if lc.sha256 != sha:
@@ -31,7 +30,7 @@ def _contract(path: str, sha: str) -> LoadedContract:
 
 
 def plan_unit(contract_path: str, contract_sha: str, ref: EpisodeRef) -> dict:
-    lc = _contract(contract_path, contract_sha)
+    lc = pinned_contract(contract_path, contract_sha)
     c = lc.contract
     try:
         o = process(lc, ref, with_images=False)
@@ -49,8 +48,8 @@ def _refuse_foreign_directory(out: Path) -> None:
         return
     if not out.is_dir():
         raise EngineError(f"{out}: exists and is not a directory")
-    ours = (out / "meta" / PLAN_FILE).is_file() or (out / "meta" / "manifest.parquet").is_file()
-    if not ours and any(p.name != ".dataengine.lock" for p in out.iterdir()):
+    ours = (out / fmt.PLAN).is_file() or (out / fmt.MANIFEST).is_file()
+    if not ours and any(p.name != fmt.LOCK for p in out.iterdir()):
         raise EngineError(f"{out}: not empty and not a dataset of ours; choose a new output directory")
 
 
@@ -80,14 +79,13 @@ def plan(
             rows.append(row)
             if on_row:
                 on_row(row)
-        meta = out / "meta"
-        write_manifest(meta / "manifest.parquet", rows)
+        write_manifest(out / fmt.MANIFEST, rows)
         s = summary(rows)
         s["problems"] = [str(p) for p in listing.problems]
         s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
-        write_text(meta / "plan_summary.json", json.dumps(s, indent=2) + "\n")
+        write_text(out / fmt.PLAN_SUMMARY, json.dumps(s, indent=2) + "\n")
         write_text(
-            meta / PLAN_FILE,
+            out / fmt.PLAN,
             json.dumps(
                 {
                     "contract_path": str(lc.path.resolve()),

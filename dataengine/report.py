@@ -19,7 +19,6 @@ import numpy as np
 
 from .atomic import write_bytes, write_text
 from .errors import EngineError
-from .tables import read_table
 
 MAX_FRAMES = 20_000  # per dataset, for the distributions (evenly spaced rows)
 TIER_COLORS = {0: "#9e9e9e", 1: "#e4572e", 2: "#f3a712", 3: "#4c8bf5"}
@@ -45,24 +44,19 @@ class Profile:
     layout: dict | None = None
 
 
-def _load(ds: Path) -> Profile:
+def _load(root: Path) -> Profile:
+    from .corpus.meta import DatasetMeta, EpisodeRows, vectors
 
-    meta = ds / "meta"
-    try:
-        info = json.loads((meta / "info.json").read_text())
-        canonical = json.loads((meta / "canonical.json").read_text())
-        rows = read_table(meta / "manifest.parquet").to_pylist()
-    except (OSError, ValueError) as e:
-        raise EngineError(f"{ds}: not a converted dataset ({e})") from None
-    name, prof = next(iter(canonical["profiles"].items()))
-    fps = float(info["fps"])
+    ds = DatasetMeta(root)
+    rows = ds.manifest
+    fps = ds.fps
     p = Profile(
-        name,
-        ds,
-        str(prof.get("embodiment")),
+        ds.profile.name,
+        ds.root,
+        ds.profile.embodiment,
         fps,
-        int(info["total_frames"]),
-        info["total_frames"] / fps / 3600,
+        ds.total_frames,
+        ds.hours,
         sum(r["status"] == "retained" for r in rows),
         sum(r["status"] != "retained" for r in rows),
     )
@@ -72,19 +66,19 @@ def _load(ds: Path) -> Profile:
         else:
             p.trim_prefix_s += (r["trim_prefix"] or 0) / fps
             p.trim_suffix_s += (r["trim_suffix"] or 0) / fps
-    p.layout = canonical["layout"]
-    p.state_mask = np.asarray(prof["state_mask"], dtype=bool)
-    p.action_mask = np.asarray(prof["action_mask"], dtype=bool)
-    files = sorted((ds / "data").rglob("*.parquet"))
-    if files:
-        parts = [read_table(f, columns=["observation.state", "action"]) for f in files]
-        n = sum(t.num_rows for t in parts)
-        step = max(1, n // MAX_FRAMES)
-        st = np.concatenate(
-            [np.stack(t.column("observation.state").to_numpy(zero_copy_only=False)) for t in parts]
-        )
-        ac = np.concatenate([np.stack(t.column("action").to_numpy(zero_copy_only=False)) for t in parts])
-        p.state, p.action = st[::step], ac[::step]
+    p.layout = ds.layout
+    p.state_mask, p.action_mask = ds.profile.state_mask, ds.profile.action_mask
+    eps = ds.episodes
+    if eps:  # every step-th frame, at most MAX_FRAMES, episode by episode
+        step = max(1, sum(e.length for e in eps) // MAX_FRAMES)
+        reader, st, ac, offset = EpisodeRows(), [], [], 0
+        for e in eps:
+            t = reader.read(e, ["observation.state", "action"])
+            take = np.arange((-offset) % step, e.length, step)
+            st.append(vectors(t, "observation.state")[take])
+            ac.append(vectors(t, "action")[take])
+            offset += e.length
+        p.state, p.action = np.concatenate(st), np.concatenate(ac)
     return p
 
 

@@ -155,20 +155,6 @@ class FeatureStats:
 # --- the dataset ------------------------------------------------------------------------------------------
 
 
-def _episode_files(root: Path, info: dict) -> list[Path]:
-    import pyarrow.parquet as pq
-
-    eps = pq.read_table(root / "meta" / "episodes" / "chunk-000" / "file-000.parquet")
-    if eps.num_rows == 0 or "data/chunk_index" not in eps.column_names:
-        return []
-    files = []
-    for c, f in sorted(
-        set(zip(eps["data/chunk_index"].to_pylist(), eps["data/file_index"].to_pylist(), strict=True))
-    ):
-        files.append(root / info["data_path"].format(chunk_index=c, file_index=f))
-    return files
-
-
 def accumulate(files: list[Path], dims: int, progress=None) -> dict[str, FeatureStats]:
     """One pass over the data files: a FeatureStats per feature, episode by episode."""
     import pyarrow.parquet as pq
@@ -176,20 +162,26 @@ def accumulate(files: list[Path], dims: int, progress=None) -> dict[str, Feature
     acc = {k: FeatureStats(dims) for k in FEATURES}
     for i, path in enumerate(files):
         try:
-            t = pq.read_table(path, columns=[*FEATURES, *FEATURES.values()])
+            f = pq.ParquetFile(path)
+            # a row group at a time (one episode in our packed files): memory holds one episode
+            for g in range(f.num_row_groups):
+                _add(acc, f.read_row_group(g, columns=[*FEATURES, *FEATURES.values()]), dims)
         except (OSError, ValueError) as e:
             raise EngineError(f"{path}: cannot read for statistics: {e}") from None
-        for key, mkey in FEATURES.items():
-            x = np.stack(t.column(key).to_numpy(zero_copy_only=False)) if t.num_rows else np.zeros((0, dims))
-            m = (
-                np.stack(t.column(mkey).to_numpy(zero_copy_only=False))
-                if t.num_rows
-                else np.zeros((0, dims), bool)
-            )
-            acc[key].add(x, m)
         if progress:
             progress(i + 1, len(files))
     return acc
+
+
+def _add(acc: dict, t, dims: int) -> None:
+    for key, mkey in FEATURES.items():
+        x = np.stack(t.column(key).to_numpy(zero_copy_only=False)) if t.num_rows else np.zeros((0, dims))
+        m = (
+            np.stack(t.column(mkey).to_numpy(zero_copy_only=False))
+            if t.num_rows
+            else np.zeros((0, dims), bool)
+        )
+        acc[key].add(x, m)
 
 
 def normalization(acc: dict[str, FeatureStats], layout: dict, profile: str, stats_sha256: str) -> dict:
@@ -217,16 +209,14 @@ def normalization(acc: dict[str, FeatureStats], layout: dict, profile: str, stat
 
 def compute(root: Path, progress=None) -> dict:
     """Recompute meta/stats.json and meta/normalization.json from the dataset's data files."""
+    from .corpus import format as fmt
+    from .corpus.meta import DatasetMeta
+
     root = Path(root)
-    meta = root / "meta"
-    try:
-        info = json.loads((meta / "info.json").read_text())
-        canonical = json.loads((meta / "canonical.json").read_text())
-    except (OSError, ValueError) as e:
-        raise EngineError(f"{root}: not a converted dataset ({e})") from None
-    layout = canonical["layout"]
-    profile = next(iter(canonical["profiles"]))
-    acc = accumulate(_episode_files(root, info), layout["dims"], progress)
+    ds = DatasetMeta(root)
+    layout, profile = ds.layout, ds.profile.name
+    files = ds.data_files()
+    acc = accumulate(files, layout["dims"], progress)
     stats = {}
     for key, a in acc.items():
         if a.frames:  # numbers only, so LeRobot's loader (which makes every leaf an array) reads it as is
@@ -236,7 +226,7 @@ def compute(root: Path, progress=None) -> dict:
                 "quantile_zero_threshold": [ZERO_THRESHOLD],
             }
     text = json.dumps(stats, indent=1) + "\n"
-    write_text(meta / "stats.json", text)
+    write_text(root / fmt.STATS, text)
     norm = normalization(acc, layout, profile, hashlib.sha256(text.encode()).hexdigest())
-    write_text(meta / "normalization.json", json.dumps(norm, indent=1) + "\n")
-    return {"frames": int(acc["action"].frames), "files": len(_episode_files(root, info)), "profile": profile}
+    write_text(root / fmt.NORMALIZATION, json.dumps(norm, indent=1) + "\n")
+    return {"frames": int(acc["action"].frames), "files": len(files), "profile": profile}

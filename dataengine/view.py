@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from .corpus.format import CONTRACT
 from .errors import EngineError
 from .layout import Layout, canonical_layout
 from .rotations import rot6d_to_matrix
-from .tables import read_table
 
 
 @dataclass
@@ -45,7 +45,7 @@ class EpisodeView:
     trims: tuple[int, int]  # stationary prefix and suffix, frames
     findings: list[dict] = field(default_factory=list)  # {code, tier, message, intervals}
     status: str = "retained"
-    videos: dict[str, Path] = field(default_factory=dict)  # view -> mp4 of the rows
+    videos: dict[str, bytes] = field(default_factory=dict)  # view -> mp4 of the rows (stream-copied clip)
     images: dict[str, list] = field(default_factory=dict)  # view -> per row (encoding, bytes | array)
     urdf: Path | None = None
     joint_slots: dict[int, str] = field(default_factory=dict)  # state slot -> URDF joint
@@ -64,51 +64,33 @@ def _joint_slots(contract, lay: Layout) -> dict[int, str]:
 
 
 def from_dataset(root: Path, episode: int) -> EpisodeView:
-
     from .contract.loader import parse_contract_text
+    from .corpus.meta import DatasetMeta, EpisodeRows, vectors
+    from .corpus.video import clip
 
-    root = Path(root)
-    meta = root / "meta"
-    try:
-        info = json.loads((meta / "info.json").read_text())
-        eps = read_table(meta / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
-        rows = read_table(meta / "manifest.parquet").to_pylist()
-        canonical = json.loads((meta / "canonical.json").read_text())
-    except (OSError, ValueError) as e:
-        raise EngineError(f"{root}: not a converted dataset ({e})") from None
-    ep = next((e for e in eps if e["episode_index"] == episode), None)
-    if ep is None:
-        raise EngineError(f"{root}: no episode {episode} (the dataset has {len(eps)}: 0..{len(eps) - 1})")
-    row = next((r for r in rows if r.get("episode_index") == episode and r["status"] == "retained"), None)
-    if row is None:
-        raise EngineError(f"{root}: episode {episode} has no retained row in meta/manifest.parquet")
-    t = read_table(
-        root / info["data_path"].format(chunk_index=ep["data/chunk_index"], file_index=ep["data/file_index"])
-    )
-    state = np.stack(t.column("observation.state").to_numpy(zero_copy_only=False)).astype(np.float64)
-    action = np.stack(t.column("action").to_numpy(zero_copy_only=False)).astype(np.float64)
-    prof = next(iter(canonical["profiles"].values()))
+    ds = DatasetMeta(root)
+    ep = ds.episode(episode)
+    row = ds.retained_row(episode)
+    t = EpisodeRows().read(ep, ["observation.state", "action"])
+    state, action = vectors(t, "observation.state"), vectors(t, "action")
+    prof = ds.profile
     a, b = int(row["retained_start"]), int(row["retained_stop"])
     videos = {}
-    for key, f in info["features"].items():
-        if f.get("dtype") == "video" and ep.get(f"videos/{key}/chunk_index") is not None:
-            videos[key.rsplit(".", 1)[-1]] = root / info["video_path"].format(
-                video_key=key,
-                chunk_index=ep[f"videos/{key}/chunk_index"],
-                file_index=ep[f"videos/{key}/file_index"],
-            )
+    for view, span in ep.videos.items():  # the episode's frames only, not its whole packed file
+        try:
+            videos[view] = clip(span.path, span.from_timestamp, ep.length, ds.fps)
+        except Exception as e:  # PyAV raises many kinds for a damaged file: name it in one line
+            raise EngineError(f"{span.path}: unreadable video ({type(e).__name__}: {e})") from None
     lay = canonical_layout()
-    contract = parse_contract_text(
-        (meta / "contract.yaml").read_text(), str(meta / "contract.yaml"), semantic=False
-    )
-    urdf = root / prof["urdf"]["file"] if prof.get("urdf") else None
+    contract = parse_contract_text(ds.contract_text, str(ds.path(CONTRACT)), semantic=False)
+    urdf = ds.path(prof.urdf["file"]) if prof.urdf else None
     return EpisodeView(
-        name=f"{next(iter(canonical['profiles']))}/episode_{episode:06d}",
-        fps=float(info["fps"]),
+        name=f"{prof.name}/episode_{episode:06d}",
+        fps=ds.fps,
         state=state,
         action=action,
-        state_mask=np.asarray(prof["state_mask"], bool),
-        action_mask=np.asarray(prof["action_mask"], bool),
+        state_mask=prof.state_mask,
+        action_mask=prof.action_mask,
         source_frames=np.arange(a, a + len(state)),
         source_total=int(row["source_frames"]),
         retained=(a, b),
@@ -123,10 +105,10 @@ def from_dataset(root: Path, episode: int) -> EpisodeView:
 def from_source(contract: Path, sources: list[Path] | None, episode: int) -> EpisodeView:
     """A source episode through pass 1's decisions (plus its camera frames), before anything is written."""
     from .contract import load_contract
+    from .corpus.video import decode_frames
     from .kinematics import resolve_urdf
     from .pipeline import process
     from .sources import list_episodes
-    from .writer import decode_frames
 
     lc = load_contract(contract)
     refs = list_episodes(lc, [s.resolve() for s in sources] if sources else None).refs
@@ -233,12 +215,12 @@ def log_episode(v: EpisodeView, rec) -> None:
     idx = _index(v, frame)
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     # cameras: the written AV1 file as an asset, one frame reference per row (nothing decoded or re-encoded)
-    for view, path in sorted(v.videos.items()):
+    for view, data in sorted(v.videos.items()):
         try:
-            asset = rr.AssetVideo(path=path)
+            asset = rr.AssetVideo(contents=data, media_type="video/mp4")
             ts = asset.read_frame_timestamps_nanos()
         except (OSError, RuntimeError, ValueError) as e:  # a damaged video: say which, in one line
-            raise EngineError(f"{path}: unreadable video ({e})") from None
+            raise EngineError(f"{v.name}: camera {view}: unreadable video ({e})") from None
         rec.log(f"cameras/{view}", asset, static=True)
         m = min(len(ts), n)
         rec.send_columns(

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 from concurrent.futures import ProcessPoolExecutor
 from multiprocessing import get_context
@@ -12,8 +13,9 @@ import numpy as np
 from . import stats_check
 from .contract_view import urdf_limits, view_of
 from .dataset import Dataset, load
-from .episode import Context, check_episode
+from .episode import Context, check_episode, file_hash
 from .report import Failure, Report
+from .video import PTS_TOL_S
 
 DEFAULT_GAP_FACTOR = 3.0  # DESIGN.md's Tier 2 default, used when neither canonical.json nor the contract says
 SCALARS = {
@@ -129,8 +131,6 @@ def _check_manifest(ds: Dataset, rep: Report) -> dict[int, dict]:
     referenced = set()
     for r in kept:
         try:
-            import json
-
             referenced |= set(json.loads(r.get("outputs") or "{}"))
         except ValueError:
             pass
@@ -142,6 +142,142 @@ def _check_manifest(ds: Dataset, rep: Report) -> dict[int, dict]:
                 if rel not in referenced:
                     fail(rel, "a file the manifest records", "an unrecorded file")
     return by_index
+
+
+def _data_files(ds: Dataset, rep: Report) -> dict[int, int]:
+    """Episodes share data files (LeRobot v3 packing): each file holds its episodes' rows, in episode order.
+    Returns each episode's first row inside its file."""
+    import pyarrow.parquet as pq
+
+    by_file: dict[str, list[dict]] = {}
+    for e in sorted(ds.episodes, key=lambda e: e["episode_index"]):
+        rel = ds.info.get("data_path", "").format(
+            chunk_index=e.get("data/chunk_index", 0), file_index=e.get("data/file_index", 0)
+        )
+        by_file.setdefault(rel, []).append(e)
+    first_row = {}
+    for rel, members in sorted(by_file.items()):
+        base = members[0]["dataset_from_index"]
+        for e in members:
+            first_row[int(e["episode_index"])] = int(e["dataset_from_index"]) - base
+        rep.ran("schema.counts")
+        try:
+            rows = pq.ParquetFile(ds.root / rel).metadata.num_rows
+        except Exception:
+            continue  # schema.parquet reports it, per episode
+        want = sum(int(e["length"]) for e in members)
+        if rows != want:
+            rep.fail(
+                Failure(
+                    "schema.counts",
+                    ds.name,
+                    None,
+                    rel,
+                    f"{want} rows (episodes {members[0]['episode_index']}..{members[-1]['episode_index']})",
+                    f"{rows}",
+                )
+            )
+    return first_row
+
+
+def _video_files(ds: Dataset, rep: Report) -> None:
+    """Each video file's episodes tile it in episode order, and the file holds exactly their frames."""
+    import av
+
+    fps = ds.fps
+    keys = sorted(k for k, f in (ds.info.get("features") or {}).items() if f.get("dtype") == "video")
+    for key in keys:
+        by_file: dict[str, list[dict]] = {}
+        for e in sorted(ds.episodes, key=lambda e: e["episode_index"]):
+            if e.get(f"videos/{key}/chunk_index") is None:
+                continue
+            rel = ds.info["video_path"].format(
+                video_key=key,
+                chunk_index=e[f"videos/{key}/chunk_index"],
+                file_index=e[f"videos/{key}/file_index"],
+            )
+            by_file.setdefault(rel, []).append(e)
+        for rel, members in sorted(by_file.items()):
+            rep.ran("video.span")
+            frames = 0
+            for e in members:
+                a, b = float(e[f"videos/{key}/from_timestamp"]), float(e[f"videos/{key}/to_timestamp"])
+                want_a, want_b = frames / fps, (frames + int(e["length"])) / fps
+                if abs(a - want_a) > PTS_TOL_S or abs(b - want_b) > PTS_TOL_S:
+                    rep.fail(
+                        Failure(
+                            "video.span",
+                            ds.name,
+                            int(e["episode_index"]),
+                            f"{rel} episodes metadata videos/{key}",
+                            f"[{want_a:.6f}, {want_b:.6f}) s (after {frames} frames of earlier episodes)",
+                            f"[{a:.6f}, {b:.6f}) s",
+                        )
+                    )
+                    break
+                frames += int(e["length"])
+            try:
+                with av.open(str(ds.root / rel)) as c:
+                    n = c.streams.video[0].frames
+            except Exception:
+                continue  # video.open reports it, per episode
+            rep.ran("video.frames")
+            if n and n != frames:
+                rep.fail(
+                    Failure("video.frames", ds.name, None, rel, f"{frames} frames (its episodes)", f"{n}")
+                )
+
+
+def _check_hashes(
+    ds: Dataset, rows: dict[int, dict], episodes: list[dict], rep: Report, workers: int
+) -> None:
+    """Every file a checked episode's manifest row records, hashed once however many episodes it packs;
+    episodes sharing a file must record the same hash."""
+    want: dict[str, tuple[str, int]] = {}
+    for e in episodes:
+        r = rows.get(int(e["episode_index"]))
+        if r is None or not r.get("outputs"):
+            continue
+        try:
+            outputs = json.loads(r["outputs"])
+        except ValueError:
+            rep.ran("manifest.sha256")
+            rep.fail(
+                Failure(
+                    "manifest.sha256",
+                    ds.name,
+                    int(e["episode_index"]),
+                    "manifest outputs",
+                    "JSON {file: sha256}",
+                    repr(r["outputs"])[:80],
+                )
+            )
+            continue
+        for f, sha in outputs.items():
+            if f in want and want[f][0] != sha:
+                rep.ran("manifest.sha256")
+                rep.fail(
+                    Failure(
+                        "manifest.sha256",
+                        ds.name,
+                        int(e["episode_index"]),
+                        f,
+                        f"{want[f][0]} (as episode {want[f][1]} records)",
+                        sha,
+                    )
+                )
+            want.setdefault(f, (sha, int(e["episode_index"])))
+    files = sorted(want)
+    paths = [ds.root / f for f in files]
+    if workers > 1 and len(paths) > 1:
+        with ProcessPoolExecutor(min(workers, len(paths)), mp_context=get_context("forkserver")) as pool:
+            got = list(pool.map(file_hash, paths))
+    else:
+        got = [file_hash(p) for p in paths]
+    for f, h in zip(files, got, strict=True):
+        rep.ran("manifest.sha256")
+        if h != want[f][0]:
+            rep.fail(Failure("manifest.sha256", ds.name, want[f][1], f, want[f][0], h))
 
 
 def _context(ds: Dataset, dims: int, seed: int, rep: Report) -> Context:
@@ -185,8 +321,8 @@ def _context(ds: Dataset, dims: int, seed: int, rep: Report) -> Context:
 
 
 def _run_episode(args):
-    ctx, ep, row = args
-    return check_episode(ctx, ep, row)
+    ctx, ep, first_row = args
+    return check_episode(ctx, ep, first_row)
 
 
 def validate_dataset(root: Path, sample: int | None = None, workers: int = 1, seed: int = 0) -> Report:
@@ -202,13 +338,16 @@ def validate_dataset(root: Path, sample: int | None = None, workers: int = 1, se
         return rep
     _check_counts(ds, rep)
     rows = _check_manifest(ds, rep) if ds.manifest is not None else {}
+    first_row = _data_files(ds, rep)
+    _video_files(ds, rep)
     ctx = _context(ds, dims, seed, rep)
     eps = sorted(ds.episodes, key=lambda e: e["episode_index"])
     if sample is not None and sample < len(eps):
         rng = np.random.default_rng(seed)
         eps = [eps[i] for i in sorted(rng.choice(len(eps), sample, replace=False))]
         rep.sampled = True
-    units = [(ctx, e, rows.get(int(e["episode_index"]))) for e in eps]
+    _check_hashes(ds, rows, eps, rep, workers)
+    units = [(ctx, e, first_row.get(int(e["episode_index"]), 0)) for e in eps]
     if workers > 1 and len(units) > 1:  # forkserver: forking a process that already runs threads can hang
         with ProcessPoolExecutor(min(workers, len(units)), mp_context=get_context("forkserver")) as pool:
             results = list(pool.map(_run_episode, units))

@@ -11,7 +11,7 @@ import yaml
 
 from .report import Failure
 
-EPISODES_FILE = "meta/episodes/chunk-000/file-000.parquet"
+EPISODES_DIR = "meta/episodes"  # chunk-XXX/file-YYY.parquet, as many as the dataset has
 REQUIRED = (
     "meta/info.json",
     "meta/canonical.json",
@@ -19,7 +19,7 @@ REQUIRED = (
     "meta/stats.json",
     "meta/tasks.parquet",
     "meta/manifest.parquet",
-    EPISODES_FILE,
+    EPISODES_DIR,
 )
 
 
@@ -58,6 +58,13 @@ def _tasks(path: Path) -> dict[str, int]:
     return dict(zip(t.column(text_col).to_pylist(), t.column("task_index").to_pylist(), strict=True))
 
 
+def _episodes(path: Path) -> list[dict]:
+    rows = []
+    for f in sorted(path.glob("chunk-*/file-*.parquet")):
+        rows += [r for r in pq.read_table(f).to_pylist() if r.get("length") is not None]
+    return rows
+
+
 def load(root: Path) -> Dataset:
     ds = Dataset(Path(root))
     readers = {
@@ -67,11 +74,11 @@ def load(root: Path) -> Dataset:
         "meta/stats.json": ("stats", lambda p: json.loads(p.read_text())),
         "meta/tasks.parquet": ("tasks", _tasks),
         "meta/manifest.parquet": ("manifest", lambda p: pq.read_table(p).to_pylist()),
-        EPISODES_FILE: ("episodes", lambda p: pq.read_table(p).to_pylist()),
+        EPISODES_DIR: ("episodes", _episodes),
     }
     for rel, (attr, read) in readers.items():
         p = ds.root / rel
-        if not p.is_file():
+        if not (p.is_dir() and any(p.glob("chunk-*/file-*.parquet")) if rel == EPISODES_DIR else p.is_file()):
             ds.problems.append(Failure("meta.files", ds.name, None, rel, "the file", "missing"))
             continue
         try:

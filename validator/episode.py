@@ -4,7 +4,6 @@ hashes. Runs in a worker; returns its report and its partial statistics."""
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -46,7 +45,10 @@ class Context:
     seed: int = 0
 
 
-def _hash(path: Path) -> str:
+def file_hash(path: Path) -> str:
+    """sha256 of a file, or "missing"."""
+    if not path.is_file():
+        return "missing"
     h = hashlib.sha256()
     with open(path, "rb") as f:
         for block in iter(lambda: f.read(1 << 20), b""):
@@ -58,7 +60,23 @@ def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
 
-def check_episode(ctx: Context, ep: dict, manifest_row: dict | None) -> tuple[Report, Partial | None]:
+def _episode_rows(path: Path, first: int, length: int):
+    """The episode's rows of a (packed) data file: only the row groups that hold them."""
+    f = pq.ParquetFile(path)
+    md = f.metadata
+    groups, offset, start = [], 0, None
+    for g in range(md.num_row_groups):
+        n = md.row_group(g).num_rows
+        if offset < first + length and offset + n > first:
+            groups.append(g)
+            start = offset if start is None else start
+        offset += n
+    if not groups:
+        return f.schema_arrow.empty_table()
+    return f.read_row_groups(groups).slice(first - start, length)
+
+
+def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, Partial | None]:
     rep = Report()
     e = int(ep["episode_index"])
     ds = ctx.dataset
@@ -72,7 +90,7 @@ def check_episode(ctx: Context, ep: dict, manifest_row: dict | None) -> tuple[Re
     )
     rep.ran("schema.parquet")
     try:
-        t = pq.read_table(ctx.root / rel)
+        t = _episode_rows(ctx.root / rel, first_row, int(ep["length"]))
     except Exception as exc:
         fail("schema.parquet", rel, "a readable parquet file", f"{type(exc).__name__}: {exc}")
         return rep, None
@@ -326,23 +344,5 @@ def check_episode(ctx: Context, ep: dict, manifest_row: dict | None) -> tuple[Re
                     f"counter {ref[j]} in every view",
                     f"{codes[v][j]}",
                 )
-    # --- output hashes ---
-    if manifest_row is not None and manifest_row.get("outputs"):
-        try:
-            outputs = json.loads(manifest_row["outputs"])
-        except ValueError:
-            outputs = None
-            fail(
-                "manifest.sha256",
-                "manifest outputs",
-                "JSON {file: sha256}",
-                repr(manifest_row["outputs"])[:80],
-            )
-        for f, sha in (outputs or {}).items():
-            rep.ran("manifest.sha256")
-            p = ctx.root / f
-            got = _hash(p) if p.is_file() else "missing"
-            if got != sha:
-                fail("manifest.sha256", f, sha, got)
     partial = Partial.of(x, m, ctx.quantiles)
     return rep, partial

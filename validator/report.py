@@ -11,7 +11,7 @@ CHECKS: dict[str, str] = {
     "meta.files": "required metadata files exist and parse",
     "schema.info": "info.json declares the canonical features (80-D state/action, masks, time, videos)",
     "schema.parquet": "every data file reads and its columns match the declared features",
-    "schema.counts": "total_frames, total_episodes, total_tasks, episode lengths and row ranges",
+    "schema.counts": "total_frames, total_episodes, total_tasks, episode lengths, row ranges, rows per data file",
     "schema.index": "index continuity, frame_index, episode_index and task_index per row",
     "values.finite": "every unmasked entry is finite",
     "values.masked_zero": "every masked entry is exactly 0",
@@ -19,9 +19,10 @@ CHECKS: dict[str, str] = {
     "time.source_monotonic": "source_timestamp_ns strictly increases",
     "time.gap": "no source time step above the contract's gap factor x nominal",
     "video.open": "every referenced video file opens with one video stream",
-    "video.frames": "decoded frame count per episode and view equals the parquet rows",
+    "video.frames": "decoded frame count per episode and view equals its rows; a file holds its episodes' frames",
     "video.pts": "frame k is presented at from_timestamp + k / fps",
-    "video.seek": "seeking to random frames decodes the same picture as sequential decoding",
+    "video.span": "episodes tile their (packed) video file in order: from 0, each from = the last to, to - from = length / fps",
+    "video.seek": "each episode starts on a keyframe; seeking to random frames decodes the sequential picture",
     "video.resolution": "frames decode at the declared height and width",
     "video.content": "synthetic sources: the frame's code blocks and tint match its view and order",
     "rot.orthonormal": "6-D slots: unit columns, orthogonal, det = 1",
@@ -34,7 +35,7 @@ CHECKS: dict[str, str] = {
     "contract.gripper_range": "gripper slots within [0, 1]",
     "stats.match": "meta/stats.json equals statistics recomputed from the parquet",
     "manifest.episodes": "retained manifest rows and episodes on disk match one to one",
-    "manifest.sha256": "the sha256 the manifest records for every output file verifies",
+    "manifest.sha256": "the sha256 the manifest records for every output file verifies (each file hashed once)",
 }
 
 MAX_LISTED = 20  # failures per check kept in full; the rest are counted

@@ -65,9 +65,19 @@ def check_video(
         bad_pts = bad_res = bad_tint = None
         n = 0
         error = None
+        not_key = None
+        end = from_ts + rows / fps - PTS_TOL_S  # the next episode of a packed file starts here
         try:
+            if from_ts > 0:  # a packed file: start at the episode's first frame, a keyframe
+                container.seek(int(round(from_ts / stream.time_base)), stream=stream, backward=True)
             for frame in container.decode(stream):
                 t = float(frame.time) if frame.time is not None else float("nan")
+                if t < from_ts - PTS_TOL_S:
+                    continue  # an earlier episode's frame, decoded on the way from the keyframe
+                if t >= end and n > 0:
+                    break
+                if n == 0 and not frame.key_frame:
+                    not_key = t
                 expected = from_ts + n / fps
                 if bad_pts is None and not abs(t - expected) <= PTS_TOL_S:
                     bad_pts = (n, expected, t)
@@ -87,6 +97,14 @@ def check_video(
         ran("video.frames")
         if error or n != rows:
             fail("video.frames", rel, f"{rows} frames", f"{n}", error or "")
+        ran("video.seek")
+        if not_key is not None:
+            fail(
+                "video.seek",
+                f"{rel} frame 0",
+                "a keyframe (an episode starts on one)",
+                f"a frame at {not_key:.6f} s",
+            )
         ran("video.pts")
         if bad_pts:
             k, e, t = bad_pts

@@ -1,0 +1,197 @@
+"""One retained episode's files, written into the staging area by a worker: its rows as a parquet file and
+one AV1 (or stream-copied) video per view. Packing (`packing`) later concatenates staged episodes into the
+dataset's files; the done record (`resume`) written last says the staged files are complete."""
+
+from __future__ import annotations
+
+import errno
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from adapters.types import EpisodeRef
+
+from ..atomic import OutputError, sha256_file, write_bytes
+from ..canonicalize import rebase
+from ..errors import EngineError
+from ..layout import canonical_layout
+from ..pipeline import process
+from . import format as fmt
+from .resume import DoneRecord, StagedPart, staged_dir, write_done
+from .video import decode_frames, encode_video, stream_copy
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where a retained episode goes, decided from the manifest alone (so independent of workers and order),
+    and what decides its content: another contract or another cut is another episode."""
+
+    uid: str
+    source: str
+    episode_key: str
+    episode_index: int
+    from_index: int
+    task_index: int
+    retained: tuple[int, int]
+    contract_sha256: str
+
+    @property
+    def length(self) -> int:
+        return self.retained[1] - self.retained[0]
+
+
+@dataclass(frozen=True)
+class EpisodeUnit:
+    """A worker's task: stage one episode."""
+
+    out: str
+    contract_path: str
+    ref: EpisodeRef
+    placement: Placement
+
+
+@dataclass(frozen=True)
+class Staged:
+    placement: Placement
+    record: DoneRecord
+
+
+@dataclass(frozen=True)
+class Unreadable:
+    """The source failed to read where pass 1 did not look: the episode is rejected, not the run."""
+
+    placement: Placement
+    message: str
+
+
+class SourceReadError(Exception):
+    pass
+
+
+def _reading(what: str, out: Path, fn, *args):
+    """`fn(*args)` (reading the source, maybe writing a copy into `out`), with failures to read the source
+    raised as SourceReadError. Engine errors (a missing URDF: configuration, not data) and failures to
+    write into `out` (disk full, permissions) pass through and stop the run."""
+    import av
+
+    from adapters.video import VideoError
+
+    try:
+        return fn(*args)
+    except EngineError:
+        raise
+    except OSError as e:
+        target = getattr(e, "filename", None)
+        ours = target is not None and Path(str(target)).resolve().is_relative_to(out.resolve())
+        if ours or e.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS):
+            raise
+        raise SourceReadError(f"{what}: {type(e).__name__}: {e}") from None
+    except (VideoError, ValueError, EOFError, RuntimeError, av.error.FFmpegError) as e:
+        # av's InvalidDataError is a ValueError; a truncated video is a VideoError or one of these
+        raise SourceReadError(f"{what}: {type(e).__name__}: {e}") from None
+
+
+def stage_episode(unit: EpisodeUnit) -> Staged | Unreadable:
+    """Runs in a worker."""
+    import av
+
+    p, ref = unit.placement, unit.ref
+    try:
+        return Staged(p, _stage(unit))
+    except SourceReadError as e:
+        return Unreadable(p, f"{ref.source}: episode {ref.episode_id}: {e}")
+    except (OSError, av.error.FFmpegError) as e:  # disk full, unwritable directory, encoder failure
+        raise OutputError(f"{ref.source}: episode {ref.episode_id}: cannot write its output: {e}") from None
+
+
+def write_parquet(tables, path: Path) -> None:
+    """Tables (one row group each) into one parquet file, atomically. Staged and packed data files both go
+    through here, so a packed file of one episode is its staged file byte for byte."""
+    tables = iter(tables)
+    first = next(tables)
+    buf = io.BytesIO()
+    with pq.ParquetWriter(buf, first.schema) as w:
+        w.write_table(first, row_group_size=max(first.num_rows, 1))
+        for t in tables:
+            w.write_table(t, row_group_size=max(t.num_rows, 1))
+    write_bytes(path, buf.getvalue())
+
+
+def rows_table(ce, se, p: Placement, fps: float) -> pa.Table:
+    lay = canonical_layout()
+    a, b = p.retained
+    n = b - a
+    bp = lay.slice("body.base_pose")
+    state, action = ce.state.copy(), ce.action.copy()
+    if ce.state_mask[bp].all():  # base pose relative to the first retained frame, state and action alike
+        ref_pose = state[a, bp].copy()
+        state = rebase(state, a, lay, ref_pose)
+        if ce.action_mask[bp].all():
+            action = rebase(action, a, lay, ref_pose)
+    state, action = state[a:b].astype(np.float32), action[a:b].astype(np.float32)
+    fi = np.arange(n, dtype=np.int64)
+
+    def vec(x):
+        return pa.FixedSizeListArray.from_arrays(pa.array(x.ravel()), lay.dims)
+
+    return pa.table(
+        {
+            "observation.state": vec(state),
+            "action": vec(action),
+            "observation.state_mask": vec(np.tile(ce.state_mask, n)),
+            "action_mask": vec(np.tile(ce.action_mask, n)),
+            "timestamp": pa.array((fi / fps).astype(np.float32)),
+            "frame_index": pa.array(fi),
+            "episode_index": pa.array(np.full(n, p.episode_index, dtype=np.int64)),
+            "index": pa.array(p.from_index + fi),
+            "task_index": pa.array(np.full(n, p.task_index, dtype=np.int64)),
+            "source_timestamp_ns": pa.array(se.grid_ns[a:b].astype(np.int64)),
+        }
+    )
+
+
+def _stage(unit: EpisodeUnit) -> DoneRecord:
+    from ..plan import pinned_contract
+
+    out, p, ref = Path(unit.out), unit.placement, unit.ref
+    lc = pinned_contract(unit.contract_path, p.contract_sha256)
+    c = lc.contract
+    o = _reading("source", out, process, lc, ref, True)
+    d = o.decision
+    if d.status != "retained" or tuple(d.retained) != p.retained:
+        raise OutputError(
+            f"{ref.source}: episode {ref.episode_id}: pass 2 decides {d.status} {d.retained}, the "
+            f"manifest says {p.retained[0]}..{p.retained[1]}; the source changed, plan again"
+        )
+    fps = c.source.control_hz
+    a, b = p.retained
+    folder = staged_dir(p.uid)
+    parts = []
+    data_rel = f"{folder}/data.parquet"
+    write_parquet([rows_table(o.canonical, o.synced, p, fps)], out / data_rel)
+    parts.append(StagedPart("data", data_rel, sha256_file(out / data_rel), (out / data_rel).stat().st_size))
+    for cam in c.cameras:
+        m = o.synced.cameras.get(cam.view)
+        im = o.raw.images.get(cam.stream)
+        if m is None or im is None:
+            continue
+        pos = m.index[a:b]
+        if (pos < 0).any():
+            raise OutputError(
+                f"{ref.source}: episode {ref.episode_id}: camera {cam.view} has no frame for "
+                f"{int((pos < 0).sum())} retained steps"
+            )
+        key = fmt.view_key(cam.view)
+        rel = f"{folder}/{key}.mp4"
+        what = f"camera {cam.view}"
+        if not _reading(what, out, stream_copy, im, pos, fps, out / rel):
+            frames, pix = _reading(what, out, decode_frames, im, pos)
+            encode_video(out / rel, frames, pix, fps)
+        parts.append(StagedPart(key, rel, sha256_file(out / rel), (out / rel).stat().st_size))
+    record = DoneRecord.of(p, parts)
+    write_done(out, record)  # last: its presence means every file above is complete
+    return record

@@ -1,0 +1,115 @@
+"""Where everything lives in a written dataset, and the constants of its format (LeRobot v3.0 plus our
+sidecars in meta/). Nothing else in the engine spells a path inside a dataset.
+
+    data/chunk-XXX/file-YYY.parquet                             rows of many episodes, in episode order
+    videos/observation.images.<view>/chunk-XXX/file-YYY.mp4     frames of many episodes, in episode order
+    meta/info.json, stats.json, tasks.parquet, episodes/chunk-XXX/file-YYY.parquet
+    meta/canonical.json, contract.yaml, contract.sha256, manifest.parquet, normalization.json, robot.urdf
+    meta/plan.json, plan_summary.json                           pass 1
+    meta/final.json                                             pass 2 finished: the plan it is final for
+    staging/                                                    pass 2 at work; removed when final
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+CODEBASE_VERSION = "v3.0"
+CHUNKS_SIZE = 1000  # files per chunk directory, as LeRobot
+DATA_FILE_MB = 100.0  # LeRobot v3's defaults: a new file starts when the next episode would pass these
+VIDEO_FILE_MB = 500.0
+EPISODES_PER_META_FILE = 50_000  # rows per meta/episodes file (a 1M-episode corpus gets 20)
+
+DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+
+INFO = "meta/info.json"
+STATS = "meta/stats.json"
+TASKS = "meta/tasks.parquet"
+CANONICAL = "meta/canonical.json"
+CONTRACT = "meta/contract.yaml"
+CONTRACT_SHA = "meta/contract.sha256"
+MANIFEST = "meta/manifest.parquet"
+NORMALIZATION = "meta/normalization.json"
+ROBOT_URDF = "meta/robot.urdf"
+PLAN = "meta/plan.json"
+PLAN_SUMMARY = "meta/plan_summary.json"
+FINAL = "meta/final.json"
+STAGING = "staging"
+LOCK = ".dataengine.lock"
+
+VIDEO = {"codec": "libsvtav1", "pix_fmt": "yuv420p", "gop": 2, "crf": "30", "preset": "10"}
+
+VECTOR_FEATURES = {  # name -> dtype; each [dims] with the layout's slot names
+    "observation.state": "float32",
+    "action": "float32",
+    "observation.state_mask": "bool",
+    "action_mask": "bool",
+}
+SCALAR_FEATURES = {
+    "timestamp": "float32",
+    "frame_index": "int64",
+    "episode_index": "int64",
+    "index": "int64",
+    "task_index": "int64",
+    "source_timestamp_ns": "int64",
+}
+
+
+def view_key(view: str) -> str:
+    return f"observation.images.{view}"
+
+
+def view_of_key(key: str) -> str:
+    return key.rsplit(".", 1)[-1]
+
+
+@dataclass(frozen=True, order=True)
+class FileLocation:
+    """A packed file's place: file number n is chunk n // CHUNKS_SIZE, file n % CHUNKS_SIZE."""
+
+    chunk_index: int
+    file_index: int
+
+    @classmethod
+    def of(cls, number: int) -> FileLocation:
+        return cls(number // CHUNKS_SIZE, number % CHUNKS_SIZE)
+
+    def data_path(self) -> str:
+        return DATA_PATH.format(chunk_index=self.chunk_index, file_index=self.file_index)
+
+    def video_path(self, video_key: str) -> str:
+        return VIDEO_PATH.format(
+            video_key=video_key, chunk_index=self.chunk_index, file_index=self.file_index
+        )
+
+    def episodes_path(self) -> str:
+        return EPISODES_PATH.format(chunk_index=self.chunk_index, file_index=self.file_index)
+
+
+def features(dims: int, slot_names: list[str], videos: dict[str, dict], fps: float) -> dict:
+    """info.json's features: the canonical vectors, each view (key -> {shape, codec}) and the scalars."""
+    out: dict = {
+        k: {"dtype": dtype, "shape": [dims], "names": slot_names} for k, dtype in VECTOR_FEATURES.items()
+    }
+    for key, v in sorted(videos.items()):
+        shape = v["shape"]
+        out[key] = {
+            "dtype": "video",
+            "shape": shape,
+            "names": ["height", "width", "channels"],
+            "info": {
+                "video.fps": fps,
+                "video.height": shape[0],
+                "video.width": shape[1],
+                "video.codec": v["codec"],
+                "video.pix_fmt": VIDEO["pix_fmt"],
+                "video.is_depth_map": False,
+                "has_audio": False,
+                "video.g": VIDEO["gop"],
+                "video.crf": int(VIDEO["crf"]),
+            },
+        }
+    out.update({k: {"dtype": dtype, "shape": [1], "names": None} for k, dtype in SCALAR_FEATURES.items()})
+    return out

@@ -1,0 +1,183 @@
+"""Packing staged episodes into the dataset's files, as LeRobot v3 does: episodes in order, a new data file
+when the next episode would take the current one past `data_mb`, a new video file per view likewise with
+`video_mb` (or when the next episode's stream cannot share the file by stream copy). Video is remuxed,
+never re-encoded; a file of one episode is its staged file, hard-linked. Each packed file is one unit of
+work: any order, any worker, and a rerun skips the files whose pack record verifies."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..atomic import commit, sha256_file, tmp_name
+from . import format as fmt
+from .resume import DoneRecord, verified_pack, write_pack_record
+from .video import StreamFormat, concat, probe
+
+
+@dataclass(frozen=True)
+class Member:
+    uid: str
+    episode_index: int
+    staged: str  # the staged part's path relative to the dataset root
+    staged_sha256: str
+    frames: int
+
+
+@dataclass(frozen=True)
+class PackedFile:
+    key: str  # "data" or a video key
+    location: fmt.FileLocation
+    members: tuple[Member, ...]
+
+    @property
+    def rel(self) -> str:
+        return self.location.data_path() if self.key == "data" else self.location.video_path(self.key)
+
+    def record_members(self) -> list:
+        return [[m.uid, m.staged_sha256] for m in self.members]
+
+
+@dataclass(frozen=True)
+class PackUnit:
+    out: str
+    file: PackedFile
+    fps: float
+
+
+@dataclass(frozen=True)
+class Packed:
+    rel: str
+    sha256: str
+    reused: bool
+
+
+@dataclass(frozen=True)
+class Slot:
+    """An episode's place in one packed file: the file and the frames of the episodes before it there."""
+
+    location: fmt.FileLocation
+    frames_before: int
+
+
+@dataclass(frozen=True)
+class PackPlan:
+    files: tuple[PackedFile, ...]
+    slots: dict[str, dict[str, Slot]]  # uid -> key -> slot
+
+    def rels(self) -> list[str]:
+        return [f.rel for f in self.files]
+
+
+def _limit(mb: float) -> int:
+    return int(mb * 1024 * 1024)
+
+
+def plan_packing(out: Path, records: list[DoneRecord], lengths: list[int], data_mb: float, video_mb: float):
+    """The packing of these staged episodes (in episode order). Deterministic: it depends only on the
+    staged files, which are themselves deterministic."""
+    keys = ["data", *sorted({p.key for r in records for p in r.parts if p.key != "data"})]
+    files: list[PackedFile] = []
+    slots: dict[str, dict[str, Slot]] = {r.uid: {} for r in records}
+    for key in keys:
+        limit = _limit(data_mb if key == "data" else video_mb)
+        number, size, frames, members = 0, 0, 0, []
+        stream: StreamFormat | None = None
+
+        def close():
+            files.append(PackedFile(key, fmt.FileLocation.of(number), tuple(members)))
+
+        for rec, n in zip(records, lengths, strict=True):
+            part = rec.part(key)
+            if part is None:
+                continue
+            fmt_ = probe(out / part.rel) if key != "data" else None
+            if members and (size + part.size > limit or fmt_ != stream):
+                close()
+                number, size, frames, members = number + 1, 0, 0, []
+            stream = fmt_
+            slots[rec.uid][key] = Slot(fmt.FileLocation.of(number), frames)
+            members.append(Member(rec.uid, rec.placement[0], part.rel, part.sha256, n))
+            size += part.size
+            frames += n
+        if members:
+            close()
+    return PackPlan(tuple(files), slots)
+
+
+def layout_of(meta) -> list[tuple[int, int, dict[str, Slot]]]:
+    """A finished dataset's packing, read back from its meta/episodes: (episode_index, length, key -> slot)
+    per episode, in episode order."""
+    out = []
+    for e in meta.episodes:
+        slots = {"data": Slot(_location(e.data_path), e.data_row)}
+        for view, span in e.videos.items():
+            slots[fmt.view_key(view)] = Slot(_location(span.path), round(span.from_timestamp * meta.fps))
+        out.append((e.index, e.length, slots))
+    return out
+
+
+def _location(path: Path) -> fmt.FileLocation:
+    chunk, file = path.parent.name, path.stem  # chunk-XXX/file-YYY.ext
+    return fmt.FileLocation(int(chunk.split("-")[1]), int(file.split("-")[1]))
+
+
+def plan_from_layout(layout, uid_of: dict[int, str], staged: dict[str, DoneRecord]) -> PackPlan:
+    """The packing a finished dataset has, with the staged parts that exist now: what rebuilding a damaged
+    file of a finished dataset needs (its members are staged again first)."""
+    groups: dict[tuple[str, fmt.FileLocation], list[Member]] = {}
+    slots: dict[str, dict[str, Slot]] = {}
+    for index, length, where in layout:
+        uid = uid_of[index]
+        rec = staged.get(uid)
+        slots[uid] = dict(where)
+        for key, slot in where.items():
+            part = rec.part(key) if rec else None
+            groups.setdefault((key, slot.location), []).append(
+                Member(uid, index, part.rel if part else "", part.sha256 if part else "", length)
+            )
+    files = tuple(PackedFile(key, loc, tuple(m)) for (key, loc), m in groups.items())
+    return PackPlan(files, slots)
+
+
+def pack_file(unit: PackUnit) -> Packed:
+    """Runs in a worker: write one packed file unless its pack record says it is already there."""
+    out, f = Path(unit.out), unit.file
+    members = f.record_members()
+    sha = verified_pack(out, f.rel, members)
+    if sha is not None:
+        return Packed(f.rel, sha, True)
+    dst = out / f.rel
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    if len(f.members) == 1:  # a file of one episode is its staged file: link, nothing copied
+        tmp = tmp_name(dst)
+        tmp.unlink(missing_ok=True)
+        os.link(out / f.members[0].staged, tmp)
+        commit(tmp, dst)
+    elif f.key == "data":
+        _concat_parquet([out / m.staged for m in f.members], dst)
+    else:
+        concat([(out / m.staged, m.frames) for m in f.members], unit.fps, dst)
+    sha = sha256_file(dst)
+    write_pack_record(out, f.rel, members, sha)
+    return Packed(f.rel, sha, False)
+
+
+def _concat_parquet(parts: list[Path], dst: Path) -> None:
+    """One row group per episode, streamed: memory holds one episode at a time."""
+    import pyarrow.parquet as pq
+
+    tmp = tmp_name(dst)
+    try:
+        writer = None
+        for p in parts:
+            t = pq.read_table(p)
+            if writer is None:
+                writer = pq.ParquetWriter(tmp, t.schema)
+            writer.write_table(t, row_group_size=max(t.num_rows, 1))
+        writer.close()
+        commit(tmp, dst)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise

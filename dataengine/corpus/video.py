@@ -1,0 +1,225 @@
+"""Video for the written dataset: decoding source frames, AV1 encoding (libsvtav1 through PyAV), stream copy
+of an already-encoded source, and the remux that packs many episodes' videos into one file without
+re-encoding (every episode starts on a keyframe)."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from fractions import Fraction
+from pathlib import Path
+
+import numpy as np
+
+from ..atomic import OutputError, commit, tmp_name
+from .format import VIDEO
+
+os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its whole configuration per stream otherwise
+
+
+def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]:
+    """Frames at the given positions of an image stream, and their pixel format (rgb24 or bgr24)."""
+    import cv2
+
+    frames = [stream.frames[int(i)] for i in positions]
+    if not frames:
+        return [], "rgb24"
+    enc = frames[0].encoding
+    if enc in ("jpeg", "png"):
+        out = []
+        for f in frames:
+            img = cv2.imdecode(np.frombuffer(f.data, np.uint8), cv2.IMREAD_COLOR)
+            if img is None:
+                raise OutputError(f"{stream.name}: frame {f.index} does not decode")
+            out.append(img)
+        return out, "bgr24"
+    if enc == "video":
+        from adapters.video import VideoReader
+
+        with VideoReader(frames[0].file) as v:
+            return v.frames([f.timestamp_s for f in frames], fmt="rgb24"), "rgb24"
+    # raw arrays in an HDF5 file or a zarr store
+    file, key = frames[0].file, frames[0].key
+    idx = np.array([f.index for f in frames])
+    if file.endswith((".hdf5", ".h5", ".he5")):
+        import h5py
+
+        with h5py.File(file, "r") as h:
+            ds = h[key]
+            uniq, inv = np.unique(idx, return_inverse=True)
+            arr = ds[uniq.tolist()]
+            return [arr[i] for i in inv], "rgb24"
+    import zarr
+
+    arr = zarr.open_array(str(Path(file) / key), mode="r")
+    return [arr[int(i)] for i in idx], "rgb24"
+
+
+def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float) -> None:
+    import av
+
+    h, w = frames[0].shape[:2]
+    tmp = tmp_name(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with av.open(str(tmp), "w", format="mp4") as c:
+            s = c.add_stream(VIDEO["codec"], rate=int(round(fps)))
+            s.width, s.height, s.pix_fmt = w - w % 2, h - h % 2, VIDEO["pix_fmt"]
+            s.codec_context.gop_size = VIDEO["gop"]
+            s.options = {"crf": VIDEO["crf"], "preset": VIDEO["preset"]}
+            for img in frames:
+                vf = av.VideoFrame.from_ndarray(
+                    np.ascontiguousarray(img[: h - h % 2, : w - w % 2]), format=fmt
+                )
+                for p in s.encode(vf):
+                    c.mux(p)
+            for p in s.encode():
+                c.mux(p)
+        commit(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
+    """Copy an already-encoded source video's packets for the retained frames instead of re-encoding.
+
+    Only when it is exact: the frames are one contiguous run of the source video, the run starts on a
+    keyframe, the packets need no reordering (no B-frames), and the source frame rate is the control rate.
+    Returns False (and writes nothing) otherwise, and the caller re-encodes.
+    """
+    import av
+
+    refs = [stream.frames[int(i)] for i in positions]
+    if not refs or refs[0].encoding != "video" or len({r.file for r in refs}) != 1:
+        return False
+    idx = np.array([r.index for r in refs])
+    if not (np.diff(idx) == 1).all():
+        return False
+    start_s = refs[0].timestamp_s
+    with av.open(refs[0].file) as src:
+        s = src.streams.video[0]
+        if abs(float(s.average_rate or 0) - fps) > 1e-6:
+            return False
+        tb = float(s.time_base)
+        packets = [p for p in src.demux(s) if p.size and p.pts is not None]
+        frame_of = lambda p: int(round(p.pts * tb * fps - start_s * fps))  # noqa: E731
+        chosen = [p for p in packets if 0 <= frame_of(p) < len(refs)]
+        if len(chosen) != len(refs) or not chosen[0].is_keyframe:
+            return False
+        pts = [p.pts for p in chosen]
+        if pts != sorted(pts) or any(p.dts is not None and p.dts != p.pts for p in chosen):
+            return False  # reordered (B-frames): a cut could orphan references
+        tmp = tmp_name(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        try:
+            with av.open(str(tmp), "w", format="mp4") as dst:
+                o = dst.add_stream_from_template(s, opaque=True)  # copy codec data, no encoder needed
+                base = chosen[0].pts
+                for p in chosen:
+                    p.pts -= base
+                    p.dts = p.pts
+                    p.stream = o
+                    dst.mux(p)
+            commit(tmp, path)
+        except BaseException:
+            tmp.unlink(missing_ok=True)
+            raise
+    return True
+
+
+# --- packing ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class StreamFormat:
+    """What must agree for two episodes' videos to share one file by stream copy."""
+
+    codec: str
+    width: int
+    height: int
+    pix_fmt: str
+    time_base: str
+    extradata: str  # hex of the codec's configuration record (the AV1 sequence header)
+
+
+def probe(path: Path) -> StreamFormat:
+    import av
+
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        cc = s.codec_context
+        return StreamFormat(
+            codec=cc.name,
+            width=cc.width,
+            height=cc.height,
+            pix_fmt=str(cc.pix_fmt),
+            time_base=str(s.time_base),
+            extradata=bytes(cc.extradata or b"").hex(),
+        )
+
+
+def _offset(frames_before: int, fps: float, time_base: Fraction) -> int:
+    """An episode's start inside a packed file, in the stream's time base: exactly frames_before / fps."""
+    return round(Fraction(frames_before) / Fraction(fps).limit_denominator(1_000_000) / time_base)
+
+
+def concat(parts: list[tuple[Path, int]], fps: float, path: Path) -> None:
+    """One mp4 of the (file, frame count) parts, in order, by remuxing their packets (no decode, no
+    encode). Part k's frames start at (frames of the parts before it) / fps, LeRobot's from_timestamp."""
+    import av
+
+    tmp = tmp_name(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        with av.open(str(tmp), "w", format="mp4") as dst:
+            out = None
+            before = 0
+            for file, frames in parts:
+                with av.open(str(file)) as src:
+                    s = src.streams.video[0]
+                    if out is None:
+                        out = dst.add_stream_from_template(s, opaque=True)
+                    shift = _offset(before, fps, s.time_base)
+                    n = 0
+                    for p in src.demux(s):
+                        if not p.size:
+                            continue  # the demuxer's flush packet
+                        p.pts += shift
+                        p.dts = p.pts if p.dts is None else p.dts + shift
+                        p.stream = out
+                        dst.mux(p)
+                        n += 1
+                    if n != frames:
+                        raise OutputError(f"{file}: {n} video packets for {frames} frames")
+                before += frames
+        commit(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def clip(path: Path, from_timestamp: float, frames: int, fps: float) -> bytes:
+    """One episode's frames of a packed file as a stand-alone mp4 (stream copy, timestamps from 0): what a
+    viewer needs instead of the whole packed file."""
+    import io
+
+    import av
+
+    buf = io.BytesIO()
+    with av.open(str(path)) as src, av.open(buf, "w", format="mp4") as dst:
+        s = src.streams.video[0]
+        out = dst.add_stream_from_template(s, opaque=True)
+        start = _offset(0, fps, s.time_base) + round(Fraction(from_timestamp) / s.time_base)
+        stop = start + _offset(frames, fps, s.time_base)
+        src.seek(start, stream=s, backward=True, any_frame=False)
+        for p in src.demux(s):
+            if not p.size or p.pts is None or p.pts < start:
+                continue
+            if p.pts >= stop:
+                break
+            p.pts -= start
+            p.dts = p.pts if p.dts is None else p.dts - start
+            p.stream = out
+            dst.mux(p)
+    return buf.getvalue()
