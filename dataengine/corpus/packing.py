@@ -82,27 +82,23 @@ def plan_packing(out: Path, records: list[DoneRecord], lengths: list[int], data_
     slots: dict[str, dict[str, Slot]] = {r.uid: {} for r in records}
     for key in keys:
         limit = _limit(data_mb if key == "data" else video_mb)
-        number, size, frames, members = 0, 0, 0, []
+        groups: list[list[Member]] = []
+        size = frames = 0
         stream: StreamFormat | None = None
-
-        def close():
-            files.append(PackedFile(key, fmt.FileLocation.of(number), tuple(members)))
-
         for rec, n in zip(records, lengths, strict=True):
             part = rec.part(key)
             if part is None:
                 continue
-            fmt_ = probe(out / part.rel) if key != "data" else None
-            if members and (size + part.size > limit or fmt_ != stream):
-                close()
-                number, size, frames, members = number + 1, 0, 0, []
-            stream = fmt_
-            slots[rec.uid][key] = Slot(fmt.FileLocation.of(number), frames)
-            members.append(Member(rec.uid, rec.placement[0], part.rel, part.sha256, n))
+            this = probe(out / part.rel) if key != "data" else None
+            if not groups or size + part.size > limit or this != stream:
+                groups.append([])
+                size = frames = 0
+            stream = this
+            slots[rec.uid][key] = Slot(fmt.FileLocation.of(len(groups) - 1), frames)
+            groups[-1].append(Member(rec.uid, rec.placement[0], part.rel, part.sha256, n))
             size += part.size
             frames += n
-        if members:
-            close()
+        files += [PackedFile(key, fmt.FileLocation.of(i), tuple(g)) for i, g in enumerate(groups)]
     return PackPlan(tuple(files), slots)
 
 
