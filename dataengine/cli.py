@@ -303,15 +303,12 @@ def _run_plan(
         return plan(contract, out_dir, sources, executor, workers, on_row)
 
 
-DATA_FILE_MB, VIDEO_FILE_MB = 100.0, 500.0  # corpus.format's defaults (a test keeps them equal)
-
-
 def _run_write(
     out_dir: Path,
     executor: str,
     workers: int | None,
-    data_mb: float = DATA_FILE_MB,
-    video_mb: float = VIDEO_FILE_MB,
+    data_mb: float | None = None,
+    video_mb: float | None = None,
 ):
     import pyarrow.parquet as pq
 
@@ -360,13 +357,23 @@ def _print_summary(s: dict) -> None:
 
 ExecutorOpt = Annotated[str, typer.Option("--executor", help="local (process pool) or ray")]
 DataMbOpt = Annotated[
-    float,
-    typer.Option("--data-file-mb", min=0, help="pack episodes' rows into data files of at most this size"),
+    float | None,
+    typer.Option(
+        "--data-file-mb",
+        min=0,
+        help="pack rows into data files of at most this many MB [default: as packed before, else 100]; "
+        "0: one file per episode",
+        show_default=False,
+    ),
 ]
 VideoMbOpt = Annotated[
-    float,
+    float | None,
     typer.Option(
-        "--video-file-mb", min=0, help="pack episodes' frames into video files of at most this size per view"
+        "--video-file-mb",
+        min=0,
+        help="pack frames into video files of at most this many MB per view [default: as packed before, "
+        "else 500]",
+        show_default=False,
     ),
 ]
 WorkersOpt = Annotated[
@@ -394,8 +401,8 @@ def write_cmd(
     out_dir: Annotated[Path, typer.Argument(help="a directory planned with `dataengine plan`")],
     executor: ExecutorOpt = "local",
     workers: WorkersOpt = None,
-    data_mb: DataMbOpt = DATA_FILE_MB,
-    video_mb: VideoMbOpt = VIDEO_FILE_MB,
+    data_mb: DataMbOpt = None,
+    video_mb: VideoMbOpt = None,
 ):
     """Pass 2: write the retained segments (parquet + AV1 video, packed); resumes where a run stopped."""
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)
@@ -420,8 +427,8 @@ def convert(
     out_dir: Annotated[Path, typer.Option("-o", "--out", help="output dataset directory")] = Path("out"),
     executor: ExecutorOpt = "local",
     workers: WorkersOpt = None,
-    data_mb: DataMbOpt = DATA_FILE_MB,
-    video_mb: VideoMbOpt = VIDEO_FILE_MB,
+    data_mb: DataMbOpt = None,
+    video_mb: VideoMbOpt = None,
 ):
     """`plan` then `write`."""
     _print_summary(_run_plan(contract, out_dir, sources, executor, workers))

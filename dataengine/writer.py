@@ -27,6 +27,7 @@ from .corpus.lerobot_meta import write_metadata, write_outputs
 from .corpus.meta import DatasetMeta
 from .corpus.packing import PackPlan, PackUnit, layout_of, pack_file, plan_from_layout, plan_packing
 from .corpus.resume import (
+    DoneRecord,
     damaged_files,
     fingerprint,
     meta_hashes,
@@ -85,10 +86,15 @@ def write(
     executor: str = "local",
     workers: int | None = None,
     on_episode=None,
-    data_mb: float = fmt.DATA_FILE_MB,
-    video_mb: float = fmt.VIDEO_FILE_MB,
+    data_mb: float | None = None,
+    video_mb: float | None = None,
 ) -> WriteResult:
+    """`data_mb`/`video_mb`: the packed files' size limits; by default the ones this dataset was packed
+    with (meta/final.json), else LeRobot's 100 and 500. 0 gives one file per episode."""
     out = Path(out)
+    packed_with = (read_final(out) or {}).get("sizes") or [fmt.DATA_FILE_MB, fmt.VIDEO_FILE_MB]
+    data_mb = float(packed_with[0] if data_mb is None else data_mb)
+    video_mb = float(packed_with[1] if video_mb is None else video_mb)
     if data_mb < 0 or video_mb < 0:
         raise EngineError(f"file sizes must be >= 0 MB (got data {data_mb}, video {video_mb})")
     try:
@@ -114,7 +120,9 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
         nonlocal refs
         todo = []
         for p in placements:
-            rec = staged.get(p.uid) or verified_done(out, p)
+            rec = staged.get(p.uid)
+            if rec is None or list(rec.placement) != list(DoneRecord.key_of(p)):  # renumbered: not this one
+                rec = verified_done(out, p)
             if rec is not None:
                 staged[p.uid] = rec
                 continue
@@ -163,7 +171,7 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
         write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
     else:
         write_metadata(out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes)
-    write_final(out, fingerprint(placements, *sizes), shas, meta_hashes(out))
+    write_final(out, fingerprint(placements, *sizes), shas, meta_hashes(out), sizes)
     remove_staging(out)
     remove_orphans(out, set(shas))
     return WriteResult(

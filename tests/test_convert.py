@@ -22,6 +22,8 @@ from dataengine.synth import SynthConfig, tree_digest, write_synthetic
 from dataengine.synth.pattern import decode_frame
 from dataengine.writer import write
 
+import ondisk
+
 LAY = canonical_layout()
 
 
@@ -77,11 +79,9 @@ def test_manifest_records_every_decision(src, converted):
 
 
 def test_written_dataset_is_consistent_and_equals_the_truth(src, converted):
-    import av
-
     truth = json.loads((src / "truth.json").read_text())
-    info = json.loads((converted / "meta" / "info.json").read_text())
-    eps = pq.read_table(converted / "meta" / "episodes" / "chunk-000" / "file-000.parquet").to_pylist()
+    info = ondisk.info(converted)
+    eps = ondisk.episodes(converted)
     rows = [
         r
         for r in pq.read_table(converted / "meta" / "manifest.parquet").to_pylist()
@@ -89,15 +89,17 @@ def test_written_dataset_is_consistent_and_equals_the_truth(src, converted):
     ]
     assert info["codebase_version"] == "v3.0" and info["total_episodes"] == len(eps) == 6
     assert info["features"]["observation.state"]["shape"] == [80]
+    # packed: six short episodes share one data file and one video file per view
+    assert len(list((converted / "data").rglob("*.parquet"))) == 1
+    assert len(list((converted / "videos").rglob("*.mp4"))) == 3
+    assert not (converted / "staging").exists()
     total = 0
-    for e, r in zip(eps, rows, strict=True):
-        data = pq.read_table(
-            converted
-            / info["data_path"].format(chunk_index=e["data/chunk_index"], file_index=e["data/file_index"])
-        )
+    for k, (e, r) in enumerate(zip(eps, rows, strict=True)):
+        data = ondisk.episode_table(converted, k)
         n = data.num_rows
         assert n == e["length"] == e["dataset_to_index"] - e["dataset_from_index"]
         assert data.column("index").to_pylist() == list(range(e["dataset_from_index"], e["dataset_to_index"]))
+        assert set(data.column("episode_index").to_pylist()) == {k}
         assert e["dataset_from_index"] == total
         total += n
         ts = data.column("timestamp").to_numpy()
@@ -107,29 +109,20 @@ def test_written_dataset_is_consistent_and_equals_the_truth(src, converted):
         a, b = t["expected"]["retained"]
         st_truth = np.array([[np.nan if v is None else v for v in row] for row in t["state"]])
         want = rebase(st_truth, a)[a:b]
-        got = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
-        np.testing.assert_allclose(got, want, atol=2e-6)  # float32 on disk
+        np.testing.assert_allclose(ondisk.vectors(data, "observation.state"), want, atol=2e-6)  # float32
         mask = np.array(data.column("observation.state_mask")[0].as_py())
         np.testing.assert_array_equal(mask, truth["state_mask"])
         for view in ("primary", "wrist_left", "wrist_right"):
             key = f"observation.images.{view}"
-            path = converted / info["video_path"].format(
-                video_key=key,
-                chunk_index=e[f"videos/{key}/chunk_index"],
-                file_index=e[f"videos/{key}/file_index"],
-            )
-            with av.open(str(path)) as c:
-                s = c.streams.video[0]
-                assert s.codec_context.name in ("libdav1d", "av1")
-                frames = list(c.decode(s))
-            assert len(frames) == n
+            frames, codec = ondisk.episode_frames(converted, k, view)
+            assert codec in ("libdav1d", "av1")
+            assert len(frames) == n and frames[0].key_frame  # every episode starts on a keyframe
             assert [f.width for f in frames[:1]] == [info["features"][key]["shape"][1]]
+            # LeRobot's convention: frame j of the episode is presented at from_timestamp + j / fps
             pts = np.array([float(f.pts * f.time_base) for f in frames])
-            np.testing.assert_allclose(
-                pts, e[f"videos/{key}/from_timestamp"] + np.arange(n) / info["fps"], atol=1e-3
-            )
-            content = [decode_frame(frames[k].to_ndarray(format="rgb24")) for k in range(0, n, 9)]
-            assert content == [t["camera_frame"][view][a + k] for k in range(0, n, 9)]
+            np.testing.assert_allclose(pts, ondisk.span(converted, k, view)[0] + np.arange(n) / info["fps"], atol=1e-6)
+            content = [decode_frame(frames[j].to_ndarray(format="rgb24")) for j in range(0, n, 9)]
+            assert content == [t["camera_frame"][view][a + j] for j in range(0, n, 9)]
     assert info["total_frames"] == total
     stats = json.loads((converted / "meta" / "stats.json").read_text())
     assert stats["observation.state"]["count"] == [total]
@@ -161,16 +154,25 @@ def test_workers_give_byte_identical_output(src, converted, tmp_path):
     assert _outputs_digest(tmp_path / "w2") == _outputs_digest(converted)
 
 
-def test_rerun_skips_done_episodes_and_redoes_damaged_ones(converted, tmp_path):
+def test_rerun_skips_done_episodes_and_redoes_damaged_ones(src, converted, tmp_path):
     out = tmp_path / "again"
     shutil.copytree(converted, out)
     before = _outputs_digest(out)
     r = write(out, workers=1)
-    assert r["written"] == 0 and r["skipped"] == 6
-    victim = next((out / "data" / "chunk-000").glob("file-002.parquet"))
+    assert (r.written, r.skipped) == (0, 6)
+    victim = next((out / "data" / "chunk-000").glob("file-000.parquet"))
     victim.write_bytes(b"garbage")
-    r = write(out, workers=1)
-    assert r["written"] == 1 and _outputs_digest(out) == before
+    r = write(out, workers=1)  # the packed file's episodes are staged again and it is packed again
+    assert r.written == 6 and _outputs_digest(out) == before
+    # one episode per file: only the damaged file's episode is written again
+    small = tmp_path / "small"
+    args = ["--data-file-mb", "0", "--video-file-mb", "0", "--workers", "1"]
+    assert _cli("convert", str(src / "contract.yaml"), "-o", str(small), *args).returncode == 0
+    before = _outputs_digest(small)
+    assert len(list((small / "data").rglob("*.parquet"))) == 6
+    (small / "videos/observation.images.primary/chunk-000/file-002.mp4").write_bytes(b"garbage")
+    r = write(small, workers=1)  # packed as before: the sizes it was packed with
+    assert r.written == 1 and _outputs_digest(small) == before
 
 
 @pytest.mark.parametrize("after_done", [0, 3])
@@ -182,7 +184,7 @@ def test_kill_9_during_pass_2_then_resume_is_byte_identical(src, converted, tmp_
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
     )
-    done = out / "meta" / "done"
+    done = out / "staging" / "done"
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None:
         n = len(list(done.glob("*.json"))) if done.is_dir() else 0
@@ -200,6 +202,88 @@ def test_kill_9_during_pass_2_then_resume_is_byte_identical(src, converted, tmp_
     assert r.returncode == 0, r.stderr
     assert not any(out.rglob(".*.tmp-*"))
     assert _outputs_digest(out) == _outputs_digest(converted)
+
+
+# kill -9 at a chosen point of packing or of the finish: the writer runs with one function wrapped so that
+# the process kills itself there (deterministic, unlike a timed kill)
+KILL_POINTS = {
+    "inside a packed video file": """
+import dataengine.corpus.packing as m
+from dataengine.atomic import tmp_name
+def hit(parts, fps, path):
+    tmp_name(path).write_bytes(b"half a file")
+    die()
+m.concat = hit""",
+    "after the first packed file": """
+import dataengine.writer as m
+real = m.pack_file
+def hit(unit):
+    real(unit)
+    die()
+m.pack_file = hit""",
+    "after the final record": """
+import dataengine.writer as m
+m.remove_staging = lambda out: die()""",
+    "while removing the staging area": """
+import shutil, dataengine.writer as m
+def hit(out):
+    for d in sorted((out / "staging" / "episodes").iterdir())[:3]:
+        shutil.rmtree(d)
+    die()
+m.remove_staging = hit""",
+}
+
+
+@pytest.mark.parametrize("point", sorted(KILL_POINTS))
+def test_kill_9_during_packing_then_resume_is_byte_identical(src, converted, tmp_path, point):
+    out = tmp_path / "killed"
+    assert _cli("plan", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
+    driver = (
+        "import os, signal, sys\n"
+        "def die():\n    os.kill(os.getpid(), signal.SIGKILL)\n"
+        + KILL_POINTS[point]
+        + "\nfrom dataengine.cli import main\nsys.argv = ['dataengine', 'write', sys.argv[1], '--workers', '1']\nmain()\n"
+    )
+    r = subprocess.run([sys.executable, "-c", driver, str(out)], capture_output=True, text=True)
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    r = _cli("write", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    assert not any(out.rglob(".*.tmp-*")) and not (out / "staging").exists()
+    assert _outputs_digest(out) == _outputs_digest(converted)
+
+
+def test_packed_files_respect_their_size_and_every_reader_agrees(src, converted, tmp_path):
+    """Small limits: several packed files, each holding several episodes, none past its limit by more
+    than one episode; byte-identical across worker counts; valid; the engine's readers find the episodes."""
+    from dataengine.corpus.meta import DatasetMeta, EpisodeRows
+    from validator.core import validate
+
+    outs = {}
+    for w in ("1", "2"):
+        outs[w] = tmp_path / f"w{w}"
+        args = ["--data-file-mb", "0.12", "--video-file-mb", "0.1", "--workers", w]
+        r = _cli("convert", str(src / "contract.yaml"), "-o", str(outs[w]), *args)
+        assert r.returncode == 0, r.stderr
+    out = outs["1"]
+    assert _outputs_digest(out) == _outputs_digest(outs["2"])
+    data = sorted((out / "data").rglob("*.parquet"))
+    video = sorted((out / "videos/observation.images.primary").rglob("*.mp4"))
+    assert 1 < len(data) < 6 and 1 < len(video) < 6, (data, video)
+    info = ondisk.info(out)
+    assert (info["data_files_size_in_mb"], info["video_files_size_in_mb"]) == (0.12, 0.1)
+    ds = DatasetMeta(out)
+    assert sorted(ds.data_files()) == data
+    rows = EpisodeRows()
+    for k, e in enumerate(ondisk.episodes(out)):
+        ours = rows.read(ds.episode(k), ["index"]).column("index").to_pylist()
+        assert ours == ondisk.episode_table(out, k).column("index").to_pylist()
+        assert ours == list(range(e["dataset_from_index"], e["dataset_to_index"]))
+    rep = validate([out], workers=1)
+    assert rep.ok, [f.line() for f in rep.failures]
+    # the same content as the default packing, episode by episode
+    for k in range(6):
+        a, b = ondisk.episode_table(out, k), ondisk.episode_table(converted, k)
+        assert a.equals(b)
 
 
 def test_a_second_writer_refuses(src, converted, tmp_path):
@@ -249,31 +333,28 @@ def test_ray_executor_matches_local(src, converted, tmp_path):
 
 def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
     """Source videos (H.264, keyframe every 10 frames, no B-frames) are copied packet for packet when the
-    retained segment starts on a keyframe, and re-encoded to AV1 otherwise; content is exact either way."""
-    from adapters.video import VideoReader
-
+    retained segment starts on a keyframe, and re-encoded to AV1 otherwise; content is exact either way.
+    Packing keeps the two apart: episodes share a video file only when their streams can be remuxed."""
     src = tmp_path / "lr"
     write_synthetic(src, SynthConfig(fmt="lerobot", episodes=9, seed=0, defects=True))
     out = tmp_path / "o"
     assert _cli("convert", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
     truth = json.loads((src / "truth.json").read_text())
-    seen = set()
+    seen = {}
     for r in pq.read_table(out / "meta" / "manifest.parquet").to_pylist():
         if r["status"] != "retained":
             continue
         a = r["retained_start"]
         e = truth["episodes"][int(r["episode_key"].split("_")[-1])]
-        path = out / f"videos/observation.images.wrist_left/chunk-000/file-{r['episode_index']:03d}.mp4"
-        with VideoReader(path) as v:
-            n = v.frame_count
-            frames = v.frames([k / 25 for k in range(n)], fmt="bgr24")
-            codec = v.codec
+        frames, codec = ondisk.episode_frames(out, r["episode_index"], "wrist_left")
+        n = len(frames)
         assert n == r["retained_stop"] - a
-        assert [decode_frame(f) for f in frames] == e["camera_frame"]["wrist_left"][a : a + n]
+        got = [decode_frame(f.to_ndarray(format="bgr24")) for f in frames]
+        assert got == e["camera_frame"]["wrist_left"][a : a + n]
         expect = "h264" if a % 10 == 0 else "libdav1d"
         assert codec == expect, (r["episode_key"], a, codec)
-        seen.add(codec)
-    assert seen == {"h264", "libdav1d"}
+        seen.setdefault(codec, set()).add(ondisk.video_file(out, r["episode_index"], "wrist_left"))
+    assert set(seen) == {"h264", "libdav1d"} and not seen["h264"] & seen["libdav1d"]
 
 
 def test_per_episode_failures_are_recorded_not_raised(tmp_path):
@@ -397,7 +478,8 @@ def test_a_source_video_unreadable_in_pass_2_rejects_that_episode_only(tmp_path)
     assert len(bad) == 1 and bad[0]["status"] == "rejected" and "found in pass 2" in bad[0]["findings"]
     kept = _retained(out)
     assert [x["episode_index"] for x in kept] == list(range(len(kept))) and len(kept) == 3
-    assert len(list((out / "data").rglob("*.parquet"))) == 3  # the failed episode's parquet is gone
+    assert not (out / "staging").exists()  # the failed episode's staged files are gone
+    assert sum(e["length"] for e in ondisk.episodes(out)) == sum(x["retained_stop"] - x["retained_start"] for x in kept)
     assert validate([out], workers=1).ok
 
 

@@ -127,8 +127,8 @@ def read_final(out: Path) -> dict | None:
         return None
 
 
-def write_final(out: Path, fingerprint_: str, files: dict[str, str], meta: dict[str, str]) -> None:
-    doc = {"fingerprint": fingerprint_, "files": files, "meta": meta}
+def write_final(out: Path, fingerprint_: str, files: dict[str, str], meta: dict[str, str], sizes) -> None:
+    doc = {"fingerprint": fingerprint_, "files": files, "meta": meta, "sizes": list(sizes)}
     write_text(out / fmt.FINAL, json.dumps(doc, indent=0, sort_keys=True) + "\n")
 
 
