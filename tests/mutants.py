@@ -20,11 +20,13 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from ondisk import data_file, episodes, row_range, video_file
+
 from dataengine.layout import canonical_layout
 from dataengine.stats import compute as engine_stats
 
 LAY = canonical_layout()
-EPISODES = "meta/episodes/chunk-000/file-000.parquet"
+EPISODES = "meta/episodes/chunk-000/file-000.parquet"  # one file holds every episode of these small datasets
 LISTS = {
     "observation.state": np.float32,
     "action": np.float32,
@@ -37,37 +39,19 @@ def _json(p: Path) -> dict:
     return json.loads(p.read_text())
 
 
-def episodes(ds: Path) -> list[dict]:
-    return pq.read_table(ds / EPISODES).to_pylist()
-
-
-def data_file(ds: Path, episode: int) -> Path:
-    info = _json(ds / "meta/info.json")
-    e = episodes(ds)[episode]
-    return ds / info["data_path"].format(chunk_index=e["data/chunk_index"], file_index=e["data/file_index"])
-
-
-def video_file(ds: Path, episode: int, view: str) -> Path:
-    info = _json(ds / "meta/info.json")
-    e = episodes(ds)[episode]
-    key = f"observation.images.{view}"
-    return ds / info["video_path"].format(
-        video_key=key, chunk_index=e[f"videos/{key}/chunk_index"], file_index=e[f"videos/{key}/file_index"]
-    )
-
-
-def edit_rows(ds: Path, episode: int, fn: Callable[[dict], None]) -> None:
-    path = data_file(ds, episode)
-    t = pq.read_table(path)
+def _columns(t) -> dict:
     cols = {}
     for name in t.column_names:
         c = t.column(name)
         cols[name] = (
             np.stack(c.to_numpy(zero_copy_only=False)).copy() if name in LISTS else c.to_numpy().copy()
         )
-    fn(cols)
+    return cols
+
+
+def _write_columns(path: Path, schema, cols: dict) -> None:
     arrays = []
-    for f in t.schema:
+    for f in schema:
         v = cols[f.name]
         if f.name in LISTS:
             arrays.append(
@@ -75,7 +59,21 @@ def edit_rows(ds: Path, episode: int, fn: Callable[[dict], None]) -> None:
             )
         else:
             arrays.append(pa.array(v, type=f.type))
-    pq.write_table(pa.Table.from_arrays(arrays, schema=t.schema), path)
+    pq.write_table(pa.Table.from_arrays(arrays, schema=schema), path)
+
+
+def edit_rows(ds: Path, episode: int, fn: Callable[[dict], None]) -> None:
+    """fn edits the episode's rows (numpy columns) in place or by assignment; the rest of its (packed) data
+    file stays as it is."""
+    path = data_file(ds, episode)
+    a, b = row_range(ds, episode)
+    t = pq.read_table(path)
+    cols = _columns(t)
+    part = {k: v[a:b].copy() for k, v in cols.items()}
+    fn(part)
+    for k, v in part.items():
+        cols[k][a:b] = v
+    _write_columns(path, t.schema, cols)
 
 
 def edit_table(path: Path, fn: Callable[[list[dict]], list[dict] | None]) -> None:
@@ -113,19 +111,25 @@ def first_unmasked(ds: Path, feature: str = "observation.state") -> int:
 
 
 def _reencode_without(path: Path, drop: int) -> None:
+    """The file re-encoded without its frame `drop`; every other frame keeps its time (so the other
+    episodes of a packed file are untouched) and is a keyframe."""
     with av.open(str(path)) as c:
         s = c.streams.video[0]
-        rate = s.average_rate
-        frames = [f.to_ndarray(format="rgb24") for f in c.decode(s)]
+        rate, tb = s.average_rate, s.time_base
+        frames = [(f.pts, f.to_ndarray(format="rgb24")) for f in c.decode(s)]
     del frames[drop]
     tmp = path.with_suffix(".tmp.mp4")
     with av.open(str(tmp), "w", format="mp4") as c:
         s = c.add_stream("libsvtav1", rate=rate)
-        s.width, s.height, s.pix_fmt = frames[0].shape[1], frames[0].shape[0], "yuv420p"
+        s.width, s.height, s.pix_fmt = frames[0][1].shape[1], frames[0][1].shape[0], "yuv420p"
+        s.time_base = tb
+        s.codec_context.time_base = tb
         s.options = {"crf": "30", "preset": "10"}
-        s.codec_context.gop_size = 2
-        for img in frames:
-            for p in s.encode(av.VideoFrame.from_ndarray(img, format="rgb24")):
+        s.codec_context.gop_size = 1
+        for pts, img in frames:
+            vf = av.VideoFrame.from_ndarray(img, format="rgb24")
+            vf.pts, vf.time_base = pts, tb
+            for p in s.encode(vf):
                 c.mux(p)
         for p in s.encode():
             c.mux(p)
@@ -180,7 +184,7 @@ def truncated_video(ds):
 
 
 def dropped_video_frame(ds):
-    _reencode_without(video_file(ds, 0, "primary"), 7)
+    _reencode_without(video_file(ds, 0, "primary"), 7)  # episode 0 comes first in its file
     restamp(ds)
 
 
@@ -246,6 +250,10 @@ def stale_stats(ds):
     """stats.json of the dataset as it was before its last episode was written."""
     tmp = ds.parent / (ds.name + "_stale")
     shutil.copytree(ds, tmp)
+    last = len(episodes(tmp)) - 1
+    path, (a, b) = data_file(tmp, last), row_range(tmp, last)
+    t = pq.read_table(path)
+    pq.write_table(pa.concat_tables([t.slice(0, a), t.slice(b)]), path)
 
     def drop_last(rows):
         return rows[:-1]
@@ -417,6 +425,30 @@ def wrong_codebase_version(ds):
     edit_json(ds / "meta/info.json", lambda d: d.__setitem__("codebase_version", "v2.1"))
 
 
+def from_timestamp_off_by_one_frame(ds):
+    """An episode inside a packed video file placed one frame late (from and to alike)."""
+    fps = _json(ds / "meta/info.json")["fps"]
+    key = "observation.images.primary"
+
+    def fn(rows):
+        rows[1][f"videos/{key}/from_timestamp"] += 1 / fps
+        rows[1][f"videos/{key}/to_timestamp"] += 1 / fps
+
+    edit_table(ds / EPISODES, fn)
+
+
+def rows_swapped_in_packed_file(ds):
+    """Episodes 0 and 1 share a data file; their rows are written in the wrong order."""
+    path = data_file(ds, 0)
+    assert path == data_file(ds, 1), "needs a packed data file"
+    (a0, b0), (a1, b1) = row_range(ds, 0), row_range(ds, 1)
+    t = pq.read_table(path)
+    pq.write_table(
+        pa.concat_tables([t.slice(0, a0), t.slice(a1, b1 - a1), t.slice(a0, b0 - a0), t.slice(b1)]), path
+    )
+    restamp(ds)
+
+
 def stray_data_file(ds):
     src = data_file(ds, 0)
     shutil.copy(src, src.parent / "file-999.parquet")
@@ -443,15 +475,29 @@ MUTANTS = [
         "video with one frame dropped",
         dropped_video_frame,
         "video.frames",
-        ("video.content",),
+        ("video.content", "video.pts", "video.seek"),
         needs=("video",),
     ),
     Mutant(
         "video files of two episodes swapped",
         swapped_video_files,
         "manifest.sha256",
-        ("video.frames", "video.content", "video.seek"),
-        needs=("video", "episodes2"),
+        ("video.frames", "video.content", "video.seek", "video.span"),
+        needs=("video", "episodes2", "unpacked"),
+    ),
+    Mutant(
+        "packed: from_timestamp off by one frame",
+        from_timestamp_off_by_one_frame,
+        "video.span",
+        ("video.content", "video.seek", "video.frames"),
+        needs=("video", "episodes2", "packed"),
+    ),
+    Mutant(
+        "packed: two episodes' rows swapped in one parquet",
+        rows_swapped_in_packed_file,
+        "schema.index",
+        ("time.source_monotonic", "time.gap", "rot.continuity", "schema.counts"),
+        needs=("episodes2", "packed"),
     ),
     Mutant("views of one episode swapped", swapped_views, "video.content", needs=("video", "synthetic")),
     Mutant(
@@ -476,7 +522,13 @@ MUTANTS = [
     Mutant("source time goes backwards", source_time_backwards, "time.source_monotonic"),
     Mutant("gap in source time", source_time_gap, "time.gap"),
     Mutant("declared resolution wrong", wrong_resolution, "video.resolution", needs=("video",)),
-    Mutant("video time offset", video_time_offset, "video.pts", ("video.seek",), needs=("video",)),
+    Mutant(
+        "video time offset",
+        video_time_offset,
+        "video.span",
+        ("video.pts", "video.seek", "video.frames", "video.content"),
+        needs=("video",),
+    ),
     Mutant("task_index not in tasks", wrong_task_index, "schema.index"),
     Mutant("wrong codebase_version", wrong_codebase_version, "schema.info"),
     Mutant("file on disk no episode owns", stray_data_file, "manifest.episodes"),

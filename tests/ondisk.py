@@ -25,7 +25,9 @@ def episodes(ds: Path) -> list[dict]:
 
 def data_file(ds: Path, episode: int) -> Path:
     e = episodes(ds)[episode]
-    return ds / info(ds)["data_path"].format(chunk_index=e["data/chunk_index"], file_index=e["data/file_index"])
+    return ds / info(ds)["data_path"].format(
+        chunk_index=e["data/chunk_index"], file_index=e["data/file_index"]
+    )
 
 
 def row_range(ds: Path, episode: int) -> tuple[int, int]:

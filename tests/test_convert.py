@@ -120,7 +120,9 @@ def test_written_dataset_is_consistent_and_equals_the_truth(src, converted):
             assert [f.width for f in frames[:1]] == [info["features"][key]["shape"][1]]
             # LeRobot's convention: frame j of the episode is presented at from_timestamp + j / fps
             pts = np.array([float(f.pts * f.time_base) for f in frames])
-            np.testing.assert_allclose(pts, ondisk.span(converted, k, view)[0] + np.arange(n) / info["fps"], atol=1e-6)
+            np.testing.assert_allclose(
+                pts, ondisk.span(converted, k, view)[0] + np.arange(n) / info["fps"], atol=1e-6
+            )
             content = [decode_frame(frames[j].to_ndarray(format="rgb24")) for j in range(0, n, 9)]
             assert content == [t["camera_frame"][view][a + j] for j in range(0, n, 9)]
     assert info["total_frames"] == total
@@ -479,7 +481,9 @@ def test_a_source_video_unreadable_in_pass_2_rejects_that_episode_only(tmp_path)
     kept = _retained(out)
     assert [x["episode_index"] for x in kept] == list(range(len(kept))) and len(kept) == 3
     assert not (out / "staging").exists()  # the failed episode's staged files are gone
-    assert sum(e["length"] for e in ondisk.episodes(out)) == sum(x["retained_stop"] - x["retained_start"] for x in kept)
+    assert sum(e["length"] for e in ondisk.episodes(out)) == sum(
+        x["retained_stop"] - x["retained_start"] for x in kept
+    )
     assert validate([out], workers=1).ok
 
 

@@ -19,9 +19,20 @@ DETECTIONS: list[tuple[str, str, str, str]] = []  # (base, mutant, expected, cau
 REPO = Path(__file__).resolve().parent.parent
 
 
-def _convert(contract: Path, out: Path) -> Path:
+def _convert(contract: Path, out: Path, *args: str) -> Path:
     r = subprocess.run(
-        [sys.executable, "-m", "dataengine.cli", "convert", str(contract), "-o", str(out), "--workers", "2"],
+        [
+            sys.executable,
+            "-m",
+            "dataengine.cli",
+            "convert",
+            str(contract),
+            "-o",
+            str(out),
+            "--workers",
+            "2",
+            *args,
+        ],
         capture_output=True,
         text=True,
     )
@@ -32,18 +43,25 @@ def _convert(contract: Path, out: Path) -> Path:
 @pytest.fixture(scope="module")
 def bases(synth_dataset, tmp_path_factory, request):
     """name -> (dataset, what it has). Real fixtures join when ../shared/data is present."""
-    out = {"synthetic": (synth_dataset, {"video", "rotation", "urdf", "gripper", "episodes2", "synthetic"})}
+    synth = {"video", "rotation", "urdf", "gripper", "episodes2", "synthetic"}
+    # the default packing (every episode in one file per kind) and one episode per file
+    one_each = _convert(
+        synth_dataset.parent / "src" / "contract.yaml",
+        tmp_path_factory.mktemp("validator_unpacked") / "ds",
+        *("--data-file-mb", "0", "--video-file-mb", "0"),
+    )
+    out = {"synthetic": (synth_dataset, synth | {"packed"}), "unpacked": (one_each, synth | {"unpacked"})}
     from conftest import SHARED_DATA
 
     if SHARED_DATA.is_dir():
         root = tmp_path_factory.mktemp("validator_real")
         out["g1"] = (
             _convert(REPO / "contracts/unitree_g1_inspire_v21.yaml", root / "g1"),
-            {"video", "episodes2"},
+            {"video", "episodes2", "packed"},
         )
         out["panda"] = (
             _convert(REPO / "contracts/robosuite_lift_panda.yaml", root / "panda"),
-            {"rotation", "urdf", "gripper"},
+            {"rotation", "urdf", "gripper", "packed"},
         )
     return out
 
@@ -63,7 +81,7 @@ def test_empty_and_real_datasets_pass(shared_data, tmp_path):
         assert rep.ok, (name, [f.line() for f in rep.failures])
 
 
-CASES = [(m, base) for m in MUTANTS for base in ("synthetic", "g1", "panda")]
+CASES = [(m, base) for m in MUTANTS for base in ("synthetic", "unpacked", "g1", "panda")]
 
 
 @pytest.mark.parametrize("mutant,base", CASES, ids=[f"{b}-{m.name}" for m, b in CASES])
