@@ -19,7 +19,6 @@ import av
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-
 from ondisk import data_file, episodes, row_range, video_file
 
 from dataengine.layout import canonical_layout

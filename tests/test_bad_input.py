@@ -29,12 +29,12 @@ def damaged(synth_dataset, tmp_path):
 
 
 def test_truncated_parquet_is_named_by_view_report_and_sample(damaged, tmp_path):
-    f = damaged / "data" / "chunk-000" / "file-001.parquet"
+    f = damaged / "data" / "chunk-000" / "file-000.parquet"  # every episode's rows: the file is packed
     f.write_bytes(f.read_bytes()[:300])
     rc, _, err = _cli("view", str(damaged), "--episode", "1", "--save", str(tmp_path / "v.rrd"))
-    _one_line_error(rc, err, "file-001.parquet: unreadable parquet")
+    _one_line_error(rc, err, "file-000.parquet: unreadable parquet")
     rc, _, err = _cli("report", str(damaged), "-o", str(tmp_path / "r"))
-    _one_line_error(rc, err, "file-001.parquet: unreadable parquet")
+    _one_line_error(rc, err, "file-000.parquet: unreadable parquet")
     assert not (tmp_path / "r").exists()
 
 

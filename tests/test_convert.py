@@ -12,6 +12,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import ondisk
 import pyarrow.parquet as pq
 import pytest
 
@@ -21,8 +22,6 @@ from dataengine.plan import plan
 from dataengine.synth import SynthConfig, tree_digest, write_synthetic
 from dataengine.synth.pattern import decode_frame
 from dataengine.writer import write
-
-import ondisk
 
 LAY = canonical_layout()
 

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import ondisk
 import pyarrow.parquet as pq
 import pytest
 
@@ -53,31 +54,19 @@ def test_so101_v30_joint_states_never_move(shared_data, tmp_path):
 
 
 def test_g1_v21_subset(shared_data, tmp_path):
-    import av
-
     rows, info = _convert("unitree_g1_inspire_v21", tmp_path / "g1")
     kept = [r for r in rows if r["status"] == "retained"]
     assert len(rows) == 100 and {r["episode_key"] for r in kept} == {"episode_000029", "episode_000030"}
     assert {r["reason"] for r in rows if r["status"] != "retained"} == {"t0_unreadable"}  # data files absent
     assert info["total_episodes"] == 2
-    eps = pq.read_table(tmp_path / "g1" / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
-    for e in eps:
-        data = pq.read_table(
-            tmp_path / "g1" / info["data_path"].format(chunk_index=0, file_index=e["episode_index"])
-        )
-        st = np.stack(data.column("observation.state").to_numpy(zero_copy_only=False))
+    for k, e in enumerate(ondisk.episodes(tmp_path / "g1")):
+        data = ondisk.episode_table(tmp_path / "g1", k)
+        st = ondisk.vectors(data, "observation.state")
         mask = np.array(data.column("observation.state_mask")[0].as_py())
         assert mask.sum() == 26 and np.isfinite(st).all()
         key = "observation.images.primary"
-        with av.open(
-            str(
-                tmp_path
-                / "g1"
-                / info["video_path"].format(video_key=key, chunk_index=0, file_index=e["episode_index"])
-            )
-        ) as c:
-            n = sum(1 for _ in c.decode(c.streams.video[0]))
-        assert n == e["length"] == data.num_rows
+        frames, codec = ondisk.episode_frames(tmp_path / "g1", k, "primary")
+        assert len(frames) == e["length"] == data.num_rows and codec in ("libdav1d", "av1")
         assert info["features"][key]["shape"] == [480, 640, 3]
 
 

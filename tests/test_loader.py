@@ -30,7 +30,8 @@ def ds(synth_dataset):
 
 
 def _rows(ep):
-    t = pq.read_table(ep.data)
+    t = pq.read_table(ep.data).slice(ep.data_row, ep.length)
+    assert set(t.column("episode_index").to_pylist()) == {ep.index}
     return (
         np.stack(t.column("observation.state").to_numpy(zero_copy_only=False)).astype(np.float64),
         np.stack(t.column("action").to_numpy(zero_copy_only=False)).astype(np.float64),

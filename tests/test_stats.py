@@ -4,7 +4,7 @@ sketch's stated bound, masked entries excluded, and stats.json recomputed from w
 import json
 
 import numpy as np
-import pyarrow.parquet as pq
+import ondisk
 import pytest
 
 from dataengine import stats
@@ -86,14 +86,7 @@ def test_masked_entries_never_count():
 
 
 def _frames(ds):
-    info = json.loads((ds / "meta" / "info.json").read_text())
-    eps = pq.read_table(ds / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
-    tabs = [
-        pq.read_table(
-            ds / info["data_path"].format(chunk_index=e["data/chunk_index"], file_index=e["data/file_index"])
-        )
-        for e in eps
-    ]
+    tabs = [ondisk.episode_table(ds, k) for k in range(len(ondisk.episodes(ds)))]
     out = {}
     for key, mkey in stats.FEATURES.items():
         x = np.concatenate([np.stack(t.column(key).to_numpy(zero_copy_only=False)) for t in tabs])

@@ -73,7 +73,7 @@ class DatasetMeta:
     def __init__(self, root: Path):
         self.root = Path(root)
         if not self.root.is_dir():
-            raise EngineError(f"{self.root}: no such dataset directory")
+            raise EngineError(f"{self.root}: not a converted dataset (no such directory)")
         self.info = _json(self.root / fmt.INFO)
         self.canonical = _json(self.root / fmt.CANONICAL)
         try:
