@@ -1,8 +1,9 @@
 """Loader throughput: samples/s of the 3-view, 64-step sample (current frames and the +32/+64 future frames)
-with 2 workers, against (a) a naive loader that decodes each needed frame from the episode's start and
-(b) LeRobot 0.4.4's LeRobotDataset with delta_timestamps giving the same action window and the same views and
-frames (in the compat venv of benchmarks/lerobot_compat.sh, when it exists). Peak memory of the workers
-at 4 and 16 episodes. Ratios from one run.
+with 2 workers on a packed dataset (LeRobot v3's default sizes: every episode in one file per view),
+against (a) the same source written one episode per file, (b) a naive loader that decodes each needed
+frame from the episode's start and (c) LeRobot 0.4.4's LeRobotDataset with delta_timestamps giving the
+same action window and the same views and frames (in the compat venv of benchmarks/lerobot_compat.sh, when
+it exists). Peak memory of the workers at 4 and 16 episodes. Ratios from one run.
 
 Usage: python benchmarks/loader.py [--samples 256]
 """
@@ -23,7 +24,7 @@ LEROBOT_PY = Path("build/lerobot-venv/bin/python")
 
 
 class NaiveFrameReader(FrameReader):
-    """Opens the file and decodes from its first frame up to each wanted one, every time."""
+    """Opens the file and decodes from the episode's first frame up to each wanted one, every time."""
 
     def frames(self, path, indices, fps, from_ts):
         import av
@@ -33,8 +34,11 @@ class NaiveFrameReader(FrameReader):
         out = {}
         with av.open(str(path)) as c:
             s = c.streams.video[0]
+            if from_ts > 0:  # the episode's first frame inside a packed file (a keyframe)
+                c.seek(int(round(from_ts / s.time_base)), stream=s, backward=True)
             want = set(indices)
-            for k, frame in enumerate(c.decode(s)):
+            decoded = (f for f in c.decode(s) if float(f.pts * f.time_base) >= from_ts - 1e-4)
+            for k, frame in enumerate(decoded):
                 self.decoded += 1
                 if k in want:
                     img = cv2.resize(
@@ -110,11 +114,12 @@ def peak_rss_children_mib(ds: Path, samples: int) -> float:
     return float(r.stdout.strip().splitlines()[-1])
 
 
-def convert(tmp: Path, name: str, episodes: int) -> Path:
-    write_synthetic(
-        tmp / name, SynthConfig(fmt="ros2-mcap", episodes=episodes, seed=0, width=320, height=240)
-    )
-    out = tmp / f"{name}_ds"
+def convert(tmp: Path, name: str, episodes: int, *args: str) -> Path:
+    if not (tmp / name / "contract.yaml").is_file():
+        write_synthetic(
+            tmp / name, SynthConfig(fmt="ros2-mcap", episodes=episodes, seed=0, width=320, height=240)
+        )
+    out = tmp / f"{name}_ds{''.join(args)}"
     subprocess.run(
         [
             sys.executable,
@@ -124,11 +129,16 @@ def convert(tmp: Path, name: str, episodes: int) -> Path:
             str(tmp / name / "contract.yaml"),
             "-o",
             str(out),
+            *args,
         ],
         check=True,
         capture_output=True,
     )
     return out
+
+
+def files(ds: Path) -> int:
+    return sum(1 for _ in (ds / "data").rglob("*.parquet")) + sum(1 for _ in (ds / "videos").rglob("*.mp4"))
 
 
 def main() -> None:
@@ -138,13 +148,21 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         ds = convert(tmp, "s8", 8)
+        one_each = convert(tmp, "s8", 8, "--data-file-mb", "0", "--video-file-mb", "0")
         info = json.loads((ds / "meta" / "info.json").read_text())
-        print(f"dataset: {info['total_episodes']} episodes x 10 s, 3 views 320x240 AV1 (g=2), 25 Hz")
+        print(
+            f"dataset: {info['total_episodes']} episodes x 10 s, 3 views 320x240 AV1 (g=2), 25 Hz; packed in "
+            f"{files(ds)} files, or {files(one_each)} one episode per file"
+        )
         r_ours = ours(ds, a.samples)
+        r_one = ours(one_each, a.samples)
         r_naive = ours(ds, max(a.samples // 4, 32), naive=True)
         r_le = lerobot(ds, a.samples)
         print(
             f"ours, 2 workers          : {r_ours:7.1f} samples/s (3 views x [n, n+32, n+64] at 224x224, 64x80 actions)"
+        )
+        print(
+            f"one episode per file     : {r_one:7.1f} samples/s -> packed is {r_ours / r_one:.2f}x (goal >= 0.9x)"
         )
         print(f"naive (decode from start): {r_naive:7.1f} samples/s -> ours is {r_ours / r_naive:.1f}x")
         if r_le is None:

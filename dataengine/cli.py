@@ -445,6 +445,7 @@ def stats(
     dataset: Annotated[Path, typer.Argument(help="a converted dataset directory")],
 ):
     """Recompute meta/stats.json and meta/normalization.json from the written parquet."""
+    from .corpus import format as fmt
     from .stats import compute
 
     with _progress_bar("statistics") as p:
@@ -452,7 +453,7 @@ def stats(
         r = compute(dataset, progress=lambda i, n: p.update(task, completed=i, total=n))
     out.print(
         f"stats of {r['frames']} frames in {r['files']} data file(s), profile {r['profile']}: "
-        f"{dataset}/meta/stats.json, {dataset}/meta/normalization.json"
+        f"{dataset / fmt.STATS}, {dataset / fmt.NORMALIZATION}"
     )
 
 

@@ -123,6 +123,7 @@ class Profile:
     state_mask: np.ndarray
     action_mask: np.ndarray
     control: str = ""  # the contract's supervision kind ("joint", "ee", ...), for the model's prompt
+    normalization: dict | None = None  # meta/normalization.json as read (checkpoints embed it)
 
 
 def open_profile(root: Path, mode: str = "quantile") -> Profile:
@@ -160,6 +161,7 @@ def open_profile(root: Path, mode: str = "quantile") -> Profile:
         prof.state_mask,
         prof.action_mask,
         str(prof.control.get("supervision", "")),
+        norm,
     )
 
 

@@ -62,6 +62,7 @@ def capnorm(weights, cap: float) -> tuple[np.ndarray, np.ndarray]:
 def _check_statistics(ds) -> None:
     """The statistics training will read must parse and hold both features, or the mixture is refused
     here rather than at the first training step."""
+    from .corpus import format as fmt
     from .loader import Normalizer
 
     try:
@@ -71,7 +72,7 @@ def _check_statistics(ds) -> None:
                 Normalizer(ds.normalization, feature, mode)
     except (EngineError, ValueError, KeyError, TypeError) as e:
         raise MixtureError(
-            f"{ds.root}: meta/stats.json or normalization.json is unreadable ({type(e).__name__}: {e}); "
+            f"{ds.root}: {fmt.STATS} or {fmt.NORMALIZATION} is unreadable ({type(e).__name__}: {e}); "
             f"run `dataengine stats {ds.root}`"
         ) from None
 

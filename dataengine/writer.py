@@ -54,7 +54,7 @@ class WriteResult:
     unreadable: tuple[str, ...]  # episodes rejected in pass 2, one message each
 
 
-def _placements(
+def placements_from_manifest(
     rows: list[dict], contract_sha: str
 ) -> tuple[list[Placement], dict[str, int], dict[str, str]]:
     """Indices from the manifest alone (retained rows in manifest order): independent of workers and order."""
@@ -145,7 +145,7 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
             fresh.add(uid)
         return failed
 
-    placements, tasks, tasks_of = _placements(rows, contract_sha)
+    placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
     final = read_final(out)
     finished = final is not None and final.get("fingerprint") == fingerprint(placements, *sizes)
     bad = damaged_files(out, final.get("files") or {}) if finished else set()
@@ -162,7 +162,7 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
                 unreadable.append(f.message)
             write_manifest(out / fmt.MANIFEST, rows)  # the decision is recorded before the rewrite
             _update_plan_summary(out, rows)
-            placements, tasks, tasks_of = _placements(rows, contract_sha)
+            placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
         records = [staged[p.uid] for p in placements]
         plan = plan_packing(out, records, [p.length for p in placements], *sizes)
     known = {r: h for r, h in (final or {}).get("files", {}).items() if r not in bad} if finished else {}

@@ -196,13 +196,12 @@ def _profiles(ds) -> list[dict]:
     datasets move."""
     out = []
     for p in ds.profiles:
-        f = p.root / "meta" / "normalization.json"
         out.append(
             {
                 "name": p.name,
                 "dataset": str(p.root),
                 "mode": "quantile",  # the loader's default, which training uses
-                "normalization": json.loads(f.read_text()),
+                "normalization": p.normalization,
             }
         )
     return out

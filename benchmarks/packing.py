@@ -1,0 +1,123 @@
+"""Packing benchmark: many short synthetic episodes (HDF5 source, 3 cameras 64x48, 4 s at 25 Hz), converted
+twice in the same run, once one episode per file (--data-file-mb 0 --video-file-mb 0, the layout before
+packing) and once packed with LeRobot v3's default sizes:
+
+1. the number of data and video files, one episode per file against packed;
+2. conversion time, packed against one episode per file (goal: packing costs <= 10 % more);
+3. peak RSS of the packing step alone (staged episodes -> packed files, in a fresh process) at 100 and at
+   the full episode count (goal: flat).
+
+Usage: python benchmarks/packing.py [--episodes 1000] [--workers 2]
+"""
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from dataengine.synth import SynthConfig, write_synthetic
+
+PY = sys.executable
+
+# pass 2 with the staging area kept (remove_staging patched out), so the packing step can be rerun alone
+KEEP_STAGING = """
+import sys, dataengine.writer as w
+w.remove_staging = lambda out: None
+from dataengine.cli import main
+sys.argv = ["dataengine", "write", sys.argv[1], "--workers", sys.argv[2]]
+main()
+"""
+
+# the packing step alone, as the writer runs it, in one process: peak RSS after the imports and at the end
+PACK_ONLY = """
+import resource, sys
+from pathlib import Path
+from dataengine.corpus.packing import PackUnit, pack_file, plan_packing
+from dataengine.corpus.resume import verified_done
+from dataengine.manifest import read_manifest
+from dataengine.plan import pinned_contract
+import json
+from dataengine.writer import placements_from_manifest
+
+out = Path(sys.argv[1])
+plan_info = json.loads((out / "meta/plan.json").read_text())
+rows = read_manifest(out / "meta/manifest.parquet")
+placements, _, _ = placements_from_manifest(rows, plan_info["contract_sha256"])
+fps = pinned_contract(plan_info["contract_path"], plan_info["contract_sha256"]).contract.source.control_hz
+records = [verified_done(out, p) for p in placements]
+base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+plan = plan_packing(out, records, [p.length for p in placements], 100.0, 500.0)
+for f in plan.files:
+    (out / f.rel).unlink(missing_ok=True)
+    for rec in (out / "staging/packed").glob("*.json"):
+        rec.unlink()
+    pack_file(PackUnit(str(out), f, fps))
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+print(base / 1024, peak / 1024, len(plan.files))
+"""
+
+
+def run(*args, code: str | None = None) -> float:
+    t = time.perf_counter()
+    cmd = [PY, "-c", code, *args] if code else [PY, "-m", "dataengine.cli", *args]
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"{cmd[:4]}: failed: {r.stderr[-800:]}")
+    return time.perf_counter() - t
+
+
+def files(ds: Path) -> int:
+    return sum(
+        1 for p in ds.rglob("*") if p.is_file() and p.suffix in (".parquet", ".mp4") and "meta" not in p.parts
+    )
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--episodes", type=int, default=1000)
+    ap.add_argument("--workers", type=int, default=2)
+    a = ap.parse_args()
+    w = str(a.workers)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        src = tmp / "src"
+        write_synthetic(
+            src, SynthConfig(fmt="hdf5", episodes=a.episodes, seed=0, duration_s=4.0, width=64, height=48)
+        )
+        contract = str(src / "contract.yaml")
+        one, packed = tmp / "one", tmp / "packed"
+        # one run of each first, so the page cache holds the source for both timed runs
+        run("plan", contract, "-o", str(tmp / "warm"), "--workers", w)
+        t_one = run(
+            "convert", contract, "-o", str(one), "--workers", w, "--data-file-mb", "0", "--video-file-mb", "0"
+        )
+        t_packed = run("convert", contract, "-o", str(packed), "--workers", w)
+        n_one, n_packed = files(one), files(packed)
+        print(
+            f"{a.episodes} episodes x 4 s, 3 views: {n_one} data and video files one episode per file, {n_packed} packed"
+        )
+        print(
+            f"conversion: one episode per file {t_one:.1f} s, packed {t_packed:.1f} s -> packing costs {100 * (t_packed / t_one - 1):+.1f} % (goal <= +10 %)"
+        )
+        peaks = {}
+        for n in sorted({min(100, a.episodes), a.episodes}):
+            d = tmp / f"rss{n}"
+            sources = sorted((src / "source").iterdir())[:n]
+            run("plan", contract, *map(str, sources), "-o", str(d), "--workers", w)
+            run(str(d), w, code=KEEP_STAGING)
+            r = subprocess.run([PY, "-c", PACK_ONLY, str(d)], capture_output=True, text=True, check=True)
+            base, peak, nfiles = r.stdout.split()
+            peaks[n] = float(peak)
+            print(
+                f"packing {n:5d} staged episodes into {nfiles} files: peak RSS {float(peak):.0f} MiB (after imports {float(base):.0f} MiB)"
+            )
+        lo, hi = peaks[min(peaks)], peaks[max(peaks)]
+        print(f"peak RSS of packing, {max(peaks)} vs {min(peaks)} episodes: {hi / lo:.2f}x (goal: flat)")
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    main()
