@@ -59,7 +59,11 @@ def test_no_module_imports_another_modules_private_names():
     for f, tree in _modules():
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom):
-                bad += [f"{f.relative_to(REPO)}: {a.name}" for a in node.names if a.name.startswith("_") and not a.name.endswith("__")]
+                bad += [
+                    f"{f.relative_to(REPO)}: {a.name}"
+                    for a in node.names
+                    if a.name.startswith("_") and not a.name.endswith("__")
+                ]
     assert not bad, bad
 
 

@@ -38,6 +38,20 @@ def test_converted_episode(synth_dataset, tmp_path):
     assert {"frame", "time", "source_frame"} <= {c.name for c in schema.index_columns()}
     for view in ("primary", "wrist_left", "wrist_right"):  # asset (static) + one frame reference per row
         assert rows[f"/cameras/{view}"] == n + 1
+    # the packed file holds every episode: the asset is episode 1's frames alone, stream-copied, from 0
+    import io
+
+    import av
+    import ondisk
+
+    from dataengine.synth.pattern import decode_frame
+
+    with av.open(io.BytesIO(v.videos["primary"])) as c:
+        got = list(c.decode(c.streams.video[0]))
+    want, _ = ondisk.episode_frames(synth_dataset, 1, "primary")
+    assert len(got) == len(want) == n and float(got[0].time) == 0.0
+    codes = [decode_frame(f.to_ndarray(format="rgb24")) for f in got]
+    assert codes == [decode_frame(f.to_ndarray(format="rgb24")) for f in want]
     state_slots = {f"/slots/{p}/state" for p in _slot_paths(v.state_mask)}
     action_slots = {f"/slots/{p}/action" for p in _slot_paths(v.action_mask)}
     assert state_slots and action_slots
