@@ -5,7 +5,9 @@ packing) and once packed with LeRobot v3's default sizes:
 1. the number of data and video files, one episode per file against packed;
 2. conversion time, packed against one episode per file (goal: packing costs <= 10 % more);
 3. peak RSS of the packing step alone (staged episodes -> packed files, in a fresh process) at 100 and at
-   the full episode count (goal: flat).
+   the full episode count (goal: flat);
+4. at the full count, what "done" means for issue 13: the packed dataset validates, resumes byte-identically
+   after kill -9 during packing, and LeRobot 0.4.4 loads it (when build/lerobot-venv exists).
 
 Usage: python benchmarks/packing.py [--episodes 1000] [--workers 2]
 """
@@ -57,6 +59,36 @@ for f in plan.files:
     pack_file(PackUnit(str(out), f, fps))
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 print(base / 1024, peak / 1024, len(plan.files))
+"""
+
+
+KILL_WHILE_PACKING = """
+import os, signal, sys, dataengine.writer as w
+real, done = w.pack_file, []
+def hit(unit):
+    packed = real(unit)
+    done.append(unit)
+    if len(done) == 2:
+        os.kill(os.getpid(), signal.SIGKILL)
+    return packed
+w.pack_file = hit
+from dataengine.cli import main
+sys.argv = ["dataengine", "write", sys.argv[1], "--workers", "1"]
+main()
+"""
+
+LEROBOT = r"""
+import sys
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+ds = LeRobotDataset("local/packing", root=sys.argv[1], video_backend="pyav")
+n = ds.num_episodes
+for e in (0, n // 2, n - 1):
+    start, stop = int(ds.meta.episodes[e]["dataset_from_index"]), int(ds.meta.episodes[e]["dataset_to_index"])
+    for i in (start, stop - 1):
+        item = ds[i]
+        assert int(item["episode_index"]) == e, (e, int(item["episode_index"]))
+        assert all(item[k].shape[0] == 3 for k in item if k.startswith("observation.images."))
+print(n, ds.num_frames)
 """
 
 
@@ -116,6 +148,35 @@ def main() -> None:
             )
         lo, hi = peaks[min(peaks)], peaks[max(peaks)]
         print(f"peak RSS of packing, {max(peaks)} vs {min(peaks)} episodes: {hi / lo:.2f}x (goal: flat)")
+        from dataengine.synth import tree_digest
+
+        r = subprocess.run(
+            [PY, "-m", "validator.cli", str(packed), "--workers", w], capture_output=True, text=True
+        )
+        print(
+            f"dataengine-validate on the packed dataset: exit {r.returncode} ({r.stdout.strip().splitlines()[-1]})"
+        )
+        killed = tmp / "killed"
+        run("plan", contract, "-o", str(killed), "--workers", w)
+        r = subprocess.run([PY, "-c", KILL_WHILE_PACKING, str(killed)], capture_output=True, text=True)
+        run("write", str(killed), "--workers", w)
+        same = tree_digest(killed) == tree_digest(packed)
+        killed_by = "SIGKILL" if r.returncode == -9 else f"exit {r.returncode}: {r.stderr.strip()[-200:]}"
+        print(f"kill -9 after 2 packed files ({killed_by}), then resume: byte-identical {same}")
+        venv = Path("build/lerobot-venv/bin/python")
+        if venv.is_file():
+            r = subprocess.run(
+                [str(venv), "-c", LEROBOT, str(packed)],
+                capture_output=True,
+                text=True,
+                env={**os.environ, "HF_HUB_OFFLINE": "1"},
+            )
+            got = r.stdout.strip().splitlines()[-1] if r.returncode == 0 else r.stderr.strip()[-300:]
+            print(f"LeRobotDataset 0.4.4 (episodes, frames; first and last frame of 3 episodes): {got}")
+        else:
+            print(
+                "LeRobotDataset 0.4.4: not run (build/lerobot-venv missing: bash benchmarks/lerobot_compat.sh)"
+            )
 
 
 if __name__ == "__main__":

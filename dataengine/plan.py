@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
@@ -29,8 +30,19 @@ def pinned_contract(path: str, sha: str) -> LoadedContract:
     return lc
 
 
-def plan_unit(contract_path: str, contract_sha: str, ref: EpisodeRef) -> dict:
-    lc = pinned_contract(contract_path, contract_sha)
+@dataclass(frozen=True)
+class PlanUnit:
+    """A worker's task in pass 1: decide one episode."""
+
+    contract_path: str
+    contract_sha256: str
+    ref: EpisodeRef
+
+
+def plan_unit(unit: PlanUnit) -> dict:
+    """The episode's manifest row."""
+    ref = unit.ref
+    lc = pinned_contract(unit.contract_path, unit.contract_sha256)
     c = lc.contract
     try:
         o = process(lc, ref, with_images=False)
@@ -73,7 +85,7 @@ def plan(
     if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
         raise EngineError(str(listing.problems[0]))
     with DirectoryLock(out):
-        units = [(str(lc.path.resolve()), lc.sha256, ref) for ref in listing.refs]
+        units = [(PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs]
         rows = []
         for row in run_units(plan_unit, units, executor, workers):
             rows.append(row)

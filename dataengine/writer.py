@@ -167,7 +167,8 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
         plan = plan_packing(out, records, [p.length for p in placements], *sizes)
     known = {r: h for r, h in (final or {}).get("files", {}).items() if r not in bad} if finished else {}
     shas = _pack(out, plan, fps, known, executor, workers)
-    if finished and not fresh and not damaged_files(out, final.get("meta") or {"?": ""}):
+    meta_intact = finished and bool(final.get("meta")) and not damaged_files(out, final["meta"])
+    if meta_intact and not fresh:
         write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
     else:
         write_metadata(out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes)
@@ -209,12 +210,12 @@ def _pack(out: Path, plan: PackPlan, fps: float, known: dict[str, str], executor
     staged) as they are, the rest packed on the executor."""
     shas, units = {}, []
     for f in plan.files:
-        if any(not m.staged for m in f.members):
-            if f.rel not in known:
-                raise OutputError(f"{out / f.rel}: cannot be rebuilt: not every episode of it is staged")
+        if f.rel in known:
             shas[f.rel] = known[f.rel]
-        else:
+        elif all(m.staged for m in f.members):
             units.append((PackUnit(str(out), f, fps),))
+        else:
+            raise OutputError(f"{out / f.rel}: cannot be rebuilt: not every episode of it is staged")
     for packed in run_units(pack_file, units, executor, workers):
         shas[packed.rel] = packed.sha256
     return {f.rel: shas[f.rel] for f in plan.files}
