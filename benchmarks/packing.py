@@ -34,8 +34,9 @@ main()
 """
 
 # the packing step alone, as the writer runs it, in one process: peak RSS after the imports and at the end
+# (VmHWM of this process: ru_maxrss would carry the parent's peak over the exec)
 PACK_ONLY = """
-import resource, sys
+import sys
 from pathlib import Path
 from dataengine.corpus.packing import PackUnit, pack_file, plan_packing
 from dataengine.corpus.resume import verified_done
@@ -50,14 +51,17 @@ rows = read_manifest(out / "meta/manifest.parquet")
 placements, _, _ = placements_from_manifest(rows, plan_info["contract_sha256"])
 fps = pinned_contract(plan_info["contract_path"], plan_info["contract_sha256"]).contract.source.control_hz
 records = [verified_done(out, p) for p in placements]
-base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+def hwm():
+    line = next(x for x in open("/proc/self/status") if x.startswith("VmHWM:"))
+    return int(line.split()[1])
+base = hwm()
 plan = plan_packing(out, records, [p.length for p in placements], 100.0, 500.0)
 for f in plan.files:
     (out / f.rel).unlink(missing_ok=True)
     for rec in (out / "staging/packed").glob("*.json"):
         rec.unlink()
     pack_file(PackUnit(str(out), f, fps))
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+peak = hwm()
 print(base / 1024, peak / 1024, len(plan.files))
 """
 

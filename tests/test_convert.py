@@ -253,6 +253,26 @@ def test_kill_9_during_packing_then_resume_is_byte_identical(src, converted, tmp
     assert _outputs_digest(out) == _outputs_digest(converted)
 
 
+def test_disk_full_while_packing_is_one_line_and_a_rerun_completes(src, converted, tmp_path):
+    out = tmp_path / "full"
+    assert _cli("plan", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
+    driver = (
+        "import errno, sys, dataengine.corpus.packing as m\n"
+        "def full(parts, fps, path):\n"
+        "    raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
+        "m.concat = full\n"
+        "from dataengine.cli import main\n"
+        "sys.argv = ['dataengine', 'write', sys.argv[1], '--workers', '1']\nmain()\n"
+    )
+    r = subprocess.run([sys.executable, "-c", driver, str(out)], capture_output=True, text=True)
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert "videos/observation.images." in line and "No space left on device" in line
+    assert not (out / "meta" / "final.json").exists() and not list((out / "videos").rglob("*.mp4"))
+    assert _cli("write", str(out), "--workers", "1").returncode == 0  # space freed: the run completes
+    assert _outputs_digest(out) == _outputs_digest(converted)
+
+
 def test_packed_files_respect_their_size_and_every_reader_agrees(src, converted, tmp_path):
     """Small limits: several packed files, each holding several episodes, none past its limit by more
     than one episode; byte-identical across worker counts; valid; the engine's readers find the episodes."""

@@ -234,39 +234,25 @@ def _check_hashes(
     """Every file a checked episode's manifest row records, hashed once however many episodes it packs;
     episodes sharing a file must record the same hash."""
     want: dict[str, tuple[str, int]] = {}
+
+    def fail(episode: int, where: str, expected: str, actual: str) -> None:
+        rep.ran("manifest.sha256")
+        rep.fail(Failure("manifest.sha256", ds.name, episode, where, expected, actual))
+
     for e in episodes:
-        r = rows.get(int(e["episode_index"]))
+        k = int(e["episode_index"])
+        r = rows.get(k)
         if r is None or not r.get("outputs"):
             continue
         try:
             outputs = json.loads(r["outputs"])
         except ValueError:
-            rep.ran("manifest.sha256")
-            rep.fail(
-                Failure(
-                    "manifest.sha256",
-                    ds.name,
-                    int(e["episode_index"]),
-                    "manifest outputs",
-                    "JSON {file: sha256}",
-                    repr(r["outputs"])[:80],
-                )
-            )
+            fail(k, "manifest outputs", "JSON {file: sha256}", repr(r["outputs"])[:80])
             continue
         for f, sha in outputs.items():
             if f in want and want[f][0] != sha:
-                rep.ran("manifest.sha256")
-                rep.fail(
-                    Failure(
-                        "manifest.sha256",
-                        ds.name,
-                        int(e["episode_index"]),
-                        f,
-                        f"{want[f][0]} (as episode {want[f][1]} records)",
-                        sha,
-                    )
-                )
-            want.setdefault(f, (sha, int(e["episode_index"])))
+                fail(k, f, f"{want[f][0]} (as episode {want[f][1]} records)", sha)
+            want.setdefault(f, (sha, k))
     files = sorted(want)
     paths = [ds.root / f for f in files]
     if workers > 1 and len(paths) > 1:
@@ -275,9 +261,10 @@ def _check_hashes(
     else:
         got = [file_hash(p) for p in paths]
     for f, h in zip(files, got, strict=True):
-        rep.ran("manifest.sha256")
         if h != want[f][0]:
-            rep.fail(Failure("manifest.sha256", ds.name, want[f][1], f, want[f][0], h))
+            fail(want[f][1], f, want[f][0], h)
+        else:
+            rep.ran("manifest.sha256")
 
 
 def _context(ds: Dataset, dims: int, seed: int, rep: Report) -> Context:

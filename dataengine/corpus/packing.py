@@ -7,10 +7,11 @@ work: any order, any worker, and a rerun skips the files whose pack record verif
 from __future__ import annotations
 
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..atomic import commit, sha256_file, tmp_name
+from ..atomic import OutputError, commit, sha256_file, tmp_name
 from . import format as fmt
 from .resume import DoneRecord, verified_pack, write_pack_record
 from .video import StreamFormat, concat, probe
@@ -144,20 +145,32 @@ def pack_file(unit: PackUnit) -> Packed:
     sha = verified_pack(out, f.rel, members)
     if sha is not None:
         return Packed(f.rel, sha, True)
+    import av
+
     dst = out / f.rel
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    if len(f.members) == 1:  # a file of one episode is its staged file: link, nothing copied
-        tmp = tmp_name(dst)
-        tmp.unlink(missing_ok=True)
-        os.link(out / f.members[0].staged, tmp)
-        commit(tmp, dst)
-    elif f.key == "data":
-        _concat_parquet([out / m.staged for m in f.members], dst)
-    else:
-        concat([(out / m.staged, m.frames) for m in f.members], unit.fps, dst)
+    try:
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if len(f.members) == 1:  # a file of one episode is its staged file: linked, nothing copied
+            _link(out / f.members[0].staged, dst)
+        elif f.key == "data":
+            _concat_parquet([out / m.staged for m in f.members], dst)
+        else:
+            concat([(out / m.staged, m.frames) for m in f.members], unit.fps, dst)
+    except (OSError, av.error.FFmpegError) as e:  # disk full, permissions: one line naming the file
+        raise OutputError(f"{dst}: cannot pack {len(f.members)} episode(s) into it: {e}") from None
     sha = sha256_file(dst)
     write_pack_record(out, f.rel, members, sha)
     return Packed(f.rel, sha, False)
+
+
+def _link(src: Path, dst: Path) -> None:
+    tmp = tmp_name(dst)
+    tmp.unlink(missing_ok=True)
+    try:
+        os.link(src, tmp)
+    except OSError:  # a file system without hard links
+        shutil.copyfile(src, tmp)
+    commit(tmp, dst)
 
 
 def _concat_parquet(parts: list[Path], dst: Path) -> None:
