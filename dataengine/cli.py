@@ -356,6 +356,20 @@ def _print_summary(s: dict) -> None:
 
 
 ExecutorOpt = Annotated[str, typer.Option("--executor", help="local (process pool) or ray")]
+RayAddressOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--ray-address",
+        help="with --executor ray: an existing cluster (as RAY_ADDRESS; the output must be shared storage)",
+    ),
+]
+
+
+def _use_ray_address(address: str | None) -> None:
+    if address:
+        os.environ["RAY_ADDRESS"] = address  # what ray.init reads; our executor connects to it
+
+
 DataMbOpt = Annotated[
     float | None,
     typer.Option(
@@ -390,8 +404,10 @@ def plan_cmd(
     out_dir: Annotated[Path, typer.Option("-o", "--out", help="output dataset directory")] = Path("out"),
     executor: ExecutorOpt = "local",
     workers: WorkersOpt = None,
+    ray_address: RayAddressOpt = None,
 ):
     """Pass 1: decide every episode (Tier 0-3) and write meta/manifest.parquet; decodes no image."""
+    _use_ray_address(ray_address)
     _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
     out.print(f"manifest: {out_dir}/meta/manifest.parquet; summary: {out_dir}/meta/plan_summary.json")
 
@@ -403,8 +419,10 @@ def write_cmd(
     workers: WorkersOpt = None,
     data_mb: DataMbOpt = None,
     video_mb: VideoMbOpt = None,
+    ray_address: RayAddressOpt = None,
 ):
     """Pass 2: write the retained segments (parquet + AV1 video, packed); resumes where a run stopped."""
+    _use_ray_address(ray_address)
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)
     out.print(
@@ -429,8 +447,10 @@ def convert(
     workers: WorkersOpt = None,
     data_mb: DataMbOpt = None,
     video_mb: VideoMbOpt = None,
+    ray_address: RayAddressOpt = None,
 ):
     """`plan` then `write`."""
+    _use_ray_address(ray_address)
     _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)

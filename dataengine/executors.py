@@ -1,19 +1,29 @@
-"""Interchangeable executors for per-episode work units: a local process pool (default) or Ray.
+"""Interchangeable executors for work units: a local process pool (default) or Ray, a local Ray or an
+existing cluster (`RAY_ADDRESS`, or the CLI's `--ray-address`).
 
 Units are plain top-level functions with picklable arguments; results come back in submission order, so
-outputs never depend on the executor or the worker count.
+outputs never depend on the executor or the worker count. Units are submitted through a bounded window
+(a few per worker), so a million episodes never mean a million pending futures or object refs in the
+driver, and the units themselves may come from a generator.
 """
 
 from __future__ import annotations
 
+import atexit
 import os
+import uuid
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+from itertools import islice
 from multiprocessing import get_context
+from pathlib import Path
 
 from .errors import EngineError
 
 EXECUTORS = ("local", "ray")
+IN_FLIGHT_PER_WORKER = 2  # keeps every worker busy while the driver collects in order
+MAX_RETRIES = 3  # a Ray task whose worker process or node dies is run again (units are idempotent)
 
 
 def default_workers() -> int:
@@ -25,6 +35,17 @@ def check_executor(executor: str) -> None:
         raise EngineError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
 
 
+def _windowed(submit: Callable, result: Callable, units: Iterator, window: int) -> Iterator:
+    """Results of every unit, in order, with at most `window` submitted and not yet collected."""
+    pending: deque = deque()
+    for u in units:
+        pending.append(submit(u))
+        if len(pending) >= window:
+            yield result(pending.popleft())
+    while pending:
+        yield result(pending.popleft())
+
+
 def run_units(
     fn: Callable,
     units: Iterable[tuple],
@@ -32,38 +53,130 @@ def run_units(
     workers: int | None = None,
 ) -> Iterator:
     """Yield fn(*unit) for every unit, in order."""
-    units = list(units)
     check_executor(executor)
-    workers = workers or default_workers()
+    units = iter(units)
     if executor == "ray":
         yield from _ray(fn, units, workers)
         return
-    if workers <= 1 or len(units) <= 1:
-        for u in units:
+    workers = workers or default_workers()
+    head = list(islice(units, 2))
+    if workers <= 1 or len(head) <= 1:  # nothing to spread: no pool to start
+        for u in _chain(head, units):
             yield fn(*u)
         return
     # fork keeps start-up cheap; each worker imports nothing new
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork")) as pool:
-        futures = [pool.submit(fn, *u) for u in units]
-        for f in futures:
-            yield f.result()
+        yield from _windowed(
+            lambda u: pool.submit(fn, *u),
+            lambda f: f.result(),
+            _chain(head, units),
+            IN_FLIGHT_PER_WORKER * workers,
+        )
 
 
-def _ray(fn: Callable, units: list[tuple], workers: int) -> Iterator:
+def _chain(head: list, rest: Iterator) -> Iterator:
+    yield from head
+    yield from rest
+
+
+# --- Ray ----------------------------------------------------------------------------------------------
+
+
+def ray_address() -> str | None:
+    return os.environ.get("RAY_ADDRESS") or None
+
+
+def _connect(workers: int | None):
+    """Ray, initialised once per process: connected to the cluster RAY_ADDRESS names (its resources are
+    its own: none are passed), or a local one of `workers` CPUs. Shut down when the process exits."""
     try:
         import ray
     except ImportError:
         raise EngineError("--executor ray needs the `ray` package (pip install 'ray==2.61.0')") from None
-    started = False
-    if not ray.is_initialized():
-        # a local cluster unless RAY_ADDRESS points at one; never expose a dashboard
-        ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, configure_logging=False)
-        started = True
+    if ray.is_initialized():
+        return ray
+    address = ray_address()
+    quiet = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+    if address:
+        _reachable(address)
     try:
-        remote = ray.remote(fn)
-        refs = [remote.remote(*u) for u in units]
-        for r in refs:
-            yield ray.get(r)
-    finally:
-        if started:
-            ray.shutdown()
+        if address:
+            ray.init(address=address, **quiet)
+        else:  # "local": a new cluster even when one started by `ray start` runs on this machine
+            ray.init(address="local", num_cpus=workers or default_workers(), **quiet)
+    except (ConnectionError, RuntimeError, ValueError) as e:
+        where = f"the Ray cluster at {address}" if address else "a local Ray cluster"
+        raise EngineError(f"cannot start or connect to {where}: {str(e).splitlines()[0]}") from None
+    atexit.register(ray.shutdown)
+    return ray
+
+
+def _reachable(address: str) -> None:
+    """A cluster address that does not answer is refused in a second, not after Ray's minute of retries."""
+    import socket
+
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    if not host or not port.isdigit():
+        return  # "auto" and other forms: Ray resolves them
+    try:
+        socket.create_connection((host, int(port)), timeout=3).close()
+    except OSError as e:
+        raise EngineError(
+            f"cannot start or connect to the Ray cluster at {address}: {e.strerror or e} "
+            "(is it running? `ray start --head` prints its address)"
+        ) from None
+
+
+def _tasks_in_flight(ray, workers: int | None) -> int:
+    """--workers with a cluster is the number of tasks in flight; by default, twice its CPUs."""
+    if workers:
+        return workers if ray_address() else IN_FLIGHT_PER_WORKER * workers
+    return IN_FLIGHT_PER_WORKER * max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+
+def _ray(fn: Callable, units: Iterator, workers: int | None) -> Iterator:
+    ray = _connect(workers)
+    remote = ray.remote(max_retries=MAX_RETRIES)(fn)
+    yield from _windowed(lambda u: remote.remote(*u), ray.get, units, _tasks_in_flight(ray, workers))
+
+
+def _probe(root: str, name: str) -> str:
+    """Runs on one node: write a file into the output directory (which must be shared storage)."""
+    import socket
+
+    p = Path(root) / name
+    p.write_text(socket.gethostname())
+    return socket.gethostname()
+
+
+def check_shared_output(out: Path, executor: str, workers: int | None = None) -> None:
+    """With Ray, every node must see the output directory: a task on each node writes a probe file there,
+    and the driver must find it. Refused in one line otherwise, before any work is sent."""
+    if executor != "ray":
+        return
+    ray = _connect(workers)
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    nodes = [n for n in ray.nodes() if n.get("Alive") and (n.get("Resources") or {}).get("CPU")]
+    probe = ray.remote(max_retries=0)(_probe)
+    token = uuid.uuid4().hex[:12]
+    for n in nodes:
+        name = f".probe-{token}-{n['NodeID'][:12]}"
+        ref = probe.options(
+            scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False)
+        ).remote(str(Path(out).resolve()), name)
+        try:
+            host = ray.get(ref)
+        except Exception as e:  # the task's OSError, wrapped by Ray
+            cause = str(e).strip().splitlines()[-1]
+            raise EngineError(
+                f"{out}: node {n.get('NodeManagerAddress')} cannot write the output directory ({cause}); "
+                "with --executor ray it must be shared storage that every node sees"
+            ) from None
+        p = Path(out) / name
+        if not p.is_file():
+            raise EngineError(
+                f"{out}: a file written there by node {host} ({n.get('NodeManagerAddress')}) is not visible "
+                "here; with --executor ray the output must be shared storage that every node sees"
+            )
+        p.unlink()

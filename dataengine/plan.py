@@ -13,7 +13,7 @@ from .atomic import DirectoryLock, OutputError, write_text
 from .contract import LoadedContract, load_contract
 from .corpus import format as fmt
 from .errors import EngineError
-from .executors import check_executor, run_units
+from .executors import check_executor, check_shared_output, run_units
 from .manifest import row_from_outcome, summary, write_manifest
 from .pipeline import failed_outcome, process
 from .sources import list_episodes
@@ -85,7 +85,8 @@ def plan(
     if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
         raise EngineError(str(listing.problems[0]))
     with DirectoryLock(out):
-        units = [(PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs]
+        check_shared_output(out, executor, workers)
+        units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
         rows = []
         for row in run_units(plan_unit, units, executor, workers):
             rows.append(row)

@@ -38,7 +38,7 @@ from .corpus.resume import (
     write_final,
 )
 from .errors import EngineError
-from .executors import run_units
+from .executors import check_shared_output, run_units
 from .manifest import read_manifest, summary, write_manifest
 from .plan import pinned_contract
 from .sources import list_episodes
@@ -104,6 +104,7 @@ def write(
         raise OutputError(f"{out}: no plan here (run `dataengine plan` first)") from None
     with DirectoryLock(out):
         clean_temporaries(out)
+        check_shared_output(out, executor, workers)
         return _write(out, plan_info, rows, executor, workers, on_episode, (data_mb, video_mb))
 
 

@@ -1,0 +1,113 @@
+"""--executor ray on an existing multi-node cluster (ray.cluster_utils.Cluster: a head and a second node,
+each its own raylet, on this machine): output byte-identical to --executor local, also when a worker
+process is killed in the middle of an episode (Ray runs the task again)."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from dataengine.synth import SynthConfig, tree_digest, write_synthetic
+
+ray = pytest.importorskip("ray")
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from ray.cluster_utils import Cluster
+
+    c = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
+    c.add_node(num_cpus=1)
+    yield c
+    c.shutdown()
+
+
+@pytest.fixture(scope="module")
+def source(tmp_path_factory):
+    d = tmp_path_factory.mktemp("cluster") / "src"
+    write_synthetic(d, SynthConfig(fmt="hdf5", episodes=6, seed=2, duration_s=6.0, width=64, height=48))
+    return d
+
+
+@pytest.fixture(scope="module")
+def local(source, tmp_path_factory):
+    out = tmp_path_factory.mktemp("cluster") / "local"
+    r = _cli("convert", str(source / "contract.yaml"), "-o", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def _env():
+    env = dict(os.environ)
+    env.pop("RAY_ADDRESS", None)
+    return env
+
+
+def _cli(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True, env=_env()
+    )
+
+
+def test_convert_on_a_two_node_cluster_equals_local(cluster, source, local, tmp_path):
+    out = tmp_path / "ray"
+    args = ["--executor", "ray", "--ray-address", cluster.address, "--workers", "2"]
+    r = _cli("convert", str(source / "contract.yaml"), "-o", str(out), *args)
+    assert r.returncode == 0, r.stderr
+    assert tree_digest(out) == tree_digest(local)
+    assert not list(out.glob(".probe-*"))  # each node's probe file was seen by the driver and removed
+
+
+def test_a_killed_worker_is_retried_and_the_output_is_unchanged(cluster, source, local, tmp_path):
+    import psutil
+
+    out = tmp_path / "killed"
+    args = ["--executor", "ray", "--ray-address", cluster.address, "--workers", "2"]
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "dataengine.cli",
+            "convert",
+            str(source / "contract.yaml"),
+            "-o",
+            str(out),
+            *args,
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=_env(),
+    )
+    killed = None
+    deadline = time.time() + 120
+    while killed is None and proc.poll() is None and time.time() < deadline:
+        for p in psutil.process_iter(["pid", "cmdline"]):
+            cmd = " ".join(p.info["cmdline"] or [])
+            if cmd.startswith("ray::stage_episode"):  # a worker while it runs an episode's task
+                os.kill(p.info["pid"], signal.SIGKILL)
+                killed = p.info["pid"]
+                break
+        time.sleep(0.05)
+    _, err = proc.communicate(timeout=300)
+    assert killed is not None, "no worker was seen running an episode"
+    assert proc.returncode == 0, err
+    assert tree_digest(out) == tree_digest(local)
+
+
+def test_an_unreachable_cluster_is_one_line(source, tmp_path):
+    r = _cli(
+        "plan",
+        str(source / "contract.yaml"),
+        "-o",
+        str(tmp_path / "o"),
+        "--executor",
+        "ray",
+        "--ray-address",
+        "127.0.0.1:1",
+    )
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "cannot start or connect to the Ray cluster at 127.0.0.1:1" in r.stderr
