@@ -155,19 +155,33 @@ class FeatureStats:
 # --- the dataset ------------------------------------------------------------------------------------------
 
 
-def accumulate(files: list[Path], dims: int, progress=None) -> dict[str, FeatureStats]:
-    """One pass over the data files: a FeatureStats per feature, episode by episode."""
+def file_stats(path: Path, dims: int) -> dict[str, FeatureStats]:
+    """One data file's statistics, a row group at a time (one episode in our packed files): memory holds
+    one episode. A work unit: files are summed on the executor, then merged in file order."""
     import pyarrow.parquet as pq
 
     acc = {k: FeatureStats(dims) for k in FEATURES}
-    for i, path in enumerate(files):
-        try:
-            f = pq.ParquetFile(path)
-            # a row group at a time (one episode in our packed files): memory holds one episode
-            for g in range(f.num_row_groups):
-                _add(acc, f.read_row_group(g, columns=[*FEATURES, *FEATURES.values()]), dims)
-        except (OSError, ValueError) as e:
-            raise EngineError(f"{path}: cannot read for statistics: {e}") from None
+    try:
+        f = pq.ParquetFile(path)
+        for g in range(f.num_row_groups):
+            _add(acc, f.read_row_group(g, columns=[*FEATURES, *FEATURES.values()]), dims)
+    except (OSError, ValueError) as e:
+        raise EngineError(f"{path}: cannot read for statistics: {e}") from None
+    return acc
+
+
+def accumulate(
+    files: list[Path], dims: int, progress=None, executor: str = "local", workers: int | None = None
+) -> dict[str, FeatureStats]:
+    """One pass over the data files: per-file statistics (on the executor), merged in file order, so the
+    result does not depend on the executor or the worker count."""
+    from .executors import run_units
+
+    acc = {k: FeatureStats(dims) for k in FEATURES}
+    units = ((path, dims) for path in files)
+    for i, part in enumerate(run_units(file_stats, units, executor, workers)):
+        for k in FEATURES:
+            acc[k].merge(part[k])
         if progress:
             progress(i + 1, len(files))
     return acc
@@ -207,7 +221,7 @@ def normalization(acc: dict[str, FeatureStats], layout: dict, profile: str, stat
     return out
 
 
-def compute(root: Path, progress=None) -> dict:
+def compute(root: Path, progress=None, executor: str = "local", workers: int | None = None) -> dict:
     """Recompute meta/stats.json and meta/normalization.json from the dataset's data files."""
     from .corpus import format as fmt
     from .corpus.meta import DatasetMeta
@@ -216,7 +230,7 @@ def compute(root: Path, progress=None) -> dict:
     ds = DatasetMeta(root)
     layout, profile = ds.layout, ds.profile.name
     files = ds.data_files()
-    acc = accumulate(files, layout["dims"], progress)
+    acc = accumulate(files, layout["dims"], progress, executor, workers)
     stats = {}
     for key, a in acc.items():
         if a.frames:  # numbers only, so LeRobot's loader (which makes every leaf an array) reads it as is

@@ -172,7 +172,7 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
     if meta_intact and not fresh:
         write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
     else:
-        write_metadata(out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes)
+        write_metadata(out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes, executor, workers)
     write_final(out, fingerprint(placements, *sizes), shas, meta_hashes(out), sizes)
     remove_staging(out)
     remove_orphans(out, set(shas))

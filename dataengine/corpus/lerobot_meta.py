@@ -67,6 +67,8 @@ def write_metadata(
     tasks: dict[str, int],
     tasks_of: dict[str, str],
     sizes: tuple[float, float],
+    executor: str = "local",
+    workers: int | None = None,
 ) -> None:
     from ..stats import compute as compute_stats
 
@@ -129,7 +131,7 @@ def write_metadata(
     write_text(out / fmt.CANONICAL, json.dumps(canonical, indent=1) + "\n")
     write_text(out / fmt.CONTRACT, lc.text)
     write_text(out / fmt.CONTRACT_SHA, lc.sha256 + "\n")
-    compute_stats(out)  # recomputed from the parquet just written, never from memory
+    compute_stats(out, executor=executor, workers=workers)  # from the parquet just written, never from memory
     write_outputs(out, placements, plan, shas, manifest_rows)
 
 
