@@ -98,6 +98,11 @@ class DirectoryLock:
             return self
         raise OutputError(f"{self.path}: cannot take the lock")
 
+    def holder_alive(self) -> int | None:
+        """The pid of a live process holding this lock, else None."""
+        pid = self._holder()
+        return pid if pid is not None and _alive(pid) else None
+
     def _holder(self) -> int | None:
         try:
             return int(self.path.read_text().strip() or "0") or None

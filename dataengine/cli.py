@@ -26,6 +26,10 @@ app = typer.Typer(
 )
 contract_app = typer.Typer(no_args_is_help=True, help="Check frame contracts and export their schema.")
 app.add_typer(contract_app, name="contract")
+corpus_app = typer.Typer(
+    no_args_is_help=True, help="Build a whole corpus (many profiles) from a corpus file, and see its state."
+)
+app.add_typer(corpus_app, name="corpus")
 
 out = Console(width=None if sys.stdout.isatty() else 120)
 err = Console(stderr=True)
@@ -690,6 +694,60 @@ def demo(
     )
     if failures or not rep.ok:
         raise typer.Exit(1)
+
+
+@corpus_app.command("build")
+def corpus_build(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)")]):
+    """Plan, write (packed), validate every profile, then mix, report and write the corpus manifest;
+    resumes as a whole; exit 1 if a profile failed or is invalid."""
+    from .corpus.build import build
+    from .corpus.spec import load_corpus
+
+    lc = load_corpus(corpus)
+    done = {"episodes": 0}
+    with _progress_bar("corpus") as p:
+        task = p.add_task("profiles", total=len(lc.spec.profiles), note="")
+
+        def on_profile(name, stage):
+            p.update(task, note=f"{name}: {stage}; {done['episodes']} episodes written")
+            if stage in ("up to date", "validate", "failed"):
+                p.update(task, advance=1)
+
+        def on_episode(_):
+            done["episodes"] += 1
+
+        r = build(lc, on_profile, on_episode)
+    t = Table(show_edge=False)
+    for col in ("profile", "status", "retained", "hours", "note"):
+        t.add_column(col)
+    for s in r.profiles:
+        t.add_row(s.name, s.status, str(s.retained), f"{s.hours:.4f}", s.error or "")
+    out.print(t)
+    out.print(f"corpus manifest: {lc.output / 'manifest.parquet'}; mixture: {r.mixture or r.mixture_error}")
+    if not r.ok:
+        raise typer.Exit(1)
+
+
+@corpus_app.command("status")
+def corpus_status(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)")]):
+    """Each profile: done, stale (its contract or sources changed), running, failed, invalid or not built."""
+    from .corpus.build import status
+    from .corpus.spec import load_corpus
+
+    t = Table(show_edge=False)
+    for col in ("profile", "state", "detail"):
+        t.add_column(col)
+    for name, state, detail in status(load_corpus(corpus)):
+        t.add_row(name, state, detail)
+    out.print(t)
+
+
+@corpus_app.command("schema")
+def corpus_schema():
+    """Print the JSON Schema of a corpus file."""
+    from .corpus.spec import corpus_schema_text
+
+    sys.stdout.write(corpus_schema_text())
 
 
 def main() -> None:

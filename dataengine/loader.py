@@ -322,8 +322,11 @@ def _torch_dataset_bases():
 
 
 def _profiles_from(source, mode: str) -> tuple[list[Profile], np.ndarray]:
-    """Datasets (one or more dataset directories) or a mixture.json -> profiles and their probabilities."""
+    """Datasets (one or more dataset directories), a mixture.json or a built corpus's directory -> profiles
+    and their probabilities."""
     paths = [Path(s) for s in (source if isinstance(source, (list, tuple)) else [source])]
+    if len(paths) == 1 and (paths[0] / "corpus.json").is_file():  # a built corpus: its mixture
+        paths = [paths[0] / "mixture.json"]
     if len(paths) == 1 and paths[0].suffix == ".json":
         try:
             mix = json.loads(paths[0].read_text())

@@ -108,8 +108,25 @@ def _profile(root: Path, alpha: float) -> dict:
     }
 
 
+def corpus_datasets(paths: list[Path]) -> list[Path]:
+    """Each path as it is, or a built corpus's directory as its profiles that built and validated."""
+    out = []
+    for p in map(Path, paths):
+        state = p / "corpus.json"
+        if state.is_file():
+            try:
+                profiles = json.loads(state.read_text())["profiles"].values()
+            except (OSError, ValueError, KeyError) as e:
+                raise MixtureError(f"{state}: unreadable ({e})") from None
+            out += [Path(q["dataset"]) for q in profiles if q["status"] == "done" and q["frames"]]
+        else:
+            out.append(p)
+    return out
+
+
 def build(datasets: list[Path], alpha: float = 0.4, cap: float = 0.2) -> dict:
-    profiles = [_profile(Path(d), alpha) for d in datasets]
+    """The mixture over these datasets (or built corpus directories)."""
+    profiles = [_profile(Path(d), alpha) for d in corpus_datasets(datasets)]
     names = [p["profile"] for p in profiles]
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:

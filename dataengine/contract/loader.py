@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import hashlib
+import sys
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -121,11 +122,11 @@ def _todos(node: yaml.Node, path: tuple, file: str) -> list[Issue]:
     return out
 
 
-def _pydantic_message(err: dict) -> str:
+def _pydantic_message(err: dict, known: tuple[str, ...] | None = None) -> str:
     t = err["type"]
     if t == "extra_forbidden":
         key = str(err["loc"][-1])
-        close = difflib.get_close_matches(key, _known_keys(), n=1, cutoff=0.75)
+        close = difflib.get_close_matches(key, known or _known_keys(), n=1, cutoff=0.75)
         return f"unknown key {key!r}" + (f" (did you mean {close[0]!r}?)" if close else "")
     if t == "missing":
         return f"missing required key {err['loc'][-1]!r}"
@@ -213,3 +214,40 @@ def check_contract_file(path: str | Path) -> list[Issue]:
     except ContractError as e:
         return e.issues
     return []
+
+
+def validate_yaml_model(text: str, file: str, model: type[BaseModel]):
+    """Any of our YAML files (a corpus file, say) against its pydantic model, with the contract's errors:
+    every issue as `FILE:LINE: field.path: message`, raised together as one ContractError."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as e:
+        mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
+        line = mark.line + 1 if mark is not None else None
+        raise ContractError(
+            [Issue(file, line, "", f"invalid YAML: {getattr(e, 'problem', None) or e}")]
+        ) from None
+    if root is None or not isinstance(root, yaml.MappingNode):
+        raise ContractError([Issue(file, _line_of(root) or 1, "", "expected a YAML mapping")])
+    issues = _duplicate_keys(root, (), file)
+    module = sys.modules[model.__module__]  # its models' keys, for "did you mean"
+    known = tuple(
+        sorted(
+            {
+                k
+                for o in vars(module).values()
+                if isinstance(o, type) and issubclass(o, BaseModel)
+                for k in o.model_fields
+            }
+        )
+    )
+    try:
+        value = model.model_validate(data)
+    except ValidationError as e:
+        for err in e.errors():
+            node, used = _locate(root, tuple(err["loc"]))
+            issues.append(Issue(file, _line_of(node), _fmt_loc(used), _pydantic_message(err, known)))
+    if issues:
+        raise ContractError(sorted(issues, key=lambda i: (i.line or 0, i.field)))
+    return value

@@ -1,0 +1,250 @@
+"""`dataengine corpus build`: every profile of a corpus file planned, written (packed), validated by the
+independent validator, then one mixture, one report and one corpus manifest over them.
+
+Resumable as a whole: each step resumes on its own (plan is cheap and rewrites the same manifest; write
+resumes per episode and per packed file) and a profile whose inputs are unchanged since it was built and
+validated is skipped. Profiles are independent: one that fails is recorded with its error and the others
+go on. `OUTPUT/corpus.json` holds each profile's state; `corpus status` compares it with the inputs now.
+
+    OUTPUT/<profile>/            a converted dataset per profile (LeRobot v3, packed)
+    OUTPUT/validation/<profile>.json
+    OUTPUT/manifest.parquet      every source episode of every profile: what a training job consumes
+    OUTPUT/mixture.json          CapNorm over the valid profiles with frames
+    OUTPUT/report/index.html
+    OUTPUT/corpus.json
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..atomic import write_text
+from ..errors import EngineError
+from . import format as fmt
+from .spec import LoadedCorpus, ProfileSpec
+
+STATE = "corpus.json"
+MANIFEST = "manifest.parquet"
+
+
+@dataclass
+class ProfileState:
+    name: str
+    contract: str
+    dataset: str
+    inputs_sha256: str
+    status: str  # done | failed | invalid
+    error: str | None = None
+    episodes: int = 0
+    retained: int = 0
+    frames: int = 0
+    hours: float = 0.0
+
+
+@dataclass
+class CorpusResult:
+    profiles: list[ProfileState] = field(default_factory=list)
+    mixture: str | None = None
+    mixture_error: str | None = None
+    ok: bool = True
+
+
+def inputs_sha256(lc, sources: list[Path] | None) -> str:
+    """What a profile was built from: the contract (its sha256) and every source file's name, size and
+    modification time. Another value means the profile is stale."""
+    from ..sources import list_episodes
+
+    h = hashlib.sha256(lc.sha256.encode())
+    files = set()
+    for ref in list_episodes(lc, sources).refs:
+        src = Path(ref.source)
+        files |= {src} if src.is_file() else {p for p in src.rglob("*") if p.is_file()}
+    for f in sorted(files):
+        st = f.stat()
+        h.update(f"{f}|{st.st_size}|{st.st_mtime_ns}\n".encode())
+    return h.hexdigest()
+
+
+def read_state(out: Path) -> dict[str, dict]:
+    try:
+        return json.loads((out / STATE).read_text())["profiles"]
+    except (OSError, ValueError, KeyError):
+        return {}
+
+
+def _write_state(out: Path, corpus: LoadedCorpus, states: dict[str, ProfileState]) -> None:
+    doc = {"name": corpus.spec.name, "profiles": {k: asdict(v) for k, v in sorted(states.items())}}
+    write_text(out / STATE, json.dumps(doc, indent=1, sort_keys=True) + "\n")
+
+
+def _profile_name(corpus: LoadedCorpus, p: ProfileSpec) -> tuple[object, str]:
+    from ..contract import load_contract
+
+    lc = load_contract(corpus.contract_path(p))
+    return lc, lc.contract.name
+
+
+def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResult:
+    """on_profile(name, stage) as each profile advances; on_episode() per episode written."""
+    import os
+
+    from ..plan import plan
+    from ..writer import write
+
+    spec, out = corpus.spec, corpus.output
+    ex = spec.executor
+    if ex.ray_address:
+        os.environ["RAY_ADDRESS"] = ex.ray_address
+    out.mkdir(parents=True, exist_ok=True)
+    before = read_state(out)
+    states: dict[str, ProfileState] = {}
+    names = []
+    for p in spec.profiles:
+        try:
+            lc, name = _profile_name(corpus, p)
+        except EngineError as e:  # a contract that does not load fails its profile, not the corpus
+            name = Path(p.contract).stem
+            states[name] = ProfileState(
+                name, str(corpus.contract_path(p)), "", "", "failed", str(e).splitlines()[0]
+            )
+            continue
+        if name in names:
+            raise EngineError(f"{corpus.path}: profile {name!r} appears twice (each contract is one profile)")
+        names.append(name)
+        dataset = out / name
+        sources = corpus.sources(p)
+        inputs = inputs_sha256(lc, sources)
+        old = before.get(name)
+        final = (dataset / fmt.FINAL).is_file()
+        if old and old["status"] == "done" and old["inputs_sha256"] == inputs and final:
+            states[name] = ProfileState(**old)
+            if on_profile:
+                on_profile(name, "up to date")
+            continue
+        st = ProfileState(name, str(corpus.contract_path(p)), str(dataset), inputs, "failed")
+        try:
+            if on_profile:
+                on_profile(name, "plan")
+            s = plan(corpus.contract_path(p), dataset, sources, ex.kind, ex.workers)
+            if on_profile:
+                on_profile(name, "write")
+            w = write(
+                dataset,
+                ex.kind,
+                ex.workers,
+                on_episode,
+                spec.packing.data_file_mb,
+                spec.packing.video_file_mb,
+            )
+            if on_profile:
+                on_profile(name, "validate")
+            valid = _validate(dataset, out / "validation" / f"{name}.json", ex.workers)
+            st.status = "done" if valid else "invalid"
+            st.error = None if valid else f"the validator failed it: {out / 'validation' / f'{name}.json'}"
+            st.episodes, st.retained, st.frames = s["episodes"], w.episodes, w.frames
+            st.hours = w.frames / lc.contract.source.control_hz / 3600
+        except EngineError as e:  # this profile's failure is recorded; the others go on
+            st.error = str(e).splitlines()[0]
+            if on_profile:
+                on_profile(name, "failed")
+        states[name] = st
+        _write_state(
+            out,
+            corpus,
+            states | {k: ProfileState(**v) for k, v in before.items() if k not in states and k in names},
+        )
+    _write_state(out, corpus, states)
+    result = CorpusResult(list(states.values()))
+    good = [Path(s.dataset) for s in states.values() if s.status == "done" and s.frames]
+    _corpus_manifest(out, [s for s in states.values() if s.status == "done"])
+    result.mixture, result.mixture_error = _mixture(out, good, spec.mixture.alpha, spec.mixture.cap)
+    _report(out, good, result.mixture)
+    result.ok = all(s.status == "done" for s in states.values()) and result.mixture_error is None
+    return result
+
+
+def _validate(dataset: Path, report: Path, workers: int | None) -> bool:
+    """The independent validator, through its importable entry point (it imports nothing of ours)."""
+    from validator.core import validate
+
+    rep = validate([dataset], workers=workers)
+    write_text(report, rep.to_json())
+    return rep.ok
+
+
+def _corpus_manifest(out: Path, states: list[ProfileState]) -> None:
+    """Every profile's manifest rows with the profile, its dataset and hours per episode: one parquet."""
+    import io
+
+    import pyarrow as pa
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    from ..atomic import write_bytes
+    from .meta import DatasetMeta
+
+    tables = []
+    for s in sorted(states, key=lambda s: s.name):
+        ds = DatasetMeta(Path(s.dataset))
+        t = pq.read_table(ds.path(fmt.MANIFEST))
+        frames = pc.subtract(t["retained_stop"], t["retained_start"]).fill_null(0)
+        hours = pc.divide(pc.cast(frames, pa.float64()), ds.fps * 3600.0)
+        t = t.append_column("profile_name", pa.array([s.name] * t.num_rows, pa.string()))
+        t = t.append_column("dataset", pa.array([s.dataset] * t.num_rows, pa.string()))
+        t = t.append_column("retained_hours", hours)
+        tables.append(t)
+    if not tables:
+        return
+    buf = io.BytesIO()
+    pq.write_table(pa.concat_tables(tables, promote_options="default"), buf)
+    write_bytes(out / MANIFEST, buf.getvalue())
+
+
+def _mixture(out: Path, datasets: list[Path], alpha: float, cap: float) -> tuple[str | None, str | None]:
+    from ..mixture import MixtureError
+    from ..mixture import build as build_mixture
+
+    if not datasets:
+        return None, "no valid profile with retained frames"
+    try:
+        doc = build_mixture(datasets, alpha, cap)
+    except MixtureError as e:
+        return None, str(e)
+    write_text(out / "mixture.json", json.dumps(doc, indent=1) + "\n")
+    return str(out / "mixture.json"), None
+
+
+def _report(out: Path, datasets: list[Path], mixture: str | None) -> None:
+    from ..report import build as build_report
+
+    if datasets:
+        build_report(datasets, out / "report", Path(mixture) if mixture else None)
+
+
+def status(corpus: LoadedCorpus) -> list[tuple[str, str, str]]:
+    """(profile, state, detail) per profile: done, stale (contract or sources changed since it was built),
+    running (a live writer holds its lock), failed, invalid, or not built."""
+    from ..atomic import DirectoryLock
+
+    state = read_state(corpus.output)
+    out = []
+    for p in corpus.spec.profiles:
+        lc, name = _profile_name(corpus, p)
+        dataset = corpus.output / name
+        old = state.get(name)
+        lock = DirectoryLock(dataset)
+        holder = lock.holder_alive() if (dataset / fmt.LOCK).is_file() else None
+        if holder:
+            out.append((name, "running", f"pid {holder}"))
+        elif old is None:
+            out.append((name, "not built", str(dataset)))
+        elif old["inputs_sha256"] != inputs_sha256(lc, corpus.sources(p)):
+            out.append((name, "stale", "its contract or sources changed since it was built"))
+        elif old["status"] == "done":
+            out.append((name, "done", f"{old['retained']} episodes, {old['hours'] * 3600:.1f} s"))
+        else:
+            out.append((name, old["status"], old.get("error") or ""))
+    return out
