@@ -42,6 +42,7 @@ bench: $(STAMP)
 
 schema: $(STAMP)
 	$(BIN)/dataengine contract schema --write
+	$(BIN)/dataengine corpus schema --write
 
 clean:
 	rm -rf build .pytest_cache

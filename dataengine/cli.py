@@ -743,11 +743,20 @@ def corpus_status(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML
 
 
 @corpus_app.command("schema")
-def corpus_schema():
-    """Print the JSON Schema of a corpus file."""
+def corpus_schema(
+    write: Annotated[bool, typer.Option("--write", help="write contracts/corpus.schema.json")] = False,
+):
+    """Print (or write) the JSON Schema of a corpus file."""
     from .corpus.spec import corpus_schema_text
+    from .paths import corpus_schema_path
 
-    sys.stdout.write(corpus_schema_text())
+    if write:
+        from .atomic import write_text
+
+        write_text(corpus_schema_path(), corpus_schema_text())
+        print(f"wrote {corpus_schema_path()}")
+    else:
+        sys.stdout.write(corpus_schema_text())
 
 
 def main() -> None:

@@ -23,3 +23,7 @@ def canonical_layout_path() -> Path:
 
 def contract_schema_path() -> Path:
     return contracts_dir() / "schema.json"
+
+
+def corpus_schema_path() -> Path:
+    return contracts_dir() / "corpus.schema.json"

@@ -139,3 +139,30 @@ def test_a_bad_corpus_file_is_one_line_per_problem(sources):
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert "typo.yaml:5: profiles[0].sorces: unknown key 'sorces' (did you mean 'sources'?)" in r.stderr
     assert "typo.yaml:6: mixture.cap:" in r.stderr
+
+
+def test_corpus_schema_file_is_current_and_the_shipped_corpus_file_loads(repo):
+    from dataengine.corpus.spec import corpus_schema_text, load_corpus
+    from dataengine.paths import corpus_schema_path
+
+    assert corpus_schema_path().read_text() == corpus_schema_text(), "run `make schema`"
+    c = load_corpus(repo / "contracts" / "corpora" / "fixtures.yaml")
+    assert [p.contract for p in c.spec.profiles] == [
+        "../robosuite_lift_panda.yaml",
+        "../husky_base_odometry.yaml",
+    ]
+
+
+def test_the_two_fixture_corpus_builds(shared_data, repo, tmp_path):
+    """The README's corpus of two real fixtures, built into a temporary output."""
+    text = (repo / "contracts" / "corpora" / "fixtures.yaml").read_text()
+    text = text.replace("../../build/corpus_fixtures", str(tmp_path / "out")).replace(
+        "../", str(repo / "contracts") + "/"
+    )
+    f = tmp_path / "fixtures.yaml"
+    f.write_text(text)
+    r = _cli("corpus", "build", str(f))
+    assert r.returncode == 0, r.stdout + r.stderr
+    t = pq.read_table(tmp_path / "out" / "manifest.parquet")
+    assert sorted(set(t.column("embodiment").to_pylist())) == ["husky_base", "panda_robosuite"]
+    assert json.loads((tmp_path / "out" / "mixture.json").read_text())["profiles"]

@@ -176,7 +176,8 @@ def _validate(dataset: Path, report: Path, workers: int | None) -> bool:
 
 
 def _corpus_manifest(out: Path, states: list[ProfileState]) -> None:
-    """Every profile's manifest rows with the profile, its dataset and hours per episode: one parquet."""
+    """Every profile's manifest rows (they name their profile and embodiment) with the dataset and the
+    retained hours per episode: one parquet."""
     import io
 
     import pyarrow as pa
@@ -192,7 +193,6 @@ def _corpus_manifest(out: Path, states: list[ProfileState]) -> None:
         t = pq.read_table(ds.path(fmt.MANIFEST))
         frames = pc.subtract(t["retained_stop"], t["retained_start"]).fill_null(0)
         hours = pc.divide(pc.cast(frames, pa.float64()), ds.fps * 3600.0)
-        t = t.append_column("profile_name", pa.array([s.name] * t.num_rows, pa.string()))
         t = t.append_column("dataset", pa.array([s.dataset] * t.num_rows, pa.string()))
         t = t.append_column("retained_hours", hours)
         tables.append(t)
