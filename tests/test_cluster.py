@@ -111,3 +111,17 @@ def test_an_unreachable_cluster_is_one_line(source, tmp_path):
     )
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert "cannot start or connect to the Ray cluster at 127.0.0.1:1" in r.stderr
+
+
+def test_corpus_build_on_the_cluster_equals_local(cluster, source, local, tmp_path):
+    """A one-profile corpus built with executor ray on the cluster: the profile's dataset has the bytes of
+    the local conversion."""
+    f = tmp_path / "corpus.yaml"
+    f.write_text(
+        f"name: c\noutput: out\nprofiles:\n  - contract: {source / 'contract.yaml'}\n"
+        f"mixture: {{cap: 1.0}}\nexecutor: {{kind: ray, ray_address: '{cluster.address}', workers: 2}}\n"
+    )
+    r = _cli("corpus", "build", str(f))
+    assert r.returncode == 0, r.stdout + r.stderr
+    (profile,) = [d for d in (tmp_path / "out").iterdir() if (d / "meta").is_dir()]
+    assert tree_digest(profile) == tree_digest(local)
