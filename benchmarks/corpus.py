@@ -11,6 +11,7 @@ Usage: python benchmarks/corpus.py [--sizes 10,100,1000] [--workers 2]
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import tempfile
@@ -72,6 +73,10 @@ def main() -> None:
                     height=48,
                 )
                 write_synthetic(root / name, cfg)
+                c = root / name / "contract.yaml"  # each profile its own name (synth names them by format)
+                c.write_text(
+                    re.sub(r"(?m)^name: .*$", f"name: {name}_{fmt.replace('-', '_')}", c.read_text(), count=1)
+                )
             wall, rss = build(corpus_file(root, "out", local))
             frames = sum(
                 int(json.loads((d / "meta/info.json").read_text())["total_frames"])
