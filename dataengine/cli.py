@@ -336,6 +336,9 @@ def _run_write(
         )
 
 
+EPISODES_SHOWN = 30
+
+
 def _print_summary(s: dict) -> None:
     out.print(
         f"episodes {s['episodes']}: [green]{s['retained']} retained[/], [red]{s['rejected']} rejected[/]; "
@@ -344,7 +347,8 @@ def _print_summary(s: dict) -> None:
     t = Table(show_edge=False)
     for col in ("episode", "status", "reason", "retained frames"):
         t.add_column(col)
-    for e in s["episodes_detail"]:
+    shown = s["episodes_detail"][:EPISODES_SHOWN]  # a corpus-sized plan is the manifest's to list, not ours
+    for e in shown:
         t.add_row(
             e["episode"],
             e["status"],
@@ -352,6 +356,10 @@ def _print_summary(s: dict) -> None:
             f"{e['retained'][0]}-{e['retained'][1]}" if e["status"] == "retained" else "",
         )
     out.print(t)
+    if len(s["episodes_detail"]) > len(shown):
+        out.print(
+            f"... and {len(s['episodes_detail']) - len(shown)} more episodes (every one: meta/manifest.parquet)"
+        )
     for reason, example in s.get("reason_examples", {}).items():
         n = s["rejected_by_reason"].get(reason, 0)
         out.print(f"[red]{reason}[/] ({n} episode{'s' if n != 1 else ''}), e.g. {example}", highlight=False)
@@ -704,14 +712,18 @@ def corpus_build(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)
     from .corpus.spec import load_corpus
 
     lc = load_corpus(corpus)
-    done = {"episodes": 0}
+    done = {"episodes": 0, "hours": 0.0}
     with _progress_bar("corpus") as p:
         task = p.add_task("profiles", total=len(lc.spec.profiles), note="")
 
-        def on_profile(name, stage):
-            p.update(task, note=f"{name}: {stage}; {done['episodes']} episodes written")
+        def on_profile(name, stage, hours):
             if stage in ("up to date", "validate", "failed"):
+                done["hours"] += hours
                 p.update(task, advance=1)
+            p.update(
+                task,
+                note=f"{name}: {stage}; {done['episodes']} episodes written, {done['hours']:.2f} h built",
+            )
 
         def on_episode(_):
             done["episodes"] += 1

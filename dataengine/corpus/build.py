@@ -88,7 +88,8 @@ def _profile_name(corpus: LoadedCorpus, p: ProfileSpec) -> tuple[object, str]:
 
 
 def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResult:
-    """on_profile(name, stage) as each profile advances; on_episode() per episode written."""
+    """on_profile(name, stage, hours) as each profile advances (hours: its retained hours once known);
+    on_episode() per episode written."""
     import os
 
     from ..plan import plan
@@ -122,15 +123,15 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
         if old and old["status"] == "done" and old["inputs_sha256"] == inputs and final:
             states[name] = ProfileState(**old)
             if on_profile:
-                on_profile(name, "up to date")
+                on_profile(name, "up to date", states[name].hours)
             continue
         st = ProfileState(name, str(corpus.contract_path(p)), str(dataset), inputs, "failed")
         try:
             if on_profile:
-                on_profile(name, "plan")
+                on_profile(name, "plan", 0.0)
             s = plan(corpus.contract_path(p), dataset, sources, ex.kind, ex.workers)
             if on_profile:
-                on_profile(name, "write")
+                on_profile(name, "write", 0.0)
             w = write(
                 dataset,
                 ex.kind,
@@ -140,7 +141,7 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
                 spec.packing.video_file_mb,
             )
             if on_profile:
-                on_profile(name, "validate")
+                on_profile(name, "validate", w.frames / lc.contract.source.control_hz / 3600)
             valid = _validate(dataset, out / "validation" / f"{name}.json", ex.workers)
             st.status = "done" if valid else "invalid"
             st.error = None if valid else f"the validator failed it: {out / 'validation' / f'{name}.json'}"
@@ -149,7 +150,7 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
         except EngineError as e:  # this profile's failure is recorded; the others go on
             st.error = str(e).splitlines()[0]
             if on_profile:
-                on_profile(name, "failed")
+                on_profile(name, "failed", 0.0)
         states[name] = st
         _write_state(
             out,
