@@ -12,11 +12,11 @@ import argparse
 import json
 import os
 import re
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
+
+from peak import run_measured
 
 from dataengine.synth import SynthConfig, tree_digest, write_synthetic
 
@@ -33,18 +33,14 @@ def corpus_file(root: Path, out: str, executor: str) -> Path:
     return f
 
 
-def build(f: Path, env=None) -> tuple[float, float]:
-    t = time.perf_counter()
-    p = subprocess.Popen(
-        [PY, "-m", "dataengine.cli", "corpus", "build", str(f)],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.PIPE,
-        env=env,
+def build(f: Path, env=None) -> tuple[float, float, float]:
+    """(seconds, driver peak MiB, largest process MiB)."""
+    wall, driver, largest, code, err = run_measured(
+        [PY, "-m", "dataengine.cli", "corpus", "build", str(f)], env
     )
-    _, status, usage = os.wait4(p.pid, 0)
-    if status != 0:
-        raise SystemExit(f"corpus build {f} failed: {p.stderr.read().decode()[-600:]}")
-    return time.perf_counter() - t, usage.ru_maxrss / 1024
+    if code != 0:
+        raise SystemExit(f"corpus build {f} failed: {err}")
+    return wall, driver, largest
 
 
 def files(d: Path) -> int:
@@ -77,20 +73,22 @@ def main() -> None:
                 c.write_text(
                     re.sub(r"(?m)^name: .*$", f"name: {name}_{fmt.replace('-', '_')}", c.read_text(), count=1)
                 )
-            wall, rss = build(corpus_file(root, "out", local))
+            wall, rss, largest = build(corpus_file(root, "out", local))
             frames = sum(
                 int(json.loads((d / "meta/info.json").read_text())["total_frames"])
                 for d in (root / "out").iterdir()
                 if (d / "meta/info.json").is_file()
             )
-            rows.append((n, wall, rss, frames, files(root / "out")))
+            rows.append((n, wall, rss, frames, files(root / "out"), largest))
             print(
-                f"{n:5d} episodes: {wall:6.1f} s, {1000 * wall / frames:6.2f} ms per frame, peak RSS {rss:4.0f} MiB, "
+                f"{n:5d} episodes: {wall:6.1f} s, {1000 * wall / frames:6.2f} ms per frame, driver peak {rss:4.0f} MiB, "
+                f"largest process {largest:4.0f} MiB, "
                 f"{files(root / 'out')} files in the output"
             )
-        (n0, w0, r0, f0, _), (n1, w1, r1, f1, _) = rows[0], rows[-1]
+        (n0, w0, r0, f0, _, l0), (n1, w1, r1, f1, _, l1) = rows[0], rows[-1]
         print(
-            f"per-frame cost {n1} vs {n0} episodes: {(w1 / f1) / (w0 / f0):.2f}x (goal <= 1); peak RSS {r1 / r0:.2f}x (goal: flat)"
+            f"per-frame cost {n1} vs {n0} episodes: {(w1 / f1) / (w0 / f0):.2f}x (goal <= 1); driver peak "
+            f"{r1 / r0:.2f}x, largest process {l1 / l0:.2f}x (goal: flat)"
         )
         mid = min(sizes, key=lambda n: abs(n - 100))
         root = tmp / f"n{mid}"
@@ -101,7 +99,7 @@ def main() -> None:
         try:
             ray = f"{{kind: ray, ray_address: '{c.address}', workers: {a.workers}}}"
             env = {k: v for k, v in os.environ.items() if k != "RAY_ADDRESS"}
-            wall_ray, _ = build(corpus_file(root, "ray", ray), env)
+            wall_ray, _, _ = build(corpus_file(root, "ray", ray), env)
         finally:
             c.shutdown()
         wall_local = next(w for n, w, *_ in rows if n == mid)

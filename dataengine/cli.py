@@ -284,15 +284,14 @@ def _progress_bar(label: str):
 def _run_plan(
     contract: Path, out_dir: Path, sources: list[Path] | None, executor: str, workers: int | None
 ) -> dict:
-    from .contract import load_contract
     from .plan import plan
-    from .sources import list_episodes
 
-    lc = load_contract(contract)
-    total = len(list_episodes(lc, [s.resolve() for s in sources] if sources else None).refs)
     counts = {"retained": 0, "rejected": 0, "frames": 0}
     with _progress_bar("pass 1 (plan)") as p:
-        task = p.add_task("plan", total=total, note="")
+        task = p.add_task("plan", total=None, note="")
+
+        def on_listed(n: int):
+            p.update(task, total=n)
 
         def on_row(r):
             counts[r["status"]] += 1
@@ -304,7 +303,7 @@ def _run_plan(
                 note=f"retained {counts['retained']} rejected {counts['rejected']} {fps:,.0f} frames/s",
             )
 
-        return plan(contract, out_dir, sources, executor, workers, on_row)
+        return plan(contract, out_dir, sources, executor, workers, on_row, on_listed)
 
 
 def _run_write(
@@ -356,10 +355,8 @@ def _print_summary(s: dict) -> None:
             f"{e['retained'][0]}-{e['retained'][1]}" if e["status"] == "retained" else "",
         )
     out.print(t)
-    if len(s["episodes_detail"]) > len(shown):
-        out.print(
-            f"... and {len(s['episodes_detail']) - len(shown)} more episodes (every one: meta/manifest.parquet)"
-        )
+    if s["episodes"] > len(shown):
+        out.print(f"... and {s['episodes'] - len(shown)} more episodes (every one: meta/manifest.parquet)")
     for reason, example in s.get("reason_examples", {}).items():
         n = s["rejected_by_reason"].get(reason, 0)
         out.print(f"[red]{reason}[/] ({n} episode{'s' if n != 1 else ''}), e.g. {example}", highlight=False)
@@ -746,12 +743,13 @@ def corpus_status(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML
     from .corpus.build import status
     from .corpus.spec import load_corpus
 
-    t = Table(show_edge=False)
-    for col in ("profile", "state", "detail"):
-        t.add_column(col)
-    for name, state, detail in status(load_corpus(corpus)):
-        t.add_row(name, state, detail)
-    out.print(t)
+    rows = status(load_corpus(corpus))
+    w = max([len("profile")] + [len(n) for n, _, _ in rows])
+    colour = {"done": "green", "stale": "yellow", "running": "cyan", "failed": "red", "invalid": "red"}
+    out.print(f"[bold]{'profile':<{w}}  {'state':<9}  detail[/]")
+    for name, state, detail in rows:  # one line each, never wrapped: the detail names files
+        c = colour.get(state, "white")
+        out.print(f"{name:<{w}}  [{c}]{state:<9}[/]  {detail}", soft_wrap=True, highlight=False)
 
 
 @corpus_app.command("schema")

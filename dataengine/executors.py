@@ -65,13 +65,27 @@ def run_units(
             yield fn(*u)
         return
     # fork keeps start-up cheap; each worker imports nothing new
-    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context("fork")) as pool:
+    with ProcessPoolExecutor(
+        max_workers=workers, mp_context=get_context("fork"), initializer=_die_with_parent
+    ) as pool:
         yield from _windowed(
             lambda u: pool.submit(fn, *u),
             lambda f: f.result(),
             _chain(head, units),
             IN_FLIGHT_PER_WORKER * workers,
         )
+
+
+def _die_with_parent() -> None:
+    """A pool worker exits when its driver dies (kill -9 included) instead of lingering as an orphan that
+    holds memory and file handles (Linux: PR_SET_PDEATHSIG; elsewhere nothing)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # 1: PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
 
 
 def _chain(head: list, rest: Iterator) -> Iterator:

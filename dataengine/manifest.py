@@ -3,8 +3,8 @@ retained episode was written and the sha256 of its files. Stored as `meta/manife
 
 from __future__ import annotations
 
-import io
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +12,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from . import __version__
-from .atomic import write_bytes
+from .atomic import OutputError, commit, tmp_name
 from .pipeline import EpisodeOutcome, episode_uid
 from .tables import read_table
 from .tiers import mask_intervals
@@ -103,10 +103,61 @@ def to_table(rows: list[dict]) -> pa.Table:
     return pa.Table.from_pylist(rows, schema=SCHEMA)
 
 
-def write_manifest(path: Path, rows: list[dict]) -> None:
-    buf = io.BytesIO()
-    pq.write_table(to_table(rows), buf)
-    write_bytes(path, buf.getvalue())
+class ManifestWriter:
+    """Streams rows into the manifest in row groups of BATCH_ROWS, so a million-episode plan never holds its
+    rows in memory; the file is published whole (temporary sibling, fsync, rename) when the block ends
+    without error, and removed otherwise."""
+
+    BATCH_ROWS = 1024  # about 7 MB of rows with their JSON diagnostics
+
+    def __init__(self, path: Path):
+        self.path = Path(path)
+        self._tmp = tmp_name(self.path)
+        self._batch: list[dict] = []
+        self._writer: pq.ParquetWriter | None = None
+        self.rows = 0
+
+    def __enter__(self) -> ManifestWriter:
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._writer = pq.ParquetWriter(self._tmp, SCHEMA)
+        except OSError as e:
+            raise OutputError(f"{self.path}: cannot write ({e.strerror})") from None
+        return self
+
+    def add(self, row: dict) -> None:
+        self._batch.append(row)
+        self.rows += 1
+        if len(self._batch) >= self.BATCH_ROWS:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._batch:
+            try:
+                self._writer.write_table(to_table(self._batch))
+            except OSError as e:
+                raise OutputError(f"{self.path}: cannot write ({e.strerror or e})") from None
+            self._batch = []
+
+    def __exit__(self, exc_type, *exc) -> bool:
+        try:
+            if exc_type is None:
+                self._flush()
+            self._writer.close()
+            if exc_type is None:
+                commit(self._tmp, self.path)
+        except OSError as e:
+            raise OutputError(f"{self.path}: cannot write ({e.strerror or e})") from None
+        finally:
+            if self._tmp.exists():
+                os.unlink(self._tmp)
+        return False
+
+
+def write_manifest(path: Path, rows) -> None:
+    with ManifestWriter(path) as w:
+        for r in rows:
+            w.add(r)
 
 
 def read_manifest(path: Path) -> list[dict]:
@@ -133,32 +184,57 @@ def why(row: dict) -> str:
     return msg
 
 
-def summary(rows: list[dict]) -> dict:
-    """The short human summary of a plan: counts, hours, reasons (with one example of each)."""
-    kept = [r for r in rows if r["status"] == "retained"]
-    reasons: dict[str, int] = {}
-    examples: dict[str, str] = {}
+class PlanSummary:
+    """The short human summary of a plan, accumulated row by row in bounded memory: counts, hours, reasons
+    (with one example of each) and the first DETAIL_ROWS episodes (the manifest lists every one)."""
+
+    DETAIL_ROWS = 1000
+
+    def __init__(self):
+        self.episodes = self.retained = 0
+        self.reasons: dict[str, int] = {}
+        self.examples: dict[str, str] = {}
+        self.retained_frames = self.trimmed_frames = 0
+        self.retained_s = 0.0
+        self.detail: list[dict] = []
+
+    def add(self, r: dict) -> None:
+        self.episodes += 1
+        if r["status"] == "retained":
+            self.retained += 1
+            self.retained_frames += r["retained_stop"] - r["retained_start"]
+            self.trimmed_frames += (r["trim_prefix"] or 0) + (r["trim_suffix"] or 0)
+            self.retained_s += r["duration_s"]
+        else:
+            self.reasons[r["reason"]] = self.reasons.get(r["reason"], 0) + 1
+            if r["reason"] not in self.examples:
+                self.examples[r["reason"]] = f"{r['episode_key']}: {why(r)}"
+        if len(self.detail) < self.DETAIL_ROWS:
+            self.detail.append(
+                {
+                    "episode": r["episode_key"],
+                    "status": r["status"],
+                    "reason": r["reason"],
+                    "retained": [r["retained_start"], r["retained_stop"]],
+                }
+            )
+
+    def as_dict(self) -> dict:
+        return {
+            "episodes": self.episodes,
+            "retained": self.retained,
+            "rejected": self.episodes - self.retained,
+            "rejected_by_reason": dict(sorted(self.reasons.items())),
+            "reason_examples": dict(sorted(self.examples.items())),
+            "retained_frames": int(self.retained_frames),
+            "retained_hours": float(self.retained_s / 3600.0),
+            "trimmed_frames": int(self.trimmed_frames),
+            "episodes_detail": self.detail,  # the first DETAIL_ROWS in source order
+        }
+
+
+def summary(rows) -> dict:
+    s = PlanSummary()
     for r in rows:
-        if r["status"] != "retained":
-            reasons[r["reason"]] = reasons.get(r["reason"], 0) + 1
-            examples.setdefault(r["reason"], f"{r['episode_key']}: {why(r)}")
-    trimmed = sum((r["trim_prefix"] or 0) + (r["trim_suffix"] or 0) for r in kept)
-    return {
-        "episodes": len(rows),
-        "retained": len(kept),
-        "rejected": len(rows) - len(kept),
-        "rejected_by_reason": dict(sorted(reasons.items())),
-        "reason_examples": dict(sorted(examples.items())),
-        "retained_frames": int(sum(r["retained_stop"] - r["retained_start"] for r in kept)),
-        "retained_hours": float(sum(r["duration_s"] for r in kept) / 3600.0),
-        "trimmed_frames": int(trimmed),
-        "episodes_detail": [
-            {
-                "episode": r["episode_key"],
-                "status": r["status"],
-                "reason": r["reason"],
-                "retained": [r["retained_start"], r["retained_stop"]],
-            }
-            for r in rows
-        ],
-    }
+        s.add(r)
+    return s.as_dict()

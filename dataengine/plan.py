@@ -14,7 +14,7 @@ from .contract import LoadedContract, load_contract
 from .corpus import format as fmt
 from .errors import EngineError
 from .executors import check_executor, check_shared_output, run_units
-from .manifest import row_from_outcome, summary, write_manifest
+from .manifest import ManifestWriter, PlanSummary, row_from_outcome
 from .pipeline import failed_outcome, process
 from .sources import list_episodes
 
@@ -72,7 +72,10 @@ def plan(
     executor: str = "local",
     workers: int | None = None,
     on_row=None,
+    on_listed=None,
 ) -> dict:
+    """Decide every episode. Rows stream from the executor into the manifest and a running summary, so the
+    driver's memory does not grow with the number of episodes (only the listing's small refs are held)."""
     lc = load_contract(contract_path)
     out = Path(out)
     # checked before the output directory is created, so a bad call leaves nothing behind
@@ -84,16 +87,19 @@ def plan(
     listing = list_episodes(lc, [Path(s).resolve() for s in sources] if sources else None)
     if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
         raise EngineError(str(listing.problems[0]))
+    if on_listed:
+        on_listed(len(listing.refs))
     with DirectoryLock(out):
         check_shared_output(out, executor, workers)
         units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
-        rows = []
-        for row in run_units(plan_unit, units, executor, workers):
-            rows.append(row)
-            if on_row:
-                on_row(row)
-        write_manifest(out / fmt.MANIFEST, rows)
-        s = summary(rows)
+        acc = PlanSummary()
+        with ManifestWriter(out / fmt.MANIFEST) as manifest:
+            for row in run_units(plan_unit, units, executor, workers):
+                manifest.add(row)
+                acc.add(row)
+                if on_row:
+                    on_row(row)
+        s = acc.as_dict()
         s["problems"] = [str(p) for p in listing.problems]
         s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
         write_text(out / fmt.PLAN_SUMMARY, json.dumps(s, indent=2) + "\n")

@@ -125,3 +125,45 @@ def test_corpus_build_on_the_cluster_equals_local(cluster, source, local, tmp_pa
     assert r.returncode == 0, r.stdout + r.stderr
     (profile,) = [d for d in (tmp_path / "out").iterdir() if (d / "meta").is_dir()]
     assert tree_digest(profile) == tree_digest(local)
+
+
+def test_a_node_that_cannot_see_the_output_is_refused_before_any_work(cluster, tmp_path, monkeypatch):
+    """Simulated nodes with their own disks: the probe task writes where the driver cannot see it, or
+    cannot write at all. Both refuse in one line naming the output and the node."""
+    import dataengine.executors as ex
+    from dataengine.errors import EngineError
+
+    monkeypatch.setenv("RAY_ADDRESS", cluster.address)
+    out = tmp_path / "out"
+    out.mkdir()
+    elsewhere = str(tmp_path / "node-local-disk")
+
+    def probe_on_own_disk(root, name):  # nested: Ray ships it by value to the worker
+        import pathlib
+        import socket
+
+        p = pathlib.Path(elsewhere)
+        p.mkdir(exist_ok=True)
+        (p / name).write_text("x")
+        return socket.gethostname()
+
+    def probe_read_only(root, name):
+        raise PermissionError(13, "Permission denied", f"{root}/{name}")
+
+    try:
+        ex.check_shared_output(out, "ray", 2)  # the real probe: both nodes see it
+        assert not list(out.iterdir())
+        monkeypatch.setattr(ex, "_probe", probe_on_own_disk)
+        with pytest.raises(EngineError) as e:
+            ex.check_shared_output(out, "ray", 2)
+        msg = str(e.value)
+        assert (
+            "\n" not in msg and str(out) in msg and "is not visible here" in msg and "shared storage" in msg
+        )
+        monkeypatch.setattr(ex, "_probe", probe_read_only)
+        with pytest.raises(EngineError) as e:
+            ex.check_shared_output(out, "ray", 2)
+        msg = str(e.value)
+        assert "\n" not in msg and "cannot write the output directory" in msg and "Permission denied" in msg
+    finally:
+        ray.shutdown()

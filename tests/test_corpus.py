@@ -90,9 +90,20 @@ def test_a_rerun_skips_done_profiles_and_status_sees_a_changed_source(sources, b
     r = _cli("corpus", "status", str(sources / "out.yaml"))
     assert r.returncode == 0 and r.stdout.count(" done ") == 2, r.stdout
     src = sorted((sources / "b" / "source").iterdir())[0]
+    original = src.read_bytes()
     os.utime(src, ns=(src.stat().st_atime_ns, src.stat().st_mtime_ns + 10**9))
+    r = _cli("corpus", "status", str(sources / "out.yaml"))  # touched, not changed: its sha256 is the same
+    assert r.stdout.count(" done ") == 2 and "stale" not in r.stdout, r.stdout
+    try:
+        src.write_bytes(original[:-1] + bytes([original[-1] ^ 1]))
+        r = _cli("corpus", "status", str(sources / "out.yaml"))
+        line = next(x for x in r.stdout.splitlines() if "synth_hdf5" in x)
+        assert "stale" in line and "1 source file changed" in r.stdout and src.name in r.stdout, r.stdout
+        assert "synth_ros2_mcap" in r.stdout and r.stdout.count(" done ") == 1, r.stdout
+    finally:
+        src.write_bytes(original)
     r = _cli("corpus", "status", str(sources / "out.yaml"))
-    assert "stale" in r.stdout and "synth_hdf5" in r.stdout.split("stale")[0].splitlines()[-1], r.stdout
+    assert r.stdout.count(" done ") == 2, r.stdout
 
 
 def test_a_failing_profile_is_reported_and_the_others_go_on(sources, tmp_path):
@@ -118,9 +129,16 @@ def test_kill_9_during_a_build_then_resume_gives_the_same_datasets(sources, buil
     deadline = time.time() + 120
     while time.time() < deadline and proc.poll() is None and not (staged.is_dir() and any(staged.iterdir())):
         time.sleep(0.02)
+    import psutil
+
+    workers = []
     if proc.poll() is None:
+        workers = psutil.Process(proc.pid).children(recursive=True)
         os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    # the pool workers die with their driver: no orphan holds memory or the sources
+    gone, alive = psutil.wait_procs(workers, timeout=20)
+    assert not alive, [p.pid for p in alive]
     r = _cli("corpus", "build", str(f))
     assert r.returncode == 0, r.stdout + r.stderr
     for name in ("synth_ros2_mcap", "synth_hdf5"):

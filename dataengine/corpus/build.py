@@ -16,7 +16,6 @@ go on. `OUTPUT/corpus.json` holds each profile's state; `corpus status` compares
 
 from __future__ import annotations
 
-import hashlib
 import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ from pathlib import Path
 from ..atomic import write_text
 from ..errors import EngineError
 from . import format as fmt
+from .inputs import changes, profile_inputs, read_record, write_record
 from .spec import LoadedCorpus, ProfileSpec
 
 STATE = "corpus.json"
@@ -42,6 +42,7 @@ class ProfileState:
     retained: int = 0
     frames: int = 0
     hours: float = 0.0
+    contract_sha256: str = ""
 
 
 @dataclass
@@ -50,22 +51,6 @@ class CorpusResult:
     mixture: str | None = None
     mixture_error: str | None = None
     ok: bool = True
-
-
-def inputs_sha256(lc, sources: list[Path] | None) -> str:
-    """What a profile was built from: the contract (its sha256) and every source file's name, size and
-    modification time. Another value means the profile is stale."""
-    from ..sources import list_episodes
-
-    h = hashlib.sha256(lc.sha256.encode())
-    files = set()
-    for ref in list_episodes(lc, sources).refs:
-        src = Path(ref.source)
-        files |= {src} if src.is_file() else {p for p in src.rglob("*") if p.is_file()}
-    for f in sorted(files):
-        st = f.stat()
-        h.update(f"{f}|{st.st_size}|{st.st_mtime_ns}\n".encode())
-    return h.hexdigest()
 
 
 def read_state(out: Path) -> dict[str, dict]:
@@ -117,15 +102,23 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
         names.append(name)
         dataset = out / name
         sources = corpus.sources(p)
-        inputs = inputs_sha256(lc, sources)
+        inputs = profile_inputs(lc, sources, read_record(out, name))
+        write_record(out, name, inputs)  # the hashes are cached even if this build does not finish
         old = before.get(name)
         final = (dataset / fmt.FINAL).is_file()
-        if old and old["status"] == "done" and old["inputs_sha256"] == inputs and final:
+        if old and old["status"] == "done" and old["inputs_sha256"] == inputs.digest and final:
             states[name] = ProfileState(**old)
             if on_profile:
                 on_profile(name, "up to date", states[name].hours)
             continue
-        st = ProfileState(name, str(corpus.contract_path(p)), str(dataset), inputs, "failed")
+        st = ProfileState(
+            name,
+            str(corpus.contract_path(p)),
+            str(dataset),
+            inputs.digest,
+            "failed",
+            contract_sha256=lc.sha256,
+        )
         try:
             if on_profile:
                 on_profile(name, "plan", 0.0)
@@ -178,30 +171,36 @@ def _validate(dataset: Path, report: Path, workers: int | None) -> bool:
 
 def _corpus_manifest(out: Path, states: list[ProfileState]) -> None:
     """Every profile's manifest rows (they name their profile and embodiment) with the dataset and the
-    retained hours per episode: one parquet."""
-    import io
-
+    retained hours per episode: one parquet, streamed a row group at a time (never the whole corpus's rows
+    in memory), published whole."""
     import pyarrow as pa
     import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
-    from ..atomic import write_bytes
+    from ..atomic import OutputError, commit, tmp_name
+    from ..manifest import SCHEMA
     from .meta import DatasetMeta
 
-    tables = []
-    for s in sorted(states, key=lambda s: s.name):
-        ds = DatasetMeta(Path(s.dataset))
-        t = pq.read_table(ds.path(fmt.MANIFEST))
-        frames = pc.subtract(t["retained_stop"], t["retained_start"]).fill_null(0)
-        hours = pc.divide(pc.cast(frames, pa.float64()), ds.fps * 3600.0)
-        t = t.append_column("dataset", pa.array([s.dataset] * t.num_rows, pa.string()))
-        t = t.append_column("retained_hours", hours)
-        tables.append(t)
-    if not tables:
-        return
-    buf = io.BytesIO()
-    pq.write_table(pa.concat_tables(tables, promote_options="default"), buf)
-    write_bytes(out / MANIFEST, buf.getvalue())
+    schema = SCHEMA.append(pa.field("dataset", pa.string())).append(pa.field("retained_hours", pa.float64()))
+    target = out / MANIFEST
+    tmp = tmp_name(target)
+    try:
+        with pq.ParquetWriter(tmp, schema) as w:
+            for s in sorted(states, key=lambda s: s.name):
+                ds = DatasetMeta(Path(s.dataset))
+                for batch in pq.ParquetFile(ds.path(fmt.MANIFEST)).iter_batches(batch_size=8192):
+                    t = pa.Table.from_batches([batch]).cast(SCHEMA)
+                    frames = pc.subtract(t["retained_stop"], t["retained_start"]).fill_null(0)
+                    t = t.append_column("dataset", pa.array([s.dataset] * t.num_rows, pa.string()))
+                    t = t.append_column(
+                        "retained_hours", pc.divide(pc.cast(frames, pa.float64()), ds.fps * 3600.0)
+                    )
+                    w.write_table(t)
+        commit(tmp, target)
+    except OSError as e:
+        raise OutputError(f"{target}: cannot write ({e.strerror or e})") from None
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def _mixture(out: Path, datasets: list[Path], alpha: float, cap: float) -> tuple[str | None, str | None]:
@@ -236,14 +235,16 @@ def status(corpus: LoadedCorpus) -> list[tuple[str, str, str]]:
         lc, name = _profile_name(corpus, p)
         dataset = corpus.output / name
         old = state.get(name)
+        record = read_record(corpus.output, name)
         lock = DirectoryLock(dataset)
         holder = lock.holder_alive() if (dataset / fmt.LOCK).is_file() else None
         if holder:
             out.append((name, "running", f"pid {holder}"))
         elif old is None:
             out.append((name, "not built", str(dataset)))
-        elif old["inputs_sha256"] != inputs_sha256(lc, corpus.sources(p)):
-            out.append((name, "stale", "its contract or sources changed since it was built"))
+        elif old["inputs_sha256"] != (now := profile_inputs(lc, corpus.sources(p), record)).digest:
+            why = changes(old.get("contract_sha256", ""), record, now)
+            out.append((name, "stale", why or "its contract or sources changed since it was built"))
         elif old["status"] == "done":
             out.append((name, "done", f"{old['retained']} episodes, {old['hours'] * 3600:.1f} s"))
         else:
