@@ -56,7 +56,11 @@ class CanonicalEpisode:
     fk_eef: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (T, 4, 4) FK of the state joints
     rotation_error: dict[str, np.ndarray] = field(default_factory=dict)  # field -> (T,) before projection
     gripper_out_of_range: dict[str, np.ndarray] = field(default_factory=dict)
+    gripper_raw_range: dict[str, tuple[float, float]] = field(default_factory=dict)  # field -> raw min, max
     base_pose_absolute: np.ndarray | None = None  # (T, 3) x, y, yaw (unwrapped) in the odometry frame
+    base_tilt: np.ndarray | None = None  # (T,) angle of the base's z axis from vertical, rad
+    # canonical slot -> (URDF joint, lower, upper, field) for mapped joints with position limits
+    joint_limits: dict[int, tuple[str, float, float, str]] = field(default_factory=dict)
 
     @property
     def num_frames(self) -> int:
@@ -145,6 +149,7 @@ def canonicalize(lc: LoadedContract, se: SyncedEpisode, layout: Layout | None = 
     joint_state: dict[str, np.ndarray] = {}  # field name -> (T, w) SI
     for f in c.fields_by_role("state"):
         _canon_field(c, lay, f, synced, mark, state, smask, ce, pose_state, joint_state, hz, T)
+    ce.joint_limits = _joint_limits(lc, c, lay)
     # FK poses and the FK cross-check need the state joints in SI
     for f in c.fields:
         if isinstance(f, FkPoseField):
@@ -152,7 +157,7 @@ def canonicalize(lc: LoadedContract, se: SyncedEpisode, layout: Layout | None = 
             if src is None:
                 continue
             tgt = state if f.role == "state" else action
-            t = _fk_pose(lc, c, f.joints, src, f.link, f.parent, f.tcp)
+            t = _fk_pose(lc, c, f.joints, src, f.link, f.parent, f.tcp, joint_state)
             ok = np.isfinite(t).all(axis=(1, 2))
             _write_pose(tgt, lay, f.target, t)
             (smask if f.role == "state" else amask)[
@@ -181,6 +186,7 @@ def canonicalize(lc: LoadedContract, se: SyncedEpisode, layout: Layout | None = 
                     f.frame.link,
                     jf.urdf_parent or c.canonical_frame,
                     f.frame.tcp,
+                    joint_state,
                 )
     # actions
     if c.control.action_source == "next_state":
@@ -262,19 +268,83 @@ def _unsupervised_slots(lay: Layout, c: Contract) -> np.ndarray:
     return drop
 
 
-def _fk_pose(lc, c: Contract, joints_field: str, q_si: np.ndarray, link: str, parent: str, tcp) -> np.ndarray:
-    jf = c.field(joints_field)
-    names = jf.urdf_joints or jf.select.names
+def _urdf_names(f) -> list[str]:
+    return list(f.urdf_joints or f.select.names or [])
+
+
+def _fk_pose(
+    lc, c: Contract, joints_field: str, q_si: np.ndarray, link: str, parent: str, tcp, joint_state: dict
+) -> np.ndarray:
+    """FK of `link` from the joints field, and from every other state joints field's joints on the same
+    chain (an arm on a torso moves with the torso: holding it at 0 puts the TCP elsewhere)."""
     km = _kinematics(resolve_urdf(c.source.robot.urdf, lc.base_dir))
+    names, cols = _urdf_names(c.field(joints_field)), [q_si]
+    chain = set(km.chain_joints(link))
+    for f in c.fields_by_role("state"):
+        if not isinstance(f, JointsField) or f.name == joints_field or f.name not in joint_state:
+            continue
+        for k, name in enumerate(_urdf_names(f)):
+            if name in chain and name not in names:
+                names.append(name)
+                cols.append(joint_state[f.name][:, k : k + 1])
+    q_si = np.concatenate(cols, axis=1)
     ok = np.isfinite(q_si).all(axis=1)
     out = np.full((len(q_si), 4, 4), np.nan)
     if ok.any():
-        t = km.fk_frame(list(names), q_si[ok], link)
+        t = km.fk_frame(names, q_si[ok], link)
         base = frame_to_canonical(c, parent)
         tt = base @ t
         if tcp is not None:
             tt = tt @ transform_matrix(tcp)
         out[ok] = tt
+    return out
+
+
+def fk_notes(lc: LoadedContract) -> list[str]:
+    """One line per FK link whose chain has movable joints no field maps: FK holds them at 0, which is
+    right only if they never move. Said once per plan, not per episode."""
+    c = lc.contract
+    if not c.source.robot.urdf:
+        return []
+    mapped = {n for f in c.fields_by_role("state") if isinstance(f, JointsField) for n in _urdf_names(f)}
+    links = [(f.name, f.link) for f in c.fields if isinstance(f, FkPoseField)]
+    links += [
+        (f.name, f.frame.link) for f in c.fields_by_role("state") if isinstance(f, PoseField) and f.frame.link
+    ]
+    if not links:
+        return []
+    km = _kinematics(resolve_urdf(c.source.robot.urdf, lc.base_dir))
+    mimic = km.mimic_joints
+    out = []
+    for field_name, link in links:
+        held = [
+            j for j in km.chain_joints(link) if j not in mapped and not (j in mimic and mimic[j][0] in mapped)
+        ]
+        if held:
+            out.append(
+                f"{field_name}: FK of {link} has {', '.join(held)} held at 0 (on its chain, mapped by no field): "
+                "map them, or the pose is right only while they stay at 0"
+            )
+    return out
+
+
+def _joint_limits(lc, c: Contract, lay: Layout) -> dict[int, tuple[str, float, float, str]]:
+    """URDF position limits of the joints the state fields map by URDF name (continuous joints have none)."""
+    if not c.source.robot.urdf:
+        return {}
+    out = {}
+    for f in c.fields_by_role("state"):
+        if not isinstance(f, JointsField):
+            continue
+        names = f.urdf_joints or f.select.names
+        if not names:
+            continue
+        km = _kinematics(resolve_urdf(c.source.robot.urdf, lc.base_dir))
+        limits = km.position_limits(list(names))
+        sl = _joint_slots(lay, f)
+        for k, name in enumerate(names):
+            if name in limits:
+                out[sl.start + k] = (name, *limits[name], f.name)
     return out
 
 
@@ -325,6 +395,9 @@ def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state
             frac2, ok = _action_shift(f, hz, frac[:, None], ok)
             frac = frac2[:, 0]
         ce.gripper_out_of_range[f.name] = oor & ok
+        raw = np.where(ok, v[:, 0], np.nan)
+        if np.isfinite(raw).any():
+            ce.gripper_raw_range[f.name] = (float(np.nanmin(raw)), float(np.nanmax(raw)))
         arr[:, sl] = frac[:, None]
         mark(f.name, ok & np.isfinite(frac))
     elif isinstance(f, PoseField):
@@ -404,6 +477,8 @@ def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state
         ok = ok_p & ok_r
         xy = _si(pos[:, :2], f.position.unit, f.position.scale)
         yaw = np.where(ok, _yaw(np.nan_to_num(rot)), np.nan)
+        if not is_action:
+            ce.base_tilt = np.where(ok, np.arccos(np.clip(np.nan_to_num(rot)[:, 2, 2], -1.0, 1.0)), np.nan)
         yaw = rotations.unwrap_angle(yaw)
         absolute = np.c_[xy, yaw]
         if is_action:

@@ -399,6 +399,14 @@ VideoMbOpt = Annotated[
         show_default=False,
     ),
 ]
+AllowEmptyOpt = Annotated[
+    bool,
+    typer.Option(
+        "--allow-empty",
+        help="exit 0 even when no episode is retained (by default that is an error: a wrong topic, file "
+        "type or contract mistake rejects everything)",
+    ),
+]
 WorkersOpt = Annotated[
     int | None, typer.Option("--workers", min=1, help="parallel workers (default: CPU count)")
 ]
@@ -414,11 +422,30 @@ def plan_cmd(
     executor: ExecutorOpt = "local",
     workers: WorkersOpt = None,
     ray_address: RayAddressOpt = None,
+    allow_empty: AllowEmptyOpt = False,
 ):
     """Pass 1: decide every episode (Tier 0-3) and write meta/manifest.parquet; decodes no image."""
     _use_ray_address(ray_address)
-    _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
+    s = _run_plan(contract, out_dir, sources, executor, workers)
+    _print_summary(s)
     out.print(f"manifest: {out_dir}/meta/manifest.parquet; summary: {out_dir}/meta/plan_summary.json")
+    _refuse_empty(out_dir, s, allow_empty)
+
+
+def _refuse_empty(out_dir: Path, s: dict, allow_empty: bool) -> None:
+    """No retained episode is almost always a mistake (a wrong topic, file type or contract): exit 1 with
+    the reasons, after the manifest recorded every decision."""
+    if s["retained"] or allow_empty:
+        return
+    from .corpus import format as fmt
+
+    reasons = ", ".join(f"{k} x{v}" for k, v in s["rejected_by_reason"].items()) or "no episode found"
+    from .errors import NothingRetained
+
+    raise NothingRetained(
+        f"{out_dir}: no episode retained of {s['episodes']} ({reasons}); every reason is in "
+        f"{out_dir / fmt.MANIFEST}; pass --allow-empty to accept an empty dataset"
+    )
 
 
 @app.command("write")
@@ -429,15 +456,36 @@ def write_cmd(
     data_mb: DataMbOpt = None,
     video_mb: VideoMbOpt = None,
     ray_address: RayAddressOpt = None,
+    allow_empty: AllowEmptyOpt = False,
 ):
     """Pass 2: write the retained segments (parquet + AV1 video, packed); resumes where a run stopped."""
     _use_ray_address(ray_address)
+    _refuse_empty(out_dir, _planned(out_dir), allow_empty)
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)
     out.print(
         f"wrote {r.written} episode(s), {r.skipped} already done; {r.episodes} episodes, "
         f"{r.frames} frames in {r.files} data and video file(s) in {out_dir}"
     )
+
+
+def _planned(out_dir: Path) -> dict:
+    """The plan's summary from its manifest (statuses and reasons only), or an empty one when there is no
+    plan (`write` then says so itself)."""
+    import pyarrow.parquet as pq
+
+    from .corpus import format as fmt
+
+    try:
+        rows = pq.read_table(out_dir / fmt.MANIFEST, columns=["status", "reason"]).to_pylist()
+    except (OSError, ValueError):
+        return {"retained": 1}
+    counts: dict[str, int] = {}
+    for r in rows:
+        if r["status"] != "retained":
+            counts[r["reason"]] = counts.get(r["reason"], 0) + 1
+    retained = sum(r["status"] == "retained" for r in rows)
+    return {"retained": retained, "episodes": len(rows), "rejected_by_reason": dict(sorted(counts.items()))}
 
 
 def _print_unreadable(r) -> None:
@@ -457,10 +505,13 @@ def convert(
     data_mb: DataMbOpt = None,
     video_mb: VideoMbOpt = None,
     ray_address: RayAddressOpt = None,
+    allow_empty: AllowEmptyOpt = False,
 ):
     """`plan` then `write`."""
     _use_ray_address(ray_address)
-    _print_summary(_run_plan(contract, out_dir, sources, executor, workers))
+    s = _run_plan(contract, out_dir, sources, executor, workers)
+    _print_summary(s)
+    _refuse_empty(out_dir, s, allow_empty)  # before pass 2: an empty dataset is written only when asked
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)
     out.print(

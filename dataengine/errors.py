@@ -14,6 +14,13 @@ class EngineError(Exception):
     exit_code = 2
 
 
+class NothingRetained(EngineError):
+    """Every episode was rejected: the decisions are recorded, but the run failed (exit 1, like a failed
+    validation), since a wrong topic, file type or contract mistake looks exactly like this."""
+
+    exit_code = 1
+
+
 @dataclass(frozen=True)
 class Issue:
     """One problem in one input file, printable as `FILE:LINE: field.path: message`."""

@@ -92,23 +92,47 @@ class URDFInfo:
 
 
 @lru_cache(maxsize=32)
-def inspect_urdf(path: str | Path) -> URDFInfo:
-    import logging
+def urdf_text(path: str | Path) -> str:
+    """The URDF's XML, as ROS's parser reads it: real URDFs carry comments with `--` inside (invalid XML,
+    which ROS tolerates), so when the file does not parse, it is parsed again without its comments. Still
+    not well-formed: one line saying where."""
+    import re
     import xml.etree.ElementTree as ET
+
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8", errors="replace")
+    except OSError as e:
+        raise KinematicsError(f"cannot read URDF {p}: {e.strerror}") from None
+    try:
+        ET.fromstring(text)
+        return text
+    except ET.ParseError as first:
+        cleaned = re.sub(r"<!--.*?-->", "", text, flags=re.DOTALL)
+        try:
+            ET.fromstring(cleaned)
+        except ET.ParseError:
+            raise KinematicsError(
+                f"cannot parse URDF {p}: {first} (and still not well-formed without its comments)"
+            ) from None
+        return cleaned
+
+
+def inspect_urdf(path: str | Path) -> URDFInfo:
+    import io
+    import logging
 
     import yourdfpy  # imported lazily: ~1 s
 
     p = Path(path)
-    try:  # well-formed XML first: yourdfpy would log its parser's complaints and retry before failing
-        ET.parse(p)
-    except (ET.ParseError, OSError) as e:
-        raise KinematicsError(f"cannot parse URDF {p}: {e}") from None
+    # well-formed XML first (ROS's tolerance included): yourdfpy would log complaints and retry
+    text = urdf_text(p)
     quiet = logging.getLogger("yourdfpy")
     level = quiet.level
     quiet.setLevel(logging.CRITICAL)
     try:
         rob = yourdfpy.URDF.load(
-            str(p),
+            io.BytesIO(text.encode("utf-8")),
             load_meshes=False,
             build_scene_graph=False,
             build_collision_scene_graph=False,
@@ -148,10 +172,7 @@ def _mimic_joints(path: Path) -> dict[str, tuple[str, float, float]]:
     import xml.etree.ElementTree as ET
 
     out = {}
-    try:
-        root = ET.parse(path).getroot()
-    except (ET.ParseError, OSError) as e:
-        raise KinematicsError(f"cannot parse URDF {path}: {e}") from None
+    root = ET.fromstring(urdf_text(path))
     for j in root.iter("joint"):
         m = j.find("mimic")
         if m is not None and m.get("joint"):
@@ -174,7 +195,7 @@ class KinematicModel:
             raise KinematicsError(f"URDF not found: {self.path}")
         self._mimic = _mimic_joints(self.path)  # parsed directly: FK must not pay for yourdfpy's import
         try:
-            self._model = pin.buildModelFromUrdf(str(self.path))
+            self._model = pin.buildModelFromXML(urdf_text(self.path))
         except Exception as e:
             raise KinematicsError(f"pinocchio cannot build {self.path}: {e}") from None
         self._data = self._model.createData()
@@ -233,6 +254,31 @@ class KinematicModel:
                     f"joint {name!r} has {nq} configuration entries; only 1-dof joints map by name"
                 )
         return q
+
+    def chain_joints(self, frame: str) -> list[str]:
+        """The movable joints from the URDF root to `frame`, root first: every one moves the frame."""
+        m = self._model
+        j = m.frames[self.frame_id(frame)].parentJoint
+        return [m.names[i] for i in m.supports[j] if i > 0]
+
+    @property
+    def mimic_joints(self) -> dict[str, tuple[str, float, float]]:
+        """Mimic joint -> (master, multiplier, offset)."""
+        return dict(self._mimic)
+
+    def position_limits(self, names: list[str]) -> dict[str, tuple[float, float]]:
+        """(lower, upper) of each named 1-dof joint whose URDF gives finite limits; continuous joints and
+        unknown names are left out."""
+        m = self._model
+        out = {}
+        for name in names:
+            slot = self._slots.get(name)
+            if slot is None or slot[1] != 1:
+                continue
+            lo, hi = float(m.lowerPositionLimit[slot[0]]), float(m.upperPositionLimit[slot[0]])
+            if np.isfinite(lo) and np.isfinite(hi) and lo < hi and max(abs(lo), abs(hi)) < 1e6:
+                out[name] = (lo, hi)
+        return out
 
     def fk(self, names: list[str], values: np.ndarray, frames: list[str]) -> dict[str, np.ndarray]:
         """Poses (N, 4, 4) of each frame in the URDF root frame, one FK pass per configuration."""

@@ -13,9 +13,9 @@ import pyarrow.parquet as pq
 
 from . import __version__
 from .atomic import OutputError, commit, tmp_name
+from .findings import mask_intervals
 from .pipeline import EpisodeOutcome, episode_uid
 from .tables import read_table
-from .tiers import mask_intervals
 
 SCHEMA = pa.schema(
     [

@@ -10,6 +10,7 @@ from pathlib import Path
 from adapters.types import EpisodeRef
 
 from .atomic import DirectoryLock, OutputError, write_text
+from .canonicalize import fk_notes
 from .contract import LoadedContract, load_contract
 from .corpus import format as fmt
 from .errors import EngineError
@@ -87,6 +88,7 @@ def plan(
     listing = list_episodes(lc, [Path(s).resolve() for s in sources] if sources else None)
     if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
         raise EngineError(str(listing.problems[0]))
+    notes = fk_notes(lc)  # contract-wide, so said once here rather than per episode
     if on_listed:
         on_listed(len(listing.refs))
     with DirectoryLock(out):
@@ -100,7 +102,7 @@ def plan(
                 if on_row:
                     on_row(row)
         s = acc.as_dict()
-        s["problems"] = [str(p) for p in listing.problems]
+        s["problems"] = notes + [str(p) for p in listing.problems]
         s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
         write_text(out / fmt.PLAN_SUMMARY, json.dumps(s, indent=2) + "\n")
         write_text(

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from adapters import hdf5, lerobot, ros, zarr_store
+from adapters import hdf5, lerobot, ros, sniff, zarr_store
 from adapters.types import (
     AdapterError,
     EpisodeError,
@@ -97,6 +97,9 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
     refs: list[EpisodeRef] = []
     problems: list[EpisodeError] = []
     for path in sources if sources is not None else resolve_files(lc):
+        wrong = sniff.mismatch(path, c.source.format)
+        if wrong:  # a reader that copes with the other format would hide the contract's mistake
+            raise SourceError(wrong)
         try:
             refs.extend(mod.episodes(path, c.source.format, split))
             if mod is lerobot:

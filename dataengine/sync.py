@@ -163,10 +163,14 @@ def resample(
             w = (grid[ok_interp] - s[i0]) / (s[i1] - s[i0])
             if rotation:
                 q = _slerp(Rotation.from_matrix(v[i0]).as_quat(), Rotation.from_matrix(v[i1]).as_quat(), w)
-                out[ok_interp] = Rotation.from_quat(q).as_matrix()
+                r = Rotation.from_quat(q).as_matrix()
+                same = (v[i0] == v[i1]).all(axis=(1, 2))
+                r[same] = v[i0][same]  # no round trip through a quaternion for a rotation that holds
+                out[ok_interp] = r
             else:
                 w = w.reshape((-1,) + (1,) * (v.ndim - 1))
-                out[ok_interp] = (1.0 - w) * v[i0] + w * v[i1]
+                # v0 + w (v1 - v0): exactly v0 between equal neighbours (a still joint invents no motion)
+                out[ok_interp] = v[i0] + w * (v[i1] - v[i0])
         ok = ok_exact | ok_interp
         stale_m = has & ~exact & ~near
         nonfin_m = (exact & ~finite[k0c]) | (~exact & near & ~(finite[k0c] & finite[k1]))

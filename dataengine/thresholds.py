@@ -36,12 +36,46 @@ class TierThresholds(BaseModel):
     frozen_max_s: float = Field(
         2.0, gt=0, description="a channel exactly constant longer than this while others move"
     )
+    frozen_tol: float = Field(
+        1e-9,
+        ge=0,
+        description="changes smaller than this (SI units) are float noise: neither motion nor a new value",
+    )
     gripper_max_switch_hz: float = Field(
         2.0, gt=0, description="open/close switches per second over the window"
     )
     gripper_switch_window_s: float = Field(2.0, gt=0)
     fk_pos_tol_m: float = Field(0.01, gt=0, description="recorded EEF vs FK(joints), position")
     fk_rot_tol_rad: float = Field(0.05, gt=0, description="recorded EEF vs FK(joints), geodesic angle")
+    # Tier 1, physical consistency (contract mistakes: wrong unit, quaternion order, column index)
+    twist_pose_ratio_max: float = Field(
+        2.0,
+        gt=1,
+        description="base pose travel / integrated twist (and heading turned / integrated wz) over the "
+        "episode outside [1/x, x] rejects it (a unit mistake is a factor of 57 or 1000)",
+    )
+    twist_pose_window_ratio_max: float = Field(
+        10.0,
+        gt=1,
+        description="the same ratio over one window outside [1/x, x] flags its frames (real odometry "
+        "varies 0.3-2x over a window)",
+    )
+    twist_pose_window_s: float = Field(2.0, gt=0, description="window the twist/pose ratio is judged over")
+    twist_pose_min_motion_m: float = Field(
+        0.5, gt=0, description="windows where pose and twist both travel less are not judged"
+    )
+    twist_pose_min_turn_rad: float = Field(
+        0.5, gt=0, description="windows where pose and twist both turn less are not judged"
+    )
+    base_tilt_max_rad: float = Field(
+        0.35, gt=0, description="an omni or differential base tilted more than this is a misread orientation"
+    )
+    joint_limit_tol_rad: float = Field(
+        1e-3, ge=0, description="tolerance on the URDF joint limits (the validator's contract.joint_limits)"
+    )
+    tcp_reach_max_m: float = Field(
+        3.0, gt=0, description="a TCP farther from the canonical frame is a unit or frame error"
+    )
     # Tier 2, time
     jitter_max_frac: float = Field(0.5, gt=0, description="|dt - nominal| / nominal flagged above this")
     jitter_window: int = Field(10, ge=1, description="consecutive sample intervals jitter is judged over")
@@ -60,6 +94,9 @@ class TierThresholds(BaseModel):
     )
     stationary_joint_eps_rad: float = Field(0.005, gt=0)
     stationary_base_eps_m: float = Field(0.002, gt=0)
+    stationary_gripper_eps: float = Field(
+        0.05, gt=0, description="gripper opening change (fraction of its range) that counts as motion"
+    )
     stationary_max_fraction: float = Field(
         0.8, gt=0, le=1, description="reject when more frames than this are still"
     )

@@ -4,7 +4,9 @@ with its reason code, threshold and measured value; then segmenting and stationa
 - Tier 0, episode: unreadable, field missing, too short, state/action length mismatch, no finite frame,
   required camera missing, language missing.
 - Tier 1, per frame: non-finite input, EEF speed, workspace, invalid rotation, frozen channel, gripper
-  chatter, gripper out of range, FK disagreement (recorded EEF vs FK of the joints).
+  chatter, gripper out of range, FK disagreement (recorded EEF vs FK of the joints), and the physical-
+  consistency detectors of `consistency.py` (twist against pose, planar base, URDF joint limits, TCP
+  reach), which reject the episode outright when the disagreement is systematic (a contract mistake).
 - Tier 2, per frame: backward timestamp jumps, gaps / stale streams, jitter.
 - Segmenting keeps the longest contiguous frame run free of Tier 1-2 flags; interior frames are never
   removed. Tier 3 trims stationary prefix and suffix and rejects stationary or motionless episodes.
@@ -22,8 +24,10 @@ from adapters.types import RawEpisode
 
 from . import rotations
 from .canonicalize import CanonicalEpisode
+from .consistency import consistency
 from .contract.model import Contract
 from .episode_sync import SyncedEpisode
+from .findings import Finding, mask_intervals, per_frame
 from .layout import Layout, canonical_layout
 from .sources import field_requests
 from .thresholds import TierThresholds
@@ -38,45 +42,6 @@ FIELD_ERRORS = {
     "empty_stream",
     "count_mismatch",
 }
-
-
-@dataclass(frozen=True)
-class Finding:
-    tier: int
-    code: str
-    message: str
-    threshold: float | str | None = None
-    value: float | None = None
-    frames: np.ndarray | None = None  # (T,) bool for per-frame findings; None for episode verdicts
-
-    def intervals(self) -> list[list[int]]:
-        return mask_intervals(self.frames) if self.frames is not None else []
-
-    def as_dict(self) -> dict:
-        return {
-            "tier": self.tier,
-            "code": self.code,
-            "message": self.message,
-            "threshold": self.threshold,
-            "value": self.value,
-            "intervals": self.intervals(),
-            "frames": int(self.frames.sum()) if self.frames is not None else None,
-        }
-
-
-def mask_intervals(mask: np.ndarray) -> list[list[int]]:
-    """Half-open [start, stop) runs of True."""
-    m = np.asarray(mask, dtype=bool)
-    if not m.any():
-        return []
-    d = np.diff(np.r_[0, m.astype(np.int8), 0])
-    return [[int(a), int(b)] for a, b in zip(np.flatnonzero(d == 1), np.flatnonzero(d == -1), strict=True)]
-
-
-def _per_frame(tier, code, mask, message, threshold=None, value=None) -> Finding | None:
-    if not mask.any():
-        return None
-    return Finding(tier, code, message, threshold, None if value is None else float(value), mask)
 
 
 # --- Tier 0 -------------------------------------------------------------------------------------------------
@@ -198,18 +163,19 @@ def chatter_mask(g: np.ndarray, hz: float, max_switch_hz: float, window_s: float
     return mask, worst
 
 
-def frozen_mask(x: np.ndarray, min_frames: int, moving: np.ndarray) -> np.ndarray:
-    """Frames of runs where a channel is exactly constant for more than `min_frames` while the rest of the
-    robot moves, for channels that do change somewhere in the episode (a joint that never moves is unused,
-    not frozen). `moving[k]`: some other channel changes between k-1 and k."""
+def frozen_mask(x: np.ndarray, min_frames: int, moving: np.ndarray, tol: float = 0.0) -> np.ndarray:
+    """Frames of runs where a channel stays constant (within `tol`: float noise is no change) for more than
+    `min_frames` while the rest of the robot moves, for channels that do change somewhere in the episode (a
+    joint that never moves is unused, not frozen). `moving[k]`: some other channel changes between k-1 and
+    k."""
     T = len(x)
     mask = np.zeros(T, dtype=bool)
     for j in range(x.shape[1]):
         col = x[:, j]
         fin = np.isfinite(col)
-        if fin.sum() < 2 or np.nanmax(col) == np.nanmin(col):
+        if fin.sum() < 2 or np.nanmax(col) - np.nanmin(col) <= tol:
             continue
-        same = np.r_[False, (col[1:] == col[:-1]) & fin[1:] & fin[:-1]]
+        same = np.r_[False, (np.abs(col[1:] - col[:-1]) <= tol) & fin[1:] & fin[:-1]]
         for a, b in mask_intervals(same):
             start = a - 1  # the run includes the frame it repeats
             if b - start > min_frames and moving[a:b].mean() > 0.5:
@@ -231,7 +197,7 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
         speed = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1) * hz]
         m = np.nan_to_num(speed) > th.eef_speed_max_mps
         out.append(
-            _per_frame(
+            per_frame(
                 1,
                 "t1_eef_speed",
                 m,
@@ -243,7 +209,7 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
         lo, hi = np.array(th.workspace_min_m), np.array(th.workspace_max_m)
         outside = np.isfinite(p).all(axis=1) & ((p < lo) | (p > hi)).any(axis=1)
         out.append(
-            _per_frame(
+            per_frame(
                 1,
                 "t1_workspace",
                 outside,
@@ -260,7 +226,7 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
                 drot[both] = rotations.rotation_angle(rotations.relative(fk[both, :3, :3], rec[both, :3, :3]))
             m = both & ((dpos > th.fk_pos_tol_m) | (drot > th.fk_rot_tol_rad))
             out.append(
-                _per_frame(
+                per_frame(
                     1,
                     "t1_fk_disagreement",
                     m,
@@ -273,7 +239,7 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
     for name, err in ce.rotation_error.items():
         m = err > th.rotation_tol
         out.append(
-            _per_frame(
+            per_frame(
                 1,
                 "t1_rotation_invalid",
                 m,
@@ -289,25 +255,35 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
     if len(cols):
         x = st[:, cols]
         m = np.zeros(T, dtype=bool)
+        worst = (0, -1)  # (frames, column)
         for j in range(len(cols)):
-            others = np.r_[False, (np.abs(np.diff(np.delete(x, j, axis=1), axis=0)) > 0).any(axis=1)]
-            m |= frozen_mask(x[:, j : j + 1], int(round(th.frozen_max_s * hz)), others)
-        out.append(
-            _per_frame(
-                1,
-                "t1_frozen",
-                m,
-                f"a channel is exactly constant for more than {th.frozen_max_s} s while the robot moves",
-                th.frozen_max_s,
-                m.sum() / hz if m.any() else None,
+            others = np.r_[
+                False, (np.abs(np.diff(np.delete(x, j, axis=1), axis=0)) > th.frozen_tol).any(axis=1)
+            ]
+            mj = frozen_mask(x[:, j : j + 1], int(round(th.frozen_max_s * hz)), others, th.frozen_tol)
+            longest = max((b - a for a, b in mask_intervals(mj)), default=0)
+            if longest > worst[0]:
+                worst = (longest, j)
+            m |= mj
+        if m.any():
+            n, j = worst
+            out.append(
+                per_frame(
+                    1,
+                    "t1_frozen",
+                    m,
+                    f"{lay.slot_names()[int(cols[j])]} holds one value for {n / hz:.2f} s while the robot moves "
+                    f"(limit {th.frozen_max_s} s): a stuck encoder or a stale stream",
+                    th.frozen_max_s,
+                    n / hz,
+                )
             )
-        )
     for arm in ("left", "right"):
         gs = lay.slice(f"{arm}.gripper")
         if ce.state_mask[gs].all():
             m, rate = chatter_mask(st[:, gs.start], hz, th.gripper_max_switch_hz, th.gripper_switch_window_s)
             out.append(
-                _per_frame(
+                per_frame(
                     1,
                     "t1_gripper_chatter",
                     m,
@@ -317,7 +293,21 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
                 )
             )
     for name, oor in ce.gripper_out_of_range.items():
-        out.append(_per_frame(1, "t1_gripper_range", oor, f"{name}: outside its declared closed/open range"))
+        if not oor.any():
+            continue
+        g = c.field(name)
+        lo, hi = ce.gripper_raw_range.get(name, (float("nan"), float("nan")))
+        out.append(
+            per_frame(
+                1,
+                "t1_gripper_range",
+                oor,
+                f"{name}: raw values {lo:.4g}..{hi:.4g} {g.unit} leave the declared closed {g.closed:g} / open "
+                f"{g.open:g} on {int(oor.sum())} frames: check its unit, closed and open",
+                f"{g.closed:g}..{g.open:g}",
+                hi if abs(hi - g.open) > abs(lo - g.closed) else lo,
+            )
+        )
     return [f for f in out if f is not None]
 
 
@@ -399,10 +389,10 @@ def tier2(
             max_dt, worst_dev = max(max_dt, mdt), max(worst_dev, dev)
     gaps = (stale | dt_gap) & ~amb
     out: list[Finding | None] = [
-        _per_frame(
+        per_frame(
             2, "t2_non_monotonic", amb, f"{jumps} backward timestamp jump(s): revisited span is ambiguous"
         ),
-        _per_frame(
+        per_frame(
             2,
             "t2_gap",
             gaps,
@@ -411,7 +401,7 @@ def tier2(
             th.gap_factor,
             max_dt,
         ),
-        _per_frame(
+        per_frame(
             2,
             "t2_jitter",
             jitter & ~gaps & ~amb,
@@ -419,7 +409,7 @@ def tier2(
             th.jitter_max_frac,
             worst_dev,
         ),
-        _per_frame(1, "t1_non_finite", nonfin & ~amb & ~stale, "NaN/inf in a mapped field"),
+        per_frame(1, "t1_non_finite", nonfin & ~amb & ~stale, "NaN/inf in a mapped field"),
     ]
     cam_stale = np.zeros(T, dtype=bool)
     for cam in c.cameras:
@@ -427,7 +417,7 @@ def tier2(
         if cam.required and m is not None:
             cam_stale |= ~m.valid
     out.append(
-        _per_frame(
+        per_frame(
             2,
             "t2_camera_stale",
             cam_stale,
@@ -437,7 +427,7 @@ def tier2(
     )
     # anything else the canonicaliser could not fill (before a stream's first sample, delay shifts)
     other = ce.defect & ~amb & ~stale & ~nonfin
-    out.append(_per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames"))
+    out.append(per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames"))
     return [f for f in out if f is not None]
 
 
@@ -466,11 +456,24 @@ def _motion_channels(ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> t
             e = th.stationary_base_eps_m
         elif s.kind in ("lift",):
             e = th.stationary_eef_eps_m
+        elif s.kind == "gripper":  # opening and closing is the task (a release is its last step)
+            e = th.stationary_gripper_eps
         else:
             continue
         cols.extend(m.tolist())
         eps.extend([e] * len(m))
     return np.asarray(cols, dtype=int), np.asarray(eps)
+
+
+def _largest_motion(
+    x: np.ndarray, eps: np.ndarray, cols: np.ndarray, lay: Layout
+) -> tuple[str, float, float]:
+    """(channel, its range over the segment, its threshold) for the channel closest to moving."""
+    if x.size == 0:
+        return "no channel", 0.0, 0.0
+    rng = np.nanmax(x, axis=0) - np.nanmin(x, axis=0)
+    j = int(np.nanargmax(rng / eps))
+    return lay.slot_names()[int(cols[j])], float(rng[j]), float(eps[j])
 
 
 def stationary_trim(x: np.ndarray, eps: np.ndarray) -> tuple[int, int]:
@@ -525,10 +528,18 @@ def decide(
             why = next((e.message for e in raw.errors), "no canonical values")
             t0 = [Finding(0, "t0_engine_error", why)]
         return Decision("rejected", t0[0].code, t0)
-    frame_findings = tier1(c, ce, th, lay) + tier2(c, se, ce, th, raw)
+    t1, t2 = tier1(c, ce, th, lay), tier2(c, se, ce, th, raw)
+    # consistency is judged on frames whose inputs are otherwise sound (a gap is not a unit error)
+    skip = ce.defect.copy()
+    for f in t2:
+        skip |= f.frames
+    frame_findings = t1 + t2 + consistency(c, ce, th, lay, skip)
     findings = t0 + frame_findings
     if t0:
         return Decision("rejected", t0[0].code, findings)
+    systematic = next((f for f in frame_findings if f.verdict), None)
+    if systematic is not None:  # a contract mistake: no segment of this episode is trustworthy
+        return Decision("rejected", systematic.code, findings)
     bad = ce.defect.copy()
     for f in frame_findings:
         bad |= f.frames
@@ -547,8 +558,16 @@ def decide(
     pre, suf = stationary_trim(x, eps)
     if pre >= b - a:
         dec.status, dec.reason = "rejected", "t3_stationary"
+        name, moved, eps_j = _largest_motion(x, eps, cols, lay)
         dec.findings.append(
-            Finding(3, "t3_stationary", "no motion beyond the stillness thresholds", None, 1.0)
+            Finding(
+                3,
+                "t3_stationary",
+                f"no motion beyond the stillness thresholds: the most, {name}, moves {moved:.3g} "
+                f"(threshold {eps_j:g})",
+                eps_j,
+                moved,
+            )
         )
         return dec
     dec.trim_prefix, dec.trim_suffix = pre, suf
@@ -593,7 +612,14 @@ def decide(
     if frac > th.stationary_max_fraction:
         dec.status, dec.reason = "rejected", "t3_stationary"
         dec.findings.append(
-            Finding(3, "t3_stationary", f"{frac:.0%} of frames are still", th.stationary_max_fraction, frac)
+            Finding(
+                3,
+                "t3_stationary",
+                f"{frac:.0%} of frames are still over {th.stationary_window_s} s windows (limit "
+                f"{th.stationary_max_fraction:.0%})",
+                th.stationary_max_fraction,
+                frac,
+            )
         )
         return dec
     disp = _total_displacement(ce, ra, rb, lay)

@@ -380,7 +380,7 @@ def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
 
 def test_per_episode_failures_are_recorded_not_raised(tmp_path):
     """A contract field missing from the episodes and a NaN burst over a whole episode are manifest rows
-    with a reason; the run itself succeeds."""
+    with a reason; the run itself succeeds while any episode is retained."""
     import h5py
     import yaml
 
@@ -396,7 +396,8 @@ def test_per_episode_failures_are_recorded_not_raised(tmp_path):
     doc["fields"][0]["stream"] = "obs/left_joint_position"
     (src / "contract.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
     r = _cli("plan", str(src / "contract.yaml"), "-o", str(tmp_path / "p2"))
-    assert r.returncode == 0, r.stderr
+    # a wrong stream rejects every episode: the run fails (exit 1), and every decision is recorded
+    assert r.returncode == 1 and "no episode retained of 3 (t0_field_missing x3)" in r.stderr, r.stderr
     rows = pq.read_table(tmp_path / "p2" / "meta" / "manifest.parquet").to_pylist()
     assert {x["reason"] for x in rows} == {"t0_field_missing"}
     f = json.loads(rows[0]["findings"])[0]

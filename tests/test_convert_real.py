@@ -13,7 +13,7 @@ from dataengine.contract import check_contract_file
 from dataengine.paths import contracts_dir
 
 
-def _convert(name: str, out):
+def _convert(name: str, out, *extra):
     r = subprocess.run(
         [
             sys.executable,
@@ -25,6 +25,7 @@ def _convert(name: str, out):
             str(out),
             "--workers",
             "2",
+            *extra,
         ],
         capture_output=True,
         text=True,
@@ -48,7 +49,21 @@ def test_real_contracts_pass_check(shared_data):
 def test_so101_v30_joint_states_never_move(shared_data, tmp_path):
     """The SO-101 fixture's observation.state is constant in every episode (min == max in its own stats):
     the engine rejects all six as stationary instead of training on frozen states."""
-    rows, info = _convert("so101_follower_v30", tmp_path / "so101")
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dataengine.cli",
+            "convert",
+            str(contracts_dir() / "so101_follower_v30.yaml"),
+            "-o",
+            str(tmp_path / "refused"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 1 and "no episode retained of 6 (t3_stationary x6)" in r.stderr, r.stderr
+    rows, info = _convert("so101_follower_v30", tmp_path / "so101", "--allow-empty")
     assert len(rows) == 6 and {r["reason"] for r in rows} == {"t3_stationary"}
     assert info["total_episodes"] == 0
 

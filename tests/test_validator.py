@@ -74,11 +74,15 @@ def test_clean_datasets_pass_without_a_single_failure(bases):
 
 
 def test_empty_and_real_datasets_pass(shared_data, tmp_path):
-    """SO-101's state never moves, so every episode is rejected: an empty dataset is still valid."""
-    for name in ("so101_follower_v30", "husky_base_odometry"):
-        ds = _convert(REPO / f"contracts/{name}.yaml", tmp_path / name)
-        rep = validate([ds], workers=1)
-        assert rep.ok, (name, [f.line() for f in rep.failures])
+    """SO-101's state never moves, so every episode is rejected: the empty dataset it gives (only with
+    --allow-empty) is well-formed, and valid only when an empty one is allowed."""
+    ds = _convert(REPO / "contracts/husky_base_odometry.yaml", tmp_path / "husky")
+    rep = validate([ds], workers=1)
+    assert rep.ok, [f.line() for f in rep.failures]
+    ds = _convert(REPO / "contracts/so101_follower_v30.yaml", tmp_path / "so101", "--allow-empty")
+    rep = validate([ds], workers=1)
+    assert rep.failed_checks() == ["dataset.empty"], [f.line() for f in rep.failures]
+    assert validate([ds], workers=1, allow_empty=True).ok
 
 
 CASES = [(m, base) for m in MUTANTS for base in ("synthetic", "unpacked", "g1", "panda")]

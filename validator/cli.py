@@ -43,13 +43,16 @@ def main_cmd(
     ] = None,
     workers: Annotated[int | None, typer.Option("--workers", min=1, help="parallel workers")] = None,
     seed: Annotated[int, typer.Option("--seed", help="seed of --sample and of the random seeks")] = 0,
+    allow_empty: Annotated[
+        bool, typer.Option("--allow-empty", help="a dataset with no episode is valid (default: it fails)")
+    ] = False,
 ):
     """Check converted datasets independently of the engine that wrote them."""
     for d in datasets:
         if not d.is_dir():
             err.print(f"error: {d}: not a dataset directory")
             raise typer.Exit(2)
-    rep = validate(datasets, sample, workers, seed)
+    rep = validate(datasets, sample, workers, seed, allow_empty)
     out.print(_table(rep))
     for f in rep.failures:
         out.print(f"[red]FAIL[/] {f.line()}", highlight=False, soft_wrap=True)

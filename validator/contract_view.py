@@ -102,10 +102,23 @@ def view_of(contract: dict, layout: dict) -> ContractView:
     return ContractView(state, action, supervision, forbidden, joints, sorted(set(grippers)), gap)
 
 
+def _urdf_xml(path: Path) -> str:
+    """The URDF as ROS reads it: comments holding `--` (invalid XML that ROS tolerates) are dropped when the
+    file does not parse as it is."""
+    import re
+
+    text = Path(path).read_text(encoding="utf-8", errors="replace")
+    try:
+        ET.fromstring(text)
+        return text
+    except ET.ParseError:
+        return re.sub(r"<!--.*?-->", "", text, flags=re.DOTALL)
+
+
 def urdf_limits(path: Path) -> dict[str, tuple[float, float]]:
     """Joint name -> (lower, upper) for revolute and prismatic joints; continuous joints have none."""
     out = {}
-    root = ET.parse(path).getroot()
+    root = ET.fromstring(_urdf_xml(path))
     for j in root.iter("joint"):
         if j.get("type") not in ("revolute", "prismatic"):
             continue

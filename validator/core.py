@@ -312,7 +312,9 @@ def _run_episode(args):
     return check_episode(ctx, ep, first_row)
 
 
-def validate_dataset(root: Path, sample: int | None = None, workers: int = 1, seed: int = 0) -> Report:
+def validate_dataset(
+    root: Path, sample: int | None = None, workers: int = 1, seed: int = 0, allow_empty: bool = False
+) -> Report:
     rep = Report(datasets=[str(Path(root).resolve())])  # absolute: read from anywhere
     ds = load(root)
     for f in ds.problems:
@@ -324,6 +326,19 @@ def validate_dataset(root: Path, sample: int | None = None, workers: int = 1, se
     if not _check_info(ds, rep, dims):
         return rep
     _check_counts(ds, rep)
+    rep.ran("dataset.empty")
+    if not ds.episodes and not allow_empty:  # a CI job must not go green with no data
+        rep.fail(
+            Failure(
+                "dataset.empty",
+                ds.name,
+                None,
+                "meta/episodes",
+                "at least one episode",
+                "0",
+                "every source episode was rejected: see meta/manifest.parquet; --allow-empty accepts it",
+            )
+        )
     rows = _check_manifest(ds, rep) if ds.manifest is not None else {}
     first_row = _data_files(ds, rep)
     _video_files(ds, rep)
@@ -367,12 +382,16 @@ def validate_dataset(root: Path, sample: int | None = None, workers: int = 1, se
 
 
 def validate(
-    paths: list[Path], sample: int | None = None, workers: int | None = None, seed: int = 0
+    paths: list[Path],
+    sample: int | None = None,
+    workers: int | None = None,
+    seed: int = 0,
+    allow_empty: bool = False,
 ) -> Report:
     workers = workers or min(os.cpu_count() or 1, 8)
     total = Report()
     for p in paths:
-        r = validate_dataset(Path(p), sample, workers, seed)
+        r = validate_dataset(Path(p), sample, workers, seed, allow_empty)
         total.datasets += r.datasets
         total.sampled |= r.sampled
         total.merge(r)

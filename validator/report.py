@@ -9,6 +9,7 @@ from xml.etree import ElementTree as ET
 # Stable check codes: CI jobs and the mutation suite refer to them. Order is the report's order.
 CHECKS: dict[str, str] = {
     "meta.files": "required metadata files exist and parse",
+    "dataset.empty": "the dataset holds at least one episode (an empty one passes only with --allow-empty)",
     "schema.info": "info.json declares the canonical features (80-D state/action, masks, time, videos)",
     "schema.parquet": "every data file reads and its columns match the declared features",
     "schema.counts": "total_frames, total_episodes, total_tasks, episode lengths, row ranges, rows per data file",

@@ -123,6 +123,12 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
             if on_profile:
                 on_profile(name, "plan", 0.0)
             s = plan(corpus.contract_path(p), dataset, sources, ex.kind, ex.workers)
+            if not s["retained"]:  # the decisions are in its manifest; an empty dataset is no profile
+                reasons = ", ".join(f"{k} x{v}" for k, v in s["rejected_by_reason"].items())
+                raise EngineError(
+                    f"no episode retained of {s['episodes']} ({reasons or 'no episode found'}); every "
+                    f"reason is in {dataset / fmt.MANIFEST}"
+                )
             if on_profile:
                 on_profile(name, "write", 0.0)
             w = write(

@@ -132,7 +132,8 @@ def rows_table(ce, se, p: Placement, fps: float) -> pa.Table:
         state = rebase(state, a, lay, ref_pose)
         if ce.action_mask[bp].all():
             action = rebase(action, a, lay, ref_pose)
-    state, action = state[a:b].astype(np.float32), action[a:b].astype(np.float32)
+    # + 0.0 turns -0.0 (e.g. an inverted gripper range at its end) into +0.0: no sign on a zero
+    state, action = state[a:b].astype(np.float32) + 0.0, action[a:b].astype(np.float32) + 0.0
     fi = np.arange(n, dtype=np.int64)
 
     def vec(x):

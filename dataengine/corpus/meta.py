@@ -158,11 +158,27 @@ class DatasetMeta:
         eps = self.episodes
         if not 0 <= k < len(eps) or eps[k].index != k:
             match = [e for e in eps if e.index == k]
+            if not match and not eps:
+                raise EngineError(f"{self.root}: nothing was retained ({self._rejections()})")
             if not match:
-                last = f"0..{len(eps) - 1}" if eps else "none"
-                raise EngineError(f"{self.root}: no episode {k} (the dataset has {len(eps)}: {last})")
+                raise EngineError(
+                    f"{self.root}: no episode {k} (the dataset has {len(eps)}: 0..{len(eps) - 1})"
+                )
             return match[0]
         return eps[k]
+
+    def _rejections(self) -> str:
+        """Why the source episodes were rejected, from the manifest: `6 rejected: t3_stationary x6; ...`."""
+        try:
+            rows = self.manifest_columns(["status", "reason"])
+        except (OSError, ValueError, KeyError, EngineError):
+            return "no manifest says why"
+        counts: dict[str, int] = {}
+        for r in rows:
+            if r["status"] != "retained":
+                counts[r["reason"]] = counts.get(r["reason"], 0) + 1
+        reasons = ", ".join(f"{k} x{v}" for k, v in sorted(counts.items())) or "no source episode"
+        return f"{sum(counts.values())} rejected: {reasons}; every reason is in {self.path(fmt.MANIFEST)}"
 
     def data_files(self) -> list[Path]:
         """Every data file, in order (each once, however many episodes it packs)."""

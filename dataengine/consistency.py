@@ -1,0 +1,244 @@
+"""Physical-consistency detectors (Tier 1): data that disagrees with itself the way a contract mistake
+makes it disagree. A wrong unit, quaternion order or column index converts into numbers that look fine
+one channel at a time; two channels of the same robot (a base's twist and its pose, a joint and its URDF
+limits, a planar base and its tilt) expose it.
+
+Each detector flags frames, with its reason code, threshold and measured value. When the disagreement is
+systematic (the whole episode, by a large factor), the finding is a verdict: the episode is rejected with
+that reason, and the message names the contract field to check, with the unit factor it suggests
+(1000: mm and m, 57.3: degrees and radians).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .canonicalize import CanonicalEpisode
+from .contract.model import BasePoseField, BaseVelocityField, Contract
+from .findings import Finding
+from .layout import Layout
+from .thresholds import TierThresholds
+
+# factors a unit mistake multiplies by, and what they suggest
+UNIT_FACTORS = (
+    (1000.0, "a factor of 1000: mm and m?"),
+    (100.0, "a factor of 100: cm and m?"),
+    (180.0 / np.pi, "a factor of 57.3 (180/pi): degrees and radians?"),
+    (25.4, "a factor of 25.4: inches and mm?"),
+)
+PLANAR_BASES = ("omni", "differential")
+
+
+def unit_hint(ratio: float) -> str:
+    """The unit mix-up a ratio suggests, or ''."""
+    if not np.isfinite(ratio) or ratio <= 0:
+        return ""
+    r = max(ratio, 1.0 / ratio)
+    for factor, hint in UNIT_FACTORS:
+        if abs(r / factor - 1.0) < 0.15:
+            return " (" + hint + ")"
+    return ""
+
+
+def _windows(per_step: np.ndarray, w: int) -> np.ndarray:
+    """Sums over every window of w consecutive steps (len(per_step) - w + 1 of them)."""
+    c = np.r_[0.0, np.cumsum(per_step)]
+    return c[w:] - c[:-w]
+
+
+def rate_against_position(
+    moved: np.ndarray,
+    integrated: np.ndarray,
+    skip: np.ndarray,
+    window: int,
+    min_motion: float,
+    ratio_max: float,
+) -> tuple[np.ndarray, float, float, float]:
+    """Compare, over windows of `window` steps, how far a position moved (`moved[k]`: |x[k+1] - x[k]|) with
+    how far its rate says it moved (`integrated[k]`: |v[k]| dt). Steps touching a `skip` frame are not
+    judged, nor windows where both stay below `min_motion`.
+
+    Returns (frames of windows whose ratio is outside [1/ratio_max, ratio_max], episode ratio of the judged
+    steps, total moved, total integrated)."""
+    T = len(skip)
+    mask = np.zeros(T, dtype=bool)
+    n = len(moved)
+    if n == 0:
+        return mask, float("nan"), 0.0, 0.0
+    bad_step = skip[:-1] | skip[1:] | ~np.isfinite(moved) | ~np.isfinite(integrated)
+    m = np.where(bad_step, 0.0, moved)
+    v = np.where(bad_step, 0.0, integrated)
+    total_m, total_v = float(m.sum()), float(v.sum())
+    ratio = total_m / total_v if total_v > 0 else (float("inf") if total_m > 0 else float("nan"))
+    w = min(window, n)
+    wm, wv = _windows(m, w), _windows(v, w)
+    clean = _windows(bad_step.astype(float), w) == 0
+    judged = clean & (np.maximum(wm, wv) >= min_motion)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = np.where(wv > 0, wm / wv, np.inf)
+    off = judged & ((r > ratio_max) | (r < 1.0 / ratio_max))
+    for k in np.flatnonzero(off):
+        mask[k : k + w + 1] = True
+    return mask, ratio, total_m, total_v
+
+
+def _systematic(ratio: float, total: float, min_total: float, ratio_max: float) -> bool:
+    return total >= min_total and (not np.isfinite(ratio) or ratio > ratio_max or ratio < 1.0 / ratio_max)
+
+
+def twist_against_pose(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip
+) -> list[Finding]:
+    """The base twist (state) against the derivative of the base pose (state): speed and heading rate."""
+    twist = next((f for f in c.fields_by_role("state") if isinstance(f, BaseVelocityField)), None)
+    pose = next((f for f in c.fields_by_role("state") if isinstance(f, BasePoseField)), None)
+    if twist is None or pose is None or ce.base_pose_absolute is None:
+        return []
+    hz = c.source.control_hz
+    tw = ce.state[:, lay.slice("body.base_vel")]
+    xyyaw = ce.base_pose_absolute
+    skip = skip | ~np.isfinite(tw).all(axis=1) | ~np.isfinite(xyyaw).all(axis=1)
+    w = max(2, int(round(th.twist_pose_window_s * hz)))
+    out = []
+    checks = (
+        (
+            "speed",
+            np.linalg.norm(np.diff(xyyaw[:, :2], axis=0), axis=1),
+            np.linalg.norm(tw[:-1, :2], axis=1) / hz,
+            th.twist_pose_min_motion_m,
+            "m",
+            f"check {pose.name} position.unit and {twist.name} linear.unit",
+            "moves",
+        ),
+        (
+            "heading",
+            np.abs(np.diff(xyyaw[:, 2])),
+            np.abs(tw[:-1, 2]) / hz,
+            th.twist_pose_min_turn_rad,
+            "rad",
+            f"check {twist.name} angular.unit and {pose.name} orientation",
+            "heading turns",
+        ),
+    )
+    for what, moved, integrated, min_motion, unit, advice, verb in checks:
+        mask, ratio, tm, tv = rate_against_position(
+            moved, integrated, skip, w, min_motion, th.twist_pose_window_ratio_max
+        )
+        verdict = _systematic(ratio, max(tm, tv), 5 * min_motion, th.twist_pose_ratio_max)
+        if not mask.any() and not verdict:
+            continue
+        what_v = "speed" if what == "speed" else "wz"
+        msg = (
+            f"{pose.name} {verb} {tm:.3g} {unit} while {twist.name} {what_v} integrates to {tv:.3g} {unit} "
+            f"(ratio {ratio:.3g}{unit_hint(ratio)}): {advice}"
+        )
+        if verdict and not mask.any():
+            mask = ~skip
+        out.append(
+            Finding(1, "t1_twist_pose", msg, th.twist_pose_ratio_max, float(ratio), mask, verdict=verdict)
+        )
+    return out
+
+
+def base_planarity(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Finding | None:
+    """A planar (omni or differential) base turns about z only: a tilted orientation is a misread one."""
+    if c.source.robot.base not in PLANAR_BASES or ce.base_tilt is None:
+        return None
+    tilt = ce.base_tilt
+    fin = np.isfinite(tilt)
+    m = fin & (tilt > th.base_tilt_max_rad)
+    if not m.any():
+        return None
+    pose = next((f for f in c.fields_by_role("state") if isinstance(f, BasePoseField)), None)
+    order = ""
+    if pose is not None and pose.orientation.rotation.convention == "quat":
+        order = f" (declared order {pose.orientation.rotation.order}: is it the other one?)"
+    worst = float(np.nanmax(tilt))
+    return Finding(
+        1,
+        "t1_base_not_planar",
+        f"{pose.name if pose else 'base pose'} tilts up to {np.degrees(worst):.1f} deg from vertical on "
+        f"{int(m.sum())} frames, impossible for a {c.source.robot.base} base: check the orientation's "
+        f"convention and order{order}",
+        th.base_tilt_max_rad,
+        worst,
+        m,
+        verdict=bool(np.median(tilt[fin]) > th.base_tilt_max_rad),
+    )
+
+
+def joint_limits(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Finding | None:
+    """Mapped joints (state and action) within their URDF limits, with the validator's tolerance."""
+    if not ce.joint_limits:
+        return None
+    T = ce.num_frames
+    mask = np.zeros(T, dtype=bool)
+    worst = None  # (excess, slot, name, lo, hi, value, which, frames out)
+    for slot, (name, lo, hi, field_name) in sorted(ce.joint_limits.items()):
+        for which, arr, amask in (("state", ce.state, ce.state_mask), ("action", ce.action, ce.action_mask)):
+            if not amask[slot]:
+                continue
+            v = arr[:, slot]
+            with np.errstate(invalid="ignore"):
+                out = np.isfinite(v) & ((v < lo - th.joint_limit_tol_rad) | (v > hi + th.joint_limit_tol_rad))
+            if not out.any():
+                continue
+            mask |= out
+            k = int(np.nanargmax(np.where(out, np.maximum(lo - v, v - hi), -np.inf)))
+            excess = float(max(lo - v[k], v[k] - hi))
+            if worst is None or excess > worst[0]:
+                worst = (excess, slot, name, lo, hi, float(v[k]), which, int(out.sum()), field_name)
+    if worst is None:
+        return None
+    _, slot, name, lo, hi, value, which, n, field_name = worst
+    reach = max(abs(lo), abs(hi))
+    hint = unit_hint(abs(value) / reach) if abs(value) > 10 * reach else ""
+    return Finding(
+        1,
+        "t1_joint_limits",
+        f"{name} ({which} of {field_name}) reaches {value:.4g}, outside its URDF limits [{lo:.4g}, {hi:.4g}] on "
+        f"{n} frames{hint}: check {field_name}'s select (an index off by one takes the neighbouring column) "
+        "and unit",
+        th.joint_limit_tol_rad,
+        value,
+        mask,
+        verdict=bool(mask.mean() > 0.5),
+    )
+
+
+def implausible_tcp(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
+    """A TCP farther from the canonical frame than any arm reaches is a unit or frame error, not motion."""
+    out = []
+    for arm in ("left", "right"):
+        ps = lay.slice(f"{arm}.eef_pos")
+        if not ce.state_mask[ps].all():
+            continue
+        d = np.linalg.norm(ce.state[:, ps], axis=1)
+        fin = np.isfinite(d)
+        m = fin & (d > th.tcp_reach_max_m)
+        if not m.any():
+            continue
+        med = float(np.median(d[fin]))
+        out.append(
+            Finding(
+                1,
+                "t1_implausible",
+                f"{arm} TCP {np.nanmax(d):.3g} m from {c.canonical_frame} (median {med:.3g} m), beyond any arm's "
+                f"reach of {th.tcp_reach_max_m} m: a likely unit error (check the pose's position.unit) or a "
+                "wrong parent frame",
+                th.tcp_reach_max_m,
+                float(np.nanmax(d)),
+                m,
+                verdict=med > th.tcp_reach_max_m,
+            )
+        )
+    return out
+
+
+def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
+    """Every detector, the most specific first: the first verdict names the episode's reason (a misread
+    quaternion also breaks the heading rate, but planarity says why)."""
+    out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th)) if f is not None]
+    out += implausible_tcp(c, ce, th, lay)
+    out += twist_against_pose(c, ce, th, lay, skip)
+    return out

@@ -1,0 +1,412 @@
+"""Semantic guardrails: a plausible one-line contract mistake on a real fixture must be rejected or flagged
+with a message naming the likely mistake, never converted into valid-looking wrong data. The same
+detectors find nothing on the correct contracts and on synthetic sources with known ground truth.
+
+Base cases use the Husky bag (wheel odometry: pose and twist of one robot), joint cases robosuite Lift."""
+
+import json
+from pathlib import Path
+
+import pyarrow.parquet as pq
+import pytest
+
+from dataengine.paths import contracts_dir
+from dataengine.plan import plan
+
+GUARDRAILS = {"t1_twist_pose", "t1_base_not_planar", "t1_joint_limits", "t1_joint_rate", "t1_implausible"}
+
+
+def _contract(name: str, tmp: Path, old: str | None = None, new: str | None = None) -> Path:
+    """The shipped contract, its source paths made absolute, with `old` replaced by `new` once."""
+    text = (contracts_dir() / f"{name}.yaml").read_text()
+    text = text.replace("../../shared/data", str((contracts_dir() / "../../shared/data").resolve()))
+    if old is not None:
+        assert text.count(old) >= 1, f"{old!r} not in {name}"
+        text = text.replace(old, new, 1)
+    f = tmp / f"{name}.yaml"
+    f.write_text(text)
+    return f
+
+
+def _plan(contract: Path, out: Path) -> list[dict]:
+    plan(contract, out, workers=1)
+    return pq.read_table(out / "meta" / "manifest.parquet").to_pylist()
+
+
+def _findings(row: dict, codes=GUARDRAILS) -> list[dict]:
+    return [f for f in json.loads(row["findings"]) if f["code"] in codes]
+
+
+def _why(row: dict) -> str:
+    from dataengine.manifest import why
+
+    return why(row)
+
+
+@pytest.fixture(scope="module")
+def husky_clean(shared_data, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("husky")
+    return _plan(_contract("husky_base_odometry", tmp), tmp / "out")
+
+
+@pytest.fixture(scope="module")
+def lift_clean(shared_data, tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("lift")
+    return _plan(_contract("robosuite_lift_panda", tmp), tmp / "out")
+
+
+def test_clean_real_fixtures_gain_no_guardrail_finding(husky_clean, lift_clean):
+    for rows in (husky_clean, lift_clean):
+        assert rows and all(r["status"] == "retained" for r in rows), [r["reason"] for r in rows]
+        assert [f for r in rows for f in _findings(r)] == []
+
+
+def test_base_position_in_mm_instead_of_m_is_rejected_naming_the_unit(shared_data, tmp_path):
+    c = _contract(
+        "husky_base_odometry",
+        tmp_path,
+        "position: {path: pose.pose.position, unit: m}",
+        "position: {path: pose.pose.position, unit: mm}",
+    )
+    (row,) = _plan(c, tmp_path / "out")
+    assert row["status"] == "rejected"
+    (f,) = _findings(row, {"t1_twist_pose"})
+    assert "position.unit" in f["message"] and "linear.unit" in f["message"], f["message"]
+    assert f["value"] == pytest.approx(1e-3, rel=0.2)  # pose path / integrated twist
+    assert row["reason"] == "t1_twist_pose" and "position.unit" in _why(row)  # what `plan` prints
+
+
+def test_base_angular_velocity_in_deg_s_instead_of_rad_s_is_rejected(shared_data, tmp_path):
+    c = _contract("husky_base_odometry", tmp_path, "unit: rad/s", "unit: deg/s")
+    (row,) = _plan(c, tmp_path / "out")
+    assert row["status"] == "rejected"
+    (f,) = _findings(row, {"t1_twist_pose"})
+    assert row["reason"] == "t1_twist_pose"
+    assert (
+        "angular.unit" in f["message"] and "heading" in f["message"] and "degrees and radians" in f["message"]
+    )
+    assert f["value"] == pytest.approx(57.3, rel=0.2)  # yaw turned / integrated wz
+
+
+def test_quaternion_order_wxyz_on_an_xyzw_source_is_not_planar(shared_data, tmp_path):
+    c = _contract("husky_base_odometry", tmp_path, "order: xyzw", "order: wxyz")
+    (row,) = _plan(c, tmp_path / "out")
+    assert row["status"] == "rejected"
+    (f,) = _findings(row, {"t1_base_not_planar"})
+    assert row["reason"] == "t1_base_not_planar"
+    assert "order" in f["message"] and "differential" in f["message"], f["message"]
+    assert f["value"] > 1.0  # tilt in rad: a rotation about a horizontal axis
+
+
+def test_off_by_one_joint_index_is_outside_the_urdf_limits(shared_data, tmp_path):
+    c = _contract(
+        "robosuite_lift_panda",
+        tmp_path,
+        "select: {indices: [1, 2, 3, 4, 5, 6, 7]}",
+        "select: {indices: [0, 1, 2, 3, 4, 5, 6]}",
+    )
+    (row,) = _plan(c, tmp_path / "out")
+    (f,) = _findings(row, {"t1_joint_limits"})
+    assert "panda_joint1" in f["message"] and "select" in f["message"], f["message"]
+    assert f["value"] > 2.8973  # the time column, growing past the limit
+    # what is retained is within the limits (the validator would fail anything else)
+    if row["status"] == "retained":
+        bad = {tuple(i) for i in f["intervals"]}
+        assert all(b <= row["retained_start"] or a >= row["retained_stop"] for a, b in bad)
+
+
+def test_radians_declared_for_degree_joints_are_outside_the_limits(tmp_path):
+    """The synthetic arm records degrees; `unit: rad` makes every moving joint 57x too far."""
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(
+        tmp_path / "src", SynthConfig(fmt="hdf5", episodes=1, seed=5, duration_s=8.0, width=32, height=24)
+    )
+    c = tmp_path / "src" / "contract.yaml"
+    c.write_text(
+        c.read_text().replace("unit: deg\n  target: left.joints", "unit: rad\n  target: left.joints", 1)
+    )
+    (row,) = _plan(c, tmp_path / "out")
+    assert row["status"] == "rejected"
+    (f,) = _findings(row, {"t1_joint_limits"})
+    assert "left_joint" in f["message"] and "unit" in f["message"], f["message"]
+
+
+def test_synthetic_sources_gain_no_guardrail_finding(tmp_path):
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    for fmt in ("ros2-mcap", "hdf5"):
+        write_synthetic(
+            tmp_path / fmt, SynthConfig(fmt=fmt, episodes=3, seed=5, duration_s=8.0, width=32, height=24)
+        )
+        rows = _plan(tmp_path / fmt / "contract.yaml", tmp_path / f"{fmt}-out")
+        assert [f for r in rows for f in _findings(r)] == [], fmt
+        assert all(r["status"] == "retained" for r in rows), [r["reason"] for r in rows]
+
+
+def _cli(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True)
+
+
+def test_an_all_rejected_run_exits_1_but_records_every_decision(shared_data, tmp_path):
+    c = _contract("husky_base_odometry", tmp_path, "order: xyzw", "order: wxyz")
+    out = tmp_path / "out"
+    r = _cli("convert", str(c), "-o", str(out), "--workers", "1")
+    assert r.returncode == 1, r.stdout + r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert "no episode retained" in line and "t1_base_not_planar" in line and "--allow-empty" in line, line
+    assert pq.read_table(out / "meta" / "manifest.parquet").num_rows == 1  # the decision is recorded
+    assert not (out / "data").exists() and not (out / "meta" / "info.json").exists()  # nothing else written
+    r = _cli("write", str(out))
+    assert r.returncode == 1 and "no episode retained" in r.stderr, r.stderr
+    r = _cli("convert", str(c), "-o", str(out), "--workers", "1", "--allow-empty")
+    assert r.returncode == 0, r.stderr
+    assert json.loads((out / "meta" / "info.json").read_text())["total_episodes"] == 0
+    # and the validator does not call an empty dataset valid unless told to
+    v = _validate(out)
+    assert v.returncode == 1 and "dataset.empty" in v.stdout, v.stdout
+    v = _validate(out, "--allow-empty")
+    assert v.returncode == 0, v.stdout
+    # inspecting it says that nothing was retained, and why
+    r = _cli("view", str(out), "--save", str(tmp_path / "x.rrd"))
+    assert r.returncode == 2 and "nothing was retained (1 rejected: t1_base_not_planar x1" in r.stderr, (
+        r.stderr
+    )
+
+
+def _validate(*args):
+    import subprocess
+    import sys
+
+    return subprocess.run(
+        [sys.executable, "-m", "validator.cli", *map(str, args)], capture_output=True, text=True
+    )
+
+
+def test_a_declared_format_that_is_not_the_files_is_refused(shared_data, tmp_path):
+    c = _contract("husky_base_odometry", tmp_path, "format: ros1", "format: ros2-mcap")
+    r = _cli("plan", str(c), "-o", str(tmp_path / "out"))
+    assert r.returncode != 0
+    (line,) = r.stderr.strip().splitlines()
+    assert "test1.bag" in line and "ros2-mcap" in line and "ROS 1 bag" in line and "format: ros1" in line, (
+        line
+    )
+    assert not (tmp_path / "out").exists()
+
+
+def test_no_negative_zero_is_written(shared_data, tmp_path):
+    """robosuite's gripper command +1 (closed) normalises to -0.0 with an inverted range: written as +0.0."""
+    import numpy as np
+
+    out = tmp_path / "lift"
+    r = _cli("convert", str(_contract("robosuite_lift_panda", tmp_path)), "-o", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    t = pq.read_table(next((out / "data").rglob("*.parquet")))
+    for col in ("observation.state", "action"):
+        x = np.asarray(t[col].to_pylist(), dtype=np.float32)
+        assert not (np.signbit(x) & (x == 0)).any(), col
+
+
+def test_interpolating_between_equal_neighbours_invents_no_motion():
+    """A joint that holds its value must come out exactly equal, not 1e-16 apart (the frozen and stationary
+    detectors would read float noise as motion)."""
+    import numpy as np
+
+    from dataengine.sync import resample
+
+    stamps = np.array([0, 13_000_000, 31_000_000, 47_000_000, 80_000_000])
+    v = np.full((5, 3), [0.1, -2.7, 1.3])
+    grid = np.arange(0, 80_000_000, 7_000_000)
+    r = resample(stamps, v, grid, "interp", 0.1)
+    assert r.valid.all() and (r.values == v[0]).all()
+    rot = np.repeat(np.array([[0.36, 0.48, -0.8], [-0.8, 0.6, 0.0], [0.48, 0.64, 0.6]])[None], 5, axis=0)
+    r = resample(stamps, rot, grid, "interp", 0.1, rotation=True)
+    assert (r.values == rot[0]).all()
+
+
+def test_a_still_robot_with_float_noise_is_stationary_not_frozen():
+    import numpy as np
+
+    from dataengine.canonicalize import CanonicalEpisode
+    from dataengine.layout import canonical_layout
+    from dataengine.thresholds import TierThresholds
+    from dataengine.tiers import tier1
+
+    lay = canonical_layout()
+    T = 300
+    st = np.zeros((T, 80))
+    mask = np.zeros(80, dtype=bool)
+    sl = lay.slice("right.joints")
+    mask[sl] = True
+    st[:, sl] = np.linspace(-1, 1, sl.stop - sl.start)  # a still arm...
+    st[::7, sl.start + 1] += 1e-16 * 4  # ...whose interpolated values wobble in the last bit
+    st[150:, sl.start] = 0.3  # one joint moved once, long ago: a channel that does change
+
+    class C:
+        class source:
+            control_hz = 25.0
+
+    ce = CanonicalEpisode(
+        "x",
+        np.arange(T) * 40_000_000,
+        st,
+        np.zeros_like(st),
+        mask,
+        np.zeros(80, dtype=bool),
+        np.zeros(T, dtype=bool),
+    )
+    assert [f.code for f in tier1(C, ce, TierThresholds(), lay)] == []
+
+
+def test_a_release_at_the_end_is_motion_not_a_stationary_suffix(tmp_path):
+    """The last second of the episode is the gripper opening with everything else still: it is the end of
+    the task, and must be retained, not trimmed as stationary."""
+    import h5py
+    import numpy as np
+
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(
+        tmp_path / "src", SynthConfig(fmt="hdf5", episodes=1, seed=5, duration_s=10.0, width=32, height=24)
+    )
+    K, R = 200, 25  # hold everything from frame K; the gripper opens over R frames after it
+    with h5py.File(tmp_path / "src" / "source" / "episode_000.hdf5", "r+") as f:
+        d = f["data/demo_0"]
+        for key in d["obs"]:
+            if key.endswith("_image") or key.endswith("_gripper"):
+                continue
+            a = d["obs"][key][...]
+            a[K:] = 0.0 if key == "base_twist" else a[K]
+            d["obs"][key][...] = a
+        g = d["obs/left_gripper"][...]
+        end = 0.0 if g[K, 0] > 500 else 1000.0  # open if closed (0 counts), else close: a full stroke
+        g[K:, 0] = np.r_[np.linspace(g[K, 0], end, R), np.full(len(g) - K - R, end)]
+        d["obs/left_gripper"][...] = g
+        gr = d["obs/right_gripper"][...]
+        gr[K:] = gr[K]
+        d["obs/right_gripper"][...] = gr
+        act = d["actions"][...]
+        act[K:, 0:6] = d["obs/left_joint_pos"][K]
+        act[K:, 7:13] = d["obs/right_joint_pos"][K]
+        act[K:, 14:17] = 0.0
+        act[K:-1, 6] = g[K + 1 :, 0]
+        act[-1, 6] = g[-1, 0]
+        act[K:, 13] = gr[K, 0]
+        d["actions"][...] = act
+    (row,) = _plan(tmp_path / "src" / "contract.yaml", tmp_path / "out")
+    assert row["status"] == "retained", _why(row)
+    # kept to within the gripper's stillness threshold of fully open (before: cut at the arm's rest, K + 1)
+    assert row["retained_stop"] >= K + R - 2, (row["retained_stop"], row["findings"])
+
+
+R1_TORSO = [f"torso_joint{i}" for i in range(1, 5)]
+R1_ARM = [f"left_arm_joint{i}" for i in range(1, 7)]
+
+
+def _r1_source(tmp: Path, shared_data: Path, with_torso: bool) -> Path:
+    """A Galaxea R1 recording (torso and left arm, HDF5, 20 Hz, 8 s) whose torso moves, and its contract."""
+    import h5py
+    import numpy as np
+
+    T = 160
+    t = np.arange(T) / 20.0
+    torso = np.c_[
+        0.4 + 0.3 * np.sin(0.7 * t),
+        -0.5 + 0.4 * np.sin(0.5 * t),
+        0.3 * np.sin(0.9 * t),
+        0.5 * np.sin(0.3 * t),
+    ]
+    arm = np.c_[
+        0.3 * np.sin(t), 1.2 + 0.4 * np.sin(0.8 * t), -1.0 + 0.3 * np.sin(0.6 * t),
+        0.2 * np.sin(1.1 * t), 0.4 * np.sin(0.7 * t), 0.5 * np.sin(0.4 * t),
+    ]  # fmt: skip
+    src = tmp / "r1.hdf5"
+    with h5py.File(src, "w") as f:
+        f["data/demo_0/obs/torso"] = torso
+        f["data/demo_0/obs/left_arm"] = arm
+        f["data/demo_0"].attrs["num_samples"] = T
+    urdf = shared_data / "urdf" / "galaxea_r1" / "r1_robot.urdf"
+    torso_field = (
+        "  - {name: torso, kind: joints, role: state, stream: obs/torso, path: '', select: {indices: [0, 1, 2, 3]},\n"
+        f"     urdf_joints: {R1_TORSO}, unit: rad, target: body.torso}}\n"
+        if with_torso
+        else ""
+    )
+    c = tmp / ("r1.yaml" if with_torso else "r1_no_torso.yaml")
+    c.write_text(
+        "contract_version: 1\nname: r1_torso\n"
+        f"source: {{format: hdf5, files: [{src}], revision: synthetic, control_hz: 20,\n"
+        f"  robot: {{name: r1, embodiment: galaxea_r1, urdf: {urdf}, base: fixed, arms: 2}},\n"
+        "  episodes: {mode: per_group}}\n"
+        "canonical_frame: base_link\nlanguage: {source: constant, value: reach}\n"
+        "control: {supervision: joint, action_source: next_state}\nfields:\n"
+        + torso_field
+        + "  - {name: q, kind: joints, role: state, stream: obs/left_arm, path: '', select: {indices: [0, 1, 2, 3, 4, 5]},\n"
+        f"     urdf_joints: {R1_ARM}, unit: rad, target: left.joints}}\n"
+        "  - {name: eef, kind: fk_pose, role: state, target: left.eef, joints: q, link: left_gripper_link, parent: base_link}\n"
+        "tiers: {min_length_steps: 40}\n"
+    )
+    return c
+
+
+def test_fk_uses_every_mapped_joint_on_the_chain(shared_data, tmp_path):
+    """The R1's left arm hangs from a 4-joint torso: its TCP is FK of torso and arm together, not of the
+    arm with the torso held at 0 (0.1 m and more away), though another field maps the torso."""
+    import h5py
+    import numpy as np
+    import pinocchio as pin
+
+    from dataengine.contract import load_contract
+    from dataengine.layout import canonical_layout
+    from dataengine.pipeline import process
+    from dataengine.sources import list_episodes
+
+    lc = load_contract(_r1_source(tmp_path, shared_data, with_torso=True))
+    o = process(lc, list_episodes(lc).refs[0], with_images=False)
+    got = o.canonical.state[:, canonical_layout().slice("left.eef_pos")]
+    m = pin.buildModelFromUrdf(str(shared_data / "urdf" / "galaxea_r1" / "r1_robot.urdf"))
+    d, fid = m.createData(), m.getFrameId("left_gripper_link")
+    with h5py.File(tmp_path / "r1.hdf5") as f:
+        q = np.c_[f["data/demo_0/obs/torso"][...], f["data/demo_0/obs/left_arm"][...]]
+    want, arm_only = [], []
+    for row in q:
+        for values, out in ((row, want), (np.r_[np.zeros(4), row[4:]], arm_only)):
+            full = pin.neutral(m)
+            for name, v in zip(R1_TORSO + R1_ARM, values, strict=True):
+                full[m.joints[m.getJointId(name)].idx_q] = v
+            pin.forwardKinematics(m, d, full)
+            out.append(pin.updateFramePlacement(m, d, fid).translation.copy())
+    fin = np.isfinite(got).all(axis=1)  # the last frame has no next state for its action: a defect
+    assert fin.sum() == len(q) - 1 and np.abs(got[fin] - np.array(want)[fin]).max() < 1e-9
+    assert np.linalg.norm(np.array(arm_only) - np.array(want), axis=1).max() > 0.1  # what the bug gave
+
+
+def test_a_chain_joint_no_field_maps_is_a_plan_note(shared_data, tmp_path):
+    c = _r1_source(tmp_path, shared_data, with_torso=False)
+    s = plan(c, tmp_path / "out", workers=1)
+    notes = [p for p in s["problems"] if "torso_joint1" in p]
+    assert notes and "held at 0" in notes[0] and "left_gripper_link" in notes[0], s["problems"]
+
+
+def test_a_urdf_with_double_dashes_in_comments_loads_as_ros_would(shared_data, tmp_path):
+    """`--` inside an XML comment is invalid XML that ROS's parser accepts (real URDFs carry it)."""
+    from dataengine.errors import EngineError
+    from dataengine.kinematics import KinematicModel, inspect_urdf
+    from validator.contract_view import urdf_limits
+
+    text = (shared_data / "urdf" / "galaxea_r1" / "r1_robot.urdf").read_text()
+    quirky = tmp_path / "r1.urdf"
+    quirky.write_text(text.replace("<robot", "<!-- generated -- do not edit -->\n<robot", 1))
+    assert inspect_urdf(quirky).joints["torso_joint1"].upper == pytest.approx(1.8326)
+    assert KinematicModel(quirky).chain_joints("left_gripper_link") == R1_TORSO + R1_ARM
+    assert urdf_limits(quirky)["torso_joint1"] == pytest.approx((-1.1345, 1.8326))
+    broken = tmp_path / "broken.urdf"
+    broken.write_text(text.replace("</robot>", "<joint name='x'></robot>"))
+    with pytest.raises(EngineError) as e:
+        inspect_urdf(broken)
+    assert (
+        "broken.urdf" in str(e.value) and "without its comments" in str(e.value) and "\n" not in str(e.value)
+    )
