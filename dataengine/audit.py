@@ -109,7 +109,10 @@ def draft_contract(audit: dict, contract_dir: Path) -> tuple[dict, list[str]]:
     notes: list[str] = []
     language: dict = {"source": _todo("constant | stream | metadata | none")}
     control_hz: object = _todo("control rate in Hz")
-    source: dict = {"format": fmt, "files": [rel], "revision": _todo("pin the upstream revision or sha256")}
+    from .provenance import files_of, hash_files, pin_of
+
+    # pinned by content: the plan refuses other files under this name
+    source: dict = {"format": fmt, "files": [rel], "sha256": pin_of(hash_files(files_of(src), {}))}
     if fmt in ros.FORMATS:
         joint_rates = []
         for s in audit["streams"]:

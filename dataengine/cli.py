@@ -521,6 +521,25 @@ def convert(
 
 
 @app.command()
+def pin(contract: Annotated[Path, typer.Argument(help="frame contract")]):
+    """Print the sha256 that pins the contract's sources (its `source.sha256`): over every file's sha256."""
+    from .contract import load_contract
+    from .provenance import files_of, hash_files, pin_of
+    from .sources import resolve_files
+
+    lc = load_contract(contract)
+    files = sorted({f for s in resolve_files(lc) for f in files_of(s)})
+    value = pin_of(hash_files(files, {}))
+    state = ""
+    if lc.contract.source.sha256:
+        state = (
+            " (matches source.sha256)" if value == lc.contract.source.sha256 else " (source.sha256 differs)"
+        )
+    err.print(f"{len(files)} source file(s){state}")
+    print(value)
+
+
+@app.command()
 def stats(
     dataset: Annotated[Path, typer.Argument(help="a converted dataset directory")],
 ):

@@ -42,6 +42,7 @@ SCHEMA = pa.schema(
         ("language", pa.string()),
         ("sync_diagnostics", pa.string()),  # JSON list of per-stream diagnostics
         ("contract_sha256", pa.string()),
+        ("source_sha256", pa.string()),  # the source file's sha256 (a directory source: over its files)
         ("engine_version", pa.string()),
         # pass 2
         ("episode_index", pa.int64()),
@@ -92,6 +93,7 @@ def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_
         "language": o.synced.language,
         "sync_diagnostics": json.dumps([x.as_dict() for x in o.synced.diagnostics], default=float),
         "contract_sha256": contract_sha,
+        "source_sha256": None,  # set by the plan, which hashes each source once
         "engine_version": __version__,
         "episode_index": None,
         "dataset_from_index": None,

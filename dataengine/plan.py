@@ -17,7 +17,8 @@ from .errors import EngineError
 from .executors import check_executor, check_shared_output, run_units
 from .manifest import ManifestWriter, PlanSummary, row_from_outcome
 from .pipeline import failed_outcome, process
-from .sources import list_episodes
+from .provenance import check_pin, files_of, hash_files, read_cache, source_sha256, write_cache
+from .sources import list_episodes, resolve_files
 
 
 @lru_cache(maxsize=4)
@@ -89,14 +90,31 @@ def plan(
     if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
         raise EngineError(str(listing.problems[0]))
     notes = fk_notes(lc)  # contract-wide, so said once here rather than per episode
+    # every source file hashed (cached by size and mtime), and the pin checked, before any decision
+    sources_of = sorted({Path(r.source) for r in listing.refs})
+    planned = sorted({f for s in sources_of for f in files_of(s)})
+    if sources:
+        pinned_files: list[Path] | None = None  # sources given on the command line: not the pinned set
+    else:
+        pinned_files = sorted({f for s in resolve_files(lc) for f in files_of(s)})
+    cache = read_cache(out / fmt.SOURCE_HASHES)
+    hashes = hash_files(sorted(set(planned) | set(pinned_files or [])), cache, executor, workers)
+    by_path = {h.path: h for h in hashes}
+    if pinned_files is not None:
+        check_pin(lc.path, lc.contract.source.sha256, [by_path[str(f)] for f in pinned_files])
+    elif lc.contract.source.sha256:
+        notes.append("sources given on the command line: source.sha256 (the contract's pin) not checked")
+    source_sha = {str(s): source_sha256(s, by_path) for s in sources_of}
     if on_listed:
         on_listed(len(listing.refs))
     with DirectoryLock(out):
         check_shared_output(out, executor, workers)
+        write_cache(out / fmt.SOURCE_HASHES, hashes)
         units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
         acc = PlanSummary()
         with ManifestWriter(out / fmt.MANIFEST) as manifest:
             for row in run_units(plan_unit, units, executor, workers):
+                row["source_sha256"] = source_sha[row["source"]]
                 manifest.add(row)
                 acc.add(row)
                 if on_row:

@@ -410,3 +410,39 @@ def test_a_urdf_with_double_dashes_in_comments_loads_as_ros_would(shared_data, t
     assert (
         "broken.urdf" in str(e.value) and "without its comments" in str(e.value) and "\n" not in str(e.value)
     )
+
+
+def test_the_source_pin_is_verified_and_each_file_hashed_once(shared_data, tmp_path):
+    import hashlib
+
+    bag = shared_data / "rosbag1" / "robot_localization_husky" / "test1.bag"
+    c = _contract("husky_base_odometry", tmp_path)
+    r = _cli("pin", str(c))
+    assert r.returncode == 0, r.stderr
+    pin = r.stdout.strip()
+    file_sha = hashlib.sha256(bag.read_bytes()).hexdigest()
+    assert pin == hashlib.sha256(f"{file_sha}\n".encode()).hexdigest()  # over the sorted file sha256s
+    good = _contract("husky_base_odometry", tmp_path, "revision: 1cb953379378", f"sha256: '{pin}'")
+    (row,) = _plan(good, tmp_path / "out")
+    assert row["source_sha256"] == file_sha
+    wrong = _contract("husky_base_odometry", tmp_path, "revision: 1cb953379378", "sha256: '" + "a" * 64 + "'")
+    r = _cli("plan", str(wrong), "-o", str(tmp_path / "refused"))
+    assert r.returncode == 2
+    (line,) = r.stderr.strip().splitlines()
+    assert "source.sha256" in line and "not the pinned sources" in line and str(wrong) in line, line
+    assert not (tmp_path / "refused").exists()  # refused before anything is written
+    # the hashes are cached by size and mtime: a cached value is trusted while they match...
+    cache = tmp_path / "out" / "meta" / "source_hashes.parquet"
+    t = pq.read_table(cache).to_pylist()
+    assert [x["path"] for x in t] == [str(bag)]
+    t[0]["sha256"] = "f" * 64
+    import pyarrow as pa
+
+    pq.write_table(pa.Table.from_pylist(t), cache)
+    (row,) = _plan(_contract("husky_base_odometry", tmp_path), tmp_path / "out")
+    assert row["source_sha256"] == "f" * 64
+    # ...and a file whose mtime changed is read again
+    t[0]["mtime_ns"] -= 1
+    pq.write_table(pa.Table.from_pylist(t), cache)
+    (row,) = _plan(_contract("husky_base_odometry", tmp_path), tmp_path / "out")
+    assert row["source_sha256"] == file_sha

@@ -1,0 +1,110 @@
+"""Source provenance: the sha256 of every source file, and the contract's pin `source.sha256` checked
+against them before any episode is decided.
+
+The pin is the sha256 of the sorted, newline-terminated hex sha256s of every source file (each file of a
+directory source included): content only, so a moved or renamed copy of the same recording keeps its pin.
+`dataengine audit` writes it into the draft; `dataengine pin CONTRACT` prints it.
+
+Hashing reads every byte once. The hashes are cached in the output (`meta/source_hashes.parquet`: path,
+size, mtime, sha256), so a rerun reads only files whose size or modification time changed, and the
+uncached files are hashed on the executor, one work unit per file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .atomic import sha256_file, write_bytes
+from .errors import EngineError
+
+SCHEMA = pa.schema(
+    [("path", pa.string()), ("size", pa.int64()), ("mtime_ns", pa.int64()), ("sha256", pa.string())]
+)
+
+
+class PinMismatch(EngineError):
+    """The sources are not the ones the contract is pinned to."""
+
+
+@dataclass(frozen=True)
+class FileHash:
+    path: str
+    size: int
+    mtime_ns: int
+    sha256: str
+
+
+def files_of(source: Path) -> list[Path]:
+    """A source file, or every file under a directory source (a rosbag2 directory, a LeRobot dataset)."""
+    source = Path(source)
+    return [source] if source.is_file() else sorted(p for p in source.rglob("*") if p.is_file())
+
+
+def read_cache(path: Path) -> dict[str, FileHash]:
+    try:
+        return {r["path"]: FileHash(**r) for r in pq.read_table(path).to_pylist()}
+    except (OSError, pa.ArrowInvalid, TypeError, KeyError):
+        return {}  # no cache or an unreadable one: everything is hashed again
+
+
+def write_cache(path: Path, hashes: list[FileHash]) -> None:
+    buf = io.BytesIO()
+    pq.write_table(pa.Table.from_pylist([vars(h) for h in hashes], schema=SCHEMA), buf)
+    write_bytes(path, buf.getvalue())
+
+
+def _hash_unit(path: str) -> FileHash:
+    st = Path(path).stat()
+    return FileHash(path, st.st_size, st.st_mtime_ns, sha256_file(Path(path)))
+
+
+def hash_files(
+    files: list[Path], known: dict[str, FileHash], executor: str = "local", workers: int | None = None
+) -> list[FileHash]:
+    """Every file's hash, in order: a `known` one whose size and mtime still match is reused, the others are
+    hashed on the executor."""
+    from .executors import run_units
+
+    out: dict[str, FileHash] = {}
+    todo = []
+    for f in files:
+        st = f.stat()
+        k = known.get(str(f))
+        if k is not None and k.size == st.st_size and k.mtime_ns == st.st_mtime_ns:
+            out[str(f)] = k
+        else:
+            todo.append((str(f),))
+    for h in run_units(_hash_unit, todo, executor, workers):
+        out[h.path] = h
+    return [out[str(f)] for f in files]
+
+
+def pin_of(hashes: list[FileHash]) -> str:
+    return hashlib.sha256("".join(f"{h}\n" for h in sorted(x.sha256 for x in hashes)).encode()).hexdigest()
+
+
+def source_sha256(source: Path, by_path: dict[str, FileHash]) -> str:
+    """One source's sha256: its file's, or for a directory the sha256 over its files' relative paths and
+    sha256s."""
+    files = files_of(source)
+    if len(files) == 1 and files[0] == Path(source):
+        return by_path[str(files[0])].sha256
+    h = hashlib.sha256()
+    for f in files:
+        h.update(f"{f.relative_to(source).as_posix()}\0{by_path[str(f)].sha256}\n".encode())
+    return h.hexdigest()
+
+
+def check_pin(contract_path: Path, pinned: str | None, hashes: list[FileHash]) -> None:
+    if pinned and pin_of(hashes) != pinned:
+        raise PinMismatch(
+            f"{contract_path}: source.sha256 is {pinned[:12]}..., but the {len(hashes)} source file(s) hash to "
+            f"{pin_of(hashes)[:12]}... (`dataengine pin {contract_path}` prints the full value): these are not "
+            "the pinned sources"
+        )
