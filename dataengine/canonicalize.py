@@ -103,7 +103,7 @@ def _si(values: np.ndarray, unit: str, scale: float = 1.0) -> np.ndarray:
     return values * (get_unit(unit).scale * scale)
 
 
-def _joint_slots(layout: Layout, f) -> slice:
+def joint_slots(layout: Layout, f) -> slice:
     seg = layout.segment(f.target)
     return slice(seg.start + f.offset, seg.start + f.offset + f.width)
 
@@ -222,7 +222,7 @@ def profile_masks(c: Contract, layout: Layout | None = None) -> tuple[np.ndarray
 
     def slots(f) -> list[slice]:
         if isinstance(f, (JointsField, ScalarField)):
-            return [_joint_slots(lay, f)]
+            return [joint_slots(lay, f)]
         if isinstance(f, (PoseField, FkPoseField)):
             return list(_pose_slots(lay, f.target))
         if isinstance(f, GripperField):
@@ -341,7 +341,7 @@ def _joint_limits(lc, c: Contract, lay: Layout) -> dict[int, tuple[str, float, f
             continue
         km = _kinematics(resolve_urdf(c.source.robot.urdf, lc.base_dir))
         limits = km.position_limits(list(names))
-        sl = _joint_slots(lay, f)
+        sl = joint_slots(lay, f)
         for k, name in enumerate(names):
             if name in limits:
                 out[sl.start + k] = (name, *limits[name], f.name)
@@ -364,7 +364,7 @@ def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state
         return  # handled after the state joints are known
     if isinstance(f, (JointsField, ScalarField)):
         v, ok = synced(f.name)
-        sl = _joint_slots(lay, f)
+        sl = joint_slots(lay, f)
         if v is None:
             mark(f.name, ok)
             mask[sl] = True

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .canonicalize import CanonicalEpisode
-from .contract.model import BasePoseField, BaseVelocityField, Contract
+from .canonicalize import CanonicalEpisode, joint_slots
+from .contract.model import BasePoseField, BaseVelocityField, Contract, JointsField
 from .findings import Finding
 from .layout import Layout
 from .thresholds import TierThresholds
@@ -235,10 +235,73 @@ def implausible_tcp(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: 
     return out
 
 
+def _warning(code: str, message: str, threshold, value: float, T: int) -> Finding:
+    """A finding that flags no frame: recorded in the manifest, the episode and its segment unchanged."""
+    return Finding(1, code, message, threshold, float(value), np.zeros(T, dtype=bool))
+
+
+def zero_slots(c: Contract, ce: CanonicalEpisode, lay: Layout) -> list[Finding]:
+    """A mapped joint slot that is exactly 0 on every frame while the field's other slots move is more
+    often a wrong index than a joint resting at 0: a warning naming the slot and its field."""
+    out = []
+    names = lay.slot_names()
+    for f in c.fields_by_role("state"):
+        if not isinstance(f, JointsField):
+            continue
+        sl = joint_slots(lay, f)
+        x = ce.state[:, sl]
+        fin = np.isfinite(x)
+        zero = [k for k in range(x.shape[1]) if fin[:, k].any() and (x[fin[:, k], k] == 0.0).all()]
+        if zero and len(zero) < x.shape[1]:  # every slot zero is a still or unused part: Tier 3's to judge
+            slots = ", ".join(names[sl.start + k] for k in zero)
+            out.append(
+                _warning(
+                    "t1_zero_slot",
+                    f"{slots} of {f.name} stay exactly 0 on every frame while its other slots move: check "
+                    f"{f.name}'s select (a wrong index or name reads an unused column)",
+                    0.0,
+                    len(zero),
+                    ce.num_frames,
+                )
+            )
+    return out
+
+
+def _kind_of(lay: Layout, d: int) -> str:
+    return next(s.kind for s in lay.segments if s.start <= d < s.stop)
+
+
+def action_range(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
+    """Joint targets far outside the range the joints themselves cover (hand commands of -3..3 over hand
+    positions of 0..1.8) are written in another unit, range or order than the state: a warning."""
+    names = lay.slot_names()
+    for d in np.flatnonzero(ce.state_mask & ce.action_mask):
+        if _kind_of(lay, int(d)) not in ("joints", "hand", "torso", "head"):
+            continue
+        s, a = ce.state[:, d], ce.action[:, d]
+        if not (np.isfinite(s).any() and np.isfinite(a).any()):
+            continue
+        slo, shi, alo, ahi = np.nanmin(s), np.nanmax(s), np.nanmin(a), np.nanmax(a)
+        beyond = max(slo - alo, ahi - shi, 0.0)
+        if beyond > max(th.action_range_factor * (shi - slo), th.action_range_min):
+            return [  # the first slot says it; the others would repeat it
+                _warning(
+                    "t1_action_range",
+                    f"{names[d]}: the action spans {alo:.3g}..{ahi:.3g} over a state of {slo:.3g}..{shi:.3g}: "
+                    "check the action field's unit, scale and select against the state's",
+                    th.action_range_factor,
+                    beyond,
+                    ce.num_frames,
+                )
+            ]
+    return []
+
+
 def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
     """Every detector, the most specific first: the first verdict names the episode's reason (a misread
     quaternion also breaks the heading rate, but planarity says why)."""
     out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th)) if f is not None]
     out += implausible_tcp(c, ce, th, lay)
     out += twist_against_pose(c, ce, th, lay, skip)
+    out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)
     return out

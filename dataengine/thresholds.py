@@ -73,6 +73,13 @@ class TierThresholds(BaseModel):
     joint_limit_tol_rad: float = Field(
         1e-3, ge=0, description="tolerance on the URDF joint limits (the validator's contract.joint_limits)"
     )
+    action_range_factor: float = Field(
+        1.0,
+        gt=0,
+        description="joint targets beyond the joints' own range by more than this many times that range "
+        "(and action_range_min) are a warning: another unit, scale or order",
+    )
+    action_range_min: float = Field(0.5, ge=0, description="smallest excess over the state range warned of")
     tcp_reach_max_m: float = Field(
         3.0, gt=0, description="a TCP farther from the canonical frame is a unit or frame error"
     )

@@ -297,13 +297,16 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
             continue
         g = c.field(name)
         lo, hi = ce.gripper_raw_range.get(name, (float("nan"), float("nan")))
+        a, b = sorted((g.closed, g.open))
+        excess = max(a - lo, hi - b, 0.0) / (b - a)
+        likely = f", by {excess:.0%} of the range: a likely unit or range error" if excess > 0.2 else ""
         out.append(
             per_frame(
                 1,
                 "t1_gripper_range",
                 oor,
                 f"{name}: raw values {lo:.4g}..{hi:.4g} {g.unit} leave the declared closed {g.closed:g} / open "
-                f"{g.open:g} on {int(oor.sum())} frames: check its unit, closed and open",
+                f"{g.open:g} on {int(oor.sum())} frames{likely}: check its unit, closed and open",
                 f"{g.closed:g}..{g.open:g}",
                 hi if abs(hi - g.open) > abs(lo - g.closed) else lo,
             )

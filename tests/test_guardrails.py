@@ -13,7 +13,14 @@ import pytest
 from dataengine.paths import contracts_dir
 from dataengine.plan import plan
 
-GUARDRAILS = {"t1_twist_pose", "t1_base_not_planar", "t1_joint_limits", "t1_joint_rate", "t1_implausible"}
+GUARDRAILS = {
+    "t1_twist_pose",
+    "t1_base_not_planar",
+    "t1_joint_limits",
+    "t1_implausible",
+    "t1_zero_slot",
+    "t1_action_range",
+}
 
 
 def _contract(name: str, tmp: Path, old: str | None = None, new: str | None = None) -> Path:
@@ -446,3 +453,48 @@ def test_the_source_pin_is_verified_and_each_file_hashed_once(shared_data, tmp_p
     pq.write_table(pa.Table.from_pylist(t), cache)
     (row,) = _plan(_contract("husky_base_odometry", tmp_path), tmp_path / "out")
     assert row["source_sha256"] == file_sha
+
+
+def test_a_canonical_frame_that_is_not_the_urdf_root_is_an_error_with_the_fix(shared_data, tmp_path):
+    """The draft's default `canonical_frame: base_link` on a Panda (root panda_link0): FK would silently put
+    the TCP in the root's frame. Both the frame that now dangles and the canonical frame say what to set."""
+    c = _contract(
+        "robosuite_lift_panda", tmp_path, "canonical_frame: panda_link0", "canonical_frame: base_link"
+    )
+    r = _cli("contract", "check", str(c))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines() + r.stdout.strip().splitlines()
+    frame = next(x for x in lines if "frames[0].parent" in x or "frames.0.parent" in x)
+    assert "panda_link0" in frame and "set canonical_frame: panda_link0" in frame, frame
+    canon = next(x for x in lines if "'base_link' is not a link of" in x)
+    assert "set canonical_frame: panda_link0" in canon and "wrong frame" in canon, canon
+
+
+def test_a_slot_stuck_at_zero_and_actions_beyond_the_state_range_are_warned_of(tmp_path):
+    import h5py
+
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(
+        tmp_path / "src", SynthConfig(fmt="hdf5", episodes=2, seed=5, duration_s=8.0, width=32, height=24)
+    )
+    with h5py.File(tmp_path / "src" / "source" / "episode_000.hdf5", "r+") as f:
+        f["data/demo_0/obs/left_joint_pos"][:, 2] = 0.0  # a wrong index reading an unused column
+    with h5py.File(tmp_path / "src" / "source" / "episode_001.hdf5", "r+") as f:
+        a = f["data/demo_0/actions"][...]
+        a[:, 7:13] *= 4.0  # right arm targets on another scale than its joint states
+        f["data/demo_0/actions"][...] = a
+    rows = _plan(tmp_path / "src" / "contract.yaml", tmp_path / "out")
+    (zero,) = _findings(rows[0], {"t1_zero_slot"})
+    assert "left.joints.2" in zero["message"] and "left_q" in zero["message"] and zero["frames"] == 0
+    (act,) = _findings(rows[1], {"t1_action_range"})
+    assert "right.joints" in act["message"] and "unit, scale and select" in act["message"], act["message"]
+    assert not _findings(rows[1], {"t1_zero_slot"})  # (episode 0's zeroed slot also leaves its targets out)
+
+
+def test_a_gripper_range_in_the_wrong_unit_says_so(shared_data, tmp_path):
+    """robosuite's finger opening reaches 0.04 m; an `open` off by a factor of ten leaves it far outside."""
+    c = _contract("robosuite_lift_panda", tmp_path, "closed: 0.0, open: 0.04", "closed: 0.0, open: 0.004")
+    (row,) = _plan(c, tmp_path / "out2")
+    (f,) = [f for f in json.loads(row["findings"]) if f["code"] == "t1_gripper_range"]
+    assert "a likely unit or range error" in f["message"] and "grip: raw values" in f["message"], f["message"]

@@ -306,13 +306,59 @@ def _urdf_checks(c: Contract, base_dir: Path) -> Iterator[Finding]:
                 info.require_frame(link)
             except KinematicsError as e:
                 yield ("fields", i) + (("link",) if isinstance(f, FkPoseField) else ("frame", "link")), str(e)
+    # FK gives poses in the URDF root's frame; placed at the canonical frame, the root must be that frame
+    fk_joints = fk_joint_fields | {
+        j.name
+        for j in c.fields_by_role("state")
+        if isinstance(j, JointsField) and j.target.split(".")[0] in linked_arms
+    }
+    for f in c.fields:
+        root_at = None
+        if isinstance(f, FkPoseField):
+            root_at = f.parent
+        elif isinstance(f, JointsField) and f.name in fk_joints:
+            root_at = f.urdf_parent or c.canonical_frame
+        if root_at == c.canonical_frame and c.canonical_frame != info.base_link:
+            where = (
+                "is not a link of it"
+                if c.canonical_frame not in info.links
+                else f"is a link of it, but not its root {info.base_link!r}"
+            )
+            yield (
+                ("canonical_frame",),
+                f"{c.canonical_frame!r} {where}, so FK for field {f.name!r} would be expressed in the "
+                f"wrong frame: set canonical_frame: {info.base_link} (the root of {info.path.name}), or "
+                "declare where the root sits under `frames` and use that frame as the FK parent",
+            )
+            break
+
+
+def _urdf_link_hints(c: Contract, base_dir: Path, found: list[Finding]) -> list[Finding]:
+    """An unknown frame that is a link of the robot's URDF is most likely the canonical frame misnamed
+    (a draft's default base_link for a Panda whose root is panda_link0): say so."""
+    if c.source.robot.urdf is None or not any("unknown frame" in m for _, m in found):
+        return found
+    try:
+        info: URDFInfo = inspect_urdf(resolve_urdf(c.source.robot.urdf, base_dir))
+    except KinematicsError:
+        return found
+    out = []
+    for loc, msg in found:
+        name = msg.split("'")[1] if msg.startswith("unknown frame '") else None
+        if name in info.links:
+            msg += (
+                f"; {name!r} is a link of {info.path.name} (its root is {info.base_link!r}): if the poses are "
+                f"relative to the robot's base, set canonical_frame: {info.base_link}"
+            )
+        out.append((loc, msg))
+    return out
 
 
 def semantic_findings(c: Contract, layout: Layout, base_dir: Path) -> list[Finding]:
     out: list[Finding] = []
     for i, f in enumerate(c.fields):
         out.extend(_segment_checks(i, f, layout))
-    out.extend(_frame_checks(c))
+    out.extend(_urdf_link_hints(c, base_dir, list(_frame_checks(c))))
     out.extend(_overlap_checks(c, layout))
     out.extend(_reference_checks(c))
     out.extend(_control_checks(c))
