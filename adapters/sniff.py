@@ -65,6 +65,15 @@ def detect(path: Path) -> str | None:
     return None
 
 
+def recordings(path: Path) -> list[Path]:
+    """The recordings directly inside a directory that is not itself one (a folder of bags, of rosbag2
+    directories, of HDF5 files): each one an episode source, sorted; [] when there are none."""
+    path = Path(path)
+    if not path.is_dir() or detect(path) is not None:
+        return []
+    return sorted(p for p in path.iterdir() if not p.name.startswith(".") and detect(p) is not None)
+
+
 def mismatch(path: Path, declared: str) -> str | None:
     """One line when `path` is recognisably not the declared format, else None."""
     kind = detect(path)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from adapters import hdf5, lerobot, ros, zarr_store
+from adapters import hdf5, lerobot, ros, sniff, zarr_store
 from adapters.types import AdapterError
 
 from .errors import EngineError
@@ -56,6 +56,15 @@ def _zarr_root(path: Path) -> Path:
 
 
 def audit_source(path: Path, progress=None) -> dict:
+    recs = sniff.recordings(path)
+    if recs:  # a folder of recordings: the first one stands for its layout, the draft globs them all
+        kinds = {detect_format(r) for r in recs}
+        if len(kinds) > 1:
+            raise AuditError(f"{path}: holds recordings of several formats ({', '.join(sorted(kinds))})")
+        a = audit_source(recs[0], progress)
+        a["recordings"] = [str(r) for r in recs]
+        a["folder"] = str(path)
+        return a
     fmt = detect_format(path)
     try:
         if fmt in ros.FORMATS:
@@ -101,8 +110,11 @@ def _unique(name: str, used: set[str]) -> str:
 def draft_contract(audit: dict, contract_dir: Path) -> tuple[dict, list[str]]:
     """A contract dict for one audited source, plus notes on streams left unmapped."""
     fmt = audit["format"]
-    src = Path(audit["path"]).resolve()
+    src = Path(audit.get("folder") or audit["path"]).resolve()
     rel = Path(os.path.relpath(src, contract_dir.resolve())).as_posix()
+    if audit.get("folder"):  # every recording in the folder, by the pattern they share
+        suffixes = {Path(r).suffix for r in audit["recordings"]}
+        rel = f"{rel}/*{suffixes.pop()}" if len(suffixes) == 1 else f"{rel}/*"
     fields: list[dict] = []
     cameras: list[dict] = []
     used: set[str] = set()

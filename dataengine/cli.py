@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -136,7 +137,7 @@ def audit(
         tmp = draft.with_suffix(draft.suffix + ".tmp")
         tmp.write_text(draft_yaml(doc, notes))
         tmp.replace(draft)
-        n_todo = draft.read_text().count("TODO:")
+        n_todo = len(re.findall(r"TODO:(?!`)", draft.read_text()))  # the header's `TODO:` is no value
         err.print(
             f"wrote {draft}: {n_todo} TODO value(s) to fill in, then `dataengine contract check {draft}`"
         )

@@ -17,7 +17,7 @@ from .errors import EngineError
 from .executors import check_executor, check_shared_output, run_units
 from .manifest import ManifestWriter, PlanSummary, row_from_outcome
 from .pipeline import failed_outcome, process
-from .provenance import check_pin, files_of, hash_files, read_cache, source_sha256, write_cache
+from .provenance import cache_path, check_pin, files_of, hash_files, read_cache, source_sha256, write_cache
 from .sources import list_episodes, resolve_files
 
 
@@ -53,6 +53,38 @@ def plan_unit(unit: PlanUnit) -> dict:
     except Exception as e:  # one pathological episode must not stop a corpus-sized run: record it
         o = failed_outcome(ref, f"{type(e).__name__}: {e}")
     return row_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
+
+
+class StreamRates:
+    """The fastest rate each mapped stream showed relative to the control grid, over every episode. A stream a
+    little faster than the grid (50 Hz on 43.5 Hz: a control_hz read off the receive clock) is resampled,
+    its samples between grid points dropped: the plan says so once instead of doing it silently. Streams
+    several times faster (joint states at 500 Hz, control at 30 Hz) are downsampled on purpose."""
+
+    FASTER = 1.05  # 5 % above the grid: more than clock jitter
+    ON_PURPOSE = 2.0
+
+    def __init__(self, lc: LoadedContract):
+        self.hz = lc.contract.source.control_hz
+        self.cameras = {cam.stream for cam in lc.contract.cameras}
+        self.ratio: dict[str, float] = {}
+
+    def add(self, row: dict) -> None:
+        for d in json.loads(row.get("sync_diagnostics") or "[]"):
+            if d["stream"] in self.cameras or d.get("grid_points", 0) < 10:
+                continue
+            r = d["samples"] / d["grid_points"]
+            if r > self.ratio.get(d["stream"], 0.0):
+                self.ratio[d["stream"]] = r
+
+    def notes(self) -> list[str]:
+        return [
+            f"{s}: about {r * self.hz:.1f} Hz on the {self.hz:g} Hz control grid ({r:.2f}x): it is resampled, "
+            "and samples between grid points are not used; if it is the control stream, control_hz should be "
+            "its rate (`dataengine audit` shows its header-clock rate)"
+            for s, r in sorted(self.ratio.items())
+            if self.FASTER < r < self.ON_PURPOSE
+        ]
 
 
 def _refuse_foreign_directory(out: Path) -> None:
@@ -97,7 +129,7 @@ def plan(
         pinned_files: list[Path] | None = None  # sources given on the command line: not the pinned set
     else:
         pinned_files = sorted({f for s in resolve_files(lc) for f in files_of(s)})
-    cache = read_cache(out / fmt.SOURCE_HASHES)
+    cache = read_cache(cache_path(lc.path))
     hashes = hash_files(sorted(set(planned) | set(pinned_files or [])), cache, executor, workers)
     by_path = {h.path: h for h in hashes}
     if pinned_files is not None:
@@ -109,18 +141,19 @@ def plan(
         on_listed(len(listing.refs))
     with DirectoryLock(out):
         check_shared_output(out, executor, workers)
-        write_cache(out / fmt.SOURCE_HASHES, hashes)
+        write_cache(cache_path(lc.path), hashes)
         units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
-        acc = PlanSummary()
+        acc, rates = PlanSummary(), StreamRates(lc)
         with ManifestWriter(out / fmt.MANIFEST) as manifest:
             for row in run_units(plan_unit, units, executor, workers):
                 row["source_sha256"] = source_sha[row["source"]]
                 manifest.add(row)
                 acc.add(row)
+                rates.add(row)
                 if on_row:
                     on_row(row)
         s = acc.as_dict()
-        s["problems"] = notes + [str(p) for p in listing.problems]
+        s["problems"] = notes + rates.notes() + [str(p) for p in listing.problems]
         s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
         write_text(out / fmt.PLAN_SUMMARY, json.dumps(s, indent=2) + "\n")
         write_text(

@@ -5,15 +5,18 @@ The pin is the sha256 of the sorted, newline-terminated hex sha256s of every sou
 directory source included): content only, so a moved or renamed copy of the same recording keeps its pin.
 `dataengine audit` writes it into the draft; `dataengine pin CONTRACT` prints it.
 
-Hashing reads every byte once. The hashes are cached in the output (`meta/source_hashes.parquet`: path,
-size, mtime, sha256), so a rerun reads only files whose size or modification time changed, and the
-uncached files are hashed on the executor, one work unit per file.
+Hashing reads every byte once. The hashes are cached per contract in the user's cache directory
+(`$DATAENGINE_CACHE_DIR`, else `$XDG_CACHE_HOME/dataengine` or `~/.cache/dataengine`: path, size, mtime,
+sha256), so a rerun reads only files whose size or modification time changed; the uncached files are hashed
+on the executor, one work unit per file. The cache stays out of the dataset: a dataset's bytes depend on its
+sources' content, never on their modification times.
 """
 
 from __future__ import annotations
 
 import hashlib
 import io
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -46,6 +49,15 @@ def files_of(source: Path) -> list[Path]:
     return [source] if source.is_file() else sorted(p for p in source.rglob("*") if p.is_file())
 
 
+def cache_path(contract_path: Path) -> Path:
+    """Where the hashes of a contract's sources are cached (one file per contract)."""
+    root = os.environ.get("DATAENGINE_CACHE_DIR")
+    if not root:
+        root = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "dataengine")
+    key = hashlib.sha256(str(Path(contract_path).resolve()).encode()).hexdigest()[:16]
+    return Path(root) / "source_hashes" / f"{key}.parquet"
+
+
 def read_cache(path: Path) -> dict[str, FileHash]:
     try:
         return {r["path"]: FileHash(**r) for r in pq.read_table(path).to_pylist()}
@@ -54,9 +66,13 @@ def read_cache(path: Path) -> dict[str, FileHash]:
 
 
 def write_cache(path: Path, hashes: list[FileHash]) -> None:
+    """Best effort: an unwritable cache directory costs a rehash next time, never the run."""
     buf = io.BytesIO()
     pq.write_table(pa.Table.from_pylist([vars(h) for h in hashes], schema=SCHEMA), buf)
-    write_bytes(path, buf.getvalue())
+    try:
+        write_bytes(path, buf.getvalue())
+    except EngineError:
+        pass
 
 
 def _hash_unit(path: str) -> FileHash:

@@ -96,7 +96,10 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
     split = c.source.episodes.model_dump()
     refs: list[EpisodeRef] = []
     problems: list[EpisodeError] = []
-    for path in sources if sources is not None else resolve_files(lc):
+    paths = sources if sources is not None else resolve_files(lc)
+    # a folder of recordings (bags, rosbag2 directories, HDF5 files) is each of them, not one source
+    paths = [r for p in paths for r in (sniff.recordings(p) or [p])]
+    for path in paths:
         wrong = sniff.mismatch(path, c.source.format)
         if wrong:  # a reader that copes with the other format would hide the contract's mistake
             raise SourceError(wrong)

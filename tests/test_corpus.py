@@ -142,10 +142,26 @@ def test_kill_9_during_a_build_then_resume_gives_the_same_datasets(sources, buil
     r = _cli("corpus", "build", str(f))
     assert r.returncode == 0, r.stdout + r.stderr
     for name in ("synth_ros2_mcap", "synth_hdf5"):
-        assert tree_digest(sources / "killed" / name) == tree_digest(built / name)
+        assert tree_digest(sources / "killed" / name) == tree_digest(built / name), _differing(
+            sources / "killed" / name, built / name
+        )
     a, b = (pq.read_table(d / "manifest.parquet").drop(["dataset"]) for d in (built, sources / "killed"))
     assert a.equals(b)
     shutil.rmtree(sources / "killed")
+
+
+def _differing(a: Path, b: Path) -> list[str]:
+    import hashlib
+
+    def files(d):
+        return {
+            p.relative_to(d).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in d.rglob("*")
+            if p.is_file()
+        }
+
+    fa, fb = files(a), files(b)
+    return sorted(set(fa) ^ set(fb)) + [k for k in fa if k in fb and fa[k] != fb[k]]
 
 
 def test_a_bad_corpus_file_is_one_line_per_problem(sources):

@@ -439,7 +439,11 @@ def test_the_source_pin_is_verified_and_each_file_hashed_once(shared_data, tmp_p
     assert "source.sha256" in line and "not the pinned sources" in line and str(wrong) in line, line
     assert not (tmp_path / "refused").exists()  # refused before anything is written
     # the hashes are cached by size and mtime: a cached value is trusted while they match...
-    cache = tmp_path / "out" / "meta" / "source_hashes.parquet"
+    from dataengine.provenance import cache_path
+
+    cache = cache_path(
+        tmp_path / "husky_base_odometry.yaml"
+    )  # outside the dataset: its bytes stay mtime-free
     t = pq.read_table(cache).to_pylist()
     assert [x["path"] for x in t] == [str(bag)]
     t[0]["sha256"] = "f" * 64
@@ -498,3 +502,39 @@ def test_a_gripper_range_in_the_wrong_unit_says_so(shared_data, tmp_path):
     (row,) = _plan(c, tmp_path / "out2")
     (f,) = [f for f in json.loads(row["findings"]) if f["code"] == "t1_gripper_range"]
     assert "a likely unit or range error" in f["message"] and "grip: raw values" in f["message"], f["message"]
+
+
+def test_a_folder_of_bags_is_audited_and_converted_as_its_recordings(shared_data, tmp_path):
+    import re
+
+    import yaml
+
+    rec = tmp_path / "recordings"
+    rec.mkdir()
+    bag = shared_data / "rosbag1" / "robot_localization_husky" / "test1.bag"
+    for name in ("drive_a.bag", "drive_b.bag"):
+        (rec / name).write_bytes(bag.read_bytes())
+    draft = tmp_path / "draft.yaml"
+    r = _cli("audit", str(rec), "--draft-contract", str(draft))
+    assert r.returncode == 0, r.stderr
+    doc = yaml.safe_load(draft.read_text())
+    assert doc["source"]["format"] == "ros1" and doc["source"]["files"] == ["recordings/*.bag"]
+    n = int(re.search(r"(\d+) TODO value", r.stderr).group(1))
+    assert (
+        n == len(re.findall(r"TODO:(?!`)", draft.read_text())) and n == draft.read_text().count("TODO:") - 1
+    )
+    c = _contract("husky_base_odometry", tmp_path)
+    r = _cli("plan", str(c), str(rec), "-o", str(tmp_path / "out"))
+    assert r.returncode == 0, r.stderr
+    rows = pq.read_table(tmp_path / "out" / "meta" / "manifest.parquet").to_pylist()
+    assert [x["episode_key"] for x in rows] == ["drive_a", "drive_b"] and rows[0]["status"] == "retained"
+
+
+def test_a_stream_a_little_faster_than_the_control_grid_is_a_plan_note(shared_data, tmp_path):
+    """The Husky odometry is 10 Hz; on a 9 Hz grid it is silently resampled unless the plan says so."""
+    c = _contract("husky_base_odometry", tmp_path, "control_hz: 10", "control_hz: 9")
+    s = plan(c, tmp_path / "out", workers=1)
+    (note,) = [p for p in s["problems"] if "/husky_velocity_controller/odom" in p]
+    assert "9 Hz control grid" in note and "control_hz should be its rate" in note, note
+    clean = plan(_contract("husky_base_odometry", tmp_path), tmp_path / "clean", workers=1)
+    assert not [p for p in clean["problems"] if "control grid" in p]

@@ -35,7 +35,6 @@ NORMALIZATION = "meta/normalization.json"
 ROBOT_URDF = "meta/robot.urdf"
 PLAN = "meta/plan.json"
 PLAN_SUMMARY = "meta/plan_summary.json"
-SOURCE_HASHES = "meta/source_hashes.parquet"  # sha256 of every source file, cached by size and mtime
 FINAL = "meta/final.json"
 STAGING = "staging"
 LOCK = ".dataengine.lock"
