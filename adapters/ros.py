@@ -567,11 +567,13 @@ def audit(path: Path, progress=None) -> dict:
     try:
         conns = list(reader.connections)
         times: dict[str, list[int]] = {c.topic: [] for c in conns}
+        heads: dict[str, list[bytes]] = {c.topic: [] for c in conns}  # each message's first 16 bytes
         first: dict[str, tuple[str, bytes]] = {}
         total = sum(c.msgcount for c in conns)
         done = 0
         for conn, t, raw in reader.messages(connections=conns) if conns else []:
             times[conn.topic].append(t)
+            heads[conn.topic].append(bytes(raw[:16]))
             first.setdefault(conn.topic, (conn.msgtype, raw))
             done += 1
             if progress and done % 5000 == 0:
@@ -595,13 +597,21 @@ def audit(path: Path, progress=None) -> dict:
                     if msg is not None:
                         first[topic] = (msgtype, msg)
         topics = []
-        for c in sorted(conns, key=lambda c: c.topic):
-            ts = np.asarray(times[c.topic], dtype=np.int64)
-            entry = {"name": c.topic, "type": c.msgtype, "count": int(len(ts)), "declared": int(c.msgcount)}
+        declared_of: dict[str, int] = {}
+        for c in conns:
+            declared_of[c.topic] = declared_of.get(c.topic, 0) + int(c.msgcount)
+        for topic in sorted(declared_of):
+            c = next(c for c in conns if c.topic == topic)
+            ts = np.asarray(times[topic], dtype=np.int64)
+            entry = {"name": topic, "type": c.msgtype, "count": int(len(ts)), "declared": declared_of[topic]}
             entry.update(_rate(ts))
-            if c.topic in first:
-                msgtype, payload = first[c.topic]
+            if topic in first:
+                msgtype, payload = first[topic]
                 entry.update(_describe_first(reader, msgtype, payload, ros1))
+            if entry.get("has_header") and len(heads[topic]) == len(ts):
+                hdr = _header_stamps(heads[topic], ros1)
+                if hdr is not None:
+                    entry["header_rate_hz"] = _rate(hdr)["rate_hz"]
             topics.append(entry)
         return {
             "format": "ros1" if ros1 else ("mcap" if path.suffix == ".mcap" else "ros2"),
@@ -618,6 +628,21 @@ def audit(path: Path, progress=None) -> dict:
         raise AdapterError(f"{path}: cannot read bag: {type(e).__name__}: {e}") from None
     finally:
         reader.close()
+
+
+def _header_stamps(heads: list[bytes], ros1: bool) -> np.ndarray | None:
+    """header.stamp of each message from its first bytes, without deserialising: ROS 1 `seq, sec, nsec`
+    (uint32 LE), ROS 2 CDR `encapsulation, sec (int32), nanosec (uint32)`. None when any is too short, or
+    the stamps are not plausible times (the first field was not a header after all)."""
+    if any(len(h) < 12 for h in heads):
+        return None
+    buf = np.frombuffer(b"".join(h[:12].ljust(12, b"\0") for h in heads), dtype="<u4").reshape(-1, 3)
+    if not ros1 and any(h[1] not in (1, 3) for h in heads):  # big-endian CDR: not worth the branch
+        return None
+    sec, nsec = buf[:, 1].astype(np.int64), buf[:, 2].astype(np.int64)
+    if (nsec >= 1_000_000_000).any():
+        return None
+    return sec * 1_000_000_000 + nsec
 
 
 def _rate(ts: np.ndarray) -> dict:

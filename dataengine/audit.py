@@ -134,7 +134,7 @@ def draft_contract(audit: dict, contract_dir: Path) -> tuple[dict, list[str]]:
                 continue
             side = _side(name)
             if t.endswith("JointState"):
-                joint_rates.append(s.get("rate_hz"))
+                joint_rates.append(s.get("header_rate_hz") or s.get("rate_hz"))  # the clock the engine uses
                 fields.append(
                     {
                         "name": _unique(_ident(name), used),

@@ -182,6 +182,7 @@ def _print_audit(a: dict) -> None:
         t.add_column(col, overflow="fold")
     for s in a["streams"]:
         rate = s.get("rate_hz")
+        hdr = s.get("header_rate_hz")
         p5, p95 = s.get("dt_p5_s"), s.get("dt_p95_s")
         det = []
         if s.get("joint_names"):
@@ -204,16 +205,29 @@ def _print_audit(a: dict) -> None:
             str(s.get("type")),
             str(s.get("shape", "")) if s.get("shape") is not None else "",
             str(s.get("count", "")),
-            f"{rate:.1f}" if rate else "",
+            _rates(rate, hdr),
             f"{p5 * 1e3:.1f}/{p95 * 1e3:.1f}" if p5 is not None else "",
             f"{s['span_s']:.1f}" if s.get("span_s") else "",
             "; ".join(det),
         )
     out.print(t)
+    if any(s.get("header_rate_hz") for s in a["streams"]):
+        out.print(
+            "rates: receive clock, and (header) the messages' header.stamp clock where they differ; the engine "
+            "uses each field's `timestamp` (header by default), so the draft's control_hz follows the header"
+        )
     for n in a.get("notes", []) + a.get("problems", []):
         out.print(f"[yellow]note:[/] {n}")
     if a.get("tasks"):
         out.print("tasks: " + "; ".join(a["tasks"][:5]))
+
+
+def _rates(receive: float | None, header: float | None) -> str:
+    if not receive:
+        return ""
+    if header and abs(header - receive) > 0.02 * header:
+        return f"{receive:.1f} (header {header:.1f})"
+    return f"{receive:.1f}"
 
 
 @app.command()

@@ -538,3 +538,14 @@ def test_a_stream_a_little_faster_than_the_control_grid_is_a_plan_note(shared_da
     assert "9 Hz control grid" in note and "control_hz should be its rate" in note, note
     clean = plan(_contract("husky_base_odometry", tmp_path), tmp_path / "clean", workers=1)
     assert not [p for p in clean["problems"] if "control grid" in p]
+
+
+def test_the_audit_lists_a_topic_once_and_shows_the_header_clock(shared_data, tmp_path):
+    """A bag's /tf recorded over several connections is one stream; the odometry's header rate is shown."""
+    from dataengine.audit import audit_source
+
+    a = audit_source(shared_data / "rosbag1" / "robot_localization_husky" / "test1.bag")
+    names = [s["name"] for s in a["streams"]]
+    assert len(names) == len(set(names))
+    odom = next(s for s in a["streams"] if s["name"] == "/husky_velocity_controller/odom")
+    assert odom["header_rate_hz"] == pytest.approx(10.0, rel=0.05) and odom["count"] == odom["declared"]
