@@ -158,6 +158,11 @@ def _audit_with_progress(fn, src: Path) -> dict:
 
 
 def _print_audit(a: dict) -> None:
+    if a.get("recordings"):
+        out.print(
+            f"{a['folder']}: a folder of {len(a['recordings'])} recordings; the first stands for them all",
+            highlight=False,
+        )
     head = f"{a['path']}  [bold]{a['format']}[/]"
     if a.get("codebase_version"):
         head += f" {a['codebase_version']}"
