@@ -48,7 +48,8 @@ def _load(root: Path) -> Profile:
     from .corpus.meta import DatasetMeta, EpisodeRows, vectors
 
     ds = DatasetMeta(root)
-    rows = ds.manifest
+    # the columns it counts, not every row's JSON findings and diagnostics (a corpus's are gigabytes)
+    rows = ds.manifest_columns(["status", "tier", "reason", "trim_prefix", "trim_suffix"])
     fps = ds.fps
     p = Profile(
         ds.profile.name,
@@ -79,6 +80,9 @@ def _load(root: Path) -> Profile:
             ac.append(vectors(t, "action")[take])
             offset += e.length
         p.state, p.action = np.concatenate(st), np.concatenate(ac)
+        import pyarrow as pa
+
+        pa.default_memory_pool().release_unused()  # the episodes' columns were read and dropped
     return p
 
 
@@ -91,13 +95,17 @@ def _fig():
     return plt
 
 
-def _save(plt, fig, path: Path, tight: bool = True) -> None:
+def _png(plt, fig, tight: bool = True) -> bytes:
     import io
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110, bbox_inches="tight" if tight else None)
     plt.close(fig)
-    write_bytes(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def _save(plt, fig, path: Path, tight: bool = True) -> None:
+    write_bytes(path, _png(plt, fig, tight))
 
 
 def _hours_and_mixture(profiles: list[Profile], mixture: dict | None, out: Path) -> None:
@@ -176,7 +184,8 @@ def _trims_and_rates(profiles: list[Profile], out: Path) -> None:
     _save(plt, fig, out / "trims_rates.png")
 
 
-def _distributions(p: Profile, out: Path) -> str | None:
+def _distributions(p: Profile) -> tuple[str, bytes] | None:
+    """(file name, PNG) of the profile's per-slot histograms, rendered while its sample is in memory."""
     if p.state is None or not len(p.state):
         return None
     plt = _fig()
@@ -218,9 +227,7 @@ def _distributions(p: Profile, out: Path) -> str | None:
         ax.set_yticks([])
     axes.ravel()[0].legend(fontsize=6)
     fig.suptitle(f"{p.name}: state (blue) and action (red) per unmasked slot", fontsize=10)
-    name = f"dist_{p.name}.png"
-    _save(plt, fig, out / name, tight=False)
-    return name
+    return f"dist_{p.name}.png", _png(plt, fig, tight=False)
 
 
 def _table(headers: list[str], rows: list[list]) -> str:
@@ -250,7 +257,12 @@ def build(
     datasets: list[Path], out: Path, mixture_file: Path | None = None, validation_file: Path | None = None
 ) -> Path:
     out = Path(out)
-    profiles = [_load(Path(d)) for d in datasets]
+    profiles, rendered = [], {}
+    for d in datasets:  # one profile's frame sample in memory at a time: a corpus has dozens
+        p = _load(Path(d))
+        rendered[p.name] = _distributions(p)
+        p.state = p.action = None
+        profiles.append(p)
     mixture = None
     if mixture_file is not None:
         try:
@@ -269,7 +281,12 @@ def build(
     _hours_and_mixture(profiles, mixture, out)
     _episodes(profiles, out)
     _trims_and_rates(profiles, out)
-    dists = [(p.name, _distributions(p, out)) for p in profiles]
+    dists = []
+    for p in profiles:
+        png = rendered[p.name]
+        if png is not None:
+            write_bytes(out / png[0], png[1])
+        dists.append((p.name, png[0] if png else None))
     probs = {q["profile"]: q for q in (mixture or {}).get("profiles", [])}
     total_h = sum(p.hours for p in profiles)
     rows = [
