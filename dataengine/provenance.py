@@ -8,7 +8,7 @@ directory source included): content only, so a moved or renamed copy of the same
 Hashing reads every byte once. The hashes are cached per contract in the user's cache directory
 (`$DATAENGINE_CACHE_DIR`, else `$XDG_CACHE_HOME/dataengine` or `~/.cache/dataengine`: path, size, mtime,
 sha256), so a rerun reads only files whose size or modification time changed; the uncached files are hashed
-on the executor, one work unit per file. The cache stays out of the dataset: a dataset's bytes depend on its
+on the executor, in work units of whole files up to 256 MB. The cache stays out of the dataset: a dataset's bytes depend on its
 sources' content, never on their modification times.
 """
 
@@ -75,9 +75,29 @@ def write_cache(path: Path, hashes: list[FileHash]) -> None:
         pass
 
 
-def _hash_unit(path: str) -> FileHash:
-    st = Path(path).stat()
-    return FileHash(path, st.st_size, st.st_mtime_ns, sha256_file(Path(path)))
+UNIT_BYTES = 256 << 20  # files per hashing unit: up to this many bytes (a task per small file is overhead)
+UNIT_FILES = 256
+
+
+def _hash_unit(paths: tuple[str, ...]) -> list[FileHash]:
+    out = []
+    for path in paths:
+        st = Path(path).stat()
+        out.append(FileHash(path, st.st_size, st.st_mtime_ns, sha256_file(Path(path))))
+    return out
+
+
+def _batches(files: list[tuple[str, int]]):
+    """Work units of whole files, each up to UNIT_BYTES or UNIT_FILES (a big file is a unit of its own)."""
+    batch, size = [], 0
+    for path, n in files:
+        if batch and (size + n > UNIT_BYTES or len(batch) >= UNIT_FILES):
+            yield (tuple(batch),)
+            batch, size = [], 0
+        batch.append(path)
+        size += n
+    if batch:
+        yield (tuple(batch),)
 
 
 def hash_files(
@@ -95,9 +115,9 @@ def hash_files(
         if k is not None and k.size == st.st_size and k.mtime_ns == st.st_mtime_ns:
             out[str(f)] = k
         else:
-            todo.append((str(f),))
-    for h in run_units(_hash_unit, todo, executor, workers):
-        out[h.path] = h
+            todo.append((str(f), st.st_size))
+    for hashes in run_units(_hash_unit, _batches(todo), executor, workers):
+        out.update((h.path, h) for h in hashes)
     return [out[str(f)] for f in files]
 
 
