@@ -16,20 +16,14 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..atomic import sha256_file, write_bytes
+from ..atomic import write_bytes
+from ..provenance import SCHEMA, FileHash, hash_files
 
 INPUTS_DIR = "inputs"
-SCHEMA = pa.schema(
-    [("path", pa.string()), ("size", pa.int64()), ("mtime_ns", pa.int64()), ("sha256", pa.string())]
-)
 
 
-@dataclass(frozen=True)
-class SourceFile:
-    path: str
-    size: int
-    mtime_ns: int
-    sha256: str
+# one source file's record: path, size, mtime_ns, sha256 (pass 1's provenance record, reused)
+SourceFile = FileHash
 
 
 @dataclass(frozen=True)
@@ -77,15 +71,7 @@ def source_files(lc, sources: list[Path] | None) -> list[Path]:
 
 def profile_inputs(lc, sources: list[Path] | None, known: dict[str, SourceFile]) -> ProfileInputs:
     """The inputs now; a file whose size and mtime match `known` keeps its recorded sha256."""
-    out = []
-    for p in source_files(lc, sources):
-        st = p.stat()
-        k = known.get(str(p))
-        if k is not None and k.size == st.st_size and k.mtime_ns == st.st_mtime_ns:
-            out.append(k)
-        else:
-            out.append(SourceFile(str(p), st.st_size, st.st_mtime_ns, sha256_file(p)))
-    return ProfileInputs(lc.sha256, tuple(out))
+    return ProfileInputs(lc.sha256, tuple(hash_files(source_files(lc, sources), known)))
 
 
 def changes(old_contract_sha: str, old: dict[str, SourceFile], now: ProfileInputs) -> str:
