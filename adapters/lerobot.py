@@ -239,10 +239,15 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
         times = _snap_to_frames(np.asarray(times, dtype=np.float64), float(info.get("fps", 30)))
     t = row_times_ns(n, opts if opts.time_key else ReadOptions(opts.control_hz, "timestamp", "s"), times)
     features = info.get("features", {})
+    fps = float(info.get("fps", 30))
+    fidx = table.column("frame_index").to_numpy() if "frame_index" in table.column_names else None
+    if video_keys(info) and times is not None and tcol == "timestamp":
+        # where the rows' clock sits against the videos' (frame j at j / fps): recorded, never dropped
+        pos = np.arange(n) if fidx is None else np.asarray(fidx, dtype=np.float64)
+        ep.metadata["video_offset_s"] = float(np.median(np.asarray(times, dtype=np.float64) - pos / fps))
     for req in requests:
         if req.image:
-            fidx = table.column("frame_index").to_numpy() if "frame_index" in table.column_names else None
-            _video_stream(ep, root, info, row, req, t, fidx)
+            _video_stream(ep, root, info, row, req, t, fidx, opts.video_pairing)
             continue
         if req.stream not in table.column_names:
             ep.error(
@@ -263,9 +268,12 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
     return ep
 
 
-def _video_stream(ep, root, info, row, req, t, frame_index) -> None:
-    """Frames are referenced by position in the video (frame_index / fps past the episode's start in the
-    file), not by the timestamp column: a timestamp defect must not make the reader pick wrong frames."""
+def _video_stream(ep, root, info, row, req, t, frame_index, pairing: str = "timestamp") -> None:
+    """Pairing `timestamp` (LeRobot's loader rule): video frame j is at j / fps past the episode's start in
+    the file, and each row meets the frame at its timestamp, so a time column offset from the video (rows
+    from 0.05 s, frames from 0.0) pairs row k with the frame at that time, not with frame k. Pairing
+    `index`: row k meets frame `frame_index[k]`, whatever the timestamps say. Frames are fetched by their
+    time in the file either way, never decoded here."""
     key = req.stream
     if key not in video_keys(info):
         ep.error(
@@ -279,11 +287,26 @@ def _video_stream(ep, root, info, row, req, t, frame_index) -> None:
         ep.error(key, "missing_video", f"video file {path.relative_to(root)} is missing")
         return
     fps = float(info.get("fps", 30))
-    pos = np.arange(len(t)) if frame_index is None else np.asarray(frame_index)
+    if pairing == "timestamp":
+        n = _video_frames(row, key, fps, len(t))
+        pos = np.arange(n)
+        stamps = np.round(pos / fps * 1e9).astype(np.int64)
+    else:
+        pos = np.arange(len(t)) if frame_index is None else np.asarray(frame_index)
+        stamps = t
     frames = [
         ImageRef("video", file=str(path), key=key, index=int(i), timestamp_s=t0 + float(i) / fps) for i in pos
     ]
-    ep.images[key] = ImageStream(key, t, t, frames)
+    ep.images[key] = ImageStream(key, stamps, stamps, frames)
+
+
+def _video_frames(row: dict, key: str, fps: float, rows: int) -> int:
+    """The episode's frames in its video: v3 metadata gives its span in the file; v2 writes one frame per
+    row (a shorter file is found when frames are decoded)."""
+    a, b = row.get(f"videos/{key}/from_timestamp"), row.get(f"videos/{key}/to_timestamp")
+    if a is not None and b is not None:
+        return max(0, int(round((float(b) - float(a)) * fps)))
+    return rows
 
 
 def audit(root: Path, progress=None) -> dict:
@@ -305,6 +328,7 @@ def audit(root: Path, progress=None) -> dict:
     lengths = [int(r["length"]) for r in rows]
     files = sorted({_data_path(root, info, r) for r in rows if _data_path(root, info, r).is_file()})
     present_rows = sum(pq.read_metadata(f).num_rows for f in files)
+    offsets = _video_offsets(files[:5], float(info.get("fps", 30))) if video_keys(info) else []
     return {
         "format": "lerobot",
         "path": str(root),
@@ -317,4 +341,32 @@ def audit(root: Path, progress=None) -> dict:
         "streams": feats,
         "tasks": sorted(set(_tasks(root, info).values()) - {None}),
         "problems": [str(p) for p in dataset_problems(root)],
+        "video_offset_s": max(offsets, key=abs) if offsets else None,
+        "notes": [
+            f"row timestamps are {max(offsets, key=abs):+.3f} s off the video clock at the same frame_index "
+            "(frame j at j / fps): the engine pairs rows with frames by timestamp, LeRobot's rule, unless "
+            "the contract says `source.video_pairing: index`"
+        ]
+        if offsets and abs(max(offsets, key=abs)) > 1e-3
+        else [],
     }
+
+
+def _video_offsets(files: list[Path], fps: float) -> list[float]:
+    """Median of (timestamp - frame_index / fps) per episode in the first data files."""
+    import pyarrow.parquet as pq
+
+    out = []
+    for f in files:
+        names = pq.read_schema(f).names
+        if not {"timestamp", "frame_index"} <= set(names):
+            continue
+        cols = ["timestamp", "frame_index"] + (["episode_index"] if "episode_index" in names else [])
+        t = pq.read_table(f, columns=cols)
+        ts = t.column("timestamp").to_numpy().astype(np.float64)
+        fi = t.column("frame_index").to_numpy().astype(np.float64)
+        ep = t.column("episode_index").to_numpy() if "episode_index" in cols else np.zeros(len(ts))
+        for e in np.unique(ep):
+            m = ep == e
+            out.append(float(np.median(ts[m] - fi[m] / fps)))
+    return out

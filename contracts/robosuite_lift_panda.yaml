@@ -20,7 +20,7 @@ control: {supervision: eef, action_source: stream}
 fields:
   - {name: q, kind: joints, role: state, stream: states, path: "", select: {indices: [1, 2, 3, 4, 5, 6, 7]},
      urdf_joints: [panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7],
-     unit: rad, target: right.joints}
+     unit: rad, target: right.joints, velocity: {path: "", indices: [17, 18, 19, 20, 21, 22, 23], unit: rad/s}}
   - {name: eef, kind: fk_pose, role: state, target: right.eef, joints: q, link: panda_hand, parent: panda_link0,
      tcp: {xyz: [0.0, 0.0, 0.1034], unit: m}}
   - {name: grip, kind: gripper, role: state, stream: states, path: "", select: {indices: [8]}, unit: m,

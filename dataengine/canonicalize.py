@@ -59,6 +59,7 @@ class CanonicalEpisode:
     gripper_raw_range: dict[str, tuple[float, float]] = field(default_factory=dict)  # field -> raw min, max
     base_pose_absolute: np.ndarray | None = None  # (T, 3) x, y, yaw (unwrapped) in the odometry frame
     base_tilt: np.ndarray | None = None  # (T,) angle of the base's z axis from vertical, rad
+    joint_velocity: dict[str, np.ndarray] = field(default_factory=dict)  # joints field -> (T, w) SI rates
     # canonical slot -> (URDF joint, lower, upper, field) for mapped joints with position limits
     joint_limits: dict[int, tuple[str, float, float, str]] = field(default_factory=dict)
 
@@ -372,6 +373,10 @@ def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state
         si = _si(v, f.unit)
         if not is_action and isinstance(f, JointsField):
             joint_state[f.name] = np.where(ok[:, None], si, np.nan)
+            if f.velocity is not None:  # checked against the positions in Tier 1; fills no slot
+                vel, vok = synced(f"{f.name}.velocity")
+                if vel is not None and vel.shape == si.shape:
+                    ce.joint_velocity[f.name] = np.where(vok[:, None], _si(vel, f.velocity.unit), np.nan)
         if is_action:
             si, ok = _action_shift(f, hz, si, ok)
             if f.action.type == "delta" and state is not None:

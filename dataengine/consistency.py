@@ -140,6 +140,49 @@ def twist_against_pose(
     return out
 
 
+def joint_velocity_against_position(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip
+) -> list[Finding]:
+    """Each joints field's recorded velocity against the derivative of its positions, summed over the
+    field's joints: a wrong unit on either side is a constant factor, a shifted index a mismatch."""
+    hz = c.source.control_hz
+    w = max(2, int(round(th.joint_velocity_window_s * hz)))
+    out = []
+    for f in c.fields_by_role("state"):
+        vel = ce.joint_velocity.get(f.name) if isinstance(f, JointsField) else None
+        if vel is None:
+            continue
+        q = ce.state[:, joint_slots(lay, f)]
+        bad = skip | ~np.isfinite(q).all(axis=1) | ~np.isfinite(vel).all(axis=1)
+        moved = np.abs(np.diff(q, axis=0)).sum(axis=1)
+        integrated = np.abs((vel[1:] + vel[:-1]) / 2.0).sum(axis=1) / hz  # trapezoid: the step's mean rate
+        mask, ratio, tm, tv = rate_against_position(
+            moved, integrated, bad, w, th.joint_velocity_min_motion, th.joint_velocity_window_ratio_max
+        )
+        verdict = _systematic(
+            ratio, max(tm, tv), 5 * th.joint_velocity_min_motion, th.joint_velocity_ratio_max
+        )
+        if not mask.any() and not verdict:
+            continue
+        if verdict and not mask.any():
+            mask = ~bad
+        unit = "rad" if f.unit in ("rad", "deg") else f.unit
+        out.append(
+            Finding(
+                1,
+                "t1_joint_velocity",
+                f"{f.name} positions travel {tm:.3g} {unit} while its velocities integrate to {tv:.3g} {unit} "
+                f"(ratio {ratio:.3g}{unit_hint(ratio)}): check {f.name}'s unit, velocity.unit and the "
+                "select/velocity.indices of both",
+                th.joint_velocity_ratio_max,
+                float(ratio),
+                mask,
+                verdict=verdict,
+            )
+        )
+    return out
+
+
 def base_planarity(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Finding | None:
     """A planar (omni or differential) base turns about z only: a tilted orientation is a misread one."""
     if c.source.robot.base not in PLANAR_BASES or ce.base_tilt is None:
@@ -303,5 +346,6 @@ def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layo
     out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th)) if f is not None]
     out += implausible_tcp(c, ce, th, lay)
     out += twist_against_pose(c, ce, th, lay, skip)
+    out += joint_velocity_against_position(c, ce, th, lay, skip)
     out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)
     return out

@@ -31,6 +31,7 @@ SCHEMA = pa.schema(
         ("errors", pa.string()),  # JSON list of reader errors (file, episode, field, code, message)
         ("source_frames", pa.int64()),
         ("source_t0_ns", pa.int64()),
+        ("video_offset_s", pa.float64()),  # LeRobot: row timestamps minus video time at the same frame_index
         ("segment_start", pa.int64()),
         ("segment_stop", pa.int64()),
         ("retained_start", pa.int64()),
@@ -82,6 +83,7 @@ def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_
         ),
         "source_frames": T,
         "source_t0_ns": int(o.synced.grid_ns[0]) if T else None,
+        "video_offset_s": o.raw.metadata.get("video_offset_s"),
         "segment_start": d.segment[0],
         "segment_stop": d.segment[1],
         "retained_start": ra,

@@ -56,18 +56,22 @@ def plan_unit(unit: PlanUnit) -> dict:
 
 
 class StreamRates:
-    """The fastest rate each mapped stream showed relative to the control grid, over every episode. A stream a
+    """Timing the plan says once rather than per episode. The fastest rate each mapped stream showed relative to the control grid, over every episode. A stream a
     little faster than the grid (50 Hz on 43.5 Hz: a control_hz read off the receive clock) is resampled,
     its samples between grid points dropped: the plan says so once instead of doing it silently. Streams
-    several times faster (joint states at 500 Hz, control at 30 Hz) are downsampled on purpose."""
+    several times faster (joint states at 500 Hz, control at 30 Hz) are downsampled on purpose. And the
+largest offset between a LeRobot dataset's row timestamps and its videos, with the pairing rule used."""
 
     FASTER = 1.05  # 5 % above the grid: more than clock jitter
     ON_PURPOSE = 2.0
+    OFFSET_TOL_S = 1e-3  # float32 timestamps round to about 1 us
 
     def __init__(self, lc: LoadedContract):
         self.hz = lc.contract.source.control_hz
         self.cameras = {cam.stream for cam in lc.contract.cameras}
         self.ratio: dict[str, float] = {}
+        self.offset: float | None = None  # the largest row-to-video offset of any episode
+        self.pairing = lc.contract.source.video_pairing
 
     def add(self, row: dict) -> None:
         for d in json.loads(row.get("sync_diagnostics") or "[]"):
@@ -77,8 +81,26 @@ class StreamRates:
             if r > self.ratio.get(d["stream"], 0.0):
                 self.ratio[d["stream"]] = r
 
+    def add_offset(self, row: dict) -> None:
+        off = row.get("video_offset_s")
+        if off is not None and abs(off) > abs(self.offset or 0.0):
+            self.offset = off
+
     def notes(self) -> list[str]:
-        return [
+        out = []
+        if self.offset is not None and abs(self.offset) > self.OFFSET_TOL_S:
+            how = (
+                "rows are paired with the video frame at their timestamp (LeRobot's rule; "
+                "`source.video_pairing: index` pairs row k with frame_index k instead)"
+                if self.pairing == "timestamp"
+                else "rows are paired with frames by frame_index (`source.video_pairing: index`), so each "
+                "row's image is this far from its timestamp"
+            )
+            out.append(
+                f"video: row timestamps are up to {self.offset:+.3f} s off the video clock at the same "
+                f"frame_index (manifest column video_offset_s); {how}"
+            )
+        return out + [
             f"{s}: about {r * self.hz:.1f} Hz on the {self.hz:g} Hz control grid ({r:.2f}x): it is resampled, "
             "and samples between grid points are not used; if it is the control stream, control_hz should be "
             "its rate (`dataengine audit` shows its header-clock rate)"
@@ -150,6 +172,7 @@ def plan(
                 manifest.add(row)
                 acc.add(row)
                 rates.add(row)
+                rates.add_offset(row)
                 if on_row:
                     on_row(row)
         s = acc.as_dict()

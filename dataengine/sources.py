@@ -79,6 +79,7 @@ def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
         time_key=c.source.time_key,
         time_unit=c.source.time_unit,
         keep_image_bytes=keep_image_bytes,
+        video_pairing=c.source.video_pairing,
     )
 
 
@@ -131,6 +132,10 @@ def field_requests(c: Contract) -> list[tuple[str, FieldRequest]]:
     for f in c.fields:
         if isinstance(f, (JointsField, ScalarField, GripperField)):
             out.append((f.stream, FieldRequest(f.name, f.path, **_sel(f.select))))
+            v = getattr(f, "velocity", None)
+            if v is not None:  # the same joints' rates, by index or by the positions' names
+                sel = {"indices": tuple(v.indices)} if v.indices else _sel(f.select)
+                out.append((v.stream or f.stream, FieldRequest(f"{f.name}.velocity", v.path, **sel)))
         elif isinstance(f, (PoseField, BasePoseField)):
             for part in ("position", "orientation"):
                 vp = getattr(f, part)

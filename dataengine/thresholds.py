@@ -67,6 +67,22 @@ class TierThresholds(BaseModel):
     twist_pose_min_turn_rad: float = Field(
         0.5, gt=0, description="windows where pose and twist both turn less are not judged"
     )
+    joint_velocity_ratio_max: float = Field(
+        2.0,
+        gt=1,
+        description="joint travel / integrated joint velocity over the episode outside [1/x, x] rejects "
+        "it (per joints field; deg/s for rad/s is a factor of 57)",
+    )
+    joint_velocity_window_ratio_max: float = Field(
+        10.0, gt=1, description="the same ratio over one window outside [1/x, x] flags its frames"
+    )
+    joint_velocity_window_s: float = Field(2.0, gt=0, description="window the joint ratio is judged over")
+    joint_velocity_min_motion: float = Field(
+        0.1,
+        gt=0,
+        description="windows where positions and velocities both travel less (rad or m, summed over the "
+        "field's joints) are not judged",
+    )
     base_tilt_max_rad: float = Field(
         0.35, gt=0, description="an omni or differential base tilted more than this is a misread orientation"
     )

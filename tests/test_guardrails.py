@@ -5,8 +5,11 @@ detectors find nothing on the correct contracts and on synthetic sources with kn
 Base cases use the Husky bag (wheel odometry: pose and twist of one robot), joint cases robosuite Lift."""
 
 import json
+import shutil
 from pathlib import Path
 
+import numpy as np
+import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
@@ -15,6 +18,7 @@ from dataengine.plan import plan
 
 GUARDRAILS = {
     "t1_twist_pose",
+    "t1_joint_velocity",
     "t1_base_not_planar",
     "t1_joint_limits",
     "t1_implausible",
@@ -120,6 +124,38 @@ def test_off_by_one_joint_index_is_outside_the_urdf_limits(shared_data, tmp_path
     if row["status"] == "retained":
         bad = {tuple(i) for i in f["intervals"]}
         assert all(b <= row["retained_start"] or a >= row["retained_stop"] for a, b in bad)
+
+
+LIFT_QVEL = "velocity: {path: \"\", indices: [17, 18, 19, 20, 21, 22, 23], unit: rad/s}"
+
+
+def test_joint_velocity_in_deg_s_for_rad_s_is_rejected_against_the_positions(shared_data, tmp_path):
+    """robosuite records qvel beside qpos: declared in deg/s, the velocities integrate to 1/57 of the travel."""
+    c = _contract("robosuite_lift_panda", tmp_path, LIFT_QVEL, LIFT_QVEL.replace("rad/s", "deg/s"))
+    (row,) = _plan(c, tmp_path / "out")
+    assert row["status"] == "rejected" and row["reason"] == "t1_joint_velocity", _why(row)
+    (f,) = _findings(row, {"t1_joint_velocity"})
+    assert f["value"] == pytest.approx(57.3, rel=0.1)  # position travel / integrated velocity
+    assert "degrees and radians" in f["message"] and "velocity.unit" in f["message"], f["message"]
+
+
+def test_velocity_indices_off_by_one_disagree_with_the_positions(shared_data, tmp_path):
+    """Shifted by one column, the first joint's rate is read from the cube's orientation."""
+    c = _contract(
+        "robosuite_lift_panda", tmp_path, LIFT_QVEL, LIFT_QVEL.replace("[17, 18, 19, 20, 21, 22, 23]", "[16, 17, 18, 19, 20, 21, 22]")
+    )
+    (row,) = _plan(c, tmp_path / "out")
+    (f,) = _findings(row, {"t1_joint_velocity"})
+    assert "velocity.indices" in f["message"] and f["intervals"], f["message"]
+
+
+def test_a_velocity_unit_of_the_wrong_dimension_is_a_contract_error(shared_data, tmp_path):
+    from dataengine.contract import check_contract_file
+
+    c = _contract("robosuite_lift_panda", tmp_path, LIFT_QVEL, LIFT_QVEL.replace("rad/s", "m/s"))
+    (issue,) = check_contract_file(c)
+    assert issue.field.endswith("velocity.unit") and "m/s" in issue.message, str(issue)
+    assert issue.line is not None  # where to fix it
 
 
 def test_radians_declared_for_degree_joints_are_outside_the_limits(tmp_path):
@@ -549,3 +585,68 @@ def test_the_audit_lists_a_topic_once_and_shows_the_header_clock(shared_data, tm
     assert len(names) == len(set(names))
     odom = next(s for s in a["streams"] if s["name"] == "/husky_velocity_controller/odom")
     assert odom["header_rate_hz"] == pytest.approx(10.0, rel=0.05) and odom["count"] == odom["declared"]
+
+
+def _g1_with_offset(shared_data: Path, tmp: Path, offset_s: float) -> Path:
+    """The G1 LeRobot v2.1 subset with its row timestamps shifted against the videos (GR00T-style sets
+    start their timestamps at 0.05 s while the video starts at 0.0)."""
+    root = tmp / "g1"
+    shutil.copytree(shared_data / "lerobot/unitree_g1_inspire_v21_subset", root)
+    for f in sorted((root / "data").rglob("*.parquet")):
+        t = pq.read_table(f)
+        i = t.column_names.index("timestamp")
+        ts = pa.array(t.column("timestamp").to_numpy() + np.float32(offset_s), pa.float32())
+        pq.write_table(t.set_column(i, "timestamp", ts), f)
+    return root
+
+
+def _g1_contract(tmp: Path, root: Path, pairing: str | None) -> Path:
+    text = (contracts_dir() / "unitree_g1_inspire_v21.yaml").read_text()
+    text = text.replace('files: ["../../shared/data/lerobot/unitree_g1_inspire_v21_subset"]', f'files: ["{root}"]')
+    if pairing:
+        text = text.replace("  time_key: timestamp\n", f"  time_key: timestamp\n  video_pairing: {pairing}\n")
+    p = tmp / f"g1_{pairing}.yaml"
+    p.write_text(text)
+    return p
+
+
+def test_a_lerobot_timestamp_offset_is_measured_reported_and_paired_by_rule(shared_data, tmp_path):
+    from dataengine.audit import audit_source
+    from dataengine.contract import load_contract
+    from dataengine.episode_sync import sync_episode
+    from dataengine.sources import list_episodes, read_episode
+
+    root = _g1_with_offset(shared_data, tmp_path, 2 / 30)  # two frames at 30 fps
+    a = audit_source(root)
+    assert a["video_offset_s"] == pytest.approx(2 / 30, abs=1e-4)
+    assert any("+0.067 s off the video clock" in n and "video_pairing" in n for n in a["notes"]), a["notes"]
+    first = {}
+    for pairing in ("timestamp", "index"):
+        c = _g1_contract(tmp_path, root, pairing)
+        lc = load_contract(c)
+        ref = next(r for r in list_episodes(lc).refs if r.episode_id == "episode_000029")
+        se = sync_episode(lc, read_episode(lc, ref))
+        first[pairing] = se.cameras["primary"].index[:3].tolist()
+        rows = _plan(c, tmp_path / f"out_{pairing}")
+        kept = [r for r in rows if r["status"] == "retained"]
+        assert len(kept) == 2 and all(r["video_offset_s"] == pytest.approx(2 / 30, abs=1e-4) for r in kept)
+        problems = json.loads((tmp_path / f"out_{pairing}/meta/plan_summary.json").read_text())["problems"]
+        assert any("+0.067 s off the video clock" in p and pairing in p for p in problems), problems
+    # the first row (t = 0.067 s) meets the video frame at 0.067 s, LeRobot's rule; by index, frame 0
+    assert first == {"timestamp": [2, 3, 4], "index": [0, 1, 2]}
+
+
+def test_lerobot_sources_without_an_offset_pair_identically_either_way(shared_data, tmp_path):
+    from dataengine.contract import load_contract
+    from dataengine.episode_sync import sync_episode
+    from dataengine.sources import list_episodes, read_episode
+
+    root = shared_data / "lerobot/unitree_g1_inspire_v21_subset"
+    got = []
+    for pairing in ("timestamp", "index"):
+        lc = load_contract(_g1_contract(tmp_path, root, pairing))
+        ref = next(r for r in list_episodes(lc).refs if r.episode_id == "episode_000030")
+        se = sync_episode(lc, read_episode(lc, ref))
+        got.append(se.cameras["primary"].index)
+        assert read_episode(lc, ref).metadata["video_offset_s"] == pytest.approx(0.0, abs=1e-6)
+    assert np.array_equal(got[0], got[1]) and (got[0] >= 0).all()

@@ -14,7 +14,7 @@ from pathlib import Path
 from ..errors import KinematicsError, UnitError
 from ..kinematics import URDFInfo, inspect_urdf, resolve_urdf
 from ..layout import Layout
-from ..units import KIND_DIMENSIONS, check_dimension
+from ..units import KIND_DIMENSIONS, check_dimension, get_unit
 from .model import (
     BasePoseField,
     BaseVelocityField,
@@ -100,6 +100,13 @@ def _segment_checks(i: int, f, layout: Layout) -> Iterator[Finding]:
         yield from _unit(loc + ("unit",), f.unit, KIND_DIMENSIONS[seg.kind])
         if isinstance(f, JointsField) and f.urdf_joints is not None and len(f.urdf_joints) != f.width:
             yield loc + ("urdf_joints",), f"{len(f.urdf_joints)} URDF joints for {f.width} selected values"
+        if isinstance(f, JointsField) and f.velocity is not None:
+            rate = {"angle": "angular_velocity", "length": "linear_velocity"}
+            try:  # the rate of the positions' dimension: deg with rad/s is fine, rad with m/s is not
+                allowed = {rate[get_unit(f.unit).dimension]}
+            except (UnitError, KeyError):
+                allowed = set(rate.values())
+            yield from _unit(loc + ("velocity", "unit"), f.velocity.unit, allowed)
         if isinstance(f, ScalarField) and f.labels is not None and len(f.labels) != f.width:
             yield loc + ("labels",), f"{len(f.labels)} labels for {f.width} values"
     elif isinstance(f, PoseField):

@@ -178,6 +178,12 @@ class SourceSpec(Strict):
         "each sample's time; absent: sample index / control_hz",
     )
     time_unit: Literal["s", "ms", "us", "ns"] = "s"
+    video_pairing: Literal["timestamp", "index"] = Field(
+        "timestamp",
+        description="LeRobot: pair each row with the video frame at its timestamp (LeRobot's own loader "
+        "rule: frame j is at j / fps) or with the frame at its frame_index, whatever the timestamps say; "
+        "the offset between the two is measured and recorded either way",
+    )
     hook: str | None = Field(
         None,
         description="name of a registered source hook (entry point "
@@ -286,6 +292,21 @@ class ValueSelect(Strict):
         return self
 
 
+class JointVelocity(Strict):
+    """Where the same joints' measured velocities are, when the source records them. They fill no canonical
+    slot: Tier 1 compares them with the derivative of the positions, which exposes a wrong unit or index
+    on either side."""
+
+    path: str = Field("velocity", description="dotted path inside the message; empty: the value itself")
+    unit: str = Field(description="rad/s, deg/s, or m/s for prismatic joints")
+    stream: str | None = Field(None, description="another stream than the field's (e.g. a separate HDF5 key)")
+    indices: list[int] | None = Field(
+        None,
+        min_length=1,
+        description="array entries, in slot order; default: the positions' `select` (JointState names)",
+    )
+
+
 class JointsField(_FieldBase):
     """Joint positions (or targets) to a joints/hand/torso/head/lift segment."""
 
@@ -305,6 +326,22 @@ class JointsField(_FieldBase):
         "(default: canonical_frame); e.g. an arm's mount frame "
         "when one single-arm URDF serves both arms",
     )
+    velocity: JointVelocity | None = Field(
+        None, description="the joints' measured velocities, checked against the positions (state only)"
+    )
+
+    @model_validator(mode="after")
+    def _velocity_fits(self) -> JointsField:
+        v = self.velocity
+        if v is None:
+            return self
+        if self.role != "state":
+            raise ValueError("`velocity:` applies to state joints only")
+        if v.indices is not None and len(v.indices) != self.width:
+            raise ValueError(f"velocity.indices has {len(v.indices)} entries for {self.width} joints")
+        if v.indices is None and self.select.names is None:
+            raise ValueError("velocity needs `indices` when the positions are selected by index")
+        return self
 
     @property
     def width(self) -> int:
