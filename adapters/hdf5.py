@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .grid import row_times_ns, select
+from .ranges import RangeAccumulator, is_low_dim
 from .types import (
     AdapterError,
     EpisodeRef,
@@ -27,6 +28,7 @@ from .types import (
 )
 
 _DEMO = re.compile(r"^demo_(\d+)$")
+RANGE_DEMOS = 200  # value ranges in the audit come from the first demos
 
 
 def _open(path: Path):
@@ -171,9 +173,14 @@ def audit(path: Path, progress=None) -> dict:
         keys = []
         for k in _keys(first):
             ds = first[k]
-            keys.append(
-                {"name": k, "type": str(ds.dtype), "shape": list(ds.shape[1:]), "count": int(ds.shape[0])}
-            )
+            entry = {"name": k, "type": str(ds.dtype), "shape": list(ds.shape[1:]), "count": int(ds.shape[0])}
+            if is_low_dim(ds.shape[1:], ds.dtype):  # over every demo: one demo may not reach a joint's range
+                acc = RangeAccumulator()
+                for d in demos[:RANGE_DEMOS]:
+                    if k in f["data"][d]:
+                        acc.add(f["data"][d][k][()])
+                entry["range"] = acc.as_dict()
+            keys.append(entry)
         meta: dict = {}
         for k, v in f["data"].attrs.items():
             _flatten(k, v, meta)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .grid import row_times_ns, select
+from .ranges import RangeAccumulator, is_low_dim
 from .types import (
     AdapterError,
     EpisodeError,
@@ -329,6 +330,9 @@ def audit(root: Path, progress=None) -> dict:
     files = sorted({_data_path(root, info, r) for r in rows if _data_path(root, info, r).is_file()})
     present_rows = sum(pq.read_metadata(f).num_rows for f in files)
     offsets = _video_offsets(files[:5], float(info.get("fps", 30))) if video_keys(info) else []
+    for feat in feats:
+        if feat["type"] != "video" and is_low_dim(feat.get("shape") or [], feat["type"] or "f8"):
+            feat["range"] = _column_range(files[:RANGE_FILES], feat["name"])
     return {
         "format": "lerobot",
         "path": str(root),
@@ -370,3 +374,17 @@ def _video_offsets(files: list[Path], fps: float) -> list[float]:
             m = ep == e
             out.append(float(np.median(ts[m] - fi[m] / fps)))
     return out
+
+
+RANGE_FILES = 5  # value ranges in the audit come from the first data files
+
+
+def _column_range(files: list[Path], column: str) -> dict | None:
+    import pyarrow.parquet as pq
+
+    acc = RangeAccumulator()
+    for f in files:
+        if column in pq.read_schema(f).names:
+            col = pq.read_table(f, columns=[column]).column(column).combine_chunks()
+            acc.add(np.asarray(col.to_pylist(), dtype=np.float64))
+    return acc.as_dict()

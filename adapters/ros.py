@@ -25,6 +25,8 @@ import numpy as np
 
 from . import batch_decode, mcap_index
 from .paths import PathError, VectorConverter, compile_path, joint_indices, raw_getter, resolve
+from .ranges import MAX_COLUMNS as MAX_RANGE_COLUMNS
+from .ranges import RangeAccumulator
 from .types import (
     AdapterError,
     EpisodeRef,
@@ -570,11 +572,17 @@ def audit(path: Path, progress=None) -> dict:
         heads: dict[str, list[bytes]] = {c.topic: [] for c in conns}  # each message's first 16 bytes
         first: dict[str, tuple[str, bytes]] = {}
         total = sum(c.msgcount for c in conns)
+        # every k-th message of a low-dimensional topic, decoded after the pass for its value ranges
+        stride = {c.topic: max(1, int(c.msgcount) // RANGE_MESSAGES) for c in conns if _ranged(c.msgtype)}
+        sampled: dict[str, list] = {t: [] for t in stride}
         done = 0
         for conn, t, raw in reader.messages(connections=conns) if conns else []:
             times[conn.topic].append(t)
             heads[conn.topic].append(bytes(raw[:16]))
             first.setdefault(conn.topic, (conn.msgtype, raw))
+            k = stride.get(conn.topic)
+            if k is not None and (len(times[conn.topic]) - 1) % k == 0:
+                sampled[conn.topic].append((conn.msgtype, bytes(raw)))
             done += 1
             if progress and done % 5000 == 0:
                 progress(done, total)
@@ -608,6 +616,8 @@ def audit(path: Path, progress=None) -> dict:
             if topic in first:
                 msgtype, payload = first[topic]
                 entry.update(_describe_first(reader, msgtype, payload, ros1))
+            if sampled.get(topic):
+                entry["ranges"] = _value_ranges(reader, sampled[topic])
             if entry.get("has_header") and len(heads[topic]) == len(ts):
                 hdr = _header_stamps(heads[topic], ros1)
                 if hdr is not None:
@@ -628,6 +638,55 @@ def audit(path: Path, progress=None) -> dict:
         raise AdapterError(f"{path}: cannot read bag: {type(e).__name__}: {e}") from None
     finally:
         reader.close()
+
+
+RANGE_MESSAGES = 2000  # value ranges in the audit come from about this many messages per topic
+_NOT_RANGED = ("Image", "CompressedImage", "PointCloud2", "PointCloud", "LaserScan", "String", "TFMessage")
+
+
+def _ranged(msgtype: str) -> bool:
+    return not msgtype.rsplit("/", 1)[-1].endswith(_NOT_RANGED)
+
+
+def _numeric_leaves(msg, prefix: str = ""):
+    """(path, names, values) for each group of numbers in a message: an array field (JointState position,
+    velocity, effort), or the scalar fields of one sub-message (pose.pose.position: x, y, z). Headers and
+    covariances are left out: they say nothing about units."""
+    fields = getattr(msg, "__dataclass_fields__", None)
+    if fields is None:
+        return
+    scalars: list[tuple[str, float]] = []
+    for name in fields:
+        if name in ("header", "__msgtype__") or "covariance" in name or name.isupper():  # UPPER: constants
+            continue
+        v = getattr(msg, name)
+        if isinstance(v, bool):
+            continue
+        if isinstance(v, (int, float, np.integer, np.floating)):
+            scalars.append((name, float(v)))
+        elif isinstance(v, np.ndarray) and v.dtype.kind in "fiu" and 0 < v.size <= MAX_RANGE_COLUMNS:
+            yield f"{prefix}{name}", None, v.astype(np.float64).reshape(-1)
+        elif hasattr(v, "__dataclass_fields__"):
+            yield from _numeric_leaves(v, f"{prefix}{name}.")
+    if scalars:
+        yield prefix.rstrip("."), [n for n, _ in scalars], np.array([x for _, x in scalars])
+
+
+def _value_ranges(reader, sampled: list) -> list[dict]:
+    accs: dict[str, tuple[list | None, RangeAccumulator]] = {}
+    for msgtype, raw in sampled:
+        try:
+            msg = reader.deserialize(raw, msgtype)
+        except Exception:
+            continue
+        for path, names, vals in _numeric_leaves(msg):
+            accs.setdefault(path, (names, RangeAccumulator()))[1].add(vals[None, :])
+    out = []
+    for path, (names, acc) in accs.items():
+        r = acc.as_dict()
+        if r is not None:
+            out.append({"path": path, "names": names, **r, **({"varying_width": True} if acc.mixed else {})})
+    return out
 
 
 def _header_stamps(heads: list[bytes], ros1: bool) -> np.ndarray | None:

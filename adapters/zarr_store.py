@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from .grid import row_times_ns, select
+from .ranges import RangeAccumulator, is_low_dim
 from .types import (
     AdapterError,
     EpisodeRef,
@@ -18,6 +19,9 @@ from .types import (
     ReadOptions,
     StreamRequest,
 )
+
+RANGE_ROWS = 1_000_000  # value ranges in the audit come from the first rows, read in chunks
+CHUNK_ROWS = 65_536
 
 
 def _open(root: Path):
@@ -102,10 +106,20 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
 def audit(root: Path, progress=None) -> dict:
     g = _open(root)
     ends = _ends(g, root)
-    streams = [
-        {"name": f"data/{k}", "type": str(v.dtype), "shape": list(v.shape[1:]), "count": int(v.shape[0])}
-        for k, v in sorted(g["data"].arrays())
-    ]
+    streams = []
+    for k, v in sorted(g["data"].arrays()):
+        entry = {
+            "name": f"data/{k}",
+            "type": str(v.dtype),
+            "shape": list(v.shape[1:]),
+            "count": int(v.shape[0]),
+        }
+        if is_low_dim(v.shape[1:], v.dtype):
+            acc = RangeAccumulator()
+            for a in range(0, min(int(v.shape[0]), RANGE_ROWS), CHUNK_ROWS):
+                acc.add(v[a : min(a + CHUNK_ROWS, RANGE_ROWS)])
+            entry["range"] = acc.as_dict()
+        streams.append(entry)
     return {
         "format": "zarr",
         "path": str(root),

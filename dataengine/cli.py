@@ -117,15 +117,20 @@ def audit(
     draft: Annotated[
         Path | None, typer.Option("--draft-contract", help="write a contract draft here")
     ] = None,
+    urdf: Annotated[
+        Path | None,
+        typer.Option("--urdf", help="the robot's URDF: joint units suggested from its limits, FK frame"),
+    ] = None,
 ):
-    """Audit sources before writing a contract: streams, rates, joints, cameras, episodes."""
+    """Audit sources before writing a contract: streams, rates, value ranges, joints, cameras, episodes."""
     from .audit import audit_source, draft_contract, draft_yaml
 
     results = []
-    for src in sources:
+    for src in [*sources, *([urdf] if urdf else [])]:
         if not src.exists():
             print(f"{src}: no such file or directory", file=sys.stderr)
             raise typer.Exit(2)
+    for src in sources:
         results.append(_audit_with_progress(audit_source, src))
     if as_json:
         print(json.dumps(results, indent=2, default=str))
@@ -133,7 +138,11 @@ def audit(
         for a in results:
             _print_audit(a)
     if draft is not None:
-        doc, notes = draft_contract(results[0], draft.parent)
+        try:
+            doc, notes = draft_contract(results[0], draft.parent, urdf)
+        except EngineError as e:  # an unreadable URDF
+            print(f"error: {e}", file=sys.stderr)
+            raise typer.Exit(2) from None
         tmp = draft.with_suffix(draft.suffix + ".tmp")
         tmp.write_text(draft_yaml(doc, notes))
         tmp.replace(draft)
@@ -157,10 +166,14 @@ def _audit_with_progress(fn, src: Path) -> dict:
         return fn(src, cb)
 
 
+def _n(k: int, noun: str) -> str:
+    return f"{k} {noun}" + ("" if k == 1 else "s")
+
+
 def _print_audit(a: dict) -> None:
     if a.get("recordings"):
         out.print(
-            f"{a['folder']}: a folder of {len(a['recordings'])} recordings; the first stands for them all",
+            f"{a['folder']}: a folder of {_n(len(a['recordings']), 'recording')}; the first stands for them all",
             highlight=False,
         )
     head = f"{a['path']}  [bold]{a['format']}[/]"
@@ -221,10 +234,40 @@ def _print_audit(a: dict) -> None:
             "rates: receive clock, and (header) the messages' header.stamp clock where they differ; the engine "
             "uses each field's `timestamp` (header by default), so the draft's control_hz follows the header"
         )
+    _print_ranges(a)
+    if a.get("layout"):
+        out.print(
+            f"layout: this is {a['layout']['what']}; {a['layout']['template']} is its template",
+            highlight=False,
+        )
     for n in a.get("notes", []) + a.get("problems", []):
         out.print(f"[yellow]note:[/] {n}")
     if a.get("tasks"):
         out.print("tasks: " + "; ".join(a["tasks"][:5]))
+
+
+def _print_ranges(a: dict) -> None:
+    """min..max per column, to judge units (degrees reach past 6.3) and indices (a time column grows)."""
+    from adapters.lerobot import feature_names
+    from adapters.ranges import format_ranges
+
+    lines = []
+    for s in a["streams"]:
+        groups = list(s.get("ranges") or [])  # ROS: per sub-message or array field
+        if s.get("range"):
+            names = feature_names(s) if s.get("names") else None
+            groups.append({"path": "", "names": names, **s["range"]})
+        for g in groups:
+            names = g.get("names") or (s.get("joint_names") if g["path"] in JOINT_ARRAYS else None)
+            what = f"{s['name']} {g['path']}".rstrip()
+            lines.append(f"  {what} ({g['rows']} rows): {format_ranges(g, names, limit=12)}")
+    if lines:
+        out.print("value ranges (min..max):", highlight=False)
+        for line in lines:
+            out.print(line, highlight=False, soft_wrap=True)
+
+
+JOINT_ARRAYS = ("position", "velocity", "effort")  # JointState arrays, labelled by joint name
 
 
 def _rates(receive: float | None, header: float | None) -> str:

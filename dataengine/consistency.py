@@ -146,6 +146,8 @@ def joint_velocity_against_position(
     """Each joints field's recorded velocity against the derivative of its positions, summed over the
     field's joints: a wrong unit on either side is a constant factor, a shifted index a mismatch."""
     hz = c.source.control_hz
+    if hz < th.joint_velocity_min_hz:
+        return []
     w = max(2, int(round(th.joint_velocity_window_s * hz)))
     out = []
     for f in c.fields_by_role("state"):

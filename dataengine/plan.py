@@ -57,10 +57,10 @@ def plan_unit(unit: PlanUnit) -> dict:
 
 class StreamRates:
     """Timing the plan says once rather than per episode. The fastest rate each mapped stream showed relative to the control grid, over every episode. A stream a
-    little faster than the grid (50 Hz on 43.5 Hz: a control_hz read off the receive clock) is resampled,
-    its samples between grid points dropped: the plan says so once instead of doing it silently. Streams
-    several times faster (joint states at 500 Hz, control at 30 Hz) are downsampled on purpose. And the
-largest offset between a LeRobot dataset's row timestamps and its videos, with the pairing rule used."""
+        little faster than the grid (50 Hz on 43.5 Hz: a control_hz read off the receive clock) is resampled,
+        its samples between grid points dropped: the plan says so once instead of doing it silently. Streams
+        several times faster (joint states at 500 Hz, control at 30 Hz) are downsampled on purpose. And the
+    largest offset between a LeRobot dataset's row timestamps and its videos, with the pairing rule used."""
 
     FASTER = 1.05  # 5 % above the grid: more than clock jitter
     ON_PURPOSE = 2.0

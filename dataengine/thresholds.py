@@ -77,6 +77,12 @@ class TierThresholds(BaseModel):
         10.0, gt=1, description="the same ratio over one window outside [1/x, x] flags its frames"
     )
     joint_velocity_window_s: float = Field(2.0, gt=0, description="window the joint ratio is judged over")
+    joint_velocity_min_hz: float = Field(
+        5.0,
+        gt=0,
+        description="below this control rate the check is off: a velocity sampled seconds apart (a robot "
+        "holding calibration poses) says nothing about the motion between samples",
+    )
     joint_velocity_min_motion: float = Field(
         0.1,
         gt=0,

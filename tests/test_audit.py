@@ -1,15 +1,17 @@
 """`dataengine audit` on real and synthetic sources, and contract drafts that pass once filled in."""
 
 import json
-import re
 import subprocess
 import sys
 
+import drafts
+import pyarrow.parquet as pq
 import pytest
 import yaml
 
 from dataengine.audit import AuditError, audit_source, detect_format, draft_contract, draft_yaml
 from dataengine.contract import check_contract_file
+from dataengine.plan import plan
 from dataengine.synth import SynthConfig, write_synthetic
 
 
@@ -77,26 +79,18 @@ def test_audit_synthetic_mcap(synth_mcap):
 
 
 def _fill(text: str) -> str:
-    """Answer each TODO the way the engineer who knows this robot would."""
+    """Answer what only the engineer who knows this robot can; take the draft's suggestion for the rest."""
     views = iter(["primary", "wrist_left", "wrist_right"])
-    answers = [
-        (r"TODO: primary \| wrist_left \| wrist_right", lambda: next(views)),
-        (r"TODO: pin the upstream revision or sha256", lambda: "synthetic-5"),
-        (r"TODO: control rate in Hz[^']*", lambda: "25"),
-        (r"TODO: robot name", lambda: "synth"),
-        (r"TODO: profile id", lambda: "synth"),
-        (r"TODO: joint \| eef", lambda: "joint"),
-        (r"TODO: m/s \(REP 103\)", lambda: "m/s"),
-        (r"TODO: rad/s \(REP 103\)", lambda: "rad/s"),
-        (r"TODO: m \(REP 103\) or mm", lambda: "mm"),
-        (r"TODO: m \(REP 103\)", lambda: "m"),
-        (r"TODO: the frame the pose is expressed in", lambda: "base_link"),
-        (r"TODO: rad \(REP 103\) or deg: check the driver", lambda: "deg"),
-    ]
-    out = text
-    for pat, val in answers:
-        out = re.sub(r"'" + pat + r"'", lambda _m, v=val: str(v()), out)
-    return out
+    return drafts.fill(
+        text,
+        [
+            (r"control rate in Hz|header clock", "25"),
+            (r"robot name|profile id", "synth"),
+            (r"^m \(REP 103\) \| mm", "mm"),  # poses: the synthetic flanges are in mm
+            (r"^differential \| omni", "omni"),
+            (r"^primary \| wrist_left", lambda: next(views)),
+        ],
+    )
 
 
 def test_draft_contract_reports_only_todos_then_passes(synth_mcap, tmp_path):
@@ -117,6 +111,11 @@ def test_draft_contract_reports_only_todos_then_passes(synth_mcap, tmp_path):
     assert kinds.count("joints") == 4 and kinds.count("pose") == 2 and "base_pose" in kinds
     assert doc["language"] == {"source": "stream", "stream": "/task/instruction"}
     assert {f["target"] for f in doc["fields"] if f["kind"] == "joints"} == {"left.joints", "right.joints"}
+    # the synthetic joints are recorded in degrees: the draft's suggestion, read off their ranges
+    assert {f["unit"] for f in doc["fields"] if f["kind"] == "joints"} == {"deg"}
+    plan(p, tmp_path / "out", workers=1)
+    rows = pq.read_table(tmp_path / "out/meta/manifest.parquet").to_pylist()
+    assert [r["status"] for r in rows] == ["retained"], [r["reason"] for r in rows]
 
 
 def test_draft_of_a_lerobot_dataset_passes_once_filled(shared_data, tmp_path):

@@ -126,7 +126,7 @@ def test_off_by_one_joint_index_is_outside_the_urdf_limits(shared_data, tmp_path
         assert all(b <= row["retained_start"] or a >= row["retained_stop"] for a, b in bad)
 
 
-LIFT_QVEL = "velocity: {path: \"\", indices: [17, 18, 19, 20, 21, 22, 23], unit: rad/s}"
+LIFT_QVEL = 'velocity: {path: "", indices: [17, 18, 19, 20, 21, 22, 23], unit: rad/s}'
 
 
 def test_joint_velocity_in_deg_s_for_rad_s_is_rejected_against_the_positions(shared_data, tmp_path):
@@ -142,7 +142,10 @@ def test_joint_velocity_in_deg_s_for_rad_s_is_rejected_against_the_positions(sha
 def test_velocity_indices_off_by_one_disagree_with_the_positions(shared_data, tmp_path):
     """Shifted by one column, the first joint's rate is read from the cube's orientation."""
     c = _contract(
-        "robosuite_lift_panda", tmp_path, LIFT_QVEL, LIFT_QVEL.replace("[17, 18, 19, 20, 21, 22, 23]", "[16, 17, 18, 19, 20, 21, 22]")
+        "robosuite_lift_panda",
+        tmp_path,
+        LIFT_QVEL,
+        LIFT_QVEL.replace("[17, 18, 19, 20, 21, 22, 23]", "[16, 17, 18, 19, 20, 21, 22]"),
     )
     (row,) = _plan(c, tmp_path / "out")
     (f,) = _findings(row, {"t1_joint_velocity"})
@@ -602,7 +605,9 @@ def _g1_with_offset(shared_data: Path, tmp: Path, offset_s: float) -> Path:
 
 def _g1_contract(tmp: Path, root: Path, pairing: str | None) -> Path:
     text = (contracts_dir() / "unitree_g1_inspire_v21.yaml").read_text()
-    text = text.replace('files: ["../../shared/data/lerobot/unitree_g1_inspire_v21_subset"]', f'files: ["{root}"]')
+    text = text.replace(
+        'files: ["../../shared/data/lerobot/unitree_g1_inspire_v21_subset"]', f'files: ["{root}"]'
+    )
     if pairing:
         text = text.replace("  time_key: timestamp\n", f"  time_key: timestamp\n  video_pairing: {pairing}\n")
     p = tmp / f"g1_{pairing}.yaml"
