@@ -697,6 +697,8 @@ def view(
     rec = record(v, path)
     rec.flush()
     rec.disconnect()
+    for note in v.notes:
+        err.print(f"[yellow]note:[/] {note}", highlight=False)
     out.print(f"recording: {path}  (open it with `rerun {path}`)")
     if serve:
         serve_file(path, port)

@@ -49,6 +49,7 @@ class EpisodeView:
     images: dict[str, list] = field(default_factory=dict)  # view -> per row (encoding, bytes | array)
     urdf: Path | None = None
     joint_slots: dict[int, str] = field(default_factory=dict)  # state slot -> URDF joint
+    notes: list[str] = field(default_factory=list)  # said once by the CLI, and logged in the recording
 
 
 def _joint_slots(contract, lay: Layout) -> dict[int, str]:
@@ -311,13 +312,24 @@ def _log_robot(v: EpisodeView, rec) -> None:
         # one path component: rerun escapes a prefix with slashes into a single name
         tree = UrdfTree.from_file_path(v.urdf, entity_path_prefix="robot")
         tree.log_urdf_to_recording(rec)
-    except Exception as e:  # meshes the viewer cannot resolve, unsupported tags
+    except Exception as e:  # unsupported tags
         rec.log(
             "decisions",
             rr.TextLog(f"URDF {v.urdf.name} not shown: {type(e).__name__}: {e}", level="WARN"),
             static=True,
         )
         return
+    missing, total = unresolved_meshes(v.urdf)
+    if missing:  # an invisible robot otherwise: its links as lines between joint frames
+        note = (
+            f"URDF {v.urdf.name}: {len(missing)} of {total} meshes do not resolve (e.g. {missing[0]}): "
+            "the links are drawn as lines between joint frames; put the mesh package on AMENT_PREFIX_PATH "
+            "to see the meshes"
+        )
+        if note not in v.notes:
+            v.notes.append(note)
+        rec.log("decisions", rr.TextLog(note, level="WARN"), static=True)
+        _log_skeleton(tree, rec)
     # a frame relation, not an entity pose: the URDF's link frames hang below the base entity's frame
     rec.log(
         "robot/mount",
@@ -340,6 +352,47 @@ def _log_robot(v: EpisodeView, rec) -> None:
             indexes=_index(v, rows),
             columns=joint.compute_transform_columns(q, clamp=False),
         )
+
+
+def _log_skeleton(tree, rec) -> None:
+    """Each joint as a line from its parent link's origin to the joint's origin, in the parent link's frame:
+    static geometry that the joint transforms then move, like the meshes would be."""
+    import rerun as rr
+
+    for joint in tree.joints():
+        xyz = [float(x) for x in joint.origin_xyz]
+        path = f"robot/skeleton/{joint.name}"
+        rec.log(path, rr.CoordinateFrame(joint.parent_link), static=True)
+        rec.log(path, rr.LineStrips3D([[[0.0, 0.0, 0.0], xyz]], radii=0.01), static=True)
+        rec.log(path, rr.Points3D([xyz], radii=0.015), static=True)
+
+
+def unresolved_meshes(urdf: Path) -> tuple[list[str], int]:
+    """(mesh filenames that resolve to no file, number of meshes), resolving as ROS does: package://PKG/...
+    under AMENT_PREFIX_PATH's share/PKG or an enclosing directory named PKG; file:// and plain paths
+    relative to the URDF."""
+    import os
+    import xml.etree.ElementTree as ET
+
+    from .kinematics import urdf_text
+
+    try:
+        root = ET.fromstring(urdf_text(urdf))
+    except (ET.ParseError, OSError):
+        return [], 0
+    names = sorted({m.get("filename", "") for m in root.iter("mesh") if m.get("filename")})
+    prefixes = [Path(p) for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+
+    def found(name: str) -> bool:
+        if name.startswith("package://"):
+            pkg, _, rest = name[len("package://") :].partition("/")
+            roots = [p / "share" / pkg for p in prefixes]
+            roots += [a for a in Path(urdf).resolve().parents if a.name == pkg]
+            return any((r / rest).is_file() for r in roots)
+        path = Path(name[len("file://") :] if name.startswith("file://") else name)
+        return (path if path.is_absolute() else Path(urdf).parent / path).is_file()
+
+    return [n for n in names if not found(n)], len(names)
 
 
 def _mesh_packages_on_path() -> None:

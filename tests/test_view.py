@@ -158,3 +158,54 @@ def test_package_meshes_of_the_example_robot_data_wheel_are_found(synth_dataset,
         for c in b.schema.names
     }
     assert "Asset3D" in kinds, kinds
+
+
+def test_a_urdf_whose_meshes_do_not_resolve_is_drawn_as_lines_and_said_once(
+    synth_dataset, tmp_path, monkeypatch, shared_data
+):
+    """The PiPER URDF's meshes are package://piper_description/..., which nothing here provides."""
+    import shutil
+
+    from dataengine.view import unresolved_meshes
+
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    d = tmp_path / "d"
+    shutil.copytree(synth_dataset, d)
+    shutil.copy(shared_data / "urdf/piper/piper_description.urdf", d / "meta" / "robot.urdf")
+    missing, total = unresolved_meshes(d / "meta" / "robot.urdf")
+    assert total > 0 and len(missing) == total and missing[0].startswith("package://piper_description/")
+    v = from_dataset(d, 0)
+    _, rows, batches = _save(v, tmp_path / "ep.rrd")
+    (note,) = v.notes
+    assert f"{total} of {total} meshes do not resolve" in note and "lines between joint frames" in note
+    skeleton = [p for p in rows if p.startswith("/robot/skeleton/")]
+    assert len(skeleton) >= 6, sorted(rows)
+    texts = [x for b in batches["/decisions"] for t in b.column("TextLog:text").to_pylist() for x in t]
+    assert sum("meshes do not resolve" in t for t in texts) == 1
+    # once resolvable (a package directory named after it encloses the URDF), no lines and no note
+    pkg = tmp_path / "piper_description"
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "meshes").mkdir()
+    for m in missing:
+        (pkg / m[len("package://piper_description/") :]).write_bytes(b"solid empty\nendsolid empty\n")
+    shutil.copy(shared_data / "urdf/piper/piper_description.urdf", pkg / "urdf" / "piper.urdf")
+    assert unresolved_meshes(pkg / "urdf" / "piper.urdf") == ([], total)
+
+
+def test_the_cli_says_once_that_meshes_do_not_resolve(synth_dataset, tmp_path, monkeypatch, shared_data):
+    import shutil
+    import subprocess
+    import sys
+
+    d = tmp_path / "d"
+    shutil.copytree(synth_dataset, d)
+    shutil.copy(shared_data / "urdf/piper/piper_description.urdf", d / "meta" / "robot.urdf")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "AMENT_PREFIX_PATH"}
+    r = subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", "view", str(d), "--save", str(tmp_path / "v.rrd")],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert r.returncode == 0, r.stderr
+    assert r.stderr.count("meshes do not resolve") == 1, r.stderr
