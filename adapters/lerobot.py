@@ -269,12 +269,12 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
     return ep
 
 
-def _video_stream(ep, root, info, row, req, t, frame_index, pairing: str = "timestamp") -> None:
-    """Pairing `timestamp` (LeRobot's loader rule): video frame j is at j / fps past the episode's start in
-    the file, and each row meets the frame at its timestamp, so a time column offset from the video (rows
-    from 0.05 s, frames from 0.0) pairs row k with the frame at that time, not with frame k. Pairing
-    `index`: row k meets frame `frame_index[k]`, whatever the timestamps say. Frames are fetched by their
-    time in the file either way, never decoded here."""
+def _video_stream(ep, root, info, row, req, t, frame_index, pairing: str = "index") -> None:
+    """Pairing `index`: row k meets frame `frame_index[k]` (LeRobot writes one frame per row, in order),
+    whatever the timestamps say. Pairing `timestamp` (LeRobot's loader rule): video frame j is at j / fps
+    past the episode's start in the file, and each row meets the frame at its timestamp, so a time column
+    offset from the video (rows from 0.05 s, frames from 0.0) pairs row k with the frame at that time.
+    Frames are fetched by their time in the file either way, never decoded here."""
     key = req.stream
     if key not in video_keys(info):
         ep.error(
@@ -348,8 +348,8 @@ def audit(root: Path, progress=None) -> dict:
         "video_offset_s": max(offsets, key=abs) if offsets else None,
         "notes": [
             f"row timestamps are {max(offsets, key=abs):+.3f} s off the video clock at the same frame_index "
-            "(frame j at j / fps): the engine pairs rows with frames by timestamp, LeRobot's rule, unless "
-            "the contract says `source.video_pairing: index`"
+            "(frame j at j / fps): the engine pairs row k with frame_index k unless the contract says "
+            "`source.video_pairing: timestamp` (LeRobot's loader rule, which picks other frames here)"
         ]
         if offsets and abs(max(offsets, key=abs)) > 1e-3
         else [],

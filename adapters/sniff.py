@@ -4,7 +4,10 @@ declares `format: ros2-mcap` for a ROS 1 bag must be refused, not read by a read
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
+
+_TFRECORD_SHARD = re.compile(r"^.+-[^-.]+\.tfrecord-\d{5}-of-\d{5}$")
 
 MAGIC = (
     (b"#ROSBAG V2.0", "ros1"),
@@ -21,6 +24,7 @@ COMPATIBLE = {
     "hdf5": {"hdf5"},
     "lerobot": {"lerobot"},
     "zarr": {"zarr"},
+    "rlds": {"rlds"},
 }
 NAMES = {
     "ros1": "a ROS 1 bag",
@@ -30,6 +34,7 @@ NAMES = {
     "hdf5": "an HDF5 file",
     "lerobot": "a LeRobot dataset",
     "zarr": "a zarr store",
+    "rlds": "an RLDS/TFDS dataset",
 }
 
 
@@ -48,6 +53,8 @@ def detect(path: Path) -> str | None:
     path = Path(path)
     if path.is_file():
         kind = _magic(path)
+        if kind is None and _TFRECORD_SHARD.match(path.name):  # TFRecord has no magic: its name and framing
+            return "rlds"
         return None if kind == "sqlite3" else kind
     if not path.is_dir():
         return None
@@ -62,6 +69,8 @@ def detect(path: Path) -> str | None:
         return "lerobot"
     if (path / ".zgroup").is_file() or (path / "zarr.json").is_file():
         return "zarr"
+    if (path / "dataset_info.json").is_file() and (path / "features.json").is_file():
+        return "rlds"
     return None
 
 

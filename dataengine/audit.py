@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adapters import hdf5, lerobot, ros, sniff, zarr_store
+from adapters import hdf5, lerobot, rlds, ros, sniff, zarr_store
 from adapters.types import AdapterError
 
 from .errors import EngineError
@@ -42,13 +42,15 @@ def detect_format(path: Path) -> str:
         return "hdf5"
     if path.is_dir() and ((path / ".zgroup").is_file() or (path / "zarr.json").is_file()):
         return "zarr"
+    if sniff.detect(path) == "rlds":
+        return "rlds"
     if path.is_dir():
         inner = [p for p in path.iterdir() if p.suffix == ".zarr"]
         if len(inner) == 1:
             return "zarr"
     raise AuditError(
         f"{path}: unknown source format (expected a .bag, .mcap, rosbag2 directory, LeRobot "
-        "dataset, .hdf5 file or zarr store)"
+        "dataset, .hdf5 file, zarr store or RLDS/TFDS dataset directory)"
     )
 
 
@@ -76,6 +78,8 @@ def audit_source(path: Path, progress=None) -> dict:
             a = lerobot.audit(path, progress)
         elif fmt == "hdf5":
             a = hdf5.audit(path, progress)
+        elif fmt == "rlds":
+            a = rlds.audit(path, progress)
         else:
             a = zarr_store.audit(_zarr_root(path), progress)
     except AdapterError as e:
@@ -211,6 +215,11 @@ KNOWN_LAYOUTS = (
         "a robomimic / LIBERO HDF5 (data/demo_N/obs/..., actions)",
     ),
     (
+        lambda a: a["format"] == "rlds" and a.get("name") == "bridge_dataset",
+        "bridge_widowx_rlds",
+        "BridgeData in RLDS (WidowX 250: EEF xyz + extrinsic xyz Euler, delta-EEF actions)",
+    ),
+    (
         lambda a: a["format"] == "lerobot" and str(a.get("robot_type", "")).lower().startswith("so10"),
         "so101_follower_v30",
         "a LeRobot SO-100/101 arm dataset",
@@ -341,7 +350,10 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
     pinned_files = sorted({f for r in pinned for f in files_of(r)})
     source: dict = {"format": fmt, "files": [rel], "sha256": pin_of(hash_files(pinned_files, {}))}
     layout = known_layout(audit)
-    if layout is not None and fmt == "hdf5":  # arrays only a template can name (robosuite's flat `states`)
+    if layout is not None and fmt in (
+        "hdf5",
+        "rlds",
+    ):  # arrays only a template can name (robosuite's `states`)
         return _from_template(layout[0], source, src.stem), notes
     if fmt in ros.FORMATS:
         rates = []
@@ -475,6 +487,10 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
                     notes.append(f"{name}: {width} values; map the remaining ones with more fields")
             elif name not in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
                 notes.append(f"{name} ({t}): not mapped")
+    elif fmt == "rlds":
+        control_hz = _todo("control rate in Hz (RLDS stores none: see the dataset documentation)")
+        source["episodes"] = {"mode": "per_group"}
+        fields, cameras, language = _rlds_fields(audit, limits, used, notes, language)
     else:  # hdf5, zarr: arrays whose meaning the names suggest, and only the dataset's docs confirm
         source["episodes"] = {"mode": "per_group"}
         control_hz = _todo("control rate in Hz (the file stores none: see the dataset documentation)")
@@ -573,6 +589,45 @@ def _joint_state_fields(
             f["velocity"] = {"path": "velocity", "unit": _todo("rad/s (REP 103) | deg/s")}
         out.append(f)
     return out
+
+
+def _rlds_fields(audit: dict, limits: dict, used: set[str], notes: list[str], language: dict):
+    """Per-step features of an RLDS dataset: images as cameras, the instruction text as the language
+    stream, observation state and action as joints to confirm (RLDS says nothing of their meaning, and
+    features.json's descriptions are often template text)."""
+    fields, cameras = [], []
+    for s in audit["streams"]:
+        name, shape = s["name"], s.get("shape") or []
+        if not name.startswith("steps/"):
+            continue
+        leaf = name.rsplit("/", 1)[-1]
+        if s["type"] == "image":
+            cameras.append(
+                {"view": _todo("primary | wrist_left | wrist_right"), "stream": name, "encoding": "jpeg"}
+            )
+        elif s["type"] == "text" and "instruction" in leaf:
+            language = {"source": "stream", "stream": name}
+        elif leaf in ("state", "action") and len(shape) == 1:
+            role = "action" if leaf == "action" else "state"
+            cols = list(range(min(int(shape[0]), ARM_WIDTH)))
+            f = {
+                "name": _unique(role, used),
+                "kind": "joints",
+                "role": role,
+                "stream": name,
+                "path": "",
+                "select": {"indices": cols},
+                "unit": _unit_todo(s.get("range"), cols, None, limits, "rad | deg | m"),
+                "target": _todo("right.joints | left.joints | ..."),
+            }
+            if role == "action":
+                f["action"] = {"type": _todo("joint_target | pose_target | delta | velocity")}
+            fields.append(f)
+            if int(shape[0]) > ARM_WIDTH:
+                notes.append(f"{name}: {shape[0]} values; the draft maps the first {ARM_WIDTH}")
+        elif leaf not in ("is_first", "is_last", "is_terminal", "reward", "discount"):
+            notes.append(f"{name} ({s['type']} {shape}): not mapped")
+    return fields, cameras, language
 
 
 def _videos_without_files(audit: dict) -> set[str]:

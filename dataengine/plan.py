@@ -90,11 +90,11 @@ class StreamRates:
         out = []
         if self.offset is not None and abs(self.offset) > self.OFFSET_TOL_S:
             how = (
-                "rows are paired with the video frame at their timestamp (LeRobot's rule; "
-                "`source.video_pairing: index` pairs row k with frame_index k instead)"
+                "rows are paired with the video frame at their timestamp (`source.video_pairing: "
+                "timestamp`, LeRobot's loader rule)"
                 if self.pairing == "timestamp"
-                else "rows are paired with frames by frame_index (`source.video_pairing: index`), so each "
-                "row's image is this far from its timestamp"
+                else "rows are paired with frames by frame_index (the order LeRobot writes them; "
+                "`source.video_pairing: timestamp` follows LeRobot's loader, which pairs by timestamp)"
             )
             out.append(
                 f"video: row timestamps are up to {self.offset:+.3f} s off the video clock at the same "

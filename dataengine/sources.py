@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from adapters import hdf5, lerobot, ros, sniff, zarr_store
+from adapters import hdf5, lerobot, rlds, ros, sniff, zarr_store
 from adapters.types import (
     AdapterError,
     EpisodeError,
@@ -44,6 +44,7 @@ READERS: dict[str, ModuleType] = {
     "hdf5": hdf5,
     "lerobot": lerobot,
     "zarr": zarr_store,
+    "rlds": rlds,
 }
 
 
@@ -106,8 +107,8 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
             raise SourceError(wrong)
         try:
             refs.extend(mod.episodes(path, c.source.format, split))
-            if mod is lerobot:
-                problems.extend(lerobot.dataset_problems(path))
+            if mod in (lerobot, rlds):  # metadata that disagrees with the files, damaged shards
+                problems.extend(mod.dataset_problems(path))
         except AdapterError as e:
             problems.append(EpisodeError(str(path), "*", "", "unreadable", str(e).split(": ", 1)[-1]))
     return EpisodeListing(refs, problems)

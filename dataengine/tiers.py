@@ -97,7 +97,7 @@ def length_mismatch(c: Contract, raw: RawEpisode) -> Finding | None:
             spans[f.role].append((len(s), int(st.min()), int(st.max())))
     if not spans["state"] or not spans["action"]:
         return None
-    grid = c.source.format in ("hdf5", "lerobot", "zarr")
+    grid = c.source.format in ("hdf5", "lerobot", "zarr", "rlds")
     if grid:
         ns = {n for n, _, _ in spans["state"]}
         na = {n for n, _, _ in spans["action"]}
@@ -342,8 +342,13 @@ def timing_masks(
     dev = np.where(fwd, np.abs(dt - nominal) / nominal, 0.0)
     is_gap = fwd & (dt > gap_factor * nominal)
     is_jit = fwd & ~is_gap & (dev > jitter_frac)
-    around = np.convolve(is_jit.astype(np.int64), np.ones(jitter_window, dtype=np.int64), mode="same")
-    is_jit &= around >= jitter_min_count
+    # jittered intervals among the window centred on each (np.convolve's "same" would return the window's
+    # length, not the stream's, for a stream shorter than the window)
+    c = np.r_[0, np.cumsum(is_jit.astype(np.int64))]
+    k = np.arange(len(is_jit))
+    lo = np.clip(k - jitter_window // 2, 0, len(is_jit))
+    hi = np.clip(k - jitter_window // 2 + jitter_window, 0, len(is_jit))
+    is_jit &= (c[hi] - c[lo]) >= jitter_min_count
     for mask, sel in ((gap, is_gap), (jit, is_jit)):
         for i in np.flatnonzero(sel):  # grid points strictly inside (s_i, s_i+1)
             mask[np.searchsorted(grid_ns, s[i], "right") : np.searchsorted(grid_ns, s[i + 1], "left")] = True

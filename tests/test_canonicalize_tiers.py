@@ -264,3 +264,15 @@ def test_timing_masks_gap_and_jitter():
     back = np.r_[s[:30], s[25:]]  # a backward step is not jitter
     _, jit2, _, _ = timing_masks(back, grid, 3.0, 0.5)
     assert not (jit2 & (g > 500) & (g < 700)).any()
+
+
+def test_timing_of_a_stream_shorter_than_the_jitter_window():
+    """A 10-step episode (RLDS fixtures cut to 10 steps) has 9 intervals, fewer than the 10-interval window."""
+    from dataengine.tiers import timing_masks
+
+    stamps = (np.arange(10) * 2e8).astype(np.int64)
+    stamps[5] += int(1.5e8)  # one late sample
+    grid = np.arange(0, 18e8, 1e8).astype(np.int64)  # grid points inside the sample intervals
+    gap, jit, max_dt, dev = timing_masks(stamps, grid, 3.0, 0.5, jitter_window=10, jitter_min_count=1)
+    assert gap.shape == jit.shape == (18,) and not gap.any()
+    assert jit.any() and dev == pytest.approx(0.75)

@@ -48,6 +48,7 @@ SPLITS_BY_FORMAT = {
     "hdf5": {"per_file", "per_group"},
     "lerobot": {"per_group"},
     "zarr": {"per_group"},
+    "rlds": {"per_group"},  # one record, one episode
 }
 
 

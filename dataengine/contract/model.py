@@ -20,7 +20,7 @@ from ..rotations import RotationConvention
 from ..thresholds import TierThresholds
 
 CANONICAL_VIEWS = ("primary", "wrist_left", "wrist_right")
-SourceFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap", "mcap", "hdf5", "lerobot", "zarr"]
+SourceFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap", "mcap", "hdf5", "lerobot", "zarr", "rlds"]
 Role = Literal["state", "action"]
 SyncMode = Literal["asof", "interp", "hold"]
 StampSource = Literal["header", "receive"]
@@ -178,11 +178,11 @@ class SourceSpec(Strict):
         "each sample's time; absent: sample index / control_hz",
     )
     time_unit: Literal["s", "ms", "us", "ns"] = "s"
-    video_pairing: Literal["timestamp", "index"] = Field(
-        "timestamp",
-        description="LeRobot: pair each row with the video frame at its timestamp (LeRobot's own loader "
-        "rule: frame j is at j / fps) or with the frame at its frame_index, whatever the timestamps say; "
-        "the offset between the two is measured and recorded either way",
+    video_pairing: Literal["index", "timestamp"] = Field(
+        "index",
+        description="LeRobot: pair row k with the video frame at its frame_index (the order LeRobot writes "
+        "frames in), or with the frame at its timestamp (LeRobot's loader rule: frame j is at j / fps); the "
+        "offset between the two is measured and recorded either way",
     )
     hook: str | None = Field(
         None,
