@@ -367,13 +367,22 @@ def _read_indexed(
             stamps = tm.header_stamps()
             if stamps is None:
                 return False
-            col.header = stamps
-            encoding = "jpeg" if tm.msgtype.endswith("CompressedImage") else "raw"
-            data = [bytes(deserialize(r, tm.msgtype).data) for r in tm.raws()] if keep_bytes else None
-            col.frames = [
-                ImageRef(encoding, data=data[i] if data else None, key=req.stream, index=i)
-                for i in range(len(tm))
-            ]
+            raws = tm.raws()
+            first = deserialize(raws[0], tm.msgtype) if raws else None
+            why = image_problem(first) if first is not None else None
+            if why is not None:
+                ep.error(req.stream, "unsupported_encoding", f"{req.stream}: {why}")
+                col.recv = []
+            else:
+                col.header = stamps
+                if keep_bytes:
+                    col.frames = [
+                        _image_ref(deserialize(r, tm.msgtype), True, req.stream, i)
+                        for i, r in enumerate(raws)
+                    ]
+                elif first is not None:
+                    enc = _image_ref(first, False, req.stream, 0).encoding
+                    col.frames = [ImageRef(enc, key=req.stream, index=i) for i in range(len(tm))]
         elif req.image:
             col.recv = []
             for t, raw in zip(tm.log_ns.tolist(), tm.raws(), strict=True):
@@ -383,6 +392,46 @@ def _read_indexed(
         _finish(ep, {req.stream: [col]}, (deserialize, store.serialize_cdr, False))
     ep.metadata["reader"] = "mcap-index"
     return True
+
+
+RAW_COLOUR = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8")  # sensor_msgs/Image encodings converted
+DEPTH = ("16uc1", "32fc1", "16sc1", "mono16", "32sc1")
+
+
+def image_problem(msg) -> str | None:
+    """Why a camera message cannot become a colour view, or None. Judged from the first message of a
+    topic in pass 1, so a wrong camera is a clear error, never a crash in pass 2 or a black video."""
+    fmt = getattr(msg, "format", None)
+    if fmt is not None:  # CompressedImage: the bytes' magic decides, the format string explains
+        head = bytes(msg.data[:8])
+        f = str(fmt).lower()
+        if "compresseddepth" in f:
+            return f"a compressed depth image (format {fmt!r}, compressedDepth): depth is not a colour view"
+        if head.startswith(b"\xff\xd8\xff") or head.startswith(b"\x89PNG"):
+            return None
+        return f"CompressedImage format {fmt!r} is not an encoding this engine decodes (jpeg, png)"
+    enc = str(getattr(msg, "encoding", ""))
+    if enc.lower() in DEPTH:
+        return f"a depth image ({enc}): depth is not a colour view, so this camera is refused"
+    if enc.lower() not in RAW_COLOUR:
+        return f"Image encoding {enc!r} is not one this engine converts ({', '.join(RAW_COLOUR)})"
+    return None
+
+
+def _image_ref(msg, keep_bytes: bool, stream: str, index: int) -> ImageRef:
+    if getattr(msg, "format", None) is not None:
+        enc = "png" if bytes(msg.data[:4]) == b"\x89PNG" else "jpeg"
+        return ImageRef(enc, data=bytes(msg.data) if keep_bytes else None, key=stream, index=index)
+    return ImageRef(
+        "raw",
+        data=bytes(msg.data) if keep_bytes else None,
+        key=stream,
+        index=index,
+        pixel_format=str(msg.encoding).lower(),
+        width=int(msg.width),
+        height=int(msg.height),
+        step=int(msg.step),
+    )
 
 
 def _ingest(
@@ -400,28 +449,23 @@ def _ingest(
         if col.failed:
             continue
         if col.req.image:
-            col.recv.append(t)
-            if msg is None and msgtype in _STAMPED_IMAGE:
+            first = not col.frames
+            if msg is None and msgtype in _STAMPED_IMAGE and not keep_bytes and not first:
+                col.recv.append(t)  # pass 1: the stamp from the bytes, nothing deserialised
                 col.header.append(_header_stamp_raw(raw, ros1))
-                data = None
-                if keep_bytes:
-                    m = reader.deserialize(raw, msgtype) if reader is not None else None
-                    data = bytes(m.data) if m is not None else None
-                encoding = "jpeg" if msgtype.endswith("CompressedImage") else "raw"
-                col.frames.append(ImageRef(encoding, data=data, key=col.req.stream, index=len(col.frames)))
-            else:
-                m = msg if msg is not None else reader.deserialize(raw, msgtype)
-                st = _stamp_of(m)
-                col.header.append(st if st is not None else t)
-                col.has_header &= st is not None
-                col.frames.append(
-                    ImageRef(
-                        str(getattr(m, "format", "raw") or "raw"),
-                        data=bytes(m.data) if keep_bytes else None,
-                        key=col.req.stream,
-                        index=len(col.frames),
-                    )
-                )
+                ref = col.frames[-1]
+                col.frames.append(ImageRef(ref.encoding, key=col.req.stream, index=len(col.frames)))
+                continue
+            m = msg if msg is not None else reader.deserialize(raw, msgtype)
+            if first and (why := image_problem(m)) is not None:
+                ep.error(col.req.stream, "unsupported_encoding", f"{col.req.stream}: {why}")
+                col.failed = True
+                continue
+            col.recv.append(t)
+            st = _stamp_of(m)
+            col.header.append(st if st is not None else t)
+            col.has_header &= st is not None
+            col.frames.append(_image_ref(m, keep_bytes, col.req.stream, len(col.frames)))
             continue
         col.recv.append(t)
         if msg is None:  # hot path: keep the bytes; they are decoded in one batch at the end

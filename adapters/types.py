@@ -87,6 +87,11 @@ class ImageRef:
     key: str | None = None
     index: int | None = None
     timestamp_s: float | None = None
+    # raw pixels (a ROS sensor_msgs/Image): how to lay `data` out
+    pixel_format: str | None = None  # rgb8, bgr8, rgba8, bgra8, mono8
+    width: int | None = None
+    height: int | None = None
+    step: int | None = None  # bytes per row
 
 
 @dataclass

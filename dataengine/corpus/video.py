@@ -33,6 +33,8 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
                 raise OutputError(f"{stream.name}: frame {f.index} does not decode")
             out.append(img)
         return out, "bgr24"
+    if enc == "raw" and frames[0].data is not None:  # a ROS sensor_msgs/Image: laid out by its encoding
+        return [_raw_pixels(stream.name, f) for f in frames], "rgb24"
     if enc == "video":
         from adapters.video import VideoReader
 
@@ -53,6 +55,31 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
 
     arr = zarr.open_array(str(Path(file) / key), mode="r")
     return [arr[int(i)] for i in idx], "rgb24"
+
+
+_CHANNELS = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1}
+
+
+def _raw_pixels(stream: str, f) -> np.ndarray:
+    """(H, W, 3) RGB from one raw image message's bytes (rows of `step` bytes, which may be padded)."""
+    ch = _CHANNELS.get(f.pixel_format or "")
+    if ch is None or f.width is None or f.height is None:
+        raise OutputError(
+            f"{stream}: frame {f.index}: raw image encoding {f.pixel_format!r} is not converted"
+        )
+    step = f.step or f.width * ch
+    if len(f.data) < step * f.height or step < f.width * ch:
+        raise OutputError(
+            f"{stream}: frame {f.index}: {len(f.data)} bytes for {f.height} rows of {step} ({f.width}x{f.height} "
+            f"{f.pixel_format})"
+        )
+    px = np.frombuffer(f.data, np.uint8)[: step * f.height].reshape(f.height, step)[:, : f.width * ch]
+    px = px.reshape(f.height, f.width, ch)
+    if f.pixel_format == "mono8":
+        return np.repeat(px, 3, axis=2)
+    if f.pixel_format.startswith("bgr"):
+        return np.ascontiguousarray(px[..., 2::-1])
+    return np.ascontiguousarray(px[..., :3])
 
 
 def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float) -> None:
