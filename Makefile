@@ -8,7 +8,7 @@ DEMO_OUT ?= build/demo
 
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: demo test lint bench install clean schema
+.PHONY: demo demo-corpus test lint bench install clean schema
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +29,16 @@ demo: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/mmabc sample --checkpoint $(DEMO_OUT)/ckpt --dataset $(DEMO_OUT)/ros2-mcap/dataset \
 		--episode 0 --frame 10 --plot $(DEMO_OUT)/sample.png
 	@echo "tiny MM-ABC checkpoint: $(DEMO_OUT)/ckpt; predicted vs recorded chunk: $(DEMO_OUT)/sample.png"
+
+# Every corpus embodiment from its real URDF (../shared/data/urdf): synth -> corpus build (convert, validate,
+# mix, report) -> the tiny model trained on the mixture.
+CORPUS_OUT ?= build/demo_corpus
+demo-corpus: $(STAMP)
+	$(BIN)/dataengine synth $(CORPUS_OUT)/src --robot all --episodes 3 --duration 8
+	$(BIN)/dataengine corpus build $(CORPUS_OUT)/src/corpus.yaml
+	OMP_NUM_THREADS=1 $(BIN)/mmabc train --mixture $(CORPUS_OUT)/src/corpus/mixture.json --config tiny --steps 60 \
+		--lr-expert 1e-3 --lr-backbone 3e-4 --out $(CORPUS_OUT)/ckpt --force
+	@echo "corpus: $(CORPUS_OUT)/src/corpus (report: $(CORPUS_OUT)/src/corpus/report/index.html); checkpoint: $(CORPUS_OUT)/ckpt"
 
 test: $(STAMP)
 	$(BIN)/python -m pytest

@@ -124,7 +124,8 @@ def _length(demo) -> int:
     for key in ("actions", "states"):
         if key in demo:
             return int(demo[key].shape[0])
-    return 0
+    rows = {int(demo[k].shape[0]) for k in _keys(demo) if demo[k].shape}  # no attribute to say: the arrays
+    return rows.pop() if len(rows) == 1 else 0
 
 
 def _read_stream(ep: RawEpisode, demo, req: StreamRequest, t: np.ndarray, n: int, ref: EpisodeRef) -> None:

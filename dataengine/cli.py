@@ -280,7 +280,9 @@ def _rates(receive: float | None, header: float | None) -> str:
 
 @app.command()
 def synth(
-    out_dir: Annotated[Path, typer.Argument(help="output directory (source/, contract.yaml, truth.json)")],
+    out_dir: Annotated[
+        Path | None, typer.Argument(help="output directory (source/, contract.yaml, truth.json)")
+    ] = None,
     fmt: Annotated[
         str, typer.Option("--format", help="ros2-mcap, ros2-sqlite3, ros1, hdf5 or lerobot")
     ] = "ros2-mcap",
@@ -299,10 +301,30 @@ def synth(
     width: Annotated[int, typer.Option("--width", min=32, max=1920)] = 160,
     height: Annotated[int, typer.Option("--height", min=32, max=1080)] = 120,
     force: Annotated[bool, typer.Option("--force", help="replace an existing output directory")] = False,
+    robot: Annotated[
+        str,
+        typer.Option("--robot", help="piper (the default platform), another corpus robot, or all (a corpus)"),
+    ] = "piper",
+    urdf: Annotated[
+        Path | None, typer.Option("--urdf", help="any robot from its URDF (with --arms)", exists=True)
+    ] = None,
+    arms: Annotated[int, typer.Option("--arms", min=1, max=2, help="arms to find in --urdf")] = 1,
+    list_robots: Annotated[bool, typer.Option("--list-robots", help="list the robots and exit")] = False,
 ):
-    """Write synthetic sources with ground truth for a dual-arm mobile manipulator."""
+    """Write synthetic sources with ground truth: the dual-arm mobile platform (with planted defects), or a
+    corpus robot generated from its URDF (--robot NAME, --robot all, --urdf PATH)."""
     from .synth import SynthConfig, write_synthetic
 
+    if list_robots:
+        _list_robots()
+        return
+    if out_dir is None:
+        raise EngineError("synth: give an output directory")
+    if urdf is not None or robot != "piper":
+        _synth_robot(
+            out_dir, robot, urdf, arms, fmt if fmt != "ros2-mcap" or urdf else None, episodes, seed, duration
+        )
+        return
     cfg = SynthConfig(
         fmt=fmt,
         episodes=episodes,
@@ -316,6 +338,61 @@ def synth(
     print(
         f"wrote {summary['episodes']} {fmt} episodes to {out_dir}/source "
         f"({summary['bytes'] / 1e6:.1f} MB); contract {out_dir}/contract.yaml; truth {out_dir}/truth.json"
+    )
+
+
+def _list_robots() -> None:
+    from .synth.embodiments import ROBOTS, urdf_path
+
+    t = Table(show_edge=False)
+    for col in ("robot", "arms", "base", "rate Hz", "format", "unit", "URDF", "what"):
+        t.add_column(col)
+    t.add_row(
+        "piper",
+        "2",
+        "omni",
+        "25-100",
+        "any (--format)",
+        "deg",
+        "built in",
+        "dual PiPER on an omni base (MM-30)",
+    )
+    for r in ROBOTS.values():
+        here = "" if urdf_path(r).is_file() else " (absent)"
+        t.add_row(
+            r.name,
+            str(len(r.arms)),
+            r.base,
+            f"{r.control_hz:g}",
+            r.fmt,
+            r.unit,
+            Path(r.urdf).name + here,
+            r.note,
+        )
+    out.print(t)
+
+
+def _synth_robot(out_dir, robot, urdf, arms, fmt, episodes, seed, duration) -> None:
+    from dataclasses import replace
+
+    from .synth.embodiments import ROBOTS, robot_from_urdf, write_corpus, write_robot
+
+    if urdf is not None:
+        spec = robot_from_urdf(urdf, arms, fmt or "lerobot")
+    elif robot == "all":
+        spec_path = write_corpus(out_dir, list(ROBOTS), episodes, seed, duration)
+        print(
+            f"wrote {len(ROBOTS)} robots to {out_dir}; corpus {spec_path} (`dataengine corpus build {spec_path}`)"
+        )
+        return
+    elif robot in ROBOTS:
+        spec = ROBOTS[robot] if fmt is None else replace(ROBOTS[robot], fmt=fmt)
+    else:
+        raise EngineError(f"synth: unknown robot {robot!r}; `dataengine synth --list-robots` lists them")
+    s = write_robot(out_dir, spec, episodes, seed, duration)
+    print(
+        f"wrote {s['episodes']} {s['format']} episode(s) of {spec.name} at {s['control_hz']:g} Hz to "
+        f"{out_dir}/source; contract {out_dir}/contract.yaml; truth {out_dir}/truth.json"
     )
 
 

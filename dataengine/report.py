@@ -19,6 +19,7 @@ import numpy as np
 
 from .atomic import write_bytes, write_text
 from .errors import EngineError
+from .layout import canonical_layout
 
 MAX_FRAMES = 20_000  # per dataset, for the distributions (evenly spaced rows)
 TIER_COLORS = {0: "#9e9e9e", 1: "#e4572e", 2: "#f3a712", 3: "#4c8bf5"}
@@ -42,6 +43,7 @@ class Profile:
     state_mask: np.ndarray | None = None
     action_mask: np.ndarray | None = None
     layout: dict | None = None
+    robot: dict = field(default_factory=dict)  # name, arms, base
 
 
 def _load(root: Path) -> Profile:
@@ -68,6 +70,7 @@ def _load(root: Path) -> Profile:
             p.trim_prefix_s += (r["trim_prefix"] or 0) / fps
             p.trim_suffix_s += (r["trim_suffix"] or 0) / fps
     p.layout = ds.layout
+    p.robot = ds.profile.robot
     p.state_mask, p.action_mask = ds.profile.state_mask, ds.profile.action_mask
     eps = ds.episodes
     if eps:  # every step-th frame, at most MAX_FRAMES, episode by episode
@@ -230,6 +233,40 @@ def _distributions(p: Profile) -> tuple[str, bytes] | None:
     return f"dist_{p.name}.png", _png(plt, fig, tight=False)
 
 
+def embodiment_rows(profiles: list[Profile]) -> list[list]:
+    """The paper's Figure 4(b) as a table: per embodiment, its arms, mobility, control rate(s) and hours."""
+    by: dict[str, list[Profile]] = {}
+    for p in profiles:
+        by.setdefault(p.embodiment, []).append(p)
+    rows = []
+    for emb, ps in sorted(by.items(), key=lambda kv: -sum(p.hours for p in kv[1])):
+        r = ps[0].robot
+        m, lay = ps[0].state_mask, canonical_layout()
+        # the arms the data has (a contract's robot.arms says 1 for a base with none)
+        arms = sum(
+            bool(m[lay.slice(f"{s}.joints")].any() or m[lay.slice(f"{s}.eef_pos")].any())
+            for s in ("left", "right")
+        )
+        base = r.get("base") or "?"
+        rates = sorted({p.fps for p in ps})
+        rows.append(
+            [
+                emb,
+                {2: "bimanual", 1: "single arm"}.get(arms, "no arm"),
+                "mobile"
+                if base in ("omni", "differential", "legged")
+                else "fixed"
+                if base == "fixed"
+                else "?",
+                base,
+                ", ".join(f"{x:g}" for x in rates),
+                f"{sum(p.hours for p in ps):.4f}",
+                len(ps),
+            ]
+        )
+    return rows
+
+
 def _table(headers: list[str], rows: list[list]) -> str:
     head = "".join(f"<th>{html.escape(str(h))}</th>" for h in headers)
     body = "".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
@@ -322,6 +359,11 @@ def build(
                 "p",
             ],
             rows,
+        ),
+        "<h2>Embodiments</h2>",
+        _table(
+            ["embodiment", "arms", "mobility", "base", "control Hz", "hours", "profiles"],
+            embodiment_rows(profiles),
         ),
         "<h2>Hours and training mixture</h2><img src='hours_mixture.png' alt='hours and mixture'>",
         "<h2>Episodes and rejection reasons</h2><img src='episodes.png' alt='episodes'>",

@@ -119,6 +119,11 @@ def write_metadata(
         "profiles": {
             c.name: {
                 "embodiment": c.source.robot.embodiment,
+                "robot": {
+                    "name": c.source.robot.name,
+                    "arms": c.source.robot.arms,
+                    "base": c.source.robot.base,
+                },
                 "state_mask": smask.tolist(),
                 "action_mask": amask.tolist(),
                 "control": c.control.model_dump(),

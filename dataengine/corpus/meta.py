@@ -6,7 +6,7 @@ through it; a missing or damaged file is one EngineError naming it."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
 
@@ -49,6 +49,7 @@ class Profile:
     control_hz: float
     thresholds: dict
     urdf: dict | None
+    robot: dict = field(default_factory=dict)  # name, arms, base (datasets written before it: empty)
 
 
 def _json(path: Path) -> dict:
@@ -91,6 +92,7 @@ class DatasetMeta:
                 control_hz=float(p.get("control_hz") or self.fps),
                 thresholds=p.get("thresholds") or {},
                 urdf=p.get("urdf"),
+                robot=p.get("robot") or {},
             )
         except (KeyError, TypeError, ValueError, StopIteration) as e:
             raise EngineError(f"{self.root}: meta/info.json or canonical.json lacks {e}") from None
