@@ -270,3 +270,34 @@ def test_an_unknown_rlds_dataset_drafts_cameras_language_and_state(bridge, tmp_p
     from dataengine.contract import check_contract_file
 
     assert [str(i) for i in check_contract_file(p)] == []
+
+
+def test_bridge_delta_actions_become_absolute_targets(shared_data, tmp_path):
+    """action = state + delta: the written action's EEF position is the state's plus the recorded delta,
+    and its rotation the world-frame delta applied to the state's (the convention the contract declares)."""
+    import ondisk
+    from scipy.spatial.transform import Rotation
+
+    from dataengine.layout import canonical_layout
+    from dataengine.paths import contracts_dir
+
+    out = tmp_path / "b"
+    r = _cli("convert", str(contracts_dir() / "bridge_widowx_rlds.yaml"), "-o", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stderr
+    lay = canonical_layout()
+    row = pq.read_table(out / "meta/manifest.parquet").to_pylist()[3]
+    k = row["episode_index"]
+    t = ondisk.episode_table(out, k)
+    st, ac = ondisk.vectors(t, "observation.state"), ondisk.vectors(t, "action")
+    src = next(x for x in rlds.episodes(shared_data / BRIDGE) if x.episode_id == row["episode_key"])
+    act = StreamRequest("steps/action", (FieldRequest("a", "", indices=tuple(range(7))),))
+    raw = rlds.read(src, [act], OPTS).streams["steps/action"].values["a"][row["retained_start"] :][: len(st)]
+    np.testing.assert_allclose(
+        ac[:, lay.slice("right.eef_pos")], st[:, lay.slice("right.eef_pos")] + raw[:, :3], atol=1e-5
+    )
+    r6 = st[:, lay.slice("right.eef_rot6d")]
+    x, y = r6[:, :3], r6[:, 3:]
+    R = np.stack([x, y, np.cross(x, y)], axis=2)
+    expect = Rotation.from_euler("xyz", raw[:, 3:6]).as_matrix() @ R
+    np.testing.assert_allclose(ac[:, lay.slice("right.eef_rot6d")][:, :3], expect[:, :, 0], atol=1e-5)
+    assert np.allclose(ac[:, lay.slice("right.gripper")][:, 0], raw[:, 6], atol=1e-6)  # 1 open, 0 closed
