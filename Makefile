@@ -8,7 +8,7 @@ DEMO_OUT ?= build/demo
 
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: demo demo-corpus test lint bench install clean schema
+.PHONY: demo demo-corpus test test-fast test-all lint bench install clean schema
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -40,8 +40,15 @@ demo-corpus: $(STAMP)
 		--lr-expert 1e-3 --lr-backbone 3e-4 --out $(CORPUS_OUT)/ckpt --force
 	@echo "corpus: $(CORPUS_OUT)/src/corpus (report: $(CORPUS_OUT)/src/corpus/report/index.html); checkpoint: $(CORPUS_OUT)/ckpt"
 
+# `make test` is what CI runs (.ci/run): everything, the slow kill -9 runs included. `make test-all` is the
+# same; `make test-fast` leaves the `slow` tests out, for the edit-test loop.
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+test-all: test
+
+test-fast: $(STAMP)
+	$(BIN)/python -m pytest -m "not slow"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

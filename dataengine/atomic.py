@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import errno
 import hashlib
 import os
 from pathlib import Path
@@ -11,6 +12,37 @@ from .errors import EngineError
 
 class OutputError(EngineError):
     """The output directory cannot be used (unwritable, locked by another writer, disk full)."""
+
+
+# Fault injection for the crash tests (tests/test_faults.py): DATAENGINE_FAULT_AT=N kills this process with
+# SIGKILL, as `kill -9` would, just after its N-th file publish (the rename); N:before kills just before it,
+# the bytes written under their temporary name; N:enospc and N:erofs make that publish fail as a full disk
+# or a read-only file system would. DATAENGINE_FAULT_LOG=FILE appends "pid path" per publish, so a test can
+# count the points. Unset, each publish costs one comparison.
+_FAULT_AT = os.environ.get("DATAENGINE_FAULT_AT")
+_FAULT_LOG = os.environ.get("DATAENGINE_FAULT_LOG")
+_published = 0
+_ERRORS = {"enospc": errno.ENOSPC, "erofs": errno.EROFS}
+
+
+def _fault_point(path: Path, before: bool) -> None:
+    global _published
+    if _FAULT_AT is None and _FAULT_LOG is None:
+        return
+    n, _, mode = (_FAULT_AT or "").partition(":")
+    if before:
+        if n and _published + 1 == int(n):
+            if mode == "before":
+                os.kill(os.getpid(), 9)
+            if mode in _ERRORS:
+                raise OSError(_ERRORS[mode], os.strerror(_ERRORS[mode]), str(path))
+        return
+    _published += 1
+    if _FAULT_LOG:
+        with open(_FAULT_LOG, "a") as f:
+            f.write(f"{os.getpid()} {path}\n")
+    if n and not mode and _published == int(n):
+        os.kill(os.getpid(), 9)
 
 
 def tmp_name(path: Path) -> Path:
@@ -26,7 +58,9 @@ def write_bytes(path: Path, data: bytes) -> None:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
+        _fault_point(path, before=True)
         os.replace(tmp, path)
+        _fault_point(path, before=False)
     except OSError as e:
         tmp.unlink(missing_ok=True)
         raise OutputError(f"{path}: cannot write ({e.strerror})") from None
@@ -38,9 +72,15 @@ def write_text(path: Path, text: str) -> None:
 
 def commit(tmp: Path, path: Path) -> None:
     """Publish a file written elsewhere under a temporary name (e.g. by a video muxer)."""
-    with open(tmp, "rb") as f:
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        _fault_point(path, before=True)
+        os.replace(tmp, path)
+    except OSError as e:
+        tmp.unlink(missing_ok=True)
+        raise OutputError(f"{path}: cannot write ({e.strerror})") from None
+    _fault_point(path, before=False)
 
 
 def sha256_file(path: Path) -> str:

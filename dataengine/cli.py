@@ -684,10 +684,14 @@ def stats(
     dataset: Annotated[Path, typer.Argument(help="a converted dataset directory")],
 ):
     """Recompute meta/stats.json and meta/normalization.json from the written parquet."""
+    from .atomic import DirectoryLock, clean_temporaries
     from .corpus import format as fmt
     from .stats import compute
 
-    with _progress_bar("statistics") as p:
+    if not (dataset / fmt.INFO).is_file():
+        raise EngineError(f"{dataset}: not a converted dataset (no {fmt.INFO})")
+    with DirectoryLock(dataset), _progress_bar("statistics") as p:
+        clean_temporaries(dataset)  # what a killed run left under temporary names
         task = p.add_task("stats", total=None, note="")
         r = compute(dataset, progress=lambda i, n: p.update(task, completed=i, total=n))
     out.print(

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from adapters.types import EpisodeRef
 
-from .atomic import DirectoryLock, OutputError, write_text
+from .atomic import DirectoryLock, OutputError, clean_temporaries, write_text
 from .canonicalize import fk_notes
 from .contract import LoadedContract, load_contract
 from .corpus import format as fmt
@@ -117,7 +117,10 @@ def _refuse_foreign_directory(out: Path) -> None:
     if not out.is_dir():
         raise EngineError(f"{out}: exists and is not a directory")
     ours = (out / fmt.PLAN).is_file() or (out / fmt.MANIFEST).is_file()
-    if not ours and any(p.name != fmt.LOCK for p in out.iterdir()):
+    # a plan that failed on its first file leaves empty directories and its lock: nobody's files
+    if not ours and any(  # stops at the first file: a foreign directory may be large
+        not p.is_dir() and p.name != fmt.LOCK and ".tmp-" not in p.name for p in out.rglob("*")
+    ):
         raise EngineError(f"{out}: not empty and not a dataset of ours; choose a new output directory")
 
 
@@ -162,6 +165,7 @@ def plan(
     if on_listed:
         on_listed(len(listing.refs))
     with DirectoryLock(out):
+        clean_temporaries(out)  # what a killed plan or write left under temporary names
         check_shared_output(out, executor, workers)
         write_cache(cache_path(lc.path), hashes)
         units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)

@@ -117,15 +117,27 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
     fresh: set[str] = set()
     unreadable: list[str] = []
 
+    pinned = {r["episode_uid"]: r.get("source_sha256") for r in rows}
+    changed: dict[str, str | None] = {}  # source -> why it is not pass 1's file (None: unchanged)
+
     def stage(placements: list[Placement]) -> list[Unreadable]:
         nonlocal refs
-        todo = []
+        todo, failed = [], []
         for p in placements:
             rec = staged.get(p.uid)
             if rec is None or list(rec.placement) != list(DoneRecord.key_of(p)):  # renumbered: not this one
                 rec = verified_done(out, p)
             if rec is not None:
                 staged[p.uid] = rec
+                continue
+            if p.source not in changed:
+                changed[p.source] = source_change(lc, Path(p.source), pinned.get(p.uid), executor, workers)
+            if changed[p.source] is not None:  # only this source's episodes; the others are written
+                failed.append(
+                    Unreadable(
+                        p, f"{p.source}: episode {p.episode_key}: {changed[p.source]}", "t0_source_changed"
+                    )
+                )
                 continue
             if refs is None:
                 sources = [Path(s) for s in plan_info["sources"]] or None
@@ -134,7 +146,6 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
             if ref is None:
                 raise OutputError(f"{p.source}: episode {p.episode_key} is no longer in the sources")
             todo.append((EpisodeUnit(str(out), contract_path, ref, p),))
-        failed = []
         for result in run_units(stage_episode, todo, executor, workers):
             if isinstance(result, Unreadable):
                 failed.append(result)
@@ -159,7 +170,9 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
             if not failed:
                 break
             for f in failed:
-                _reject_in_pass2(next(r for r in rows if r["episode_uid"] == f.placement.uid), f.message)
+                _reject_in_pass2(
+                    next(r for r in rows if r["episode_uid"] == f.placement.uid), f.message, f.code
+                )
                 unreadable.append(f.message)
             write_manifest(out / fmt.MANIFEST, rows)  # the decision is recorded before the rewrite
             _update_plan_summary(out, rows)
@@ -222,6 +235,22 @@ def _pack(out: Path, plan: PackPlan, fps: float, known: dict[str, str], executor
     return {f.rel: shas[f.rel] for f in plan.files}
 
 
+def source_change(lc, source: Path, pinned: str | None, executor: str, workers) -> str | None:
+    """Why a source is not the file pass 1 decided on, or None. Its files are hashed through the plan's
+    cache (by size and mtime), so an unchanged source costs a stat per file; a file that is gone says so."""
+    from .provenance import cache_path, files_of, hash_files, read_cache, source_sha256
+
+    if pinned is None:  # planned before sources were hashed
+        return None
+    if not source.exists():
+        return f"{source} is gone since pass 1"
+    hashes = hash_files(files_of(source), read_cache(cache_path(lc.path)), executor, workers)
+    now = source_sha256(source, {h.path: h for h in hashes})
+    if now != pinned:
+        return f"the source changed since pass 1 (sha256 {pinned[:12]}... -> {now[:12]}...)"
+    return None
+
+
 def _update_plan_summary(out: Path, rows: list[dict]) -> None:
     try:
         old = json.loads((out / fmt.PLAN_SUMMARY).read_text())
@@ -232,18 +261,17 @@ def _update_plan_summary(out: Path, rows: list[dict]) -> None:
     write_text(out / fmt.PLAN_SUMMARY, json.dumps(new, indent=2) + "\n")
 
 
-def _reject_in_pass2(row: dict, message: str) -> None:
+def _reject_in_pass2(row: dict, message: str, code: str = "t0_unreadable") -> None:
     findings = json.loads(row.get("findings") or "[]")
-    findings.append(
-        {
-            "tier": 0,
-            "code": "t0_unreadable",
-            "message": message + " (found in pass 2; once the source is repaired, plan again to retry it)",
-        }
+    again = (
+        "plan again to decide it on the new file"
+        if code == "t0_source_changed"
+        else ("once the source is repaired, plan again to retry it")
     )
+    findings.append({"tier": 0, "code": code, "message": f"{message} (found in pass 2; {again})"})
     row.update(
         status="rejected",
-        reason="t0_unreadable",
+        reason=code,
         tier=0,
         findings=json.dumps(findings),
         retained_start=None,

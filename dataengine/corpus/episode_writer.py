@@ -66,6 +66,7 @@ class Unreadable:
 
     placement: Placement
     message: str
+    code: str = "t0_unreadable"  # or t0_source_changed: the file is not the one pass 1 decided on
 
 
 class SourceReadError(Exception):
