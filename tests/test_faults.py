@@ -100,7 +100,10 @@ def test_kill_9_at_seeded_points_of_corpus_build_then_resume_gives_the_same_corp
     ref = spec("ref")
     n = _count(["corpus", "build", str(ref)], tmp_path)
     assert n >= 20
-    want = {p: tree_digest(sources / "ref" / p) for p in ("synth_ros2-mcap", "synth_hdf5")}
+    names = json.loads((sources / "ref" / "corpus.json").read_text())["profiles"]
+    assert sorted(names) == ["synth_hdf5", "synth_ros2_mcap"]
+    want = {p: tree_digest(sources / "ref" / p) for p in names}
+    assert all((sources / "ref" / p / "meta" / "info.json").is_file() for p in names)
     for point in _points(n, 6, rng):
         name = f"killed_{point.replace(':', '_')}"
         _kill_and_resume(["corpus", "build", str(spec(name))], point)
@@ -172,3 +175,27 @@ def test_an_unwritable_output_directory_is_one_line_exit_2(sources, tmp_path):
         out.chmod(0o755)
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     assert str(out) in r.stderr.strip().splitlines()[-1]
+
+
+def test_corpus_build_beside_a_write_on_one_of_its_profiles(sources, tmp_path):
+    """A `write` holds one profile's directory: the build records that profile as failed in one line, builds
+    the other, exits 1, and completes once the writer is gone."""
+    spec = sources / "corpus_concurrent.yaml"
+    spec.write_text((sources / "corpus.yaml").read_text().replace("OUT", "concurrent"))
+    busy = sources / "concurrent" / "synth_hdf5"
+    busy.mkdir(parents=True)
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(120)"])
+    try:
+        (busy / ".dataengine.lock").write_text(str(holder.pid))
+        r = _run(["corpus", "build", str(spec)])
+        assert r.returncode == 1 and "Traceback" not in r.stderr, r.stdout + r.stderr
+        state = json.loads((sources / "concurrent" / "corpus.json").read_text())
+        text = json.dumps(state)
+        assert f"pid {holder.pid}" in text, text[:2000]
+        assert (sources / "concurrent" / "synth_ros2_mcap" / "meta" / "info.json").is_file()  # the other built
+    finally:
+        holder.kill()
+        holder.wait()
+    r = _run(["corpus", "build", str(spec)])  # the writer is gone: its stale lock is taken over
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    shutil.rmtree(sources / "concurrent")
