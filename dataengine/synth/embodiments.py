@@ -563,10 +563,10 @@ def _frames(n: int) -> list[np.ndarray]:
 def write_ros(spec: RobotSpec, rec: Recording, info, path: Path) -> list[Path]:
     import cv2
 
-    from .writers import _RosMessages
+    from .writers import RosMessages
 
     ros1 = spec.fmt == "ros1"
-    m = _RosMessages(ros1)
+    m = RosMessages(ros1)
     T = m.T
     cols = _columns(spec, info)
     vals = _recorded(spec, rec, info)
@@ -651,7 +651,7 @@ def write_lerobot(spec: RobotSpec, recs: list[Recording], info, root: Path) -> l
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from .writers import _encode_mp4
+    from .writers import encode_mp4
 
     cols = _columns(spec, info)
     files, rows, index = [], [], 0
@@ -677,7 +677,7 @@ def write_lerobot(spec: RobotSpec, recs: list[Recording], info, root: Path) -> l
         pq.write_table(pa.table(table), data)
         video = root / f"videos/chunk-000/observation.images.primary/episode_{e:06d}.mp4"
         video.parent.mkdir(parents=True, exist_ok=True)
-        _encode_mp4(video, list(range(n)), "primary", CAM_W, CAM_H, spec.control_hz)
+        encode_mp4(video, list(range(n)), "primary", CAM_W, CAM_H, spec.control_hz)
         files += [data, video]
         rows.append({"episode_index": e, "tasks": [f"move the {spec.name}"], "length": n})
         index += n

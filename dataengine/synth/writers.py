@@ -29,7 +29,7 @@ def _sec_nsec(ns: int) -> tuple[int, int]:
     return int(ns // 1_000_000_000), int(ns % 1_000_000_000)
 
 
-class _RosMessages:
+class RosMessages:
     """Builds rosbags message objects for one typestore (ROS 1 headers carry `seq`)."""
 
     def __init__(self, ros1: bool):
@@ -61,7 +61,7 @@ class _RosMessages:
         return self.ts.serialize_ros1(msg, msgtype) if self.ros1 else self.ts.serialize_cdr(msg, msgtype)
 
 
-def _ros_records(ep: Episode, m: _RosMessages, width: int, height: int):
+def _ros_records(ep: Episode, m: RosMessages, width: int, height: int):
     """(recv_ns, topic, msgtype, bytes) for every message of the episode, unsorted."""
     T = m.T
     for topic, s in ep.streams.items():
@@ -136,7 +136,7 @@ def _ros_records(ep: Episode, m: _RosMessages, width: int, height: int):
 def write_ros(ep: Episode, path: Path, fmt: str, width: int, height: int) -> list[Path]:
     """One episode as a ROS 1 bag file or a ROS 2 bag directory; returns the files written."""
     ros1 = fmt == "ros1"
-    m = _RosMessages(ros1)
+    m = RosMessages(ros1)
     records = sorted(_ros_records(ep, m, width, height), key=lambda r: (r[0], r[1]))
     if ros1:
         from rosbags.rosbag1 import Writer as Writer1
@@ -278,7 +278,7 @@ ACTION_LAYOUT = [
 ]
 
 
-def _encode_mp4(path: Path, frames: list[int], view: str, width: int, height: int, fps: float) -> None:
+def encode_mp4(path: Path, frames: list[int], view: str, width: int, height: int, fps: float) -> None:
     import av
 
     with av.open(str(path), "w", format="mp4") as c:
@@ -347,7 +347,7 @@ def write_lerobot_episode(
     for view in VIEWS:
         vp = root / "videos" / "chunk-000" / f"observation.images.{view}" / f"episode_{ep.index:06d}.mp4"
         vp.parent.mkdir(parents=True, exist_ok=True)
-        _encode_mp4(vp, list(g[f"{view}_frame"]), view, width, height, CONTROL_HZ)
+        encode_mp4(vp, list(g[f"{view}_frame"]), view, width, height, CONTROL_HZ)
         files.append(vp)
     return files, {"episode_index": ep.index, "tasks": [task] if task else [], "length": n}
 
