@@ -192,7 +192,9 @@ def test_corpus_build_beside_a_write_on_one_of_its_profiles(sources, tmp_path):
         state = json.loads((sources / "concurrent" / "corpus.json").read_text())
         text = json.dumps(state)
         assert f"pid {holder.pid}" in text, text[:2000]
-        assert (sources / "concurrent" / "synth_ros2_mcap" / "meta" / "info.json").is_file()  # the other built
+        assert (
+            sources / "concurrent" / "synth_ros2_mcap" / "meta" / "info.json"
+        ).is_file()  # the other built
     finally:
         holder.kill()
         holder.wait()
