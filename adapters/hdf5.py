@@ -112,7 +112,10 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
                 times = demo[opts.time_key][()]
             t = row_times_ns(n, opts, times)
             for req in requests:
-                _read_stream(ep, demo, req, t, n, ref)
+                try:
+                    _read_stream(ep, demo, req, t, n, ref)
+                except (ValueError, TypeError) as e:  # strings where numbers belong, an odd shape
+                    ep.error(req.stream, "bad_shape", f"{req.stream} in {ref.key}: {type(e).__name__}: {e}")
     except Exception as e:  # h5py raises OSError/KeyError on truncated or damaged files
         ep.error("", "unreadable", f"HDF5 damaged while reading: {type(e).__name__}: {e}")
     return ep

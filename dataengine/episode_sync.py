@@ -54,6 +54,23 @@ def default_max_age(stamps_ns, tiers) -> float:
     return max(tiers.stale_max_age_s, tiers.gap_factor * period)
 
 
+MAX_GRID_STEPS = 50_000_000  # about 19 days at 30 Hz: longer is a clock error
+OUTLIER_SPANS = 10.0  # stamps further than this many core spans from the core are outliers
+
+
+def robust_span(stamps: np.ndarray) -> tuple[int, int]:
+    """First and last stamp of a stream, ignoring isolated stamps far outside its core (a header stamp
+    of 1970 or 2200 among this year's): such a stamp would stretch the control grid over decades. The
+    outliers stay in the stream, where Tier 2 flags the jump they make."""
+    st = np.asarray(stamps, dtype=np.int64)
+    if len(st) < 20:
+        return int(st.min()), int(st.max())
+    lo, hi = np.percentile(st, [2, 98])
+    width = max(float(hi - lo), 1e9)
+    core = st[(st >= lo - OUTLIER_SPANS * width) & (st <= hi + OUTLIER_SPANS * width)]
+    return int(core.min()), int(core.max())
+
+
 def _field_of(c, key: str):
     return c.field(key.split(".")[0])
 
@@ -97,10 +114,25 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
         if f.role != "state" or s is None or len(s) == 0:
             continue
         st = s.stamps(f.timestamp)
-        starts.append(int(st.min()))
-        ends.append(int(st.max()))
+        a, b = robust_span(st)
+        starts.append(a)
+        ends.append(b)
+        far = st[(st < a) | (st > b)]
+        if len(far) and not any(e.code == "clock_outlier" and e.field == stream for e in out.errors):
+            when = np.datetime_as_string(np.datetime64(int(far[0]), "ns"), unit="s")
+            err(
+                stream,
+                "clock_outlier",
+                f"{stream}: {len(far)} sample(s) stamped far outside the episode "
+                f"(e.g. {when}): a clock error; not used",
+            )
     if not starts:
         err("", "no_state", "no state stream has samples: nothing to sync")
+        return out
+    steps = (min(ends) - max(starts)) / 1e9 * c.source.control_hz
+    if steps > MAX_GRID_STEPS:  # a clock error, not an episode: never allocate it
+        days = (min(ends) - max(starts)) / 86400e9
+        err("", "unreadable", f"the state streams span {days:.0f} days: a clock error in the timestamps")
         return out
     out.grid_ns = control_grid(max(starts), min(ends), c.source.control_hz)
     if len(out.grid_ns) == 0:

@@ -17,6 +17,7 @@ Thresholds come from `TierThresholds` (defaults in one place, overridden by the 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -53,7 +54,7 @@ def tier0(
     out: list[Finding] = []
     unreadable = [e for e in raw.errors if e.code in ("unreadable", "missing_data")]
     if unreadable:
-        return [Finding(0, "t0_unreadable", unreadable[0].message)]
+        return [Finding(0, "t0_unreadable", _named(unreadable[0]))]
     cams = {cam.stream for cam in c.cameras}
     lang_stream = c.language.stream if c.language.source == "stream" else None
     field_streams = {s for s, _ in field_requests(c)}
@@ -64,8 +65,11 @@ def tier0(
             and e.field != lang_stream
             and (e.field in field_streams or e.field in {f.name for f in c.fields} or "." in e.field)
         ):
-            out.append(Finding(0, "t0_field_missing", f"{e.field}: {e.message}"))
+            out.append(Finding(0, "t0_field_missing", _named(e, f"{e.field}: {e.message}")))
             break
+    counts = [e for e in raw.errors if e.code == "count_mismatch"]
+    if counts and not out:  # the source contradicts itself: which of the two is right cannot be known here
+        out.append(Finding(0, "t0_length_mismatch", _named(counts[0])))
     for cam in c.cameras:
         im = raw.images.get(cam.stream)
         if cam.required and (im is None or len(im) == 0):
@@ -84,6 +88,13 @@ def tier0(
             Finding(0, "t0_non_finite", "no frame has valid values for every mapped field", None, float(n))
         )
     return out
+
+
+def _named(e, message: str | None = None) -> str:
+    """A reader's message with the file it is about, once (a truncated bag says `cannot open bag: ...`)."""
+    msg = message if message is not None else e.message
+    name = Path(e.file).name if e.file else ""
+    return msg if not name or name in msg else f"{name}: {msg}"
 
 
 def length_mismatch(c: Contract, raw: RawEpisode) -> Finding | None:
@@ -436,6 +447,9 @@ def tier2(
     # anything else the canonicaliser could not fill (before a stream's first sample, delay shifts)
     other = ce.defect & ~amb & ~stale & ~nonfin
     out.append(per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames"))
+    for e in se.errors:  # samples left off the grid as a clock error: said, not silently dropped
+        if e.code == "clock_outlier":
+            out.append(Finding(2, "t2_clock_outlier", e.message, None, None, np.zeros(T, dtype=bool)))
     return [f for f in out if f is not None]
 
 

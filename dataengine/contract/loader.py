@@ -141,12 +141,88 @@ def _pydantic_message(err: dict, known: tuple[str, ...] | None = None) -> str:
     return msg.removeprefix("Value error, ")
 
 
+MAX_CONTRACT_BYTES = 1 << 20  # the largest shipped contract is under 5 KB
+MAX_NODES = 100_000  # YAML nodes after alias expansion: an alias bomb ("billion laughs") expands past this
+MAX_DEPTH = 64  # nesting levels; the deepest shipped contract has 7
+
+
+def _expanded(root: yaml.Node) -> tuple[int, int]:
+    """(nodes, depth) of the document with every alias expanded, computed without expanding: an alias is
+    the same node object, counted once per use through a memo (no recursion: depth is bounded above)."""
+    memo: dict[int, tuple[int, int]] = {}
+    stack = [(root, False)]
+    while stack:
+        node, done = stack.pop()
+        if id(node) in memo:
+            continue
+        kids = (
+            [c for kv in node.value for c in kv]
+            if isinstance(node, yaml.MappingNode)
+            else list(node.value)
+            if isinstance(node, yaml.SequenceNode)
+            else []
+        )
+        if done or not kids:
+            sizes = [memo[id(k)] for k in kids]
+            memo[id(node)] = (
+                min(MAX_NODES + 1, 1 + sum(s for s, _ in sizes)),
+                1 + max((d for _, d in sizes), default=0),
+            )
+            continue
+        stack.append((node, True))
+        stack.extend((k, False) for k in kids if id(k) not in memo)
+    return memo[id(root)]
+
+
+def _compose(text: str, file: str) -> yaml.Node:
+    """The YAML node tree, refusing what a contract never needs and a parser must not be made to do."""
+    if len(text) > MAX_CONTRACT_BYTES:
+        raise ContractError(
+            [
+                Issue(
+                    file,
+                    None,
+                    "",
+                    f"{len(text) / 1e6:.1f} MB: a contract is at most {MAX_CONTRACT_BYTES >> 20} MB",
+                )
+            ]
+        )
+    depth = bracket = 0
+    for ch in text:  # flow nesting ([[[...) is what would exhaust the parser's recursion
+        bracket += 1 if ch in "[{" else -1 if ch in "]}" else 0
+        depth = max(depth, bracket)
+    if depth > MAX_DEPTH:
+        raise ContractError([Issue(file, None, "", f"nesting {depth} levels deep: at most {MAX_DEPTH}")])
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except RecursionError:
+        raise ContractError(
+            [Issue(file, None, "", f"nesting too deep to parse: at most {MAX_DEPTH} levels")]
+        ) from None
+    if root is not None:
+        nodes, depth = _expanded(root)
+        if nodes > MAX_NODES:
+            raise ContractError(
+                [
+                    Issue(
+                        file,
+                        _line_of(root),
+                        "",
+                        f"aliases expand to over {MAX_NODES} YAML nodes (an alias bomb?)",
+                    )
+                ]
+            )
+        if depth > MAX_DEPTH:
+            raise ContractError([Issue(file, None, "", f"nesting {depth} levels deep: at most {MAX_DEPTH}")])
+    return root
+
+
 def parse_contract_text(
     text: str, file: str, base_dir: Path | None = None, layout: Layout | None = None, semantic: bool = True
 ) -> Contract:
     """Parse and check a contract; raises ContractError with every issue found."""
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = _compose(text, file)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
         line = mark.line + 1 if mark is not None else None
@@ -220,7 +296,7 @@ def validate_yaml_model(text: str, file: str, model: type[BaseModel]):
     """Any of our YAML files (a corpus file, say) against its pydantic model, with the contract's errors:
     every issue as `FILE:LINE: field.path: message`, raised together as one ContractError."""
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = _compose(text, file)  # the same limits as a contract's
         data = yaml.safe_load(text)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)

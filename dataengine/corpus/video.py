@@ -29,12 +29,12 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
         out = []
         for f in frames:
             img = cv2.imdecode(np.frombuffer(f.data, np.uint8), cv2.IMREAD_COLOR)
-            if img is None:
-                raise OutputError(f"{stream.name}: frame {f.index} does not decode")
+            if img is None:  # a source problem: this episode is rejected, not the run
+                raise ValueError(f"{stream.name}: frame {f.index} ({f.encoding}) does not decode")
             out.append(img)
-        return out, "bgr24"
+        return _same_size(stream.name, frames, out), "bgr24"
     if enc == "raw" and frames[0].data is not None:  # a ROS sensor_msgs/Image: laid out by its encoding
-        return [_raw_pixels(stream.name, f) for f in frames], "rgb24"
+        return _same_size(stream.name, frames, [_raw_pixels(stream.name, f) for f in frames]), "rgb24"
     if enc == "video":
         from adapters.video import VideoReader
 
@@ -57,6 +57,15 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
     return [arr[int(i)] for i in idx], "rgb24"
 
 
+def _same_size(stream: str, refs, images: list[np.ndarray]) -> list[np.ndarray]:
+    """One video has one resolution: a camera that changes it mid-episode is a source problem."""
+    for f, img in zip(refs, images, strict=True):
+        if img.shape[:2] != images[0].shape[:2]:
+            (h0, w0), (h, w) = images[0].shape[:2], img.shape[:2]
+            raise ValueError(f"{stream}: the resolution changes from {w0}x{h0} to {w}x{h} at frame {f.index}")
+    return images
+
+
 _CHANNELS = {"rgb8": 3, "bgr8": 3, "rgba8": 4, "bgra8": 4, "mono8": 1}
 
 
@@ -69,7 +78,7 @@ def _raw_pixels(stream: str, f) -> np.ndarray:
         )
     step = f.step or f.width * ch
     if len(f.data) < step * f.height or step < f.width * ch:
-        raise OutputError(
+        raise ValueError(
             f"{stream}: frame {f.index}: {len(f.data)} bytes for {f.height} rows of {step} ({f.width}x{f.height} "
             f"{f.pixel_format})"
         )
