@@ -444,3 +444,19 @@ def test_malformed_input(case, bases, tmp_path, request):
         v = subprocess.run([sys.executable, "-m", "validator.cli", str(out)], capture_output=True, text=True)
         assert v.returncode == 0, v.stdout[-2000:]
         assert not any(out.rglob(".*.tmp-*"))
+
+
+def test_joint_state_names_reordered_mid_episode_are_still_read_by_name(tmp_path):
+    """"Read as intact" means the right values: each message's names pick its own entries."""
+    from dataengine.contract import load_contract
+    from dataengine.sources import list_episodes, read_episode
+
+    _bag(tmp_path / "source", {"rename": True})
+    _bag_contract(tmp_path)
+    lc = load_contract(tmp_path / "contract.yaml")
+    ref = next(r for r in list_episodes(lc).refs if "episode_001" in str(r.source))
+    raw = read_episode(lc, ref)
+    k = np.arange(200)
+    expect = np.sin(np.arange(6)[None, :] * 0.3 + 0.02 * k[:, None])
+    assert raw.errors == []
+    np.testing.assert_allclose(raw.streams["/joint_states"].values["q"], expect, atol=1e-12)
