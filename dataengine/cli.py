@@ -422,7 +422,12 @@ def _progress_bar(label: str):
 
 
 def _run_plan(
-    contract: Path, out_dir: Path, sources: list[Path] | None, executor: str, workers: int | None
+    contract: Path,
+    out_dir: Path,
+    sources: list[Path] | None,
+    executor: str,
+    workers: int | None,
+    follow_symlinks: bool = False,
 ) -> dict:
     from .plan import plan
 
@@ -443,7 +448,7 @@ def _run_plan(
                 note=f"retained {counts['retained']} rejected {counts['rejected']} {fps:,.0f} frames/s",
             )
 
-        return plan(contract, out_dir, sources, executor, workers, on_row, on_listed)
+        return plan(contract, out_dir, sources, executor, workers, on_row, on_listed, follow_symlinks)
 
 
 def _run_write(
@@ -539,6 +544,13 @@ VideoMbOpt = Annotated[
         show_default=False,
     ),
 ]
+FollowSymlinksOpt = Annotated[
+    bool,
+    typer.Option(
+        "--follow-symlinks",
+        help="read through symlinks inside a source directory that point outside it (refused by default)",
+    ),
+]
 AllowEmptyOpt = Annotated[
     bool,
     typer.Option(
@@ -562,11 +574,12 @@ def plan_cmd(
     executor: ExecutorOpt = "local",
     workers: WorkersOpt = None,
     ray_address: RayAddressOpt = None,
+    follow_symlinks: FollowSymlinksOpt = False,
     allow_empty: AllowEmptyOpt = False,
 ):
     """Pass 1: decide every episode (Tier 0-3) and write meta/manifest.parquet; decodes no image."""
     _use_ray_address(ray_address)
-    s = _run_plan(contract, out_dir, sources, executor, workers)
+    s = _run_plan(contract, out_dir, sources, executor, workers, follow_symlinks)
     _print_summary(s)
     out.print(f"manifest: {out_dir}/meta/manifest.parquet; summary: {out_dir}/meta/plan_summary.json")
     _refuse_empty(out_dir, s, allow_empty)
@@ -645,11 +658,12 @@ def convert(
     data_mb: DataMbOpt = None,
     video_mb: VideoMbOpt = None,
     ray_address: RayAddressOpt = None,
+    follow_symlinks: FollowSymlinksOpt = False,
     allow_empty: AllowEmptyOpt = False,
 ):
     """`plan` then `write`."""
     _use_ray_address(ray_address)
-    s = _run_plan(contract, out_dir, sources, executor, workers)
+    s = _run_plan(contract, out_dir, sources, executor, workers, follow_symlinks)
     _print_summary(s)
     _refuse_empty(out_dir, s, allow_empty)  # before pass 2: an empty dataset is written only when asked
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)

@@ -17,7 +17,16 @@ from .errors import EngineError
 from .executors import check_executor, check_shared_output, run_units
 from .manifest import ManifestWriter, PlanSummary, row_from_outcome
 from .pipeline import failed_outcome, process
-from .provenance import cache_path, check_pin, files_of, hash_files, read_cache, source_sha256, write_cache
+from .provenance import (
+    cache_path,
+    check_pin,
+    files_of,
+    hash_files,
+    links_outside,
+    read_cache,
+    source_sha256,
+    write_cache,
+)
 from .sources import list_episodes, resolve_files
 
 
@@ -132,6 +141,7 @@ def plan(
     workers: int | None = None,
     on_row=None,
     on_listed=None,
+    follow_symlinks: bool = False,
 ) -> dict:
     """Decide every episode. Rows stream from the executor into the manifest and a running summary, so the
     driver's memory does not grow with the number of episodes (only the listing's small refs are held)."""
@@ -146,6 +156,14 @@ def plan(
     listing = list_episodes(lc, [Path(s).resolve() for s in sources] if sources else None)
     if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
         raise EngineError(str(listing.problems[0]))
+    if not follow_symlinks:
+        for s in sorted({Path(r.source) for r in listing.refs}):
+            outside = links_outside(s)
+            if outside:
+                link, target = outside[0]
+                raise EngineError(
+                    f"{link}: a symlink to {target}, outside the source {s}; pass --follow-symlinks to read it"
+                )
     notes = fk_notes(lc)  # contract-wide, so said once here rather than per episode
     # every source file hashed (cached by size and mtime), and the pin checked, before any decision
     sources_of = sorted({Path(r.source) for r in listing.refs})

@@ -49,6 +49,24 @@ def files_of(source: Path) -> list[Path]:
     return [source] if source.is_file() else sorted(p for p in source.rglob("*") if p.is_file())
 
 
+def links_outside(source: Path) -> list[tuple[Path, Path]]:
+    """(link, target) for every symlink under a directory source whose target lies outside it: reading
+    through it would read files the contract never named (a dataset's `../../secrets`)."""
+    source = Path(source)
+    if not source.is_dir():
+        return []
+    root = source.resolve()
+    out = []
+    for dirpath, dirnames, filenames in os.walk(source, followlinks=False):
+        for name in dirnames + filenames:
+            p = Path(dirpath) / name
+            if p.is_symlink():
+                target = p.resolve()
+                if not target.is_relative_to(root):
+                    out.append((p, target))
+    return out
+
+
 def cache_path(contract_path: Path) -> Path:
     """Where the hashes of a contract's sources are cached (one file per contract)."""
     root = os.environ.get("DATAENGINE_CACHE_DIR")
