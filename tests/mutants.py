@@ -453,6 +453,77 @@ def stray_data_file(ds):
     shutil.copy(src, src.parent / "file-999.parquet")
 
 
+def _moving_slots(ds: Path) -> list[int]:
+    """Unmasked state slots that move (joints first): where a motion defect is planted."""
+    t = pq.read_table(data_file(ds, 0))
+    c = _columns(t)
+    a, b = row_range(ds, 0)
+    st, mask = c["observation.state"][a:b], c["observation.state_mask"][a]
+    kinds = ("joints", "hand", "torso", "head", "lift", "eef_pos")
+    slots = [d for k in kinds for s in LAY.segments if s.kind == k for d in range(s.start, s.stop)]
+    return [d for d in slots if mask[d] and np.ptp(st[:, d]) > 1e-2]
+
+
+def state_frozen_mid_episode(ds):
+    """Every state slot stuck at one frame's values for 45 frames in the middle (a stale driver)."""
+
+    def fn(c):
+        n = len(c["frame_index"])
+        a = n // 2 - 22
+        st = c["observation.state"]
+        st[a : a + 45] = st[a]
+        c["observation.state"] = st
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
+def one_frame_spike(ds):
+    """A single frame of one moving joint 0.5 rad (or m) away from both its neighbours, inside the limits."""
+    d = _moving_slots(ds)[0]
+
+    def fn(c):
+        k = len(c["frame_index"]) // 2
+        st = c["observation.state"]
+        st[k, d] = (st[k - 1, d] + st[k + 1, d]) / 2 + 0.5
+        c["observation.state"] = st
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
+def action_frozen(ds):
+    """One action slot whose state moves is held at its first value for the whole episode."""
+    t = pq.read_table(data_file(ds, 0))
+    am = _columns(t)["action_mask"][row_range(ds, 0)[0]]
+    d = next(d for d in _moving_slots(ds) if am[d])
+
+    def fn(c):
+        ac = c["action"]
+        ac[:, d] = ac[0, d]
+        c["action"] = ac
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
+def action_lags_the_state(ds):
+    """Joint targets written 5 frames late: action[t] = state[t - 5] where the contract says they lead."""
+
+    def fn(c):
+        st, ac = c["observation.state"], c["action"]
+        joints = [d for s in LAY.segments if s.kind == "joints" for d in range(s.start, s.stop)]
+        am = c["action_mask"][0]
+        for d in joints:
+            if am[d]:
+                ac[5:, d] = st[:-5, d]
+                ac[:5, d] = st[0, d]
+        c["action"] = ac
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
 @dataclass(frozen=True)
 class Mutant:
     name: str
@@ -508,7 +579,13 @@ MUTANTS = [
     Mutant("episode on disk missing from the manifest", episode_not_in_manifest, "manifest.episodes"),
     Mutant("sha256 mismatch", sha256_mismatch, "manifest.sha256"),
     Mutant("gripper outside [0, 1]", gripper_out_of_range, "contract.gripper_range", needs=("gripper",)),
-    Mutant("joint beyond its URDF limit", joint_beyond_limit, "contract.joint_limits", needs=("urdf",)),
+    Mutant(  # one frame past the limit is also a one-frame spike
+        "joint beyond its URDF limit",
+        joint_beyond_limit,
+        "contract.joint_limits",
+        ("values.spike",),
+        needs=("urdf",),
+    ),
     Mutant("corrupt parquet footer", corrupt_parquet_footer, "schema.parquet"),
     Mutant("missing meta file", missing_meta_file, "meta.files", ("schema.counts", "schema.index")),
     Mutant("unmapped slot unmasked", unmapped_slot_unmasked, "contract.slots"),
@@ -516,7 +593,7 @@ MUTANTS = [
         "action supervises what the control mode does not",
         control_mode_violation,
         "contract.control_mode",
-        ("contract.slots",),
+        ("contract.slots", "values.action_frozen"),  # the EEF targets it claims are constant
     ),
     Mutant("source time goes backwards", source_time_backwards, "time.source_monotonic"),
     Mutant("gap in source time", source_time_gap, "time.gap"),
@@ -531,4 +608,26 @@ MUTANTS = [
     Mutant("task_index not in tasks", wrong_task_index, "schema.index"),
     Mutant("wrong codebase_version", wrong_codebase_version, "schema.info"),
     Mutant("file on disk no episode owns", stray_data_file, "manifest.episodes"),
+    # motion defects the community's validators catch (and one nobody did)
+    Mutant(
+        "whole state frozen for 45 frames mid-episode",
+        state_frozen_mid_episode,
+        "values.state_frozen",
+        ("values.spike", "values.action_lag", "rot.continuity"),
+    ),
+    Mutant(
+        "a one-frame spike inside the limits", one_frame_spike, "values.spike", ("contract.joint_limits",)
+    ),
+    Mutant(
+        "an action slot frozen for the whole episode",
+        action_frozen,
+        "values.action_frozen",
+        ("values.action_lag",),
+    ),
+    Mutant(
+        "joint targets trailing the state by 5 frames",
+        action_lags_the_state,
+        "values.action_lag",
+        needs=("joints",),
+    ),
 ]

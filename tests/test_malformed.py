@@ -447,7 +447,7 @@ def test_malformed_input(case, bases, tmp_path, request):
 
 
 def test_joint_state_names_reordered_mid_episode_are_still_read_by_name(tmp_path):
-    """"Read as intact" means the right values: each message's names pick its own entries."""
+    """ "Read as intact" means the right values: each message's names pick its own entries."""
     from dataengine.contract import load_contract
     from dataengine.sources import list_episodes, read_episode
 

@@ -43,7 +43,7 @@ def _convert(contract: Path, out: Path, *args: str) -> Path:
 @pytest.fixture(scope="module")
 def bases(synth_dataset, tmp_path_factory, request):
     """name -> (dataset, what it has). Real fixtures join when ../shared/data is present."""
-    synth = {"video", "rotation", "urdf", "gripper", "episodes2", "synthetic"}
+    synth = {"video", "rotation", "urdf", "gripper", "episodes2", "synthetic", "joints"}
     # the default packing (every episode in one file per kind) and one episode per file
     one_each = _convert(
         synth_dataset.parent / "src" / "contract.yaml",
@@ -57,7 +57,7 @@ def bases(synth_dataset, tmp_path_factory, request):
         root = tmp_path_factory.mktemp("validator_real")
         out["g1"] = (
             _convert(REPO / "contracts/unitree_g1_inspire_v21.yaml", root / "g1"),
-            {"video", "episodes2", "packed"},
+            {"video", "episodes2", "packed", "joints"},
         )
         out["panda"] = (
             _convert(REPO / "contracts/robosuite_lift_panda.yaml", root / "panda"),

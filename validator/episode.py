@@ -60,6 +60,100 @@ def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
 
+FROZEN_FRAMES = 40  # a whole state this long without a single changed bit, mid-episode: a stale stream
+SPIKE_FACTOR = 20.0  # a frame this many times farther from both neighbours than the typical step
+SPIKE_MIN = 0.05  # rad or m: smaller excursions are not spikes worth a failure
+LAG_FRAMES = 3  # targets trailing the state by this much or more contradict their semantics
+MOVING_KINDS = ("joints", "hand", "torso", "head", "lift", "eef_pos")  # bases rest, grippers snap
+
+
+def _slots(lay: LayoutView, kinds) -> np.ndarray:
+    return np.array(
+        sorted(d for k in kinds for s in lay.of_kind(k) for d in range(s["start"], s["stop"])), int
+    )
+
+
+def _motion_checks(rep, lay: LayoutView, x: dict, m: dict, rel: str, fail) -> None:
+    """Defects a per-value check misses: a frozen state, a spike, a frozen or lagging action."""
+    st, ac = x["observation.state"], x["action"]
+    sm, am = m["observation.state"][0], m["action"][0]
+    n = len(st)
+    moving = _slots(lay, MOVING_KINDS)
+    dims = moving[sm[moving]] if len(moving) else moving
+    rep.ran("values.state_frozen")
+    if len(dims) and n > FROZEN_FRAMES + 2:
+        same = (np.diff(st[:, dims], axis=0) == 0).all(axis=1)  # frame k+1 equals frame k
+        run = 0
+        for k, s in enumerate(same):
+            run = run + 1 if s else 0
+            # a run that neither starts the episode nor reaches its end: the state moved around it
+            if run == FROZEN_FRAMES - 1 and k + 1 - run > 0 and not same[k + 1 :].all():
+                a = k + 1 - run
+                fail(
+                    "values.state_frozen",
+                    f"{rel} frames {a}..{a + FROZEN_FRAMES - 1}",
+                    "a state that changes while the robot moves",
+                    f"{FROZEN_FRAMES} identical frames",
+                )
+                break
+    for key, arr, mask in (("observation.state", st, sm), ("action", ac, am)):
+        rep.ran("values.spike")
+        for d in moving[mask[moving]] if len(moving) else []:
+            v = arr[:, d]
+            if n < 5 or not np.isfinite(v).all():
+                continue
+            step = np.abs(np.diff(v))
+            typical = float(np.median(step)) + 1e-9
+            out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
+            across = np.abs(v[2:] - v[:-2])
+            hit = (
+                (np.sign(out_) == np.sign(back))
+                & (np.minimum(np.abs(out_), np.abs(back)) > max(SPIKE_FACTOR * typical, SPIKE_MIN))
+                & (across < 0.25 * np.minimum(np.abs(out_), np.abs(back)))
+            )
+            if hit.any():
+                k = _first(hit) + 1
+                fail(
+                    "values.spike",
+                    f"{rel} frame {k} {key}[{d}]",
+                    f"within {SPIKE_FACTOR:g}x its typical step of {typical:.3g} of its neighbours",
+                    f"{v[k]:.4g} between {v[k - 1]:.4g} and {v[k + 1]:.4g}",
+                )
+                break
+    both = moving[(sm & am)[moving]] if len(moving) else moving
+    rep.ran("values.action_frozen")
+    for d in both:
+        if np.ptp(st[:, d]) > 1e-3 and np.ptp(ac[:, d]) == 0:
+            fail(
+                "values.action_frozen",
+                f"{rel} action[{d}]",
+                "an action that follows its moving state",
+                f"{ac[0, d]:.4g} on all {n} frames while the state spans {np.ptp(st[:, d]):.3g}",
+            )
+            break
+    rep.ran("values.action_lag")
+    joints = _slots(lay, ("joints",))
+    jd = joints[(sm & am)[joints]] if len(joints) else joints
+    if len(jd) and n > 20:
+        moved = np.ptp(st[:, jd], axis=0) > 1e-2
+        if moved.any():
+            s, a = st[:, jd[moved]], ac[:, jd[moved]]
+            err = {
+                lag: float(
+                    np.mean(np.abs(a[max(0, -lag) : n - max(0, lag)] - s[max(0, lag) : n - max(0, -lag)]))
+                )
+                for lag in range(-8, 9)
+            }  # err[lag]: action[t] against state[t + lag]
+            best = min(err, key=err.get)
+            if best <= -LAG_FRAMES and err[best] < 0.5 * err[0]:
+                fail(
+                    "values.action_lag",
+                    f"{rel} joints",
+                    "action[t] ~ state[t] or a later state",
+                    f"action[t] ~ state[t{best}] (mean error {err[best]:.3g} against {err[0]:.3g} at lag 0)",
+                )
+
+
 def _episode_rows(path: Path, first: int, length: int):
     """The episode's rows of a (packed) data file: only the row groups that hold them."""
     f = pq.ParquetFile(path)
@@ -190,8 +284,10 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
     if (dt > limit).any():
         k = _first(dt > limit) + 1
         fail("time.gap", f"{rel} frame {k}", f"step <= {limit / 1e9:.3f} s", f"{dt[k - 1] / 1e9:.3f} s")
-    # --- rotations ---
+    # --- values that move the way a robot does ---
     lay = LayoutView(ctx.layout)
+    _motion_checks(rep, lay, x, m, rel, fail)
+    # --- rotations ---
     for arm in ("left", "right"):
         sl = list(lay.range(f"{arm}.eef_rot6d"))
         for key in FEATURES:
