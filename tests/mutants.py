@@ -524,6 +524,31 @@ def action_lags_the_state(ds):
     restamp(ds)
 
 
+def duplicate_episode(ds):
+    """One episode's state and action replaced by another's of the same length (a source episode listed
+    twice); a base without two episodes of one length cannot hold this defect."""
+    import pytest
+
+    lengths = [e["length"] for e in episodes(ds)]
+    pair = next(
+        ((a, b) for a in range(len(lengths)) for b in range(a + 1, len(lengths)) if lengths[a] == lengths[b]),
+        None,
+    )
+    if pair is None:
+        pytest.skip(f"no two episodes of one length ({lengths})")
+    a, b = pair
+    t = pq.read_table(data_file(ds, a))
+    ra = row_range(ds, a)
+    copy = {k: _columns(t)[k][ra[0] : ra[1]].copy() for k in ("observation.state", "action")}
+
+    def fn(c):
+        for k, v in copy.items():
+            c[k] = v
+
+    edit_rows(ds, b, fn)
+    restamp(ds)
+
+
 @dataclass(frozen=True)
 class Mutant:
     name: str
@@ -614,6 +639,12 @@ MUTANTS = [
         state_frozen_mid_episode,
         "values.state_frozen",
         ("values.spike", "values.action_lag", "rot.continuity"),
+    ),
+    Mutant(
+        "one episode an exact copy of another",
+        duplicate_episode,
+        "values.duplicate_episode",
+        needs=("episodes2",),
     ),
     Mutant(
         "a one-frame spike inside the limits", one_frame_spike, "values.spike", ("contract.joint_limits",)

@@ -312,6 +312,27 @@ def _run_episode(args):
     return check_episode(ctx, ep, first_row)
 
 
+def _check_duplicates(ds, rep: Report) -> None:
+    """Two episodes with byte-identical state and action: one source episode listed twice, or a copy."""
+    rep.ran("values.duplicate_episode", max(len(rep.digests), 1))
+    first: dict[str, int] = {}
+    for e, h in sorted(rep.digests.items()):
+        if h in first:
+            rep.fail(
+                Failure(
+                    "values.duplicate_episode",
+                    ds.name,
+                    e,
+                    "observation.state and action",
+                    "data of its own",
+                    f"an exact copy of episode {first[h]}",
+                )
+            )
+        else:
+            first[h] = e
+    rep.digests.clear()  # per dataset: two datasets may hold the same episode
+
+
 def validate_dataset(
     root: Path, sample: int | None = None, workers: int = 1, seed: int = 0, allow_empty: bool = False
 ) -> Report:
@@ -363,6 +384,7 @@ def validate_dataset(
             complete = False
         else:
             total = partial if total is None else total.merge(partial)
+    _check_duplicates(ds, rep)
     if rep.sampled:
         rep.skip("stats.match", "needs every episode (run without --sample)")
     elif ds.stats is None:

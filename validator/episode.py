@@ -284,6 +284,9 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
     if (dt > limit).any():
         k = _first(dt > limit) + 1
         fail("time.gap", f"{rel} frame {k}", f"step <= {limit / 1e9:.3f} s", f"{dt[k - 1] / 1e9:.3f} s")
+    rep.digests[e] = hashlib.sha256(
+        np.ascontiguousarray(x["observation.state"]).tobytes() + np.ascontiguousarray(x["action"]).tobytes()
+    ).hexdigest()
     # --- values that move the way a robot does ---
     lay = LayoutView(ctx.layout)
     _motion_checks(rep, lay, x, m, rel, fail)

@@ -16,6 +16,7 @@ CHECKS: dict[str, str] = {
     "schema.index": "index continuity, frame_index, episode_index and task_index per row",
     "values.finite": "every unmasked entry is finite",
     "values.masked_zero": "every masked entry is exactly 0",
+    "values.duplicate_episode": "no episode's state and action are an exact copy of another episode's",
     "values.state_frozen": "the moving part of the state is not bitwise identical for 40+ frames mid-episode",
     "values.spike": "no one-frame spike in a joint or position slot (out and straight back, far beyond its steps)",
     "values.action_frozen": "no action slot constant for the whole episode while its state slot moves",
@@ -79,6 +80,7 @@ class Report:
     dropped: dict[str, int] = field(default_factory=dict)  # failures beyond MAX_LISTED per check
     episodes_checked: int = 0
     sampled: bool = False
+    digests: dict[int, str] = field(default_factory=dict)  # episode -> sha256 of its state and action bytes
 
     def ran(self, check: str, n: int = 1) -> None:
         self.tallies[check].checked += n
@@ -108,6 +110,7 @@ class Report:
         for c, n in other.dropped.items():
             self.dropped[c] = self.dropped.get(c, 0) + n
         self.episodes_checked += other.episodes_checked
+        self.digests.update(other.digests)
 
     @property
     def ok(self) -> bool:
