@@ -135,6 +135,55 @@ def _reencode_without(path: Path, drop: int) -> None:
     tmp.replace(path)
 
 
+def _reencode_with(path: Path, fn) -> None:
+    """The file re-encoded with fn(k, rgb) -> rgb applied to every frame; times kept, every frame a keyframe."""
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        rate, tb = s.average_rate, s.time_base
+        frames = [(f.pts, f.to_ndarray(format="rgb24")) for f in c.decode(s)]
+    frames = [(pts, fn(k, img)) for k, (pts, img) in enumerate(frames)]
+    tmp = path.with_suffix(".tmp.mp4")
+    with av.open(str(tmp), "w", format="mp4") as c:
+        s = c.add_stream("libsvtav1", rate=rate)
+        s.width, s.height, s.pix_fmt = frames[0][1].shape[1], frames[0][1].shape[0], "yuv420p"
+        s.time_base = tb
+        s.codec_context.time_base = tb
+        s.options = {"crf": "30", "preset": "10"}
+        s.codec_context.gop_size = 1
+        for pts, img in frames:
+            vf = av.VideoFrame.from_ndarray(np.ascontiguousarray(img), format="rgb24")
+            vf.pts, vf.time_base = pts, tb
+            for p in s.encode(vf):
+                c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+    tmp.replace(path)
+
+
+def _first_view_file(ds: Path) -> Path:
+    key = next(k for k, f in _json(ds / "meta/info.json")["features"].items() if f.get("dtype") == "video")
+    return video_file(ds, 0, key.rsplit(".", 1)[-1])
+
+
+def black_frames(ds):
+    """Ten black frames in the middle of episode 0's first view (a camera that dropped out)."""
+    _reencode_with(_first_view_file(ds), lambda k, img: img * 0 if 20 <= k < 30 else img)
+    restamp(ds)
+
+
+def frozen_camera(ds):
+    """Episode 0's first view repeats one picture for 40 frames while the robot moves."""
+    held = {}
+
+    def fn(k, img):
+        if k == 10:
+            held["img"] = img
+        return held["img"] if 10 <= k < 50 else img
+
+    _reencode_with(_first_view_file(ds), fn)
+    restamp(ds)
+
+
 # --- the defects -------------------------------------------------------------------------------------------
 
 
@@ -639,6 +688,20 @@ MUTANTS = [
         state_frozen_mid_episode,
         "values.state_frozen",
         ("values.spike", "values.action_lag", "rot.continuity"),
+    ),
+    Mutant(
+        "black frames in a camera",
+        black_frames,
+        "video.black",
+        ("video.content", "video.frozen"),
+        needs=("video",),
+    ),
+    Mutant(
+        "a camera frozen while the robot moves",
+        frozen_camera,
+        "video.frozen",
+        ("video.content",),
+        needs=("video",),
     ),
     Mutant(
         "one episode an exact copy of another",

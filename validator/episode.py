@@ -398,6 +398,9 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
     # --- videos ---
     rng = np.random.default_rng([ctx.seed, e])
     codes = {}
+    moving_dims = _slots(lay, MOVING_KINDS)
+    md = moving_dims[m["observation.state"][0][moving_dims]] if len(moving_dims) else moving_dims
+    moving = (np.abs(np.diff(x["observation.state"][:, md], axis=0)) > 1e-4).any(axis=1) if len(md) else None
     for key, shape in sorted(ctx.video_shapes.items()):
         if f"videos/{key}/chunk_index" not in ep or ep.get(f"videos/{key}/chunk_index") is None:
             rep.ran("video.open")
@@ -421,6 +424,7 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
             rng,
             ds,
             e,
+            moving,
         )
         for c, k in vr.checked.items():
             rep.ran(c, k)

@@ -30,6 +30,8 @@ CHECKS: dict[str, str] = {
     "video.span": "episodes tile their (packed) video file in order: from 0, each from = the last to, to - from = length / fps",
     "video.seek": "each episode starts on a keyframe; seeking to random frames decodes the sequential picture",
     "video.resolution": "frames decode at the declared height and width",
+    "video.black": "no black or near-empty frame (luma at most 20, or flat)",
+    "video.frozen": "no camera frozen (consecutive frames alike) for 30+ frames while the state moves",
     "video.content": "synthetic sources: the frame's code blocks and tint match its view and order",
     "rot.orthonormal": "6-D slots: unit columns, orthogonal, det = 1",
     "rot.roundtrip": "6-D -> matrix -> 6-D reproduces the stored values",

@@ -14,6 +14,10 @@ from .report import Failure
 
 SEEKS = 3  # random frames per episode and view
 PTS_TOL_S = 1e-4
+BLACK_LUMA = 20  # limited-range black is 16: a frame no brighter than this shows nothing
+FLAT_STD = 1.0  # or one this flat (a lens cap, an unplugged camera's grey)
+FROZEN_FRAMES = 30  # consecutive pictures alike for this long ...
+FROZEN_DIFF = 0.25  # ... (mean absolute luma change of a 16x16 thumbnail below this) while the robot moves
 
 
 @dataclass
@@ -39,6 +43,7 @@ def check_video(
     rng: np.random.Generator,
     dataset: str,
     episode: int,
+    moving: np.ndarray | None = None,  # (rows - 1,) bool: the state changes between rows k and k+1
 ) -> VideoResult:
     res = VideoResult()
 
@@ -63,6 +68,7 @@ def check_video(
         signatures: dict[int, np.ndarray] = {}
         codes: list[int] = []
         bad_pts = bad_res = bad_tint = None
+        black, thumbs = None, []
         n = 0
         error = None
         not_key = None
@@ -91,12 +97,37 @@ def check_video(
                         bad_tint = (n, tv)
                 if n in targets:
                     signatures[n] = _signature(frame)
+                y = _luma(frame)
+                if black is None and (y.max() <= BLACK_LUMA or y.std() < FLAT_STD):
+                    black = (n, int(y.max()), float(y.std()))
+                thumbs.append(
+                    y[:: max(1, y.shape[0] // 16), :: max(1, y.shape[1] // 16)][:16, :16].astype(np.float32)
+                )
                 n += 1
         except Exception as e:  # a truncated or corrupt file stops decoding
             error = f"decoding stopped after {n} frames: {type(e).__name__}: {e}"
         ran("video.frames")
         if error or n != rows:
             fail("video.frames", rel, f"{rows} frames", f"{n}", error or "")
+        ran("video.black")
+        if black is not None:
+            k, mx, sd = black
+            fail(
+                "video.black",
+                f"{rel} frame {k}",
+                "a picture",
+                f"a black or flat frame (max luma {mx}, std {sd:.2f})",
+            )
+        ran("video.frozen")
+        frozen = _frozen_span(thumbs, moving)
+        if frozen is not None:
+            a, b = frozen
+            fail(
+                "video.frozen",
+                f"{rel} frames {a}..{b}",
+                "a picture that changes while the robot moves",
+                f"{b - a + 1} frames alike",
+            )
         ran("video.seek")
         if not_key is not None:
             fail(
@@ -140,6 +171,29 @@ def check_video(
             elif not np.array_equal(_signature(got), signatures[k]):
                 fail("video.seek", f"{rel} frame {k}", "the sequentially decoded picture", "another picture")
     return res
+
+
+def _luma(frame) -> np.ndarray:
+    """The luma plane without a colour conversion (decoders give yuv420p here)."""
+    if frame.format.name.startswith("yuv"):
+        p = frame.planes[0]
+        return np.frombuffer(p, np.uint8).reshape(frame.height, p.line_size)[:, : frame.width]
+    return frame.to_ndarray(format="gray")
+
+
+def _frozen_span(thumbs: list[np.ndarray], moving: np.ndarray | None) -> tuple[int, int] | None:
+    """The first run of FROZEN_FRAMES pictures alike over which the state mostly moves."""
+    if moving is None or len(thumbs) < FROZEN_FRAMES:
+        return None
+    alike = np.array([np.abs(thumbs[k + 1] - thumbs[k]).mean() < FROZEN_DIFF for k in range(len(thumbs) - 1)])
+    run = 0
+    for k, same in enumerate(alike):
+        run = run + 1 if same else 0
+        if run >= FROZEN_FRAMES - 1:
+            a = k + 1 - run
+            if k < len(moving) and moving[a : k + 1].mean() > 0.5:
+                return a, k + 1
+    return None
 
 
 def _seek(container, stream, t: float):
