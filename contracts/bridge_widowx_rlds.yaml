@@ -1,5 +1,5 @@
 # BridgeData on a WidowX 250 (toy-sink kitchen), RLDS/TFDS layout: Octo's debug fixture
-# (../shared/data/rlds/octo_bridge_debug/bridge_dataset/1.0.0), 25 episodes per split, truncated to 10 steps.
+# (../shared/data/rlds/octo_bridge_debug/bridge_dataset/1.0.0), 25 episodes, truncated to 10 steps.
 # state: EEF x y z (m), roll pitch yaw (rad), gripper (1.0 open, about 0.1 around an object);
 # action: delta x y z, delta roll pitch yaw, gripper command (1 open, 0 closed). features.json's
 # descriptions ("7x joint velocities, ...") are template text and say nothing about this.
@@ -13,7 +13,9 @@ name: bridge_widowx_rlds
 description: BridgeData (WidowX 250) pick-and-place demos, delta-EEF control at 5 Hz, over-the-shoulder camera.
 source:
   format: rlds
-  files: ["../../shared/data/rlds/octo_bridge_debug/bridge_dataset/1.0.0"]
+  # the train split only: every val episode is a copy of a train one (same file_path and episode_id, in
+  # another order), which dataengine-validate reports as values.duplicate_episode when both are read
+  files: ["../../shared/data/rlds/octo_bridge_debug/bridge_dataset/1.0.0/bridge_dataset-train.tfrecord-*"]
   revision: octo-tests-debug_dataset-bridge_dataset-1.0.0
   control_hz: 5  # BridgeData's nominal rate; RLDS stores none
   robot: {name: widowx_250, embodiment: widowx_bridge, base: fixed, arms: 1}

@@ -342,6 +342,117 @@ def action_range(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Lay
     return []
 
 
+MOVING_KINDS = ("joints", "hand", "torso", "head", "lift", "eef_pos")  # bases rest, grippers snap
+
+
+def _moving_dims(lay: Layout, mask: np.ndarray) -> list[int]:
+    return [d for s in lay.segments if s.kind in MOVING_KINDS for d in range(s.start, s.stop) if mask[d]]
+
+
+def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
+    """One frame out and straight back, far beyond the slot's typical step (inside its limits too): a
+    corrupt sample. The frame is flagged, so the retained segment never contains it (the validator's
+    values.spike would fail it)."""
+    out = []
+    for which, arr, mask in (("state", ce.state, ce.state_mask), ("action", ce.action, ce.action_mask)):
+        flagged = np.zeros(ce.num_frames, dtype=bool)
+        worst = None
+        for d in _moving_dims(lay, mask):
+            v = arr[:, d]
+            if len(v) < 5:
+                continue
+            fin = np.isfinite(v)
+            typical = float(np.nanmedian(np.abs(np.diff(v)))) + 1e-9
+            out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
+            with np.errstate(invalid="ignore"):
+                small = np.minimum(np.abs(out_), np.abs(back))
+                hit = (
+                    (np.sign(out_) == np.sign(back))
+                    & (small > max(th.spike_factor * typical, th.spike_min))
+                    & (np.abs(v[2:] - v[:-2]) < 0.25 * small)
+                    & fin[1:-1]
+                    & fin[:-2]
+                    & fin[2:]
+                )
+            idx = np.flatnonzero(hit) + 1
+            idx = idx[~skip[idx]]
+            if len(idx):
+                flagged[idx] = True
+                if worst is None:
+                    worst = (
+                        lay.slot_names()[d],
+                        int(idx[0]),
+                        float(v[idx[0]]),
+                        float(v[idx[0] - 1]),
+                        float(v[idx[0] + 1]),
+                    )
+        if worst is not None:
+            name, k, x, a, b = worst
+            out.append(
+                Finding(
+                    1,
+                    "t1_spike",
+                    f"{name} ({which}) jumps to {x:.4g} at frame {k} between {a:.4g} and {b:.4g} and straight back "
+                    f"({int(flagged.sum())} frame(s)): a corrupt sample",
+                    th.spike_factor,
+                    x,
+                    flagged,
+                )
+            )
+    return out
+
+
+def action_against_state(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
+    """An action slot frozen for the whole episode while its state moves, and joint targets that trail
+    the state: the command stream is stale or shifted. Verdicts: no segment of such an episode teaches."""
+    out = []
+    both = [d for d in _moving_dims(lay, ce.state_mask & ce.action_mask)]
+    names = lay.slot_names()
+    T = ce.num_frames
+    for d in both:
+        s, a = ce.state[:, d], ce.action[:, d]
+        if np.isfinite(a).all() and np.nanmax(s) - np.nanmin(s) > 1e-3 and np.ptp(a) == 0:
+            out.append(
+                Finding(
+                    1,
+                    "t1_action_frozen",
+                    f"{names[d]}: the action holds {a[0]:.4g} for the whole episode while "
+                    f"its state spans {np.nanmax(s) - np.nanmin(s):.3g}: a stale command stream",
+                    0.0,
+                    0.0,
+                    np.ones(T, dtype=bool),
+                    verdict=True,
+                )
+            )
+            break
+    joints = [d for d in both if any(s.kind == "joints" and s.start <= d < s.stop for s in lay.segments)]
+    if joints and T > 20 and c.control.action_source == "stream":
+        s, a = ce.state[:, joints], ce.action[:, joints]
+        moved = (np.nanmax(s, axis=0) - np.nanmin(s, axis=0)) > 1e-2
+        if moved.any():
+            s, a = s[:, moved], a[:, moved]
+            err = {}
+            for lag in range(-8, 9):  # err[lag]: action[t] against state[t + lag]
+                x = a[max(0, -lag) : T - max(0, lag)] - s[max(0, lag) : T - max(0, -lag)]
+                err[lag] = float(np.nanmean(np.abs(x)))
+            best = min(err, key=err.get)
+            if best <= -th.action_lag_frames and err[best] < 0.5 * err[0]:
+                out.append(
+                    Finding(
+                        1,
+                        "t1_action_lag",
+                        f"joint targets trail the state: action[t] matches state[t{best}] "
+                        f"(error {err[best]:.3g} against {err[0]:.3g} at lag 0): check the action's delay_steps "
+                        "or timestamp",
+                        float(th.action_lag_frames),
+                        float(-best),
+                        np.ones(T, dtype=bool),
+                        verdict=True,
+                    )
+                )
+    return out
+
+
 def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
     """Every detector, the most specific first: the first verdict names the episode's reason (a misread
     quaternion also breaks the heading rate, but planarity says why)."""
@@ -350,4 +461,5 @@ def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layo
     out += twist_against_pose(c, ce, th, lay, skip)
     out += joint_velocity_against_position(c, ce, th, lay, skip)
     out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)
+    out += spikes(ce, th, lay, skip) + action_against_state(c, ce, th, lay)
     return out

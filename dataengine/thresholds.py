@@ -89,6 +89,13 @@ class TierThresholds(BaseModel):
         description="windows where positions and velocities both travel less (rad or m, summed over the "
         "field's joints) are not judged",
     )
+    spike_factor: float = Field(
+        20.0, gt=1, description="a frame farther than this many typical steps from both neighbours is a spike"
+    )
+    spike_min: float = Field(0.05, ge=0, description="smallest excursion (rad or m) that counts as a spike")
+    action_lag_frames: int = Field(
+        3, ge=1, description="joint targets trailing the state by this many frames contradict their semantics"
+    )
     base_tilt_max_rad: float = Field(
         0.35, gt=0, description="an omni or differential base tilted more than this is a misread orientation"
     )

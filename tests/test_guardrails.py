@@ -19,6 +19,9 @@ from dataengine.plan import plan
 GUARDRAILS = {
     "t1_twist_pose",
     "t1_joint_velocity",
+    "t1_spike",
+    "t1_action_frozen",
+    "t1_action_lag",
     "t1_base_not_planar",
     "t1_joint_limits",
     "t1_implausible",
@@ -655,3 +658,56 @@ def test_lerobot_sources_without_an_offset_pair_identically_either_way(shared_da
         got.append(se.cameras["primary"].index)
         assert read_episode(lc, ref).metadata["video_offset_s"] == pytest.approx(0.0, abs=1e-6)
     assert np.array_equal(got[0], got[1]) and (got[0] >= 0).all()
+
+
+def _synth_hdf5(tmp: Path, edit) -> list[dict]:
+    """A clean synthetic HDF5 source (joint commands lead the state by one step) with `edit(h5file)` applied
+    to episode 1, planned."""
+    import h5py
+
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(tmp / "s", SynthConfig(fmt="hdf5", episodes=3, seed=8, duration_s=6, width=32, height=32))
+    with h5py.File(tmp / "s/source/episode_001.hdf5", "a") as h:
+        edit(h["data/demo_0"])
+    return _plan(tmp / "s/contract.yaml", tmp / "out")
+
+
+def _row(rows, name="episode_001"):
+    return next(r for r in rows if name in r["source"])
+
+
+def test_a_one_frame_spike_is_flagged_and_cut_out(tmp_path):
+    def spike(demo):
+        q = demo["obs/left_joint_pos"][()]
+        q[25, 1] += 30.0  # degrees: inside the limits, out and straight back
+        demo["obs/left_joint_pos"][...] = q
+
+    rows = _synth_hdf5(tmp_path, spike)
+    row = _row(rows)
+    (f,) = _findings(row, {"t1_spike"})
+    assert [25, 26] in f["intervals"] and "left.joints.1" in f["message"] and "straight back" in f["message"]
+    assert row["status"] == "retained" and not (row["retained_start"] <= 25 < row["retained_stop"]), _why(row)
+    assert all(not _findings(r, {"t1_spike"}) for r in rows if r is not row)
+
+
+def test_an_action_frozen_for_the_whole_episode_is_rejected(tmp_path):
+    def freeze(demo):
+        a = demo["actions"][()]
+        a[:, 2] = a[0, 2]
+        demo["actions"][...] = a
+
+    row = _row(_synth_hdf5(tmp_path, freeze))
+    assert row["status"] == "rejected" and row["reason"] == "t1_action_frozen", _why(row)
+    assert "stale command stream" in _why(row)
+
+
+def test_joint_targets_trailing_the_state_are_rejected(tmp_path):
+    def delay(demo):
+        a = demo["actions"][()]
+        a[6:, :14] = a[:-6, :14].copy()  # commands that led by one step now trail by five
+        demo["actions"][...] = a
+
+    row = _row(_synth_hdf5(tmp_path, delay))
+    assert row["status"] == "rejected" and row["reason"] == "t1_action_lag", _why(row)
+    assert "state[t-5]" in _why(row), _why(row)

@@ -70,7 +70,7 @@ def _bag(src: Path, damage: dict, episode: int = 1) -> None:
                 stamp_ns = {1970: 5 * 10**9, 2037: 2_114_380_800 * 10**9}[dmg["year"]]
             st = T["builtin_interfaces/msg/Time"](sec=stamp_ns // 10**9, nanosec=stamp_ns % 10**9)
             h = T["std_msgs/msg/Header"](seq=k, stamp=st, frame_id="base")
-            q = np.sin(np.arange(6) * 0.3 + 0.02 * k)
+            q = np.sin(np.arange(6) * 0.3 + 0.02 * k + 0.1 * e)  # episodes differ: no two are copies
             if dmg.get("nan") and 80 <= k < 84:
                 q[2] = dmg["nan"]
             names = [f"j{i}" for i in range(6)]
@@ -83,7 +83,8 @@ def _bag(src: Path, damage: dict, episode: int = 1) -> None:
             w.write(cj, t, store.serialize_ros1(js, "sensor_msgs/msg/JointState"))
             if k % 2 == 0:
                 hw = (48, 64) if not (dmg.get("resize") and k >= 100) else (96, 128)
-                img = np.full((*hw, 3), (k * 3) % 255, np.uint8)
+                img = np.full((*hw, 3), 40 + (k * 3) % 150, np.uint8)
+                img[:, : hw[1] // 2] //= 2  # texture: a flat picture is refused as empty
                 data = cv2.imencode(".jpg", img)[1].tobytes()
                 if dmg.get("corrupt_jpeg") and k == 100:
                     data = data[:20] + b"\x00" * (len(data) - 20)
@@ -395,7 +396,7 @@ def _base(bases: Path, name: str, d: Path, shared_data: Path) -> None:
 
         text = (contracts_dir() / "bridge_widowx_rlds.yaml").read_text()
         (d / "contract.yaml").write_text(
-            text.replace('"../../shared/data/rlds/octo_bridge_debug/bridge_dataset/1.0.0"', '"bridge"')
+            text.replace("../../shared/data/rlds/octo_bridge_debug/bridge_dataset/1.0.0/", "bridge/")
         )
     elif name:
         shutil.copytree(bases / name, d, dirs_exist_ok=True)
@@ -457,6 +458,6 @@ def test_joint_state_names_reordered_mid_episode_are_still_read_by_name(tmp_path
     ref = next(r for r in list_episodes(lc).refs if "episode_001" in str(r.source))
     raw = read_episode(lc, ref)
     k = np.arange(200)
-    expect = np.sin(np.arange(6)[None, :] * 0.3 + 0.02 * k[:, None])
+    expect = np.sin(np.arange(6)[None, :] * 0.3 + 0.02 * k[:, None] + 0.1)  # episode 1
     assert raw.errors == []
     np.testing.assert_allclose(raw.streams["/joint_states"].values["q"], expect, atol=1e-12)

@@ -204,7 +204,7 @@ def test_bridge_converts_with_the_shipped_contract_and_validates(shared_data, tm
     assert r.returncode == 0, r.stderr
     rows = pq.read_table(out / "meta" / "manifest.parquet").to_pylist()
     kept = [x for x in rows if x["status"] == "retained"]
-    assert len(rows) == 50 and len(kept) >= 40, [x["reason"] for x in rows]
+    assert len(rows) == 25 and len(kept) == 25, [x["reason"] for x in rows]  # the train split
     v = subprocess.run([sys.executable, "-m", "validator.cli", str(out)], capture_output=True, text=True)
     assert v.returncode == 0, v.stdout + v.stderr
     import ondisk
@@ -301,3 +301,27 @@ def test_bridge_delta_actions_become_absolute_targets(shared_data, tmp_path):
     expect = Rotation.from_euler("xyz", raw[:, 3:6]).as_matrix() @ R
     np.testing.assert_allclose(ac[:, lay.slice("right.eef_rot6d")][:, :3], expect[:, :, 0], atol=1e-5)
     assert np.allclose(ac[:, lay.slice("right.gripper")][:, 0], raw[:, 6], atol=1e-6)  # 1 open, 0 closed
+
+
+def test_the_validator_finds_the_fixtures_val_split_is_a_copy_of_train(shared_data, tmp_path):
+    """A real finding: Octo's debug fixture holds every train episode again, reordered, as val. Read both
+    splits and the written dataset fails values.duplicate_episode for each of the 25 copies."""
+    from dataengine.paths import contracts_dir
+
+    text = (contracts_dir() / "bridge_widowx_rlds.yaml").read_text()
+    both = text.replace("/bridge_dataset-train.tfrecord-*", "").replace(
+        "../../shared/data", str((contracts_dir() / "../../shared/data").resolve())
+    )
+    c = tmp_path / "both.yaml"
+    c.write_text(both)
+    out = tmp_path / "both"
+    assert _cli("convert", str(c), "-o", str(out), "--workers", "1").returncode == 0
+    v = subprocess.run(
+        [sys.executable, "-m", "validator.cli", str(out), "--json", str(tmp_path / "r.json")],
+        capture_output=True,
+        text=True,
+    )
+    assert v.returncode == 1
+    rep = json.loads((tmp_path / "r.json").read_text())
+    assert rep["checks"]["values.duplicate_episode"]["failed"] == 25
+    assert {k for k, c in rep["checks"].items() if c["failed"]} == {"values.duplicate_episode"}

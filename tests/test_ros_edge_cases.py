@@ -141,7 +141,8 @@ def _camera_bag(path: Path) -> None:
         )
         w.write(cj, _t(k), store.serialize_ros1(js, JS.__msgtype__))
         rgb = np.zeros((H, W, 3), np.uint8)
-        rgb[..., 0], rgb[..., 1] = 2 * k, 60
+        ramp = np.linspace(-20, 20, W)[None, :]  # texture: a flat picture is refused as empty
+        rgb[..., 0], rgb[..., 1] = np.clip(40 + 2 * k + ramp, 0, 255), 60
         for name, typ in kinds.items():
             if typ is CI:
                 fmt = {
@@ -210,10 +211,10 @@ def test_decodable_cameras_convert_with_the_right_pixels(camera_bag, tmp_path, n
     red = np.array([f[..., 0].mean() for f in frames])
     k = np.arange(a, a + len(frames))
     if name == "mono8":  # grey: every channel is the red value
-        assert np.abs(np.array([f[..., 1].mean() for f in frames]) - 2 * k).max() < 8
+        assert np.abs(np.array([f[..., 1].mean() for f in frames]) - (40 + 2 * k)).max() < 8
     else:
         assert np.abs(np.array([f[..., 1].mean() for f in frames]) - 60).max() < 8  # green stays 60
-    assert np.abs(red - 2 * k).max() < 8, (red[:5], 2 * k[:5])  # not swapped with blue, not black
+    assert np.abs(red - (40 + 2 * k)).max() < 8, (red[:5], 40 + 2 * k[:5])  # not swapped with blue, not black
 
 
 @pytest.mark.parametrize(

@@ -70,7 +70,9 @@ class Unreadable:
 
 
 class SourceReadError(Exception):
-    pass
+    def __init__(self, message: str, code: str = "t0_unreadable"):
+        super().__init__(message)
+        self.code = code
 
 
 def _reading(what: str, out: Path, fn, *args):
@@ -104,7 +106,7 @@ def stage_episode(unit: EpisodeUnit) -> Staged | Unreadable:
     try:
         return Staged(p, _stage(unit))
     except SourceReadError as e:
-        return Unreadable(p, f"{ref.source}: episode {ref.episode_id}: {e}")
+        return Unreadable(p, f"{ref.source}: episode {ref.episode_id}: {e}", e.code)
     except (OSError, av.error.FFmpegError) as e:  # disk full, unwritable directory, encoder failure
         raise OutputError(f"{ref.source}: episode {ref.episode_id}: cannot write its output: {e}") from None
 
@@ -156,6 +158,42 @@ def rows_table(ce, se, p: Placement, fps: float) -> pa.Table:
     )
 
 
+BLACK_LEVEL = 20  # 8-bit: a frame no brighter than this shows nothing
+FLAT_STD = 1.0
+FROZEN_FRAMES = 30  # pictures alike this long while the robot moves: a frozen camera
+FROZEN_DIFF = 0.25  # mean absolute change of a 16x16 grey thumbnail
+
+
+def _moving(ce, a: int, b: int) -> np.ndarray:
+    lay = canonical_layout()
+    kinds = ("joints", "hand", "torso", "head", "lift", "eef_pos")
+    dims = [d for s in lay.segments if s.kind in kinds for d in range(s.start, s.stop) if ce.state_mask[d]]
+    if not dims:
+        return np.zeros(max(b - a - 1, 0), dtype=bool)
+    return (np.abs(np.diff(ce.state[a:b, dims], axis=0)) > 1e-4).any(axis=1)
+
+
+def camera_problem(frames: list[np.ndarray], moving: np.ndarray) -> tuple[str, str] | None:
+    """(reason code, message) for a camera that shows nothing or stops, found when its pixels are decoded
+    in pass 2: the episode is rejected, never written for the validator to fail."""
+    thumbs = []
+    for k, f in enumerate(frames):
+        g = f.mean(axis=2) if f.ndim == 3 else f
+        if g.max() <= BLACK_LEVEL or g.std() < FLAT_STD:
+            return "t0_camera_black", f"frame {k} is black or flat (max {g.max():.0f}, std {g.std():.2f})"
+        thumbs.append(
+            g[:: max(1, g.shape[0] // 16), :: max(1, g.shape[1] // 16)][:16, :16].astype(np.float32)
+        )
+    run = 0
+    for k in range(len(thumbs) - 1):
+        run = run + 1 if np.abs(thumbs[k + 1] - thumbs[k]).mean() < FROZEN_DIFF else 0
+        if run >= FROZEN_FRAMES - 1:
+            s = k + 1 - run
+            if k < len(moving) and moving[s : k + 1].mean() > 0.5:
+                return "t0_camera_frozen", f"frames {s}..{k + 1} show one picture while the robot moves"
+    return None
+
+
 def _stage(unit: EpisodeUnit) -> DoneRecord:
     from ..plan import pinned_contract
 
@@ -192,6 +230,9 @@ def _stage(unit: EpisodeUnit) -> DoneRecord:
         what = f"camera {cam.view}"
         if not _reading(what, out, stream_copy, im, pos, fps, out / rel):
             frames, pix = _reading(what, out, decode_frames, im, pos)
+            problem = camera_problem(frames, _moving(o.canonical, a, b))
+            if problem is not None:  # what the validator's video.black / video.frozen would fail
+                raise SourceReadError(f"camera {cam.view} ({cam.stream}): {problem[1]}", problem[0])
             encode_video(out / rel, frames, pix, fps)
         parts.append(StagedPart(key, rel, sha256_file(out / rel), (out / rel).stat().st_size))
     record = DoneRecord.of(p, parts)
