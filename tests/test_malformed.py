@@ -85,6 +85,11 @@ def _bag(src: Path, damage: dict, episode: int = 1) -> None:
                 hw = (48, 64) if not (dmg.get("resize") and k >= 100) else (96, 128)
                 img = np.full((*hw, 3), 40 + (k * 3) % 150, np.uint8)
                 img[:, : hw[1] // 2] //= 2  # texture: a flat picture is refused as empty
+                if dmg.get("black") and 100 <= k < 120:
+                    img[:] = 0
+                if dmg.get("freeze_cam") and 60 <= k < 150:
+                    img = np.full((*hw, 3), 90, np.uint8)
+                    img[:, : hw[1] // 2] //= 2
                 data = cv2.imencode(".jpg", img)[1].tobytes()
                 if dmg.get("corrupt_jpeg") and k == 100:
                     data = data[:20] + b"\x00" * (len(data) - 20)
@@ -308,6 +313,10 @@ CASES = [
          "does not decode", ("t0_unreadable",), pass2=True),
     Case("camera resolution changing mid-episode", "bag", lambda d: _bag(d / "source", {"resize": True}),
          "rejected", "resolution changes from 64x48 to 128x96", ("t0_unreadable",), pass2=True),
+    Case("black frames from a camera", "bag", lambda d: _bag(d / "source", {"black": True}), "rejected",
+         "is black or flat", ("t0_camera_black",), pass2=True),
+    Case("a camera frozen while the robot moves", "bag", lambda d: _bag(d / "source", {"freeze_cam": True}),
+         "rejected", "show one picture while the robot moves", ("t0_camera_frozen",), pass2=True),
     Case("duplicate timestamps", "bag", lambda d: _bag(d / "source", {"duplicate": True}), "flagged", "t2_"),
     Case("a header stamp from 1970", "bag", lambda d: _bag(d / "source", {"year": 1970}), "flagged", "t2_"),
     Case("a header stamp from 2037 (ROS's last)", "bag", lambda d: _bag(d / "source", {"year": 2037}), "flagged",
