@@ -1,5 +1,6 @@
 """Validator time vs the floor of reading every parquet file and decoding every video frame once, on the same
-dataset in the same run; then --sample at growing sample sizes (time should follow the sample).
+dataset in the same run; then --sample at growing sample sizes (time should follow the sample); then --shard:
+N shards run one after another, plus their merge, against the unsharded run (goal: <= 1.1x).
 
 Usage: python benchmarks/validate.py [--episodes 8 --width 320 --height 240]
 """
@@ -16,7 +17,7 @@ import av
 import pyarrow.parquet as pq
 
 from dataengine.synth import SynthConfig, write_synthetic
-from validator.core import validate
+from validator.core import merge_partials, validate
 
 
 def floor(ds: Path, as_array: bool) -> float:
@@ -85,6 +86,15 @@ def main() -> None:
             if n <= info["total_episodes"]:
                 t = best(lambda n=n: validate([ds], sample=n, workers=1))
                 print(f"   {n} | {t:.2f} | {t / n:.2f}")
+        print("--shard I/N, N shards one after another + merge (1 worker each), against the unsharded run:")
+        for n in (2, 4, 8):
+
+            def sharded(n=n):
+                docs = [json.loads(validate([ds], workers=1, shard=(i, n)).to_json()) for i in range(n)]
+                return merge_partials(docs)
+
+            t = best(sharded)
+            print(f"   N={n}: {t:.2f} s = {t / t_full:.2f}x (goal <= 1.1x)")
 
 
 if __name__ == "__main__":

@@ -156,3 +156,54 @@ def test_validator_imports_nothing_of_ours_even_dynamically():
                 assert node.level or node.module.split(".")[0] not in ours, f
             elif isinstance(node, ast.Constant) and isinstance(node.value, str):
                 assert node.value.split(".")[0] not in ours, (f, node.value)  # import_module("dataengine")
+
+
+def _verdict(rep: dict) -> tuple:
+    """What must agree between a sharded and an unsharded run: the verdict, every check's counts, and the
+    failures (as a multiset: their order follows the shards)."""
+    checks = {c: (t["checked"], t["failed"], t["status"]) for c, t in rep["checks"].items()}
+    fails = sorted(json.dumps(f, sort_keys=True) for f in rep["failures"])
+    return rep["ok"], checks, fails, rep["episodes_checked"]
+
+
+@pytest.mark.parametrize("defect", [None, "stale stats.json", "nan in an unmasked slot"])
+def test_sharded_validation_merges_to_the_unsharded_verdict_exactly(synth_dataset, tmp_path, defect):
+    ds = tmp_path / "ds"
+    shutil.copytree(synth_dataset, ds)
+    if defect:
+        next(m for m in MUTANTS if m.name == defect).plant(ds)
+
+    def run(*args):
+        return subprocess.run(
+            [sys.executable, "-m", "validator.cli", *map(str, args)], capture_output=True, text=True
+        )
+
+    r = run(ds, "--json", tmp_path / "full.json", "--workers", "1")
+    assert r.returncode == (1 if defect else 0), r.stdout[-2000:]
+    want = _verdict(json.loads((tmp_path / "full.json").read_text()))
+    for n in (1, 3, 7):
+        parts = []
+        for i in range(n):
+            p = tmp_path / f"n{n}_s{i}.json"
+            r = run(ds, "--shard", f"{i}/{n}", "--json", p, "--workers", "1")
+            assert r.returncode in (0, 1) and "Traceback" not in r.stderr, r.stderr
+            parts.append(p)
+        r = run("merge", *parts, "--json", tmp_path / f"merged{n}.json")
+        assert r.returncode == (1 if defect else 0), r.stdout[-2000:] + r.stderr
+        got = _verdict(json.loads((tmp_path / f"merged{n}.json").read_text()))
+        assert got == want, (n, got[0], want[0])
+    r = run("merge", *parts[:-1])  # a shard missing is refused, not a smaller verdict
+    assert r.returncode == 2 and "every shard 0..6 exactly once" in r.stderr
+
+
+def test_the_shard_workflow_is_valid_yaml_with_a_matrix_and_a_merge():
+    import yaml
+
+    doc = yaml.safe_load((REPO / "docs/ci/validate-shards.yml").read_text())
+    shard, merge = doc["jobs"]["shard"], doc["jobs"]["merge"]
+    n = len(shard["strategy"]["matrix"]["shard"])
+    run = " ".join(s.get("run", "") for s in shard["steps"])
+    assert f"--shard ${{{{ matrix.shard }}}}/{n}" in run and "--json" in run
+    assert merge["needs"] == "shard" and any(
+        "dataengine-validate merge" in s.get("run", "") for s in merge["steps"]
+    )

@@ -46,13 +46,42 @@ def main_cmd(
     allow_empty: Annotated[
         bool, typer.Option("--allow-empty", help="a dataset with no episode is valid (default: it fails)")
     ] = False,
+    shard: Annotated[
+        str | None,
+        typer.Option(
+            "--shard",
+            help="I/N: validate shard I of N (episodes with index I mod N) into a partial "
+            "--json report; `dataengine-validate merge` gives the verdict",
+        ),
+    ] = None,
 ):
     """Check converted datasets independently of the engine that wrote them."""
     for d in datasets:
         if not d.is_dir():
             err.print(f"error: {d}: not a dataset directory")
             raise typer.Exit(2)
-    rep = validate(datasets, sample, workers, seed, allow_empty)
+    part = None
+    if shard is not None:
+        try:
+            i, n = (int(x) for x in shard.split("/"))
+            if not 0 <= i < n:
+                raise ValueError
+        except ValueError:
+            print(f"error: --shard {shard}: expected I/N with 0 <= I < N", file=sys.stderr)
+            raise typer.Exit(2) from None
+        if json_out is None:
+            print("error: --shard needs --json: the partial report is what `merge` reads", file=sys.stderr)
+            raise typer.Exit(2)
+        part = (i, n)
+    try:
+        rep = validate(datasets, sample, workers, seed, allow_empty, part)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise typer.Exit(2) from None
+    _emit(rep, json_out, junit, partial=part is not None)
+
+
+def _emit(rep: Report, json_out: Path | None, junit: Path | None, partial: bool = False) -> None:
     out.print(_table(rep))
     for f in rep.failures:
         out.print(f"[red]FAIL[/] {f.line()}", highlight=False, soft_wrap=True)
@@ -69,12 +98,46 @@ def main_cmd(
             except OSError as e:  # an unwritable report path is a usage error, not a failed dataset
                 print(f"error: {path}: cannot write the report ({e.strerror or e})", file=sys.stderr)
                 raise typer.Exit(2) from None
+    if partial:  # not a verdict: stats.match and duplicates need every shard
+        out.print(f"partial report of shard {rep.partial['shard'][0]}/{rep.partial['shard'][1]}: {json_out}")
     out.print("[green]valid[/]" if rep.ok else f"[red]invalid[/]: {', '.join(rep.failed_checks())}")
     raise typer.Exit(0 if rep.ok else 1)
 
 
+merge_app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+
+
+@merge_app.command()
+def merge_cmd(
+    reports: Annotated[list[Path], typer.Argument(help="the partial --json reports of shards 0..N-1")],
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the merged report as JSON")] = None,
+    junit: Annotated[Path | None, typer.Option("--junit", help="write a JUnit XML report")] = None,
+):
+    """`dataengine-validate merge REPORT...`: the full verdict from every shard's partial report."""
+    import json
+
+    from .core import merge_partials
+
+    docs = []
+    for p in reports:
+        try:
+            docs.append(json.loads(p.read_text()))
+        except (OSError, ValueError) as e:
+            print(f"error: {p}: cannot read the report ({e})", file=sys.stderr)
+            raise typer.Exit(2) from None
+    try:
+        rep = merge_partials(docs)
+    except (ValueError, KeyError, TypeError) as e:
+        print(f"error: {e}", file=sys.stderr)  # one line, never wrapped
+        raise typer.Exit(2) from None
+    _emit(rep, json_out, junit)
+
+
 def main() -> None:
     try:
+        if sys.argv[1:2] == ["merge"]:  # a second mode beside the checks, without a subcommand for those
+            sys.argv.pop(1)
+            merge_app()
         app()
     except SystemExit as e:
         code = e.code if isinstance(e.code, int) else (0 if e.code is None else 2)

@@ -334,22 +334,32 @@ def _check_duplicates(ds, rep: Report) -> None:
 
 
 def validate_dataset(
-    root: Path, sample: int | None = None, workers: int = 1, seed: int = 0, allow_empty: bool = False
+    root: Path,
+    sample: int | None = None,
+    workers: int = 1,
+    seed: int = 0,
+    allow_empty: bool = False,
+    shard: tuple[int, int] | None = None,
 ) -> Report:
+    """Every check of one dataset. With `shard=(i, n)`, only the episodes whose index is i modulo n, and the
+    dataset-level checks (metadata, counts, manifest, file hashes) only on shard 0; the statistics and the
+    duplicate digests are kept as mergeable partials (`merge_partials`) instead of being judged."""
+    i, n = shard or (0, 1)
     rep = Report(datasets=[str(Path(root).resolve())])  # absolute: read from anywhere
+    meta = rep if i == 0 else Report()  # dataset-level findings belong to shard 0 alone
     ds = load(root)
     for f in ds.problems:
-        rep.fail(f)
-    rep.ran("meta.files", 7)
+        meta.fail(f)
+    meta.ran("meta.files", 7)
     if ds.info is None or ds.canonical is None or ds.episodes is None:
-        return rep  # nothing further can be located
+        return _as_partial(rep, shard, None, True, ds) if shard else rep
     dims = int(ds.canonical["layout"]["dims"])
-    if not _check_info(ds, rep, dims):
-        return rep
-    _check_counts(ds, rep)
-    rep.ran("dataset.empty")
+    if not _check_info(ds, meta, dims):
+        return _as_partial(rep, shard, None, True, ds) if shard else rep
+    _check_counts(ds, meta)
+    meta.ran("dataset.empty")
     if not ds.episodes and not allow_empty:  # a CI job must not go green with no data
-        rep.fail(
+        meta.fail(
             Failure(
                 "dataset.empty",
                 ds.name,
@@ -360,17 +370,19 @@ def validate_dataset(
                 "every source episode was rejected: see meta/manifest.parquet; --allow-empty accepts it",
             )
         )
-    rows = _check_manifest(ds, rep) if ds.manifest is not None else {}
-    first_row = _data_files(ds, rep)
-    _video_files(ds, rep)
-    ctx = _context(ds, dims, seed, rep)
+    rows = _check_manifest(ds, meta) if ds.manifest is not None else {}
+    first_row = _data_files(ds, meta)
+    _video_files(ds, meta)
+    ctx = _context(ds, dims, seed, meta)
     eps = sorted(ds.episodes, key=lambda e: e["episode_index"])
     if sample is not None and sample < len(eps):
         rng = np.random.default_rng(seed)
-        eps = [eps[i] for i in sorted(rng.choice(len(eps), sample, replace=False))]
+        eps = [eps[k] for k in sorted(rng.choice(len(eps), sample, replace=False))]
         rep.sampled = True
-    _check_hashes(ds, rows, eps, rep, workers)
-    units = [(ctx, e, first_row.get(int(e["episode_index"]), 0)) for e in eps]
+    if i == 0:
+        _check_hashes(ds, rows, eps, rep, workers)
+    mine = [e for e in eps if int(e["episode_index"]) % n == i]
+    units = [(ctx, e, first_row.get(int(e["episode_index"]), 0)) for e in mine]
     if workers > 1 and len(units) > 1:  # forkserver: forking a process that already runs threads can hang
         with ProcessPoolExecutor(min(workers, len(units)), mp_context=get_context("forkserver")) as pool:
             results = list(pool.map(_run_episode, units))
@@ -384,7 +396,14 @@ def validate_dataset(
             complete = False
         else:
             total = partial if total is None else total.merge(partial)
+    if shard is not None:
+        return _as_partial(rep, shard, total, complete, ds)
     _check_duplicates(ds, rep)
+    _judge_stats(ds, rep, total, complete)
+    return rep
+
+
+def _judge_stats(ds, rep: Report, total, complete: bool) -> None:
     if rep.sampled:
         rep.skip("stats.match", "needs every episode (run without --sample)")
     elif ds.stats is None:
@@ -400,6 +419,52 @@ def validate_dataset(
                 "stats.match", ds.name, None, "meta/stats.json", "no statistics (no frames)", "statistics"
             )
         )
+
+
+def _as_partial(rep: Report, shard, total, complete: bool, ds) -> Report:
+    i, n = shard
+    rep.partial = {
+        "shard": [i, n],
+        "dataset": ds.name,
+        "complete": complete,
+        "stats": stats_check.partial_to_dict(total) if total is not None else None,
+        "stats_json": ds.stats if i == 0 else None,
+        "digests": {str(k): v for k, v in rep.digests.items()},
+    }
+    rep.digests = {}
+    return rep
+
+
+def merge_partials(docs: list[dict]) -> Report:
+    """The full verdict from the partial reports of shards 0..n-1 of one dataset: their tallies and failures
+    added, then the duplicate and statistics checks over the merged digests and moments."""
+    if not docs:
+        raise ValueError("no partial reports to merge")
+    parts = [d.get("partial") for d in docs]
+    if any(p is None for p in parts):
+        raise ValueError("a report to merge is not a partial one (run with --shard I/N)")
+    n = parts[0]["shard"][1]
+    got = sorted(p["shard"][0] for p in parts)
+    if {p["shard"][1] for p in parts} != {n} or got != list(range(n)):
+        raise ValueError(f"the reports are shards {got} of {n}: every shard 0..{n - 1} exactly once")
+    if len({p["dataset"] for p in parts}) != 1:
+        raise ValueError(f"the reports are of different datasets: {sorted({p['dataset'] for p in parts})}")
+    rep = Report(datasets=docs[0]["datasets"])
+    for d in docs:
+        rep.merge(Report.from_dict(d))
+    first = next(p for p in parts if p["shard"][0] == 0)
+    rep.digests = {int(k): v for p in parts for k, v in p["digests"].items()}
+
+    class _DS:  # what the dataset-level judges read
+        name = first["dataset"]
+        stats = first["stats_json"]
+
+    totals = [stats_check.partial_from_dict(p["stats"]) for p in parts if p["stats"] is not None]
+    total = None
+    for t in totals:
+        total = t if total is None else total.merge(t)
+    _check_duplicates(_DS, rep)
+    _judge_stats(_DS, rep, total, all(p["complete"] for p in parts))
     return rep
 
 
@@ -409,8 +474,13 @@ def validate(
     workers: int | None = None,
     seed: int = 0,
     allow_empty: bool = False,
+    shard: tuple[int, int] | None = None,
 ) -> Report:
     workers = workers or min(os.cpu_count() or 1, 8)
+    if shard is not None:
+        if len(paths) != 1 or sample is not None:
+            raise ValueError("--shard validates one dataset, every episode of its shard (not with --sample)")
+        return validate_dataset(Path(paths[0]), None, workers, seed, allow_empty, shard)
     total = Report()
     for p in paths:
         r = validate_dataset(Path(p), sample, workers, seed, allow_empty)

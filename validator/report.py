@@ -83,6 +83,7 @@ class Report:
     episodes_checked: int = 0
     sampled: bool = False
     digests: dict[int, str] = field(default_factory=dict)  # episode -> sha256 of its state and action bytes
+    partial: dict | None = None  # a shard's mergeable state (--shard I/N), written into its JSON report
 
     def ran(self, check: str, n: int = 1) -> None:
         self.tallies[check].checked += n
@@ -133,7 +134,20 @@ class Report:
             },
             "failures": [asdict(f) for f in self.failures],
             "failures_not_listed": self.dropped,
+            **({"partial": self.partial} if self.partial is not None else {}),
         }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Report:
+        """A report read back from its JSON (to merge shards)."""
+        rep = cls(datasets=list(d.get("datasets", [])), sampled=bool(d.get("sampled")))
+        rep.episodes_checked = int(d.get("episodes_checked", 0))
+        for c, t in d.get("checks", {}).items():
+            if c in rep.tallies:
+                rep.tallies[c] = Tally(int(t["checked"]), int(t["failed"]), t.get("skipped") or "")
+        rep.failures = [Failure(**f) for f in d.get("failures", [])]
+        rep.dropped = dict(d.get("failures_not_listed", {}))
+        return rep
 
     def to_json(self) -> str:
         return json.dumps(self.to_dict(), indent=1) + "\n"

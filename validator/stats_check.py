@@ -138,3 +138,33 @@ def compare(stats: dict, total: Partial, rep: Report, dataset: str) -> None:
                     f"the rank-{int(rank[d])} value within the stated bound",
                     f"{np.asarray(s[q])[d]:.9g}",
                 )
+
+
+def partial_to_dict(p: Partial) -> dict:
+    """A Partial as JSON-able lists (inf and NaN stay floats: Python's json round-trips them)."""
+    return {
+        "frames": p.frames,
+        "moments": {
+            k: {f: getattr(m, f).tolist() for f in ("n", "mean", "m2", "lo", "hi")}
+            for k, m in p.moments.items()
+        },
+        "below": {k: {q: c.tolist() for q, c in v.items()} for k, v in p.below.items()},
+        "upto": {k: {q: c.tolist() for q, c in v.items()} for k, v in p.upto.items()},
+    }
+
+
+def partial_from_dict(d: dict) -> Partial:
+    return Partial(
+        int(d["frames"]),
+        {
+            k: Moments(
+                *(
+                    np.asarray(m[f], dtype=np.int64 if f == "n" else np.float64)
+                    for f in ("n", "mean", "m2", "lo", "hi")
+                )
+            )
+            for k, m in d["moments"].items()
+        },
+        {k: {q: np.asarray(c, dtype=np.int64) for q, c in v.items()} for k, v in d["below"].items()},
+        {k: {q: np.asarray(c, dtype=np.int64) for q, c in v.items()} for k, v in d["upto"].items()},
+    )

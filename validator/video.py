@@ -97,7 +97,8 @@ def check_video(
                         bad_tint = (n, tv)
                 if n in targets:
                     signatures[n] = _signature(frame)
-                y = _luma(frame)
+                # every 16th pixel: black, flat and frozen concern the whole picture
+                y = _luma(frame)[::4, ::4]
                 if black is None and (y.max() <= BLACK_LUMA or y.std() < FLAT_STD):
                     black = (n, int(y.max()), float(y.std()))
                 thumbs.append(
