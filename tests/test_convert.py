@@ -524,3 +524,12 @@ def test_a_configuration_error_in_pass_2_stops_the_run_and_rejects_nothing(tmp_p
     assert (
         r.returncode == 0 and f"wrote {sum(x['status'] == 'retained' for x in before)} episode(s)" in r.stdout
     )
+
+
+def test_the_dataset_card_says_what_the_dataset_is(src, converted):
+    card = (converted / "README.md").read_text()
+    rows = pq.read_table(converted / "meta" / "manifest.parquet").to_pylist()
+    kept = sum(r["status"] == "retained" for r in rows)
+    sha = (converted / "meta" / "contract.sha256").read_text().strip()
+    assert f"{kept} retained of {len(rows)}" in card and sha in card and "embodiment" in card
+    assert "rejected by reason" in card and "dataengine-validate" in card

@@ -25,6 +25,7 @@ VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.m
 EPISODES_PATH = "meta/episodes/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 
 INFO = "meta/info.json"
+CARD = "README.md"  # the dataset card
 STATS = "meta/stats.json"
 TASKS = "meta/tasks.parquet"
 CANONICAL = "meta/canonical.json"

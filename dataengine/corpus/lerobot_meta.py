@@ -143,12 +143,54 @@ def write_metadata(
 def write_outputs(
     out: Path, placements: list, plan: PackPlan, shas: dict[str, str], rows: list[dict]
 ) -> None:
-    """The manifest with each retained episode's files and their sha256."""
+    """The manifest with each retained episode's files and their sha256, and the dataset card."""
     outputs = {p.uid: json.dumps(episode_outputs(plan, p.uid, shas), sort_keys=True) for p in placements}
     for r in rows:
         if r["episode_uid"] in outputs:
             r["outputs"] = outputs[r["episode_uid"]]
     write_manifest(out / fmt.MANIFEST, rows)
+    write_text(out / fmt.CARD, dataset_card(out, rows))
+
+
+def dataset_card(out: Path, rows: list[dict]) -> str:
+    """README.md in the dataset root, as LeRobot's writer leaves one: what this is and where it came from.
+    Derived from the metadata and the manifest only (no clock), so a resumed run writes the same bytes."""
+    from collections import Counter
+
+    info = json.loads((out / fmt.INFO).read_text())
+    canonical = json.loads((out / fmt.CANONICAL).read_text())
+    name, prof = next(iter(canonical["profiles"].items()))
+    robot = prof.get("robot") or {}
+    kept = [r for r in rows if r["status"] == "retained"]
+    reasons = Counter(r["reason"] for r in rows if r["status"] != "retained")
+    hours = sum(r.get("duration_s") or 0.0 for r in kept) / 3600
+    sha = (out / fmt.CONTRACT_SHA).read_text().strip() if (out / fmt.CONTRACT_SHA).is_file() else "?"
+    lines = [
+        f"# {name}",
+        "",
+        "A LeRobot v3.0 dataset in the MM-ABC 80-D canonical layout, written by the MM-ABC data engine.",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| profile | `{name}` |",
+        f"| embodiment | `{prof.get('embodiment')}` |",
+        f"| robot | {robot.get('name', '?')}: {robot.get('arms', '?')} arm(s), base {robot.get('base', '?')} |",
+        f"| control rate | {info.get('fps')} Hz |",
+        f"| contract | `meta/contract.yaml`, sha256 `{sha}` |",
+        f"| episodes | {len(kept)} retained of {len(rows)} ({len(rows) - len(kept)} rejected) |",
+        f"| frames | {info.get('total_frames')} ({hours:.4f} h) |",
+    ]
+    if reasons:
+        lines.append(
+            "| rejected by reason | " + ", ".join(f"{k} x{v}" for k, v in sorted(reasons.items())) + " |"
+        )
+    lines += [
+        "",
+        "Every decision, with its reason and the source file's sha256, is in `meta/manifest.parquet`.",
+        "Check it with `dataengine-validate .` (exit 0: every check passed).",
+        "",
+    ]
+    return "\n".join(lines)
 
 
 def _write_episodes(out: Path, ep_rows: list[dict]) -> None:
