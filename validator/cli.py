@@ -1,4 +1,4 @@
-"""`dataengine-validate DATASET... [--json report.json] [--junit junit.xml] [--sample N] [--workers N]`.
+"""`dataengine-validate DATASET... [--json report.json] [--junit junit.xml] [--sample N] [--workers N] [--strict]`.
 
 Exit codes: 0 every check passed, 1 a check failed, 2 usage error (e.g. a path that is not a directory).
 """
@@ -14,7 +14,7 @@ from rich.console import Console
 from rich.table import Table
 
 from .core import validate
-from .report import CHECKS, Report
+from .report import Report
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
 out = Console(width=None if sys.stdout.isatty() else 120)
@@ -27,9 +27,11 @@ def _table(rep: Report) -> Table:
         t.add_column(col)
     for code, tally in rep.tallies.items():
         status = "failed" if tally.failed else ("skipped" if tally.checked == 0 else "passed")
-        style = {"failed": "red", "skipped": "yellow", "passed": "green"}[status]
-        note = tally.skipped if status == "skipped" and tally.skipped else CHECKS[code]
-        t.add_row(code, str(tally.checked), str(tally.failed), f"[{style}]{status}[/]", note)
+        status = "warning" if status == "passed" and tally.warned else status
+        style = {"failed": "red", "skipped": "yellow", "passed": "green", "warning": "yellow"}[status]
+        note = tally.skipped if status == "skipped" and tally.skipped else rep.describe(code)
+        failed = f"{tally.failed} (+{tally.warned} warnings)" if tally.warned else str(tally.failed)
+        t.add_row(code, str(tally.checked), failed, f"[{style}]{status}[/]", note)
     return t
 
 
@@ -46,6 +48,9 @@ def main_cmd(
     allow_empty: Annotated[
         bool, typer.Option("--allow-empty", help="a dataset with no episode is valid (default: it fails)")
     ] = False,
+    strict: Annotated[
+        bool, typer.Option("--strict", help="warnings (e.g. a constant channel) fail the dataset too")
+    ] = False,
     shard: Annotated[
         str | None,
         typer.Option(
@@ -55,7 +60,8 @@ def main_cmd(
         ),
     ] = None,
 ):
-    """Check converted datasets independently of the engine that wrote them."""
+    """Check datasets independently of the engine that wrote them: ours fully, any other LeRobot v2.0, v2.1
+    or v3.0 dataset by every check that needs none of our sidecars."""
     for d in datasets:
         if not d.is_dir():
             err.print(f"error: {d}: not a dataset directory")
@@ -78,11 +84,19 @@ def main_cmd(
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         raise typer.Exit(2) from None
-    _emit(rep, json_out, junit, partial=part is not None)
+    _emit(rep, json_out, junit, partial=part is not None, strict=strict)
 
 
-def _emit(rep: Report, json_out: Path | None, junit: Path | None, partial: bool = False) -> None:
+def _emit(
+    rep: Report, json_out: Path | None, junit: Path | None, partial: bool = False, strict: bool = False
+) -> None:
+    if strict:
+        rep.harden()
     out.print(_table(rep))
+    for text in rep.notes:
+        out.print(f"note: {text}", highlight=False, soft_wrap=True)
+    for f in rep.warnings:
+        out.print(f"[yellow]WARN[/] {f.line()}", highlight=False, soft_wrap=True)
     for f in rep.failures:
         out.print(f"[red]FAIL[/] {f.line()}", highlight=False, soft_wrap=True)
     for code, n in rep.dropped.items():
@@ -100,7 +114,9 @@ def _emit(rep: Report, json_out: Path | None, junit: Path | None, partial: bool 
                 raise typer.Exit(2) from None
     if partial:  # not a verdict: stats.match and duplicates need every shard
         out.print(f"partial report of shard {rep.partial['shard'][0]}/{rep.partial['shard'][1]}: {json_out}")
-    out.print("[green]valid[/]" if rep.ok else f"[red]invalid[/]: {', '.join(rep.failed_checks())}")
+    warned = sum(t.warned for t in rep.tallies.values())
+    verdict = "[green]valid[/]" + (f" with {warned} warnings (--strict fails them)" if warned else "")
+    out.print(verdict if rep.ok else f"[red]invalid[/]: {', '.join(rep.failed_checks())}")
     raise typer.Exit(0 if rep.ok else 1)
 
 
@@ -112,6 +128,7 @@ def merge_cmd(
     reports: Annotated[list[Path], typer.Argument(help="the partial --json reports of shards 0..N-1")],
     json_out: Annotated[Path | None, typer.Option("--json", help="write the merged report as JSON")] = None,
     junit: Annotated[Path | None, typer.Option("--junit", help="write a JUnit XML report")] = None,
+    strict: Annotated[bool, typer.Option("--strict", help="warnings fail the dataset too")] = False,
 ):
     """`dataengine-validate merge REPORT...`: the full verdict from every shard's partial report."""
     import json
@@ -130,7 +147,7 @@ def merge_cmd(
     except (ValueError, KeyError, TypeError) as e:
         print(f"error: {e}", file=sys.stderr)  # one line, never wrapped
         raise typer.Exit(2) from None
-    _emit(rep, json_out, junit)
+    _emit(rep, json_out, junit, strict=strict)
 
 
 def main() -> None:

@@ -10,12 +10,12 @@ from pathlib import Path
 
 import numpy as np
 
-from . import stats_check
+from . import generic, stats_check
 from .contract_view import urdf_limits, view_of
 from .dataset import Dataset, load
 from .episode import Context, check_episode, file_hash
+from .files import check_duplicates, check_video_files, data_file_offsets
 from .report import Failure, Report
-from .video import PTS_TOL_S
 
 DEFAULT_GAP_FACTOR = 3.0  # DESIGN.md's Tier 2 default, used when neither canonical.json nor the contract says
 SCALARS = {
@@ -144,90 +144,6 @@ def _check_manifest(ds: Dataset, rep: Report) -> dict[int, dict]:
     return by_index
 
 
-def _data_files(ds: Dataset, rep: Report) -> dict[int, int]:
-    """Episodes share data files (LeRobot v3 packing): each file holds its episodes' rows, in episode order.
-    Returns each episode's first row inside its file."""
-    import pyarrow.parquet as pq
-
-    by_file: dict[str, list[dict]] = {}
-    for e in sorted(ds.episodes, key=lambda e: e["episode_index"]):
-        rel = ds.info.get("data_path", "").format(
-            chunk_index=e.get("data/chunk_index", 0), file_index=e.get("data/file_index", 0)
-        )
-        by_file.setdefault(rel, []).append(e)
-    first_row = {}
-    for rel, members in sorted(by_file.items()):
-        base = members[0]["dataset_from_index"]
-        for e in members:
-            first_row[int(e["episode_index"])] = int(e["dataset_from_index"]) - base
-        rep.ran("schema.counts")
-        try:
-            rows = pq.ParquetFile(ds.root / rel).metadata.num_rows
-        except Exception:
-            continue  # schema.parquet reports it, per episode
-        want = sum(int(e["length"]) for e in members)
-        if rows != want:
-            rep.fail(
-                Failure(
-                    "schema.counts",
-                    ds.name,
-                    None,
-                    rel,
-                    f"{want} rows (episodes {members[0]['episode_index']}..{members[-1]['episode_index']})",
-                    f"{rows}",
-                )
-            )
-    return first_row
-
-
-def _video_files(ds: Dataset, rep: Report) -> None:
-    """Each video file's episodes tile it in episode order, and the file holds exactly their frames."""
-    import av
-
-    fps = ds.fps
-    keys = sorted(k for k, f in (ds.info.get("features") or {}).items() if f.get("dtype") == "video")
-    for key in keys:
-        by_file: dict[str, list[dict]] = {}
-        for e in sorted(ds.episodes, key=lambda e: e["episode_index"]):
-            if e.get(f"videos/{key}/chunk_index") is None:
-                continue
-            rel = ds.info["video_path"].format(
-                video_key=key,
-                chunk_index=e[f"videos/{key}/chunk_index"],
-                file_index=e[f"videos/{key}/file_index"],
-            )
-            by_file.setdefault(rel, []).append(e)
-        for rel, members in sorted(by_file.items()):
-            rep.ran("video.span")
-            frames = 0
-            for e in members:
-                a, b = float(e[f"videos/{key}/from_timestamp"]), float(e[f"videos/{key}/to_timestamp"])
-                want_a, want_b = frames / fps, (frames + int(e["length"])) / fps
-                if abs(a - want_a) > PTS_TOL_S or abs(b - want_b) > PTS_TOL_S:
-                    rep.fail(
-                        Failure(
-                            "video.span",
-                            ds.name,
-                            int(e["episode_index"]),
-                            f"{rel} episodes metadata videos/{key}",
-                            f"[{want_a:.6f}, {want_b:.6f}) s (after {frames} frames of earlier episodes)",
-                            f"[{a:.6f}, {b:.6f}) s",
-                        )
-                    )
-                    break
-                frames += int(e["length"])
-            try:
-                with av.open(str(ds.root / rel)) as c:
-                    n = c.streams.video[0].frames
-            except Exception:
-                continue  # video.open reports it, per episode
-            rep.ran("video.frames")
-            if n and n != frames:
-                rep.fail(
-                    Failure("video.frames", ds.name, None, rel, f"{frames} frames (its episodes)", f"{n}")
-                )
-
-
 def _check_hashes(
     ds: Dataset, rows: dict[int, dict], episodes: list[dict], rep: Report, workers: int
 ) -> None:
@@ -312,27 +228,6 @@ def _run_episode(args):
     return check_episode(ctx, ep, first_row)
 
 
-def _check_duplicates(ds, rep: Report) -> None:
-    """Two episodes with byte-identical state and action: one source episode listed twice, or a copy."""
-    rep.ran("values.duplicate_episode", max(len(rep.digests), 1))
-    first: dict[str, int] = {}
-    for e, h in sorted(rep.digests.items()):
-        if h in first:
-            rep.fail(
-                Failure(
-                    "values.duplicate_episode",
-                    ds.name,
-                    e,
-                    "observation.state and action",
-                    "data of its own",
-                    f"an exact copy of episode {first[h]}",
-                )
-            )
-        else:
-            first[h] = e
-    rep.digests.clear()  # per dataset: two datasets may hold the same episode
-
-
 def validate_dataset(
     root: Path,
     sample: int | None = None,
@@ -344,8 +239,16 @@ def validate_dataset(
     """Every check of one dataset. With `shard=(i, n)`, only the episodes whose index is i modulo n, and the
     dataset-level checks (metadata, counts, manifest, file hashes) only on shard 0; the statistics and the
     duplicate digests are kept as mergeable partials (`merge_partials`) instead of being judged."""
+    if generic.applies(root):
+        if shard is not None:
+            raise ValueError(
+                f"--shard: {root} was not written by this engine (no meta/canonical.json): validate it whole"
+            )
+        return generic.validate(Path(root), sample, workers, seed, allow_empty)
     i, n = shard or (0, 1)
     rep = Report(datasets=[str(Path(root).resolve())])  # absolute: read from anywhere
+    rep.skip("time.sync", "engine datasets: time.timestamp checks each timestamp exactly")
+    rep.skip("values.constant", "engine datasets: the masks say which channels exist")
     meta = rep if i == 0 else Report()  # dataset-level findings belong to shard 0 alone
     ds = load(root)
     for f in ds.problems:
@@ -371,8 +274,8 @@ def validate_dataset(
             )
         )
     rows = _check_manifest(ds, meta) if ds.manifest is not None else {}
-    first_row = _data_files(ds, meta)
-    _video_files(ds, meta)
+    first_row = data_file_offsets(ds, meta)
+    check_video_files(ds, meta)
     ctx = _context(ds, dims, seed, meta)
     eps = sorted(ds.episodes, key=lambda e: e["episode_index"])
     if sample is not None and sample < len(eps):
@@ -398,7 +301,7 @@ def validate_dataset(
             total = partial if total is None else total.merge(partial)
     if shard is not None:
         return _as_partial(rep, shard, total, complete, ds)
-    _check_duplicates(ds, rep)
+    check_duplicates(ds, rep)
     _judge_stats(ds, rep, total, complete)
     return rep
 
@@ -463,7 +366,7 @@ def merge_partials(docs: list[dict]) -> Report:
     total = None
     for t in totals:
         total = t if total is None else total.merge(t)
-    _check_duplicates(_DS, rep)
+    check_duplicates(_DS, rep)
     _judge_stats(_DS, rep, total, all(p["complete"] for p in parts))
     return rep
 

@@ -49,7 +49,7 @@ class Dataset:
         return next(iter(profiles.values()), None)
 
 
-def _tasks(path: Path) -> dict[str, int]:
+def read_tasks(path: Path) -> dict[str, int]:
     t = pq.read_table(path)
     cols = t.column_names
     text_col = next((c for c in ("__index_level_0__", "task") if c in cols), None)
@@ -72,7 +72,7 @@ def load(root: Path) -> Dataset:
         "meta/canonical.json": ("canonical", lambda p: json.loads(p.read_text())),
         "meta/contract.yaml": ("contract", lambda p: yaml.safe_load(p.read_text())),
         "meta/stats.json": ("stats", lambda p: json.loads(p.read_text())),
-        "meta/tasks.parquet": ("tasks", _tasks),
+        "meta/tasks.parquet": ("tasks", read_tasks),
         "meta/manifest.parquet": ("manifest", lambda p: pq.read_table(p).to_pylist()),
         EPISODES_DIR: ("episodes", _episodes),
     }

@@ -73,6 +73,33 @@ def _slots(lay: LayoutView, kinds) -> np.ndarray:
     )
 
 
+def frozen_start(same: np.ndarray) -> int | None:
+    """The first frame of a run of FROZEN_FRAMES identical frames (`same[k]`: frame k+1 equals frame k) that
+    neither starts the episode nor reaches its end: the state moved around it."""
+    run = 0
+    for k, s in enumerate(same):
+        run = run + 1 if s else 0
+        if run == FROZEN_FRAMES - 1 and k + 1 - run > 0 and not same[k + 1 :].all():
+            return k + 1 - run
+    return None
+
+
+def first_spike(v: np.ndarray) -> tuple[int, float] | None:
+    """The first frame that jumps out and straight back, far beyond the channel's typical step, and that
+    typical step."""
+    if len(v) < 5 or not np.isfinite(v).all():
+        return None
+    typical = float(np.median(np.abs(np.diff(v)))) + 1e-9
+    out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
+    across = np.abs(v[2:] - v[:-2])
+    hit = (
+        (np.sign(out_) == np.sign(back))
+        & (np.minimum(np.abs(out_), np.abs(back)) > max(SPIKE_FACTOR * typical, SPIKE_MIN))
+        & (across < 0.25 * np.minimum(np.abs(out_), np.abs(back)))
+    )
+    return (_first(hit) + 1, typical) if hit.any() else None
+
+
 def _motion_checks(rep, lay: LayoutView, x: dict, m: dict, rel: str, fail) -> None:
     """Defects a per-value check misses: a frozen state, a spike, a frozen or lagging action."""
     st, ac = x["observation.state"], x["action"]
@@ -82,37 +109,21 @@ def _motion_checks(rep, lay: LayoutView, x: dict, m: dict, rel: str, fail) -> No
     dims = moving[sm[moving]] if len(moving) else moving
     rep.ran("values.state_frozen")
     if len(dims) and n > FROZEN_FRAMES + 2:
-        same = (np.diff(st[:, dims], axis=0) == 0).all(axis=1)  # frame k+1 equals frame k
-        run = 0
-        for k, s in enumerate(same):
-            run = run + 1 if s else 0
-            # a run that neither starts the episode nor reaches its end: the state moved around it
-            if run == FROZEN_FRAMES - 1 and k + 1 - run > 0 and not same[k + 1 :].all():
-                a = k + 1 - run
-                fail(
-                    "values.state_frozen",
-                    f"{rel} frames {a}..{a + FROZEN_FRAMES - 1}",
-                    "a state that changes while the robot moves",
-                    f"{FROZEN_FRAMES} identical frames",
-                )
-                break
+        a = frozen_start((np.diff(st[:, dims], axis=0) == 0).all(axis=1))
+        if a is not None:
+            fail(
+                "values.state_frozen",
+                f"{rel} frames {a}..{a + FROZEN_FRAMES - 1}",
+                "a state that changes while the robot moves",
+                f"{FROZEN_FRAMES} identical frames",
+            )
     for key, arr, mask in (("observation.state", st, sm), ("action", ac, am)):
         rep.ran("values.spike")
         for d in moving[mask[moving]] if len(moving) else []:
             v = arr[:, d]
-            if n < 5 or not np.isfinite(v).all():
-                continue
-            step = np.abs(np.diff(v))
-            typical = float(np.median(step)) + 1e-9
-            out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
-            across = np.abs(v[2:] - v[:-2])
-            hit = (
-                (np.sign(out_) == np.sign(back))
-                & (np.minimum(np.abs(out_), np.abs(back)) > max(SPIKE_FACTOR * typical, SPIKE_MIN))
-                & (across < 0.25 * np.minimum(np.abs(out_), np.abs(back)))
-            )
-            if hit.any():
-                k = _first(hit) + 1
+            spike = first_spike(v)
+            if spike is not None:
+                k, typical = spike
                 fail(
                     "values.spike",
                     f"{rel} frame {k} {key}[{d}]",
@@ -154,7 +165,7 @@ def _motion_checks(rep, lay: LayoutView, x: dict, m: dict, rel: str, fail) -> No
                 )
 
 
-def _episode_rows(path: Path, first: int, length: int):
+def episode_rows(path: Path, first: int, length: int):
     """The episode's rows of a (packed) data file: only the row groups that hold them."""
     f = pq.ParquetFile(path)
     md = f.metadata
@@ -184,7 +195,7 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
     )
     rep.ran("schema.parquet")
     try:
-        t = _episode_rows(ctx.root / rel, first_row, int(ep["length"]))
+        t = episode_rows(ctx.root / rel, first_row, int(ep["length"]))
     except Exception as exc:
         fail("schema.parquet", rel, "a readable parquet file", f"{type(exc).__name__}: {exc}")
         return rep, None

@@ -17,11 +17,14 @@ CHECKS: dict[str, str] = {
     "values.finite": "every unmasked entry is finite",
     "values.masked_zero": "every masked entry is exactly 0",
     "values.duplicate_episode": "no episode's state and action are an exact copy of another episode's",
-    "values.state_frozen": "the moving part of the state is not bitwise identical for 40+ frames mid-episode",
+    "values.state_frozen": "the moving part of the state is not bitwise identical for 40+ frames mid-episode "
+    "(any LeRobot dataset: nor for its whole episode)",
+    "values.constant": "any LeRobot dataset: no state or action channel constant over a whole episode (a warning)",
     "values.spike": "no one-frame spike in a joint or position slot (out and straight back, far beyond its steps)",
     "values.action_frozen": "no action slot constant for the whole episode while its state slot moves",
     "values.action_lag": "joint targets lead or meet the state, never trail it by 3+ frames",
     "time.timestamp": "timestamp == frame_index / fps (within 1e-6 s beyond float32 rounding)",
+    "time.sync": "any LeRobot dataset: consecutive timestamps 1/fps apart within LeRobot's tolerance_s (1e-4 s)",
     "time.source_monotonic": "source_timestamp_ns strictly increases",
     "time.gap": "no source time step above the contract's gap factor x nominal",
     "video.open": "every referenced video file opens with one video stream",
@@ -72,6 +75,7 @@ class Tally:
     checked: int = 0
     failed: int = 0
     skipped: str = ""  # why a check did not run (e.g. "no URDF in the dataset")
+    warned: int = 0  # findings worth a look that fail only under --strict
 
 
 @dataclass
@@ -84,6 +88,14 @@ class Report:
     sampled: bool = False
     digests: dict[int, str] = field(default_factory=dict)  # episode -> sha256 of its state and action bytes
     partial: dict | None = None  # a shard's mergeable state (--shard I/N), written into its JSON report
+    warnings: list[Failure] = field(default_factory=list)
+    notes: list[str] = field(default_factory=list)  # what the reader should know: the mode, a tolerance
+    what: dict[str, str] = field(
+        default_factory=dict
+    )  # a check's meaning where it differs (any LeRobot dataset)
+
+    def describe(self, check: str) -> str:
+        return self.what.get(check, CHECKS[check])
 
     def ran(self, check: str, n: int = 1) -> None:
         self.tallies[check].checked += n
@@ -96,6 +108,23 @@ class Report:
         self.tallies[f.check].failed += 1
         self._keep(f)
 
+    def warn(self, f: Failure) -> None:
+        self.tallies[f.check].warned += 1
+        if sum(1 for x in self.warnings if x.check == f.check) < MAX_LISTED:
+            self.warnings.append(f)
+
+    def harden(self) -> None:
+        """--strict: every warning becomes a failure."""
+        for t in self.tallies.values():
+            t.failed, t.warned = t.failed + t.warned, 0
+        for f in self.warnings:
+            self._keep(f)
+        self.warnings = []
+
+    def note(self, text: str) -> None:
+        if text not in self.notes:
+            self.notes.append(text)
+
     def _keep(self, f: Failure) -> None:
         if sum(1 for x in self.failures if x.check == f.check) < MAX_LISTED:
             self.failures.append(f)
@@ -107,9 +136,16 @@ class Report:
             mine = self.tallies[c]
             mine.checked += t.checked
             mine.failed += t.failed
+            mine.warned += t.warned
             mine.skipped = mine.skipped or t.skipped
         for f in other.failures:
             self._keep(f)
+        for f in other.warnings:
+            if sum(1 for x in self.warnings if x.check == f.check) < MAX_LISTED:
+                self.warnings.append(f)
+        for text in other.notes:
+            self.note(text)
+        self.what.update(other.what)
         for c, n in other.dropped.items():
             self.dropped[c] = self.dropped.get(c, 0) + n
         self.episodes_checked += other.episodes_checked
@@ -129,11 +165,13 @@ class Report:
             "episodes_checked": self.episodes_checked,
             "sampled": self.sampled,
             "checks": {
-                c: {"description": CHECKS[c], **asdict(t), "status": _status(t)}
+                c: {"description": self.describe(c), **asdict(t), "status": _status(t)}
                 for c, t in self.tallies.items()
             },
             "failures": [asdict(f) for f in self.failures],
             "failures_not_listed": self.dropped,
+            "warnings": [asdict(f) for f in self.warnings],
+            "notes": self.notes,
             **({"partial": self.partial} if self.partial is not None else {}),
         }
 
@@ -144,8 +182,17 @@ class Report:
         rep.episodes_checked = int(d.get("episodes_checked", 0))
         for c, t in d.get("checks", {}).items():
             if c in rep.tallies:
-                rep.tallies[c] = Tally(int(t["checked"]), int(t["failed"]), t.get("skipped") or "")
+                rep.tallies[c] = Tally(
+                    int(t["checked"]), int(t["failed"]), t.get("skipped") or "", int(t.get("warned", 0))
+                )
         rep.failures = [Failure(**f) for f in d.get("failures", [])]
+        rep.warnings = [Failure(**f) for f in d.get("warnings", [])]
+        rep.notes = list(d.get("notes", []))
+        rep.what = {
+            c: t["description"]
+            for c, t in d.get("checks", {}).items()
+            if t.get("description") != CHECKS.get(c)
+        }
         rep.dropped = dict(d.get("failures_not_listed", {}))
         return rep
 
@@ -167,10 +214,15 @@ class Report:
                 more = self.dropped.get(c, 0)
                 if more:
                     lines.append(f"... and {more} more")
-                el = ET.SubElement(case, "failure", message=f"{t.failed} of {t.checked} failed: {CHECKS[c]}")
+                el = ET.SubElement(
+                    case, "failure", message=f"{t.failed} of {t.checked} failed: {self.describe(c)}"
+                )
                 el.text = "\n".join(lines)
             elif _status(t) == "skipped":
                 ET.SubElement(case, "skipped", message=t.skipped or "nothing to check")
+            elif t.warned:
+                out = ET.SubElement(case, "system-out")
+                out.text = "\n".join(f"warning: {f.line()}" for f in self.warnings if f.check == c)
         ET.indent(suite)
         return ET.tostring(suite, encoding="unicode", xml_declaration=True) + "\n"
 
@@ -180,4 +232,6 @@ def _status(t: Tally) -> str:
         return "failed"
     if t.checked == 0:
         return "skipped"
+    if t.warned:
+        return "warning"
     return "passed"
