@@ -332,18 +332,18 @@ def _check_counts(ds: Foreign, rep: Report) -> None:
                     f"{a}..{b}",
                 )
             start += int(e["length"])
-        for e in eps:
-            if ds.tasks is not None and any(t not in ds.tasks for t in e.get("tasks") or []):
-                rep.fail(
-                    Failure(
-                        "schema.index",
-                        ds.name,
-                        int(e["episode_index"]),
-                        "meta/episodes tasks",
-                        "tasks listed in meta/tasks.parquet",
-                        e.get("tasks"),
-                    )
+    for e in eps:
+        if ds.tasks is not None and any(t not in ds.tasks for t in e.get("tasks") or []):
+            rep.fail(
+                Failure(
+                    "schema.index",
+                    ds.name,
+                    int(e["episode_index"]),
+                    f"{REQUIRED[ds.version][0]} tasks",
+                    f"tasks listed in {REQUIRED[ds.version][1]}",
+                    e.get("tasks"),
                 )
+            )
 
 
 def _present(ds: Foreign, rep: Report) -> tuple[list[dict], dict[int, set[str]]]:
@@ -420,7 +420,7 @@ class Context:
     version: str
     fps: float
     info: dict
-    tasks: dict[str, int]
+    tasks: dict[str, int] | None
     seed: int
     stats_file: str
 
@@ -547,17 +547,18 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             fail("schema.index", f"{rel} row {k} {name}", int(want[k]), int(got[k]))
-    allowed = {ctx.tasks[s] for s in ep.get("tasks") or [] if s in ctx.tasks} or set(ctx.tasks.values())
-    ti = x["task_index"][:, 0].astype(np.int64)
-    bad = ~np.isin(ti, sorted(allowed))
-    if bad.any():
-        k = int(np.flatnonzero(bad)[0])
-        fail(
-            "schema.index",
-            f"{rel} row {k} task_index",
-            f"one of {sorted(allowed)} (the episode's tasks)",
-            int(ti[k]),
-        )
+    if ctx.tasks is not None:  # else meta.files reported the tasks file
+        allowed = {ctx.tasks[s] for s in ep.get("tasks") or [] if s in ctx.tasks} or set(ctx.tasks.values())
+        ti = x["task_index"][:, 0].astype(np.int64)
+        bad = ~np.isin(ti, sorted(allowed))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            fail(
+                "schema.index",
+                f"{rel} row {k} task_index",
+                f"one of {sorted(allowed)} (the episode's tasks)",
+                int(ti[k]),
+            )
     # --- time, by LeRobot's rule ---
     rep.ran("time.sync")
     ts = x["timestamp"][:, 0]
@@ -747,7 +748,7 @@ def validate(
         pick = np.random.default_rng(seed).choice(len(eps), sample, replace=False)
         eps = [eps[k] for k in sorted(pick)]
         rep.sampled = True
-    ctx = Context(ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks or {}, seed, ds.stats_file)
+    ctx = Context(ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks, seed, ds.stats_file)
     units = []
     for e in eps:
         k = int(e["episode_index"])
