@@ -184,7 +184,13 @@ def load(root: Path) -> Foreign:
         except Exception as e:  # any parse error of any of the formats is the same finding
             problem(rel, "a readable file", f"{type(e).__name__}: {e}")
     if ds.episodes is not None:
-        bad = [r for r in ds.episodes if not isinstance(r.get("episode_index"), int) or "length" not in r]
+        bad = [
+            r
+            for r in ds.episodes
+            if not isinstance(r.get("episode_index"), int)
+            or not isinstance(r.get("length"), int)
+            or r["length"] < 0
+        ]
         if bad:
             problem(
                 REQUIRED[ds.version][0], "episode_index and length on every row", f"{len(bad)} rows without"
@@ -252,13 +258,26 @@ def _check_info(ds: Foreign, rep: Report) -> bool:
     for key in INDEX_COLUMNS:
         if key not in feats:
             fail(f"features.{key}", "declared", "missing")
-    if not isinstance(info.get("data_path"), str):
-        fail("data_path", "a path template", info.get("data_path"))
+    size = info.get("chunks_size", 1000)
+    if not isinstance(size, int) or isinstance(size, bool) or size <= 0:
+        fail("chunks_size", "a positive integer", size)
+        return False
+    for key in ("data_path", "video_path"):
+        template = info.get(key)
+        if template is None and key == "video_path":
+            continue
+        try:
+            _path(template, info, {"episode_index": 0}, "observation.images.x")
+        except (AttributeError, KeyError, ValueError, IndexError, TypeError):
+            fail(key, f"a path template of {', '.join(TEMPLATE_FIELDS)}", template)
     if any(isinstance(f, dict) and f.get("dtype") == "video" for f in feats.values()) and not isinstance(
         info.get("video_path"), str
     ):
         fail("video_path", "a path template", info.get("video_path"))
     return rep.tallies["schema.info"].failed == ok
+
+
+TEMPLATE_FIELDS = ("episode_chunk", "episode_index", "video_key", "chunk_index", "file_index")
 
 
 def _path(template: str, info: dict, e: dict, key: str | None = None) -> str:
