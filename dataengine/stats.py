@@ -155,33 +155,83 @@ class FeatureStats:
 # --- the dataset ------------------------------------------------------------------------------------------
 
 
-def file_stats(path: Path, dims: int) -> dict[str, FeatureStats]:
+SCALARS = ("timestamp", "frame_index", "episode_index", "index", "task_index", "source_timestamp_ns")
+EPISODE_STATS = ("min", "max", "mean", "std", "count", *QUANTILES)
+EPISODE_ROW_GROUP = 128  # meta/episodes rows per row group: a reader of one episode's stats decodes 128
+
+
+def episode_summary(t) -> dict[str, list]:
+    """One episode's `stats/<feature>/<stat>` columns, as LeRobot v3 writes them in meta/episodes: min, max,
+    mean, population std and count over every frame (masked dims are 0 throughout, so their statistics are
+    0), and exact quantiles (the value of rank floor(q (n - 1)))."""
+    n = t.num_rows
+    out: dict[str, list] = {}
+    vectors = (*FEATURES, *FEATURES.values())  # the masks too: LeRobot keeps statistics of every feature
+    for key in (*vectors, *SCALARS):
+        col = t.column(key)
+        x = (
+            np.stack(col.to_numpy(zero_copy_only=False)) if key in vectors else col.to_numpy()[:, None]
+        ).astype(np.float64)
+        srt = np.sort(x, axis=0)
+        values = {
+            "min": srt[0],
+            "max": srt[-1],
+            "mean": x.mean(axis=0),
+            "std": x.std(axis=0),
+            "count": np.array([n]),
+        }
+        for name, q in QUANTILES.items():
+            values[name] = srt[int(np.floor(q * (n - 1)))]
+        for stat in EPISODE_STATS:
+            v = values[stat]
+            out[f"stats/{key}/{stat}"] = [int(c) for c in v] if stat == "count" else v.tolist()
+    return out
+
+
+def file_stats(path: Path, dims: int) -> tuple[dict[str, FeatureStats], list[tuple[int, dict]]]:
     """One data file's statistics, a row group at a time (one episode in our packed files): memory holds
-    one episode. A work unit: files are summed on the executor, then merged in file order."""
+    one episode. Also each episode's own summary, in row order. A work unit: files are summed on the
+    executor, then merged in file order."""
     import pyarrow.parquet as pq
 
     acc = {k: FeatureStats(dims) for k in FEATURES}
+    episodes: list[tuple[int, dict]] = []
     try:
         f = pq.ParquetFile(path)
         for g in range(f.num_row_groups):
-            _add(acc, f.read_row_group(g, columns=[*FEATURES, *FEATURES.values()]), dims)
-    except (OSError, ValueError) as e:
+            t = f.read_row_group(g, columns=[*FEATURES, *FEATURES.values(), *SCALARS])
+            _add(acc, t, dims)
+            ep = t.column("episode_index").to_numpy()
+            cuts = [0, *(np.flatnonzero(np.diff(ep)) + 1).tolist(), len(ep)]
+            for a, b in zip(cuts[:-1], cuts[1:], strict=False):
+                if b > a:
+                    episodes.append((int(ep[a]), episode_summary(t.slice(a, b - a))))
+    except (OSError, ValueError, KeyError) as e:
         raise EngineError(f"{path}: cannot read for statistics: {e}") from None
-    return acc
+    return acc, episodes
 
 
 def accumulate(
-    files: list[Path], dims: int, progress=None, executor: str = "local", workers: int | None = None
+    files: list[Path],
+    dims: int,
+    progress=None,
+    executor: str = "local",
+    workers: int | None = None,
+    on_episode=None,
 ) -> dict[str, FeatureStats]:
     """One pass over the data files: per-file statistics (on the executor), merged in file order, so the
-    result does not depend on the executor or the worker count."""
+    result does not depend on the executor or the worker count. `on_episode(episode_index, summary)` gets
+    each episode's own statistics as its file arrives, in row order."""
     from .executors import run_units
 
     acc = {k: FeatureStats(dims) for k in FEATURES}
     units = ((path, dims) for path in files)
-    for i, part in enumerate(run_units(file_stats, units, executor, workers)):
+    for i, (part, eps) in enumerate(run_units(file_stats, units, executor, workers)):
         for k in FEATURES:
             acc[k].merge(part[k])
+        if on_episode is not None:
+            for e, summary in eps:
+                on_episode(e, summary)
         if progress:
             progress(i + 1, len(files))
     return acc
@@ -224,13 +274,19 @@ def normalization(acc: dict[str, FeatureStats], layout: dict, profile: str, stat
 def compute(root: Path, progress=None, executor: str = "local", workers: int | None = None) -> dict:
     """Recompute meta/stats.json and meta/normalization.json from the dataset's data files."""
     from .corpus import format as fmt
+    from .corpus.lerobot_meta import EpisodeStatsWriter
     from .corpus.meta import DatasetMeta
 
     root = Path(root)
     ds = DatasetMeta(root)
     layout, profile = ds.layout, ds.profile.name
     files = ds.data_files()
-    acc = accumulate(files, layout["dims"], progress, executor, workers)
+    columns = EpisodeStatsWriter(root)  # meta/episodes gains each episode's stats/ columns as files arrive
+    try:
+        acc = accumulate(files, layout["dims"], progress, executor, workers, columns.push)
+        columns.close()
+    finally:
+        columns.abort()
     stats = {}
     for key, a in acc.items():
         if a.frames:  # numbers only, so LeRobot's loader (which makes every leaf an array) reads it as is

@@ -18,3 +18,16 @@ def read_table(path: Path, columns: list[str] | None = None):
         raise EngineError(f"{path}: missing") from None
     except (OSError, pa.ArrowException) as e:
         raise EngineError(f"{path}: unreadable parquet ({type(e).__name__}: {e})") from None
+
+
+def schema_names(path: Path) -> list[str]:
+    """The column names of a parquet file, from its footer."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        return pq.ParquetFile(path).schema_arrow.names
+    except FileNotFoundError:
+        raise EngineError(f"{path}: missing") from None
+    except (OSError, pa.ArrowException) as e:
+        raise EngineError(f"{path}: unreadable parquet ({type(e).__name__}: {e})") from None

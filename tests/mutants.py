@@ -89,7 +89,7 @@ def edit_json(path: Path, fn: Callable[[dict], None]) -> None:
     path.write_text(json.dumps(d, indent=1))
 
 
-def restamp(ds: Path) -> None:
+def restamp(ds: Path, stats: bool = True) -> None:
     """Bring the manifest's sha256 records and stats.json up to date with the files as they now are."""
 
     def fix(rows):
@@ -101,7 +101,8 @@ def restamp(ds: Path) -> None:
         return rows
 
     edit_table(ds / "meta/manifest.parquet", fix)
-    engine_stats(ds)
+    if stats:
+        engine_stats(ds)
 
 
 def first_unmasked(ds: Path, feature: str = "observation.state") -> int:
@@ -312,6 +313,16 @@ def stale_stats(ds):
     shutil.rmtree(tmp)
 
 
+def stale_episode_stats(ds):
+    """One episode's own mean in meta/episodes left from before a value changed."""
+    d = first_unmasked(ds)
+
+    def fn(rows):
+        rows[0]["stats/observation.state/mean"][d] += 0.01
+
+    edit_table(ds / EPISODES, fn)
+
+
 def episode_not_in_manifest(ds):
     def fn(rows):
         i = next(k for k, r in enumerate(rows) if r["status"] == "retained")
@@ -494,7 +505,9 @@ def rows_swapped_in_packed_file(ds):
     pq.write_table(
         pa.concat_tables([t.slice(0, a0), t.slice(a1, b1 - a1), t.slice(a0, b0 - a0), t.slice(b1)]), path
     )
-    restamp(ds)
+    restamp(
+        ds, stats=False
+    )  # the same rows: stats.json stands (and the engine refuses episodes out of order)
 
 
 def stray_data_file(ds):
@@ -640,7 +653,8 @@ MUTANTS = [
         "packed: two episodes' rows swapped in one parquet",
         rows_swapped_in_packed_file,
         "schema.index",
-        ("time.source_monotonic", "time.gap", "rot.continuity", "schema.counts"),
+        # episode 0's place holds episode 1's rows: its own statistics in meta/episodes no longer match
+        ("time.source_monotonic", "time.gap", "rot.continuity", "schema.counts", "stats.match"),
         needs=("episodes2", "packed"),
     ),
     Mutant("views of one episode swapped", swapped_views, "video.content", needs=("video", "synthetic")),
@@ -650,6 +664,7 @@ MUTANTS = [
     Mutant("reflection (det = -1)", reflection, "rot.continuity", needs=("rotation",)),
     Mutant("mask differs from the profile", mask_differs, "contract.mask_profile"),
     Mutant("stale stats.json", stale_stats, "stats.match", needs=("episodes2",)),
+    Mutant("stale per-episode stats in meta/episodes", stale_episode_stats, "stats.match"),
     Mutant("episode on disk missing from the manifest", episode_not_in_manifest, "manifest.episodes"),
     Mutant("sha256 mismatch", sha256_mismatch, "manifest.sha256"),
     Mutant("gripper outside [0, 1]", gripper_out_of_range, "contract.gripper_range", needs=("gripper",)),

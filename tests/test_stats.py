@@ -123,6 +123,57 @@ def test_written_stats_equal_a_recomputation_from_the_parquet(synth_dataset):
     assert not ident[lay.slice("left.joints")].any()
 
 
+def test_per_episode_stats_columns_are_each_episodes_own(synth_dataset):
+    """meta/episodes carries LeRobot v3's stats/<feature>/<stat> for every episode, recomputed here from
+    its rows by numpy; the engine's own readers never load them (they are most of the file)."""
+    import pyarrow.parquet as pq
+
+    from dataengine.corpus.meta import DatasetMeta
+
+    f = pq.ParquetFile(synth_dataset / "meta/episodes/chunk-000/file-000.parquet")
+    rows = f.read().to_pylist()
+    assert f.metadata.num_row_groups == -(-len(rows) // stats.EPISODE_ROW_GROUP)
+    data = pq.read_table(synth_dataset / "data/chunk-000/file-000.parquet")
+    for r in rows:
+        part = data.slice(r["dataset_from_index"], r["length"])
+        for key in ("observation.state", "action_mask", "index", "source_timestamp_ns"):
+            col = part.column(key).to_numpy(zero_copy_only=False)
+            x = (np.stack(col) if col.dtype == object else col[:, None]).astype(np.float64)
+            srt = np.sort(x, axis=0)
+            assert r[f"stats/{key}/count"] == [r["length"]]
+            assert r[f"stats/{key}/min"] == srt[0].tolist() and r[f"stats/{key}/max"] == srt[-1].tolist()
+            np.testing.assert_allclose(r[f"stats/{key}/mean"], x.mean(0), rtol=1e-12)
+            np.testing.assert_allclose(r[f"stats/{key}/std"], x.std(0), rtol=1e-9, atol=1e-12)
+            assert r[f"stats/{key}/q50"] == srt[int(np.floor(0.5 * (len(x) - 1)))].tolist()
+    assert not any(k.startswith("stats/") for k in DatasetMeta(synth_dataset).episode_rows[0])
+
+
+def test_stats_command_refuses_data_out_of_episode_order(synth_dataset, tmp_path):
+    """Rows of two episodes swapped in their data file: no statistics are written, one line says why."""
+    import shutil
+    import subprocess
+    import sys
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    ds = tmp_path / "ds"
+    shutil.copytree(synth_dataset, ds)
+    path = ds / "data/chunk-000/file-000.parquet"
+    t = pq.read_table(path)
+    ep = pq.read_table(ds / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    a, b = ep[0]["length"], ep[1]["length"]
+    pq.write_table(pa.concat_tables([t.slice(a, b), t.slice(0, a), t.slice(a + b)]), path)
+    before = (ds / "meta/episodes/chunk-000/file-000.parquet").read_bytes()
+    r = subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", "stats", str(ds)], capture_output=True, text=True
+    )
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    assert "row 0 is episode 0, but the data files hold episode 1 next" in r.stderr
+    assert (ds / "meta/episodes/chunk-000/file-000.parquet").read_bytes() == before
+    assert not list((ds / "meta").rglob(".*.tmp-*"))
+
+
 def test_stats_command_rewrites_identically(synth_dataset, tmp_path):
     import shutil
     import subprocess
@@ -131,12 +182,15 @@ def test_stats_command_rewrites_identically(synth_dataset, tmp_path):
     ds = tmp_path / "ds"
     shutil.copytree(synth_dataset, ds)
     before = (ds / "meta" / "stats.json").read_bytes()
+    episodes = ds / "meta/episodes/chunk-000/file-000.parquet"
+    columns = episodes.read_bytes()
     (ds / "meta" / "stats.json").write_text("{}")
     r = subprocess.run(
         [sys.executable, "-m", "dataengine.cli", "stats", str(ds)], capture_output=True, text=True
     )
     assert r.returncode == 0, r.stderr
     assert (ds / "meta" / "stats.json").read_bytes() == before
+    assert episodes.read_bytes() == columns  # the per-episode columns too
 
 
 @pytest.mark.parametrize("fmt", ["ros2-mcap", "hdf5", "lerobot"])

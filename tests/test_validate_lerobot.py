@@ -193,6 +193,20 @@ def test_clean_copy_of_each_version_is_valid(clean, version):
         assert rep.tallies["video.frames"].checked == 2 and rep.tallies["video.seek"].checked >= 2
 
 
+def test_our_own_dataset_without_its_sidecars_is_a_valid_lerobot_dataset(synth_dataset, tmp_path):
+    """Both halves of the validator agree on what this engine writes: stripped of canonical.json, the
+    contract and the manifest, it passes LeRobot's rules (per-episode stats columns and the pooled
+    quantiles of stats.json included)."""
+    ds = tmp_path / "ds"
+    shutil.copytree(synth_dataset, ds)
+    for rel in ("meta/canonical.json", "meta/contract.yaml", "meta/manifest.parquet"):
+        (ds / rel).unlink()
+    rep = _run(ds)
+    assert rep.ok, [f.line() for f in rep.failures]
+    assert rep.tallies["stats.match"].checked > 5 * 10 and rep.tallies["video.frames"].checked
+    assert all(f.check == "values.constant" for f in rep.warnings)  # the masked (padding) slots
+
+
 # --- planted defects: (name, versions, edit, the check that must catch it) ---
 
 

@@ -142,7 +142,9 @@ def test_cli_reports_and_exit_codes(synth_dataset, tmp_path):
 def test_sample_checks_only_that_many_episodes(synth_dataset):
     rep = validate([synth_dataset], sample=2, workers=1, seed=3)
     assert rep.ok and rep.episodes_checked == 2 and rep.sampled
-    assert rep.tallies["stats.match"].checked == 0
+    # stats.json needs every episode; the sampled episodes' own statistics are checked
+    assert rep.tallies["stats.match"].skipped and rep.tallies["stats.match"].checked > 0
+    assert any("meta/stats.json not compared" in n for n in rep.notes)
 
 
 def test_validator_imports_nothing_of_ours_even_dynamically():

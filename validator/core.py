@@ -309,6 +309,10 @@ def validate_dataset(
 def _judge_stats(ds, rep: Report, total, complete: bool) -> None:
     if rep.sampled:
         rep.skip("stats.match", "needs every episode (run without --sample)")
+        rep.note(
+            "meta/stats.json not compared: it needs every episode (run without --sample); each sampled "
+            "episode's own statistics in meta/episodes were"
+        )
     elif ds.stats is None:
         pass  # meta.files reported it
     elif not complete:

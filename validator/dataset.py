@@ -59,9 +59,18 @@ def read_tasks(path: Path) -> dict[str, int]:
 
 
 def _episodes(path: Path) -> list[dict]:
+    """Every episode's row without its `stats/` columns (an episode's check reads its own, see
+    stats_check.stored_episode_stats), with where it is: `meta/_file` and `meta/_row`."""
     rows = []
     for f in sorted(path.glob("chunk-*/file-*.parquet")):
-        rows += [r for r in pq.read_table(f).to_pylist() if r.get("length") is not None]
+        names = pq.ParquetFile(f).schema_arrow.names
+        t = pq.read_table(f, columns=[c for c in names if not c.startswith("stats/")])
+        rel = f"{EPISODES_DIR}/{f.relative_to(path).as_posix()}"
+        rows += [
+            r | {"meta/_file": rel, "meta/_row": k}
+            for k, r in enumerate(t.to_pylist())
+            if r.get("length") is not None
+        ]
     return rows
 
 

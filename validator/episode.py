@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow.parquet as pq
 
-from . import rot6d
+from . import rot6d, stats_check
 from .contract_view import ContractView, LayoutView
 from .report import Failure, Report
 from .stats_check import Partial
@@ -458,5 +458,17 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
                     f"counter {ref[j]} in every view",
                     f"{codes[v][j]}",
                 )
+    # --- the episode's own statistics in meta/episodes ---
+    scalars = {
+        c: col(c).astype(np.float64)[:, None]
+        for c in ("timestamp", "frame_index", "episode_index", "index", "task_index")
+    }
+    stats_check.check_episode_stats(
+        stats_check.stored_episode_stats(ctx.root, ep) if "meta/_file" in ep else None,
+        {**x, **scalars},
+        "meta/episodes",
+        lambda: rep.ran("stats.match"),
+        lambda where, expected, actual: fail("stats.match", where, expected, actual),
+    )
     partial = Partial.of(x, m, ctx.quantiles)
     return rep, partial

@@ -442,6 +442,7 @@ class Context:
     tasks: dict[str, int] | None
     seed: int
     stats_file: str
+    targets: dict = field(default_factory=dict)  # feature -> quantile -> (stats.json value, tolerance)
 
 
 @dataclass
@@ -452,6 +453,8 @@ class EpisodeStats:
     moments: dict[str, Moments]
     quantiles: dict[str, dict[str, np.ndarray]]  # feature -> q01.. -> exact per-episode quantile
     worst_step: float  # the largest |timestamp step - 1/fps|
+    below: dict[str, dict[str, np.ndarray]]  # values below each stats.json quantile - tol, per channel
+    upto: dict[str, dict[str, np.ndarray]]  # ... at or below it + tol
 
 
 def _matrix(col: pa.ChunkedArray, n: int) -> np.ndarray:
@@ -469,8 +472,13 @@ def _matrix(col: pa.ChunkedArray, n: int) -> np.ndarray:
     return v.reshape(n, len(v) // n)
 
 
-def _compare(stored: dict, want: dict, rng: np.ndarray, where: str, fail, sep: str = ".") -> None:
-    """One episode's (or the dataset's) statistics of one feature, by LeRobot's definitions."""
+def _compare(
+    stored: dict, want: dict, rng: np.ndarray, where: str, fail, sep: str = ".", bounds: dict | None = None
+) -> None:
+    """One episode's (or the dataset's) statistics of one feature, by LeRobot's definitions. A quantile in
+    `bounds` may lie anywhere between the order statistics around its rank (linear, lower, nearest and
+    histogram estimates all do), give or take 1 % of the range."""
+    bounds = bounds or {}
     for stat, value in want.items():
         if stat not in stored:
             continue
@@ -488,10 +496,17 @@ def _compare(stored: dict, want: dict, rng: np.ndarray, where: str, fail, sep: s
             tol = 1e-6 + QUANTILE_TOL * rng
         else:  # float32 accumulation: a constant channel's std comes out near |mean| x 1e-6, not 0
             tol = 1e-6 + STAT_TOL * (np.abs(value) + np.abs(want["mean"]) + rng)
-        bad = ~(np.abs(got - value) <= tol)
+        if stat in bounds:
+            lo, hi = bounds[stat]
+            bad = (got < lo - tol) | (got > hi + tol)
+        else:
+            bad = ~(np.abs(got - value) <= tol)
         if bad.any():
             d = int(np.flatnonzero(bad)[0])
-            fail(f"{where}{sep}{stat}[{d}]", f"{value[d]:.6g} (recomputed)", f"{got[d]:.6g}")
+            expected = f"{value[d]:.6g} (recomputed)"
+            if stat in bounds:
+                expected = f"within [{bounds[stat][0][d]:.6g}, {bounds[stat][1][d]:.6g}] (the values around its rank)"
+            fail(f"{where}{sep}{stat}[{d}]", expected, f"{got[d]:.6g}")
             return
 
 
@@ -649,7 +664,8 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
     if st is not None and ac is not None and st.shape == ac.shape and n >= CONSTANT_MIN_FRAMES:
         same_names = feats["observation.state"].get("names") == feats["action"].get("names")
         rep.ran("values.action_frozen")
-        frozen = np.flatnonzero((np.ptp(ac, axis=0) == 0) & (np.ptp(st, axis=0) > MOVING))
+        # exactly 0 throughout is an unused (padded) channel, not a frozen one
+        frozen = np.flatnonzero((np.ptp(ac, axis=0) == 0) & (ac[0] != 0) & (np.ptp(st, axis=0) > MOVING))
         if same_names and len(frozen):
             d = int(frozen[0])
             fail(
@@ -688,10 +704,19 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
         for f in vr.failures:
             rep.fail(f)
     # --- statistics, by LeRobot's definitions ---
-    moments, quantiles = {}, {}
+    moments, quantiles, bounds, below, upto = {}, {}, {}, {}, {}
     for key, v in x.items():
         moments[key] = Moments.of(v, np.ones_like(v, dtype=bool))
         quantiles[key] = {q: np.quantile(v, p, axis=0) for q, p in QUANTILES.items()}
+        srt = np.sort(v, axis=0)
+        bounds[key] = {
+            q: (srt[max(0, math.floor(p * (n - 1)) - 1)], srt[min(n - 1, math.ceil(p * (n - 1)) + 1)])
+            for q, p in QUANTILES.items()
+        }
+        below[key], upto[key] = {}, {}
+        for q, (value, tol) in (ctx.targets.get(key) or {}).items():  # stats.json's pooled quantiles
+            below[key][q] = (v < value - tol).sum(axis=0)
+            upto[key][q] = (v <= value + tol).sum(axis=0)
 
     def stats_fail(where, expected, actual):
         fail("stats.match", where, expected, actual)
@@ -716,10 +741,11 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
                     **quantiles[key],
                 }
                 if ctx.version == "v3.0":
-                    _compare(s, want, np.ptp(v, axis=0), f"meta/episodes stats/{key}", stats_fail, "/")
+                    where, sep = f"meta/episodes stats/{key}", "/"
                 else:
-                    _compare(s, want, np.ptp(v, axis=0), f"{ctx.stats_file} {key}", stats_fail)
-    return rep, EpisodeStats(n, moments, quantiles, worst)
+                    where, sep = f"{ctx.stats_file} {key}", "."
+                _compare(s, want, np.ptp(v, axis=0), where, stats_fail, sep, bounds[key])
+    return rep, EpisodeStats(n, moments, quantiles, worst, below, upto)
 
 
 def _run(args):
@@ -767,7 +793,7 @@ def validate(
         pick = np.random.default_rng(seed).choice(len(eps), sample, replace=False)
         eps = [eps[k] for k in sorted(pick)]
         rep.sampled = True
-    ctx = Context(ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks, seed, ds.stats_file)
+    ctx = Context(ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks, seed, ds.stats_file, _targets(ds))
     units = []
     for e in eps:
         k = int(e["episode_index"])
@@ -804,9 +830,28 @@ def validate(
     return rep
 
 
+def _targets(ds: Foreign) -> dict:
+    """stats.json's quantiles, each with its tolerance (1 % of its feature's range there), for counting."""
+    out = {}
+    for key, s in (ds.stats or {}).items():
+        f = (ds.info or {}).get("features", {}).get(key) or {}
+        if not isinstance(s, dict) or f.get("dtype") in ("video", "image", "string", None):
+            continue
+        try:
+            lo, hi = np.asarray(s["min"], np.float64).ravel(), np.asarray(s["max"], np.float64).ravel()
+            width = int(np.prod(f.get("shape") or [1]))
+            qs = {q: np.asarray(s[q], np.float64).ravel() for q in QUANTILES if q in s}
+        except (KeyError, TypeError, ValueError):
+            continue
+        if lo.size == width and hi.size == width and all(v.size == width for v in qs.values()):
+            out[key] = {q: (v, 1e-6 + QUANTILE_TOL * np.abs(hi - lo)) for q, v in qs.items()}
+    return out
+
+
 def _dataset_stats(ds: Foreign, rep: Report, per: list[EpisodeStats], complete: bool) -> None:
     """stats.json against LeRobot's aggregate of the episodes: count-weighted means (the pooled mean and
-    variance for mean and std, and the weighted mean of each episode's quantiles)."""
+    variance for mean and std, and the weighted mean of each episode's quantiles). A quantile that is the
+    pooled one instead (as this engine writes) passes too: counted against the stated value, per episode."""
     if ds.stats is None:
         return
     if not complete:
@@ -834,9 +879,23 @@ def _dataset_stats(ds: Foreign, rep: Report, per: list[EpisodeStats], complete: 
             "std": np.sqrt(total.m2 / max(count, 1)),
             "count": np.array([count], np.float64),
         }
-        for q in QUANTILES:
-            want[q] = sum(p.count * p.quantiles[key][q] for p in per) / max(count, 1)
         if not isinstance(s, dict):
             fail(f"meta/stats.json {key}", "statistics of the feature", type(s).__name__)
             continue
         _compare(s, want, total.hi - total.lo, f"meta/stats.json {key}", fail)
+        for q, p in QUANTILES.items():
+            if q not in s or q not in per[0].below.get(key, {}):
+                continue  # absent (v2.x), or malformed: _targets left it out and the moments say why
+            got = np.asarray(s[q], dtype=np.float64).ravel()
+            weighted = sum(e.count * e.quantiles[key][q] for e in per) / max(count, 1)
+            lerobot = np.abs(got - weighted) <= 1e-6 + QUANTILE_TOL * (total.hi - total.lo)
+            r = math.floor(p * (count - 1))  # or the pooled quantile: r values below it, more up to it
+            pooled = (sum(e.below[key][q] for e in per) <= r) & (sum(e.upto[key][q] for e in per) > r)
+            bad = ~(lerobot | pooled)
+            if bad.any():
+                d = int(np.flatnonzero(bad)[0])
+                fail(
+                    f"meta/stats.json {key}.{q}[{d}]",
+                    f"{weighted[d]:.6g} (LeRobot's count-weighted mean of the episodes' {q}) or the pooled {q}",
+                    f"{got[d]:.6g}",
+                )

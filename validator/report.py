@@ -44,7 +44,7 @@ CHECKS: dict[str, str] = {
     "contract.control_mode": "the action mask supervises only what the control mode declares",
     "contract.joint_limits": "joint slots within the URDF limits (when the dataset carries a URDF)",
     "contract.gripper_range": "gripper slots within [0, 1]",
-    "stats.match": "meta/stats.json equals statistics recomputed from the parquet",
+    "stats.match": "meta/stats.json and every episode's stats/ columns in meta/episodes equal statistics recomputed from the parquet",
     "manifest.episodes": "retained manifest rows and episodes on disk match one to one",
     "manifest.sha256": "the sha256 the manifest records for every output file verifies (each file hashed once)",
 }

@@ -18,6 +18,7 @@ import numpy as np
 from .report import Failure, Report
 
 QUANTILES = {"q01": 0.01, "q10": 0.10, "q50": 0.50, "q90": 0.90, "q99": 0.99}
+EPISODE_STATS = ("min", "max", "mean", "std", "count", *QUANTILES)
 
 
 @dataclass
@@ -168,3 +169,62 @@ def partial_from_dict(d: dict) -> Partial:
         {k: {q: np.asarray(c, dtype=np.int64) for q, c in v.items()} for k, v in d["below"].items()},
         {k: {q: np.asarray(c, dtype=np.int64) for q, c in v.items()} for k, v in d["upto"].items()},
     )
+
+
+def stored_episode_stats(root, ep: dict) -> dict | None:
+    """The episode's `stats/<feature>/<stat>` columns from its meta/episodes file (only the row group that
+    holds its row), or None when the file has none."""
+    import pyarrow.parquet as pq
+
+    f = pq.ParquetFile(root / ep["meta/_file"])
+    names = [c for c in f.schema_arrow.names if c.startswith("stats/")]
+    if not names:
+        return None
+    row, start = int(ep["meta/_row"]), 0
+    for g in range(f.metadata.num_row_groups):
+        n = f.metadata.row_group(g).num_rows
+        if row < start + n:
+            return f.read_row_group(g, columns=names).slice(row - start, 1).to_pylist()[0]
+        start += n
+    return None
+
+
+def check_episode_stats(stored: dict | None, values: dict[str, np.ndarray], where: str, ran, fail) -> None:
+    """An episode's statistics as LeRobot v3 keeps them in meta/episodes, recomputed from its rows: min, max,
+    count and the quantiles (the value of rank floor(q (n - 1))) exactly, mean and population std within
+    1e-9 relative."""
+    ran()
+    if stored is None:
+        fail(f"{where} stats/ columns", "per-episode statistics (LeRobot v3 writes them)", "none")
+        return
+    for key, x in values.items():
+        n = len(x)
+        if not n:
+            continue
+        srt = np.sort(x, axis=0)
+        want = {
+            "min": srt[0],
+            "max": srt[-1],
+            "mean": x.mean(axis=0),
+            "std": x.std(axis=0),
+            "count": np.array([n]),
+        }
+        for name, q in QUANTILES.items():
+            want[name] = srt[int(np.floor(q * (n - 1)))]
+        ran()
+        for stat in EPISODE_STATS:
+            col = f"stats/{key}/{stat}"
+            if stored.get(col) is None:
+                fail(f"{where} {col}", "the column", "missing")
+                break
+            got = np.asarray(stored[col], dtype=np.float64).ravel()
+            w = np.asarray(want[stat], dtype=np.float64)
+            if got.shape != w.shape:
+                fail(f"{where} {col}", f"{w.size} values", f"{got.size}")
+                break
+            tol = 1e-9 * (1 + np.abs(w)) if stat in ("mean", "std") else 0.0
+            bad = ~((np.abs(got - w) <= tol) | (np.isnan(got) & np.isnan(w)))  # NaN data: values.finite's
+            if bad.any():
+                d = int(np.flatnonzero(bad)[0])
+                fail(f"{where} {col}[{d}]", f"{w[d]:.9g} (recomputed)", f"{got[d]:.9g}")
+                break

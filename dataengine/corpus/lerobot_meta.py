@@ -11,8 +11,9 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..atomic import sha256_file, write_bytes, write_text
+from ..atomic import commit, sha256_file, tmp_name, write_bytes, write_text
 from ..canonicalize import profile_masks
+from ..errors import EngineError
 from ..kinematics import resolve_urdf
 from ..layout import canonical_layout
 from ..manifest import write_manifest
@@ -208,6 +209,78 @@ def _write_episodes(out: Path, ep_rows: list[dict]) -> None:
     for f in sorted((out / "meta" / "episodes").rglob("*.parquet")):
         if f.relative_to(out).as_posix() not in written:
             f.unlink()
+
+
+class EpisodeStatsWriter:
+    """Adds each episode's `stats/<feature>/<stat>` columns to meta/episodes as the summaries arrive, in
+    episode order: a row group of EPISODE_ROW_GROUP rows at a time (memory holds one row group), each file
+    published atomically once its last row is in. Columns it wrote before are replaced."""
+
+    def __init__(self, root: Path):
+        from ..stats import EPISODE_ROW_GROUP
+
+        self.group = EPISODE_ROW_GROUP
+        self.queue = [
+            f for f in sorted((Path(root) / "meta" / "episodes").glob("chunk-*/file-*.parquet")) if _rows(f)
+        ]
+        self.path: Path | None = None
+        self.writer = None
+
+    def _open(self) -> None:
+        if not self.queue:
+            raise EngineError("meta/episodes: the data files hold more episodes than it lists")
+        self.path = self.queue.pop(0)
+        t = pq.read_table(self.path)
+        self.base = t.select([c for c in t.column_names if not c.startswith("stats/")])
+        self.order = self.base.column("episode_index").to_pylist()
+        self.pos, self.pending = 0, []
+        self.tmp = tmp_name(self.path)
+
+    def push(self, episode: int, summary: dict) -> None:
+        if self.path is None:
+            self._open()
+        want = self.order[self.pos + len(self.pending)]
+        if episode != want:
+            raise EngineError(
+                f"{self.path}: row {self.pos + len(self.pending)} is episode {want}, "
+                f"but the data files hold episode {episode} next"
+            )
+        self.pending.append(summary)
+        if len(self.pending) == self.group or self.pos + len(self.pending) == len(self.order):
+            self._flush()
+
+    def _flush(self) -> None:
+        part = self.base.slice(self.pos, len(self.pending))
+        for name in self.pending[0]:
+            typ = pa.list_(pa.int64() if name.endswith("/count") else pa.float64())
+            part = part.append_column(name, pa.array([p[name] for p in self.pending], typ))
+        if self.writer is None:
+            self.writer = pq.ParquetWriter(self.tmp, part.schema)
+        self.writer.write_table(part, row_group_size=self.group)
+        self.pos += len(self.pending)
+        self.pending = []
+        if self.pos == len(self.order):
+            self.writer.close()
+            self.writer = None
+            commit(self.tmp, self.path)
+            self.path = None
+
+    def close(self) -> None:
+        if self.path is not None or self.queue:
+            left = self.order[self.pos] if self.path is not None else "?"
+            raise EngineError(f"meta/episodes: episode {left} has no rows in the data files")
+
+    def abort(self) -> None:
+        """After an error: no temporary left behind (a finished writer has none)."""
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
+        if self.path is not None:
+            self.tmp.unlink(missing_ok=True)
+
+
+def _rows(path: Path) -> int:
+    return pq.ParquetFile(path).metadata.num_rows
 
 
 def tasks_table(tasks: dict[str, int]) -> pa.Table:

@@ -61,9 +61,11 @@ def _json(path: Path) -> dict:
         raise EngineError(f"{path}: unreadable ({type(e).__name__}: {e})") from None
 
 
-def _table(path: Path, columns: list[str] | None = None):
-    from ..tables import read_table
+def _table(path: Path, columns: list[str] | None = None, skip_prefix: str | None = None):
+    from ..tables import read_table, schema_names
 
+    if skip_prefix is not None:
+        columns = [c for c in schema_names(path) if not c.startswith(skip_prefix)]
     return read_table(path, columns)
 
 
@@ -119,7 +121,7 @@ class DatasetMeta:
         files = sorted((self.root / "meta" / "episodes").glob("chunk-*/file-*.parquet"))
         if not files:
             raise EngineError(f"{self.root / 'meta' / 'episodes'}: missing (not a converted dataset?)")
-        rows = [r for f in files for r in _table(f).to_pylist()]
+        rows = [r for f in files for r in _table(f, skip_prefix="stats/").to_pylist()]  # not the statistics
         return sorted((r for r in rows if r.get("length")), key=lambda r: r["episode_index"])
 
     @cached_property
