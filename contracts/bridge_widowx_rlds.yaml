@@ -14,7 +14,7 @@ description: BridgeData (WidowX 250) pick-and-place demos, delta-EEF control at 
 source:
   format: rlds
   # the train split only: every val episode is a copy of a train one (same file_path and episode_id, in
-  # another order), which dataengine-validate reports as values.duplicate_episode when both are read
+  # another order); reading both, pass 1 rejects the copies as t0_duplicate_episode
   files: ["../../shared/data/rlds/octo_bridge_debug/bridge_dataset/1.0.0/bridge_dataset-train.tfrecord-*"]
   revision: octo-tests-debug_dataset-bridge_dataset-1.0.0
   control_hz: 5  # BridgeData's nominal rate; RLDS stores none

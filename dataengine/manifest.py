@@ -3,6 +3,7 @@ retained episode was written and the sha256 of its files. Stored as `meta/manife
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -44,6 +45,7 @@ SCHEMA = pa.schema(
         ("sync_diagnostics", pa.string()),  # JSON list of per-stream diagnostics
         ("contract_sha256", pa.string()),
         ("source_sha256", pa.string()),  # the source file's sha256 (a directory source: over its files)
+        ("content_sha256", pa.string()),  # sha256 of the retained state and action: exact duplicates
         ("engine_version", pa.string()),
         # pass 2
         ("episode_index", pa.int64()),
@@ -53,6 +55,47 @@ SCHEMA = pa.schema(
 )
 
 TIER_OF = {"t0": 0, "seg": 0, "t1": 1, "t2": 2, "t3": 3}
+
+
+def content_sha256(ce, a: int, b: int) -> str | None:
+    """sha256 of the retained frames' canonical state and action as float32: two source episodes with the
+    same value are one recording listed twice (a val split copying train, a file copied under two names)."""
+    if ce is None:
+        return None
+    h = hashlib.sha256(np.ascontiguousarray(ce.state[a:b], np.float32).tobytes())
+    h.update(np.ascontiguousarray(ce.action[a:b], np.float32).tobytes())
+    return h.hexdigest()
+
+
+def reject_duplicate(row: dict, first: tuple[str, str]) -> None:
+    """Pass 1, in listing order: a retained episode whose content an earlier one already has is rejected,
+    naming that one (which stays)."""
+    src, key = first
+    message = (
+        f"{row['source']}: episode {row['episode_key']}: its retained state and action are an exact copy of "
+        f"episode {key} of {src}"
+    )
+    findings = json.loads(row["findings"] or "[]")
+    findings.append(
+        {
+            "tier": 0,
+            "code": "t0_duplicate_episode",
+            "message": message,
+            "threshold": None,
+            "value": None,
+            "intervals": [],
+            "frames": None,
+        }
+    )
+    row.update(
+        status="rejected",
+        reason="t0_duplicate_episode",
+        tier=0,
+        findings=json.dumps(findings),
+        retained_start=0,
+        retained_stop=0,
+        duration_s=0.0,
+    )
 
 
 def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_sha: str, hz: float) -> dict:
@@ -96,6 +139,7 @@ def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_
         "sync_diagnostics": json.dumps([x.as_dict() for x in o.synced.diagnostics], default=float),
         "contract_sha256": contract_sha,
         "source_sha256": None,  # set by the plan, which hashes each source once
+        "content_sha256": content_sha256(o.canonical, ra, rb) if d.status == "retained" else None,
         "engine_version": __version__,
         "episode_index": None,
         "dataset_from_index": None,

@@ -15,7 +15,7 @@ from .contract import LoadedContract, load_contract
 from .corpus import format as fmt
 from .errors import EngineError
 from .executors import check_executor, check_shared_output, run_units
-from .manifest import ManifestWriter, PlanSummary, row_from_outcome
+from .manifest import ManifestWriter, PlanSummary, reject_duplicate, row_from_outcome
 from .pipeline import failed_outcome, process
 from .provenance import (
     cache_path,
@@ -188,9 +188,16 @@ def plan(
         write_cache(cache_path(lc.path), hashes)
         units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
         acc, rates = PlanSummary(), StreamRates(lc)
+        first_of: dict[str, tuple[str, str]] = {}  # content sha256 -> the first episode that has it
         with ManifestWriter(out / fmt.MANIFEST) as manifest:
             for row in run_units(plan_unit, units, executor, workers):
                 row["source_sha256"] = source_sha[row["source"]]
+                digest = row.get("content_sha256")
+                if row["status"] == "retained" and digest:  # listing order: the first copy stays
+                    if digest in first_of:
+                        reject_duplicate(row, first_of[digest])
+                    else:
+                        first_of[digest] = (row["source"], row["episode_key"])
                 manifest.add(row)
                 acc.add(row)
                 rates.add(row)

@@ -235,7 +235,9 @@ def test_the_bridge_draft_is_its_template_and_converts_as_written(bridge, tmp_pa
 
     plan(d, tmp_path / "out", workers=1)
     rows = pq.read_table(tmp_path / "out/meta/manifest.parquet").to_pylist()
-    assert sum(x["status"] == "retained" for x in rows) == 50
+    # the draft reads both splits: val repeats train, and pass 1 keeps each episode once
+    assert sum(x["status"] == "retained" for x in rows) == 25
+    assert sum(x["reason"] == "t0_duplicate_episode" for x in rows) == 25
 
 
 def test_an_unknown_rlds_dataset_drafts_cameras_language_and_state(bridge, tmp_path):
@@ -303,9 +305,12 @@ def test_bridge_delta_actions_become_absolute_targets(shared_data, tmp_path):
     assert np.allclose(ac[:, lay.slice("right.gripper")][:, 0], raw[:, 6], atol=1e-6)  # 1 open, 0 closed
 
 
-def test_the_validator_finds_the_fixtures_val_split_is_a_copy_of_train(shared_data, tmp_path):
+def test_the_fixtures_val_split_is_a_copy_of_train_and_pass_1_rejects_it(shared_data, tmp_path):
     """A real finding: Octo's debug fixture holds every train episode again, reordered, as val. Read both
-    splits and the written dataset fails values.duplicate_episode for each of the 25 copies."""
+    splits and pass 1 rejects each of the 25 copies as t0_duplicate_episode, naming the episode it copies;
+    the written dataset has no duplicate left (the validator's values.duplicate_episode agrees)."""
+    import pyarrow.parquet as pq
+
     from dataengine.paths import contracts_dir
 
     text = (contracts_dir() / "bridge_widowx_rlds.yaml").read_text()
@@ -316,12 +321,24 @@ def test_the_validator_finds_the_fixtures_val_split_is_a_copy_of_train(shared_da
     c.write_text(both)
     out = tmp_path / "both"
     assert _cli("convert", str(c), "-o", str(out), "--workers", "1").returncode == 0
+    rows = pq.read_table(out / "meta/manifest.parquet").to_pylist()
+    dup = [r for r in rows if r["reason"] == "t0_duplicate_episode"]
+    assert len(rows) == 50 and len(dup) == 25
+    kept = {(r["source"], r["episode_key"]) for r in rows if r["status"] == "retained"}
+    for r in dup:
+        (f,) = [f for f in json.loads(r["findings"]) if f["code"] == "t0_duplicate_episode"]
+        assert "exact copy of episode" in f["message"] and r["retained_stop"] == 0
+        src, key = (
+            f["message"].rsplit(" of ", 1)[1],
+            f["message"].split("exact copy of episode ")[1].split(" of ")[0],
+        )
+        assert (src, key) in kept  # the copy names the episode that stays
+    assert len({r["content_sha256"] for r in rows if r["status"] == "retained"}) == 25
     v = subprocess.run(
         [sys.executable, "-m", "validator.cli", str(out), "--json", str(tmp_path / "r.json")],
         capture_output=True,
         text=True,
     )
-    assert v.returncode == 1
+    assert v.returncode == 0, v.stdout[-2000:]
     rep = json.loads((tmp_path / "r.json").read_text())
-    assert rep["checks"]["values.duplicate_episode"]["failed"] == 25
-    assert {k for k, c in rep["checks"].items() if c["failed"]} == {"values.duplicate_episode"}
+    assert rep["checks"]["values.duplicate_episode"]["checked"] == 25
