@@ -56,6 +56,9 @@ def test_build_gives_validated_profiles_a_mixture_a_report_and_one_manifest(buil
         rep = json.loads((built / "validation" / f"{name}.json").read_text())
         assert rep["ok"] and rep["episodes_checked"] == state[name]["retained"]
         assert len(list((built / name / "data").rglob("*.parquet"))) == 1  # packed
+        card = (built / name / "README.md").read_text()  # the dataset card carries the verdict
+        assert "## Validation" in card and "**valid**" in card
+        assert f"{rep['episodes_checked']} episodes checked" in card
     mix = json.loads((built / "mixture.json").read_text())
     assert {q["profile"] for q in mix["profiles"]} == set(state)
     assert (built / "report" / "index.html").is_file()

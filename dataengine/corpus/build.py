@@ -170,8 +170,11 @@ def _validate(dataset: Path, report: Path, workers: int | None) -> bool:
     """The independent validator, through its importable entry point (it imports nothing of ours)."""
     from validator.core import validate
 
+    from .lerobot_meta import write_card_verdict
+
     rep = validate([dataset], workers=workers)
     write_text(report, rep.to_json())
+    write_card_verdict(dataset, rep.to_dict())  # the dataset card says what the validator found
     return rep.ok
 
 

@@ -153,9 +153,11 @@ def write_outputs(
     write_text(out / fmt.CARD, dataset_card(out, rows))
 
 
-def dataset_card(out: Path, rows: list[dict]) -> str:
+def dataset_card(out: Path, rows: list[dict], verdict: dict | None = None) -> str:
     """README.md in the dataset root, as LeRobot's writer leaves one: what this is and where it came from.
-    Derived from the metadata and the manifest only (no clock), so a resumed run writes the same bytes."""
+    Derived from the metadata and the manifest only (no clock), so a resumed run writes the same bytes. With
+    `verdict` (the validator's JSON report), the validator's verdict too: `corpus build` validates each
+    dataset it writes. The card is no part of meta/final.json: writing the verdict changes no fingerprint."""
     from collections import Counter
 
     info = json.loads((out / fmt.INFO).read_text())
@@ -191,7 +193,30 @@ def dataset_card(out: Path, rows: list[dict]) -> str:
         "Check it with `dataengine-validate .` (exit 0: every check passed).",
         "",
     ]
+    if verdict is not None:
+        checks = verdict.get("checks", {}).values()
+        count = {
+            s: sum(c.get("status") == s for c in checks) for s in ("passed", "failed", "skipped", "warning")
+        }
+        failed = sorted(k for k, c in verdict.get("checks", {}).items() if c.get("status") == "failed")
+        lines += [
+            "## Validation",
+            "",
+            f"`dataengine-validate`: **{'valid' if verdict.get('ok') else 'invalid'}**, "
+            f"{verdict.get('episodes_checked', 0)} episodes checked: {count['passed']} checks passed, "
+            f"{count['failed']} failed, {count['warning']} with warnings, {count['skipped']} skipped "
+            "(not applicable here)." + (f" Failed: {', '.join(f'`{c}`' for c in failed)}." if failed else ""),
+            "",
+        ]
     return "\n".join(lines)
+
+
+def write_card_verdict(out: Path, verdict: dict) -> None:
+    """The dataset card again, with the validator's verdict (after `corpus build` validated the dataset)."""
+    from ..tables import read_table
+
+    rows = read_table(out / fmt.MANIFEST).to_pylist()
+    write_text(out / fmt.CARD, dataset_card(out, rows, verdict))
 
 
 def _write_episodes(out: Path, ep_rows: list[dict]) -> None:
