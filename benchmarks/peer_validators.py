@@ -172,7 +172,9 @@ def main() -> None:
                 shutil.copytree(clean, ds)
                 try:
                     plant(ds)
-                except Exception as e:  # a defect this base cannot hold
+                except BaseException as e:  # a defect this base cannot hold (the catalogue says pytest.skip)
+                    if isinstance(e, KeyboardInterrupt):
+                        raise
                     print(f"   skip {defect}: {type(e).__name__}: {e}")
                     continue
                 row = {"base": name, "defect": defect, "expect": expect}
