@@ -30,6 +30,21 @@ sys.path.insert(0, str(REPO / "tests"))  # the defect catalogues are the tests' 
 
 SHARED = REPO / ".." / "shared" / "data"
 TOOLS = ("ours", "lerobot-doctor", "robovet", "physlint", "lerobot-lint")
+# checks only a validator that reads our sidecars can make (manifest, contract, masks, 6-D layout, source
+# time, the synthetic picture): a peer cannot be expected to catch these, and the totals say so
+SIDECAR_CHECKS = (
+    "manifest.",
+    "contract.",
+    "rot.",
+    "values.masked_zero",
+    "video.content",
+    "time.source",
+    "time.gap",
+)
+
+
+def needs_sidecars(expect: str) -> bool:
+    return expect.startswith(SIDECAR_CHECKS)
 
 
 def _run(cmd: list[str], timeout: int = 600) -> tuple[int, str]:
@@ -177,7 +192,7 @@ def main() -> None:
                         raise
                     print(f"   skip {defect}: {type(e).__name__}: {e}")
                     continue
-                row = {"base": name, "defect": defect, "expect": expect}
+                row = {"base": name, "defect": defect, "expect": expect, "sidecar": needs_sidecars(expect)}
                 for tool in TOOLS:
                     fails, warns, _ = findings(tool, ds, bins, work)
                     if tool == "ours":
@@ -200,12 +215,12 @@ def main() -> None:
     print("| base | planted defect | " + " | ".join(TOOLS) + " |")
     print("|---|---|" + "---|" * len(TOOLS))
     for r in rows:
-        print(f"| {r['base']} | {r['defect']} | " + " | ".join(r[t] for t in TOOLS) + " |")
-    print(
-        "| | **caught** | "
-        + " | ".join(f"**{sum(r[t] == 'caught' for r in rows)} / {len(rows)}**" for t in TOOLS)
-        + " |"
-    )
+        mark = " (sidecars)" if r["sidecar"] else ""
+        print(f"| {r['base']} | {r['defect']}{mark} | " + " | ".join(r[t] for t in TOOLS) + " |")
+    generic = [r for r in rows if not r["sidecar"]]
+    for label, subset in (("**caught, all**", rows), ("**caught, LeRobot-level defects**", generic)):
+        total = " | ".join(f"**{sum(r[t] == 'caught' for r in subset)} / {len(subset)}**" for t in TOOLS)
+        print(f"| | {label} | {total} |")
     print()
     print("| dataset | " + " | ".join(TOOLS) + " |")
     print("|---|" + "---|" * len(TOOLS))

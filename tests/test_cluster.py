@@ -3,6 +3,7 @@ each its own raylet, on this machine): output byte-identical to --executor local
 process is killed in the middle of an episode (Ray runs the task again)."""
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -124,7 +125,13 @@ def test_corpus_build_on_the_cluster_equals_local(cluster, source, local, tmp_pa
     r = _cli("corpus", "build", str(f))
     assert r.returncode == 0, r.stdout + r.stderr
     (profile,) = [d for d in (tmp_path / "out").iterdir() if (d / "meta").is_dir()]
-    assert tree_digest(profile) == tree_digest(local)
+    # the same bytes, but for the dataset card: corpus build adds the validator's verdict to it
+    card, local_card = (profile / "README.md").read_text(), (local / "README.md").read_text()
+    assert card.startswith(local_card) and "## Validation" in card[len(local_card) :]
+    copy = tmp_path / "profile"
+    shutil.copytree(profile, copy)
+    (copy / "README.md").write_text(local_card)
+    assert tree_digest(copy) == tree_digest(local)
 
 
 def test_a_node_that_cannot_see_the_output_is_refused_before_any_work(cluster, tmp_path, monkeypatch):
