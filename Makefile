@@ -24,11 +24,12 @@ install: $(STAMP)
 
 demo: $(STAMP)
 	$(BIN)/dataengine demo --out $(DEMO_OUT)
-	OMP_NUM_THREADS=1 $(BIN)/mmabc train --mixture $(DEMO_OUT)/mixture.json --config tiny --steps 40 \
-		--lr-expert 1e-3 --lr-backbone 3e-4 --out $(DEMO_OUT)/ckpt --force
+	OMP_NUM_THREADS=1 $(BIN)/mmabc train --mixture $(DEMO_OUT)/mixture.json --config tiny --steps 200 \
+		--holdout 0.2 --lr-expert 1e-3 --lr-backbone 3e-4 --out $(DEMO_OUT)/ckpt --force
+	OMP_NUM_THREADS=1 $(BIN)/mmabc eval --checkpoint $(DEMO_OUT)/ckpt --mixture $(DEMO_OUT)/mixture.json
 	OMP_NUM_THREADS=1 $(BIN)/mmabc sample --checkpoint $(DEMO_OUT)/ckpt --dataset $(DEMO_OUT)/ros2-mcap/dataset \
 		--episode 0 --frame 10 --plot $(DEMO_OUT)/sample.png
-	@echo "tiny MM-ABC checkpoint: $(DEMO_OUT)/ckpt; predicted vs recorded chunk: $(DEMO_OUT)/sample.png"
+	@echo "tiny MM-ABC checkpoint: $(DEMO_OUT)/ckpt; predicted vs recorded chunk (a training episode): $(DEMO_OUT)/sample.png"
 
 # Every corpus embodiment from its real URDF (../shared/data/urdf): synth -> corpus build (convert, validate,
 # mix, report) -> the tiny model trained on the mixture.

@@ -1,10 +1,14 @@
 """MM-ABC figures: tiny-config training steps/s, 5-step sampling latency with cached context K/V vs
-recomputing the context at every Euler step (a ratio from the same run), and the paper config's expert
-parameter count and FLOPs per sample, by calculation.
+recomputing the context at every Euler step (a ratio from the same run), the paper config's expert
+parameter count and FLOPs per sample, by calculation, and (`--learn`) whether the policy learns: held-out
+sample error against the mean chunk and repeating the state, for x- and v-prediction on paired seeds and
+for the paper's d(t)^-2 loss weighting.
 
-Usage: python benchmarks/model.py   (needs a converted dataset: it converts a small synthetic one)
+Usage: python benchmarks/model.py [--learn [--steps 200 --seeds 2]]
+(converts small synthetic datasets itself; --learn trains 2 x seeds + 1 tiny models, ~3 min each here)
 """
 
+import argparse
 import json
 import subprocess
 import sys
@@ -35,8 +39,78 @@ def expert_flops(c, context_tokens: int) -> dict:
     return {"per_euler_step": blocks * per_block, "context_kv_once": kv}
 
 
+def learn(steps: int, seeds: int) -> None:
+    """Held-out error (normalised MSE) of x and v heads trained on the same mixture with paired seeds."""
+    from dataengine.mixture import build
+    from model.evaluate import heldout_errors
+    from model.train import train
+
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        roots = []
+        for k, fmt in enumerate(("ros2-mcap", "hdf5", "lerobot")):  # distinct seeds: distinct episodes
+            write_synthetic(tmp / fmt, SynthConfig(fmt=fmt, episodes=6, seed=k, duration_s=8.0))
+            out = tmp / f"{fmt}_ds"
+            subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "dataengine.cli",
+                    "convert",
+                    str(tmp / fmt / "contract.yaml"),
+                    "-o",
+                    str(out),
+                ],
+                check=True,
+                capture_output=True,
+            )
+            roots.append(out)
+        mix = tmp / "mixture.json"
+        mix.write_text(json.dumps(build(roots, cap=1.0)))
+        rows = []
+        runs = [(p, "uniform", s) for s in range(seeds) for p in ("x", "v")] + [("x", "inverse_d2", 0)]
+        for pred, weighting, seed in runs:
+            ck = tmp / f"ck_{pred}_{weighting}_{seed}"
+            t = time.perf_counter()
+            train(
+                mix,
+                ck,
+                "tiny",
+                steps,
+                8,
+                lr_expert=1e-3,
+                lr_backbone=3e-4,
+                seed=seed,
+                holdout=0.2,
+                ckpt_every=10 * steps,
+                pred=pred,
+                loss_weighting=weighting,
+            )
+            r = heldout_errors(ck, mix)
+            rows.append((pred, weighting, seed, r))
+            print(
+                f"pred {pred}, {weighting} weights, seed {seed}, {steps} steps ({time.perf_counter() - t:.0f} s): held-out "
+                f"model {r['model']:.4f}, mean chunk {r['mean_chunk']:.4f}, repeat state {r['repeat_state']:.4f} "
+                f"over {r['chunks']} chunks",
+                flush=True,
+            )
+        for pred in ("x", "v"):
+            v = [r["model"] for p, w, _, r in rows if p == pred and w == "uniform"]
+            print(
+                f"{pred}-prediction, uniform weights, mean over {len(v)} seeds: held-out {sum(v) / len(v):.4f}"
+            )
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--learn", action="store_true")
+    ap.add_argument("--steps", type=int, default=200)
+    ap.add_argument("--seeds", type=int, default=2)
+    args = ap.parse_args()
     torch.set_num_threads(1)
+    if args.learn:
+        learn(args.steps, args.seeds)
+        return
     cfg = tiny()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

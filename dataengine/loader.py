@@ -388,13 +388,32 @@ class MixtureIterableDataset(_torch_dataset_bases()[1]):
         mode: str = "quantile",
         chunk: int = CHUNK,
         limit: int | None = None,
+        holdout: float = 0.0,
     ):
         self.profiles, self.probs = _profiles_from(source, mode)
         self.builder = SampleBuilder(self.profiles, image_size, chunk)
         self.seed, self.epoch, self.rank, self.world = seed, epoch, rank, world_size
         self.limit = limit  # samples per stream (None: endless)
-        self._ep_p = [np.array([e.length for e in p.episodes], dtype=np.float64) for p in self.profiles]
-        self._ep_p = [w / w.sum() for w in self._ep_p]
+        if not 0.0 <= holdout < 1.0:
+            raise ValueError(f"holdout {holdout}: a fraction of each dataset's episodes in [0, 1)")
+        self.holdout = holdout
+        self._ep_p = []
+        for p in self.profiles:
+            w = np.array([e.length for e in p.episodes], dtype=np.float64)
+            w[len(w) - self.held_out_count(len(w)) :] = 0.0  # never drawn
+            self._ep_p.append(w / w.sum())
+
+    def held_out_count(self, episodes: int) -> int:
+        """How many of a dataset's episodes are held out: the last floor(holdout x n), at most n - 1."""
+        return min(int(self.holdout * episodes), episodes - 1)
+
+    def held_out(self) -> list[tuple[int, int]]:
+        """(profile, episode) of every held-out episode: the last ones of each dataset, in its order."""
+        out = []
+        for pi, p in enumerate(self.profiles):
+            n = len(p.episodes)
+            out += [(pi, ei) for ei in range(n - self.held_out_count(n), n)]
+        return out
 
     def set_epoch(self, epoch: int) -> None:
         self.epoch = epoch

@@ -1,4 +1,4 @@
-"""`mmabc` command line: `train` and `sample`. Exit 0 ok, 2 usage error (one line, no traceback)."""
+"""`mmabc` command line: `train`, `sample`, `eval` and `toy`. Exit 0 ok, 2 usage error (one line, no traceback)."""
 
 from __future__ import annotations
 
@@ -45,6 +45,23 @@ def train_cmd(
     force: Annotated[
         bool, typer.Option("--force", help="start over in an --out that holds a checkpoint")
     ] = False,
+    loss_weighting: Annotated[
+        str | None,
+        typer.Option(
+            "--loss-weighting",
+            help="inverse_d2 (the paper's d(t)^-2) or uniform (the tiny config's default)",
+        ),
+    ] = None,
+    pred: Annotated[str | None, typer.Option("--pred", help="x (the paper's) or v (the ablation)")] = None,
+    holdout: Annotated[
+        float,
+        typer.Option(
+            "--holdout",
+            min=0.0,
+            max=0.9,
+            help="keep the last fraction of each dataset's episodes for `mmabc eval`",
+        ),
+    ] = 0.0,
 ):
     """Train MM-ABC on a mixture (under torchrun: DDP, gloo on CPU, nccl on GPU)."""
     import torch
@@ -53,6 +70,10 @@ def train_cmd(
 
     if config not in ("tiny", "paper"):
         raise typer.BadParameter(f"--config {config!r}: choose tiny or paper")
+    if loss_weighting not in (None, "inverse_d2", "uniform"):
+        raise typer.BadParameter(f"--loss-weighting {loss_weighting!r}: choose inverse_d2 or uniform")
+    if pred not in (None, "x", "v"):
+        raise typer.BadParameter(f"--pred {pred!r}: choose x or v")
     torch.set_num_threads(
         max(1, int(__import__("os").environ.get("OMP_NUM_THREADS", "0")) or torch.get_num_threads())
     )
@@ -90,6 +111,9 @@ def train_cmd(
             ckpt_every=ckpt_every,
             progress=report,
             force=force,
+            holdout=holdout,
+            loss_weighting=loss_weighting,
+            pred=pred,
         )
     finally:
         if p.live.is_started:
@@ -128,6 +152,69 @@ def sample_cmd(
         for name, (v, u) in r["rmse"].items()
     )
     out.print(f"RMSE by segment: {per}", highlight=False)
+
+
+@app.command("eval")
+def eval_cmd(
+    checkpoint: Annotated[Path, typer.Option("--checkpoint", help="a checkpoint trained with --holdout")],
+    mixture: Annotated[Path, typer.Option("--mixture", help="the mixture (or dataset) it was trained on")],
+    frames: Annotated[int, typer.Option("--frames", min=1, help="chunks per held-out episode")] = 8,
+    seed: Annotated[int, typer.Option("--seed")] = 0,
+):
+    """Held-out 5-step sample error against the mean chunk and repeating the current state."""
+    from .evaluate import heldout_errors
+
+    r = heldout_errors(checkpoint, mixture, frames=frames, seed=seed)
+    out.print(
+        f"held-out normalised MSE over {r['chunks']} chunks of {len(r['episodes'])} episodes: "
+        f"model {r['model']:.4f}, mean chunk {r['mean_chunk']:.4f}, repeat state {r['repeat_state']:.4f} "
+        f"(model / best baseline {r['model'] / min(r['mean_chunk'], r['repeat_state']):.2f})",
+        highlight=False,
+    )
+
+
+@app.command("toy")
+def toy_cmd(
+    out_dir: Annotated[
+        Path, typer.Option("--out", help="directory for panels a-d (PNG + JSON) and toy.json")
+    ] = Path("build/toy"),
+    config: Annotated[
+        str,
+        typer.Option(
+            "--config",
+            help="cpu (this machine, minutes), paper (4 x 512, a GPU's work) or smoke (seconds, a pipeline check)",
+        ),
+    ] = "cpu",
+    seeds: Annotated[
+        int | None, typer.Option("--seeds", min=1, help="paired seeds (default: the config's)")
+    ] = None,
+    updates: Annotated[int | None, typer.Option("--updates", min=1, help="training updates per head")] = None,
+    jobs: Annotated[
+        int | None, typer.Option("--jobs", min=1, help="seeds trained at once (default: CPU count)")
+    ] = None,
+):
+    """The paper's Section 3 study: x- against v-prediction on a synthetic task with a closed-form Bayes denoiser."""
+    from dataclasses import replace
+
+    from . import toy
+
+    if config not in toy.CONFIGS:
+        raise typer.BadParameter(f"--config {config!r}: choose {' or '.join(toy.CONFIGS)}")
+    cfg = toy.CONFIGS[config]()
+    cfg = replace(cfg, seeds=seeds or cfg.seeds, updates=updates or cfg.updates)
+    out.print(
+        f"toy study, {config} config: {cfg.seeds} paired seeds x {cfg.updates} updates (batch {cfg.batch}, "
+        f"{cfg.blocks} blocks of width {cfg.width})",
+        highlight=False,
+    )
+    r = toy.run_study(
+        cfg, out_dir, jobs, progress=lambda i, n: out.print(f"  seed {i}/{n} done", highlight=False)
+    )
+    for line in toy.report_lines(r):
+        out.print(line, highlight=False)
+    out.print(
+        f"panels {out_dir}/panel_[abcd].png and .json, all numbers {out_dir}/toy.json ({r['wall_s']:.0f} s)"
+    )
 
 
 def main() -> None:

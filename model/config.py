@@ -41,6 +41,10 @@ class ModelConfig:
     t_beta: float = 1.0
     t_clip: float = 0.999
     d_min: float = 0.05
+    # "inverse_d2": the paper's d(t)^-2 weights, normalised to unit minibatch mean. "uniform": weight 1 for
+    # every t, an option for short CPU runs, where d^-2 puts ~75% of the weight on t > 0.9 and the low-t
+    # regime that the first Euler step needs is left untrained (README, "Does the policy learn?")
+    loss_weighting: str = "inverse_d2"
     draws: int = 4
     euler_steps: int = 5
     w_action: float = 1.0
@@ -104,7 +108,8 @@ def paper() -> ModelConfig:
 
 
 def tiny() -> ModelConfig:
-    """A CPU-sized model: random 4-layer Qwen3-VL of width 128, 2 expert blocks of width 64."""
+    """A CPU-sized model: random 4-layer Qwen3-VL of width 128, 2 expert blocks of width 64, uniform loss
+    weights over t."""
     vision = dict(
         depth=2,
         hidden_size=64,
@@ -127,6 +132,9 @@ def tiny() -> ModelConfig:
         heads=4,
         ffn=128,
         teacher_dim=32,
+        # not the paper's: at a few hundred CPU steps its d^-2 weighting leaves the model ignoring its
+        # observation (the t = 0 prediction equals the mean chunk); `--loss-weighting inverse_d2` restores it
+        loss_weighting="uniform",
     )
 
 

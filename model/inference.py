@@ -27,7 +27,7 @@ def predict(
         raise ValueError(f"{dataset}: episode {episode} has frames 0..{eps[ei].length - 1}, not {frame}")
     model, info = load_checkpoint(checkpoint, with_future=False)  # inference never builds the future branch
     model.eval()
-    _use_trained_normalization(ds.profiles[0], info["profiles"])
+    use_trained_normalization(ds.profiles[0], info["profiles"])
     s = ds.builder.build(0, ei, frame)
     b = collate([s])
     x_hat = model.sample(b, generator=torch.Generator().manual_seed(seed))[0].numpy().astype(np.float64)
@@ -83,7 +83,7 @@ def predict(
     return r
 
 
-def _use_trained_normalization(profile, trained: list[dict]) -> None:
+def use_trained_normalization(profile, trained: list[dict]) -> None:
     """A profile the model was trained on is normalised (and its prediction denormalised) exactly as in
     training, with the statistics the checkpoint carries, even if the dataset's own were recomputed since.
     A profile it never saw keeps the dataset's statistics."""

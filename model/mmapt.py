@@ -187,11 +187,17 @@ class MMAPT(nn.Module):
         ctx_kv,
         ctx_ok: torch.Tensor,  # (B, Lc) bool
         future: bool = False,
+        cond: torch.Tensor | None = None,  # (B, width): added to the flow-time embedding of every action
     ):
+        """`cond` is for conditions that are not context tokens (the Section 3 toy's (c0, e, m)); the
+        policy conditions through its context alone and passes None."""
         cfg, T = self.cfg, self.cfg.chunk
         bsz = z.shape[0]
         parts = (z[..., : cfg.manip_dims], z[..., cfg.manip_dims :])
-        temb = timestep_embedding(t, cfg.width)[:, None].expand(bsz, T, cfg.width)
+        temb = timestep_embedding(t, cfg.width)
+        if cond is not None:
+            temb = temb + cond
+        temb = temb[:, None].expand(bsz, T, cfg.width)
         s_in = torch.cat([state, state_mask.float()], dim=-1)
         xs = []
         for i, part in enumerate(parts):

@@ -70,7 +70,7 @@ class MMABC(nn.Module):
         return action_mask[:, :, cfg.manip_dims :].any(dim=(1, 2))
 
     def d(self, t: torch.Tensor) -> torch.Tensor:
-        return torch.clamp(1 - t, min=self.cfg.d_min)
+        return flow_d(t, self.cfg.d_min)
 
     def denoise(self, z, t, batch, kv, ctx_ok, future=False):
         """x_hat from z_t (the head's output converted for `pred: v`)."""
@@ -93,20 +93,7 @@ class MMABC(nn.Module):
 
     def action_loss(self, x_hat, x, mask, t, w_mean=None) -> torch.Tensor:
         cfg = self.cfg
-        w = self.d(t) ** -2
-        w = w / (w.mean() if w_mean is None else w_mean)
-        per_stream = []
-        active = []
-        for sl in (slice(0, cfg.manip_dims), slice(cfg.manip_dims, None)):
-            m = mask[..., sl].float()
-            cnt = m.sum(dim=(1, 2))
-            err = ((x_hat[..., sl] - x[..., sl]) ** 2 * m).sum(dim=(1, 2))
-            per_stream.append(torch.where(cnt > 0, err / cnt.clamp(min=1), torch.zeros_like(err)))
-            active.append(cnt > 0)
-        act = torch.stack(active, 1).float()
-        n_active = act.sum(1)
-        per_example = torch.stack(per_stream, 1).sum(1) / n_active.clamp(min=1)
-        return (w * per_example * (n_active > 0)).mean()
+        return endpoint_loss(x_hat, x, mask, t, cfg.manip_dims, cfg.d_min, w_mean, cfg.loss_weighting)
 
     def future_loss(self, pred, batch) -> torch.Tensor:
         """eq. future_loss: masked mean of 1 - stabilised cosine against the frozen teacher's grids."""
@@ -153,7 +140,7 @@ class MMABC(nn.Module):
         l_action = 0.0
         fut_pred = None
         for k in range(cfg.draws):
-            t_all = torch.clamp(_beta_icdf(beta, torch.rand(g_b, generator=generator)), max=cfg.t_clip)
+            t_all = torch.clamp(beta_icdf(beta, torch.rand(g_b, generator=generator)), max=cfg.t_clip)
             t = t_all[rows].to(x.device)
             w_mean = (self.d(t_all) ** -2).mean().to(x.device)  # the global minibatch's, on every rank
             eps = torch.randn((g_b, *x.shape[1:]), generator=generator)[rows].to(x.device)
@@ -189,7 +176,38 @@ class MMABC(nn.Module):
         return z
 
 
-def _beta_icdf(beta: torch.distributions.Beta, u: torch.Tensor) -> torch.Tensor:
+def flow_d(t: torch.Tensor, d_min: float) -> torch.Tensor:
+    """d(t) = max(1 - t, d_min): the endpoint-to-velocity divisor."""
+    return torch.clamp(1 - t, min=d_min)
+
+
+def endpoint_loss(
+    x_hat, x, mask, t, manip_dims: int, d_min: float, w_mean=None, weighting: str = "inverse_d2"
+) -> torch.Tensor:
+    """Masked endpoint MSE (paper eq. action_loss): each example weighted by d(t)^-2 normalised to unit
+    minibatch mean (`w_mean` overrides the mean, for data-parallel ranks), each active stream (M = the first
+    `manip_dims` channels, B the rest) weighted equally. Shared by the policy and the Section 3 toy study.
+    `weighting="uniform"` gives every example weight 1 (not the paper's; see ModelConfig.loss_weighting)."""
+    if weighting == "uniform":
+        w = torch.ones_like(t)
+    elif weighting == "inverse_d2":
+        w = flow_d(t, d_min) ** -2
+        w = w / (w.mean() if w_mean is None else w_mean)
+    else:
+        raise ValueError(f"loss weighting {weighting!r}: choose inverse_d2 or uniform")
+    per_stream, active = [], []
+    for sl in (slice(0, manip_dims), slice(manip_dims, None)):
+        m = mask[..., sl].float()
+        cnt = m.sum(dim=(1, 2))
+        err = ((x_hat[..., sl] - x[..., sl]) ** 2 * m).sum(dim=(1, 2))
+        per_stream.append(torch.where(cnt > 0, err / cnt.clamp(min=1), torch.zeros_like(err)))
+        active.append(cnt > 0)
+    n_active = torch.stack(active, 1).float().sum(1)
+    per_example = torch.stack(per_stream, 1).sum(1) / n_active.clamp(min=1)
+    return (w * per_example * (n_active > 0)).mean()
+
+
+def beta_icdf(beta: torch.distributions.Beta, u: torch.Tensor) -> torch.Tensor:
     """Beta(a, 1) samples by inversion (u^(1/a)), so a torch.Generator controls them; other shapes use
     torch's sampler."""
     a, b = float(beta.concentration1), float(beta.concentration0)

@@ -154,7 +154,12 @@ def load_checkpoint(path: Path, with_future: bool = False, teacher=None) -> tupl
     cfg = _trained_config(meta, f.parent)
     model = MMABC(cfg, with_future=with_future, teacher=teacher)
     _fit(model, state, f)
-    return model, {"step": int(meta["step"]), "profiles": json.loads(meta["profiles"]), "config": cfg}
+    return model, {
+        "step": int(meta["step"]),
+        "profiles": json.loads(meta["profiles"]),
+        "config": cfg,
+        "trainer": json.loads(meta.get("trainer") or "{}"),
+    }
 
 
 def _check_resume(out: Path, meta: dict, now: dict) -> dict:
@@ -224,7 +229,12 @@ def train(
     ckpt_every: int = 50,
     progress=None,
     force: bool = False,
+    holdout: float = 0.0,
+    loss_weighting: str | None = None,
+    pred: str | None = None,
 ) -> dict:
+    """`holdout` keeps the last fraction of each dataset's episodes out of training (recorded in the
+    checkpoint, so `mmabc eval` scores exactly those)."""
     from dataengine.loader import MixtureIterableDataset, collate
 
     out = Path(out)
@@ -239,6 +249,10 @@ def train(
     if own_group:
         torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
     cfg = CONFIGS[config]()
+    if loss_weighting is not None:
+        cfg = dataclasses.replace(cfg, loss_weighting=loss_weighting)
+    if pred is not None:
+        cfg = dataclasses.replace(cfg, pred=pred)
     if backbone:
         cfg = from_checkpoint(cfg, backbone)
     geometry = load_teacher(teacher, cfg) if teacher else None
@@ -273,6 +287,7 @@ def train(
         "seed": seed,
         "teacher": str(Path(teacher).resolve()) if teacher else "random",
         "mixture": _mixture_identity(mixture),
+        "holdout": holdout,
     }
     if resuming:
         opt.load_state_dict(_check_resume(out, meta, settings)["optimizer"])
@@ -280,7 +295,9 @@ def train(
     if world > 1:
         wrapped = nn.parallel.DistributedDataParallel(wrapped, find_unused_parameters=True)
     # each rank's stream: positions rank, rank + W, ... of the global sequence; skip what was consumed
-    ds = MixtureIterableDataset(mixture, seed=seed, rank=rank, world_size=world, image_size=cfg.image_size)
+    ds = MixtureIterableDataset(
+        mixture, seed=seed, rank=rank, world_size=world, image_size=cfg.image_size, holdout=holdout
+    )
     draws = ds.draws(rank, world)
     profiles = _profiles(ds)  # as the loader read them at the start
     for _ in range(start * local):

@@ -115,7 +115,7 @@ def test_resume_refuses_what_would_not_be_exact(mixture, tmp_path):
 def test_sampling_uses_the_checkpoints_normalisation(mixture, synth_dataset, tmp_path):
     """A dataset whose statistics were recomputed since training is still normalised as in training."""
     from dataengine.loader import EpisodeDataset
-    from model.inference import _use_trained_normalization
+    from model.inference import use_trained_normalization
 
     train(mixture, tmp_path / "ck", "tiny", 1, 2, ckpt_every=1)
     _, info = load_checkpoint(tmp_path / "ck")
@@ -123,12 +123,12 @@ def test_sampling_uses_the_checkpoints_normalisation(mixture, synth_dataset, tmp
     want = p.action_norm.scale.copy(), p.state_norm.offset.copy()
     p.action_norm.scale = p.action_norm.scale * 3  # as if normalization.json had changed
     p.state_norm.offset = p.state_norm.offset + 1
-    _use_trained_normalization(p, info["profiles"])
+    use_trained_normalization(p, info["profiles"])
     np.testing.assert_array_equal(p.action_norm.scale, want[0])
     np.testing.assert_array_equal(p.state_norm.offset, want[1])
     unseen = EpisodeDataset(synth_dataset, image_size=64).profiles[0]
     unseen.name, before = "never_trained", unseen.action_norm
-    _use_trained_normalization(unseen, info["profiles"])
+    use_trained_normalization(unseen, info["profiles"])
     assert unseen.action_norm is before  # a profile the model never saw keeps its own statistics
 
 
@@ -280,3 +280,50 @@ def test_predicted_rotations_are_projected_onto_so3():
     untouched = np.ones(80, dtype=bool)
     untouched[sl] = False
     np.testing.assert_array_equal(out[:, untouched], pred[:, untouched])
+
+
+@pytest.mark.slow
+def test_tiny_overfits_one_short_episode(tmp_path):
+    """The policy learns what the engine feeds it: trained on one 4 s synthetic episode (100 frames), its
+    5-step samples on those frames reach 0.2x the mean chunk's error. At the paper's d(t)^-2 weighting the
+    same 200 steps reach only 0.58x (measured): the t = 0 prediction is still the mean chunk."""
+    from dataengine.loader import EpisodeDataset
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(tmp_path / "src", SynthConfig(fmt="ros2-mcap", episodes=1, seed=0, duration_s=4.0))
+    ds_path = tmp_path / "ds"
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "dataengine.cli",
+            "convert",
+            str(tmp_path / "src" / "contract.yaml"),
+            "-o",
+            str(ds_path),
+        ],
+        check=True,
+        capture_output=True,
+    )
+    train(ds_path, tmp_path / "ck", "tiny", 200, 8, lr_expert=1e-3, lr_backbone=3e-4, ckpt_every=1000)
+    ds = EpisodeDataset(ds_path, image_size=64)
+    assert len(ds) == 100
+    model, _ = load_checkpoint(tmp_path / "ck")
+    model.eval()
+    samples = [ds[i] for i in range(len(ds))]
+    x = np.stack([s["actions"] for s in samples])
+    m = np.stack([s["action_mask"] for s in samples])
+    mean_chunk = (x * m).sum(0) / np.maximum(m.sum(0), 1)
+    with torch.no_grad():
+        x_hat = np.concatenate(
+            [
+                model.sample(collate(samples[i : i + 25]), generator=torch.Generator().manual_seed(0)).numpy()
+                for i in range(0, len(samples), 25)
+            ]
+        )
+    err_model = ((x_hat - x) ** 2)[m].mean()
+    err_mean = ((mean_chunk[None] - x) ** 2)[m].mean()
+    print(
+        f"own frames: 5-step samples {err_model:.4f}, mean chunk {err_mean:.4f} ({err_model / err_mean:.3f}x)"
+    )
+    assert err_model <= 0.2 * err_mean
