@@ -327,3 +327,67 @@ def test_tiny_overfits_one_short_episode(tmp_path):
         f"own frames: 5-step samples {err_model:.4f}, mean chunk {err_mean:.4f} ({err_model / err_mean:.3f}x)"
     )
     assert err_model <= 0.2 * err_mean
+
+
+def test_holdout_episodes_are_never_drawn_and_eval_scores_exactly_them(mixture, tmp_path):
+    from model.evaluate import heldout_errors
+
+    ds = MixtureIterableDataset(mixture, seed=0, image_size=64, limit=3000, holdout=0.4)
+    n = len(ds.profiles[0].episodes)
+    held = ds.held_out()
+    assert held == [(0, ei) for ei in range(n - int(0.4 * n), n)] and held
+    drawn = {ei for _, ei, _ in ds.draws(0, 1)}
+    assert drawn == set(range(n - len(held)))
+    with pytest.raises(ValueError, match="holdout 1.0"):
+        MixtureIterableDataset(mixture, holdout=1.0)
+    train(mixture, tmp_path / "ck", "tiny", 2, 2, holdout=0.4, ckpt_every=1000)
+    r = heldout_errors(tmp_path / "ck", mixture, frames=3)
+    uids = [ds.profiles[0].episodes[ei].uid for _, ei in held]
+    assert r["episodes"] == uids and r["chunks"] == 3 * len(held)
+    assert 0 < r["repeat_state"] and 0 < r["mean_chunk"] and np.isfinite(r["model"])
+    # a checkpoint trained on every episode has nothing held out
+    train(mixture, tmp_path / "all", "tiny", 1, 2, ckpt_every=1000)
+    with pytest.raises(ValueError, match="no --holdout"):
+        heldout_errors(tmp_path / "all", mixture)
+    # resuming with another holdout would train on other episodes: refused
+    with pytest.raises(ValueError, match="holdout"):
+        train(mixture, tmp_path / "ck", "tiny", 3, 2, holdout=0.2, resume=True, ckpt_every=1000)
+
+
+def test_cli_eval_prints_the_three_numbers(mixture, tmp_path):
+    train(mixture, tmp_path / "ck", "tiny", 1, 2, holdout=0.4, ckpt_every=1000)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "model.cli",
+            "eval",
+            "--checkpoint",
+            str(tmp_path / "ck"),
+            "--mixture",
+            str(mixture),
+            "--frames",
+            "2",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 0, r.stderr
+    assert "model " in r.stdout and "mean chunk" in r.stdout and "repeat state" in r.stdout
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "model.cli",
+            "train",
+            "--mixture",
+            str(mixture),
+            "--loss-weighting",
+            "cubic",
+            "--out",
+            str(tmp_path / "x"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "--loss-weighting 'cubic'" in r.stderr
