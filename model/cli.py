@@ -213,7 +213,9 @@ def toy_cmd(
     for line in toy.report_lines(r):
         out.print(line, highlight=False)
     out.print(
-        f"panels {out_dir}/panel_[abcd].png and .json, all numbers {out_dir}/toy.json ({r['wall_s']:.0f} s)"
+        f"panels {out_dir}/panel_[abcd].png and .json, all numbers {out_dir}/toy.json ({r['wall_s']:.0f} s)",
+        markup=False,
+        highlight=False,
     )
 
 
