@@ -200,6 +200,8 @@ def toy_cmd(
 
     if config not in toy.CONFIGS:
         raise typer.BadParameter(f"--config {config!r}: choose {' or '.join(toy.CONFIGS)}")
+    if out_dir.exists() and not out_dir.is_dir():
+        raise typer.BadParameter(f"--out {out_dir}: exists and is not a directory")
     cfg = toy.CONFIGS[config]()
     cfg = replace(cfg, seeds=seeds or cfg.seeds, updates=updates or cfg.updates)
     out.print(
