@@ -21,20 +21,28 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
     """Frames at the given positions of an image stream, and their pixel format (rgb24 or bgr24)."""
     import cv2
 
+    positions = np.asarray(positions, dtype=np.int64)
     frames = [stream.frames[int(i)] for i in positions]
     if not frames:
         return [], "rgb24"
     enc = frames[0].encoding
+    # a slower camera's message serves several grid steps: decode each message once, and let those steps
+    # share the (read-only) image
+    uniq, inv = np.unique(positions, return_inverse=True)
+    refs = [stream.frames[int(i)] for i in uniq]
     if enc in ("jpeg", "png"):
         out = []
-        for f in frames:
+        for f in refs:
             img = cv2.imdecode(np.frombuffer(f.data, np.uint8), cv2.IMREAD_COLOR)
             if img is None:  # a source problem: this episode is rejected, not the run
                 raise ValueError(f"{stream.name}: frame {f.index} ({f.encoding}) does not decode")
+            img.flags.writeable = False
             out.append(img)
-        return _same_size(stream.name, frames, out), "bgr24"
+        out = _same_size(stream.name, refs, out)
+        return [out[k] for k in inv], "bgr24"
     if enc == "raw" and frames[0].data is not None:  # a ROS sensor_msgs/Image: laid out by its encoding
-        return _same_size(stream.name, frames, [_raw_pixels(stream.name, f) for f in frames]), "rgb24"
+        out = _same_size(stream.name, refs, [_raw_pixels(stream.name, f) for f in refs])
+        return [out[k] for k in inv], "rgb24"
     if enc == "video":
         from adapters.video import VideoReader
 
