@@ -119,14 +119,77 @@ def urdf_text(path: str | Path) -> str:
 
 
 def inspect_urdf(path: str | Path) -> URDFInfo:
-    import io
-    import logging
-
-    import yourdfpy  # imported lazily: ~1 s
-
+    """yourdfpy's view of a URDF. Its import costs ~0.7 s (trimesh, networkx), most of a small `plan` or
+    `contract check`, so the result is cached by the XML's sha256 and yourdfpy's version: a URDF read
+    once is not read by yourdfpy again."""
     p = Path(path)
     # well-formed XML first (ROS's tolerance included): yourdfpy would log complaints and retry
     text = urdf_text(p)
+    cached = _cache_file(text)
+    info = _read_cached(cached, p)
+    if info is None:
+        info = _inspect(p, text)
+        _write_cached(cached, info)
+    return info
+
+
+def _cache_file(text: str) -> Path:
+    import hashlib
+
+    from .paths import cache_root
+
+    try:
+        version = importlib.metadata.version("yourdfpy")
+    except importlib.metadata.PackageNotFoundError:  # pragma: no cover
+        version = "?"
+    key = hashlib.sha256(f"{version}\n{text}".encode()).hexdigest()[:32]
+    return cache_root() / "urdf_info" / f"{key}.json"
+
+
+def _read_cached(f: Path, p: Path) -> URDFInfo | None:
+    import json
+
+    try:
+        d = json.loads(f.read_text())
+        return URDFInfo(
+            p,
+            d["robot_name"],
+            d["base_link"],
+            {j["name"]: JointInfo(**j) for j in d["joints"]},
+            tuple(d["links"]),
+            tuple(d["actuated"]),
+        )
+    except (OSError, ValueError, KeyError, TypeError):
+        return None  # no entry or an unreadable one: yourdfpy reads the file
+
+
+def _write_cached(f: Path, info: URDFInfo) -> None:
+    """Best effort, atomic: a cache that cannot be written costs the next run yourdfpy's import."""
+    import json
+    import os
+
+    d = {
+        "robot_name": info.robot_name,
+        "base_link": info.base_link,
+        "joints": [vars(j) for j in info.joints.values()],
+        "links": list(info.links),
+        "actuated": list(info.actuated),
+    }
+    try:
+        f.parent.mkdir(parents=True, exist_ok=True)
+        tmp = f.with_name(f"{f.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(d))
+        tmp.replace(f)
+    except OSError:
+        pass
+
+
+def _inspect(p: Path, text: str) -> URDFInfo:
+    import io
+    import logging
+
+    import yourdfpy  # imported lazily: ~0.7 s
+
     quiet = logging.getLogger("yourdfpy")
     level = quiet.level
     quiet.setLevel(logging.CRITICAL)

@@ -12,6 +12,15 @@ from pathlib import Path
 REPO_ROOT = Path(__file__).resolve().parent.parent
 
 
+def cache_root() -> Path:
+    """The engine's cache: $DATAENGINE_CACHE_DIR, else $XDG_CACHE_HOME/dataengine or ~/.cache/dataengine.
+    Everything in it can be deleted at any time; it only saves work."""
+    root = os.environ.get("DATAENGINE_CACHE_DIR")
+    if root:
+        return Path(root)
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "dataengine"
+
+
 def contracts_dir() -> Path:
     override = os.environ.get("MMABC_CONTRACTS_DIR")
     return Path(override) if override else REPO_ROOT / "contracts"

@@ -25,6 +25,7 @@ import pyarrow.parquet as pq
 
 from .atomic import sha256_file, write_bytes
 from .errors import EngineError
+from .paths import cache_root
 
 SCHEMA = pa.schema(
     [("path", pa.string()), ("size", pa.int64()), ("mtime_ns", pa.int64()), ("sha256", pa.string())]
@@ -69,11 +70,8 @@ def links_outside(source: Path) -> list[tuple[Path, Path]]:
 
 def cache_path(contract_path: Path) -> Path:
     """Where the hashes of a contract's sources are cached (one file per contract)."""
-    root = os.environ.get("DATAENGINE_CACHE_DIR")
-    if not root:
-        root = str(Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "dataengine")
     key = hashlib.sha256(str(Path(contract_path).resolve()).encode()).hexdigest()[:16]
-    return Path(root) / "source_hashes" / f"{key}.parquet"
+    return cache_root() / "source_hashes" / f"{key}.parquet"
 
 
 def read_cache(path: Path) -> dict[str, FileHash]:

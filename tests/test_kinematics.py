@@ -108,3 +108,39 @@ def test_unknown_names_and_missing_files_are_clear_errors(tmp_path):
     bad.write_text('<robot name="x"><link/></robot>')  # well-formed, but a link without a name
     with pytest.raises(KinematicsError, match="cannot parse URDF .*bad.urdf: missing attribute 'name'"):
         inspect_urdf(bad)
+
+
+def test_urdf_inspection_is_cached_and_a_bad_entry_is_read_again(tmp_path):
+    """A URDF read once is not read by yourdfpy again (its import is ~0.7 s of a small plan): a fresh
+    process finds the same joints, links and limits without importing it; a corrupt entry is ignored."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    urdf = tmp_path / "r.urdf"
+    urdf.write_text(robot.urdf_text())
+    env = dict(os.environ, DATAENGINE_CACHE_DIR=str(tmp_path / "cache"))
+    probe = (
+        "import sys, json; from dataengine.kinematics import inspect_urdf; i = inspect_urdf(sys.argv[1]); "
+        "print(json.dumps([i.robot_name, i.base_link, sorted(i.joints), list(i.actuated), "
+        "[(j.lower, j.upper, j.mimic_of) for j in i.joints.values()], 'yourdfpy' in sys.modules]))"
+    )
+    runs = [
+        json.loads(
+            subprocess.run(
+                [sys.executable, "-c", probe, str(urdf)], env=env, capture_output=True, text=True, check=True
+            ).stdout
+        )
+        for _ in range(2)
+    ]
+    assert runs[0][-1] is True and runs[1][-1] is False
+    assert runs[0][:-1] == runs[1][:-1]
+    (entry,) = (tmp_path / "cache" / "urdf_info").iterdir()
+    entry.write_text("{ not json")
+    again = json.loads(
+        subprocess.run(
+            [sys.executable, "-c", probe, str(urdf)], env=env, capture_output=True, text=True, check=True
+        ).stdout
+    )
+    assert again[-1] is True and again[:-1] == runs[0][:-1]
