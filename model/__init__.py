@@ -6,5 +6,6 @@ transformer trained by flow matching on 64-step chunks of the masked 80-D canoni
 
 Modules: config (paper / tiny), backbone (checkpoint, taps), prompt (processor, tokens, pixels), mmapt
 (context, blocks, mask), policy (flow loss, sampling), teacher (future-branch teachers), train (trainer,
-checkpoints, DDP), inference, cli (`mmabc`).
+checkpoints, DDP), inference, evaluate (held-out error against baselines), toy (the Section 3 study),
+cli (`mmabc`).
 """
