@@ -1,0 +1,101 @@
+"""Projected wall time of converting the paper's corpus, from throughput measured here.
+
+Measured: `dataengine convert --workers 1` of a synthetic 3-camera ROS 2 MCAP source at 640x480 (JPEG
+cameras, AV1 output), `--reps` times; the median and the worst repetition give camera frames written per
+core-second. The rate is marginal: the same command on one 6 s episode is timed too, and the extra
+frames of the larger run over its extra time leave start-up and per-run fixed costs out (a cluster pays
+them once per worker, not per episode). SVT-AV1 may use a second core when one is free, so on a quiet
+2-core machine the "per core" rate is optimistic by up to 1.6x (measured user/wall of one encoder).
+
+Projected: frames = hours x 3600 x rate x views; wall = frames / (rate per core x nodes x cores) x the
+cluster overhead. Assumptions, printed with the result:
+- 5,166 h (the paper's corpus), 3 views per control step (the canonical views; sources with fewer cost
+  less), at 15, 25 and 30 Hz: the paper gives the range 15-30 Hz, not each source's rate (its Figure 4(b)
+  is not in the source text);
+- every frame re-encoded to AV1 at 640x480 (sources already in AV1 at the control rate are stream-copied
+  and cost almost nothing, so this is an upper bound for them);
+- per-core throughput scales linearly with cores (one worker per core), as `convert.py` 3 measures within
+  noise on 2 cores;
+- the cluster overhead factor is `corpus.py`'s Ray measurement (1.02x of local on a 2-node simulated
+  cluster), passed as --overhead.
+
+Usage: python benchmarks/project.py [--nodes 100 --cores 16 --reps 3 --seconds 8]
+"""
+
+import argparse
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from dataengine.synth import SynthConfig, write_synthetic
+
+HOURS = 5166
+VIEWS = 3
+
+
+def convert_wall(src: Path, out: Path) -> float:
+    cmd = [sys.executable, "-m", "dataengine.cli", "convert", str(src / "contract.yaml"), "-o", str(out)]
+    t = time.perf_counter()
+    r = subprocess.run([*cmd, "--workers", "1"], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"convert {src}: exit {r.returncode}: {r.stderr.strip()[-400:]}")
+    return time.perf_counter() - t
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--nodes", type=int, default=100)
+    ap.add_argument("--cores", type=int, default=16)
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--seconds", type=float, default=8.0, help="episode length of the measured source")
+    ap.add_argument("--episodes", type=int, default=2)
+    ap.add_argument("--overhead", type=float, default=1.02, help="cluster / local wall (corpus.py's Ray run)")
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        cfg = SynthConfig(
+            fmt="ros2-mcap", episodes=a.episodes, seed=0, duration_s=a.seconds, width=640, height=480
+        )
+        write_synthetic(tmp / "src", cfg)
+        write_synthetic(
+            tmp / "one",
+            SynthConfig(fmt="ros2-mcap", episodes=1, seed=0, duration_s=6.0, width=640, height=480),
+        )
+        small = [convert_wall(tmp / "one", tmp / f"one_{k}") for k in range(a.reps)]
+        walls = [convert_wall(tmp / "src", tmp / f"out_{k}") for k in range(a.reps)]
+        import pyarrow.parquet as pq
+
+        def steps(root: Path) -> int:
+            return sum(pq.read_table(p).num_rows for p in (root / "data").rglob("*.parquet"))
+
+        frames, frames_small = steps(tmp / "out_0"), steps(tmp / "one_0")
+    # the marginal rate: the larger run's extra frames over its extra time, so start-up and per-run fixed
+    # costs cancel; the worst case pairs the slowest large run with the fastest small one
+    extra = (frames - frames_small) * VIEWS
+    rate = {
+        "median": extra / max(statistics.median(walls) - statistics.median(small), 1e-9),
+        "worst": extra / max(max(walls) - min(small), 1e-9),
+    }
+    print(
+        f"measured (--workers 1, {a.reps} repetitions): {frames} control steps x {VIEWS} views at 640x480 in "
+        f"{', '.join(f'{w:.1f}' for w in walls)} s; {frames_small} steps in {', '.join(f'{w:.1f}' for w in small)} s: "
+        f"{rate['median']:.1f} camera frames per core-second (median), {rate['worst']:.1f} (worst)"
+    )
+    cores = a.nodes * a.cores
+    for hz in (15, 25, 30):
+        total = HOURS * 3600 * hz * VIEWS
+        for k in ("median", "worst"):
+            wall_h = total / (rate[k] * cores) * a.overhead / 3600
+            print(
+                f"{HOURS} h at {hz} Hz, {VIEWS} views ({total / 1e9:.2f} G frames) on {a.nodes} x {a.cores} cores "
+                f"({k}): {wall_h:.1f} h  (goal <= 1 h: {'met' if wall_h <= 1 else 'not met'})"
+            )
+    need = HOURS * 3600 * 30 * VIEWS / (cores * 3600 / a.overhead)
+    print(f"1 h at 30 Hz on {cores} cores needs {need:.0f} camera frames per core-second")
+
+
+if __name__ == "__main__":
+    main()
