@@ -192,6 +192,10 @@ def toy_cmd(
     jobs: Annotated[
         int | None, typer.Option("--jobs", min=1, help="seeds trained at once (default: CPU count)")
     ] = None,
+    loss_weighting: Annotated[
+        str,
+        typer.Option("--loss-weighting", help="inverse_d2 (the paper's study) or uniform (a diagnostic)"),
+    ] = "inverse_d2",
 ):
     """The paper's Section 3 study: x- against v-prediction on a synthetic task with a closed-form Bayes denoiser."""
     from dataclasses import replace
@@ -203,10 +207,15 @@ def toy_cmd(
     if out_dir.exists() and not out_dir.is_dir():
         raise typer.BadParameter(f"--out {out_dir}: exists and is not a directory")
     cfg = toy.CONFIGS[config]()
-    cfg = replace(cfg, seeds=seeds or cfg.seeds, updates=updates or cfg.updates)
+    if loss_weighting not in ("inverse_d2", "uniform"):
+        raise typer.BadParameter(f"--loss-weighting {loss_weighting!r}: choose inverse_d2 or uniform")
+    cfg = replace(
+        cfg, seeds=seeds or cfg.seeds, updates=updates or cfg.updates, loss_weighting=loss_weighting
+    )
     out.print(
         f"toy study, {config} config: {cfg.seeds} paired seeds x {cfg.updates} updates (batch {cfg.batch}, "
-        f"{cfg.blocks} blocks of width {cfg.width})",
+        f"{cfg.blocks} blocks of width {cfg.width})"
+        + ("" if loss_weighting == "inverse_d2" else f", {loss_weighting} loss weights (not the paper's)"),
         highlight=False,
     )
     r = toy.run_study(

@@ -107,6 +107,8 @@ class ToyConfig:
     samples: int = 512  # sampled chunks per step budget of panel (d)
     t_clip: float = 0.999
     d_min: float = 0.05
+    # the paper's d(t)^-2 weights; "uniform" is a diagnostic, not the paper's study (README)
+    loss_weighting: str = "inverse_d2"
 
     def expert(self) -> ModelConfig:
         return ModelConfig(
@@ -403,7 +405,7 @@ def train_pair(task: ToyTask, cfg: ToyConfig, seed: int, log=None) -> dict[str, 
             for g in opts[k].param_groups:
                 g["lr"] = lr
             x_hat = net(z, t, b["c0"], b["e"], b["m"], b["mask"])
-            loss = endpoint_loss(x_hat, b["x"], b["mask"], t, DM, cfg.d_min)
+            loss = endpoint_loss(x_hat, b["x"], b["mask"], t, DM, cfg.d_min, weighting=cfg.loss_weighting)
             opts[k].zero_grad(set_to_none=True)
             loss.backward()
             torch.nn.utils.clip_grad_norm_(net.parameters(), 1.0)

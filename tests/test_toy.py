@@ -233,3 +233,10 @@ def test_mmabc_toy_refuses_an_unknown_config(tmp_path):
     assert r.returncode == 2
     assert "--config 'huge'" in r.stderr and "Traceback" not in r.stderr
     assert not (tmp_path / "t").exists()
+    r = subprocess.run(
+        [sys.executable, "-m", "model.cli", "toy", "--loss-weighting", "cubic", "--out", str(tmp_path / "t")],
+        capture_output=True,
+        text=True,
+    )
+    assert r.returncode == 2 and "--loss-weighting 'cubic'" in r.stderr
+    assert not (tmp_path / "t").exists()
