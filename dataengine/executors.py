@@ -30,6 +30,21 @@ def default_workers() -> int:
     return max(1, os.cpu_count() or 1)
 
 
+def threads_per_unit(executor: str, workers: int | None, units: int) -> int:
+    """Threads each unit may use (the AV1 encoder's `lp`), so that workers x threads fills the machine.
+
+    Locally, the cores are split between the units that run at once: `--workers 1` lets one encoder use
+    every core, the default (one worker per core) gives each encoder one thread. Measured here on 2 cores,
+    both splits encode at the same rate (benchmarks/convert.py); on 16 cores one encoder per core is the
+    choice, because SVT-AV1 at 640x480 keeps few threads busy (a frame has few superblock rows to work on
+    at once) while episodes are independent. A Ray task holds one CPU in Ray's accounting, so it gets one.
+    """
+    if executor == "ray":
+        return 1
+    running = max(1, min(workers or default_workers(), units))
+    return max(1, default_workers() // running)
+
+
 def check_executor(executor: str) -> None:
     if executor not in EXECUTORS:
         raise EngineError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")

@@ -221,7 +221,9 @@ def parse_layout(doc: dict, source: str = "<layout>") -> Layout:
 def load_layout(path: str | Path | None = None) -> Layout:
     p = Path(path) if path else canonical_layout_path()
     try:
-        doc = yaml.safe_load(p.read_text())
+        doc = yaml.load(
+            p.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+        )  # libyaml: faster
     except OSError as e:
         raise LayoutError(f"{p}: cannot read canonical layout ({e.strerror})") from None
     except yaml.YAMLError as e:

@@ -29,10 +29,15 @@ from .provenance import (
 )
 from .sources import list_episodes, resolve_files
 
+_CHECKED: dict[tuple[str, str], LoadedContract] = {}  # loaded in full by this process (or its fork parent)
+
 
 @lru_cache(maxsize=4)
 def pinned_contract(path: str, sha: str) -> LoadedContract:
-    """A contract checked in full when the plan was made, pinned by its sha256: schema-checked only."""
+    """A contract checked in full when the plan was made, pinned by its sha256: schema-checked only (or
+    the very contract this process checked in full: parsing it again would be pass 1's largest cost)."""
+    if (path, sha) in _CHECKED:
+        return _CHECKED[(path, sha)]
     lc = load_contract(path, semantic=False)
     if lc.sha256 != sha:
         raise OutputError(
@@ -147,6 +152,7 @@ def plan(
     driver's memory does not grow with the number of episodes (only the listing's small refs are held)."""
     lc = load_contract(contract_path)
     out = Path(out)
+    _CHECKED[(str(lc.path.resolve()), lc.sha256)] = lc
     # checked before the output directory is created, so a bad call leaves nothing behind
     check_executor(executor)
     for src in sources or []:

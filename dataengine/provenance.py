@@ -76,7 +76,8 @@ def cache_path(contract_path: Path) -> Path:
 
 def read_cache(path: Path) -> dict[str, FileHash]:
     try:
-        return {r["path"]: FileHash(**r) for r in pq.read_table(path).to_pylist()}
+        # ParquetFile, not read_table: the latter imports pyarrow.dataset (0.15 s of a small plan)
+        return {r["path"]: FileHash(**r) for r in pq.ParquetFile(path).read().to_pylist()}
     except (OSError, pa.ArrowInvalid, TypeError, KeyError):
         return {}  # no cache or an unreadable one: everything is hashed again
 

@@ -38,7 +38,7 @@ from .corpus.resume import (
     write_final,
 )
 from .errors import EngineError
-from .executors import check_shared_output, run_units
+from .executors import check_shared_output, run_units, threads_per_unit
 from .manifest import read_manifest, summary, write_manifest
 from .plan import pinned_contract
 from .sources import list_episodes
@@ -145,7 +145,9 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
             ref = refs.get((p.source, p.episode_key))
             if ref is None:
                 raise OutputError(f"{p.source}: episode {p.episode_key} is no longer in the sources")
-            todo.append((EpisodeUnit(str(out), contract_path, ref, p),))
+            todo.append((ref, p))
+        threads = threads_per_unit(executor, workers, len(todo))
+        todo = [(EpisodeUnit(str(out), contract_path, ref, p, threads),) for ref, p in todo]
         for result in run_units(stage_episode, todo, executor, workers):
             if isinstance(result, Unreadable):
                 failed.append(result)

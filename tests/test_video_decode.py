@@ -50,3 +50,60 @@ def test_an_undecodable_message_names_its_stream_and_frame():
     s.frames[2] = ImageRef("jpeg", b"not a jpeg", index=2)
     with pytest.raises(ValueError, match="cam: frame 2"):
         video.decode_frames(s, np.array([0, 2, 2]))
+
+
+def test_the_encoder_thread_count_does_not_change_the_bitstream(tmp_path):
+    # the writer gives each episode's encoder cores // workers threads: outputs must not depend on it
+    rng = np.random.default_rng(0)
+    frames = [rng.integers(0, 255, (48, 64, 3), dtype=np.uint8) for _ in range(12)]
+    for threads in (0, 1, 2):
+        video.encode_video(tmp_path / f"{threads}.mp4", frames, "rgb24", 25.0, threads)
+    data = {(tmp_path / f"{t}.mp4").read_bytes() for t in (0, 1, 2)}
+    assert len(data) == 1
+
+
+def test_threads_per_unit_splits_the_cores_between_the_units_that_run_at_once(monkeypatch):
+    from dataengine import executors
+
+    monkeypatch.setattr(executors, "default_workers", lambda: 16)
+    split = executors.threads_per_unit
+    assert split("local", None, 1000) == 1  # one worker per core: one encoder thread each
+    assert split("local", 1, 1000) == 16  # one worker: its encoder takes every core
+    assert split("local", 4, 1000) == 4
+    assert split("local", 16, 2) == 8  # two episodes left: each may use half the machine
+    assert split("local", 32, 1000) == 1
+    assert split("ray", None, 1000) == 1  # a Ray task holds one CPU
+
+
+def _reference_black_or_flat(f: np.ndarray) -> bool:
+    g = f.mean(axis=2)
+    return bool(g.max() <= 20 or g.std() < 1.0)
+
+
+def test_the_cheap_black_and_flat_tests_decide_exactly_as_the_full_frame_would():
+    # camera_problem clears most frames from a sixteenth of their pixels: on frames built to sit on the
+    # thresholds (grey exactly 20, one bright pixel, a faint texture the stride misses) it must agree
+    # with the full-frame definition every time
+    from dataengine.corpus.episode_writer import camera_problem
+
+    rng = np.random.default_rng(1)
+    cases = []
+    blue = np.zeros((48, 64, 3), np.uint8)
+    blue[..., 0] = 60  # grey 20: black, though a channel reaches 60
+    cases.append(blue)
+    dark = np.full((48, 64, 3), 5, np.uint8)
+    dark[10, 13] = 255  # one bright pixel off the 4x4 stride: not black (max), flat (std < 1)?
+    cases.append(dark)
+    sparse = np.full((48, 64, 3), 128, np.uint8)
+    sparse[1::4, 1::4] = 200  # texture only between the sampled pixels
+    cases.append(sparse)
+    for scale in (0.2, 0.6, 1.0, 1.5, 3.0, 8.0):
+        cases.append(np.clip(128 + rng.normal(0, scale, (48, 64, 3)), 0, 255).astype(np.uint8))
+    for level in (18, 20, 21, 25):
+        cases.append(np.clip(level + rng.normal(0, 3, (48, 64, 3)), 0, 255).astype(np.uint8))
+    verdicts = []
+    for f in cases:
+        got = camera_problem([f], np.zeros(0, dtype=bool))
+        assert (got is not None) == _reference_black_or_flat(f), f
+        verdicts.append(got is not None)
+    assert any(verdicts) and not all(verdicts)  # the cases sit on both sides

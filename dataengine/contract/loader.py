@@ -174,6 +174,11 @@ def _expanded(root: yaml.Node) -> tuple[int, int]:
     return memo[id(root)]
 
 
+# libyaml's safe loader where PyYAML was built with it: the same documents and marks, ~10x faster (the
+# pure-Python parser was a quarter of a small plan)
+_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def _compose(text: str, file: str) -> yaml.Node:
     """The YAML node tree, refusing what a contract never needs and a parser must not be made to do."""
     if len(text) > MAX_CONTRACT_BYTES:
@@ -194,7 +199,12 @@ def _compose(text: str, file: str) -> yaml.Node:
     if depth > MAX_DEPTH:
         raise ContractError([Issue(file, None, "", f"nesting {depth} levels deep: at most {MAX_DEPTH}")])
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        try:
+            root = yaml.compose(text, Loader=_SAFE_LOADER)
+        except yaml.YAMLError:
+            # the pure-Python parser says what is wrong more plainly ("found character '\t'"): a bad file
+            # is parsed again by it, to raise its error instead
+            root = yaml.compose(text, Loader=yaml.SafeLoader)
     except RecursionError:
         raise ContractError(
             [Issue(file, None, "", f"nesting too deep to parse: at most {MAX_DEPTH} levels")]
@@ -235,7 +245,7 @@ def parse_contract_text(
     if todos:  # a draft: report what is left to fill in, and nothing else
         raise ContractError(issues + todos)
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_SAFE_LOADER)
     except yaml.YAMLError as e:  # e.g. a python/object tag: composes, but safe loading refuses it
         mark = getattr(e, "problem_mark", None)
         raise ContractError(
@@ -297,7 +307,7 @@ def validate_yaml_model(text: str, file: str, model: type[BaseModel]):
     every issue as `FILE:LINE: field.path: message`, raised together as one ContractError."""
     try:
         root = _compose(text, file)  # the same limits as a contract's
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_SAFE_LOADER)
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None) or getattr(e, "context_mark", None)
         line = mark.line + 1 if mark is not None else None

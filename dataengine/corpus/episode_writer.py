@@ -52,6 +52,7 @@ class EpisodeUnit:
     contract_path: str
     ref: EpisodeRef
     placement: Placement
+    encoder_threads: int = 1  # the AV1 encoder's threads (executors.threads_per_unit)
 
 
 @dataclass(frozen=True)
@@ -177,13 +178,17 @@ def camera_problem(frames: list[np.ndarray], moving: np.ndarray) -> tuple[str, s
     """(reason code, message) for a camera that shows nothing or stops, found when its pixels are decoded
     in pass 2: the episode is rejected, never written for the validator to fail."""
     thumbs = []
+    seen: dict[int, np.ndarray] = {}  # a message serving several grid steps is one shared image
     for k, f in enumerate(frames):
-        g = f.mean(axis=2) if f.ndim == 3 else f
-        if g.max() <= BLACK_LEVEL or g.std() < FLAT_STD:
-            return "t0_camera_black", f"frame {k} is black or flat (max {g.max():.0f}, std {g.std():.2f})"
-        thumbs.append(
-            g[:: max(1, g.shape[0] // 16), :: max(1, g.shape[1] // 16)][:16, :16].astype(np.float32)
-        )
+        thumb = seen.get(id(f))
+        if thumb is None:
+            problem = _black_or_flat(f)
+            if problem is not None:
+                return "t0_camera_black", f"frame {k} is black or flat ({problem})"
+            s0, s1 = max(1, f.shape[0] // 16), max(1, f.shape[1] // 16)
+            pick = f[::s0, ::s1][:16, :16]
+            thumb = seen[id(f)] = (pick.mean(axis=2) if f.ndim == 3 else pick).astype(np.float32)
+        thumbs.append(thumb)
     run = 0
     for k in range(len(thumbs) - 1):
         run = run + 1 if np.abs(thumbs[k + 1] - thumbs[k]).mean() < FROZEN_DIFF else 0
@@ -191,6 +196,21 @@ def camera_problem(frames: list[np.ndarray], moving: np.ndarray) -> tuple[str, s
             s = k + 1 - run
             if k < len(moving) and moving[s : k + 1].mean() > 0.5:
                 return "t0_camera_frozen", f"frames {s}..{k + 1} show one picture while the robot moves"
+    return None
+
+
+def _black_or_flat(f: np.ndarray) -> str | None:
+    """The grey frame's max <= BLACK_LEVEL or std < FLAT_STD, decided exactly, but from a sixteenth of the
+    pixels for any frame that is clearly neither (the full-frame grey costs more than the AV1 encode's
+    input conversion). Grey >= the brightest channel / 3, and a 4x4-strided sample's std is at most 4x the
+    frame's, so the cheap tests can only clear a frame, never condemn one."""
+    if int(f.max()) > 3 * BLACK_LEVEL:
+        sub = f[::4, ::4]
+        if float((sub.mean(axis=2) if f.ndim == 3 else sub).std()) >= 4 * FLAT_STD:
+            return None
+    g = f.mean(axis=2) if f.ndim == 3 else f
+    if g.max() <= BLACK_LEVEL or g.std() < FLAT_STD:
+        return f"max {g.max():.0f}, std {g.std():.2f}"
     return None
 
 
@@ -233,7 +253,7 @@ def _stage(unit: EpisodeUnit) -> DoneRecord:
             problem = camera_problem(frames, _moving(o.canonical, a, b))
             if problem is not None:  # what the validator's video.black / video.frozen would fail
                 raise SourceReadError(f"camera {cam.view} ({cam.stream}): {problem[1]}", problem[0])
-            encode_video(out / rel, frames, pix, fps)
+            encode_video(out / rel, frames, pix, fps, unit.encoder_threads)
         parts.append(StagedPart(key, rel, sha256_file(out / rel), (out / rel).stat().st_size))
     record = DoneRecord.of(p, parts)
     write_done(out, record)  # last: its presence means every file above is complete

@@ -99,7 +99,10 @@ def _raw_pixels(stream: str, f) -> np.ndarray:
     return np.ascontiguousarray(px[..., :3])
 
 
-def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float) -> None:
+def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, threads: int = 0) -> None:
+    """AV1 at the dataset's settings (format.VIDEO); `threads` bounds the encoder's threads (0: SVT-AV1
+    takes every core). FFmpeg's thread_count does not reach SVT-AV1: its own `lp` parameter does, and the
+    bitstream does not depend on it (checked by tests/test_video_decode.py)."""
     import av
 
     h, w = frames[0].shape[:2]
@@ -111,6 +114,8 @@ def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float) -> 
             s.width, s.height, s.pix_fmt = w - w % 2, h - h % 2, VIDEO["pix_fmt"]
             s.codec_context.gop_size = VIDEO["gop"]
             s.options = {"crf": VIDEO["crf"], "preset": VIDEO["preset"]}
+            if threads > 0:
+                s.options = {**s.options, "svtav1-params": f"lp={threads}"}
             for img in frames:
                 vf = av.VideoFrame.from_ndarray(
                     np.ascontiguousarray(img[: h - h % 2, : w - w % 2]), format=fmt
