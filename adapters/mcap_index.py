@@ -134,11 +134,20 @@ def _typestore_for(schemas: dict[str, str]):
     digest = hashlib.sha256(repr(sorted(schemas.items())).encode()).hexdigest()
     store = _STORES.get(digest)
     if store is None:
-        store = get_typestore(Stores.ROS2_HUMBLE)
         types: dict = {}
         for name, text in schemas.items():
             types.update(get_types_from_msg(text, name))
+        # A ros2msg schema carries the definitions it depends on, so the file's own types usually suffice:
+        # an empty store skips building ROS 2 Humble's ~0.3 s of types in every worker. A schema that
+        # leaves a dependency out is read against Humble's definitions, as before.
+        store = get_typestore(Stores.EMPTY)
         store.register(types)
+        try:
+            for name in schemas:
+                store.get_msgdef(name)
+        except KeyError:
+            store = get_typestore(Stores.ROS2_HUMBLE)
+            store.register(types)
         _STORES[digest] = store
     return store
 

@@ -1,12 +1,17 @@
-"""Conversion benchmarks on synthetic 3-camera ROS 2 MCAP sources (ratios from one run, same machine):
+"""Conversion benchmarks on synthetic 3-camera ROS 2 MCAP sources, every figure from --reps repetitions in
+one run (median and range; a goal is met only when its worst repetition meets it):
 
-1. pass 1 (plan) vs pass 2 (write) time on the same source;
-2. full conversion vs the floor: a bare rosbags read of the same bags plus PyAV AV1 encoding of the same
-   camera frames, nothing else;
-3. --workers 2 vs --workers 1;
+1. pass 1 (plan) vs pass 2 (write) per episode: the slope from N to 4N episodes, which cancels each
+   command's fixed start-up;
+2. `dataengine convert` vs the floor: a bare rosbags read of the same bags plus PyAV AV1 encoding of the
+   same camera frames at the same settings, nothing else. Both run as commands in their own process
+   (interpreter start-up and imports included), back to back in each repetition;
+3. the core split on this machine: `--workers 2` (two episodes at once, one encoder thread each) vs
+   `--workers 1` (one episode, its encoder on every core);
 4. scaling over 1x, 4x and 16x episodes: time per frame and peak memory (each run in a fresh process).
 
-Usage: python benchmarks/convert.py [--width 320 --height 240]
+Usage: python benchmarks/convert.py [--width 320 --height 240 --episodes 4 --reps 3]
+       python benchmarks/convert.py --floor SOURCE_DIR   (the floor alone; what section 2 times)
 """
 
 import argparse
@@ -83,54 +88,76 @@ def frames_of(out: Path) -> int:
     return json.loads((out / "meta" / "info.json").read_text())["total_frames"]
 
 
+def floor_cli(src: Path) -> float:
+    t = time.perf_counter()
+    subprocess.run([PY, __file__, "--floor", str(src)], check=True, stdout=subprocess.DEVNULL)
+    return time.perf_counter() - t
+
+
+def spread(xs: list[float], unit: str = "x") -> str:
+    return f"median {np.median(xs):.2f}{unit} (range {min(xs):.2f}-{max(xs):.2f}{unit})"
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--width", type=int, default=320)
     ap.add_argument("--height", type=int, default=240)
     ap.add_argument("--episodes", type=int, default=4)
+    ap.add_argument("--reps", type=int, default=3)
+    ap.add_argument("--floor", type=Path, help=argparse.SUPPRESS)
     a = ap.parse_args()
+    if a.floor:
+        floor(a.floor, 25.0)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cfg = dict(fmt="ros2-mcap", seed=0, duration_s=10.0, width=a.width, height=a.height)
-        src = tmp / "src"
+        src, big = tmp / "src", tmp / "src4x"
         write_synthetic(src, SynthConfig(episodes=a.episodes, **cfg))
+        write_synthetic(big, SynthConfig(episodes=4 * a.episodes, **cfg))
         contract = str(src / "contract.yaml")
-        out = tmp / "o1"
-        t1, _ = run_cli("plan", contract, "-o", str(out), "--workers", "1")
-        t2, _ = run_cli("write", str(out), "--workers", "1")
-        n = frames_of(out)
-        t_floor = floor(src, 25.0)
         t_start, _ = run_cli("--help")
-        tw2 = sum(
-            run_cli(cmd, *args, "--workers", "2")[0]
-            for cmd, args in (("plan", (contract, "-o", str(tmp / "o2"))), ("write", (str(tmp / "o2"),)))
-        )
+        cheaper, vs_floor, split, rows = [], [], [], []
+        for rep in range(a.reps):
+            o, o4 = tmp / f"o{rep}", tmp / f"o4x{rep}"
+            t1, _ = run_cli("plan", contract, "-o", str(o), "--workers", "1")
+            t2, _ = run_cli("write", str(o), "--workers", "1")
+            t1b, _ = run_cli("plan", str(big / "contract.yaml"), "-o", str(o4), "--workers", "1")
+            t2b, _ = run_cli("write", str(o4), "--workers", "1")
+            k = 3 * a.episodes
+            e1, e2 = (t1b - t1) / k, (t2b - t2) / k
+            cheaper.append(e2 / max(e1, 1e-4))
+            out_c = tmp / f"c{rep}"
+            if rep % 2 == 0:  # alternate which goes first
+                tc, tf = run_cli("convert", contract, "-o", str(out_c))[0], floor_cli(src)
+            else:
+                tf = floor_cli(src)
+                tc = run_cli("convert", contract, "-o", str(out_c))[0]
+            vs_floor.append(tc / tf)
+            tw1, _ = run_cli("convert", contract, "-o", str(tmp / f"w1_{rep}"), "--workers", "1")
+            split.append(tw1 / tc)
+            rows.append(
+                f"   rep {rep + 1}: pass 1 {1e3 * e1:.0f} ms vs pass 2 {1e3 * e2:.0f} ms per episode; convert "
+                f"{tc:.2f} s (--workers 1: {tw1:.2f} s) vs floor {tf:.2f} s"
+            )
+        n = frames_of(tmp / "c0")
         print(
             f"source: {a.episodes} x 10 s episodes, 3 cameras {a.width}x{a.height} JPEG @15 Hz, control 25 Hz; "
-            f"{n} frames written"
+            f"{n} frames written; {a.reps} repetitions"
         )
         print(f"   (process start-up and imports alone: {t_start:.2f} s per command)")
-        # per-episode cost: the slope between a.episodes and 4x as many, which cancels process start-up,
-        # imports and the one-off contract check (a corpus has thousands of episodes)
-        big = tmp / "src4x"
-        write_synthetic(big, SynthConfig(episodes=4 * a.episodes, **cfg))
-        t1b, _ = run_cli("plan", str(big / "contract.yaml"), "-o", str(tmp / "o4x"), "--workers", "1")
-        t2b, _ = run_cli("write", str(tmp / "o4x"), "--workers", "1")
-        k = 3 * a.episodes
-        e1, e2 = (t1b - t1) / k, (t2b - t2) / k
         print(
-            f"1. pass 1 vs pass 2, whole commands: {a.episodes} episodes {t1:.2f} s vs {t2:.2f} s "
-            f"({t2 / t1:.1f}x); {4 * a.episodes} episodes {t1b:.2f} s vs {t2b:.2f} s ({t2b / t1b:.1f}x)"
+            f"1. pass 1 vs pass 2 per episode (slope from {a.episodes} to {4 * a.episodes} episodes): pass 1 is "
+            f"{spread(cheaper)} cheaper; goal >= 50x: {'met' if min(cheaper) >= 50 else 'NOT met'}"
         )
         print(
-            f"   per episode (slope from {a.episodes} to {4 * a.episodes} episodes): pass 1 {1e3 * e1:.0f} ms vs "
-            f"pass 2 {1e3 * e2:.0f} ms: pass 1 is {e2 / max(e1, 1e-4):.0f}x cheaper (goal >= 50x)"
+            f"2. convert vs floor (bare read + AV1 encode, both whole commands): {spread(vs_floor)} the floor; "
+            f"goal <= 1.3x: {'met' if max(vs_floor) <= 1.3 else 'NOT met'}"
         )
         print(
-            f"2. convert {t1 + t2:.2f} s vs floor (bare read + AV1 encode) {t_floor:.2f} s: "
-            f"{(t1 + t2) / t_floor:.2f}x the floor (goal <= 1.5x)"
+            f"3. --workers 2 (1 encoder thread each) vs --workers 1 (encoder on both cores): speed-up {spread(split)}"
         )
-        print(f"3. --workers 2: {tw2:.2f} s vs --workers 1: {t1 + t2:.2f} s: speed-up {(t1 + t2) / tw2:.2f}x")
+        print("\n".join(rows))
         print("4. scaling (fresh process per run, --workers 1):")
         print("   episodes | frames | wall s | ms/frame | peak RSS MiB")
         for mult in (1, 4, 16):

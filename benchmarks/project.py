@@ -1,11 +1,11 @@
 """Projected wall time of converting the paper's corpus, from throughput measured here.
 
-Measured: `dataengine convert --workers 1` of a synthetic 3-camera ROS 2 MCAP source at 640x480 (JPEG
-cameras, AV1 output), `--reps` times; the median and the worst repetition give camera frames written per
-core-second. The rate is marginal: the same command on one 6 s episode is timed too, and the extra
-frames of the larger run over its extra time leave start-up and per-run fixed costs out (a cluster pays
-them once per worker, not per episode). SVT-AV1 may use a second core when one is free, so on a quiet
-2-core machine the "per core" rate is optimistic by up to 1.6x (measured user/wall of one encoder).
+Measured: `dataengine convert` with one worker per core of this machine (each episode's encoder on one
+thread: the split a 16-core node uses, see `dataengine.executors.threads_per_unit`) of a synthetic
+3-camera ROS 2 MCAP source at 640x480 (JPEG cameras, AV1 output), `--reps` times; the median and the
+worst repetition give camera frames written per core-second. The rate is marginal: the same command on
+as many 3 s episodes is timed too, and the extra frames of the larger run over its extra time leave
+start-up and per-run fixed costs out (a cluster pays them once per worker, not per episode).
 
 Projected: frames = hours x 3600 x rate x views; wall = frames / (rate per core x nodes x cores) x the
 cluster overhead. Assumptions, printed with the result:
@@ -23,6 +23,7 @@ Usage: python benchmarks/project.py [--nodes 100 --cores 16 --reps 3 --seconds 8
 """
 
 import argparse
+import os
 import statistics
 import subprocess
 import sys
@@ -36,10 +37,13 @@ HOURS = 5166
 VIEWS = 3
 
 
+CORES = os.cpu_count() or 1
+
+
 def convert_wall(src: Path, out: Path) -> float:
     cmd = [sys.executable, "-m", "dataengine.cli", "convert", str(src / "contract.yaml"), "-o", str(out)]
     t = time.perf_counter()
-    r = subprocess.run([*cmd, "--workers", "1"], capture_output=True, text=True)
+    r = subprocess.run([*cmd, "--workers", str(CORES)], capture_output=True, text=True)
     if r.returncode != 0:
         raise SystemExit(f"convert {src}: exit {r.returncode}: {r.stderr.strip()[-400:]}")
     return time.perf_counter() - t
@@ -51,7 +55,7 @@ def main() -> None:
     ap.add_argument("--cores", type=int, default=16)
     ap.add_argument("--reps", type=int, default=3)
     ap.add_argument("--seconds", type=float, default=8.0, help="episode length of the measured source")
-    ap.add_argument("--episodes", type=int, default=2)
+    ap.add_argument("--episodes", type=int, default=CORES, help="episodes of each source (one per worker)")
     ap.add_argument("--overhead", type=float, default=1.02, help="cluster / local wall (corpus.py's Ray run)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -62,7 +66,7 @@ def main() -> None:
         write_synthetic(tmp / "src", cfg)
         write_synthetic(
             tmp / "one",
-            SynthConfig(fmt="ros2-mcap", episodes=1, seed=0, duration_s=6.0, width=640, height=480),
+            SynthConfig(fmt="ros2-mcap", episodes=a.episodes, seed=0, duration_s=3.0, width=640, height=480),
         )
         small = [convert_wall(tmp / "one", tmp / f"one_{k}") for k in range(a.reps)]
         walls = [convert_wall(tmp / "src", tmp / f"out_{k}") for k in range(a.reps)]
@@ -75,12 +79,12 @@ def main() -> None:
     # the marginal rate: the larger run's extra frames over its extra time, so start-up and per-run fixed
     # costs cancel; the worst case pairs the slowest large run with the fastest small one
     extra = (frames - frames_small) * VIEWS
-    rate = {
-        "median": extra / max(statistics.median(walls) - statistics.median(small), 1e-9),
-        "worst": extra / max(max(walls) - min(small), 1e-9),
+    rate = {  # per core: the machine's rate over its cores, every core running one worker
+        "median": extra / max(statistics.median(walls) - statistics.median(small), 1e-9) / CORES,
+        "worst": extra / max(max(walls) - min(small), 1e-9) / CORES,
     }
     print(
-        f"measured (--workers 1, {a.reps} repetitions): {frames} control steps x {VIEWS} views at 640x480 in "
+        f"measured (--workers {CORES} on {CORES} cores, {a.reps} repetitions): {frames} control steps x {VIEWS} views at 640x480 in "
         f"{', '.join(f'{w:.1f}' for w in walls)} s; {frames_small} steps in {', '.join(f'{w:.1f}' for w in small)} s: "
         f"{rate['median']:.1f} camera frames per core-second (median), {rate['worst']:.1f} (worst)"
     )

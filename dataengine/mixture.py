@@ -63,7 +63,7 @@ def _check_statistics(ds) -> None:
     """The statistics training will read must parse and hold both features, or the mixture is refused
     here rather than at the first training step."""
     from .corpus import format as fmt
-    from .loader import Normalizer
+    from .normalization import Normalizer
 
     try:
         ds.stats  # noqa: B018  (parsed here so a damaged file is refused now)

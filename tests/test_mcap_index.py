@@ -170,3 +170,27 @@ def test_real_mcap_fixtures_read_identically(shared_data):
         fast, slow = _both(ref, requests, keep_bytes=False)
         assert fast.ok and fast.metadata["reader"] == "mcap-index", (rel, fast.errors)
         assert_same_episode(fast, slow)
+
+
+def test_a_files_own_schemas_suffice_and_a_missing_dependency_falls_back_to_humble():
+    # the file's ros2msg schemas carry their dependencies: no ROS 2 Humble store is built per worker
+    header = "builtin_interfaces/Time stamp\nstring frame_id\n"
+    time_ = "int32 sec\nuint32 nanosec\n"
+    joint = "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
+    sep = "=" * 80
+    whole = f"{joint}{sep}\nMSG: std_msgs/Header\n{header}{sep}\nMSG: builtin_interfaces/Time\n{time_}"
+    own = mcap_index._typestore_for({"sensor_msgs/msg/JointState": whole})
+    assert "sensor_msgs/msg/Imu" not in own.fielddefs  # a Humble type the file does not use
+    msg = own.types["sensor_msgs/msg/JointState"](
+        own.types["std_msgs/msg/Header"](own.types["builtin_interfaces/msg/Time"](1, 2), "f"),
+        ["a"],
+        np.array([1.5]),
+        np.array([], dtype=np.float64),
+        np.array([], dtype=np.float64),
+    )
+    raw = own.serialize_cdr(msg, "sensor_msgs/msg/JointState")
+    assert list(own.deserialize_cdr(raw, "sensor_msgs/msg/JointState").position) == [1.5]
+    # a writer that left the dependencies out: Humble's definitions fill them in
+    bare = mcap_index._typestore_for({"sensor_msgs/msg/JointState": joint})
+    assert "sensor_msgs/msg/Imu" in bare.fielddefs
+    assert list(bare.deserialize_cdr(raw, "sensor_msgs/msg/JointState").position) == [1.5]

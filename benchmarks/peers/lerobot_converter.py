@@ -5,7 +5,7 @@ It reads each bag with rosbags, takes the newest message of every stream at each
 decodes the JPEGs with OpenCV, and calls `LeRobotDataset.add_frame` per step and `save_episode` per bag
 with LeRobot's defaults (PNG frames, then libsvtav1 with g=2, crf=30 and SVT-AV1's default preset).
 
-Usage (LeRobot venv): python benchmarks/peers/lerobot_converter.py SOURCE_DIR OUT_DIR [--fps 25]
+Usage (LeRobot venv): python benchmarks/peers/lerobot_converter.py SOURCE_DIR OUT_DIR [--fps 25] [--streaming]
 It prints one JSON line: {"episodes": N, "frames": N, "seconds": S}.
 """
 
@@ -81,6 +81,11 @@ def main() -> None:
     ap.add_argument("source", type=Path)
     ap.add_argument("out", type=Path)
     ap.add_argument("--fps", type=int, default=25)
+    ap.add_argument(
+        "--streaming",
+        action="store_true",
+        help="LeRobot's streaming_encoding (no PNG frames; not the default)",
+    )
     a = ap.parse_args()
     t = time.perf_counter()
     ts = get_typestore(Stores.ROS2_HUMBLE)
@@ -107,7 +112,9 @@ def main() -> None:
                     for v in CAMERAS
                 },
             }
-            ds = LeRobotDataset.create("local/peer", a.fps, features, root=a.out, use_videos=True)
+            ds = LeRobotDataset.create(
+                "local/peer", a.fps, features, root=a.out, use_videos=True, streaming_encoding=a.streaming
+            )
         for k in range(len(grid)):
             frame = {"observation.state": state[k], "action": action[k], "task": task}
             for v, topic in CAMERAS.items():
