@@ -8,17 +8,26 @@ DEMO_OUT ?= build/demo
 
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: demo demo-corpus test test-fast test-all lint bench install clean schema
+.PHONY: demo demo-corpus test test-fast test-all lint bench install clean schema lock
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
 
-# Torch first, pinned to the local CPU build, so the loose range in pyproject never pulls a CUDA build.
-$(STAMP): pyproject.toml | $(BIN)/python
+# Torch first, pinned to the local CPU build, so the loose range in pyproject never pulls a CUDA build;
+# then every extra at the exact versions of requirements.lock (pyproject.toml holds ranges).
+LOCK ?= requirements.lock
+EXTRAS ?= all,dev
+$(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
 	$(BIN)/pip install -q "$(TORCH_SPEC)"
-	$(BIN)/pip install -q -e ".[dev]"
+	$(BIN)/pip install -q -c $(LOCK) -e ".[$(EXTRAS)]"
 	touch $(STAMP)
+
+# The lock from the venv as it is now (after changing a range and installing): every package but torch
+# (TORCH_SPEC) and this project.
+lock: $(STAMP)
+	@{ sed -n '1,2p' $(LOCK); $(BIN)/pip freeze --exclude-editable | grep -v -i -e '^torch==' -e '^mmabc-dataengine'; } > $(LOCK).new
+	mv $(LOCK).new $(LOCK)
 
 install: $(STAMP)
 

@@ -5,7 +5,11 @@
 # sizes); LeRobotDataset must find every episode and decode, in each view, the first and last frame of the
 # first, a middle and the last episode, each showing the picture the synthetic source drew for it (LeRobot
 # itself checks that each decoded frame is presented within 1e-4 s of from_timestamp + k / fps).
-#   usage: bash benchmarks/lerobot_compat.sh [OUT_DIR]
+# Then co-installation: our core goes into that same venv (`pip install -e .`, beside lerobot==0.4.4 and
+# torch 2.9.1), `pip check` must pass and `import lerobot` still work, and in that one environment our CLI
+# converts a synthetic source, LeRobotDataset opens it and our loader reads a batch. The venv also runs
+# the peer converter of benchmarks/vs_lerobot.py (rosbags added to it).
+#   usage: bash benchmarks/lerobot_compat.sh [OUT_DIR]     (SUITE=1 also runs our tests in that venv)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 VENV=${LEROBOT_VENV:-build/lerobot-venv}
@@ -13,7 +17,7 @@ OUT=${1:-build/lerobot_compat}
 EPISODES=${EPISODES:-52}
 if [ ! -x "$VENV/bin/python" ]; then
   python3 -m venv "$VENV"
-  "$VENV/bin/pip" install -q torch==2.9.1 torchvision==0.24.1 lerobot==0.4.4
+  "$VENV/bin/pip" install -q torch==2.9.1 torchvision==0.24.1 lerobot==0.4.4 rosbags
 fi
 rm -rf "$OUT"
 .venv/bin/dataengine synth "$OUT/src" --format ros2-mcap --episodes "$EPISODES" --duration 4 --seed 7 >/dev/null
@@ -65,3 +69,32 @@ for c in want["checks"]:
 assert bad == 0, f"{bad} frames decoded wrong"
 print("LEROBOT_COMPAT_OK")
 PY
+
+# --- co-installation: our core in LeRobot's venv -------------------------------------------------------
+"$VENV/bin/pip" install -q -e . 2>&1 | grep -v "^WARNING: Location" || true
+"$VENV/bin/pip" check
+"$VENV/bin/python" -c "import lerobot, dataengine, validator; from importlib.metadata import version as v
+print('one venv:', ', '.join(f'{p} {v(p)}' for p in ('lerobot', 'mmabc-dataengine', 'torch', 'av', 'opencv-python-headless', 'numpy')))"
+CO="$OUT/coinstalled"
+"$VENV/bin/dataengine" synth "$CO/src" --format ros2-mcap --episodes 3 --duration 4 --seed 3 >/dev/null
+"$VENV/bin/dataengine" convert "$CO/src/contract.yaml" -o "$CO/dataset" >/dev/null
+"$VENV/bin/dataengine-validate" "$CO/dataset" >/dev/null
+HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1 "$VENV/bin/python" - "$CO/dataset" <<'PY'
+import sys
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from dataengine.loader import make_dataloader
+
+torch.set_num_threads(1)
+ds = LeRobotDataset("local/coinstalled", root=sys.argv[1], video_backend="pyav")
+item = ds[len(ds) - 1]
+batch = next(iter(make_dataloader([sys.argv[1]], batch_size=2, num_workers=0, image_size=64)))
+print(f"LeRobotDataset: {ds.num_episodes} episodes, {ds.num_frames} frames, last item {tuple(item['observation.images.primary'].shape)}; "
+      f"our loader: actions {tuple(batch['actions'].shape)}, images {tuple(batch['images'].shape)}")
+assert ds.num_episodes >= 2 and batch["actions"].shape == (2, 64, 80)
+print("COINSTALL_OK")
+PY
+if [ "${SUITE:-0}" = 1 ]; then  # our suite on LeRobot's versions (PyAV 15, OpenCV 4.12, NumPy 2.2, torch 2.9)
+  "$VENV/bin/pip" install -q "pytest>=9.2,<10" "hypothesis>=6.173" "psutil>=7.2,<8" "ruff==0.17.7" 2>&1 | grep -v "^WARNING: Location" || true
+  OMP_NUM_THREADS=1 "$VENV/bin/python" -m pytest -m "not slow" -p no:cacheprovider ${SUITE_ARGS:-}
+fi

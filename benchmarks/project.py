@@ -4,7 +4,7 @@ Measured: `dataengine convert` with one worker per core of this machine (each ep
 thread: the split a 16-core node uses, see `dataengine.executors.threads_per_unit`) of a synthetic
 3-camera ROS 2 MCAP source at 640x480 (JPEG cameras, AV1 output), `--reps` times; the median and the
 worst repetition give camera frames written per core-second. The rate is marginal: the same command on
-as many 3 s episodes is timed too, and the extra frames of the larger run over its extra time leave
+as many 4 s episodes is timed too, and the extra frames of the larger run over its extra time leave
 start-up and per-run fixed costs out (a cluster pays them once per worker, not per episode).
 
 Projected: frames = hours x 3600 x rate x views; wall = frames / (rate per core x nodes x cores) x the
@@ -66,7 +66,7 @@ def main() -> None:
         write_synthetic(tmp / "src", cfg)
         write_synthetic(
             tmp / "one",
-            SynthConfig(fmt="ros2-mcap", episodes=a.episodes, seed=0, duration_s=3.0, width=640, height=480),
+            SynthConfig(fmt="ros2-mcap", episodes=a.episodes, seed=0, duration_s=4.0, width=640, height=480),
         )
         small = [convert_wall(tmp / "one", tmp / f"one_{k}") for k in range(a.reps)]
         walls = [convert_wall(tmp / "src", tmp / f"out_{k}") for k in range(a.reps)]

@@ -18,6 +18,7 @@ from rich.console import Console
 from rich.table import Table
 
 from .errors import EngineError
+from .extras import missing_extra_message, require
 
 app = typer.Typer(
     add_completion=False,
@@ -758,6 +759,7 @@ def report(
     ] = None,
 ):
     """Corpus report: a static HTML page with plots (hours, mixture, rejections, trims, distributions)."""
+    require("matplotlib", "dataengine report")
     from .report import build
 
     page = build(datasets, out_dir, mixture, validation)
@@ -783,6 +785,7 @@ def view(
     port: Annotated[int, typer.Option("--port", help="port of --serve")] = 9876,
 ):
     """Inspect one episode in rerun: cameras, every slot (action over state), 3-D poses, the robot, decisions."""
+    require("rerun", "dataengine view")
     from .view import from_dataset, from_source, record, serve_file
 
     v = from_source(target, sources, episode) if source else from_dataset(target, episode)
@@ -808,6 +811,8 @@ def sample(
     image_size: Annotated[int, typer.Option("--image-size", min=16, help="frame side in pixels")] = 224,
 ):
     """Draw training samples as the loader gives them: each view now and at +32/+64, and the action chunk."""
+    require("torch", "dataengine sample")
+    require("matplotlib", "dataengine sample")
     from .sample_plot import plot_samples
 
     plot_samples(source, n, save, seed, image_size)
@@ -935,6 +940,7 @@ def demo(
 def corpus_build(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)")]):
     """Plan, write (packed), validate every profile, then mix, report and write the corpus manifest;
     resumes as a whole; exit 1 if a profile failed or is invalid."""
+    require("matplotlib", "dataengine corpus build (its report)")
     from .corpus.build import build
     from .corpus.spec import load_corpus
 
@@ -1007,6 +1013,12 @@ def main() -> None:
             raise
         print(f"error: {e}", file=sys.stderr)
         sys.exit(e.exit_code)
+    except ImportError as e:  # an optional module a command reached without asking `require` first
+        message = missing_extra_message(e)
+        if message is None or os.environ.get("DATAENGINE_DEBUG"):
+            raise
+        print(f"error: {message}", file=sys.stderr)
+        sys.exit(2)
 
 
 if __name__ == "__main__":  # pragma: no cover

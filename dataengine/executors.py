@@ -20,6 +20,7 @@ from multiprocessing import get_context
 from pathlib import Path
 
 from .errors import EngineError
+from .extras import require
 
 EXECUTORS = ("local", "ray")
 IN_FLIGHT_PER_WORKER = 2  # keeps every worker busy while the driver collects in order
@@ -48,6 +49,8 @@ def threads_per_unit(executor: str, workers: int | None, units: int) -> int:
 def check_executor(executor: str) -> None:
     if executor not in EXECUTORS:
         raise EngineError(f"unknown executor {executor!r}; choose one of {', '.join(EXECUTORS)}")
+    if executor == "ray":
+        require("ray", "--executor ray")
 
 
 def _windowed(submit: Callable, result: Callable, units: Iterator, window: int) -> Iterator:
@@ -118,10 +121,9 @@ def ray_address() -> str | None:
 def _connect(workers: int | None):
     """Ray, initialised once per process: connected to the cluster RAY_ADDRESS names (its resources are
     its own: none are passed), or a local one of `workers` CPUs. Shut down when the process exits."""
-    try:
-        import ray
-    except ImportError:
-        raise EngineError("--executor ray needs the `ray` package (pip install 'ray==2.61.0')") from None
+    require("ray", "--executor ray")
+    import ray
+
     if ray.is_initialized():
         return ray
     address = ray_address()

@@ -150,11 +150,11 @@ def plan(
 ) -> dict:
     """Decide every episode. Rows stream from the executor into the manifest and a running summary, so the
     driver's memory does not grow with the number of episodes (only the listing's small refs are held)."""
+    # checked before the output directory is created, so a bad call leaves nothing behind
+    check_executor(executor)
     lc = load_contract(contract_path)
     out = Path(out)
     _CHECKED[(str(lc.path.resolve()), lc.sha256)] = lc
-    # checked before the output directory is created, so a bad call leaves nothing behind
-    check_executor(executor)
     for src in sources or []:
         if not Path(src).exists():
             raise EngineError(f"{src}: no such source file or directory")

@@ -35,6 +35,7 @@ from .contract.model import (
     ScalarField,
 )
 from .errors import EngineError
+from .extras import require
 
 READERS: dict[str, ModuleType] = {
     "ros1": ros,
@@ -52,11 +53,17 @@ class SourceError(EngineError):
     """A source named by a contract cannot be found or opened."""
 
 
+NEEDS = {"rlds": ("google.protobuf", "google_crc32c")}  # format -> optional modules its reader imports
+
+
 def reader_for(fmt: str) -> ModuleType:
     try:
-        return READERS[fmt]
+        mod = READERS[fmt]
     except KeyError:
         raise SourceError(f"no reader for source format {fmt!r}; known: {', '.join(READERS)}") from None
+    for module in NEEDS.get(fmt, ()):  # refused here, not as every episode's read error
+        require(module, f"reading {fmt} sources")
+    return mod
 
 
 def resolve_files(lc: LoadedContract) -> list[Path]:

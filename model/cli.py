@@ -233,6 +233,14 @@ def toy_cmd(
 def main() -> None:
     try:
         app()
+    except ImportError as e:  # torch, transformers, safetensors: all of them come with [model]
+        from dataengine.extras import EXTRA_OF, install_hint
+
+        name = (e.name or "").split(".")[0]
+        if name not in EXTRA_OF or __import__("os").environ.get("DATAENGINE_DEBUG"):
+            raise
+        print(f"error: mmabc needs {name}, from the [model] extra: {install_hint('model')}", file=sys.stderr)
+        sys.exit(2)
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         if __import__("os").environ.get("DATAENGINE_DEBUG"):
             raise

@@ -176,7 +176,9 @@ def test_a_files_own_schemas_suffice_and_a_missing_dependency_falls_back_to_humb
     # the file's ros2msg schemas carry their dependencies: no ROS 2 Humble store is built per worker
     header = "builtin_interfaces/Time stamp\nstring frame_id\n"
     time_ = "int32 sec\nuint32 nanosec\n"
-    joint = "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
+    joint = (
+        "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
+    )
     sep = "=" * 80
     whole = f"{joint}{sep}\nMSG: std_msgs/Header\n{header}{sep}\nMSG: builtin_interfaces/Time\n{time_}"
     own = mcap_index._typestore_for({"sensor_msgs/msg/JointState": whole})
