@@ -33,7 +33,10 @@ def core_venv(tmp_path_factory) -> Path:
 
 def test_the_core_alone_converts_and_validates_and_names_the_extra_it_lacks(core_venv, tmp_path):
     py, bin_ = core_venv / "bin" / "python", core_venv / "bin"
-    probe = "import importlib.util as u, json; print(json.dumps({m: u.find_spec(m) is not None for m in %r}))"
+    probe = (
+        "import importlib, json\nfound = {}\nfor m in %r:\n    try:\n        importlib.import_module(m)\n"
+        "        found[m] = True\n    except ImportError:\n        found[m] = False\nprint(json.dumps(found))"
+    )
     try_import = _run(py, "-c", probe % (OPTIONAL,)).stdout
     assert not any(json.loads(try_import).values()), try_import  # none of the extras came with the core
     env = {**os.environ, "DATAENGINE_CACHE_DIR": str(tmp_path / "cache")}
