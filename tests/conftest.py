@@ -8,9 +8,12 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
 if "DATAENGINE_CACHE_DIR" not in os.environ:  # the source-hash cache of test runs stays out of ~/.cache
+    import atexit
+    import shutil
     import tempfile
 
     os.environ["DATAENGINE_CACHE_DIR"] = tempfile.mkdtemp(prefix="dataengine-cache-")
+    atexit.register(shutil.rmtree, os.environ["DATAENGINE_CACHE_DIR"], True)  # and is not left in /tmp
 
 from pathlib import Path  # noqa: E402
 
