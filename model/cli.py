@@ -11,6 +11,13 @@ import typer
 from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
+EXTRA_OF = {
+    "torch": "model",
+    "transformers": "model",
+    "safetensors": "model",
+    "matplotlib": "report",
+}  # pyproject
+
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False, help="MM-ABC policy."
 )
@@ -233,13 +240,15 @@ def toy_cmd(
 def main() -> None:
     try:
         app()
-    except ImportError as e:  # torch, transformers, safetensors: all of them come with [model]
-        from dataengine.extras import EXTRA_OF, install_hint
-
+    except ImportError as e:  # the model's own dependencies (the [model] extra), or matplotlib for plots
         name = (e.name or "").split(".")[0]
-        if name not in EXTRA_OF or __import__("os").environ.get("DATAENGINE_DEBUG"):
+        if name not in EXTRA_OF or os.environ.get("DATAENGINE_DEBUG"):
             raise
-        print(f"error: mmabc needs {name}, from the [model] extra: {install_hint('model')}", file=sys.stderr)
+        extra = EXTRA_OF[name]
+        print(
+            f"error: mmabc needs {name}, from the [{extra}] extra: pip install 'mmabc-dataengine[{extra}]'",
+            file=sys.stderr,
+        )
         sys.exit(2)
     except (ValueError, FileNotFoundError, RuntimeError) as e:
         if __import__("os").environ.get("DATAENGINE_DEBUG"):
