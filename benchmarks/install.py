@@ -21,14 +21,20 @@ def size_mib(path: Path) -> float:
     return sum(f.stat().st_size for f in path.rglob("*") if f.is_file() and not f.is_symlink()) / 2**20
 
 
+def run(cmd: list[str]) -> None:
+    r = subprocess.run(cmd, capture_output=True, text=True)  # pip's index warnings stay out of the table
+    if r.returncode != 0:
+        raise SystemExit(f"{' '.join(cmd)}: exit {r.returncode}\n{r.stderr[-2000:]}")
+
+
 def install(venv: Path, extra: str) -> float:
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
+    run([sys.executable, "-m", "venv", str(venv)])
     pip = [str(venv / "bin" / "pip"), "install", "-q"]
     t = time.perf_counter()
     if extra != "core":
-        subprocess.run([*pip, TORCH_SPEC], check=True)
+        run([*pip, TORCH_SPEC])
     target = str(REPO) if extra == "core" else f"{REPO}[{extra}]"
-    subprocess.run([*pip, "-c", str(REPO / "requirements.lock"), "-e", target], check=True)
+    run([*pip, "-c", str(REPO / "requirements.lock"), "-e", target])
     return time.perf_counter() - t
 
 

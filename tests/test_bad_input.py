@@ -29,6 +29,8 @@ def damaged(synth_dataset, tmp_path):
 
 
 def test_truncated_parquet_is_named_by_view_report_and_sample(damaged, tmp_path):
+    pytest.importorskip("rerun")  # the command's extra
+    pytest.importorskip("matplotlib")  # the command's extra
     f = damaged / "data" / "chunk-000" / "file-000.parquet"  # every episode's rows: the file is packed
     f.write_bytes(f.read_bytes()[:300])
     rc, _, err = _cli("view", str(damaged), "--episode", "1", "--save", str(tmp_path / "v.rrd"))
@@ -39,6 +41,8 @@ def test_truncated_parquet_is_named_by_view_report_and_sample(damaged, tmp_path)
 
 
 def test_truncated_video_is_named_by_view_and_sample(damaged, tmp_path):
+    pytest.importorskip("rerun")  # the command's extra
+    pytest.importorskip("matplotlib")  # the command's extra
     for f in (damaged / "videos" / "observation.images.primary" / "chunk-000").glob("*.mp4"):
         f.write_bytes(f.read_bytes()[: f.stat().st_size // 3])  # every episode's: any sample meets one
     rc, _, err = _cli("view", str(damaged), "--save", str(tmp_path / "v.rrd"))
@@ -48,6 +52,7 @@ def test_truncated_video_is_named_by_view_and_sample(damaged, tmp_path):
 
 
 def test_report_refuses_a_validation_or_mixture_of_other_datasets(synth_dataset, tmp_path):
+    pytest.importorskip("matplotlib")  # the command's extra
     other = tmp_path / "other"
     shutil.copytree(synth_dataset, other)
     val = tmp_path / "val.json"

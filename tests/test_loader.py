@@ -184,6 +184,7 @@ def test_collate_keeps_strings_as_lists(ds):
 
 
 def test_sample_command_draws_a_grid(synth_dataset, tmp_path):
+    pytest.importorskip("matplotlib")  # the [report] extra draws the grid
     import subprocess
     import sys
 
