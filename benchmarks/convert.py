@@ -1,8 +1,10 @@
 """Conversion benchmarks on synthetic 3-camera ROS 2 MCAP sources, every figure from --reps repetitions in
 one run (median and range; a goal is met only when its worst repetition meets it):
 
-1. pass 1 (plan) vs pass 2 (write) per episode: the slope from N to 4N episodes, which cancels each
-   command's fixed start-up;
+1. pass 1 (plan) vs pass 2 (write) per episode, in one process: CPU seconds (every thread's) of
+   `plan_unit` against `stage_episode` with one encoder thread, on the same episodes, alternating; and,
+   for comparison, the slope of whole commands from N to 4N episodes, which cancels each command's fixed
+   start-up but carries its noise;
 2. `dataengine convert` vs the floor: a bare rosbags read of the same bags plus PyAV AV1 encoding of the
    same camera frames at the same settings, nothing else. Both run as commands in their own process
    (interpreter start-up and imports included), back to back in each repetition;
@@ -94,6 +96,36 @@ def floor_cli(src: Path) -> float:
     return time.perf_counter() - t
 
 
+def per_episode(out: Path) -> tuple[float, float]:
+    """CPU seconds (all threads: SVT-AV1's included) per episode of pass 1 and of pass 2, in this process,
+    for the episodes `plan` put in `out`'s manifest: pass 1 is `plan_unit` (read, sync, canonicalise,
+    decide), pass 2 `stage_episode` with one encoder thread (read again, decode, check and encode every
+    camera, write the data file), each episode once through each, warm (one episode of each first)."""
+    from dataengine.corpus.episode_writer import EpisodeUnit, stage_episode
+    from dataengine.manifest import read_manifest
+    from dataengine.plan import PlanUnit, pinned_contract, plan_unit
+    from dataengine.sources import list_episodes
+    from dataengine.writer import placements_from_manifest
+
+    info = json.loads((out / "meta" / "plan.json").read_text())
+    path, sha = info["contract_path"], info["contract_sha256"]
+    lc = pinned_contract(path, sha)
+    refs = {(str(r.source), r.episode_id): r for r in list_episodes(lc).refs}
+    placements, _, _ = placements_from_manifest(read_manifest(out / "meta" / "manifest.parquet"), sha)
+    units = [(refs[(p.source, p.episode_key)], p) for p in placements]
+    plan_unit(PlanUnit(path, sha, units[0][0]))
+    stage_episode(EpisodeUnit(str(out), path, *units[0], 1))
+    c1 = c2 = 0.0
+    for ref, p in units:
+        t = time.process_time()
+        plan_unit(PlanUnit(path, sha, ref))
+        c1 += time.process_time() - t
+        t = time.process_time()
+        stage_episode(EpisodeUnit(str(out), path, ref, p, 1))
+        c2 += time.process_time() - t
+    return c1 / len(units), c2 / len(units)
+
+
 def spread(xs: list[float], unit: str = "x") -> str:
     return f"median {np.median(xs):.2f}{unit} (range {min(xs):.2f}-{max(xs):.2f}{unit})"
 
@@ -117,7 +149,7 @@ def main() -> None:
         write_synthetic(big, SynthConfig(episodes=4 * a.episodes, **cfg))
         contract = str(src / "contract.yaml")
         t_start, _ = run_cli("--help")
-        cheaper, vs_floor, split, rows = [], [], [], []
+        cheaper, in_process, vs_floor, split, rows = [], [], [], [], []
         for rep in range(a.reps):
             o, o4 = tmp / f"o{rep}", tmp / f"o4x{rep}"
             t1, _ = run_cli("plan", contract, "-o", str(o), "--workers", "1")
@@ -127,6 +159,8 @@ def main() -> None:
             k = 3 * a.episodes
             e1, e2 = (t1b - t1) / k, (t2b - t2) / k
             cheaper.append(e2 / max(e1, 1e-4))
+            c1, c2 = per_episode(o4)
+            in_process.append(c2 / c1)
             out_c = tmp / f"c{rep}"
             if rep % 2 == 0:  # alternate which goes first
                 tc, tf = run_cli("convert", contract, "-o", str(out_c))[0], floor_cli(src)
@@ -137,7 +171,8 @@ def main() -> None:
             tw1, _ = run_cli("convert", contract, "-o", str(tmp / f"w1_{rep}"), "--workers", "1")
             split.append(tw1 / tc)
             rows.append(
-                f"   rep {rep + 1}: pass 1 {1e3 * e1:.0f} ms vs pass 2 {1e3 * e2:.0f} ms per episode; convert "
+                f"   rep {rep + 1}: per episode in process, CPU: pass 1 {1e3 * c1:.1f} ms vs pass 2 {1e3 * c2:.0f} ms; "
+                f"whole-command slope: {1e3 * e1:.0f} vs {1e3 * e2:.0f} ms; convert "
                 f"{tc:.2f} s (--workers 1: {tw1:.2f} s) vs floor {tf:.2f} s"
             )
         n = frames_of(tmp / "c0")
@@ -147,8 +182,11 @@ def main() -> None:
         )
         print(f"   (process start-up and imports alone: {t_start:.2f} s per command)")
         print(
-            f"1. pass 1 vs pass 2 per episode (slope from {a.episodes} to {4 * a.episodes} episodes): pass 1 is "
-            f"{spread(cheaper)} cheaper; goal >= 50x: {'met' if min(cheaper) >= 50 else 'NOT met'}"
+            f"1. pass 1 vs pass 2 per episode, in process (CPU, {4 * a.episodes} episodes): pass 1 is "
+            f"{spread(in_process)} cheaper; goal >= 50x: {'met' if min(in_process) >= 50 else 'NOT met'}"
+        )
+        print(
+            f"   the whole-command slope from {a.episodes} to {4 * a.episodes} episodes (noisy): {spread(cheaper)}"
         )
         print(
             f"2. convert vs floor (bare read + AV1 encode, both whole commands): {spread(vs_floor)} the floor; "

@@ -90,3 +90,25 @@ def test_variable_length_messages_fall_back(tmp_path):
     req = [StreamRequest("/js", (FieldRequest("a", "position", names=("ja",)),))]
     ep = ros.read(EpisodeRef("ros2-mcap", bag, "bag"), req)
     np.testing.assert_array_equal(ep.streams["/js"].values["a"][:, 0], np.arange(10.0))
+
+
+def test_a_layout_found_in_one_bag_is_reused_only_for_the_same_name_list(tmp_path, monkeypatch):
+    """Layouts are cached across episodes; a second bag of the same type and byte length whose name list
+    is another order must get its own offsets (read by name, not by the first bag's index)."""
+    monkeypatch.setattr(batch_decode, "_LAYOUTS", {})
+    req = [StreamRequest("/js", (FieldRequest("a", "position", names=("ja",)),))]
+    pos = [[float(k), 100.0 + k] for k in range(10)]
+    for name, names in (("first", ["ja", "jb"]), ("same", ["ja", "jb"]), ("swapped", ["jb", "ja"])):
+        _jointstate_bag(tmp_path / name, [names] * 10, pos)
+    found = []
+    real = batch_decode._find_layout
+    monkeypatch.setattr(batch_decode, "_find_layout", lambda *a: found.append(a[2]) or real(*a))
+    got = {}
+    for name in ("first", "same", "swapped"):
+        ep = ros.read(EpisodeRef("ros2-mcap", tmp_path / name, "bag"), req)
+        assert ep.ok, ep.errors
+        got[name] = ep.streams["/js"].values["a"][:, 0]
+    assert len(found) == 2  # "same" reused the first bag's layout; "swapped" found its own
+    np.testing.assert_array_equal(got["first"], np.arange(10.0))
+    np.testing.assert_array_equal(got["same"], np.arange(10.0))
+    np.testing.assert_array_equal(got["swapped"], 100.0 + np.arange(10.0))
