@@ -55,7 +55,7 @@ def _episode_rows(root: Path, info: dict) -> list[dict]:
         raise AdapterError(f"{root}: meta/episodes/chunk-*/file-*.parquet is missing")
     rows: list[dict] = []
     for f in files:
-        t = pq.read_table(f, columns=[c for c in pq.read_schema(f).names if not c.startswith("stats/")])
+        t = pq.ParquetFile(f).read(columns=[c for c in pq.read_schema(f).names if not c.startswith("stats/")])
         rows.extend(t.to_pylist())
     return sorted(rows, key=lambda r: r["episode_index"])
 
@@ -72,7 +72,7 @@ def _tasks(root: Path, info: dict) -> dict[int, str]:
     p = root / "meta" / "tasks.parquet"
     if not p.is_file():
         return {}
-    rows = pq.read_table(p).to_pylist()
+    rows = pq.ParquetFile(p).read().to_pylist()
     return {int(r["task_index"]): r.get("task", r.get("__index_level_0__")) for r in rows}
 
 
@@ -213,7 +213,7 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
         ep.error("data", "missing_data", f"data file {data.relative_to(root)} is missing")
         return ep
     try:
-        table = pq.read_table(data)
+        table = pq.ParquetFile(data).read()
     except Exception as e:
         ep.error("data", "unreadable", f"{data.relative_to(root)}: {type(e).__name__}: {e}")
         return ep
@@ -366,7 +366,7 @@ def _video_offsets(files: list[Path], fps: float) -> list[float]:
         if not {"timestamp", "frame_index"} <= set(names):
             continue
         cols = ["timestamp", "frame_index"] + (["episode_index"] if "episode_index" in names else [])
-        t = pq.read_table(f, columns=cols)
+        t = pq.ParquetFile(f).read(columns=cols)
         ts = t.column("timestamp").to_numpy().astype(np.float64)
         fi = t.column("frame_index").to_numpy().astype(np.float64)
         ep = t.column("episode_index").to_numpy() if "episode_index" in cols else np.zeros(len(ts))
@@ -385,6 +385,6 @@ def _column_range(files: list[Path], column: str) -> dict | None:
     acc = RangeAccumulator()
     for f in files:
         if column in pq.read_schema(f).names:
-            col = pq.read_table(f, columns=[column]).column(column).combine_chunks()
+            col = pq.ParquetFile(f).read(columns=[column]).column(column).combine_chunks()
             acc.add(np.asarray(col.to_pylist(), dtype=np.float64))
     return acc.as_dict()

@@ -463,12 +463,13 @@ def _run_write(
 
     from .atomic import OutputError
     from .corpus import format as fmt
+    from .tables import read_columns
     from .writer import write
 
     manifest = out_dir / fmt.MANIFEST
     if not manifest.is_file():
         raise OutputError(f"{out_dir}: no plan here (run `dataengine plan` first)")
-    rows = pq.read_table(manifest, columns=["status"]).column("status").to_pylist()
+    rows = read_columns(pq.ParquetFile(manifest), ["status"]).column("status").to_pylist()
     with _progress_bar("pass 2 (write)") as p:
         task = p.add_task("write", total=rows.count("retained"), note="")
         return write(
@@ -629,9 +630,10 @@ def _planned(out_dir: Path) -> dict:
     import pyarrow.parquet as pq
 
     from .corpus import format as fmt
+    from .tables import read_columns
 
     try:
-        rows = pq.read_table(out_dir / fmt.MANIFEST, columns=["status", "reason"]).to_pylist()
+        rows = read_columns(pq.ParquetFile(out_dir / fmt.MANIFEST), ["status", "reason"]).to_pylist()
     except (OSError, ValueError):
         return {"retained": 1}
     counts: dict[str, int] = {}

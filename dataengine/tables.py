@@ -13,11 +13,23 @@ def read_table(path: Path, columns: list[str] | None = None):
     import pyarrow.parquet as pq
 
     try:
-        return pq.read_table(path, columns=columns)
+        return read_columns(pq.ParquetFile(path), columns)
     except FileNotFoundError:
         raise EngineError(f"{path}: missing") from None
     except (OSError, pa.ArrowException) as e:
         raise EngineError(f"{path}: unreadable parquet ({type(e).__name__}: {e})") from None
+
+
+def read_columns(pf, columns: list[str] | None = None):
+    """pq.ParquetFile.read, refusing a missing column as pq.read_table does (ParquetFile drops it silently).
+    ParquetFile rather than pq.read_table: the latter imports pyarrow.dataset, about 0.05 s per process."""
+    import pyarrow as pa
+
+    if columns is not None:
+        missing = [c for c in columns if c not in pf.schema_arrow.names]
+        if missing:
+            raise pa.ArrowInvalid(f"no column {', '.join(map(repr, missing))}")
+    return pf.read(columns=columns)
 
 
 def schema_names(path: Path) -> list[str]:

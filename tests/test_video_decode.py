@@ -81,7 +81,7 @@ def _reference_black_or_flat(f: np.ndarray) -> bool:
 
 
 def test_the_cheap_black_and_flat_tests_decide_exactly_as_the_full_frame_would():
-    # camera_problem clears most frames from a sixteenth of their pixels: on frames built to sit on the
+    # camera_problem clears most frames from a 64th of their pixels: on frames built to sit on the
     # thresholds (grey exactly 20, one bright pixel, a faint texture the stride misses) it must agree
     # with the full-frame definition every time
     from dataengine.corpus.episode_writer import camera_problem
@@ -97,7 +97,10 @@ def test_the_cheap_black_and_flat_tests_decide_exactly_as_the_full_frame_would()
     sparse = np.full((48, 64, 3), 128, np.uint8)
     sparse[1::4, 1::4] = 200  # texture only between the sampled pixels
     cases.append(sparse)
-    for scale in (0.2, 0.6, 1.0, 1.5, 3.0, 8.0):
+    faint = np.full((48, 64, 3), 128, np.uint8)
+    faint[3::8, 5::8] = 140  # a faint texture the 8x8 stride misses entirely
+    cases.append(faint)
+    for scale in (0.2, 0.6, 1.0, 1.5, 3.0, 6.0, 8.0, 9.0, 12.0):
         cases.append(np.clip(128 + rng.normal(0, scale, (48, 64, 3)), 0, 255).astype(np.uint8))
     for level in (18, 20, 21, 25):
         cases.append(np.clip(level + rng.normal(0, 3, (48, 64, 3)), 0, 255).astype(np.uint8))

@@ -50,7 +50,7 @@ class Dataset:
 
 
 def read_tasks(path: Path) -> dict[str, int]:
-    t = pq.read_table(path)
+    t = pq.ParquetFile(path).read()
     cols = t.column_names
     text_col = next((c for c in ("__index_level_0__", "task") if c in cols), None)
     if text_col is None or "task_index" not in cols:
@@ -64,7 +64,7 @@ def _episodes(path: Path) -> list[dict]:
     rows = []
     for f in sorted(path.glob("chunk-*/file-*.parquet")):
         names = pq.ParquetFile(f).schema_arrow.names
-        t = pq.read_table(f, columns=[c for c in names if not c.startswith("stats/")])
+        t = pq.ParquetFile(f).read(columns=[c for c in names if not c.startswith("stats/")])
         rel = f"{EPISODES_DIR}/{f.relative_to(path).as_posix()}"
         rows += [
             r | {"meta/_file": rel, "meta/_row": k}
@@ -82,7 +82,7 @@ def load(root: Path) -> Dataset:
         "meta/contract.yaml": ("contract", lambda p: yaml.safe_load(p.read_text())),
         "meta/stats.json": ("stats", lambda p: json.loads(p.read_text())),
         "meta/tasks.parquet": ("tasks", read_tasks),
-        "meta/manifest.parquet": ("manifest", lambda p: pq.read_table(p).to_pylist()),
+        "meta/manifest.parquet": ("manifest", lambda p: pq.ParquetFile(p).read().to_pylist()),
         EPISODES_DIR: ("episodes", _episodes),
     }
     for rel, (attr, read) in readers.items():

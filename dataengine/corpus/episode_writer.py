@@ -177,21 +177,26 @@ def _moving(ce, a: int, b: int) -> np.ndarray:
 def camera_problem(frames: list[np.ndarray], moving: np.ndarray) -> tuple[str, str] | None:
     """(reason code, message) for a camera that shows nothing or stops, found when its pixels are decoded
     in pass 2: the episode is rejected, never written for the validator to fail."""
-    thumbs = []
-    seen: dict[int, np.ndarray] = {}  # a message serving several grid steps is one shared image
+    if not frames:
+        return None
+    rows: dict[int, int] = {}  # a message serving several grid steps is one shared image: checked once
+    picks, order = [], []
+    s0, s1 = max(1, frames[0].shape[0] // 16), max(1, frames[0].shape[1] // 16)
     for k, f in enumerate(frames):
-        thumb = seen.get(id(f))
-        if thumb is None:
+        j = rows.get(id(f))
+        if j is None:
             problem = _black_or_flat(f)
             if problem is not None:
                 return "t0_camera_black", f"frame {k} is black or flat ({problem})"
-            s0, s1 = max(1, f.shape[0] // 16), max(1, f.shape[1] // 16)
-            pick = f[::s0, ::s1][:16, :16]
-            thumb = seen[id(f)] = (pick.mean(axis=2) if f.ndim == 3 else pick).astype(np.float32)
-        thumbs.append(thumb)
+            j = rows[id(f)] = len(picks)
+            picks.append(f[::s0, ::s1][:16, :16])
+        order.append(j)
+    thumbs = np.stack(picks)
+    thumbs = (thumbs.mean(axis=3) if thumbs.ndim == 4 else thumbs).astype(np.float32)[order]
+    alike = (np.abs(np.diff(thumbs, axis=0)).mean(axis=(1, 2)) < FROZEN_DIFF).tolist()
     run = 0
-    for k in range(len(thumbs) - 1):
-        run = run + 1 if np.abs(thumbs[k + 1] - thumbs[k]).mean() < FROZEN_DIFF else 0
+    for k, same in enumerate(alike):
+        run = run + 1 if same else 0
         if run >= FROZEN_FRAMES - 1:
             s = k + 1 - run
             if k < len(moving) and moving[s : k + 1].mean() > 0.5:
@@ -200,17 +205,24 @@ def camera_problem(frames: list[np.ndarray], moving: np.ndarray) -> tuple[str, s
 
 
 def _black_or_flat(f: np.ndarray) -> str | None:
-    """The grey frame's max <= BLACK_LEVEL or std < FLAT_STD, decided exactly, but from a sixteenth of the
+    """The grey frame's max <= BLACK_LEVEL or std < FLAT_STD, decided exactly, but from a 64th of the
     pixels for any frame that is clearly neither (the full-frame grey costs more than the AV1 encode's
-    input conversion). Grey >= the brightest channel / 3, and a 4x4-strided sample's std is at most 4x the
-    frame's, so the cheap tests can only clear a frame, never condemn one."""
-    if int(f.max()) > 3 * BLACK_LEVEL:
-        sub = f[::4, ::4]
-        if float((sub.mean(axis=2) if f.ndim == 3 else sub).std()) >= 4 * FLAT_STD:
+    input conversion). Grey >= the brightest channel / 3, a sample's max is at most the frame's, and an
+    8x8-strided sample's std is at most 8x the frame's (its squared deviations are a subset of the frame's,
+    with >= 1/64 of its pixels), so the cheap tests can only clear a frame, never condemn one."""
+    sub = f[::8, ::8]
+    if int(sub.max()) > 3 * BLACK_LEVEL:
+        if float((sub.mean(axis=2) if f.ndim == 3 else sub).std()) >= 8 * FLAT_STD:
             return None
-    g = f.mean(axis=2) if f.ndim == 3 else f
-    if g.max() <= BLACK_LEVEL or g.std() < FLAT_STD:
-        return f"max {g.max():.0f}, std {g.std():.2f}"
+    if f.ndim == 3:  # 3x the grey frame in exact integers: 12x faster than a float mean over channels
+        g3 = f[..., 0].astype(np.uint16)
+        g3 += f[..., 1]
+        g3 += f[..., 2]
+        top, std = g3.max() / 3, g3.std() / 3
+    else:
+        top, std = f.max(), f.std()
+    if top <= BLACK_LEVEL or std < FLAT_STD:
+        return f"max {top:.0f}, std {std:.2f}"
     return None
 
 

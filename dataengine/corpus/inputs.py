@@ -45,7 +45,7 @@ def record_path(out: Path, profile: str) -> Path:
 
 def read_record(out: Path, profile: str) -> dict[str, SourceFile]:
     try:
-        rows = pq.read_table(record_path(out, profile)).to_pylist()
+        rows = pq.ParquetFile(record_path(out, profile)).read().to_pylist()
     except (OSError, pa.ArrowInvalid):
         return {}
     return {r["path"]: SourceFile(**r) for r in rows}

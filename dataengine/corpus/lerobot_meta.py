@@ -255,7 +255,7 @@ class EpisodeStatsWriter:
         if not self.queue:
             raise EngineError("meta/episodes: the data files hold more episodes than it lists")
         self.path = self.queue.pop(0)
-        t = pq.read_table(self.path)
+        t = pq.ParquetFile(self.path).read()
         self.base = t.select([c for c in t.column_names if not c.startswith("stats/")])
         self.order = self.base.column("episode_index").to_pylist()
         self.pos, self.pending = 0, []

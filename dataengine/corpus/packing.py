@@ -181,7 +181,7 @@ def _concat_parquet(parts: list[Path], dst: Path) -> None:
     try:
         writer = None
         for p in parts:
-            t = pq.read_table(p)
+            t = pq.ParquetFile(p).read()
             if writer is None:
                 writer = pq.ParquetWriter(tmp, t.schema)
             writer.write_table(t, row_group_size=max(t.num_rows, 1))

@@ -360,7 +360,7 @@ def fix_lerobot_global_index(root: Path, episode_rows: list[dict]) -> None:
     start = 0
     for row in sorted(episode_rows, key=lambda r: r["episode_index"]):
         p = root / "data" / "chunk-000" / f"episode_{row['episode_index']:06d}.parquet"
-        t = pq.read_table(p)
+        t = pq.ParquetFile(p).read()
         t = t.set_column(
             t.schema.get_field_index("index"),
             "index",
