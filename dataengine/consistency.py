@@ -11,6 +11,8 @@ that reason, and the message names the contract field to check, with the unit fa
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .canonicalize import CanonicalEpisode, joint_slots
@@ -357,35 +359,30 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
     for which, arr, mask in (("state", ce.state, ce.state_mask), ("action", ce.action, ce.action_mask)):
         flagged = np.zeros(ce.num_frames, dtype=bool)
         worst = None
-        for d in _moving_dims(lay, mask):
-            v = arr[:, d]
-            if len(v) < 5:
-                continue
+        dims = _moving_dims(lay, mask)
+        if dims and ce.num_frames >= 5:  # every slot at once: one column per moving slot
+            v = arr[:, dims]
             fin = np.isfinite(v)
-            typical = float(np.nanmedian(np.abs(np.diff(v)))) + 1e-9
-            out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
-            with np.errstate(invalid="ignore"):
+            with np.errstate(invalid="ignore"), warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN slot: its median is NaN
+                typical = np.nanmedian(np.abs(np.diff(v, axis=0)), axis=0) + 1e-9
+                out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
                 small = np.minimum(np.abs(out_), np.abs(back))
                 hit = (
                     (np.sign(out_) == np.sign(back))
-                    & (small > max(th.spike_factor * typical, th.spike_min))
+                    & (small > np.maximum(th.spike_factor * typical, th.spike_min))
                     & (np.abs(v[2:] - v[:-2]) < 0.25 * small)
                     & fin[1:-1]
                     & fin[:-2]
                     & fin[2:]
                 )
-            idx = np.flatnonzero(hit) + 1
-            idx = idx[~skip[idx]]
-            if len(idx):
-                flagged[idx] = True
-                if worst is None:
-                    worst = (
-                        lay.slot_names()[d],
-                        int(idx[0]),
-                        float(v[idx[0]]),
-                        float(v[idx[0] - 1]),
-                        float(v[idx[0] + 1]),
-                    )
+            hit &= ~skip[1:-1, None]
+            flagged[1:-1] = hit.any(axis=1)
+            cols = np.flatnonzero(hit.any(axis=0))
+            if len(cols):
+                j = int(cols[0])
+                k = int(np.flatnonzero(hit[:, j])[0]) + 1
+                worst = (lay.slot_names()[dims[j]], k, float(v[k, j]), float(v[k - 1, j]), float(v[k + 1, j]))
         if worst is not None:
             name, k, x, a, b = worst
             out.append(
