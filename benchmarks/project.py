@@ -17,7 +17,12 @@ cluster overhead. Assumptions, printed with the result:
 - per-core throughput scales linearly with cores (one worker per core), as `convert.py` 3 measures within
   noise on 2 cores;
 - the cluster overhead factor is `corpus.py`'s Ray measurement (1.02x of local on a 2-node simulated
-  cluster), passed as --overhead.
+  cluster), passed as --overhead;
+- content: the synthetic cameras are simple pictures at 15 Hz, so consecutive grid steps often repeat a
+  frame, which AV1 encodes almost for free. When the shared fixtures are there, the same number of frames
+  of the written synthetic video and of a real 640x480 camera (the Unitree G1 LeRobot fixture, 30 Hz,
+  every frame distinct) are encoded at the dataset's settings on one thread, and the projection is
+  repeated at the synthetic rate times (synthetic encode cost / real encode cost): real content.
 
 Usage: python benchmarks/project.py [--nodes 100 --cores 16 --reps 3 --seconds 8]
 """
@@ -49,6 +54,24 @@ def convert_wall(src: Path, out: Path) -> float:
     return time.perf_counter() - t
 
 
+def content_factor(out: Path, n: int = 150) -> float | None:
+    """Encode CPU seconds of n frames of the written synthetic video over those of n real camera frames,
+    at the dataset's preset, one thread (video_presets.py's encoder); None without the fixtures."""
+    from video_presets import CLIPS, encode, frames_of
+
+    real = CLIPS["G1 head 640x480"]
+    if not real.is_file():
+        print(f"content: no real camera fixture at {real}; the projection is for the synthetic content only")
+        return None
+    from dataengine.corpus.format import VIDEO
+
+    synth = frames_of(next((out / "videos").rglob("*.mp4")), n)
+    real_frames = frames_of(real, n)
+    preset = int(VIDEO["preset"])
+    costs = [(encode(synth, preset)[0], encode(real_frames, preset)[0]) for _ in range(2)]
+    return min(c[0] for c in costs) / min(c[1] for c in costs)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--nodes", type=int, default=100)
@@ -76,6 +99,7 @@ def main() -> None:
             return sum(pq.read_table(p).num_rows for p in (root / "data").rglob("*.parquet"))
 
         frames, frames_small = steps(tmp / "out_0"), steps(tmp / "one_0")
+        content = content_factor(tmp / "out_0")
     # the marginal rate: the larger run's extra frames over its extra time, so start-up and per-run fixed
     # costs cancel; the worst case pairs the slowest large run with the fastest small one
     extra = (frames - frames_small) * VIEWS
@@ -88,10 +112,17 @@ def main() -> None:
         f"{', '.join(f'{w:.1f}' for w in walls)} s; {frames_small} steps in {', '.join(f'{w:.1f}' for w in small)} s: "
         f"{rate['median']:.1f} camera frames per core-second (median), {rate['worst']:.1f} (worst)"
     )
+    if content is not None:
+        rate["median, real content"] = rate["median"] * content
+        rate["worst, real content"] = rate["worst"] * content
+        print(
+            f"content: a real 640x480 camera costs {1 / content:.2f}x the synthetic video's encode per frame "
+            f"(one thread, the dataset's settings): {rate['median, real content']:.1f} frames per core-second"
+        )
     cores = a.nodes * a.cores
     for hz in (15, 25, 30):
         total = HOURS * 3600 * hz * VIEWS
-        for k in ("median", "worst"):
+        for k in rate:
             wall_h = total / (rate[k] * cores) * a.overhead / 3600
             print(
                 f"{HOURS} h at {hz} Hz, {VIEWS} views ({total / 1e9:.2f} G frames) on {a.nodes} x {a.cores} cores "

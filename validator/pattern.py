@@ -5,8 +5,8 @@ bottom half is a gradient tinted per view, BGR primary (40, 160, 220), wrist_lef
 wrist_right (200, 90, 60), scaled by a ramp between 0.3 and 1.0.
 
 Both are read from the decoded YUV 4:2:0 planes directly (no RGB conversion of the whole picture): the
-code from the luma of each block's central patch, the tint from the mean Y, U and V of the bottom half,
-converted to RGB with BT.601 (limited range) once.
+code from the luma of each block's central patch (every 2nd row and column), the tint from the mean Y, U
+and V of the bottom half (every 4th row and column), converted to RGB with BT.601 (limited range) once.
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ import numpy as np
 
 TINT_BGR = {"primary": (40, 160, 220), "wrist_left": (60, 200, 90), "wrist_right": (200, 90, 60)}
 _WEIGHTS = 1 << np.arange(16).reshape(2, 8)
+_TINTS = np.array(list(TINT_BGR.values()), dtype=np.float64)  # one row per view, in TINT_BGR's order
+_TINT_NORMS = np.linalg.norm(_TINTS, axis=1)
 
 
 def planes(yuv420: np.ndarray, h: int, w: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -29,21 +31,18 @@ def read_code(y: np.ndarray) -> int:
     h, w = y.shape
     bh, bw = (h // 2) // 2, w // 8
     grid = y[: 2 * bh, : 8 * bw].reshape(2, bh, 8, bw)[:, bh // 4 : bh - bh // 4, :, bw // 4 : bw - bw // 4]
-    bits = grid.mean(axis=(1, 3)) > 127
+    bits = grid[:, ::2, :, ::2].mean(axis=(1, 3)) > 127  # every 2nd row and column of a flat patch
     return int((bits * _WEIGHTS).sum())
 
 
 def tint_view(y: np.ndarray, u: np.ndarray, v: np.ndarray) -> str | None:
     """The view whose tint the bottom half carries (direction of its mean colour), or None if none fits."""
     h = y.shape[0]
-    my = float(y[h // 2 + 2 :].mean()) - 16.0
-    mu = float(u[h // 4 + 1 :].mean()) - 128.0
-    mv = float(v[h // 4 + 1 :].mean()) - 128.0
+    # every 4th row and column: the tint is one colour scaled by a smooth ramp
+    my = float(y[h // 2 + 2 :: 4, ::4].mean()) - 16.0
+    mu = float(u[h // 4 + 1 :: 4, ::4].mean()) - 128.0
+    mv = float(v[h // 4 + 1 :: 4, ::4].mean()) - 128.0
     bgr = np.array([1.164 * my + 2.017 * mu, 1.164 * my - 0.392 * mu - 0.813 * mv, 1.164 * my + 1.596 * mv])
-    best, score = None, -1.0
-    for view, tint in TINT_BGR.items():
-        t = np.asarray(tint, dtype=np.float64)
-        cos = float(bgr @ t / (np.linalg.norm(bgr) * np.linalg.norm(t) + 1e-9))
-        if cos > score:
-            best, score = view, cos
-    return best if score > 0.97 else None
+    cos = (_TINTS @ bgr) / (np.linalg.norm(bgr) * _TINT_NORMS + 1e-9)  # every view at once
+    k = int(np.argmax(cos))  # the first of equals, as a loop over TINT_BGR would pick
+    return list(TINT_BGR)[k] if cos[k] > 0.97 else None

@@ -90,7 +90,7 @@ def check_video(
                 if shape is not None and bad_res is None and (frame.height, frame.width) != shape:
                     bad_res = (n, shape, (frame.height, frame.width))
                 if synthetic:
-                    y, u, v = pattern.planes(frame.to_ndarray(format="yuv420p"), frame.height, frame.width)
+                    y, u, v = _yuv_planes(frame)
                     codes.append(pattern.read_code(y))
                     tv = pattern.tint_view(y, u, v)
                     if bad_tint is None and tv != view:
@@ -182,11 +182,23 @@ def _luma(frame) -> np.ndarray:
     return frame.to_ndarray(format="gray")
 
 
+def _yuv_planes(frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Y, U and V of a yuv420p frame as views of its planes (no copy of the picture); other formats
+    through PyAV's conversion."""
+    if frame.format.name != "yuv420p":
+        return pattern.planes(frame.to_ndarray(format="yuv420p"), frame.height, frame.width)
+    out = []
+    for p in frame.planes:
+        a = np.frombuffer(p, np.uint8, count=p.line_size * p.height).reshape(p.height, p.line_size)
+        out.append(a[:, : p.width])
+    return out[0], out[1], out[2]
+
+
 def _frozen_span(thumbs: list[np.ndarray], moving: np.ndarray | None) -> tuple[int, int] | None:
     """The first run of FROZEN_FRAMES pictures alike over which the state mostly moves."""
     if moving is None or len(thumbs) < FROZEN_FRAMES:
         return None
-    alike = np.array([np.abs(thumbs[k + 1] - thumbs[k]).mean() < FROZEN_DIFF for k in range(len(thumbs) - 1)])
+    alike = (np.abs(np.diff(np.stack(thumbs), axis=0)).mean(axis=(1, 2)) < FROZEN_DIFF).tolist()
     run = 0
     for k, same in enumerate(alike):
         run = run + 1 if same else 0
