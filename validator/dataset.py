@@ -74,12 +74,16 @@ def _episodes(path: Path) -> list[dict]:
     return rows
 
 
+# libyaml's parser where PyYAML has it: the pure-Python one took ~30 ms per run, a shard's fixed cost
+_YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
 def load(root: Path) -> Dataset:
     ds = Dataset(Path(root))
     readers = {
         "meta/info.json": ("info", lambda p: json.loads(p.read_text())),
         "meta/canonical.json": ("canonical", lambda p: json.loads(p.read_text())),
-        "meta/contract.yaml": ("contract", lambda p: yaml.safe_load(p.read_text())),
+        "meta/contract.yaml": ("contract", lambda p: yaml.load(p.read_text(), Loader=_YAML_LOADER)),
         "meta/stats.json": ("stats", lambda p: json.loads(p.read_text())),
         "meta/tasks.parquet": ("tasks", read_tasks),
         "meta/manifest.parquet": ("manifest", lambda p: pq.ParquetFile(p).read().to_pylist()),
