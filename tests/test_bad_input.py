@@ -89,3 +89,21 @@ def test_validator_report_paths_are_created_and_usage_errors_exit_2(synth_datase
     blocker.write_text("x")
     rc, _, err = _cli(str(synth_dataset), "--junit", str(blocker / "j.xml"), module="validator.cli")
     _one_line_error(rc, err, "j.xml: cannot write the report")
+
+
+def test_a_parquet_read_names_a_missing_column_instead_of_dropping_it(tmp_path):
+    # dataengine reads parquet through ParquetFile (pq.read_table imports pyarrow.dataset), which on its
+    # own would return a table without a requested column that the file lacks
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from dataengine.errors import EngineError
+    from dataengine.tables import read_table
+
+    path = tmp_path / "rows.parquet"
+    pq.write_table(pa.table({"status": ["retained"], "reason": [None]}), path)
+    assert read_table(path, ["status"]).column_names == ["status"]
+    with pytest.raises(EngineError, match=r"rows\.parquet: unreadable parquet .*no column 'episode_uid'"):
+        read_table(path, ["status", "episode_uid"])
+    with pytest.raises(EngineError, match=r"missing"):
+        read_table(tmp_path / "absent.parquet")
