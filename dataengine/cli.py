@@ -459,7 +459,6 @@ def _run_write(
     data_mb: float | None = None,
     video_mb: float | None = None,
 ):
-    import pyarrow.parquet as pq
 
     from .atomic import OutputError
     from .corpus import format as fmt
@@ -469,7 +468,7 @@ def _run_write(
     manifest = out_dir / fmt.MANIFEST
     if not manifest.is_file():
         raise OutputError(f"{out_dir}: no plan here (run `dataengine plan` first)")
-    rows = read_columns(pq.ParquetFile(manifest), ["status"]).column("status").to_pylist()
+    rows = read_columns(manifest, ["status"]).column("status").to_pylist()
     with _progress_bar("pass 2 (write)") as p:
         task = p.add_task("write", total=rows.count("retained"), note="")
         return write(
@@ -627,13 +626,12 @@ def write_cmd(
 def _planned(out_dir: Path) -> dict:
     """The plan's summary from its manifest (statuses and reasons only), or an empty one when there is no
     plan (`write` then says so itself)."""
-    import pyarrow.parquet as pq
 
     from .corpus import format as fmt
     from .tables import read_columns
 
     try:
-        rows = read_columns(pq.ParquetFile(out_dir / fmt.MANIFEST), ["status", "reason"]).to_pylist()
+        rows = read_columns(out_dir / fmt.MANIFEST, ["status", "reason"]).to_pylist()
     except (OSError, ValueError):
         return {"retained": 1}
     counts: dict[str, int] = {}

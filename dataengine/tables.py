@@ -10,21 +10,22 @@ from .errors import EngineError
 
 def read_table(path: Path, columns: list[str] | None = None):
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     try:
-        return read_columns(pq.ParquetFile(path), columns)
+        return read_columns(path, columns)
     except FileNotFoundError:
         raise EngineError(f"{path}: missing") from None
     except (OSError, pa.ArrowException) as e:
         raise EngineError(f"{path}: unreadable parquet ({type(e).__name__}: {e})") from None
 
 
-def read_columns(pf, columns: list[str] | None = None):
-    """pq.ParquetFile.read, refusing a missing column as pq.read_table does (ParquetFile drops it silently).
-    ParquetFile rather than pq.read_table: the latter imports pyarrow.dataset, about 0.05 s per process."""
+def read_columns(path: Path, columns: list[str] | None = None):
+    """pq.read_table without its import of pyarrow.dataset (about 0.05 s per process), through ParquetFile,
+    which drops a missing column silently: refused here, as pq.read_table does. Errors are pyarrow's."""
     import pyarrow as pa
+    import pyarrow.parquet as pq
 
+    pf = pq.ParquetFile(path)
     if columns is not None:
         missing = [c for c in columns if c not in pf.schema_arrow.names]
         if missing:

@@ -177,8 +177,7 @@ def check_video(
 def _luma(frame) -> np.ndarray:
     """The luma plane without a colour conversion (decoders give yuv420p here)."""
     if frame.format.name.startswith("yuv"):
-        p = frame.planes[0]
-        return np.frombuffer(p, np.uint8).reshape(frame.height, p.line_size)[:, : frame.width]
+        return _plane(frame.planes[0])
     return frame.to_ndarray(format="gray")
 
 
@@ -187,11 +186,15 @@ def _yuv_planes(frame) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     through PyAV's conversion."""
     if frame.format.name != "yuv420p":
         return pattern.planes(frame.to_ndarray(format="yuv420p"), frame.height, frame.width)
-    out = []
-    for p in frame.planes:
-        a = np.frombuffer(p, np.uint8, count=p.line_size * p.height).reshape(p.height, p.line_size)
-        out.append(a[:, : p.width])
-    return out[0], out[1], out[2]
+    y, u, v = (_plane(p) for p in frame.planes)
+    return y, u, v
+
+
+def _plane(p) -> np.ndarray:
+    """One plane of a decoded frame as an (height, width) view of its buffer (rows padded to line_size)."""
+    return np.frombuffer(p, np.uint8, count=p.line_size * p.height).reshape(p.height, p.line_size)[
+        :, : p.width
+    ]
 
 
 def _frozen_span(thumbs: list[np.ndarray], moving: np.ndarray | None) -> tuple[int, int] | None:
