@@ -68,13 +68,7 @@ class TopicMessages:
         bufs, which, start, length = self._flat()
         if len(start) and int(length.min()) < offset + width:
             return None
-        out = np.empty((len(start), width), dtype=np.uint8)
-        cols = np.arange(offset, offset + width)
-        for k, b in enumerate(bufs):
-            sel = which == k
-            if sel.any():
-                out[sel] = b[start[sel][:, None] + cols]
-        return out
+        return _rows(bufs, which, start + offset, width)
 
     def header_stamps(self) -> np.ndarray | None:
         """The CDR header stamp (int32 sec, uint32 nanosec after the 4-byte encapsulation) of every message."""
@@ -113,10 +107,23 @@ class RawMessages(Sequence):
     def packed(self) -> np.ndarray | None:
         if len(self) == 0 or not (self._length == self._length[0]).all():
             return None
-        views = [memoryview(b) for b in self._bufs]  # one join of slices beats fancy indexing here
-        pieces = zip(self._which.tolist(), self._start.tolist(), self._length.tolist(), strict=True)
-        joined = b"".join([views[w][s : s + n] for w, s, n in pieces])
-        return np.frombuffer(joined, dtype=np.uint8).reshape(len(self), int(self._length[0]))
+        return _rows(self._bufs, self._which, self._start, int(self._length[0]))
+
+
+def _rows(bufs: list[np.ndarray], which: np.ndarray, start: np.ndarray, width: int) -> np.ndarray:
+    """(N, width) uint8: bytes [start, start + width) of buffer `which` for every message. Each buffer is
+    viewed as overlapping width-byte items, one per byte offset, so that NumPy copies a message with one
+    memcpy (4x a join of memoryview slices, which made a Python object per message)."""
+    item = np.dtype((np.void, width))
+    out = np.empty(len(start), dtype=item)
+    order = np.argsort(which, kind="stable")
+    cuts = np.searchsorted(which[order], np.arange(len(bufs) + 1))
+    for k, b in enumerate(bufs):
+        idx = order[cuts[k] : cuts[k + 1]]
+        if len(idx):
+            items = np.ndarray((len(b) - width + 1,), dtype=item, buffer=b, strides=(1,))
+            out[idx] = items[start[idx]]
+    return out.view(np.uint8).reshape(len(start), width)
 
 
 @dataclass

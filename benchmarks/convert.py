@@ -149,10 +149,11 @@ def main() -> None:
         write_synthetic(big, SynthConfig(episodes=4 * a.episodes, **cfg))
         contract = str(src / "contract.yaml")
         t_start, _ = run_cli("--help")
-        cheaper, in_process, vs_floor, split, rows = [], [], [], [], []
+        cheaper, in_process, vs_floor, split, plans, rows = [], [], [], [], [], []
         for rep in range(a.reps):
             o, o4 = tmp / f"o{rep}", tmp / f"o4x{rep}"
             t1, _ = run_cli("plan", contract, "-o", str(o), "--workers", "1")
+            plans.append(t1)
             t2, _ = run_cli("write", str(o), "--workers", "1")
             t1b, _ = run_cli("plan", str(big / "contract.yaml"), "-o", str(o4), "--workers", "1")
             t2b, _ = run_cli("write", str(o4), "--workers", "1")
@@ -194,6 +195,10 @@ def main() -> None:
         )
         print(
             f"3. --workers 2 (1 encoder thread each) vs --workers 1 (encoder on both cores): speed-up {spread(split)}"
+        )
+        print(
+            f"   `dataengine plan` of {a.episodes} episodes (--workers 1, whole command): {spread(plans, ' s')}; "
+            f"goal <= 0.8 s: {'met' if max(plans) <= 0.8 else 'NOT met'}"
         )
         print("\n".join(rows))
         print("4. scaling (fresh process per run, --workers 1):")

@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 
+from . import quantiles
 from .canonicalize import CanonicalEpisode, joint_slots
 from .contract.model import BasePoseField, BaseVelocityField, Contract, JointsField
 from .findings import Finding
@@ -365,7 +366,7 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
             fin = np.isfinite(v)
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN slot: its median is NaN
-                typical = np.nanmedian(np.abs(np.diff(v, axis=0)), axis=0) + 1e-9
+                typical = quantiles.nanmedian_columns(np.abs(np.diff(v, axis=0))) + 1e-9
                 out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
                 small = np.minimum(np.abs(out_), np.abs(back))
                 hit = (

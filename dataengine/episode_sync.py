@@ -14,7 +14,7 @@ import numpy as np
 
 from adapters.types import EpisodeError, RawEpisode
 
-from . import rotations
+from . import quantiles, rotations
 from .contract import LoadedContract
 from .contract.model import BasePoseField, BaseVelocityField, FkPoseField, PoseField
 from .sources import field_requests
@@ -50,7 +50,7 @@ def default_max_age(stamps_ns, tiers) -> float:
 
     dt = np.diff(np.asarray(stamps_ns, dtype=np.int64))
     dt = dt[dt > 0]
-    period = float(np.median(dt)) / 1e9 if len(dt) else 0.0
+    period = quantiles.median(dt) / 1e9 if len(dt) else 0.0
     return max(tiers.stale_max_age_s, tiers.gap_factor * period)
 
 
@@ -65,7 +65,7 @@ def robust_span(stamps: np.ndarray) -> tuple[int, int]:
     st = np.asarray(stamps, dtype=np.int64)
     if len(st) < 20:
         return int(st.min()), int(st.max())
-    lo, hi = np.percentile(st, [2, 98])
+    lo, hi = quantiles.percentile(st, 2), quantiles.percentile(st, 98)
     width = max(float(hi - lo), 1e9)
     core = st[(st >= lo - OUTLIER_SPANS * width) & (st <= hi + OUTLIER_SPANS * width)]
     return int(core.min()), int(core.max())

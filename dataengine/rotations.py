@@ -41,9 +41,27 @@ CANONICAL_6D = RotationConvention("rot6d", layout="columns")
 # --- SO(3) projection and the 6-D form --------------------------------------------------------------
 
 
+ALREADY_ROTATION = 1e-12  # max |R^T R - I| and |det R - 1| under which a matrix is kept as it is
+
+
 def project_to_so3(m: np.ndarray) -> np.ndarray:
-    """Nearest rotation (Frobenius) to each 3x3 matrix, by SVD with the determinant fixed to +1."""
+    """Nearest rotation (Frobenius) to each 3x3 matrix, by SVD with the determinant fixed to +1.
+
+    A matrix that is already a rotation to ALREADY_ROTATION (every one made from a quaternion or by FK)
+    is returned as it is: the SVD would move it by less than that, and the batched SVD was the largest
+    single cost of canonicalising a pose stream."""
     m = np.asarray(m, dtype=np.float64)
+    if m.ndim == 2:
+        return project_to_so3(m[None])[0]
+    out = m.copy()
+    err, det = orthonormality_error(m)
+    need = ~((err <= ALREADY_ROTATION) & (det <= ALREADY_ROTATION))  # NaN entries are projected too
+    if need.any():
+        out[need] = _svd_project(m[need])
+    return out
+
+
+def _svd_project(m: np.ndarray) -> np.ndarray:
     u, _, vt = np.linalg.svd(m)
     d = np.sign(np.linalg.det(u @ vt))
     d = np.where(d == 0, 1.0, d)

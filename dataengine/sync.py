@@ -20,6 +20,8 @@ from typing import Literal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from . import quantiles
+
 Mode = Literal["asof", "interp", "hold"]
 
 
@@ -191,7 +193,7 @@ def resample(
         non_finite,
         jumps,
         int(np.count_nonzero(amb)),
-        float(np.percentile(ages, 95)) if len(ages) else None,
+        quantiles.percentile(ages, 95) if len(ages) else None,
     )
     return Synced(out, valid, diag, stale_m & ~amb, amb, nonfin_m & ~amb)
 

@@ -23,7 +23,7 @@ import numpy as np
 
 from adapters.types import RawEpisode
 
-from . import rotations
+from . import quantiles, rotations
 from .canonicalize import CanonicalEpisode
 from .consistency import consistency
 from .contract.model import Contract
@@ -349,7 +349,7 @@ def timing_masks(
     fwd = dt > 0
     if not fwd.any():
         return gap, jit, 0.0, 0.0
-    nominal = float(np.median(dt[fwd]))
+    nominal = quantiles.median(dt[fwd])
     dev = np.where(fwd, np.abs(dt - nominal) / nominal, 0.0)
     is_gap = fwd & (dt > gap_factor * nominal)
     is_jit = fwd & ~is_gap & (dev > jitter_frac)

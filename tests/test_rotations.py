@@ -114,6 +114,26 @@ def test_svd_projection_gives_nearest_rotation(q, noise):
     np.testing.assert_allclose(R.project_to_so3(m), m, atol=1e-12)  # a rotation is its own projection
 
 
+def test_svd_projection_keeps_rotations_and_projects_only_the_rest():
+    rng = np.random.default_rng(3)
+    rots = Rotation.random(6, random_state=rng).as_matrix()
+    m = rots.copy()
+    m[1] += rng.normal(scale=1e-3, size=(3, 3))  # drifted
+    m[3] = np.diag([1.0, 1.0, -1.0])  # a reflection
+    m[4] *= 1.01  # scaled
+    m[5] += 1e-9  # off by more than ALREADY_ROTATION: projected, not kept
+    p = R.project_to_so3(m)
+    for k in (0, 2):
+        assert np.array_equal(p[k], m[k])  # kept bit for bit
+    for k in (1, 3, 4, 5):
+        assert not np.array_equal(p[k], m[k])
+        np.testing.assert_allclose(p[k].T @ p[k], np.eye(3), atol=1e-12)
+        assert np.linalg.det(p[k]) > 0
+    np.testing.assert_allclose(p[4], rots[4], atol=1e-12)
+    np.testing.assert_allclose(p[5], rots[5], atol=1e-8)
+    assert np.array_equal(R.project_to_so3(m[0]), m[0])  # one matrix as well as a batch
+
+
 def test_svd_projection_fixes_reflections():
     p = R.project_to_so3(np.diag([1.0, 1.0, -1.0]))
     assert np.linalg.det(p) > 0

@@ -110,3 +110,42 @@ def test_the_cheap_black_and_flat_tests_decide_exactly_as_the_full_frame_would()
         assert (got is not None) == _reference_black_or_flat(f), f
         verdicts.append(got is not None)
     assert any(verdicts) and not all(verdicts)  # the cases sit on both sides
+
+
+def _encode_each_frame_afresh(path, frames, fmt, fps):
+    """The plain PyAV loop: every grid step its own frame, converted by the encoder itself."""
+    import av
+
+    from dataengine.corpus.format import VIDEO
+
+    h, w = frames[0].shape[:2]
+    with av.open(str(path), "w", format="mp4") as c:
+        s = c.add_stream(VIDEO["codec"], rate=int(fps))
+        s.width, s.height, s.pix_fmt = w - w % 2, h - h % 2, VIDEO["pix_fmt"]
+        s.codec_context.gop_size = VIDEO["gop"]
+        s.options = {"crf": VIDEO["crf"], "preset": VIDEO["preset"], "svtav1-params": "lp=1"}
+        for img in frames:
+            vf = av.VideoFrame.from_ndarray(np.ascontiguousarray(img[: h - h % 2, : w - w % 2]), format=fmt)
+            for p in s.encode(vf):
+                c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+
+
+@pytest.mark.parametrize("size", [(48, 64), (49, 65)])
+def test_a_frame_serving_several_steps_is_converted_once_and_encodes_the_same_bytes(tmp_path, size):
+    rng = np.random.default_rng(1)
+    images = []
+    for _ in range(6):
+        img = rng.integers(0, 255, (*size, 3), dtype=np.uint8)
+        img.flags.writeable = False
+        images.append(img)
+    frames = [images[k] for k in (0, 0, 1, 1, 2, 3, 3, 4, 5, 5, 5)]  # 15 Hz under 25 Hz, and a stall
+    video.encode_video(tmp_path / "ours.mp4", frames, "bgr24", 25.0, 1)
+    _encode_each_frame_afresh(tmp_path / "plain.mp4", [f.copy() for f in frames], "bgr24", 25.0)
+    assert (tmp_path / "ours.mp4").read_bytes() == (tmp_path / "plain.mp4").read_bytes()
+    import av
+
+    with av.open(str(tmp_path / "ours.mp4")) as c:
+        pts = [f.pts for f in c.decode(video=0)]
+    assert len(pts) == len(frames) and pts == sorted(set(pts))  # one picture per step, in order

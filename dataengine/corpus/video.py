@@ -116,10 +116,16 @@ def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, thr
             s.options = {"crf": VIDEO["crf"], "preset": VIDEO["preset"]}
             if threads > 0:
                 s.options = {**s.options, "svtav1-params": f"lp={threads}"}
-            for img in frames:
-                vf = av.VideoFrame.from_ndarray(
-                    np.ascontiguousarray(img[: h - h % 2, : w - w % 2]), format=fmt
-                )
+            last, vf = None, None
+            for i, img in enumerate(frames):
+                # a slower camera's frame serves several grid steps (the same array each time): convert
+                # it to the encoder's pixel format once, with the conversion the encoder would apply
+                if img is not last:
+                    vf = av.VideoFrame.from_ndarray(
+                        np.ascontiguousarray(img[: h - h % 2, : w - w % 2]), format=fmt
+                    ).reformat(format=VIDEO["pix_fmt"])
+                    last = img
+                vf.pts = i
                 for p in s.encode(vf):
                     c.mux(p)
             for p in s.encode():
