@@ -365,7 +365,7 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
             v = arr[:, dims]
             fin = np.isfinite(v)
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # an all-NaN slot: its median is NaN
+                warnings.simplefilter("ignore", RuntimeWarning)  # NaN steps of a slot that drops out (masked below)
                 typical = quantiles.nanmedian_columns(np.abs(np.diff(v, axis=0))) + 1e-9
                 out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
                 small = np.minimum(np.abs(out_), np.abs(back))
