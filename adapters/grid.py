@@ -42,7 +42,8 @@ def select(
                 f"names ({', '.join(feature_names)})",
             )
             return None
-        return rows[:, [feature_names.index(n) for n in req.names]]
+        ep.columns[req.key] = tuple(feature_names.index(n) for n in req.names)
+        return rows[:, list(ep.columns[req.key])]
     if req.indices:
         if max(req.indices) >= rows.shape[1] or min(req.indices) < -rows.shape[1]:
             ep.error(
@@ -51,5 +52,6 @@ def select(
                 f"{stream}: rows have {rows.shape[1]} values, index {max(req.indices)} requested",
             )
             return None
+        ep.columns[req.key] = tuple(k % rows.shape[1] for k in req.indices)
         return rows[:, list(req.indices)]
     return rows

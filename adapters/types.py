@@ -119,6 +119,9 @@ class RawEpisode:
     images: dict[str, ImageStream] = field(default_factory=dict)
     metadata: dict[str, Any] = field(default_factory=dict)
     errors: list[EpisodeError] = field(default_factory=list)
+    # row-per-step formats: the columns each request's names or indices resolved to, so that two fields
+    # reading one column can be told apart from two that read neighbours
+    columns: dict[str, tuple[int, ...]] = field(default_factory=dict)
 
     @property
     def ok(self) -> bool:

@@ -188,6 +188,48 @@ def joint_velocity_against_position(
     return out
 
 
+def degrees_that_are_radians(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout
+) -> list[Finding]:
+    """An arm's joints declared in degrees that stay within 2 pi of zero for a whole episode while moving are
+    radians. Converting them divides every angle by 57.3, which leaves them inside any URDF limit and, with
+    no velocity stream, nothing else disagrees; but no arm manipulates with all its joints within 6.3
+    degrees of its zero pose, while every radian value does."""
+    bound = th.degree_joints_min_reach
+    if bound <= 0:
+        return []
+    out = []
+    for f in c.fields:
+        if not (isinstance(f, JointsField) and f.unit == "deg" and f.target.endswith(".joints")):
+            continue
+        if f.width < 3 or (f.role == "action" and f.action.type != "joint_target"):
+            continue  # a delta or rate is small in any unit
+        arr = ce.state if f.role == "state" else ce.action
+        q = np.degrees(arr[:, joint_slots(lay, f)])  # the numbers as recorded
+        fin = np.isfinite(q).all(axis=1)
+        if fin.sum() < 2:
+            continue
+        reach = float(np.abs(q[fin]).max())
+        span = float(np.ptp(q[fin], axis=0).max())
+        if reach > bound or span < th.degree_joints_min_span:
+            continue  # beyond 2 pi somewhere, or too still to judge
+        out.append(
+            Finding(
+                1,
+                "t1_joint_unit",
+                f"{f.name} ({f.role}) is declared in deg, but its {f.width} joints stay within {reach:.3g} of "
+                f"zero for the whole episode while one moves {span:.3g}: radians never leave 2 pi, an arm "
+                f"recorded in degrees does (a factor of 57.3 (180/pi): degrees and radians?): check "
+                f"{f.name}'s unit (tiers.degree_joints_min_reach: 0 turns this check off)",
+                bound,
+                reach,
+                fin,
+                verdict=True,
+            )
+        )
+    return out
+
+
 def base_planarity(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Finding | None:
     """A planar (omni or differential) base turns about z only: a tilted orientation is a misread one."""
     if c.source.robot.base not in PLANAR_BASES or ce.base_tilt is None:
@@ -365,7 +407,8 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
             v = arr[:, dims]
             fin = np.isfinite(v)
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)  # NaN steps of a slot that drops out (masked below)
+                # NaN steps of a slot that drops out (masked below)
+                warnings.simplefilter("ignore", RuntimeWarning)
                 typical = quantiles.nanmedian_columns(np.abs(np.diff(v, axis=0))) + 1e-9
                 out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
                 small = np.minimum(np.abs(out_), np.abs(back))
@@ -455,7 +498,7 @@ def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layo
     """Every detector, the most specific first: the first verdict names the episode's reason (a misread
     quaternion also breaks the heading rate, but planarity says why)."""
     out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th)) if f is not None]
-    out += implausible_tcp(c, ce, th, lay)
+    out += implausible_tcp(c, ce, th, lay) + degrees_that_are_radians(c, ce, th, lay)
     out += twist_against_pose(c, ce, th, lay, skip)
     out += joint_velocity_against_position(c, ce, th, lay, skip)
     out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)

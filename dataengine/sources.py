@@ -24,16 +24,8 @@ from adapters.types import (
 )
 
 from .contract import LoadedContract
-from .contract.model import (
-    BasePoseField,
-    BaseVelocityField,
-    Contract,
-    FkPoseField,
-    GripperField,
-    JointsField,
-    PoseField,
-    ScalarField,
-)
+from .contract.model import Contract
+from .contract.reads import value_reads
 from .errors import EngineError
 from .extras import require
 
@@ -124,51 +116,10 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
 # --- contract -> requests -----------------------------------------------------------------------------
 
 
-def _sel(select) -> dict:
-    if select is None:
-        return {}
-    return {
-        "names": tuple(select.names) if select.names else None,
-        "indices": tuple(select.indices) if select.indices else None,
-    }
-
-
 def field_requests(c: Contract) -> list[tuple[str, FieldRequest]]:
     """(stream, request) for every value the contract's fields read. Keys: the field name, or
-    `<field>.<part>` for multi-part fields (position, orientation, linear, angular)."""
-    out: list[tuple[str, FieldRequest]] = []
-    for f in c.fields:
-        if isinstance(f, (JointsField, ScalarField, GripperField)):
-            out.append((f.stream, FieldRequest(f.name, f.path, **_sel(f.select))))
-            v = getattr(f, "velocity", None)
-            if v is not None:  # the same joints' rates, by index or by the positions' names
-                sel = {"indices": tuple(v.indices)} if v.indices else _sel(f.select)
-                out.append((v.stream or f.stream, FieldRequest(f"{f.name}.velocity", v.path, **sel)))
-        elif isinstance(f, (PoseField, BasePoseField)):
-            for part in ("position", "orientation"):
-                vp = getattr(f, part)
-                out.append(
-                    (
-                        vp.stream or f.stream,
-                        FieldRequest(
-                            f"{f.name}.{part}", vp.path, indices=tuple(vp.indices) if vp.indices else None
-                        ),
-                    )
-                )
-        elif isinstance(f, BaseVelocityField):
-            for part in ("linear", "angular"):
-                vp = getattr(f, part)
-                out.append(
-                    (
-                        vp.stream or f.stream,
-                        FieldRequest(
-                            f"{f.name}.{part}", vp.path, indices=tuple(vp.indices) if vp.indices else None
-                        ),
-                    )
-                )
-        elif isinstance(f, FkPoseField):
-            continue  # computed from another field
-    return out
+    `<field>.<part>` for multi-part fields (position, orientation, linear, angular, velocity)."""
+    return [(r.stream, FieldRequest(r.key, r.path, names=r.names, indices=r.indices)) for r in value_reads(c)]
 
 
 def stream_requests(c: Contract, cameras: bool = True) -> list[StreamRequest]:

@@ -5,6 +5,8 @@ A contract's `tiers:` section overrides any of them for its source; unknown keys
 
 from __future__ import annotations
 
+import math
+
 from pydantic import BaseModel, ConfigDict, Field
 
 ACTION_CHUNK = 64  # the model's action horizon (paper, Section 4)
@@ -109,6 +111,15 @@ class TierThresholds(BaseModel):
         "(and action_range_min) are a warning: another unit, scale or order",
     )
     action_range_min: float = Field(0.5, ge=0, description="smallest excess over the state range warned of")
+    degree_joints_min_reach: float = Field(
+        math.tau,
+        ge=0,
+        description="an arm's joints declared in deg that all stay within this many degrees of zero for a "
+        "whole episode (while one moves degree_joints_min_span) are radians: an episode is rejected; 0: off",
+    )
+    degree_joints_min_span: float = Field(
+        0.3, ge=0, description="smallest motion (in the declared unit) of some joint for that to be judged"
+    )
     tcp_reach_max_m: float = Field(
         3.0, gt=0, description="a TCP farther from the canonical frame is a unit or frame error"
     )

@@ -27,6 +27,7 @@ from . import quantiles, rotations
 from .canonicalize import CanonicalEpisode
 from .consistency import consistency
 from .contract.model import Contract
+from .contract.reads import value_reads
 from .episode_sync import SyncedEpisode
 from .findings import Finding, mask_intervals, per_frame
 from .layout import Layout, canonical_layout
@@ -67,6 +68,9 @@ def tier0(
         ):
             out.append(Finding(0, "t0_field_missing", _named(e, f"{e.field}: {e.message}")))
             break
+    shared = shared_columns(c, raw)
+    if shared is not None:
+        out.append(shared)
     counts = [e for e in raw.errors if e.code == "count_mismatch"]
     if counts and not out:  # the source contradicts itself: which of the two is right cannot be known here
         out.append(Finding(0, "t0_length_mismatch", _named(counts[0])))
@@ -88,6 +92,24 @@ def tier0(
             Finding(0, "t0_non_finite", "no frame has valid values for every mapped field", None, float(n))
         )
     return out
+
+
+def shared_columns(c: Contract, raw: RawEpisode) -> Finding | None:
+    """Two fields of one role reading one column of a row-per-step stream. The contract check compares
+    names with names and indices with indices; here a dataset's feature names meet indices (a hand's
+    `select.indices` shifted into the arm's named joints)."""
+    owner: dict[tuple, str] = {}
+    for r in value_reads(c):
+        for k in raw.columns.get(r.key, ()):
+            prev = owner.setdefault((r.role, r.stream, r.path, k), r.key)
+            if prev.split(".")[0] != r.field:
+                return Finding(
+                    0,
+                    "t0_shared_column",
+                    f"{r.key} and {prev} ({r.role}) both read column {k} of {r.stream}: check the select of "
+                    "both (an index off by one takes the neighbouring field's column)",
+                )
+    return None
 
 
 def _named(e, message: str | None = None) -> str:

@@ -27,6 +27,8 @@ GUARDRAILS = {
     "t1_implausible",
     "t1_zero_slot",
     "t1_action_range",
+    "t1_joint_unit",
+    "t0_shared_column",
 }
 
 
@@ -179,6 +181,76 @@ def test_radians_declared_for_degree_joints_are_outside_the_limits(tmp_path):
     assert row["status"] == "rejected"
     (f,) = _findings(row, {"t1_joint_limits"})
     assert "left_joint" in f["message"] and "unit" in f["message"], f["message"]
+
+
+G1_LEFT_Q = "unit: rad, target: left.joints"
+G1_RIGHT_Q = "unit: rad, target: right.joints"
+
+
+def _g1(tmp: Path, *edits: tuple[str, str]) -> Path:
+    tmp.mkdir(parents=True, exist_ok=True)
+    c = _contract("unitree_g1_inspire_v21", tmp)
+    text = c.read_text()
+    for old, new in edits:
+        assert text.count(old) >= 1, old
+        text = text.replace(old, new)
+    c.write_text(text)
+    return c
+
+
+def _g1_rows(contract: Path, out: Path) -> list[dict]:
+    """The subset's two episodes with data (the other 98 are listed in its metadata only)."""
+    rows = [r for r in _plan(contract, out) if r["reason"] != "t0_unreadable"]
+    assert len(rows) == 2, [r["reason"] for r in rows]
+    return rows
+
+
+def test_arm_joints_declared_deg_that_are_radians_are_rejected(shared_data, tmp_path):
+    """G1 records radians. `unit: deg` on both arms divides them by 57.3: inside every URDF limit, no
+    velocity stream to disagree with, so only the values' reach gives it away (all 7 joints within 2 pi of
+    zero). The right arm does the task; the left one, held still (it moves 0.02-0.05 rad), is not judged:
+    a degree arm resting at its zero pose looks the same."""
+    clean = _g1_rows(_g1(tmp_path / "clean"), tmp_path / "clean" / "out")
+    assert all(r["status"] == "retained" for r in clean) and [f for r in clean for f in _findings(r)] == []
+    wrong = _g1(
+        tmp_path / "deg",
+        (G1_LEFT_Q, G1_LEFT_Q.replace("rad", "deg")),
+        (G1_RIGHT_Q, G1_RIGHT_Q.replace("rad", "deg")),
+    )
+    for row in _g1_rows(wrong, tmp_path / "deg" / "out"):
+        assert row["status"] == "rejected" and row["reason"] == "t1_joint_unit"
+        fs = _findings(row, {"t1_joint_unit"})  # the state and the targets, both declared deg
+        assert sorted(f["message"].split()[0] for f in fs) == ["right_q", "right_q_cmd"], fs
+        assert "57.3" in fs[0]["message"] and "right_q's unit" in fs[0]["message"], fs[0]["message"]
+        assert 0.5 < fs[0]["value"] <= 2 * np.pi  # the recorded numbers' reach: radians of a moving arm
+    # a contract that means it (an arm that never leaves its zero pose by 6 degrees) turns the check off
+    off = _g1(
+        tmp_path / "off",
+        (G1_RIGHT_Q, G1_RIGHT_Q.replace("rad", "deg")),
+        ("fields:\n", "tiers: {degree_joints_min_reach: 0}\nfields:\n"),
+    )
+    assert all(r["status"] == "retained" for r in _g1_rows(off, tmp_path / "off" / "out"))
+
+
+def test_a_select_shifted_into_another_fields_indices_is_a_contract_error(shared_data, tmp_path):
+    from dataengine.contract import check_contract_file
+
+    hand_cmd = "select: {indices: [14, 15, 16, 17, 18, 19]}, action"
+    c = _g1(tmp_path, (hand_cmd, hand_cmd.replace("14, 15, 16, 17, 18, 19", "13, 14, 15, 16, 17, 18")))
+    (issue,) = check_contract_file(c)
+    assert issue.field == "fields[6].select" and issue.line is not None, str(issue)
+    assert "action[13] is also read by 'right_q_cmd'" in issue.message, issue.message
+
+
+def test_indices_shifted_onto_a_named_joint_reject_every_episode(shared_data, tmp_path):
+    """Names meet indices only in the data (the dataset's feature names): Tier 0, before any value."""
+    hand = 'unit: "1", target: left.hand,\n     select: {indices: [14, 15, 16, 17, 18, 19]}}'  # the state's, not the action's
+    c = _g1(tmp_path, (hand, hand.replace("14, 15, 16, 17, 18, 19", "13, 14, 15, 16, 17, 18")))
+    for row in _g1_rows(c, tmp_path / "out"):
+        assert row["status"] == "rejected" and row["reason"] == "t0_shared_column", row["reason"]
+        assert "left_hand and right_q (state) both read column 13 of observation.state" in _why(row), _why(
+            row
+        )
 
 
 def test_synthetic_sources_gain_no_guardrail_finding(tmp_path):

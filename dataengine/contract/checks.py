@@ -25,6 +25,7 @@ from .model import (
     PoseField,
     ScalarField,
 )
+from .reads import value_reads
 
 Loc = tuple
 Finding = tuple[Loc, str]
@@ -181,6 +182,27 @@ def _overlap_checks(c: Contract, layout: Layout) -> Iterator[Finding]:
                 )
             for d in field_slots(f, layout):
                 owner.setdefault(d, f.name)
+
+
+def _shared_value_checks(c: Contract) -> Iterator[Finding]:
+    """Two fields of one role reading the same entry of one stream value: a select shifted by one into the
+    neighbouring field's columns converts silently otherwise (each column looks fine on its own). Names are
+    compared with names and indices with indices; a dataset's names meet indices in Tier 0 (`tiers.shared_columns`)."""
+    seen: dict[tuple, str] = {}
+    for r in value_reads(c):
+        items = [("name", n) for n in r.names or ()] + [("index", k) for k in r.indices or ()]
+        clash = [(kind, v) for kind, v in items if (r.role, r.stream, r.path, kind, v) in seen]
+        if clash:
+            kind, v = clash[0]
+            other = seen[(r.role, r.stream, r.path, kind, v)]
+            where = f"{r.stream}{'.' + r.path if r.path else ''}[{v!r}]"
+            yield (
+                r.loc,
+                f"{where} is also read by {other!r}: two {r.role} fields reading one value is a select shifted "
+                "into its neighbour's columns",
+            )
+        for kind, v in items:
+            seen.setdefault((r.role, r.stream, r.path, kind, v), r.key)
 
 
 def _control_checks(c: Contract) -> Iterator[Finding]:
@@ -368,6 +390,7 @@ def semantic_findings(c: Contract, layout: Layout, base_dir: Path) -> list[Findi
         out.extend(_segment_checks(i, f, layout))
     out.extend(_urdf_link_hints(c, base_dir, list(_frame_checks(c))))
     out.extend(_overlap_checks(c, layout))
+    out.extend(_shared_value_checks(c))
     out.extend(_reference_checks(c))
     out.extend(_control_checks(c))
     out.extend(_urdf_checks(c, base_dir))
