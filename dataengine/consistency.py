@@ -15,7 +15,7 @@ import warnings
 
 import numpy as np
 
-from . import quantiles
+from . import quantiles, rotations
 from .canonicalize import CanonicalEpisode, joint_slots
 from .contract.model import BasePoseField, BaseVelocityField, Contract, JointsField
 from .findings import Finding
@@ -227,6 +227,53 @@ def degrees_that_are_radians(
                 verdict=True,
             )
         )
+    return out
+
+
+def delta_action_against_state(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip
+) -> list[Finding]:
+    """A delta pose action against the state pose it is added to: over an episode, the arm travels about
+    what its commands add up to (BridgeData 0.9-1.1x, robosuite's OSC 0.27x). A wrong unit or scale on
+    either side is a constant factor (57.3, 100, 1000), which here no other channel shows: a TCP pose
+    recorded in radians but declared in degrees is still a valid rotation, only a 57 times smaller one."""
+    out = []
+    for name, cmd in ce.pose_delta.items():
+        f = c.field(name)
+        arm = f.target.split(".")[0]
+        state_pose = next(
+            (s.name for s in c.fields_by_role("state") if getattr(s, "target", "") == f.target), ""
+        )
+        p = ce.state[:, lay.slice(f"{arm}.eef_pos")]
+        r = rotations.rot6d_to_matrix(np.nan_to_num(ce.state[:, lay.slice(f"{arm}.eef_rot6d")]))
+        moved = np.c_[
+            np.linalg.norm(np.diff(p, axis=0), axis=1), rotations.rotation_angle(rotations.deltas(r))
+        ]
+        steps = cmd[:-1]  # alignment does not matter: both are summed over the episode
+        bad = skip[:-1] | skip[1:] | ~np.isfinite(moved).all(axis=1) | ~np.isfinite(steps).all(axis=1)
+        for k, (verb, part, unit, least) in enumerate(
+            (
+                ("moves", "position", "m", th.delta_action_min_motion_m),
+                ("turns", "orientation", "rad", th.delta_action_min_turn_rad),
+            )
+        ):
+            tm, tc = float(moved[~bad, k].sum()), float(steps[~bad, k].sum())
+            ratio = tm / tc if tc > 0 else float("inf")
+            if not _systematic(ratio, max(tm, tc), least, th.delta_action_ratio_max):
+                continue
+            out.append(
+                Finding(
+                    1,
+                    "t1_delta_action",
+                    f"{state_pose or arm + ' TCP'} {verb} {tm:.3g} {unit} while the deltas of {name} add up to "
+                    f"{tc:.3g} {unit} (ratio {ratio:.3g}{unit_hint(ratio)}): check the {part} unit of both "
+                    f"and {name}'s {part}.scale",
+                    th.delta_action_ratio_max,
+                    ratio,
+                    np.r_[~bad, False] | np.r_[False, ~bad],
+                    verdict=True,
+                )
+            )
     return out
 
 
@@ -499,7 +546,7 @@ def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layo
     quaternion also breaks the heading rate, but planarity says why)."""
     out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th)) if f is not None]
     out += implausible_tcp(c, ce, th, lay) + degrees_that_are_radians(c, ce, th, lay)
-    out += twist_against_pose(c, ce, th, lay, skip)
+    out += twist_against_pose(c, ce, th, lay, skip) + delta_action_against_state(c, ce, th, lay, skip)
     out += joint_velocity_against_position(c, ce, th, lay, skip)
     out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)
     out += spikes(ce, th, lay, skip) + action_against_state(c, ce, th, lay)

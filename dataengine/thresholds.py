@@ -111,6 +111,18 @@ class TierThresholds(BaseModel):
         "(and action_range_min) are a warning: another unit, scale or order",
     )
     action_range_min: float = Field(0.5, ge=0, description="smallest excess over the state range warned of")
+    delta_action_ratio_max: float = Field(
+        20.0,
+        gt=1,
+        description="the state pose's travel (or turn) over an episode / what its delta actions add up to, "
+        "outside [1/x, x], rejects the episode: a unit or scale off by 57.3, 100 or 1000 on one side",
+    )
+    delta_action_min_motion_m: float = Field(
+        0.05, gt=0, description="episodes where the state and the deltas both travel less are not judged"
+    )
+    delta_action_min_turn_rad: float = Field(
+        0.1, gt=0, description="episodes where the state and the deltas both turn less are not judged"
+    )
     degree_joints_min_reach: float = Field(
         math.tau,
         ge=0,

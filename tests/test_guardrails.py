@@ -28,6 +28,7 @@ GUARDRAILS = {
     "t1_zero_slot",
     "t1_action_range",
     "t1_joint_unit",
+    "t1_delta_action",
     "t0_shared_column",
 }
 
@@ -251,6 +252,37 @@ def test_indices_shifted_onto_a_named_joint_reject_every_episode(shared_data, tm
         assert "left_hand and right_q (state) both read column 13 of observation.state" in _why(row), _why(
             row
         )
+
+
+BRIDGE_STATE = (
+    "position: {unit: m, indices: [0, 1, 2]}\n"
+    "    orientation: {rotation: {convention: euler, sequence: xyz, frame: extrinsic, unit: rad}, indices: [3, 4, 5]}\n"
+    "    frame: {parent: base_link}\n  - {name: grip,"
+)
+
+
+@pytest.mark.parametrize(
+    "old, new, factor, part",
+    [
+        ("unit: m,", "unit: mm,", "1000: mm and m", "position"),
+        ("unit: rad}", "unit: deg}", "57.3", "orientation"),
+    ],
+)
+def test_a_state_pose_unit_off_against_its_delta_actions_is_rejected(
+    shared_data, tmp_path, old, new, factor, part
+):
+    """BridgeData's state pose is valid in any unit: mm makes the TCP 1000x slower, deg a 57x smaller rotation.
+    Its delta actions, in m and rad, are what give it away (the clean contract: 0.9-1.1x)."""
+    clean = _plan(_contract("bridge_widowx_rlds", tmp_path), tmp_path / "clean")
+    assert [f for r in clean for f in _findings(r)] == [] and all(r["status"] == "retained" for r in clean)
+    rows = _plan(
+        _contract("bridge_widowx_rlds", tmp_path, BRIDGE_STATE, BRIDGE_STATE.replace(old, new)),
+        tmp_path / "o",
+    )
+    assert len(rows) == 25 and {r["reason"] for r in rows} == {"t1_delta_action"}
+    f = _findings(rows[0], {"t1_delta_action"})[0]
+    assert factor in f["message"] and f"the {part} unit" in f["message"], f["message"]
+    assert f["message"].startswith("eef ") and "eef_cmd" in f["message"], f["message"]
 
 
 def test_synthetic_sources_gain_no_guardrail_finding(tmp_path):
