@@ -17,7 +17,7 @@ import numpy as np
 
 from . import quantiles, rotations
 from .canonicalize import CanonicalEpisode, joint_slots
-from .contract.model import BasePoseField, BaseVelocityField, Contract, JointsField
+from .contract.model import BasePoseField, BaseVelocityField, Contract, GripperField, JointsField
 from .findings import Finding
 from .layout import Layout
 from .thresholds import TierThresholds
@@ -274,6 +274,41 @@ def delta_action_against_state(
                     verdict=True,
                 )
             )
+    return out
+
+
+def gripper_direction(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
+    """A gripper's state and its command move the same way (correlation 0.7-0.97 on BridgeData, robosuite
+    and the synthetic sources, the command leading). Opposite ways means one side has `closed` and `open`
+    swapped, which normalises to a valid but inverted fraction."""
+    out = []
+    for arm in ("left", "right"):
+        sl = lay.slice(f"{arm}.gripper")
+        if not (ce.state_mask[sl].all() and ce.action_mask[sl].all()):
+            continue
+        s, a = ce.state[:, sl.start], ce.action[:, sl.start]
+        ok = np.isfinite(s) & np.isfinite(a)
+        if ok.sum() < 3 or min(np.ptp(s[ok]), np.ptp(a[ok])) < th.gripper_direction_min_span:
+            continue  # a gripper that does not open and close says nothing
+        r = float(np.corrcoef(s[ok], a[ok])[0, 1])
+        if r > -th.gripper_direction_min_anticorrelation:
+            continue
+        names = {
+            f.role: f.name for f in c.fields if isinstance(f, GripperField) and f.target == f"{arm}.gripper"
+        }
+        state, action = names.get("state", f"{arm} gripper"), names.get("action", "its command")
+        out.append(
+            Finding(
+                1,
+                "t1_gripper_direction",
+                f"{state} and {action} move opposite ways (correlation {r:.2f}): one of them has closed and open "
+                "swapped; check both",
+                -th.gripper_direction_min_anticorrelation,
+                r,
+                ok,
+                verdict=True,
+            )
+        )
     return out
 
 
@@ -546,6 +581,7 @@ def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layo
     quaternion also breaks the heading rate, but planarity says why)."""
     out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th)) if f is not None]
     out += implausible_tcp(c, ce, th, lay) + degrees_that_are_radians(c, ce, th, lay)
+    out += gripper_direction(c, ce, th, lay)
     out += twist_against_pose(c, ce, th, lay, skip) + delta_action_against_state(c, ce, th, lay, skip)
     out += joint_velocity_against_position(c, ce, th, lay, skip)
     out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)

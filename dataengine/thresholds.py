@@ -123,6 +123,16 @@ class TierThresholds(BaseModel):
     delta_action_min_turn_rad: float = Field(
         0.1, gt=0, description="episodes where the state and the deltas both turn less are not judged"
     )
+    gripper_direction_min_anticorrelation: float = Field(
+        0.5,
+        gt=0,
+        le=1,
+        description="a gripper state and command correlated below minus this over an episode move opposite "
+        "ways: closed/open swapped on one side, the episode is rejected",
+    )
+    gripper_direction_min_span: float = Field(
+        0.1, gt=0, description="both must span this much of closed..open for the direction to be judged"
+    )
     degree_joints_min_reach: float = Field(
         math.tau,
         ge=0,

@@ -29,6 +29,7 @@ GUARDRAILS = {
     "t1_action_range",
     "t1_joint_unit",
     "t1_delta_action",
+    "t1_gripper_direction",
     "t0_shared_column",
 }
 
@@ -283,6 +284,25 @@ def test_a_state_pose_unit_off_against_its_delta_actions_is_rejected(
     f = _findings(rows[0], {"t1_delta_action"})[0]
     assert factor in f["message"] and f"the {part} unit" in f["message"], f["message"]
     assert f["message"].startswith("eef ") and "eef_cmd" in f["message"], f["message"]
+
+
+def test_a_gripper_command_with_closed_and_open_swapped_is_rejected(shared_data, tmp_path):
+    """Swapped, grip_cmd still normalises into [0, 1]: only its disagreement with the state shows it. An
+    episode whose gripper never opens and closes cannot tell, and is judged by the others."""
+    cmd = 'unit: "1", closed: 0.0, open: 1.0, target: right.gripper, action'
+    rows = _plan(
+        _contract(
+            "bridge_widowx_rlds",
+            tmp_path,
+            cmd,
+            cmd.replace("closed: 0.0, open: 1.0", "closed: 1.0, open: 0.0"),
+        ),
+        tmp_path / "o",
+    )
+    rejected = [r for r in rows if r["reason"] == "t1_gripper_direction"]
+    assert len(rejected) >= 10 and {r["reason"] for r in rows} <= {"t1_gripper_direction", None}, rows
+    f = _findings(rejected[0], {"t1_gripper_direction"})[0]
+    assert f["value"] < -0.5 and "grip and grip_cmd move opposite ways" in f["message"], f["message"]
 
 
 def test_synthetic_sources_gain_no_guardrail_finding(tmp_path):
