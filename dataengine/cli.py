@@ -583,12 +583,17 @@ def plan_cmd(
     s = _run_plan(contract, out_dir, sources, executor, workers, follow_symlinks)
     _print_summary(s)
     out.print(f"manifest: {out_dir}/meta/manifest.parquet; summary: {out_dir}/meta/plan_summary.json")
-    _refuse_empty(out_dir, s, allow_empty)
+    _refuse_unwritable(out_dir, s, allow_empty)
 
 
-def _refuse_empty(out_dir: Path, s: dict, allow_empty: bool) -> None:
+def _refuse_unwritable(out_dir: Path, s: dict, allow_empty: bool) -> None:
     """No retained episode is almost always a mistake (a wrong topic, file type or contract): exit 1 with
-    the reasons, after the manifest recorded every decision."""
+    the reasons, after the manifest recorded every decision. So is a plan whose contract-mistake verdicts
+    reject more than a few episodes (`tiers.contract_doubt`): its other episodes are not written."""
+    if s.get("contract_doubt"):
+        from .errors import ContractDoubt
+
+        raise ContractDoubt(f"{out_dir}: {s['contract_doubt']}")
     if s["retained"] or allow_empty:
         return
     from .corpus import format as fmt
@@ -614,7 +619,7 @@ def write_cmd(
 ):
     """Pass 2: write the retained segments (parquet + AV1 video, packed); resumes where a run stopped."""
     _use_ray_address(ray_address)
-    _refuse_empty(out_dir, _planned(out_dir), allow_empty)
+    _refuse_unwritable(out_dir, _planned(out_dir), allow_empty)
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)
     out.print(
@@ -639,7 +644,16 @@ def _planned(out_dir: Path) -> dict:
         if r["status"] != "retained":
             counts[r["reason"]] = counts.get(r["reason"], 0) + 1
     retained = sum(r["status"] == "retained" for r in rows)
-    return {"retained": retained, "episodes": len(rows), "rejected_by_reason": dict(sorted(counts.items()))}
+    try:  # the plan's own verdict on its contract (absent from plans made before it existed)
+        doubt = json.loads((out_dir / fmt.PLAN_SUMMARY).read_text()).get("contract_doubt")
+    except (OSError, ValueError):
+        doubt = None
+    return {
+        "retained": retained,
+        "episodes": len(rows),
+        "rejected_by_reason": dict(sorted(counts.items())),
+        "contract_doubt": doubt,
+    }
 
 
 def _print_unreadable(r) -> None:
@@ -666,7 +680,7 @@ def convert(
     _use_ray_address(ray_address)
     s = _run_plan(contract, out_dir, sources, executor, workers, follow_symlinks)
     _print_summary(s)
-    _refuse_empty(out_dir, s, allow_empty)  # before pass 2: an empty dataset is written only when asked
+    _refuse_unwritable(out_dir, s, allow_empty)  # before pass 2: an empty dataset is written only when asked
     r = _run_write(out_dir, executor, workers, data_mb, video_mb)
     _print_unreadable(r)
     out.print(

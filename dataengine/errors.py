@@ -14,6 +14,13 @@ class EngineError(Exception):
     exit_code = 2
 
 
+class ContractDoubt(EngineError):
+    """Enough episodes were rejected for a contract mistake that the retained ones are not written (exit 1,
+    the decisions recorded)."""
+
+    exit_code = 1
+
+
 class NothingRetained(EngineError):
     """Every episode was rejected: the decisions are recorded, but the run failed (exit 1, like a failed
     validation), since a wrong topic, file type or contract mistake looks exactly like this."""

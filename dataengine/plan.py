@@ -28,6 +28,7 @@ from .provenance import (
     write_cache,
 )
 from .sources import list_episodes, resolve_files
+from .tiers import contract_doubt
 
 _CHECKED: dict[tuple[str, str], LoadedContract] = {}  # loaded in full by this process (or its fork parent)
 
@@ -213,6 +214,7 @@ def plan(
         s = acc.as_dict()
         s["problems"] = notes + rates.notes() + [str(p) for p in listing.problems]
         s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
+        s["contract_doubt"] = contract_doubt(s, lc.contract.tiers)
         write_text(out / fmt.PLAN_SUMMARY, json.dumps(s, indent=2) + "\n")
         write_text(
             out / fmt.PLAN,

@@ -133,6 +133,14 @@ class TierThresholds(BaseModel):
     gripper_direction_min_span: float = Field(
         0.1, gt=0, description="both must span this much of closed..open for the direction to be judged"
     )
+    contract_mistake_max_share: float = Field(
+        0.05,
+        ge=0,
+        le=1,
+        description="a plan where more of the judged episodes (retained or rejected by one) are rejected by "
+        "a contract-mistake verdict (`tiers.CONTRACT_MISTAKES`) is refused before anything is written: the "
+        "episodes such a check could not judge are wrong in the same way; 1: write the rest anyway",
+    )
     degree_joints_min_reach: float = Field(
         math.tau,
         ge=0,

@@ -34,6 +34,43 @@ from .layout import Layout, canonical_layout
 from .sources import field_requests
 from .thresholds import TierThresholds
 
+# verdicts that say the contract, not the episode, is wrong (a unit, index, order or direction): when
+# they reject more than a few episodes, the episodes they could not judge are wrong in the same way
+CONTRACT_MISTAKES = frozenset(
+    {
+        "t0_shared_column",
+        "t1_base_not_planar",
+        "t1_delta_action",
+        "t1_gripper_direction",
+        "t1_implausible",
+        "t1_joint_unit",
+        "t1_joint_velocity",
+        "t1_twist_pose",
+    }
+)
+
+
+def contract_doubt(summary: dict, th: TierThresholds) -> str | None:
+    """Why a plan must not be written, from its reason counts, or None."""
+    by = summary["rejected_by_reason"]
+    mistakes = {k: v for k, v in by.items() if k in CONTRACT_MISTAKES}
+    judged = summary["retained"] + sum(mistakes.values())
+    if (
+        not mistakes
+        or not summary["retained"]
+        or sum(mistakes.values()) <= th.contract_mistake_max_share * judged
+    ):
+        return None  # nothing retained is refused as such, with every reason
+    worst = max(mistakes, key=mistakes.get)
+    example = summary.get("reason_examples", {}).get(worst, worst)
+    return (
+        f"{sum(mistakes.values())} of {judged} judged episodes are rejected for a contract mistake "
+        f"({', '.join(f'{k} x{v}' for k, v in sorted(mistakes.items()))}), so the {summary['retained']} "
+        f"retained are likely wrong the same way: fix the contract (e.g. {example}), or set "
+        f"tiers.contract_mistake_max_share: 1 in it to write them anyway"
+    )
+
+
 FIELD_ERRORS = {
     "missing_stream",
     "missing_joint",

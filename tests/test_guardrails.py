@@ -305,6 +305,43 @@ def test_a_gripper_command_with_closed_and_open_swapped_is_rejected(shared_data,
     assert f["value"] < -0.5 and "grip and grip_cmd move opposite ways" in f["message"], f["message"]
 
 
+def test_a_contract_mistake_on_many_episodes_writes_none_of_the_rest(shared_data, tmp_path):
+    """The swapped gripper command rejects 17 of 25 episodes; the 8 it cannot judge are swapped too, so
+    neither `convert` nor `write` writes them, and the contract's `tiers:` is the one way to insist."""
+    cmd = 'unit: "1", closed: 0.0, open: 1.0, target: right.gripper, action'
+    c = _contract(
+        "bridge_widowx_rlds", tmp_path, cmd, cmd.replace("closed: 0.0, open: 1.0", "closed: 1.0, open: 0.0")
+    )
+    out = tmp_path / "out"
+    r = _cli("convert", str(c), "-o", str(out))
+    assert r.returncode == 1, r.stdout + r.stderr
+    msg = " ".join(r.stderr.split())
+    assert "rejected for a contract mistake (t1_gripper_direction x" in msg and "grip_cmd" in msg, msg
+    assert "tiers.contract_mistake_max_share: 1" in msg, msg
+    assert not (out / "data").exists() and not (out / "videos").exists()
+    assert len(pq.read_table(out / "meta" / "manifest.parquet")) == 25  # every decision recorded
+    w = _cli("write", str(out))
+    assert w.returncode == 1 and "contract mistake" in w.stderr and not (out / "data").exists(), w.stderr
+    c.write_text(c.read_text().replace("tiers:\n", "tiers:\n  contract_mistake_max_share: 1\n", 1))
+    assert _cli("convert", str(c), "-o", str(out)).returncode == 0 and (out / "data").exists()
+
+
+def test_contract_doubt_counts_only_judged_episodes():
+    from dataengine.thresholds import TierThresholds
+    from dataengine.tiers import contract_doubt
+
+    th = TierThresholds()
+
+    def doubt(retained, **by):
+        return contract_doubt({"retained": retained, "rejected_by_reason": by}, th)
+
+    assert doubt(999, t1_twist_pose=1) is None  # one wheel slip in a thousand episodes
+    assert doubt(95, t1_twist_pose=5) is None and doubt(94, t1_twist_pose=6) is not None  # 5 % of judged
+    assert doubt(8, t1_gripper_direction=17).startswith("17 of 25 judged episodes")
+    assert doubt(8, t3_stationary=17, t0_unreadable=90) is None  # episodes' own faults, not the contract's
+    assert doubt(0, t1_joint_unit=2) is None  # nothing retained: refused as such, with every reason
+
+
 def test_synthetic_sources_gain_no_guardrail_finding(tmp_path):
     from dataengine.synth import SynthConfig, write_synthetic
 

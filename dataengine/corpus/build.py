@@ -129,6 +129,8 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
                     f"no episode retained of {s['episodes']} ({reasons or 'no episode found'}); every "
                     f"reason is in {dataset / fmt.MANIFEST}"
                 )
+            if s["contract_doubt"]:
+                raise EngineError(s["contract_doubt"])
             if on_profile:
                 on_profile(name, "write", 0.0)
             w = write(
