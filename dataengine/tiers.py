@@ -54,17 +54,14 @@ def contract_doubt(summary: dict, th: TierThresholds) -> str | None:
     """Why a plan must not be written, from its reason counts, or None."""
     by = summary["rejected_by_reason"]
     mistakes = {k: v for k, v in by.items() if k in CONTRACT_MISTAKES}
-    judged = summary["retained"] + sum(mistakes.values())
-    if (
-        not mistakes
-        or not summary["retained"]
-        or sum(mistakes.values()) <= th.contract_mistake_max_share * judged
-    ):
+    wrong = sum(mistakes.values())
+    judged = summary["retained"] + wrong
+    if not wrong or not summary["retained"] or wrong <= th.contract_mistake_max_share * judged:
         return None  # nothing retained is refused as such, with every reason
     worst = max(mistakes, key=mistakes.get)
     example = summary.get("reason_examples", {}).get(worst, worst)
     return (
-        f"{sum(mistakes.values())} of {judged} judged episodes are rejected for a contract mistake "
+        f"{wrong} of {judged} judged episodes are rejected for a contract mistake "
         f"({', '.join(f'{k} x{v}' for k, v in sorted(mistakes.items()))}), so the {summary['retained']} "
         f"retained are likely wrong the same way: fix the contract (e.g. {example}), or set "
         f"tiers.contract_mistake_max_share: 1 in it to write them anyway"
