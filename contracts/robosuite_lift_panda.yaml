@@ -32,7 +32,10 @@ fields:
     sync: hold
     target: right.eef
     position: {unit: m, indices: [0, 1, 2], scale: 0.05}
-    orientation: {rotation: {convention: axis_angle, unit: rad}, indices: [3, 4, 5], scale: 0.5}
+    # -0.5, not 0.5: in this demo the TCP (FK of the joints) turns about minus each commanded axis in the
+    # world frame (per-axis correlation -0.96 / -0.88 / -0.99 over the 412 steps, while the position
+    # deltas point where it moves, 0.97), so the target is the state turned by minus the command
+    orientation: {rotation: {convention: axis_angle, unit: rad}, indices: [3, 4, 5], scale: -0.5}
     frame: {parent: world}
     action: {type: delta, delta_reference: state, rotation_delta_frame: world}
   - {name: grip_cmd, kind: gripper, role: action, stream: actions, path: "", select: {indices: [6]}, sync: hold,

@@ -62,8 +62,9 @@ class CanonicalEpisode:
     joint_velocity: dict[str, np.ndarray] = field(default_factory=dict)  # joints field -> (T, w) SI rates
     # canonical slot -> (URDF joint, lower, upper, field) for mapped joints with position limits
     joint_limits: dict[int, tuple[str, float, float, str]] = field(default_factory=dict)
-    # delta pose action field -> (T, 2): each command's |translation| (m) and rotation angle (rad), before
-    # its delay, NaN where invalid; Tier 1 compares them with the state's own step travel
+    # delta pose action field -> (T, 8): each command's |translation| (m), rotation angle (rad), translation
+    # (3, canonical frame) and rotation's sin(angle) x axis (3, canonical frame), before its delay, NaN where
+    # invalid; Tier 1 compares them with the state's own steps, in size and in direction
     pose_delta: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
@@ -434,7 +435,11 @@ def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state
                 return
             dp = p @ parent[:3, :3].T
             dr = parent[:3, :3] @ r @ parent[:3, :3].T if f.action.rotation_delta_frame == "world" else r
-            mag = np.c_[np.linalg.norm(dp, axis=1), rotations.rotation_angle(dr)]
+            # the turn's direction in the canonical frame: a body-frame delta R d turns about R's view of d's axis
+            axis = rotations.axis_sine(dr)
+            if f.action.rotation_delta_frame != "world":
+                axis = np.einsum("tij,tj->ti", cur[:, :3, :3], axis)
+            mag = np.c_[np.linalg.norm(dp, axis=1), rotations.rotation_angle(dr), dp, axis]
             ce.pose_delta[f.name] = np.where(ok[:, None], mag, np.nan)
             t = np.empty_like(cur)
             t[:] = cur

@@ -236,7 +236,9 @@ def delta_action_against_state(
     """A delta pose action against the state pose it is added to: over an episode, the arm travels about
     what its commands add up to (BridgeData 0.9-1.1x, robosuite's OSC 0.27x). A wrong unit or scale on
     either side is a constant factor (57.3, 100, 1000), which here no other channel shows: a TCP pose
-    recorded in radians but declared in degrees is still a valid rotation, only a 57 times smaller one."""
+    recorded in radians but declared in degrees is still a valid rotation, only a 57 times smaller one.
+    Then their directions: a sum of sizes cannot see axes swapped, a sign, an Euler sequence or the wrong
+    delta frame, whose steps are as large as before but point elsewhere."""
     out = []
     for name, cmd in ce.pose_delta.items():
         f = c.field(name)
@@ -246,11 +248,16 @@ def delta_action_against_state(
         )
         p = ce.state[:, lay.slice(f"{arm}.eef_pos")]
         r = rotations.rot6d_to_matrix(np.nan_to_num(ce.state[:, lay.slice(f"{arm}.eef_rot6d")]))
+        turns = r[1:] @ np.swapaxes(r[:-1], -1, -2)  # world-frame steps, as the commands are compared
         moved = np.c_[
-            np.linalg.norm(np.diff(p, axis=0), axis=1), rotations.rotation_angle(rotations.deltas(r))
+            np.linalg.norm(np.diff(p, axis=0), axis=1),
+            rotations.rotation_angle(turns),
+            np.diff(p, axis=0),
+            rotations.axis_sine(turns),
         ]
-        steps = cmd[:-1]  # alignment does not matter: both are summed over the episode
+        steps = cmd[:-1]  # alignment does not matter for the sizes: both are summed over the episode
         bad = skip[:-1] | skip[1:] | ~np.isfinite(moved).all(axis=1) | ~np.isfinite(steps).all(axis=1)
+        sized = len(out)
         for k, (verb, part, unit, least) in enumerate(
             (
                 ("moves", "position", "m", th.delta_action_min_motion_m),
@@ -274,6 +281,52 @@ def delta_action_against_state(
                     verdict=True,
                 )
             )
+        if len(out) == sized:  # sizes agree: now the directions
+            out += _delta_directions(name, state_pose or arm + " TCP", moved, steps, bad, th)
+    return out
+
+
+def _delta_directions(name: str, state: str, moved, steps, bad, th: TierThresholds) -> list[Finding]:
+    """The state's steps against the commands' as the normalised inner product of the two sequences (each
+    step weighted by its size), at the lag where they agree best: BridgeData 0.71-0.97 per 10-step
+    episode, robosuite's OSC 0.97 (position) and 0.98 (rotation, with its sign)."""
+    out = []
+    for cols, verb, part, least, suspects in (
+        (slice(2, 5), "moves", "position", th.delta_action_min_motion_m, "indices, sign (scale) and frame"),
+        (
+            slice(5, 8),
+            "turns",
+            "orientation",
+            th.delta_action_min_turn_rad,
+            f"indices, sign (scale), rotation convention and {name}'s rotation_delta_frame",
+        ),
+    ):
+        k = 0 if part == "position" else 1
+        if min(moved[~bad, k].sum(), steps[~bad, k].sum()) < least:
+            continue  # too little of either to say where it points
+        best = -1.0
+        for lag in range(th.delta_direction_max_lag + 1):  # command t against the step t + lag -> t + lag + 1
+            n = len(steps) - lag
+            ok = ~bad[:n] & ~bad[lag:]
+            a, b = steps[:n][ok, cols], moved[lag:][ok, cols]
+            norm = float(np.sqrt((a * a).sum() * (b * b).sum()))
+            if norm > 0:
+                best = max(best, float((a * b).sum()) / norm)
+        if best >= th.delta_direction_min_cos:
+            continue
+        out.append(
+            Finding(
+                1,
+                "t1_delta_direction",
+                f"{state} {verb} elsewhere than the deltas of {name} point (inner product {best:.2f} of "
+                f"the two step sequences, 1 the same way, -1 the opposite): check the {part} of both: "
+                f"{suspects}",
+                th.delta_direction_min_cos,
+                best,
+                np.r_[~bad, False] | np.r_[False, ~bad],
+                verdict=True,
+            )
+        )
     return out
 
 

@@ -245,6 +245,15 @@ def apply_delta(r: np.ndarray, d: np.ndarray, frame: Literal["body", "world"] = 
     return r @ d if frame == "body" else d @ r
 
 
+def axis_sine(r: np.ndarray) -> np.ndarray:
+    """sin(angle) x axis of each rotation matrix (the vee of its antisymmetric part): its rotation vector to
+    first order, enough to compare the directions of small steps without a logarithm."""
+    r = np.asarray(r, dtype=np.float64)
+    return 0.5 * np.stack(
+        [r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]], -1
+    )
+
+
 def rotation_angle(r: np.ndarray) -> np.ndarray:
     """Geodesic angle (rad) of each rotation matrix, robust near 0 and pi."""
     r = np.asarray(r, dtype=np.float64)

@@ -123,6 +123,18 @@ class TierThresholds(BaseModel):
     delta_action_min_turn_rad: float = Field(
         0.1, gt=0, description="episodes where the state and the deltas both turn less are not judged"
     )
+    delta_direction_min_cos: float = Field(
+        0.3,
+        ge=-1,
+        le=1,
+        description="the state pose's steps against its delta actions, as the normalised inner product of "
+        "the two step sequences over an episode (1: the same direction; best of delta_direction_max_lag "
+        "lags): below this the arm moves elsewhere than it is told, and the episode is rejected: axes "
+        "swapped, a sign, an Euler sequence or the delta frame",
+    )
+    delta_direction_max_lag: int = Field(
+        2, ge=0, description="steps by which the state may trail its delta actions in the direction check"
+    )
     gripper_direction_min_anticorrelation: float = Field(
         0.5,
         gt=0,

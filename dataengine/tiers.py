@@ -41,6 +41,7 @@ CONTRACT_MISTAKES = frozenset(
         "t0_shared_column",
         "t1_base_not_planar",
         "t1_delta_action",
+        "t1_delta_direction",
         "t1_gripper_direction",
         "t1_implausible",
         "t1_joint_unit",

@@ -29,6 +29,7 @@ GUARDRAILS = {
     "t1_action_range",
     "t1_joint_unit",
     "t1_delta_action",
+    "t1_delta_direction",
     "t1_gripper_direction",
     "t0_shared_column",
 }
@@ -284,6 +285,50 @@ def test_a_state_pose_unit_off_against_its_delta_actions_is_rejected(
     f = _findings(rows[0], {"t1_delta_action"})[0]
     assert factor in f["message"] and f"the {part} unit" in f["message"], f["message"]
     assert f["message"].startswith("eef ") and "eef_cmd" in f["message"], f["message"]
+
+
+BRIDGE_CMD = (
+    "position: {unit: m, indices: [0, 1, 2]}\n"
+    "    orientation: {rotation: {convention: euler, sequence: xyz, frame: extrinsic, unit: rad}, indices: [3, 4, 5]}\n"
+    "    frame: {parent: base_link}\n    action:"
+)
+
+
+@pytest.mark.parametrize(
+    "block, old, new, part",
+    [
+        (BRIDGE_STATE, "sequence: xyz", "sequence: zyx", "orientation"),  # the state's Euler sequence
+        (BRIDGE_CMD, "indices: [0, 1, 2]", "indices: [1, 0, 2]", "position"),  # the command's x and y
+    ],
+)
+def test_a_pose_read_in_the_wrong_directions_is_refused(shared_data, tmp_path, block, old, new, part):
+    """Steps of the right size pointing elsewhere: a sum of sizes cannot see them, only their directions
+    against the state's can (the clean contract: 0.71-0.97 in every episode). An episode whose steps happen
+    to agree is not rejected, but the share that is refuses the plan."""
+    c = _contract("bridge_widowx_rlds", tmp_path, block, block.replace(old, new, 1))
+    rows = _plan(c, tmp_path / "o")
+    rejected = [r for r in rows if r["status"] == "rejected"]
+    assert len(rejected) >= 8 and {r["reason"] for r in rejected} == {"t1_delta_direction"}, rows
+    f = _findings(rejected[0], {"t1_delta_direction"})[0]
+    assert f["value"] < 0.3 and f"check the {part} of both" in f["message"], f["message"]
+    assert f["message"].startswith("eef ") and "eef_cmd" in f["message"], f["message"]
+    summary = json.loads((tmp_path / "o" / "meta" / "plan_summary.json").read_text())
+    assert "t1_delta_direction x" in summary["contract_doubt"], summary["contract_doubt"]
+
+
+def test_robosuite_rotation_commands_turn_the_tcp_the_other_way(shared_data, tmp_path, lift_clean):
+    """The shipped contract reads robosuite's axis-angle commands with scale -0.5 because the demo's TCP
+    turns about minus each commanded axis; read as +0.5 (the controller's nominal range), every target
+    would turn away from where the arm goes, and the demo is rejected for it."""
+    (clean,) = lift_clean
+    assert clean["status"] == "retained" and _findings(clean) == []
+    scaled = "indices: [3, 4, 5], scale: -0.5}"
+    (row,) = _plan(
+        _contract("robosuite_lift_panda", tmp_path, scaled, scaled.replace("-0.5", "0.5")), tmp_path / "o"
+    )
+    assert row["status"] == "rejected" and row["reason"] == "t1_delta_direction", _why(row)
+    (f,) = _findings(row, {"t1_delta_direction"})
+    assert f["value"] < -0.9 and "check the orientation of both" in f["message"], f["message"]
 
 
 def test_a_gripper_command_with_closed_and_open_swapped_is_rejected(shared_data, tmp_path):
