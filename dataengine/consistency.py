@@ -1,7 +1,8 @@
 """Physical-consistency detectors (Tier 1): data that disagrees with itself the way a contract mistake
 makes it disagree. A wrong unit, quaternion order or column index converts into numbers that look fine
 one channel at a time; two channels of the same robot (a base's twist and its pose, a joint and its URDF
-limits, a planar base and its tilt) expose it.
+limits, a planar base and its tilt, a delta command and the state's step, a joint target and its joint)
+expose it.
 
 Each detector flags frames, with its reason code, threshold and measured value. When the disagreement is
 systematic (the whole episode, by a large factor), the finding is a verdict: the episode is rejected with
@@ -629,6 +630,80 @@ def action_against_state(c: Contract, ce: CanonicalEpisode, th: TierThresholds, 
     return out
 
 
+def _joint_owners(c: Contract, lay: Layout, role: str) -> dict[int, str]:
+    """Slot -> the joints field that fills it (for actions: only joint targets, which track their state)."""
+    out = {}
+    for f in c.fields_by_role(role):
+        if isinstance(f, JointsField) and (
+            role == "state" or getattr(f.action, "type", "") == "joint_target"
+        ):
+            sl = joint_slots(lay, f)
+            out.update(dict.fromkeys(range(sl.start, sl.stop), f.name))
+    return out
+
+
+def joint_targets_follow_their_joints(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout
+) -> list[Finding]:
+    """Each joint target tracks its own joint's state, a few frames ahead. One that tracks another joint of
+    the same kind several times closer reads a permuted select (two columns, or the arms' blocks swapped):
+    every value is in range and moves like a joint, only the wrong one."""
+    T = ce.num_frames
+    if T <= 20 or c.control.action_source != "stream":
+        return []
+    acts, states = _joint_owners(c, lay, "action"), _joint_owners(c, lay, "state")
+    names = lay.slot_names()
+    span = th.joint_target_min_span
+
+    def moves(x: np.ndarray) -> np.ndarray:
+        return np.nanmax(x, axis=0) - np.nanmin(x, axis=0) > span
+
+    for kind in ("joints", "hand"):
+        dims = [
+            d
+            for d in acts
+            if d in states and _kind_of(lay, d) == kind and ce.state_mask[d] and ce.action_mask[d]
+        ]
+        if len(dims) < 2:
+            continue
+        a, s = ce.action[:, dims], ce.state[:, dims]
+        err = np.full((len(dims), len(dims)), np.inf)  # [target j, state k]: best over lags
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns: no finite frame
+            every = max(1, T // 2000)  # a long episode is judged on 2,000 of its frames: pairs x lags x T
+            for lag in range(th.action_lag_frames + 1):  # action[t] against state[t + lag]
+                e = np.nanmean(np.abs(a[: T - lag : every, :, None] - s[lag::every, None, :]), axis=0)
+                err = np.fmin(err, e)
+            own = np.diag(err).copy()
+            # a moving target against the other moving joints (its own may be still: blocked, or not its own)
+            err[~moves(a), :] = np.inf
+            err[:, ~moves(s)] = np.inf
+        np.fill_diagonal(err, np.inf)
+        other = err.argmin(axis=1)
+        closest = err[np.arange(len(dims)), other]
+        ratio = np.full(len(dims), np.inf)  # a target that tracks its own joint exactly is never doubted
+        np.divide(closest, own, out=ratio, where=(own > 0) & np.isfinite(own) & np.isfinite(closest))
+        j = int(np.argmin(ratio))
+        if not ratio[j] < th.joint_target_other_ratio:
+            continue
+        d, k = dims[j], dims[other[j]]
+        return [
+            Finding(
+                1,
+                "t1_joint_target_swap",
+                f"{acts[d]}'s target for {names[d]} follows {names[k]} ({states[k]}) within {err[j, other[j]]:.3g} "
+                f"against {own[j]:.3g} for its own joint: check the select of {acts[d]}"
+                + (f" and {acts[k]}" if acts[k] != acts[d] else "")
+                + " (columns in another order, or the arms' blocks swapped)",
+                th.joint_target_other_ratio,
+                float(ratio[j]),
+                np.ones(T, dtype=bool),
+                verdict=True,
+            )
+        ]
+    return []
+
+
 def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
     """Every detector, the most specific first: the first verdict names the episode's reason (a misread
     quaternion also breaks the heading rate, but planarity says why)."""
@@ -639,4 +714,5 @@ def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layo
     out += joint_velocity_against_position(c, ce, th, lay, skip)
     out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)
     out += spikes(ce, th, lay, skip) + action_against_state(c, ce, th, lay)
+    out += joint_targets_follow_their_joints(c, ce, th, lay)
     return out

@@ -135,6 +135,16 @@ class TierThresholds(BaseModel):
     delta_direction_max_lag: int = Field(
         2, ge=0, description="steps by which the state may trail its delta actions in the direction check"
     )
+    joint_target_other_ratio: float = Field(
+        0.5,
+        gt=0,
+        le=1,
+        description="a joint target closer to another joint's state than this fraction of its distance to "
+        "its own (the best of lags 0..action_lag_frames) reads a permuted select: the episode is rejected",
+    )
+    joint_target_min_span: float = Field(
+        0.02, ge=0, description="joints whose state or target spans less are not compared"
+    )
     gripper_direction_min_anticorrelation: float = Field(
         0.5,
         gt=0,

@@ -6,7 +6,9 @@ with its reason code, threshold and measured value; then segmenting and stationa
 - Tier 1, per frame: non-finite input, EEF speed, workspace, invalid rotation, frozen channel, gripper
   chatter, gripper out of range, FK disagreement (recorded EEF vs FK of the joints), and the physical-
   consistency detectors of `consistency.py` (twist against pose, planar base, URDF joint limits, TCP
-  reach), which reject the episode outright when the disagreement is systematic (a contract mistake).
+  reach, degree joints, delta actions against the state in size and direction, gripper direction, joint
+  targets against their own joints), which reject the episode outright when the disagreement is
+  systematic (a contract mistake).
 - Tier 2, per frame: backward timestamp jumps, gaps / stale streams, jitter.
 - Segmenting keeps the longest contiguous frame run free of Tier 1-2 flags; interior frames are never
   removed. Tier 3 trims stationary prefix and suffix and rejects stationary or motionless episodes.
@@ -44,6 +46,7 @@ CONTRACT_MISTAKES = frozenset(
         "t1_delta_direction",
         "t1_gripper_direction",
         "t1_implausible",
+        "t1_joint_target_swap",
         "t1_joint_unit",
         "t1_joint_velocity",
         "t1_twist_pose",

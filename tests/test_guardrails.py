@@ -28,6 +28,7 @@ GUARDRAILS = {
     "t1_zero_slot",
     "t1_action_range",
     "t1_joint_unit",
+    "t1_joint_target_swap",
     "t1_delta_action",
     "t1_delta_direction",
     "t1_gripper_direction",
@@ -233,6 +234,33 @@ def test_arm_joints_declared_deg_that_are_radians_are_rejected(shared_data, tmp_
         ("fields:\n", "tiers: {degree_joints_min_reach: 0}\nfields:\n"),
     )
     assert all(r["status"] == "retained" for r in _g1_rows(off, tmp_path / "off" / "out"))
+
+
+G1_LEFT_CMD = "select: {indices: [0, 1, 2, 3, 4, 5, 6]}, action"
+G1_RIGHT_CMD = "select: {indices: [7, 8, 9, 10, 11, 12, 13]}, action"
+
+
+@pytest.mark.parametrize(
+    "edits, says",
+    [
+        (  # two of the right arm's target columns in the other order
+            [(G1_RIGHT_CMD, G1_RIGHT_CMD.replace("7, 8,", "8, 7,"))],
+            "right_q_cmd's target for right.joints.0 follows right.joints.1 (right_q)",
+        ),
+        (  # the arms' target blocks swapped
+            [(G1_LEFT_CMD, "LEFT"), (G1_RIGHT_CMD, G1_LEFT_CMD), ("LEFT", G1_RIGHT_CMD)],
+            "check the select of left_q_cmd and right_q_cmd",
+        ),
+    ],
+)
+def test_joint_targets_read_from_another_joints_columns_are_rejected(shared_data, tmp_path, edits, says):
+    """Every target is in range and moves like a joint, only not like its own: each one that tracks
+    another joint's state at least twice as closely (G1's own: within 0.01-0.02 rad) names the select.
+    The left arm barely moves (0.02-0.03 rad), so a swap inside it cannot be told; across the arms it can."""
+    for row in _g1_rows(_g1(tmp_path, *edits), tmp_path / "out"):
+        assert row["status"] == "rejected" and row["reason"] == "t1_joint_target_swap", _why(row)
+        (f,) = _findings(row, {"t1_joint_target_swap"})
+        assert says in f["message"] and f["value"] < 0.1, f["message"]
 
 
 def test_a_select_shifted_into_another_fields_indices_is_a_contract_error(shared_data, tmp_path):
