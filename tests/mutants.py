@@ -586,6 +586,22 @@ def action_lags_the_state(ds):
     restamp(ds)
 
 
+def joint_targets_swapped(ds):
+    """The two most-moving joints' targets in each other's columns (a select in another order): in range,
+    moving like joints, only not like their own."""
+
+    def fn(c):
+        st, ac = c["observation.state"], c["action"]
+        am = c["action_mask"][0]
+        joints = [d for s in LAY.segments if s.kind == "joints" for d in range(s.start, s.stop) if am[d]]
+        d1, d2 = sorted(joints, key=lambda d: np.ptp(st[:, d]))[-2:]
+        ac[:, [d1, d2]] = ac[:, [d2, d1]]
+        c["action"] = ac
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
 def duplicate_episode(ds):
     """One episode's state and action replaced by another's of the same length (a source episode listed
     twice); a base without two episodes of one length cannot hold this defect."""
@@ -737,6 +753,12 @@ MUTANTS = [
         "joint targets trailing the state by 5 frames",
         action_lags_the_state,
         "values.action_lag",
+        needs=("joints",),
+    ),
+    Mutant(
+        "two joints' targets in each other's columns",
+        joint_targets_swapped,
+        "values.action_swap",
         needs=("joints",),
     ),
 ]

@@ -4,6 +4,7 @@ hashes. Runs in a worker; returns its report and its partial statistics."""
 from __future__ import annotations
 
 import hashlib
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -163,6 +164,52 @@ def _motion_checks(rep, lay: LayoutView, x: dict, m: dict, rel: str, fail) -> No
                     "action[t] ~ state[t] or a later state",
                     f"action[t] ~ state[t{best}] (mean error {err[best]:.3g} against {err[0]:.3g} at lag 0)",
                 )
+    rep.ran("values.action_swap")
+    for kind in ("joints", "hand"):
+        dims = _slots(lay, (kind,))
+        dims = dims[(sm & am)[dims]] if len(dims) else dims
+        swap = _target_of_another_joint(st[:, dims], ac[:, dims]) if len(dims) >= 2 and n > 20 else None
+        if swap is not None:
+            j, k, near, own = swap
+            fail(
+                "values.action_swap",
+                f"{rel} action[{dims[j]}]",
+                f"the target of joint {dims[j]} tracks state[{dims[j]}]",
+                f"it tracks state[{dims[k]}] within {near:.3g}, against {own:.3g} for its own joint",
+            )
+            break
+
+
+SWAP_RATIO = 0.5  # a target this much closer to another joint than to its own reads the wrong column
+SWAP_MIN_SPAN = 0.02  # joints moving less than this say nothing about which target is whose
+
+
+def _target_of_another_joint(st: np.ndarray, ac: np.ndarray):
+    """(j, k, error to k, error to j) for the target j that tracks another moving joint k's state (best of
+    lags 0..LAG_FRAMES) at most SWAP_RATIO times as far as its own, or None."""
+    n = len(st)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        err = np.min(
+            [
+                np.nanmean(np.abs(ac[: n - lag, :, None] - st[lag:, None, :]), axis=0)
+                for lag in range(LAG_FRAMES + 1)
+            ],
+            axis=0,
+        )
+        moving_a = np.nanmax(ac, axis=0) - np.nanmin(ac, axis=0) > SWAP_MIN_SPAN
+        moving_s = np.nanmax(st, axis=0) - np.nanmin(st, axis=0) > SWAP_MIN_SPAN
+    own = np.diag(err).copy()
+    err[~moving_a, :] = np.inf
+    err[:, ~moving_s] = np.inf
+    np.fill_diagonal(err, np.inf)
+    near = err.min(axis=1)
+    ratio = np.full(len(own), np.inf)  # a target that tracks its own joint exactly is never doubted
+    np.divide(near, own, out=ratio, where=(own > 0) & np.isfinite(own) & np.isfinite(near))
+    j = int(ratio.argmin())
+    if not ratio[j] < SWAP_RATIO:
+        return None
+    return j, int(err[j].argmin()), float(near[j]), float(own[j])
 
 
 def episode_rows(path: Path, first: int, length: int):

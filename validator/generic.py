@@ -64,6 +64,7 @@ NOT_APPLICABLE = {
     "rot.continuity": "no 6-D rotation layout (meta/canonical.json)",
     "values.masked_zero": "no masks: a LeRobot dataset not written by this engine",
     "values.action_lag": "needs the control mode a contract declares",
+    "values.action_swap": "needs the control mode a contract declares",
     "time.timestamp": "LeRobot timestamps are checked by time.sync",
     "time.source_monotonic": "no source_timestamp_ns column",
     "time.gap": "no source_timestamp_ns column (time.sync bounds every step)",

@@ -23,6 +23,7 @@ CHECKS: dict[str, str] = {
     "values.spike": "no one-frame spike in a joint or position slot (out and straight back, far beyond its steps)",
     "values.action_frozen": "no action slot constant for the whole episode while its state slot moves",
     "values.action_lag": "joint targets lead or meet the state, never trail it by 3+ frames",
+    "values.action_swap": "each joint target tracks its own joint's state, not another joint's",
     "time.timestamp": "timestamp == frame_index / fps (within 1e-6 s beyond float32 rounding)",
     "time.sync": "any LeRobot dataset: consecutive timestamps 1/fps apart within LeRobot's tolerance_s (1e-4 s)",
     "time.source_monotonic": "source_timestamp_ns strictly increases",
