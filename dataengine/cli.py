@@ -14,9 +14,9 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.table import Table
 
+from .console import console
 from .errors import EngineError
 from .extras import missing_extra_message, require
 
@@ -33,8 +33,8 @@ corpus_app = typer.Typer(
 )
 app.add_typer(corpus_app, name="corpus")
 
-out = Console(width=None if sys.stdout.isatty() else 120)
-err = Console(stderr=True)
+out = console()
+err = console(stderr=True)
 
 
 @app.command()

@@ -21,7 +21,18 @@ EXTRA_OF = {
 app = typer.Typer(
     add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False, help="MM-ABC policy."
 )
-out = Console(width=None if sys.stdout.isatty() else 120)
+
+
+def _console(stderr: bool = False) -> Console:
+    """Styled and wrapped on a terminal; in a log one line per message and tables at their natural width
+    (a path or number is never split, whatever COLUMNS says). The engine's dataengine/console.py does the
+    same; this package keeps its own copy."""
+    if (sys.stderr if stderr else sys.stdout).isatty():
+        return Console(stderr=stderr)
+    return Console(stderr=stderr, width=100_000, soft_wrap=True)
+
+
+out = _console()
 
 
 @app.command("train")

@@ -37,3 +37,31 @@ def test_demo_runs_end_to_end(tmp_path):
         tmp_path / "demo" / "episode.rrd"
     ).is_file()
     assert "rerun " in r.stdout
+
+
+def test_output_off_a_terminal_never_wraps_a_path_or_a_name(tmp_path):
+    """In a log (stdout/stderr piped) with COLUMNS=40 and a long path, each message stays one line and the
+    audit table keeps every topic and type whole: CI greps these lines."""
+    import os
+
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    deep = tmp_path / ("a_rather_long_directory_name_" * 4) / "x"
+    write_synthetic(deep / "src", SynthConfig(fmt="ros2-mcap", episodes=1, seed=1))
+    draft = deep / "draft_contract_with_a_long_name.yaml"
+    env = {**os.environ, "COLUMNS": "40"}
+    src = next((deep / "src").rglob("*.mcap")).parent
+    r = subprocess.run(
+        [sys.executable, "-m", "dataengine.cli", "audit", str(src), "--draft-contract", str(draft)],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
+    assert r.returncode == 0, r.stderr
+    (wrote,) = [line for line in r.stderr.splitlines() if line.startswith("wrote ")]
+    assert wrote.endswith(f"`dataengine contract check {draft}`"), r.stderr
+    from dataengine.audit import audit_source
+
+    for s in audit_source(src)["streams"]:
+        rows = [line for line in r.stdout.splitlines() if line.split("│")[0].strip() == s["name"]]
+        assert len(rows) == 1 and f" {s['type']} " in rows[0], (s["name"], r.stdout)

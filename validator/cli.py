@@ -17,8 +17,19 @@ from .core import validate
 from .report import Report
 
 app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
-out = Console(width=None if sys.stdout.isatty() else 120)
-err = Console(stderr=True)
+
+
+def _console(stderr: bool = False) -> Console:
+    """Styled and wrapped on a terminal; in a log one line per message and tables at their natural width
+    (a path or number is never split, whatever COLUMNS says). The engine's dataengine/console.py does the
+    same; this package keeps its own copy."""
+    if (sys.stderr if stderr else sys.stdout).isatty():
+        return Console(stderr=stderr)
+    return Console(stderr=stderr, width=100_000, soft_wrap=True)
+
+
+out = _console()
+err = _console(stderr=True)
 
 
 def _table(rep: Report) -> Table:

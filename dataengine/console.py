@@ -1,0 +1,25 @@
+"""The CLI's rich consoles. On a terminal: styled and wrapped to its width. Anywhere else (a pipe, a log
+file, CI): one line per message and tables at their natural width, so a path, a number or a topic name is
+never split, whatever COLUMNS says."""
+
+from __future__ import annotations
+
+import sys
+
+from rich.console import Console
+
+# Wide enough for any table row we print; plain messages are never wrapped at all (soft_wrap).
+LOG_WIDTH = 100_000
+
+
+def _isatty(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):  # a closed or replaced stream
+        return False
+
+
+def console(stderr: bool = False) -> Console:
+    if _isatty(sys.stderr if stderr else sys.stdout):
+        return Console(stderr=stderr)
+    return Console(stderr=stderr, width=LOG_WIDTH, soft_wrap=True)
