@@ -21,6 +21,7 @@ from .canonicalize import CanonicalEpisode, joint_slots
 from .contract.model import BasePoseField, BaseVelocityField, Contract, GripperField, JointsField
 from .findings import Finding
 from .layout import Layout
+from .stale import frozen_actions, resolution
 from .thresholds import TierThresholds
 
 # factors a unit mistake multiplies by, and what they suggest
@@ -530,6 +531,26 @@ def _moving_dims(lay: Layout, mask: np.ndarray) -> list[int]:
     return [d for s in lay.segments if s.kind in MOVING_KINDS for d in range(s.start, s.stop) if mask[d]]
 
 
+def spike_thresholds(v: np.ndarray, factor: float, least: float, range_fraction: float) -> np.ndarray:
+    """Per column: the smallest excursion that is a spike, judged against the channel's own scale: its typical
+    step (or, for a channel that mostly holds, its resolution: 2-count flicks of a hand in raw counts are
+    its steps), the spread of its values (sub-1% noise on a -100..100 channel is not a spike), and an
+    absolute floor. The validator's values.spike applies the same rule to the written values."""
+    typical = np.maximum(
+        quantiles.nanmedian_columns(np.abs(np.diff(v, axis=0))), [resolution(c) for c in v.T]
+    )
+    spread = np.array([_spread(c) for c in v.T])
+    return np.maximum(np.maximum(factor * (typical + 1e-9), least), range_fraction * spread)
+
+
+def _spread(col: np.ndarray) -> float:
+    """p95 - p5 of the finite values: the range a single corrupt sample does not widen."""
+    fin = col[np.isfinite(col)]
+    if len(fin) < 2:
+        return 0.0
+    return quantiles.percentile(fin, 95) - quantiles.percentile(fin, 5)
+
+
 def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
     """One frame out and straight back, far beyond the slot's typical step (inside its limits too): a
     corrupt sample. The frame is flagged, so the retained segment never contains it (the validator's
@@ -545,12 +566,12 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
             with np.errstate(invalid="ignore"), warnings.catch_warnings():
                 # NaN steps of a slot that drops out (masked below)
                 warnings.simplefilter("ignore", RuntimeWarning)
-                typical = quantiles.nanmedian_columns(np.abs(np.diff(v, axis=0))) + 1e-9
+                least = spike_thresholds(v, th.spike_factor, th.spike_min, th.spike_range_fraction)
                 out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
                 small = np.minimum(np.abs(out_), np.abs(back))
                 hit = (
                     (np.sign(out_) == np.sign(back))
-                    & (small > np.maximum(th.spike_factor * typical, th.spike_min))
+                    & (small > least)
                     & (np.abs(v[2:] - v[:-2]) < 0.25 * small)
                     & fin[1:-1]
                     & fin[:-2]
@@ -570,7 +591,8 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
                     1,
                     "t1_spike",
                     f"{name} ({which}) jumps to {x:.4g} at frame {k} between {a:.4g} and {b:.4g} and straight back "
-                    f"({int(flagged.sum())} frame(s)): a corrupt sample",
+                    f"({int(flagged.sum())} frame(s)): a corrupt sample (tiers.spike_factor, spike_min and "
+                    "spike_range_fraction retune it, tiers.off: [t1_spike] turns it off)",
                     th.spike_factor,
                     x,
                     flagged,
@@ -582,26 +604,9 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
 def action_against_state(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
     """An action slot frozen for the whole episode while its state moves, and joint targets that trail
     the state: the command stream is stale or shifted. Verdicts: no segment of such an episode teaches."""
-    out = []
+    out = frozen_actions(c, ce, th, lay)
     both = [d for d in _moving_dims(lay, ce.state_mask & ce.action_mask)]
-    names = lay.slot_names()
     T = ce.num_frames
-    for d in both:
-        s, a = ce.state[:, d], ce.action[:, d]
-        if np.isfinite(a).all() and np.nanmax(s) - np.nanmin(s) > 1e-3 and np.ptp(a) == 0:
-            out.append(
-                Finding(
-                    1,
-                    "t1_action_frozen",
-                    f"{names[d]}: the action holds {a[0]:.4g} for the whole episode while "
-                    f"its state spans {np.nanmax(s) - np.nanmin(s):.3g}: a stale command stream",
-                    0.0,
-                    0.0,
-                    np.ones(T, dtype=bool),
-                    verdict=True,
-                )
-            )
-            break
     joints = [d for d in both if any(s.kind == "joints" and s.start <= d < s.stop for s in lay.segments)]
     if joints and T > 20 and c.control.action_source == "stream":
         s, a = ce.state[:, joints], ce.action[:, joints]

@@ -19,6 +19,9 @@ class Finding:
     # a per-frame finding that also rejects the episode: the disagreement is systematic (a contract
     # mistake, e.g. a wrong unit), so no segment of it is trustworthy
     verdict: bool = False
+    # slots this finding masks for the whole episode instead of flagging frames: (feature, slot), feature
+    # "state" or "action"; one suspect channel is dropped, the episode and its other channels kept
+    masked: tuple[tuple[str, int], ...] = ()
 
     def intervals(self) -> list[list[int]]:
         return mask_intervals(self.frames) if self.frames is not None else []
@@ -32,6 +35,7 @@ class Finding:
             "value": self.value,
             "intervals": self.intervals(),
             "frames": int(self.frames.sum()) if self.frames is not None else None,
+            **({"masked": [[f, int(d)] for f, d in self.masked]} if self.masked else {}),
         }
 
 

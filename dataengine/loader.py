@@ -65,6 +65,16 @@ class Episode:
     data_row: int  # the episode's first row in `data` (a packed file holds many episodes)
     videos: dict[str, tuple[Path, float]]  # view -> (file, from_timestamp)
     task: str
+    masked: tuple[tuple[str, int], ...] = ()  # (state|action, slot) masked for this episode (manifest)
+
+    def masks(self, state_mask: np.ndarray, action_mask: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The profile's masks less the slots masked for this episode alone (one suspect channel)."""
+        if not self.masked:
+            return state_mask, action_mask
+        sm, am = state_mask.copy(), action_mask.copy()
+        for feature, d in self.masked:
+            (sm if feature == "state" else am)[d] = False
+        return sm, am
 
 
 @dataclass
@@ -93,6 +103,7 @@ def open_profile(root: Path, mode: str = "quantile") -> Profile:
     except EngineError as e:
         raise EngineError(f"{ds.root}: not a converted dataset with statistics ({e})") from None
     uid = {r["episode_index"]: r["episode_uid"] for r in rows if r["status"] == "retained"}
+    masked = _masked_slots(ds)
     episodes = [
         Episode(
             e.index,
@@ -102,6 +113,7 @@ def open_profile(root: Path, mode: str = "quantile") -> Profile:
             e.data_row,
             {v: (span.path, span.from_timestamp) for v, span in e.videos.items() if v in VIEWS},
             e.task,
+            masked.get(e.index, ()),
         )
         for e in eps
     ]
@@ -119,6 +131,19 @@ def open_profile(root: Path, mode: str = "quantile") -> Profile:
         str(prof.control.get("supervision", "")),
         norm,
     )
+
+
+def _masked_slots(ds) -> dict[int, tuple[tuple[str, int], ...]]:
+    """episode_index -> the slots the manifest masked for it (a dataset written before masking has none)."""
+    try:
+        rows = ds.manifest_columns(["episode_index", "status", "masked_slots"])
+    except EngineError:
+        return {}
+    return {
+        r["episode_index"]: tuple((m["feature"], int(m["slot"])) for m in json.loads(r["masked_slots"]))
+        for r in rows
+        if r["status"] == "retained" and r.get("masked_slots")
+    }
 
 
 class _LRU(OrderedDict):
@@ -229,7 +254,8 @@ class SampleBuilder:
         pad = steps >= L
         chunk = np.zeros((T, d))
         chunk[~pad] = ac[steps[~pad]]
-        amask = p.action_mask[None, :] & ~pad[:, None]
+        smask, emask = ep.masks(p.state_mask, p.action_mask)
+        amask = emask[None, :] & ~pad[:, None]
         actions = np.where(amask, p.action_norm.normalize(chunk), 0.0)
         V, S = len(VIEWS), self.size
         images = np.zeros((V, 3, S, S), dtype=np.uint8)
@@ -252,8 +278,8 @@ class SampleBuilder:
             "image_mask": image_mask,
             "future_images": future,
             "future_mask": future_mask,
-            "state": p.state_norm.normalize(st[n], p.state_mask).astype(np.float32),
-            "state_mask": p.state_mask.copy(),
+            "state": p.state_norm.normalize(st[n], smask).astype(np.float32),
+            "state_mask": smask.copy(),
             "actions": actions.astype(np.float32),
             "action_mask": amask,
             "action_is_pad": pad,

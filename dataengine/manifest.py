@@ -47,6 +47,8 @@ SCHEMA = pa.schema(
         ("source_sha256", pa.string()),  # the source file's sha256 (a directory source: over its files)
         ("content_sha256", pa.string()),  # sha256 of the retained state and action: exact duplicates
         ("engine_version", pa.string()),
+        # JSON [{feature, slot, name, code}]: slots masked for this episode only (one suspect channel)
+        ("masked_slots", pa.string()),
         # pass 2
         ("episode_index", pa.int64()),
         ("dataset_from_index", pa.int64()),
@@ -98,6 +100,19 @@ def reject_duplicate(row: dict, first: tuple[str, str]) -> None:
     )
 
 
+def masked_slots(d) -> str | None:
+    """The decision's masked slots with the detector that masked each, as the manifest records them."""
+    if not d.masked:
+        return None
+    from .layout import canonical_layout
+
+    names = canonical_layout().slot_names()
+    code = {m: f.code for f in d.findings for m in f.masked}
+    return json.dumps(
+        [{"feature": fe, "slot": int(k), "name": names[k], "code": code.get((fe, k))} for fe, k in d.masked]
+    )
+
+
 def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_sha: str, hz: float) -> dict:
     d = o.decision
     T = len(o.synced.grid_ns)
@@ -141,6 +156,7 @@ def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_
         "source_sha256": None,  # set by the plan, which hashes each source once
         "content_sha256": content_sha256(o.canonical, ra, rb) if d.status == "retained" else None,
         "engine_version": __version__,
+        "masked_slots": masked_slots(d) if d.status == "retained" else None,
         "episode_index": None,
         "dataset_from_index": None,
         "outputs": None,

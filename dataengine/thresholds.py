@@ -7,13 +7,61 @@ from __future__ import annotations
 
 import math
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 ACTION_CHUNK = 64  # the model's action horizon (paper, Section 4)
+
+# The detectors a contract may switch off with `tiers: {off: [CODE, ...]}`, and what each judges. Structural
+# Tier 0 verdicts (unreadable, missing field, too short, non-finite) cannot be: their data cannot be written.
+DETECTORS = {
+    "t0_camera_black": "a black or flat camera frame (pass 2, decoded pixels)",
+    "t0_camera_frozen": "a camera whose pictures stay alike while the robot moves (pass 2)",
+    "t1_eef_speed": "TCP speed above eef_speed_max_mps",
+    "t1_workspace": "TCP outside the workspace box",
+    "t1_fk_disagreement": "a recorded TCP pose against FK of the recorded joints",
+    "t1_rotation_invalid": "a rotation that is not orthonormal before projection",
+    "t1_frozen": "a stale stream (every channel held) or a stuck channel (held while its velocity or command moves)",
+    "t1_gripper_chatter": "gripper open/close switching faster than gripper_max_switch_hz",
+    "t1_gripper_range": "gripper raw values outside the declared closed..open",
+    "t1_twist_pose": "base twist against the base pose's motion (unit, order)",
+    "t1_base_not_planar": "a planar base tilted (a misread quaternion order)",
+    "t1_joint_limits": "joints outside their URDF limits (state and action)",
+    "t1_implausible": "a TCP beyond any arm's reach (a unit or frame error)",
+    "t1_joint_unit": "joints declared deg that are radians, or rad that are degrees",
+    "t1_joint_velocity": "joint velocities against the positions' motion",
+    "t1_delta_action": "delta pose actions against the state's motion, in size",
+    "t1_delta_direction": "delta pose actions against the state's steps, in direction",
+    "t1_gripper_direction": "gripper state and command moving opposite ways",
+    "t1_zero_slot": "a mapped joint exactly 0 while the field's others move (warning)",
+    "t1_action_range": "joint targets beyond their joints' range (warning)",
+    "t1_action_scale": "joint targets on another scale than their joints (deg over rad, or the reverse)",
+    "t1_spike": "one frame out and straight back, far beyond the channel's step, resolution and range",
+    "t1_action_frozen": "a command channel constant for the whole episode while its own joint moves",
+    "t1_action_lag": "joint targets trailing the state",
+    "t1_joint_target_swap": "a joint target tracking another joint's state",
+    "t1_normalized_units": "joints declared deg/rad that saturate at round bounds (normalised units)",
+    "t2_gap": "a gap in a stream's samples",
+    "t2_jitter": "sustained irregular sample intervals",
+    "t2_camera_stale": "a required camera without a frame within its max age",
+}
 
 
 class TierThresholds(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    off: list[str] = Field(
+        [],
+        description="detectors switched off for this source (their findings are not recorded and the "
+        "validator skips its counterpart, saying so): " + ", ".join(DETECTORS),
+    )
+
+    @field_validator("off")
+    @classmethod
+    def _known_detectors(cls, v: list[str]) -> list[str]:
+        unknown = [c for c in v if c not in DETECTORS]
+        if unknown:
+            raise ValueError(f"unknown detector(s) {', '.join(unknown)}; known: {', '.join(DETECTORS)}")
+        return v
 
     # Tier 0 / segmenting
     min_length_steps: int = Field(
@@ -37,6 +85,12 @@ class TierThresholds(BaseModel):
     rotation_tol: float = Field(1e-3, gt=0, description="max |R^T R - I| entry and |det R - 1|")
     frozen_max_s: float = Field(
         2.0, gt=0, description="a channel exactly constant longer than this while others move"
+    )
+    frozen_quantum: float = Field(
+        1e-5,
+        ge=0,
+        description="channels whose distinct values lie this far apart or more (an encoder's counts, SI units) "
+        "hold exact values when still: their holds are stale only when their own commands move meanwhile",
     )
     frozen_tol: float = Field(
         1e-9,
@@ -95,6 +149,12 @@ class TierThresholds(BaseModel):
         20.0, gt=1, description="a frame farther than this many typical steps from both neighbours is a spike"
     )
     spike_min: float = Field(0.05, ge=0, description="smallest excursion (rad or m) that counts as a spike")
+    spike_range_fraction: float = Field(
+        0.05,
+        ge=0,
+        description="a spike also exceeds this fraction of the channel's spread (p5..p95 over the episode): "
+        "noise on a wide channel in normalised units is not one",
+    )
     action_lag_frames: int = Field(
         3, ge=1, description="joint targets trailing the state by this many frames contradict their semantics"
     )
@@ -184,7 +244,20 @@ class TierThresholds(BaseModel):
         description="jittered intervals within jitter_window for jitter to be a defect: an isolated late or "
         "dropped message is not (sync holds the last sample; longer ones are gaps)",
     )
-    gap_factor: float = Field(3.0, gt=1, description="dt above gap_factor x nominal is a gap")
+    jitter_chance: float = Field(
+        0.01,
+        ge=0,
+        description="sustained jitter must also be more than the stream's own background of irregular "
+        "intervals explains: a window count its background reaches in fewer than this many windows per stream, "
+        "by chance (a bus delivering a message late every so often is judged against itself); 0: the count "
+        "alone (jitter_min_count)",
+    )
+    gap_factor: float = Field(
+        3.0,
+        gt=1,
+        description="dt above gap_factor x nominal is a gap, when it is also longer than the stream's max age "
+        "in sync (max_age_s, default stale_max_age_s): one dropped message of a fast stream is bridged",
+    )
     stale_max_age_s: float = Field(0.2, gt=0, description="default max age of an as-of sample in sync")
     # Tier 3, stationary
     stationary_window_s: float = Field(0.5, gt=0)

@@ -18,6 +18,7 @@ Thresholds come from `TierThresholds` (defaults in one place, overridden by the 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,6 +35,7 @@ from .episode_sync import SyncedEpisode
 from .findings import Finding, mask_intervals, per_frame
 from .layout import Layout, canonical_layout
 from .sources import field_requests
+from .stale import channel_quanta, frozen_findings
 from .thresholds import TierThresholds
 
 # verdicts that say the contract, not the episode, is wrong (a unit, index, order or direction): when
@@ -234,27 +236,9 @@ def chatter_mask(g: np.ndarray, hz: float, max_switch_hz: float, window_s: float
     return mask, worst
 
 
-def frozen_mask(x: np.ndarray, min_frames: int, moving: np.ndarray, tol: float = 0.0) -> np.ndarray:
-    """Frames of runs where a channel stays constant (within `tol`: float noise is no change) for more than
-    `min_frames` while the rest of the robot moves, for channels that do change somewhere in the episode (a
-    joint that never moves is unused, not frozen). `moving[k]`: some other channel changes between k-1 and
-    k."""
-    T = len(x)
-    mask = np.zeros(T, dtype=bool)
-    for j in range(x.shape[1]):
-        col = x[:, j]
-        fin = np.isfinite(col)
-        if fin.sum() < 2 or np.nanmax(col) - np.nanmin(col) <= tol:
-            continue
-        same = np.r_[False, (np.abs(col[1:] - col[:-1]) <= tol) & fin[1:] & fin[:-1]]
-        for a, b in mask_intervals(same):
-            start = a - 1  # the run includes the frame it repeats
-            if b - start > min_frames and moving[a:b].mean() > 0.5:
-                mask[start:b] = True
-    return mask
-
-
-def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
+def tier1(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, quanta: dict | None = None
+) -> list[Finding]:
     out: list[Finding | None] = []
     T, hz = ce.num_frames, c.source.control_hz
     st = ce.state
@@ -319,36 +303,7 @@ def tier1(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) ->
                 err.max() if m.any() else None,
             )
         )
-    # frozen channels: arm joints, hand joints, TCP position
-    kinds = [s for s in lay.segments if s.kind in ("joints", "hand", "eef_pos")]
-    cols = np.concatenate([np.flatnonzero(ce.state_mask[s.slice]) + s.start for s in kinds]) if kinds else []
-    cols = np.asarray(cols, dtype=int)
-    if len(cols):
-        x = st[:, cols]
-        m = np.zeros(T, dtype=bool)
-        worst = (0, -1)  # (frames, column)
-        for j in range(len(cols)):
-            others = np.r_[
-                False, (np.abs(np.diff(np.delete(x, j, axis=1), axis=0)) > th.frozen_tol).any(axis=1)
-            ]
-            mj = frozen_mask(x[:, j : j + 1], int(round(th.frozen_max_s * hz)), others, th.frozen_tol)
-            longest = max((b - a for a, b in mask_intervals(mj)), default=0)
-            if longest > worst[0]:
-                worst = (longest, j)
-            m |= mj
-        if m.any():
-            n, j = worst
-            out.append(
-                per_frame(
-                    1,
-                    "t1_frozen",
-                    m,
-                    f"{lay.slot_names()[int(cols[j])]} holds one value for {n / hz:.2f} s while the robot moves "
-                    f"(limit {th.frozen_max_s} s): a stuck encoder or a stale stream",
-                    th.frozen_max_s,
-                    n / hz,
-                )
-            )
+    out += frozen_findings(c, ce, th, lay, quanta)  # stale streams and stuck channels, not idle ones
     for arm in ("left", "right"):
         gs = lay.slice(f"{arm}.gripper")
         if ce.state_mask[gs].all():
@@ -395,10 +350,15 @@ def timing_masks(
     jitter_frac: float,
     jitter_window: int = 10,
     jitter_min_count: int = 3,
+    gap_min_s: float = 0.0,
+    jitter_chance: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, float, float]:
-    """Grid points inside a sample interval that is a gap (dt > gap_factor x the stream's median dt) or
-    jittered (|dt - median| / median > jitter_frac, short of a gap) where jitter is sustained: at least
-    `jitter_min_count` jittered intervals among the `jitter_window` around it. Backward steps are Tier 2's
+    """Grid points inside a sample interval that is a gap (dt > gap_factor x the stream's median dt, and
+    longer than `gap_min_s`, the stream's max age in sync) or jittered (|dt - median| / median > jitter_frac,
+    short of a gap) where jitter is sustained: at least `jitter_min_count` jittered intervals among the
+    `jitter_window` around it, and more than the stream's own background of jittered intervals puts into
+    a window by chance (`background_jitter_count`): a stream irregular throughout is judged against itself.
+    Backward steps are Tier 2's
     non-monotonic finding, not jitter. Returns (gap mask, jitter mask, largest dt, worst deviation)."""
     gap = np.zeros(len(grid_ns), dtype=bool)
     jit = np.zeros(len(grid_ns), dtype=bool)
@@ -411,20 +371,48 @@ def timing_masks(
         return gap, jit, 0.0, 0.0
     nominal = quantiles.median(dt[fwd])
     dev = np.where(fwd, np.abs(dt - nominal) / nominal, 0.0)
-    is_gap = fwd & (dt > gap_factor * nominal)
+    is_gap = fwd & (dt > max(gap_factor * nominal, gap_min_s * 1e9))
     is_jit = fwd & ~is_gap & (dev > jitter_frac)
+    need = max(jitter_min_count, background_jitter_count(is_jit, jitter_window, jitter_chance))
     # jittered intervals among the window centred on each (np.convolve's "same" would return the window's
     # length, not the stream's, for a stream shorter than the window)
     c = np.r_[0, np.cumsum(is_jit.astype(np.int64))]
     k = np.arange(len(is_jit))
     lo = np.clip(k - jitter_window // 2, 0, len(is_jit))
     hi = np.clip(k - jitter_window // 2 + jitter_window, 0, len(is_jit))
-    is_jit &= (c[hi] - c[lo]) >= jitter_min_count
+    is_jit &= (c[hi] - c[lo]) >= need
     for mask, sel in ((gap, is_gap), (jit, is_jit)):
         for i in np.flatnonzero(sel):  # grid points strictly inside (s_i, s_i+1)
             mask[np.searchsorted(grid_ns, s[i], "right") : np.searchsorted(grid_ns, s[i + 1], "left")] = True
     worst_dev = float(dev[is_jit].max()) if is_jit.any() else 0.0
     return gap, jit, float(dt[fwd].max() / 1e9), worst_dev
+
+
+BACKGROUND_MIN_EVENTS = 20  # irregular moments a stream must show throughout for them to be its background
+
+
+def background_jitter_count(is_jit: np.ndarray, window: int, chance: float) -> int:
+    """The fewest jittered intervals in a window of `window` that the stream's own background explains with
+    less than `chance` expected windows over the whole stream. Jittered intervals come in runs (a message
+    late, the next one catching up: two), so events are counted: each run is one event of the median run
+    length, events independent at the stream's own rate. 0 (no background) when chance is 0 or the stream
+    shows fewer than BACKGROUND_MIN_EVENTS such moments."""
+    n = len(is_jit)
+    if chance <= 0 or n == 0 or not is_jit.any():
+        return 0
+    edges = np.diff(np.r_[0, is_jit.astype(np.int8), 0])
+    lengths = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    starts = len(lengths)
+    if starts < BACKGROUND_MIN_EVENTS:
+        return 0  # a few irregular moments are no background (and a burst must not define its own)
+    run = float(np.median(lengths))
+    p = starts / n
+    tail = 1.0
+    for k in range(window + 1):  # P(events >= k), k = 0, 1, ...
+        if tail * n < chance:
+            return int(np.ceil(k * run))
+        tail -= math.comb(window, k) * p**k * (1 - p) ** (window - k)
+    return int(np.ceil((window + 1) * run))  # beyond any window: the background explains every count
 
 
 def tier2(
@@ -462,6 +450,8 @@ def tier2(
                 th.jitter_max_frac,
                 th.jitter_window,
                 th.jitter_min_count,
+                getattr(f, "max_age_s", None) or th.stale_max_age_s,
+                th.jitter_chance,
             )
             dt_gap |= g
             jitter |= j
@@ -475,8 +465,9 @@ def tier2(
             2,
             "t2_gap",
             gaps,
-            f"gap: no sample within max age or dt above {th.gap_factor}x nominal (largest dt {max_dt:.3f} s, "
-            f"p95 age {worst_age:.3f} s)",
+            f"gap: no sample within max age or dt above {th.gap_factor}x nominal and the stream's max age "
+            f"(largest dt {max_dt:.3f} s, p95 age {worst_age:.3f} s; tiers.gap_factor and stale_max_age_s "
+            "retune it)",
             th.gap_factor,
             max_dt,
         ),
@@ -484,7 +475,8 @@ def tier2(
             2,
             "t2_jitter",
             jitter & ~gaps & ~amb,
-            f"sample interval deviates up to {worst_dev:.0%} from nominal",
+            f"sample interval deviates up to {worst_dev:.0%} from nominal, sustained (tiers.jitter_max_frac, "
+            "jitter_min_count and jitter_chance retune it, tiers.off: [t2_jitter] turns it off)",
             th.jitter_max_frac,
             worst_dev,
         ),
@@ -593,10 +585,25 @@ class Decision:
     retained: tuple[int, int] = (0, 0)  # after Tier 3 trims
     trim_prefix: int = 0
     trim_suffix: int = 0
+    masked: list[tuple[str, int]] = field(default_factory=list)  # (feature, slot) masked for this episode
 
     @property
     def retained_frames(self) -> int:
         return self.retained[1] - self.retained[0]
+
+
+def mask_suspect_slots(ce: CanonicalEpisode, findings: list[Finding]) -> list[tuple[str, int]]:
+    """Drops the slots findings mask (one suspect channel) from this episode's masks and values, so that
+    segmenting, Tier 3 and the written rows see them as unmapped. The profile's masks are not touched."""
+    masked = sorted({m for f in findings for m in f.masked})
+    if masked:
+        ce.state_mask, ce.action_mask = ce.state_mask.copy(), ce.action_mask.copy()
+        for feature, d in masked:
+            if feature == "state":
+                ce.state_mask[d], ce.state[:, d] = False, 0.0
+            else:
+                ce.action_mask[d], ce.action[:, d] = False, 0.0
+    return masked
 
 
 def decide(
@@ -610,23 +617,25 @@ def decide(
             why = next((e.message for e in raw.errors), "no canonical values")
             t0 = [Finding(0, "t0_engine_error", why)]
         return Decision("rejected", t0[0].code, t0)
-    t1, t2 = tier1(c, ce, th, lay), tier2(c, se, ce, th, raw)
+    quanta = channel_quanta(c, raw, lay)  # each channel's recorded resolution: the scale it is judged on
+    t1, t2 = tier1(c, ce, th, lay, quanta), tier2(c, se, ce, th, raw)
     # consistency is judged on frames whose inputs are otherwise sound (a gap is not a unit error)
     skip = ce.defect.copy()
     for f in t2:
         skip |= f.frames
-    frame_findings = t1 + t2 + consistency(c, ce, th, lay, skip)
+    frame_findings = [f for f in t1 + t2 + consistency(c, ce, th, lay, skip) if f.code not in th.off]
     findings = t0 + frame_findings
     if t0:
         return Decision("rejected", t0[0].code, findings)
     systematic = next((f for f in frame_findings if f.verdict), None)
     if systematic is not None:  # a contract mistake: no segment of this episode is trustworthy
         return Decision("rejected", systematic.code, findings)
+    masked = mask_suspect_slots(ce, frame_findings)
     bad = ce.defect.copy()
     for f in frame_findings:
         bad |= f.frames
     a, b = longest_segment(bad)
-    dec = Decision("retained", None, findings, (a, b), (a, b))
+    dec = Decision("retained", None, findings, (a, b), (a, b), masked=masked)
     if b - a < th.min_length_steps:
         dec.status, dec.reason = "rejected", "seg_too_short"
         dec.findings.append(

@@ -527,13 +527,15 @@ def _moving_slots(ds: Path) -> list[int]:
 
 
 def state_frozen_mid_episode(ds):
-    """Every state slot stuck at one frame's values for 45 frames in the middle (a stale driver)."""
+    """Every state slot stuck at one frame's values for 2.5 s in the middle while the action goes on (a
+    stale driver; the engine's tiers.frozen_max_s is 2 s)."""
+    frames = int(2.5 * _json(ds / "meta/info.json")["fps"])
 
     def fn(c):
         n = len(c["frame_index"])
-        a = n // 2 - 22
+        a = n // 2 - frames // 2
         st = c["observation.state"]
-        st[a : a + 45] = st[a]
+        st[a : a + frames] = st[a]
         c["observation.state"] = st
 
     edit_rows(ds, 0, fn)
@@ -715,7 +717,7 @@ MUTANTS = [
     Mutant("file on disk no episode owns", stray_data_file, "manifest.episodes"),
     # motion defects the community's validators catch (and one nobody did)
     Mutant(
-        "whole state frozen for 45 frames mid-episode",
+        "whole state frozen for 2.5 s mid-episode",
         state_frozen_mid_episode,
         "values.state_frozen",
         ("values.spike", "values.action_lag", "rot.continuity"),

@@ -15,7 +15,6 @@ from dataengine.thresholds import TierThresholds
 from dataengine.tiers import (
     chatter_mask,
     decide,
-    frozen_mask,
     longest_segment,
     mask_intervals,
     stationary_trim,
@@ -186,17 +185,6 @@ def test_chatter_needs_a_fast_burst():
     assert not chatter_mask(hyst, 25.0, 2.0, 2.0)[0].any()
 
 
-def test_frozen_requires_motion_elsewhere_and_a_moving_channel():
-    t = np.arange(200)
-    x = np.sin(t / 20.0)[:, None].repeat(2, axis=1)
-    x[60:130, 0] = x[60, 0]
-    moving = np.ones(200, dtype=bool)
-    assert mask_intervals(frozen_mask(x[:, :1], 50, moving)) == [[60, 130]]
-    assert not frozen_mask(x[:, :1], 80, moving).any()  # shorter than the limit
-    assert not frozen_mask(x[:, :1], 50, np.zeros(200, dtype=bool)).any()  # everything still: not frozen
-    assert not frozen_mask(np.zeros((200, 1)), 50, moving).any()  # never moves: unused, not frozen
-
-
 def test_longest_segment_and_stationary_trim():
     bad = np.zeros(100, dtype=bool)
     bad[[10, 40, 41, 70]] = True
@@ -224,6 +212,13 @@ def _ce(state, mask):
 class _C:  # the few contract attributes tier1 reads
     class source:
         control_hz = 25.0
+
+    class control:
+        action_source = "next_state"
+
+    @staticmethod
+    def fields_by_role(role):
+        return []
 
 
 def test_speed_workspace_and_rotation_detectors():

@@ -532,6 +532,13 @@ def test_a_still_robot_with_float_noise_is_stationary_not_frozen():
         class source:
             control_hz = 25.0
 
+        class control:
+            action_source = "next_state"
+
+        @staticmethod
+        def fields_by_role(role):
+            return []
+
     ce = CanonicalEpisode(
         "x",
         np.arange(T) * 40_000_000,
@@ -925,15 +932,30 @@ def test_a_one_frame_spike_is_flagged_and_cut_out(tmp_path):
     assert all(not _findings(r, {"t1_spike"}) for r in rows if r is not row)
 
 
-def test_an_action_frozen_for_the_whole_episode_is_rejected(tmp_path):
-    def freeze(demo):
-        a = demo["actions"][()]
-        a[:, 2] = a[0, 2]
-        demo["actions"][...] = a
+def test_a_command_channel_frozen_for_the_whole_episode_is_masked_and_a_frozen_stream_rejected(tmp_path):
+    """One channel of left_q_cmd constant while its joint moves: that action slot is masked for the episode
+    (the manifest says so); every channel of it constant is a stale command stream."""
+    from dataengine.layout import canonical_layout
 
-    row = _row(_synth_hdf5(tmp_path, freeze))
+    def freeze(cols):
+        def edit(demo):
+            a = demo["actions"][()]
+            a[:, cols] = a[0, cols]
+            demo["actions"][...] = a
+
+        return edit
+
+    row = _row(_synth_hdf5(tmp_path / "one", freeze([2])))
+    assert row["status"] == "retained", _why(row)
+    slot = canonical_layout().slice("left.joints").start + 2
+    assert json.loads(row["masked_slots"]) == [
+        {"feature": "action", "slot": slot, "name": "left.joints.2", "code": "t1_action_frozen"}
+    ]
+    (f,) = _findings(row, {"t1_action_frozen"})
+    assert "stuck command channel" in f["message"] and f["masked"] == [["action", slot]] and not f["frames"]
+    row = _row(_synth_hdf5(tmp_path / "all", freeze(list(range(6)))))
     assert row["status"] == "rejected" and row["reason"] == "t1_action_frozen", _why(row)
-    assert "stale command stream" in _why(row)
+    assert "stale command stream" in _why(row) and "left_q_cmd" in _why(row)
 
 
 def test_joint_targets_trailing_the_state_are_rejected(tmp_path):

@@ -16,6 +16,7 @@ from .dataset import Dataset, load
 from .episode import Context, check_episode, file_hash
 from .files import check_duplicates, check_video_files, data_file_offsets
 from .report import Failure, Report
+from .tiers_view import thresholds_of
 
 DEFAULT_GAP_FACTOR = 3.0  # DESIGN.md's Tier 2 default, used when neither canonical.json nor the contract says
 SCALARS = {
@@ -220,7 +221,18 @@ def _context(ds: Dataset, dims: int, seed: int, rep: Report) -> Context:
         synthetic=synthetic,
         quantiles=stats_check.targets(ds.stats or {}),
         seed=seed,
+        thresholds=thresholds_of(prof),
     )
+
+
+def _with_masked(ep: dict, rows: dict[int, dict]) -> dict:
+    """The episode with the slots its manifest row says were masked for it alone (one suspect channel)."""
+    r = rows.get(int(ep["episode_index"])) or {}
+    try:
+        masked = [(m["feature"], int(m["slot"])) for m in json.loads(r.get("masked_slots") or "[]")]
+    except (ValueError, KeyError, TypeError):
+        masked = []
+    return {**ep, "masked_slots": masked} if masked else ep
 
 
 def _run_episode(args):
@@ -285,7 +297,7 @@ def validate_dataset(
     if i == 0:
         _check_hashes(ds, rows, eps, rep, workers)
     mine = [e for e in eps if int(e["episode_index"]) % n == i]
-    units = [(ctx, e, first_row.get(int(e["episode_index"]), 0)) for e in mine]
+    units = [(ctx, _with_masked(e, rows), first_row.get(int(e["episode_index"]), 0)) for e in mine]
     if workers > 1 and len(units) > 1:  # forkserver: forking a process that already runs threads can hang
         with ProcessPoolExecutor(min(workers, len(units)), mp_context=get_context("forkserver")) as pool:
             results = list(pool.map(_run_episode, units))

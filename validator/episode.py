@@ -15,6 +15,7 @@ from . import rot6d, stats_check
 from .contract_view import ContractView, LayoutView
 from .report import Failure, Report
 from .stats_check import Partial
+from .tiers_view import Thresholds
 from .video import check_video
 
 ROT_TOL = 1e-4  # float32 storage of exact rotations leaves ~1e-7
@@ -22,6 +23,7 @@ JOINT_TOL = 1e-3
 GRIPPER_TOL = 1e-6
 MAX_STEP_RAD = np.pi / 2
 FEATURES = {"observation.state": "observation.state_mask", "action": "action_mask"}
+FEATURE_OF = {"state": "observation.state", "action": "action"}  # the manifest's masked_slots features
 
 
 @dataclass
@@ -44,6 +46,7 @@ class Context:
     synthetic: bool
     quantiles: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # stats.json values to verify
     seed: int = 0
+    thresholds: Thresholds = field(default_factory=Thresholds)  # the engine's, as the dataset records them
 
 
 def file_hash(path: Path) -> str:
@@ -61,10 +64,6 @@ def _first(mask: np.ndarray) -> int:
     return int(np.flatnonzero(mask)[0])
 
 
-FROZEN_FRAMES = 40  # a whole state this long without a single changed bit, mid-episode: a stale stream
-SPIKE_FACTOR = 20.0  # a frame this many times farther from both neighbours than the typical step
-SPIKE_MIN = 0.05  # rad or m: smaller excursions are not spikes worth a failure
-LAG_FRAMES = 3  # targets trailing the state by this much or more contradict their semantics
 MOVING_KINDS = ("joints", "hand", "torso", "head", "lift", "eef_pos")  # bases rest, grippers snap
 
 
@@ -74,117 +73,168 @@ def _slots(lay: LayoutView, kinds) -> np.ndarray:
     )
 
 
-def frozen_start(same: np.ndarray) -> int | None:
-    """The first frame of a run of FROZEN_FRAMES identical frames (`same[k]`: frame k+1 equals frame k) that
-    neither starts the episode nor reaches its end: the state moved around it."""
-    run = 0
-    for k, s in enumerate(same):
-        run = run + 1 if s else 0
-        if run == FROZEN_FRAMES - 1 and k + 1 - run > 0 and not same[k + 1 :].all():
-            return k + 1 - run
+def resolution(col: np.ndarray) -> float:
+    """The smallest step between a channel's distinct values when every step between them is a whole
+    multiple of it (an encoder's counts), else 0."""
+    u = np.unique(col[np.isfinite(col)])
+    if len(u) < 3:
+        return 0.0
+    steps = np.diff(u)
+    q = float(steps.min())
+    if q <= 0:
+        return 0.0
+    m = steps / q
+    return q if bool((np.abs(m - np.round(m)) < 0.05).all()) else 0.0
+
+
+def frozen_run(same: np.ndarray, frames: int, commanded: np.ndarray) -> int | None:
+    """The first frame of a run of more than `frames` identical frames (`same[k]`: frame k+1 equals frame k)
+    that neither starts the episode nor reaches its end, during which the action changes (`commanded[k]`:
+    action k+1 differs from action k): a state stream repeating itself while the robot is told to move.
+    A hold with the action holding too is the robot pausing (encoder counts hold exactly)."""
+    n = len(same)
+    k = 0
+    while k < n:
+        if not same[k]:
+            k += 1
+            continue
+        a = k
+        while k < n and same[k]:
+            k += 1
+        # frames a .. k are identical; the action at frame j is the step from frame j
+        if k - a + 1 > frames and a > 0 and k < n and commanded[a : k - 1].any():
+            return a
     return None
 
 
-def first_spike(v: np.ndarray) -> tuple[int, float] | None:
-    """The first frame that jumps out and straight back, far beyond the channel's typical step, and that
-    typical step."""
+def spike_thresholds(v: np.ndarray, th: Thresholds) -> float:
+    """The engine's rule (consistency.spike_thresholds): the channel's typical step or resolution, its
+    spread (p5..p95), and an absolute floor."""
+    typical = max(float(np.median(np.abs(np.diff(v)))), resolution(v))
+    spread = float(np.percentile(v, 95) - np.percentile(v, 5))
+    return max(th.spike_factor * (typical + 1e-9), th.spike_min, th.spike_range_fraction * spread)
+
+
+def first_spike(v: np.ndarray, th: Thresholds) -> tuple[int, float] | None:
+    """The first frame that jumps out and straight back, beyond the channel's own spike threshold, and that
+    threshold."""
     if len(v) < 5 or not np.isfinite(v).all():
         return None
-    typical = float(np.median(np.abs(np.diff(v)))) + 1e-9
+    least = spike_thresholds(v, th)
     out_, back = v[1:-1] - v[:-2], v[1:-1] - v[2:]
     across = np.abs(v[2:] - v[:-2])
     hit = (
         (np.sign(out_) == np.sign(back))
-        & (np.minimum(np.abs(out_), np.abs(back)) > max(SPIKE_FACTOR * typical, SPIKE_MIN))
+        & (np.minimum(np.abs(out_), np.abs(back)) > least)
         & (across < 0.25 * np.minimum(np.abs(out_), np.abs(back)))
     )
-    return (_first(hit) + 1, typical) if hit.any() else None
+    return (_first(hit) + 1, least) if hit.any() else None
 
 
-def _motion_checks(rep, lay: LayoutView, x: dict, m: dict, rel: str, fail) -> None:
+def _still_eps(lay: LayoutView, d: int, th: Thresholds) -> float:
+    kind = next(s["kind"] for s in lay.segments.values() if s["start"] <= d < s["stop"])
+    return th.stationary_eef_eps_m if kind in ("eef_pos", "lift") else th.stationary_joint_eps_rad
+
+
+def _motion_checks(
+    rep, lay: LayoutView, x: dict, m: dict, rel: str, fail, th: Thresholds, fps: float
+) -> None:
     """Defects a per-value check misses: a frozen state, a spike, a frozen or lagging action."""
     st, ac = x["observation.state"], x["action"]
     sm, am = m["observation.state"][0], m["action"][0]
     n = len(st)
     moving = _slots(lay, MOVING_KINDS)
     dims = moving[sm[moving]] if len(moving) else moving
-    rep.ran("values.state_frozen")
-    if len(dims) and n > FROZEN_FRAMES + 2:
-        a = frozen_start((np.diff(st[:, dims], axis=0) == 0).all(axis=1))
-        if a is not None:
-            fail(
-                "values.state_frozen",
-                f"{rel} frames {a}..{a + FROZEN_FRAMES - 1}",
-                "a state that changes while the robot moves",
-                f"{FROZEN_FRAMES} identical frames",
-            )
+    skipped = th.skipped()
+    for check, why in skipped.items():
+        rep.skip(check, why)
+    frames = int(round(th.frozen_max_s * fps))
+    if "values.state_frozen" not in skipped:
+        rep.ran("values.state_frozen")
+        acted = moving[am[moving]] if len(moving) else moving
+        if len(dims) and len(acted) and n > frames + 2:
+            commanded = (np.diff(ac[:, acted], axis=0) != 0).any(axis=1)
+            a = frozen_run((np.diff(st[:, dims], axis=0) == 0).all(axis=1), frames, commanded)
+            if a is not None:
+                fail(
+                    "values.state_frozen",
+                    f"{rel} frames {a}..",
+                    "a state that changes while its action does",
+                    f"more than {frames} identical frames ({th.frozen_max_s:g} s) while the action changes",
+                )
     for key, arr, mask in (("observation.state", st, sm), ("action", ac, am)):
+        if "values.spike" in skipped:
+            break
         rep.ran("values.spike")
         for d in moving[mask[moving]] if len(moving) else []:
             v = arr[:, d]
-            spike = first_spike(v)
+            spike = first_spike(v, th)
             if spike is not None:
-                k, typical = spike
+                k, least = spike
                 fail(
                     "values.spike",
                     f"{rel} frame {k} {key}[{d}]",
-                    f"within {SPIKE_FACTOR:g}x its typical step of {typical:.3g} of its neighbours",
+                    f"within {least:.3g} of its neighbours (the channel's own spike threshold)",
                     f"{v[k]:.4g} between {v[k - 1]:.4g} and {v[k + 1]:.4g}",
                 )
                 break
     both = moving[(sm & am)[moving]] if len(moving) else moving
-    rep.ran("values.action_frozen")
-    for d in both:
-        if np.ptp(st[:, d]) > 1e-3 and np.ptp(ac[:, d]) == 0:
-            fail(
-                "values.action_frozen",
-                f"{rel} action[{d}]",
-                "an action that follows its moving state",
-                f"{ac[0, d]:.4g} on all {n} frames while the state spans {np.ptp(st[:, d]):.3g}",
-            )
-            break
-    rep.ran("values.action_lag")
+    if "values.action_frozen" not in skipped:
+        rep.ran("values.action_frozen")
+        for d in both:
+            idle = max(_still_eps(lay, int(d), th), 3 * resolution(st[:, d]))  # the engine's rule
+            if np.ptp(st[:, d]) > idle and np.ptp(ac[:, d]) == 0:
+                fail(
+                    "values.action_frozen",
+                    f"{rel} action[{d}]",
+                    "an action that follows its moving state",
+                    f"{ac[0, d]:.4g} on all {n} frames while the state spans {np.ptp(st[:, d]):.3g}",
+                )
+                break
     joints = _slots(lay, ("joints",))
     jd = joints[(sm & am)[joints]] if len(joints) else joints
-    if len(jd) and n > 20:
-        moved = np.ptp(st[:, jd], axis=0) > 1e-2
-        if moved.any():
-            s, a = st[:, jd[moved]], ac[:, jd[moved]]
-            err = {
-                lag: float(
-                    np.mean(np.abs(a[max(0, -lag) : n - max(0, lag)] - s[max(0, lag) : n - max(0, -lag)]))
-                )
-                for lag in range(-8, 9)
-            }  # err[lag]: action[t] against state[t + lag]
-            best = min(err, key=err.get)
-            if best <= -LAG_FRAMES and err[best] < 0.5 * err[0]:
+    if "values.action_lag" not in skipped:
+        rep.ran("values.action_lag")
+        if len(jd) and n > 20:
+            moved = np.ptp(st[:, jd], axis=0) > 1e-2
+            if moved.any():
+                s, a = st[:, jd[moved]], ac[:, jd[moved]]
+                err = {
+                    lag: float(
+                        np.mean(np.abs(a[max(0, -lag) : n - max(0, lag)] - s[max(0, lag) : n - max(0, -lag)]))
+                    )
+                    for lag in range(-8, 9)
+                }  # err[lag]: action[t] against state[t + lag]
+                best = min(err, key=err.get)
+                if best <= -th.action_lag_frames and err[best] < 0.5 * err[0]:
+                    fail(
+                        "values.action_lag",
+                        f"{rel} joints",
+                        "action[t] ~ state[t] or a later state",
+                        f"action[t] ~ state[t{best}] (mean error {err[best]:.3g} against {err[0]:.3g} at lag 0)",
+                    )
+    if "values.action_swap" not in skipped:
+        rep.ran("values.action_swap")
+        for kind in ("joints", "hand"):
+            kd = _slots(lay, (kind,))
+            kd = kd[(sm & am)[kd]] if len(kd) else kd
+            swap = _target_of_another_joint(st[:, kd], ac[:, kd], th) if len(kd) >= 2 and n > 20 else None
+            if swap is not None:
+                j, k, near, own = swap
                 fail(
-                    "values.action_lag",
-                    f"{rel} joints",
-                    "action[t] ~ state[t] or a later state",
-                    f"action[t] ~ state[t{best}] (mean error {err[best]:.3g} against {err[0]:.3g} at lag 0)",
+                    "values.action_swap",
+                    f"{rel} action[{kd[j]}]",
+                    f"the target of joint {kd[j]} tracks state[{kd[j]}]",
+                    f"it tracks state[{kd[k]}] within {near:.3g}, against {own:.3g} for its own joint",
                 )
-    rep.ran("values.action_swap")
-    for kind in ("joints", "hand"):
-        dims = _slots(lay, (kind,))
-        dims = dims[(sm & am)[dims]] if len(dims) else dims
-        swap = _target_of_another_joint(st[:, dims], ac[:, dims]) if len(dims) >= 2 and n > 20 else None
-        if swap is not None:
-            j, k, near, own = swap
-            fail(
-                "values.action_swap",
-                f"{rel} action[{dims[j]}]",
-                f"the target of joint {dims[j]} tracks state[{dims[j]}]",
-                f"it tracks state[{dims[k]}] within {near:.3g}, against {own:.3g} for its own joint",
-            )
-            break
+                break
 
 
 SWAP_RATIO = 0.5  # a target this much closer to another joint than to its own reads the wrong column
 SWAP_MIN_SPAN = 0.02  # joints moving less than this say nothing about which target is whose
 
 
-def _target_of_another_joint(st: np.ndarray, ac: np.ndarray):
+def _target_of_another_joint(st: np.ndarray, ac: np.ndarray, th: Thresholds):
     """(j, k, error to k, error to j) for the target j that tracks another moving joint k's state (best of
     lags 0..LAG_FRAMES) at most SWAP_RATIO times as far as its own, or None."""
     n = len(st)
@@ -193,7 +243,7 @@ def _target_of_another_joint(st: np.ndarray, ac: np.ndarray):
         err = np.min(
             [
                 np.nanmean(np.abs(ac[: n - lag, :, None] - st[lag:, None, :]), axis=0)
-                for lag in range(LAG_FRAMES + 1)
+                for lag in range(th.action_lag_frames + 1)
             ],
             axis=0,
         )
@@ -347,7 +397,7 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
     ).hexdigest()
     # --- values that move the way a robot does ---
     lay = LayoutView(ctx.layout)
-    _motion_checks(rep, lay, x, m, rel, fail)
+    _motion_checks(rep, lay, x, m, rel, fail, ctx.thresholds, ctx.fps)
     # --- rotations ---
     for arm in ("left", "right"):
         sl = list(lay.range(f"{arm}.eef_rot6d"))
@@ -397,6 +447,11 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
     for key in FEATURES:
         rep.ran("contract.mask_profile")
         prof = ctx.profile_masks.get(key)
+        if prof is not None and ep.get("masked_slots"):  # masked for this episode, as the manifest records
+            prof = prof.copy()
+            for feature, d in ep["masked_slots"]:
+                if FEATURE_OF.get(feature) == key:
+                    prof[d] = False
         if prof is None:
             fail("contract.mask_profile", f"canonical.json {key}", "a profile mask", "none")
         else:
@@ -432,7 +487,8 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
                     continue
                 rep.ran("contract.joint_limits")
                 v = np.where(m[key][:, slot], x[key][:, slot], (lo + hi) / 2)
-                bad = (v < lo - JOINT_TOL) | (v > hi + JOINT_TOL)
+                tol = max(JOINT_TOL, ctx.thresholds.joint_limit_tol_rad)  # the contract's tolerance, if wider
+                bad = (v < lo - tol) | (v > hi + tol)
                 if bad.any():
                     k = _first(bad)
                     fail(

@@ -32,10 +32,11 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from .dataset import read_tasks
-from .episode import FROZEN_FRAMES, episode_rows, first_spike, frozen_start
+from .episode import episode_rows, first_spike, frozen_run, resolution
 from .files import check_duplicates, check_video_files, data_file_offsets
 from .report import Failure, Report
 from .stats_check import QUANTILES, Moments
+from .tiers_view import Thresholds
 from .video import check_video
 
 VERSIONS = ("v2.0", "v2.1", "v3.0")
@@ -49,7 +50,11 @@ REQUIRED = {
 }
 STAT_TOL = 1e-4  # float32 statistics of float32 data, relative to the value's scale and the channel's range
 QUANTILE_TOL = 0.01  # of the channel's range
-MOVING = 1e-2  # a state channel spanning this much moves (an action frozen beside it is a finding)
+MOVING = 1e-2  # a state channel spanning this much moves (an action frozen beside it is a finding)...
+IDLE_SHARE = (
+    0.01  # ...unless that is under 1% of the feature's widest channel (an unused arm beside a used one)
+)
+ENGINE = Thresholds()  # the engine's default thresholds: the same motion rules on datasets without a contract
 CONSTANT_MIN_FRAMES = 10
 NOT_APPLICABLE = {
     "manifest.episodes": "no meta/manifest.parquet: a LeRobot dataset not written by this engine",
@@ -619,10 +624,16 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
             r, d = np.argwhere(bad)[0]
             fail("values.finite", f"{rel} frame {r} {key}[{d}]", "a finite value", v[r, d])
     st, ac = values.get("observation.state"), values.get("action")
-    if st is not None and n > FROZEN_FRAMES:
+    frames = int(round(ENGINE.frozen_max_s * ctx.fps))
+    if st is not None and n > frames:
         rep.ran("values.state_frozen")
         same = (np.diff(st, axis=0) == 0).all(axis=1)
-        a = frozen_start(same)
+        commanded = (
+            (np.diff(ac, axis=0) != 0).any(axis=1)
+            if ac is not None and len(ac) == n
+            else np.ones(n - 1, bool)
+        )
+        a = frozen_run(same, frames, commanded)
         if same.all():
             fail(
                 "values.state_frozen",
@@ -633,9 +644,9 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
         elif a is not None:
             fail(
                 "values.state_frozen",
-                f"{rel} frames {a}..{a + FROZEN_FRAMES - 1} observation.state",
-                "a state that changes while the robot moves",
-                f"{FROZEN_FRAMES} identical frames",
+                f"{rel} frames {a}.. observation.state",
+                "a state that changes while its action does",
+                f"more than {frames} identical frames ({ENGINE.frozen_max_s:g} s) while the action changes",
             )
     for key in ("observation.state", "action"):
         v = values.get(key)
@@ -652,13 +663,13 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
             )
         rep.ran("values.spike")
         for d in range(v.shape[1]):
-            spike = first_spike(v[:, d])
+            spike = first_spike(v[:, d], ENGINE)
             if spike is not None:
-                k, typical = spike
+                k, least = spike
                 fail(
                     "values.spike",
                     f"{rel} frame {k} {key}[{d}]",
-                    f"within 20x its typical step of {typical:.3g} of its neighbours",
+                    f"within {least:.3g} of its neighbours (the channel's own spike threshold)",
                     f"{v[k, d]:.4g} between {v[k - 1, d]:.4g} and {v[k + 1, d]:.4g}",
                 )
                 break
@@ -666,7 +677,11 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
         same_names = feats["observation.state"].get("names") == feats["action"].get("names")
         rep.ran("values.action_frozen")
         # exactly 0 throughout is an unused (padded) channel, not a frozen one
-        frozen = np.flatnonzero((np.ptp(ac, axis=0) == 0) & (ac[0] != 0) & (np.ptp(st, axis=0) > MOVING))
+        span = np.ptp(st, axis=0)
+        least = np.maximum(
+            np.maximum(MOVING, IDLE_SHARE * span.max(initial=0.0)), [3 * resolution(c) for c in st.T]
+        )
+        frozen = np.flatnonzero((np.ptp(ac, axis=0) == 0) & (ac[0] != 0) & (span > least))
         if same_names and len(frozen):
             d = int(frozen[0])
             fail(

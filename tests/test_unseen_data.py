@@ -1,0 +1,192 @@
+"""Data no detector was tuned on (issue 32): real recordings whose parts hold still by design, streams
+irregular in their own way, and the patterns of third-party datasets reproduced on synthetic sources.
+Clean data must convert whole and validate; a genuinely suspect channel is masked, not the episode dropped."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from dataengine.layout import canonical_layout
+from dataengine.paths import contracts_dir
+from dataengine.plan import plan
+from dataengine.tiers import timing_masks
+
+LAY = canonical_layout()
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True)
+
+
+def _validate(ds: Path):
+    return subprocess.run([sys.executable, "-m", "validator.cli", str(ds)], capture_output=True, text=True)
+
+
+def _rows(out: Path) -> list[dict]:
+    return pq.read_table(out / "meta" / "manifest.parquet").to_pylist()
+
+
+def _codes(row: dict) -> list[str]:
+    return [f["code"] for f in json.loads(row["findings"])]
+
+
+def _shipped(name: str, tmp: Path) -> Path:
+    text = (contracts_dir() / f"{name}.yaml").read_text()
+    text = text.replace("../../shared/data", str((contracts_dir() / "../../shared/data").resolve()))
+    (tmp / f"{name}.yaml").write_text(text)
+    return tmp / f"{name}.yaml"
+
+
+# --- timing judged against the stream's own scale ------------------------------------------------------------
+
+
+def test_a_stream_irregular_throughout_is_judged_against_itself_and_a_burst_still_counts():
+    """The WidowX bus delivers a message late every ten or so (20 ms then 3 ms at 100 Hz): background, not
+    sustained jitter. A burst of irregular intervals in an otherwise regular stream still is (inside a stream
+    irregular throughout, it cannot be told from the background)."""
+    rng = np.random.default_rng(0)
+    dt = np.full(6000, 10_000_000)
+    late = rng.choice(np.arange(1, 5999, 2), 600, replace=False)  # 10% of messages a period late
+    dt[late], dt[late + 1] = 20_000_000, 2_000_000  # and the next one catches up
+    stamps = np.r_[0, np.cumsum(dt)]
+    grid = np.arange(0, stamps[-1], 10_000_000)
+    _, jit, _, _ = timing_masks(stamps, grid, 3.0, 0.5, 10, 3, 0.2, 0.01)
+    assert not jit.any()
+    _, jit_old, _, _ = timing_masks(stamps, grid, 3.0, 0.5, 10, 3)  # the count alone: splits the stream
+    assert jit_old.any()
+    burst = np.full(6000, 10_000_000)  # a regular stream...
+    burst[3000:3010] = [4_000_000, 16_000_000] * 5  # ...with ten irregular intervals in a row
+    stamps = np.r_[0, np.cumsum(burst)]
+    _, jit, _, _ = timing_masks(stamps, grid, 3.0, 0.5, 10, 3, 0.2, 0.01)
+    assert jit.any() and jit.sum() < 50
+
+
+def test_a_hole_shorter_than_the_streams_max_age_is_bridged_a_longer_one_is_a_gap():
+    dt = np.full(2000, 10_000_000)
+    dt[500] = 64_000_000  # the WidowX bag's one 64 ms hole
+    dt[1500] = 300_000_000
+    stamps = np.r_[0, np.cumsum(dt)]
+    grid = np.arange(0, stamps[-1], 10_000_000)
+    gap, _, largest, _ = timing_masks(stamps, grid, 3.0, 0.5, 10, 3, 0.2, 0.01)
+    t_hole = stamps[500]
+    assert not gap[(grid > t_hole) & (grid < t_hole + 64_000_000)].any()
+    assert gap[(grid > stamps[1500]) & (grid < stamps[1501])].all() and largest == pytest.approx(0.3)
+
+
+# --- the real WidowX 200 diagnostic bag --------------------------------------------------------------------
+
+
+def test_the_widowx_200_bag_keeps_its_whole_recording_and_validates(shared_data, tmp_path):
+    """106 s where the waist swings and every other joint holds by design: before, 25.1 s were kept (the
+    wrist 'frozen', a 64 ms hole and 19 jittered frames each cut it)."""
+    out = tmp_path / "wx200"
+    r = _cli("convert", str(_shipped("interbotix_wx200_waist", tmp_path)), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    (row,) = _rows(out)
+    kept = (row["retained_stop"] - row["retained_start"]) / 100.0
+    assert row["status"] == "retained" and kept >= 100.0, (kept, row["findings"])
+    assert not {"t1_frozen", "t2_jitter", "t2_gap", "t1_action_frozen"} & set(_codes(row))
+    v = _validate(out)
+    assert v.returncode == 0, v.stdout[-3000:]
+
+
+def test_the_widowx_200_draft_from_the_audit_keeps_the_recording(shared_data, tmp_path):
+    """The README's path: audit with the URDF, take every suggestion, name the robot and the task."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from drafts import fill
+
+    bag = shared_data / "rosbag1" / "interbotix_xsarm" / "waist_diagnostics.bag"
+    urdf = shared_data / "urdf" / "interbotix_xsarm" / "wx200_DERIVED.urdf"
+    draft = tmp_path / "wx200.yaml"
+    r = _cli("audit", str(bag), "--urdf", str(urdf), "--draft-contract", str(draft))
+    assert r.returncode == 0, r.stderr
+    answers = [
+        ("robot name", "wx200"),
+        ("profile id", "wx200_arm"),
+        ("the instruction", "swing the waist"),
+        (r"joint \| eef", "joint"),
+        (r"right\.joints \|", "right.joints"),
+    ]
+    draft.write_text(fill(draft.read_text(), answers))
+    s = plan(draft, tmp_path / "out", workers=1)
+    (row,) = _rows(tmp_path / "out")
+    assert row["status"] == "retained" and row["retained_stop"] - row["retained_start"] >= 10_000, s
+
+
+# --- idle channels and one suspect channel, end to end --------------------------------------------------------
+
+
+def _synth_hdf5(tmp: Path, edit) -> Path:
+    import h5py
+
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(tmp / "s", SynthConfig(fmt="hdf5", episodes=2, seed=8, duration_s=6, width=32, height=32))
+    with h5py.File(tmp / "s/source/episode_001.hdf5", "a") as h:
+        edit(h["data/demo_0"])
+    return tmp / "s/contract.yaml"
+
+
+def _idle_left_arm(demo):
+    """The dual-arm LeRobot set's pattern: the left arm unused, flickering by one encoder count (its state
+    spans 0.09 deg), its commands constant."""
+    count = 360 / 4096
+    q = demo["obs/left_joint_pos"][()]
+    flicker = np.random.default_rng(3).integers(-1, 2, q.shape) * count
+    q[:] = np.round(q[0] / count) * count + flicker
+    demo["obs/left_joint_pos"][...] = q
+    for key in ("obs/left_flange_pos", "obs/left_flange_quat"):
+        x = demo[key][()]
+        x[:] = x[0]
+        demo[key][...] = x
+    a = demo["actions"][()]
+    a[:, 0:6] = np.round(a[0, 0:6] / count) * count
+    demo["actions"][...] = a
+
+
+def test_an_idle_arm_with_constant_commands_is_kept_whole_and_validates(tmp_path):
+    c = _synth_hdf5(tmp_path, _idle_left_arm)
+    out = tmp_path / "out"
+    r = _cli("convert", str(c), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    row = next(x for x in _rows(out) if "episode_001" in x["source"])
+    assert row["status"] == "retained", row["findings"]
+    assert not {"t1_frozen", "t1_action_frozen", "t1_spike"} & set(_codes(row)), row["findings"]
+    assert row["masked_slots"] is None
+    v = _validate(out)
+    assert v.returncode == 0, v.stdout[-3000:]
+
+
+def test_a_masked_command_channel_is_masked_in_the_rows_the_validator_and_the_loader(tmp_path):
+    def freeze(demo):
+        a = demo["actions"][()]
+        a[:, 2] = a[0, 2]
+        demo["actions"][...] = a
+
+    out = tmp_path / "out"
+    r = _cli("convert", str(_synth_hdf5(tmp_path, freeze)), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    slot = LAY.slice("left.joints").start + 2
+    row = next(x for x in _rows(out) if "episode_001" in x["source"])
+    assert [m["slot"] for m in json.loads(row["masked_slots"])] == [slot]
+    k = row["episode_index"]
+    t = pq.read_table(next((out / "data").rglob("*.parquet")))
+    ep = np.asarray(t["episode_index"]) == k
+    amask = np.asarray(t["action_mask"].to_pylist())
+    action = np.asarray(t["action"].to_pylist())
+    assert not amask[ep, slot].any() and (action[ep, slot] == 0).all() and amask[~ep, slot].all()
+    v = _validate(out)
+    assert v.returncode == 0, v.stdout[-3000:]
+    from dataengine.loader import EpisodeDataset
+
+    ds = EpisodeDataset(out, image_size=32)
+    pi, ei = 0, next(i for i, e in enumerate(ds.profiles[0].episodes) if e.index == k)
+    s = ds.builder.build(pi, ei, 0)
+    assert not s["action_mask"][:, slot].any() and s["action_mask"][:, slot - 1].any()
+    other = ds.builder.build(pi, 1 - ei, 0)
+    assert other["action_mask"][:, slot].all()
