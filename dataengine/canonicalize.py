@@ -199,6 +199,8 @@ def canonicalize(lc: LoadedContract, se: SyncedEpisode, layout: Layout | None = 
         shifted, ok = apply_delay(state, -1)
         action[:, keep] = shifted[:, keep]
         amask[keep] = True
+        # the frame before an invalid one has no valid next state to act towards
+        ok &= np.isfinite(shifted[:, keep]).all(axis=1)
         ce.field_invalid["action<-next_state"] = ~ok
     else:
         for f in c.fields_by_role("action"):

@@ -485,10 +485,15 @@ EPISODES_SHOWN = 30
 
 
 def _print_summary(s: dict) -> None:
+    pieces = s.get("segments_as_episodes") or 0
     out.print(
-        f"episodes {s['episodes']}: [green]{s['retained']} retained[/], [red]{s['rejected']} rejected[/]; "
-        f"{s['retained_frames']} frames ({s['retained_hours'] * 3600:.1f} s), {s['trimmed_frames']} trimmed"
+        f"episodes {s['episodes']}: [green]{s['retained']} retained[/], [red]{s['rejected']} rejected[/]"
+        + (f" (+{pieces} more segments kept as episodes)" if pieces else "")
+        + f"; {s['retained_frames']} of {s.get('source_frames', '?')} source frames kept "
+        f"({s['retained_hours'] * 3600:.1f} s), {s['trimmed_frames']} trimmed",
+        highlight=False,
     )
+    _print_losses(s)
     t = Table(show_edge=False)
     for col in ("episode", "status", "reason", "retained frames"):
         t.add_column(col)
@@ -508,6 +513,29 @@ def _print_summary(s: dict) -> None:
         out.print(f"[red]{reason}[/] ({n} episode{'s' if n != 1 else ''}), e.g. {example}", highlight=False)
     for p in s.get("problems", []):
         out.print(f"[yellow]note:[/] {p}")
+
+
+def _print_losses(s: dict) -> None:
+    """Where the source frames that were not kept went, per reason: a kept 25 s of a 106 s recording says
+    why on the console, not only in the manifest."""
+    lost = s.get("lost_frames_by_reason") or {}
+    if lost:
+        parts = [
+            f"{n} {'in shorter valid segments (tiers.segments: all keeps them)' if k == 'shorter_segment' else k}"
+            for k, n in lost.items()
+        ]
+        out.print("frames not kept in retained episodes: " + ", ".join(parts), highlight=False)
+    rejected = s.get("rejected_frames_by_reason") or {}
+    if rejected:
+        out.print(
+            "frames of rejected episodes: " + ", ".join(f"{n} {k}" for k, n in rejected.items()),
+            highlight=False,
+        )
+    for code, n in (s.get("masked_by_detector") or {}).items():
+        out.print(
+            f"{n} episode(s) keep a slot masked by {code} (meta/manifest.parquet masked_slots)",
+            highlight=False,
+        )
 
 
 ExecutorOpt = Annotated[str, typer.Option("--executor", help="local (process pool) or ray")]

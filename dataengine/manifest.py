@@ -49,6 +49,9 @@ SCHEMA = pa.schema(
         ("engine_version", pa.string()),
         # JSON [{feature, slot, name, code}]: slots masked for this episode only (one suspect channel)
         ("masked_slots", pa.string()),
+        # tiers.segments: all: the episode_uid of the row of the same source episode's longest segment, for the
+        # rows of its other retained segments (each its own output episode); None otherwise
+        ("segment_of", pa.string()),
         # pass 2
         ("episode_index", pa.int64()),
         ("dataset_from_index", pa.int64()),
@@ -157,10 +160,40 @@ def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_
         "content_sha256": content_sha256(o.canonical, ra, rb) if d.status == "retained" else None,
         "engine_version": __version__,
         "masked_slots": masked_slots(d) if d.status == "retained" else None,
+        "segment_of": None,
         "episode_index": None,
         "dataset_from_index": None,
         "outputs": None,
     }
+
+
+def rows_from_outcome(
+    o: EpisodeOutcome, profile: str, embodiment: str, contract_sha: str, hz: float
+) -> list[dict]:
+    """The episode's row, then (tiers.segments: all) one row per other retained segment: the same source
+    episode and decisions, its own range, trims and uid."""
+    first = row_from_outcome(o, profile, embodiment, contract_sha, hz)
+    rows = [first]
+    for piece in o.decision.pieces:
+        ra, rb = piece.retained
+        uid = hashlib.sha256(f"{first['episode_uid']}|{ra}:{rb}".encode()).hexdigest()[:32]
+        rows.append(
+            {
+                **first,
+                "episode_uid": uid,
+                "findings": json.dumps([f.as_dict() for f in piece.findings], default=float),
+                "segment_start": piece.segment[0],
+                "segment_stop": piece.segment[1],
+                "retained_start": ra,
+                "retained_stop": rb,
+                "trim_prefix": piece.trim_prefix,
+                "trim_suffix": piece.trim_suffix,
+                "duration_s": (rb - ra) / hz,
+                "content_sha256": content_sha256(o.canonical, ra, rb),
+                "segment_of": first["episode_uid"],
+            }
+        )
+    return rows
 
 
 def to_table(rows: list[dict]) -> pa.Table:
@@ -250,27 +283,50 @@ def why(row: dict) -> str:
 
 class PlanSummary:
     """The short human summary of a plan, accumulated row by row in bounded memory: counts, hours, reasons
-    (with one example of each) and the first DETAIL_ROWS episodes (the manifest lists every one)."""
+    (with one example of each), where the source frames that were not kept went, and the first DETAIL_ROWS
+    episodes (the manifest lists every one)."""
 
     DETAIL_ROWS = 1000
+    SHORTER = "shorter_segment"  # valid frames of a segment that was not the longest (tiers.segments: all)
 
     def __init__(self):
-        self.episodes = self.retained = 0
+        self.episodes = self.retained = self.pieces = 0
         self.reasons: dict[str, int] = {}
         self.examples: dict[str, str] = {}
-        self.retained_frames = self.trimmed_frames = 0
+        self.retained_frames = self.trimmed_frames = self.source_frames = 0
         self.retained_s = 0.0
+        self.lost: dict[str, int] = {}  # reason -> source frames of retained episodes not kept
+        self.rejected_frames: dict[str, int] = {}  # reason -> source frames of the episodes it rejected
+        self.masked: dict[str, int] = {}  # detector -> episodes with a slot masked by it
         self.detail: list[dict] = []
+        self._open: tuple[list[dict], np.ndarray] | None = None  # the current episode's findings, kept frames
 
     def add(self, r: dict) -> None:
-        self.episodes += 1
+        if r.get("segment_of"):  # another retained segment of the episode just added
+            self.pieces += 1
+            if self._open is not None:
+                self._open[1][r["retained_start"] : r["retained_stop"]] = True
+                self._open[0].extend(json.loads(r["findings"] or "[]"))  # its own trims
+        else:
+            self._close()
+            self.episodes += 1
+            self.source_frames += r["source_frames"] or 0
         if r["status"] == "retained":
-            self.retained += 1
+            self.retained += 0 if r.get("segment_of") else 1
             self.retained_frames += r["retained_stop"] - r["retained_start"]
             self.trimmed_frames += (r["trim_prefix"] or 0) + (r["trim_suffix"] or 0)
             self.retained_s += r["duration_s"]
+            if not r.get("segment_of"):
+                kept = np.zeros(r["source_frames"] or 0, dtype=bool)
+                kept[r["retained_start"] : r["retained_stop"]] = True
+                self._open = (json.loads(r["findings"] or "[]"), kept)
+                for m in json.loads(r.get("masked_slots") or "[]"):
+                    self.masked[m["code"]] = self.masked.get(m["code"], 0) + 1
         else:
             self.reasons[r["reason"]] = self.reasons.get(r["reason"], 0) + 1
+            self.rejected_frames[r["reason"]] = self.rejected_frames.get(r["reason"], 0) + (
+                r["source_frames"] or 0
+            )
             if r["reason"] not in self.examples:
                 self.examples[r["reason"]] = f"{r['episode_key']}: {why(r)}"
         if len(self.detail) < self.DETAIL_ROWS:
@@ -283,16 +339,39 @@ class PlanSummary:
                 }
             )
 
+    def _close(self) -> None:
+        """Attributes each frame of the episode just finished that was not kept to the first finding that
+        flagged it (trims included), else to the longest-segment rule."""
+        if self._open is None:
+            return
+        findings, kept = self._open
+        self._open = None
+        left = ~kept
+        for f in findings:
+            for a, b in f.get("intervals") or []:
+                n = int(left[a:b].sum())
+                if n:
+                    self.lost[f["code"]] = self.lost.get(f["code"], 0) + n
+                    left[a:b] = False
+        if left.any():
+            self.lost[self.SHORTER] = self.lost.get(self.SHORTER, 0) + int(left.sum())
+
     def as_dict(self) -> dict:
+        self._close()
         return {
             "episodes": self.episodes,
             "retained": self.retained,
             "rejected": self.episodes - self.retained,
+            "segments_as_episodes": self.pieces,
             "rejected_by_reason": dict(sorted(self.reasons.items())),
             "reason_examples": dict(sorted(self.examples.items())),
             "retained_frames": int(self.retained_frames),
             "retained_hours": float(self.retained_s / 3600.0),
             "trimmed_frames": int(self.trimmed_frames),
+            "source_frames": int(self.source_frames),
+            "lost_frames_by_reason": dict(sorted(self.lost.items(), key=lambda kv: -kv[1])),
+            "rejected_frames_by_reason": dict(sorted(self.rejected_frames.items(), key=lambda kv: -kv[1])),
+            "masked_by_detector": dict(sorted(self.masked.items())),
             "episodes_detail": self.detail,  # the first DETAIL_ROWS in source order
         }
 

@@ -15,7 +15,7 @@ from .contract import LoadedContract, load_contract
 from .corpus import format as fmt
 from .errors import EngineError
 from .executors import check_executor, check_shared_output, run_units
-from .manifest import ManifestWriter, PlanSummary, reject_duplicate, row_from_outcome
+from .manifest import ManifestWriter, PlanSummary, reject_duplicate, rows_from_outcome
 from .pipeline import failed_outcome, process
 from .provenance import (
     cache_path,
@@ -56,8 +56,8 @@ class PlanUnit:
     ref: EpisodeRef
 
 
-def plan_unit(unit: PlanUnit) -> dict:
-    """The episode's manifest row."""
+def plan_unit(unit: PlanUnit) -> list[dict]:
+    """The episode's manifest rows: one, or one per retained segment (tiers.segments: all)."""
     ref = unit.ref
     lc = pinned_contract(unit.contract_path, unit.contract_sha256)
     c = lc.contract
@@ -67,7 +67,7 @@ def plan_unit(unit: PlanUnit) -> dict:
         raise
     except Exception as e:  # one pathological episode must not stop a corpus-sized run: record it
         o = failed_outcome(ref, f"{type(e).__name__}: {e}")
-    return row_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
+    return rows_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
 
 
 class StreamRates:
@@ -197,7 +197,7 @@ def plan(
         acc, rates = PlanSummary(), StreamRates(lc)
         first_of: dict[str, tuple[str, str]] = {}  # content sha256 -> the first episode that has it
         with ManifestWriter(out / fmt.MANIFEST) as manifest:
-            for row in run_units(plan_unit, units, executor, workers):
+            for row in (r for rows in run_units(plan_unit, units, executor, workers) for r in rows):
                 row["source_sha256"] = source_sha[row["source"]]
                 digest = row.get("content_sha256")
                 if row["status"] == "retained" and digest:  # listing order: the first copy stays

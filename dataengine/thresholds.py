@@ -6,6 +6,7 @@ A contract's `tiers:` section overrides any of them for its source; unknown keys
 from __future__ import annotations
 
 import math
+from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
@@ -64,6 +65,12 @@ class TierThresholds(BaseModel):
         return v
 
     # Tier 0 / segmenting
+    segments: Literal["longest", "all"] = Field(
+        "longest",
+        description="longest: each episode keeps its longest valid segment (the paper's rule); all: every "
+        "valid segment of at least min_length_steps becomes its own episode, recorded in the manifest with "
+        "its source episode and range",
+    )
     min_length_steps: int = Field(
         ACTION_CHUNK + 16, ge=1, description="shortest retained segment, in control steps"
     )

@@ -586,6 +586,7 @@ class Decision:
     trim_prefix: int = 0
     trim_suffix: int = 0
     masked: list[tuple[str, int]] = field(default_factory=list)  # (feature, slot) masked for this episode
+    pieces: list[Decision] = field(default_factory=list)  # segments: all: the other retained segments
 
     @property
     def retained_frames(self) -> int:
@@ -634,6 +635,13 @@ def decide(
     bad = ce.defect.copy()
     for f in frame_findings:
         bad |= f.frames
+    if th.segments == "all":
+        kept = every_segment(c, ce, th, lay, bad, masked)
+        if kept:
+            primary = max(kept, key=lambda d: (d.retained_frames, -d.retained[0]))
+            primary.findings = findings + primary.findings
+            primary.pieces = [d for d in kept if d is not primary]
+            return primary
     a, b = longest_segment(bad)
     dec = Decision("retained", None, findings, (a, b), (a, b), masked=masked)
     if b - a < th.min_length_steps:
@@ -644,6 +652,32 @@ def decide(
             )
         )
         return dec
+    return judge_segment(c, ce, th, lay, dec, len(bad))
+
+
+def every_segment(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, bad: np.ndarray, masked
+) -> list[Decision]:
+    """`tiers.segments: all`: each run of unflagged frames at least min_length_steps long, judged by Tier 3
+    on its own; the retained ones, each to become its own episode (the manifest records its source episode
+    and range)."""
+    out = []
+    for a, b in mask_intervals(~np.asarray(bad, dtype=bool)):
+        if b - a >= th.min_length_steps:
+            d = judge_segment(
+                c, ce, th, lay, Decision("retained", None, [], (a, b), (a, b), masked=masked), len(bad)
+            )
+            if d.status == "retained":
+                out.append(d)
+    return out
+
+
+def judge_segment(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, dec: Decision, n: int
+) -> Decision:
+    """Tier 3 on the segment dec.segment: stationary prefix and suffix trimmed, then stationary or
+    motionless segments rejected."""
+    a, b = dec.segment
     cols, eps = _motion_channels(ce, th, lay)
     x = ce.state[a:b][:, cols]
     pre, suf = stationary_trim(x, eps)
@@ -672,7 +706,7 @@ def decide(
                 f"{pre} stationary frames trimmed",
                 None,
                 float(pre),
-                _frames(len(bad), a, ra),
+                _frames(n, a, ra),
             )
         )
     if suf:
@@ -683,7 +717,7 @@ def decide(
                 f"{suf} stationary frames trimmed",
                 None,
                 float(suf),
-                _frames(len(bad), rb, b),
+                _frames(n, rb, b),
             )
         )
     if rb - ra < th.min_length_steps:

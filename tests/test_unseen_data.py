@@ -190,3 +190,51 @@ def test_a_masked_command_channel_is_masked_in_the_rows_the_validator_and_the_lo
     assert not s["action_mask"][:, slot].any() and s["action_mask"][:, slot - 1].any()
     other = ds.builder.build(pi, 1 - ei, 0)
     assert other["action_mask"][:, slot].all()
+
+
+# --- where the frames went, and every valid segment --------------------------------------------------------
+
+
+def _with_tiers(contract: Path, **tiers) -> Path:
+    import yaml
+
+    doc = yaml.safe_load(contract.read_text())
+    doc.setdefault("tiers", {}).update(tiers)
+    out = contract.with_name("edited.yaml")
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return out
+
+
+def _nan_burst(demo):
+    q = demo["obs/right_joint_pos"][()]
+    q[70:76] = np.nan  # a dropout mid-episode: frames 70..75 cannot be written
+    demo["obs/right_joint_pos"][...] = q
+
+
+def test_the_plan_says_where_the_frames_went_and_segments_all_keeps_each_valid_segment(tmp_path):
+    c = _with_tiers(_synth_hdf5(tmp_path, _nan_burst), min_length_steps=40)
+    r = _cli("plan", str(c), "-o", str(tmp_path / "longest"))
+    assert r.returncode == 0, r.stderr
+    (lost,) = [x for x in r.stdout.splitlines() if x.startswith("frames not kept in retained episodes:")]
+    assert "in shorter valid segments (tiers.segments: all keeps them)" in lost and "t1_non_finite" in lost, (
+        lost
+    )
+    assert "of 300 source frames kept" in r.stdout, r.stdout
+    one = next(x for x in _rows(tmp_path / "longest") if "episode_001" in x["source"])
+    assert one["retained_start"] >= 76  # the longer part, after the dropout
+
+    c = _with_tiers(c, segments="all")
+    out = tmp_path / "all"
+    r = _cli("convert", str(c), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "(+1 more segments kept as episodes)" in r.stdout, r.stdout
+    rows = [x for x in _rows(out) if "episode_001" in x["source"]]
+    first, second = rows
+    assert first["segment_of"] is None and second["segment_of"] == first["episode_uid"]
+    assert second["retained_stop"] <= 70 and first["retained_start"] >= 76, [
+        (x["retained_start"], x["retained_stop"]) for x in rows
+    ]
+    assert second["episode_key"] == first["episode_key"] and second["episode_uid"] != first["episode_uid"]
+    assert len({x["episode_index"] for x in _rows(out) if x["status"] == "retained"}) == 3
+    v = _validate(out)
+    assert v.returncode == 0, v.stdout[-3000:]

@@ -234,7 +234,8 @@ def _stage(unit: EpisodeUnit) -> DoneRecord:
     c = lc.contract
     o = _reading("source", out, process, lc, ref, True)
     d = o.decision
-    if d.status != "retained" or tuple(d.retained) != p.retained:
+    kept = [tuple(d.retained)] + [tuple(x.retained) for x in d.pieces]  # segments: all keeps several
+    if d.status != "retained" or p.retained not in kept:
         raise OutputError(
             f"{ref.source}: episode {ref.episode_id}: pass 2 decides {d.status} {d.retained}, the "
             f"manifest says {p.retained[0]}..{p.retained[1]}; the source changed, plan again"
