@@ -376,6 +376,8 @@ def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state
             mark(f.name, ok)
             mask[sl] = True
             return
+        if isinstance(f, JointsField) and f.calibration is not None:  # normalised units or counts
+            v = f.calibration.apply(v)
         si = _si(v, f.unit)
         if not is_action and isinstance(f, JointsField):
             joint_state[f.name] = np.where(ok[:, None], si, np.nan)

@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from .console import console
@@ -242,7 +243,7 @@ def _print_audit(a: dict) -> None:
             highlight=False,
         )
     for n in a.get("notes", []) + a.get("problems", []):
-        out.print(f"[yellow]note:[/] {n}")
+        out.print(f"[yellow]note:[/] {escape(n)}")
     if a.get("tasks"):
         out.print("tasks: " + "; ".join(a["tasks"][:5]))
 
@@ -510,9 +511,11 @@ def _print_summary(s: dict) -> None:
         out.print(f"... and {s['episodes'] - len(shown)} more episodes (every one: meta/manifest.parquet)")
     for reason, example in s.get("reason_examples", {}).items():
         n = s["rejected_by_reason"].get(reason, 0)
-        out.print(f"[red]{reason}[/] ({n} episode{'s' if n != 1 else ''}), e.g. {example}", highlight=False)
+        out.print(
+            f"[red]{reason}[/] ({n} episode{'s' if n != 1 else ''}), e.g. {escape(example)}", highlight=False
+        )
     for p in s.get("problems", []):
-        out.print(f"[yellow]note:[/] {p}")
+        out.print(f"[yellow]note:[/] {escape(p)}")
 
 
 def _print_losses(s: dict) -> None:
@@ -686,7 +689,7 @@ def _planned(out_dir: Path) -> dict:
 
 def _print_unreadable(r) -> None:
     for message in r.unreadable:
-        out.print(f"[red]rejected in pass 2 (t0_unreadable):[/] {message}", highlight=False)
+        out.print(f"[red]rejected in pass 2 (t0_unreadable):[/] {escape(message)}", highlight=False)
 
 
 @app.command()
@@ -838,7 +841,7 @@ def view(
     rec.flush()
     rec.disconnect()
     for note in v.notes:
-        err.print(f"[yellow]note:[/] {note}", highlight=False)
+        err.print(f"[yellow]note:[/] {escape(note)}", highlight=False)
     out.print(f"recording: {path}  (open it with `rerun {path}`)")
     if serve:
         serve_file(path, port)
@@ -945,7 +948,7 @@ def demo(
         write_text(out_dir / "mixture.json", json.dumps(mixture, indent=1) + "\n")
     except MixtureError as e:  # e.g. too few datasets with retained frames for the cap
         mixture = None
-        out.print(f"[yellow]no mixture[/]: {e}")
+        out.print(f"[yellow]no mixture[/]: {escape(str(e))}")
     page = build_report(
         datasets,
         out_dir / "report",
@@ -1027,7 +1030,7 @@ def corpus_status(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML
     out.print(f"[bold]{'profile':<{w}}  {'state':<9}  detail[/]")
     for name, state, detail in rows:  # one line each, never wrapped: the detail names files
         c = colour.get(state, "white")
-        out.print(f"{name:<{w}}  [{c}]{state:<9}[/]  {detail}", soft_wrap=True, highlight=False)
+        out.print(f"{name:<{w}}  [{c}]{state:<9}[/]  {escape(str(detail))}", soft_wrap=True, highlight=False)
 
 
 @corpus_app.command("schema")

@@ -21,6 +21,7 @@ from .canonicalize import CanonicalEpisode, joint_slots
 from .contract.model import BasePoseField, BaseVelocityField, Contract, GripperField, JointsField
 from .findings import Finding
 from .layout import Layout
+from .slots import slot_sources
 from .stale import frozen_actions, resolution
 from .thresholds import TierThresholds
 
@@ -190,48 +191,6 @@ def joint_velocity_against_position(
     return out
 
 
-def degrees_that_are_radians(
-    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout
-) -> list[Finding]:
-    """An arm's joints declared in degrees that stay within 2 pi of zero for a whole episode while moving are
-    radians. Converting them divides every angle by 57.3, which leaves them inside any URDF limit and, with
-    no velocity stream, nothing else disagrees; but no arm manipulates with all its joints within 6.3
-    degrees of its zero pose, while every radian value does."""
-    bound = th.degree_joints_min_reach
-    if bound <= 0:
-        return []
-    out = []
-    for f in c.fields:
-        if not (isinstance(f, JointsField) and f.unit == "deg" and f.target.endswith(".joints")):
-            continue
-        if f.width < 3 or (f.role == "action" and f.action.type != "joint_target"):
-            continue  # a delta or rate is small in any unit
-        arr = ce.state if f.role == "state" else ce.action
-        q = np.degrees(arr[:, joint_slots(lay, f)])  # the numbers as recorded
-        fin = np.isfinite(q).all(axis=1)
-        if fin.sum() < 2:
-            continue
-        reach = float(np.abs(q[fin]).max())
-        span = float(np.ptp(q[fin], axis=0).max())
-        if reach > bound or span < th.degree_joints_min_span:
-            continue  # beyond 2 pi somewhere, or too still to judge
-        out.append(
-            Finding(
-                1,
-                "t1_joint_unit",
-                f"{f.name} ({f.role}) is declared in deg, but its {f.width} joints stay within {reach:.3g} of "
-                f"zero for the whole episode while one moves {span:.3g}: radians never leave 2 pi, an arm "
-                f"recorded in degrees does (a factor of 57.3 (180/pi): degrees and radians?): check "
-                f"{f.name}'s unit (tiers.degree_joints_min_reach: 0 turns this check off)",
-                bound,
-                reach,
-                fin,
-                verdict=True,
-            )
-        )
-    return out
-
-
 def delta_action_against_state(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip
 ) -> list[Finding]:
@@ -394,7 +353,12 @@ def base_planarity(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Fin
     )
 
 
-def joint_limits(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Finding | None:
+OVERSHOOT_SHARE = (
+    0.1  # past a limit by at most this share of the joint's range: maybe the robot, not the contract
+)
+
+
+def joint_limits(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> Finding | None:
     """Mapped joints (state and action) within their URDF limits, with the validator's tolerance."""
     if not ce.joint_limits:
         return None
@@ -419,13 +383,26 @@ def joint_limits(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Findi
         return None
     _, slot, name, lo, hi, value, which, n, field_name = worst
     reach = max(abs(lo), abs(hi))
-    hint = unit_hint(abs(value) / reach) if abs(value) > 10 * reach else ""
+    excess = max(lo - value, value - hi)
+    if which == "action":
+        field_name = next(
+            (s.field for d, s in slot_sources(c, lay, "action").items() if d == slot), field_name
+        )
+    where = f"{field_name}[{name}] ({which})"
+    if abs(value) > 10 * reach:
+        why = f"{unit_hint(abs(value) / reach).strip(' ()') or 'far outside'}: check {field_name}'s unit and select"
+    elif excess <= OVERSHOOT_SHARE * (hi - lo):
+        why = (
+            f"past its limit by {excess:.3g} ({excess / (hi - lo):.1%} of its range): a real overshoot (a joint "
+            f"moved by hand, a URDF limit tighter than the robot's) or a select off by one; "
+            f"tiers.joint_limit_tol_rad: {float(f'{excess * 1.2:.2g}')} accepts it"
+        )
+    else:
+        why = f"check {field_name}'s select (an index off by one takes the neighbouring column) and unit"
     return Finding(
         1,
         "t1_joint_limits",
-        f"{name} ({which} of {field_name}) reaches {value:.4g}, outside its URDF limits [{lo:.4g}, {hi:.4g}] on "
-        f"{n} frames{hint}: check {field_name}'s select (an index off by one takes the neighbouring column) "
-        "and unit",
+        f"{where} reaches {value:.4g}, outside its URDF limits [{lo:.4g}, {hi:.4g}] on {n} frames: {why}",
         th.joint_limit_tol_rad,
         value,
         mask,
@@ -712,8 +689,8 @@ def joint_targets_follow_their_joints(
 def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
     """Every detector, the most specific first: the first verdict names the episode's reason (a misread
     quaternion also breaks the heading rate, but planarity says why)."""
-    out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th)) if f is not None]
-    out += implausible_tcp(c, ce, th, lay) + degrees_that_are_radians(c, ce, th, lay)
+    out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th, lay)) if f is not None]
+    out += implausible_tcp(c, ce, th, lay)
     out += gripper_direction(c, ce, th, lay)
     out += twist_against_pose(c, ce, th, lay, skip) + delta_action_against_state(c, ce, th, lay, skip)
     out += joint_velocity_against_position(c, ce, th, lay, skip)

@@ -7,9 +7,18 @@ from __future__ import annotations
 import sys
 
 from rich.console import Console
+from rich.rule import Rule
 
 # Wide enough for any table row we print; plain messages are never wrapped at all (soft_wrap).
 LOG_WIDTH = 100_000
+RULE_WIDTH = 100  # a section rule in a log: a line, not LOG_WIDTH characters
+
+
+class LogConsole(Console):
+    """A console for logs: no wrapping, and rules of a fixed width."""
+
+    def rule(self, title="", *, characters="─", style="rule.line", align="center") -> None:
+        self.print(Rule(title, characters=characters, style=style, align=align), width=RULE_WIDTH)
 
 
 def _isatty(stream) -> bool:
@@ -22,4 +31,4 @@ def _isatty(stream) -> bool:
 def console(stderr: bool = False) -> Console:
     if _isatty(sys.stderr if stderr else sys.stdout):
         return Console(stderr=stderr)
-    return Console(stderr=stderr, width=LOG_WIDTH, soft_wrap=True)
+    return LogConsole(stderr=stderr, width=LOG_WIDTH, soft_wrap=True)

@@ -27,7 +27,7 @@ def _entries(f) -> list[str]:
         return ["0"]
     if f.select.names is not None:
         return list(f.select.names)
-    return [f"[{i}]" for i in f.select.indices or []]
+    return [str(i) for i in f.select.indices or []]
 
 
 def slot_sources(c: Contract, lay: Layout, role: str) -> dict[int, SlotSource]:

@@ -139,8 +139,17 @@ def frozen_findings(
     quanta = quanta or {}
     q = {d: quanta.get(("state", d), resolution(st[:, d])) for d in dims}
     eps = {d: max(still_eps(_kind(lay, d), th), 3 * q[d]) for d in dims}
+    lag = (
+        th.action_lag_frames
+    )  # a command leads (or trails) its joint by a few frames: judge the hold's inside
     cmd_moves = {
-        d: (lambda a, b, d=d: commands and ce.action_mask[d] and np.ptp(_finite(ac[a:b, d])) > eps[d])
+        d: (
+            lambda a, b, d=d: (
+                commands
+                and ce.action_mask[d]
+                and np.ptp(_finite(ac[a + lag : max(b - lag, a + lag + 1), d])) > eps[d]
+            )
+        )
         for d in dims
     }
     hint = f"tiers.frozen_max_s (now {th.frozen_max_s} s) retunes it, tiers.off: [t1_frozen] turns it off"
@@ -182,7 +191,7 @@ def frozen_findings(
             if travel > eps[d]:
                 runs.append((a, b, f"its velocity integrates to {travel:.3g}"))
             elif q[d] < th.frozen_quantum and cmd_moves[d](a, b):
-                runs.append((a, b, f"its command moves {np.ptp(_finite(ac[a:b, d])):.3g}"))
+                runs.append((a, b, f"its command moves {np.ptp(_finite(ac[a + lag : b - lag, d])):.3g}"))
         if not runs:
             continue
         held = sum(b - a for a, b, _ in runs)

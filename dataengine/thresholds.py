@@ -239,6 +239,32 @@ class TierThresholds(BaseModel):
     degree_joints_min_span: float = Field(
         0.3, ge=0, description="smallest motion (in the declared unit) of some joint for that to be judged"
     )
+    radian_joints_max_reach: float = Field(
+        math.tau,
+        ge=0,
+        description="an arm's joints declared in rad of which radian_joints_min_count reach beyond this (a full "
+        "turn) without a URDF limit are degrees: the episode is rejected; 0: off",
+    )
+    radian_joints_min_count: int = Field(
+        2, ge=1, description="joints beyond a full turn for that (one continuous wrist may spin)"
+    )
+    normalized_saturation_share: float = Field(
+        0.02,
+        ge=0,
+        le=1,
+        description="joints declared deg/rad whose recorded values sit exactly at a round bound (+-100, 0..100, "
+        "+-1, 4095) on this share of the samples, on two joints at least, are in normalised units: the "
+        "episode is rejected unless the field states a calibration; 0: off",
+    )
+    action_scale_ratio_max: float = Field(
+        20.0,
+        gt=1,
+        description="joint targets whose span is, in the median over the field's joints, outside [1/x, x] "
+        "times their joints' span are on another scale (deg over rad: 57.3): the episode is rejected",
+    )
+    action_scale_min_span: float = Field(
+        0.1, gt=0, description="joints where neither state nor target spans this much (rad) are not compared"
+    )
     tcp_reach_max_m: float = Field(
         3.0, gt=0, description="a TCP farther from the canonical frame is a unit or frame error"
     )

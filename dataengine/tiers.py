@@ -34,6 +34,7 @@ from .contract.reads import value_reads
 from .episode_sync import SyncedEpisode
 from .findings import Finding, mask_intervals, per_frame
 from .layout import Layout, canonical_layout
+from .scales import scales
 from .sources import field_requests
 from .stale import channel_quanta, frozen_findings
 from .thresholds import TierThresholds
@@ -52,6 +53,8 @@ CONTRACT_MISTAKES = frozenset(
         "t1_joint_unit",
         "t1_joint_velocity",
         "t1_twist_pose",
+        "t1_action_scale",
+        "t1_normalized_units",
     }
 )
 
@@ -624,7 +627,9 @@ def decide(
     skip = ce.defect.copy()
     for f in t2:
         skip |= f.frames
-    frame_findings = [f for f in t1 + t2 + consistency(c, ce, th, lay, skip) if f.code not in th.off]
+    # the scale checks first: a unit mistake also moves targets away from their joints (the swap check)
+    checks = t1 + t2 + scales(c, ce, th, lay, raw) + consistency(c, ce, th, lay, skip)
+    frame_findings = [f for f in checks if f.code not in th.off]
     findings = t0 + frame_findings
     if t0:
         return Decision("rejected", t0[0].code, findings)

@@ -65,3 +65,13 @@ def test_output_off_a_terminal_never_wraps_a_path_or_a_name(tmp_path):
     for s in audit_source(src)["streams"]:
         rows = [line for line in r.stdout.splitlines() if line.split("│")[0].strip() == s["name"]]
         assert len(rows) == 1 and f" {s['type']} " in rows[0], (s["name"], r.stdout)
+
+
+def test_a_section_rule_in_a_log_is_a_line_not_the_log_width():
+    r = subprocess.run(
+        [sys.executable, "-c", "from dataengine.console import console; console().rule('plan summary')"],
+        capture_output=True,
+        text=True,
+    )
+    (line,) = r.stdout.splitlines()
+    assert "plan summary" in line and len(line) <= 100, len(line)

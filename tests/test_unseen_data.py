@@ -238,3 +238,147 @@ def test_the_plan_says_where_the_frames_went_and_segments_all_keeps_each_valid_s
     assert len({x["episode_index"] for x in _rows(out) if x["status"] == "retained"}) == 3
     v = _validate(out)
     assert v.returncode == 0, v.stdout[-3000:]
+
+
+def test_a_joint_past_its_urdf_limit_by_a_little_is_named_a_possible_overshoot_with_its_tolerance(
+    shared_data, tmp_path
+):
+    """The WidowX waist swings to +-3.128 rad; under a URDF whose limit is +-3.10 it overshoots by 0.028 (0.5%
+    of its range). The message says so and gives the tolerance that accepts it, which the validator honours."""
+    urdf = (shared_data / "urdf" / "interbotix_xsarm" / "wx200_DERIVED.urdf").read_text()
+    waist = 'lower="-3.141582653589793" upper="3.141582653589793"'
+    assert waist in urdf
+    (tmp_path / "wx200.urdf").write_text(urdf.replace(waist, 'lower="-3.1" upper="3.1"', 1))
+    text = _shipped("interbotix_wx200_waist", tmp_path).read_text()
+    text = text.replace(
+        str(shared_data / "urdf" / "interbotix_xsarm" / "wx200_DERIVED.urdf"), str(tmp_path / "wx200.urdf")
+    )
+    c = tmp_path / "overshoot.yaml"
+    c.write_text(text)
+    plan(c, tmp_path / "out", workers=1)
+    (row,) = _rows(tmp_path / "out")
+    (f,) = [x for x in json.loads(row["findings"]) if x["code"] == "t1_joint_limits"]
+    assert "q[waist] (state) reaches" in f["message"] and "a real overshoot" in f["message"], f["message"]
+    tol = float(f["message"].split("tiers.joint_limit_tol_rad: ")[1].split()[0])
+    assert 0.028 < tol < 0.05
+    c.write_text(text + f"tiers: {{joint_limit_tol_rad: {tol}}}\n")
+    out = tmp_path / "tolerant"
+    r = _cli("convert", str(c), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    (row,) = _rows(out)
+    assert row["retained_stop"] - row["retained_start"] >= 10_000 and "t1_joint_limits" not in _codes(row)
+    v = _validate(out)
+    assert v.returncode == 0, v.stdout[-3000:]
+
+
+# --- unit mistakes no single channel shows ---------------------------------------------------------------------
+
+
+def _synth_edited(tmp: Path, edit_h5=None, edit_doc=None) -> Path:
+    """The synthetic HDF5 source (2 episodes, arms recorded in degrees) with `edit_h5(demo)` applied to every
+    episode and `edit_doc(contract dict)` to its contract."""
+    import h5py
+    import yaml
+
+    from dataengine.synth import SynthConfig, write_synthetic
+
+    write_synthetic(tmp / "s", SynthConfig(fmt="hdf5", episodes=2, seed=8, duration_s=6, width=32, height=32))
+    for f in sorted((tmp / "s/source").glob("*.hdf5")):
+        with h5py.File(f, "a") as h:
+            if edit_h5:
+                edit_h5(h["data/demo_0"])
+    doc = yaml.safe_load((tmp / "s/contract.yaml").read_text())
+    if edit_doc:
+        edit_doc(doc)
+    out = tmp / "s/edited.yaml"
+    out.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return out
+
+
+def _field(doc: dict, name: str) -> dict:
+    return next(f for f in doc["fields"] if f["name"] == name)
+
+
+def _no_urdf(doc):
+    doc["source"]["robot"].pop("urdf")
+    for f in doc["fields"]:
+        f.pop("urdf_joints", None)
+        if isinstance(f.get("frame"), dict):  # a pose's recorded flange: a URDF link
+            f["frame"].pop("link", None)
+
+
+def test_degrees_declared_rad_without_a_urdf_are_rejected_and_the_correct_contract_is_kept(tmp_path):
+    """Without a URDF nothing bounded them: -172 'rad' was retained."""
+
+    def rad(doc):
+        _no_urdf(doc)
+        for name in ("left_q", "left_q_cmd"):
+            _field(doc, name)["unit"] = "rad"
+
+    rows = _plan_rows(_synth_edited(tmp_path / "wrong", edit_doc=rad), tmp_path / "wrong/out")
+    assert all(r["status"] == "rejected" and r["reason"] == "t1_joint_unit" for r in rows), rows
+    msgs = [f["message"] for f in json.loads(rows[0]["findings"]) if f["code"] == "t1_joint_unit"]
+    assert any("left_q (state) is declared in rad" in m and "beyond a full turn" in m for m in msgs), msgs
+    clean = _plan_rows(_synth_edited(tmp_path / "clean", edit_doc=_no_urdf), tmp_path / "clean/out")
+    assert all(r["status"] == "retained" for r in clean), [r["reason"] for r in clean]
+
+
+def _plan_rows(contract: Path, out: Path) -> list[dict]:
+    plan(contract, out, workers=1)
+    return _rows(out)
+
+
+SPAN = {}  # the left arm's recorded degree range per joint, set by _normalise
+
+
+def _normalise(demo):
+    """The Piper set's pattern: joints in -100..100 'units' that clip at exactly +-100, commands likewise."""
+    q = demo["obs/left_joint_pos"][()]
+    s = 0.8 * np.abs(q).max(axis=0)  # 20% of each joint's reach lies beyond the clip
+    SPAN["deg"] = s
+    demo["obs/left_joint_pos"][...] = np.clip(q / s * 100, -100, 100)
+    a = demo["actions"][()]
+    a[:, 0:6] = np.clip(a[:, 0:6] / s * 100, -100, 100)
+    demo["actions"][...] = a
+
+
+def test_normalised_units_declared_deg_are_rejected_until_a_calibration_states_them(tmp_path):
+    c = _synth_edited(tmp_path / "wrong", _normalise, _no_urdf)
+    rows = _plan_rows(c, tmp_path / "wrong/out")
+    assert all(r["status"] == "rejected" and r["reason"] == "t1_normalized_units" for r in rows), rows
+    f = next(x for x in json.loads(rows[0]["findings"]) if x["code"] == "t1_normalized_units")
+    assert "saturate at exactly -100, 100" in f["message"] and "calibration" in f["message"], f["message"]
+
+    def calibrated(doc):
+        _no_urdf(doc)
+        s = [float(x) for x in SPAN["deg"]]
+        for name in ("left_q", "left_q_cmd"):
+            _field(doc, name)["calibration"] = {"raw": [[-100, 100]] * 6, "physical": [[-x, x] for x in s]}
+
+    c = _synth_edited(tmp_path / "right", _normalise, calibrated)
+    out = tmp_path / "right/out"
+    r = _cli("convert", str(c), "-o", str(out))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert all(x["status"] == "retained" for x in _rows(out))
+    v = _validate(out)
+    assert v.returncode == 0, v.stdout[-3000:]
+
+
+@pytest.mark.parametrize("factor", [1 / 57.29577951308232, 57.29577951308232], ids=["rad_cmd", "deg_x57_cmd"])
+def test_joint_targets_on_another_scale_than_their_joints_are_rejected_as_scale_not_swap(tmp_path, factor):
+    """Commands recorded in rad under a contract that says deg (and the reverse): each target spans 57 times
+    less (more) than its joint. Before, this converted (or the validator called it values.action_swap)."""
+
+    def rescale(demo):
+        a = demo["actions"][()]
+        a[:, 0:6] *= factor
+        demo["actions"][...] = a
+
+    rows = _plan_rows(_synth_edited(tmp_path, rescale, _no_urdf), tmp_path / "out")
+    # rad read as deg is also the degree check's (its values never leave 2 pi): either names left_q_cmd
+    assert all(r["status"] == "rejected" and r["reason"] in ("t1_action_scale", "t1_joint_unit") for r in rows), [
+        (r["reason"], r["findings"]) for r in rows
+    ]
+    assert "t1_joint_target_swap" not in _codes(rows[0])
+    (f,) = [x for x in json.loads(rows[0]["findings"]) if x["code"] == "t1_action_scale"]
+    assert "degrees and radians" in f["message"] and "left_q_cmd" in f["message"], f["message"]

@@ -11,6 +11,7 @@ from typing import Annotated
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from .core import validate
@@ -105,11 +106,11 @@ def _emit(
         rep.harden()
     out.print(_table(rep))
     for text in rep.notes:
-        out.print(f"note: {text}", highlight=False, soft_wrap=True)
+        out.print(f"note: {escape(text)}", highlight=False, soft_wrap=True)
     for f in rep.warnings:
-        out.print(f"[yellow]WARN[/] {f.line()}", highlight=False, soft_wrap=True)
+        out.print(f"[yellow]WARN[/] {escape(f.line())}", highlight=False, soft_wrap=True)
     for f in rep.failures:
-        out.print(f"[red]FAIL[/] {f.line()}", highlight=False, soft_wrap=True)
+        out.print(f"[red]FAIL[/] {escape(f.line())}", highlight=False, soft_wrap=True)
     for code, n in rep.dropped.items():
         out.print(f"[red]FAIL[/] {code}: ... and {n} more")
     for path, text in (

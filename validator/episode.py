@@ -213,7 +213,19 @@ def _motion_checks(
                         "action[t] ~ state[t] or a later state",
                         f"action[t] ~ state[t{best}] (mean error {err[best]:.3g} against {err[0]:.3g} at lag 0)",
                     )
-    if "values.action_swap" not in skipped:
+    scaled = False
+    if "values.action_scale" not in skipped:
+        rep.ran("values.action_scale")
+        ratio = _target_scale(st[:, jd], ac[:, jd], th) if len(jd) and n > 20 else None
+        if ratio is not None:
+            scaled = True
+            fail(
+                "values.action_scale",
+                f"{rel} joints",
+                f"joint targets spanning about their joints' motion (within {th.action_scale_ratio_max:g}x)",
+                f"{ratio:.3g} times (median over the moving joints; 57.3: degrees against radians)",
+            )
+    if "values.action_swap" not in skipped and not scaled:  # a target on another scale is closer to nothing
         rep.ran("values.action_swap")
         for kind in ("joints", "hand"):
             kd = _slots(lay, (kind,))
@@ -228,6 +240,19 @@ def _motion_checks(
                     f"it tracks state[{kd[k]}] within {near:.3g}, against {own:.3g} for its own joint",
                 )
                 break
+
+
+def _target_scale(st: np.ndarray, ac: np.ndarray, th: Thresholds) -> float | None:
+    """The median over joints of target span / state span when it is outside [1/x, x] (the engine's
+    t1_action_scale), else None."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ss, sa = np.ptp(st, axis=0), np.ptp(ac, axis=0)
+        judged = (np.maximum(ss, sa) >= th.action_scale_min_span) & (np.minimum(ss, sa) > 0)
+        if judged.sum() < min(2, st.shape[1]):
+            return None
+        ratio = float(np.median(sa[judged] / ss[judged]))
+    ok = 1.0 / th.action_scale_ratio_max <= ratio <= th.action_scale_ratio_max
+    return None if ok else ratio
 
 
 SWAP_RATIO = 0.5  # a target this much closer to another joint than to its own reads the wrong column

@@ -17,12 +17,17 @@ CHECKS: dict[str, str] = {
     "values.finite": "every unmasked entry is finite",
     "values.masked_zero": "every masked entry is exactly 0",
     "values.duplicate_episode": "no episode's state and action are an exact copy of another episode's",
-    "values.state_frozen": "the moving part of the state is not bitwise identical for 40+ frames mid-episode "
-    "(any LeRobot dataset: nor for its whole episode)",
+    "values.state_frozen": "the moving part of the state is not bitwise identical for longer than the contract's "
+    "frozen_max_s (2 s) mid-episode while the action changes: a stale stream (any LeRobot dataset: nor for its "
+    "whole episode)",
     "values.constant": "any LeRobot dataset: no state or action channel constant over a whole episode (a warning)",
-    "values.spike": "no one-frame spike in a joint or position slot (out and straight back, far beyond its steps)",
-    "values.action_frozen": "no action slot constant for the whole episode while its state slot moves",
+    "values.spike": "no one-frame spike in a joint or position slot (out and straight back, beyond its typical "
+    "step or resolution, its spread and an absolute floor: the contract's spike thresholds)",
+    "values.action_frozen": "no action slot constant for the whole episode while its state slot moves beyond "
+    "its stillness threshold (an idle joint's constant command is none)",
     "values.action_lag": "joint targets lead or meet the state, never trail it by 3+ frames",
+    "values.action_scale": "joint targets span about what their joints move (not 57x more or less: another "
+    "unit than the state's)",
     "values.action_swap": "each joint target tracks its own joint's state, not another joint's",
     "time.timestamp": "timestamp == frame_index / fps (within 1e-6 s beyond float32 rounding)",
     "time.sync": "any LeRobot dataset: consecutive timestamps 1/fps apart within LeRobot's tolerance_s (1e-4 s)",
@@ -41,7 +46,8 @@ CHECKS: dict[str, str] = {
     "rot.roundtrip": "6-D -> matrix -> 6-D reproduces the stored values",
     "rot.continuity": "no rotation jump above 90 deg between consecutive frames (a reflection shows here)",
     "contract.slots": "every unmasked slot is one the contract maps",
-    "contract.mask_profile": "row masks equal the profile masks in canonical.json",
+    "contract.mask_profile": "row masks equal the profile masks in canonical.json, less the slots the manifest "
+    "masks for that episode",
     "contract.control_mode": "the action mask supervises only what the control mode declares",
     "contract.joint_limits": "joint slots within the URDF limits (when the dataset carries a URDF)",
     "contract.gripper_range": "gripper slots within [0, 1]",

@@ -307,6 +307,38 @@ class JointVelocity(Strict):
     )
 
 
+class Calibration(Strict):
+    """A linear map from recorded values to physical ones, for joints recorded in normalised units
+    (-100..100, 0..1) or raw counts: `raw` maps onto `physical`, given in the field's `unit`. One pair for
+    every joint of the field, or one pair per joint."""
+
+    raw: list[float] | list[list[float]] = Field(description="[lo, hi], or one [lo, hi] per joint")
+    physical: list[float] | list[list[float]] = Field(description="the same, in the field's unit")
+
+    @model_validator(mode="after")
+    def _pairs(self) -> Calibration:
+        for name in ("raw", "physical"):
+            v = getattr(self, name)
+            pairs = v if v and isinstance(v[0], list) else [v]
+            if any(len(p) != 2 for p in pairs):
+                raise ValueError(f"calibration.{name} must be [lo, hi] or a list of [lo, hi] pairs")
+            if name == "raw" and any(p[0] == p[1] for p in pairs):
+                raise ValueError("calibration.raw: lo and hi must differ")
+        if isinstance(self.raw[0], list) != isinstance(self.physical[0], list) or (
+            isinstance(self.raw[0], list) and len(self.raw) != len(self.physical)
+        ):
+            raise ValueError("calibration: raw and physical need the same shape")
+        return self
+
+    def apply(self, v):
+        """Recorded (N, width) values to physical ones in the field's unit."""
+        import numpy as np
+
+        raw, phys = np.asarray(self.raw, dtype=float), np.asarray(self.physical, dtype=float)
+        raw, phys = raw.reshape(-1, 2), phys.reshape(-1, 2)  # one row, or one per joint
+        return phys[:, 0] + (v - raw[:, 0]) * (phys[:, 1] - phys[:, 0]) / (raw[:, 1] - raw[:, 0])
+
+
 class JointsField(_FieldBase):
     """Joint positions (or targets) to a joints/hand/torso/head/lift segment."""
 
@@ -329,6 +361,11 @@ class JointsField(_FieldBase):
     velocity: JointVelocity | None = Field(
         None, description="the joints' measured velocities, checked against the positions (state only)"
     )
+    calibration: Calibration | None = Field(
+        None,
+        description="recorded values in normalised units or counts: their linear map to `unit` (without it, "
+        "values that saturate at round bounds are rejected as t1_normalized_units)",
+    )
 
     @model_validator(mode="after")
     def _velocity_fits(self) -> JointsField:
@@ -341,6 +378,13 @@ class JointsField(_FieldBase):
             raise ValueError(f"velocity.indices has {len(v.indices)} entries for {self.width} joints")
         if v.indices is None and self.select.names is None:
             raise ValueError("velocity needs `indices` when the positions are selected by index")
+        return self
+
+    @model_validator(mode="after")
+    def _calibration_fits(self) -> JointsField:
+        cal = self.calibration
+        if cal is not None and isinstance(cal.raw[0], list) and len(cal.raw) != self.width:
+            raise ValueError(f"calibration has {len(cal.raw)} pairs for {self.width} joints")
         return self
 
     @property
