@@ -376,9 +376,9 @@ def test_joint_targets_on_another_scale_than_their_joints_are_rejected_as_scale_
 
     rows = _plan_rows(_synth_edited(tmp_path, rescale, _no_urdf), tmp_path / "out")
     # rad read as deg is also the degree check's (its values never leave 2 pi): either names left_q_cmd
-    assert all(r["status"] == "rejected" and r["reason"] in ("t1_action_scale", "t1_joint_unit") for r in rows), [
-        (r["reason"], r["findings"]) for r in rows
-    ]
+    assert all(
+        r["status"] == "rejected" and r["reason"] in ("t1_action_scale", "t1_joint_unit") for r in rows
+    ), [(r["reason"], r["findings"]) for r in rows]
     assert "t1_joint_target_swap" not in _codes(rows[0])
     (f,) = [x for x in json.loads(rows[0]["findings"]) if x["code"] == "t1_action_scale"]
     assert "degrees and radians" in f["message"] and "left_q_cmd" in f["message"], f["message"]
