@@ -168,6 +168,17 @@ def _keys(group, prefix: str = ""):
             yield from _keys(v, prefix + k + "/")
 
 
+def layout(path: Path) -> list[tuple[str, str, tuple]]:
+    """(key, dtype, per-sample shape) of the first demo's datasets, without reading them: files of one
+    folder compared cheaply."""
+    with _open(path) as f:
+        demos = _demos(f)
+        if not demos:
+            raise AdapterError(f"{path}: no data/demo_N groups")
+        first = f["data"][demos[0]]
+        return sorted((k, str(first[k].dtype), tuple(first[k].shape[1:])) for k in _keys(first))
+
+
 def audit(path: Path, progress=None) -> dict:
     with _open(path) as f:
         demos = _demos(f)

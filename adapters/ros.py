@@ -664,7 +664,9 @@ def audit(path: Path, progress=None) -> dict:
                 entry["ranges"] = _value_ranges(reader, sampled[topic])
             if entry.get("has_header") and len(heads[topic]) == len(ts):
                 hdr = _header_stamps(heads[topic], ros1)
-                if hdr is not None:
+                if hdr is not None and len(hdr) > 1 and not hdr.any():
+                    entry["header_stamps_zero"] = True  # a driver that never sets them: no header clock
+                elif hdr is not None:
                     entry["header_rate_hz"] = _rate(hdr)["rate_hz"]
             topics.append(entry)
         return {
@@ -680,6 +682,16 @@ def audit(path: Path, progress=None) -> dict:
         }
     except Exception as e:
         raise AdapterError(f"{path}: cannot read bag: {type(e).__name__}: {e}") from None
+    finally:
+        reader.close()
+
+
+def layout(path: Path) -> list[tuple[str, str]]:
+    """(topic, message type) of every connection, from the bag's index alone: recordings of one folder
+    compared without reading their messages."""
+    reader = _open(path)
+    try:
+        return sorted({(c.topic, c.msgtype) for c in reader.connections})
     finally:
         reader.close()
 
@@ -773,6 +785,13 @@ def _describe_first(reader, msgtype: str, payload, ros1: bool) -> dict:
         return {"decodes": f"no ({type(e).__name__})"}
     out["decodes"] = "ok"
     out["has_header"] = _stamp_of(msg) is not None
+    labels = {  # a command's `name: gripper`: what its numbers are, when only a convention says it
+        k: str(v)[:40]
+        for k in getattr(msg, "__dataclass_fields__", {})
+        if k != "__msgtype__" and isinstance(v := getattr(msg, k), str) and v
+    }
+    if labels:
+        out["labels"] = dict(list(labels.items())[:4])
     if msgtype.endswith("JointState"):
         out["joint_names"] = [str(n) for n in msg.name]
     if msgtype.endswith("CompressedImage"):

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from adapters import hdf5, lerobot, rlds, ros, sniff, zarr_store
+from adapters.ranges import saturated_columns
 from adapters.types import AdapterError
 
 from .errors import EngineError
@@ -62,13 +63,19 @@ def _zarr_root(path: Path) -> Path:
 
 def audit_source(path: Path, progress=None) -> dict:
     recs = sniff.recordings(path)
-    if recs:  # a folder of recordings: the first one stands for its layout, the draft globs them all
+    if recs:  # a folder of recordings: one per layout stands for its files, the draft globs them all
         kinds = {detect_format(r) for r in recs}
         if len(kinds) > 1:
             raise AuditError(f"{path}: holds recordings of several formats ({', '.join(sorted(kinds))})")
-        a = audit_source(recs[0], progress)
+        groups = _layout_groups(recs, kinds.pop(), progress)
+        main = max(groups, key=lambda g: len(groups[g]))  # the most files; a tie: the first listed
+        a = audit_source(groups[main][0], progress)
         a["recordings"] = [str(r) for r in recs]
         a["folder"] = str(path)
+        a["layouts"] = [
+            {"files": [str(r) for r in files], "differs": _layout_diff(dict(sig), dict(main))}
+            for sig, files in sorted(groups.items(), key=lambda g: g[0] != main)  # the audited one first
+        ]
         return a
     fmt = detect_format(path)
     try:
@@ -88,7 +95,63 @@ def audit_source(path: Path, progress=None) -> dict:
     layout = known_layout(a)
     if layout is not None:
         a["layout"] = {"template": f"contracts/{layout[0]}.yaml", "what": layout[1]}
+    for st in a["streams"]:
+        if st.get("header_stamps_zero"):
+            a.setdefault("notes", []).append(
+                f"every header stamp of {st['name']} is 0: use `timestamp: receive` (its rate is the "
+                "receive clock's)"
+            )
     return a
+
+
+def _layout_of(rec: Path, fmt: str) -> dict[str, str]:
+    """What a recording holds, name -> type: topics and message types (from a bag's index), an HDF5 demo's
+    datasets, or for the other formats the streams their audit lists."""
+    try:
+        if fmt in ros.FORMATS:
+            return dict(ros.layout(rec))
+        if fmt == "hdf5":
+            return {k: f"{dt} {list(shape)}" for k, dt, shape in hdf5.layout(rec)}
+    except AdapterError as e:
+        raise AuditError(str(e)) from None
+    return {st["name"]: f"{st['type']} {st.get('shape')}" for st in audit_source(rec)["streams"]}
+
+
+def _layout_groups(recs: list[Path], fmt: str, progress=None) -> dict[tuple, list[Path]]:
+    """Recordings by layout, in listing order."""
+    groups: dict[tuple, list[Path]] = {}
+    for k, r in enumerate(recs):
+        groups.setdefault(tuple(sorted(_layout_of(r, fmt).items())), []).append(r)
+        if progress:
+            progress(k + 1, len(recs))
+    return groups
+
+
+def _layout_diff(other: dict[str, str], main: dict[str, str], limit: int = 3) -> str:
+    """How a layout differs from the audited one: `/arm is acme/Arm, not sensor_msgs/msg/JointState; no
+    /odom; adds /imu (sensor_msgs/msg/Imu)`; empty for the audited layout itself."""
+    out = [f"{n} is {other[n]}, not {main[n]}" for n in sorted(main) if n in other and other[n] != main[n]]
+    out += [f"no {n}" for n in sorted(main) if n not in other]
+    out += [f"adds {n} ({other[n]})" for n in sorted(other) if n not in main]
+    return "; ".join(out[:limit]) + (f"; and {len(out) - limit} more" if len(out) > limit else "")
+
+
+def layout_notes(audit: dict) -> list[str]:
+    """One line per recording layout other than the audited one, naming its files and how it differs."""
+    lays = audit.get("layouts") or []
+    if len(lays) < 2:
+        return []
+    first = Path(lays[0]["files"][0]).name
+    out = []
+    for lay in lays[1:]:
+        names = [Path(f).name for f in lay["files"]]
+        shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
+        verb = "has" if len(names) == 1 else "have"
+        out.append(
+            f"{len(names)} of {len(audit['recordings'])} recordings {verb} another layout than {first}: "
+            f"{shown} ({lay['differs']}); a contract for {first} does not read them"
+        )
+    return out
 
 
 # --- unit suggestions --------------------------------------------------------------------------------------
@@ -160,6 +223,15 @@ def _unit_todo(rng: dict | None, cols: list[int] | None, names, limits, fallback
         return _todo(fallback)
     idx = cols if cols is not None else list(range(len(rng["min"])))
     idx = [k for k in idx if k < len(rng["min"])]
+    clipped = saturated_columns(rng)
+    hit = [k for k in idx if k in clipped]
+    if hit:  # a clip at +-100 is a normalised unit, however far past 2 pi it reaches: never degrees
+        label = names[hit[0]] if names and hit[0] < len(names) else f"column {hit[0]}"
+        more = f" (and {len(hit) - 1} more)" if len(hit) > 1 else ""
+        return _todo(
+            f"normalised ({label}{more} {clipped[hit[0]]}: normalised units or raw counts, not degrees or "
+            "radians: a contract must state a calibration to the joints' physical range)"
+        )
     picked = [names[k] for k in idx] if names else None
     assumed = ""
     if picked is None and limits:  # unnamed columns: the URDF's limited joints in its order, said so
@@ -196,6 +268,18 @@ def _unique(name: str, used: set[str]) -> str:
         name, k = f"{base}_{k}", k + 1
     used.add(name)
     return name
+
+
+def _insert_after(f: dict, key: str, **items) -> None:
+    """Put `items` into f right after `key` (a draft reads in the order a contract is written)."""
+    out = {}
+    for k, v in f.items():
+        if k not in items:
+            out[k] = v
+        if k == key:
+            out.update(items)
+    f.clear()
+    f.update(out)
 
 
 # Source layouts with a shipped contract to start from: (test on the audit, template, what it is)
@@ -334,7 +418,7 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
     fields: list[dict] = []
     cameras: list[dict] = []
     used: set[str] = set()
-    notes: list[str] = []
+    notes: list[str] = layout_notes(audit)  # the draft follows the audited recording's layout
     language: dict = {  # training needs an instruction; only a person knows it when no stream holds one
         "source": "constant",
         "value": _todo(
@@ -363,12 +447,20 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
                 notes.append(f"{name} ({t}): no messages")
                 continue
             side = _side(name)
-            rate = s.get("header_rate_hz") or s.get("rate_hz")  # the clock the engine uses
+            # the clock the engine uses: the header's, unless the messages have none (or it is all 0)
+            clock = (
+                (s["header_rate_hz"], "header clock")
+                if s.get("header_rate_hz")
+                else (
+                    s.get("rate_hz"),
+                    "receive clock" + ("; every header stamp is 0" * bool(s.get("header_stamps_zero"))),
+                )
+            )
             if t.endswith("JointState"):
-                rates.append(("joint states", rate))
+                rates.append(("joint states", *clock))
                 fields += _joint_state_fields(s, side, limits, used, notes)
             elif t.endswith("nav_msgs/msg/Odometry"):
-                rates.append(("odometry", rate))
+                rates.append(("odometry", *clock))
                 fields.append(
                     {
                         "name": _unique("base_twist", used),
@@ -439,10 +531,28 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
             ):
                 language = {"source": "stream", "stream": name}
             else:
-                notes.append(f"{name} ({t}): not mapped")
-        for what, rate in rates:  # joint states first: they are the control stream when there are any
+                got = _vendor_fields(s, limits, used)
+                if got:
+                    rates.append(("commands" if got[0]["role"] == "action" else "state", *clock))
+                    fields += got
+                else:
+                    notes.append(f"{name} ({t}): not mapped")
+        for f in fields:  # a stream whose header stamps are all 0 has only the receive clock
+            if next(s for s in audit["streams"] if s["name"] == f["stream"]).get("header_stamps_zero"):
+                _insert_after(f, "stream", timestamp="receive")
+        if fields and all(f["role"] == "action" and f["kind"] in ("joints", "gripper") for f in fields):
+            for f in fields:  # nothing measured to sync to: the commands stand for the state
+                f["role"] = "state"
+                f.pop("action", None)
+            notes.append(
+                "no stream holds the robot's state (JointState, odometry, a pose): the commands are mapped "
+                "as the state, with control.action_source: next_state (action[t] = state[t+1]); right where "
+                "they are the measured positions republished (a puppet or teleop recording): check that"
+            )
+        order = ("joint states", "state", "odometry", "commands")  # the control stream, when there is one
+        for what, rate, clock in sorted(rates, key=lambda r: order.index(r[0])):
             if rate:
-                control_hz = _todo(f"{rate:.3g} (the {what} rate on the header clock)")
+                control_hz = _todo(f"{rate:.3g} (the {what} rate on the {clock})")
                 break
     elif fmt == "lerobot":
         control_hz = float(audit["fps"])
@@ -455,6 +565,7 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
         )
         language = {"source": "metadata", "key": "task"}
         no_files = _videos_without_files(audit)
+        picked, also = _lerobot_state_action(audit["streams"])
         for s in audit["streams"]:
             name, t = s["name"], s["type"]
             if t == "video":
@@ -464,9 +575,9 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
                 cameras.append(
                     {"view": _todo("primary | wrist_left | wrist_right"), "stream": name, "encoding": "video"}
                 )
-            elif name in ("observation.state", "action") and s.get("shape"):
+            elif name in picked:
                 width = int(s["shape"][0])
-                role = "action" if name == "action" else "state"
+                role = picked[name]
                 cols = list(range(min(width, 7)))
                 from adapters.lerobot import feature_names
 
@@ -485,8 +596,8 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
                 fields.append(f)
                 if width > 7:
                     notes.append(f"{name}: {width} values; map the remaining ones with more fields")
-            elif name not in ("timestamp", "frame_index", "episode_index", "index", "task_index"):
-                notes.append(f"{name} ({t}): not mapped")
+            elif name not in INDEX_COLUMNS:
+                notes.append(also.get(name, f"{name} ({t}): not mapped"))
     elif fmt == "rlds":
         control_hz = _todo("control rate in Hz (RLDS stores none: see the dataset documentation)")
         source["episodes"] = {"mode": "per_group"}
@@ -591,6 +702,65 @@ def _joint_state_fields(
     return out
 
 
+COMMAND = re.compile(r"cmd|command|target|goal", re.I)
+
+
+def _vendor_fields(s: dict, limits: dict, used: set[str]) -> list[dict]:
+    """A message type the draft does not know (a vendor's JointGroupCommand, an ArmState): its numeric
+    arrays named like joints or commands (`cmd`, `joint_pos`) as joints, targets when the topic or the
+    field says command; a single command value whose message names a gripper (`name: gripper`) as the
+    gripper. Anything else stays a note."""
+    name = s["name"]
+    command = bool(COMMAND.search(name))
+    labels = " ".join((s.get("labels") or {}).values())
+    timestamp = {} if s.get("has_header") else {"timestamp": "receive"}
+    out = []
+    for g in s.get("ranges", []):
+        if g.get("names") is not None:  # the scalar fields of a (sub-)message
+            if len(g["names"]) == 1 and command and re.search(r"gripper|finger", labels + name, re.I):
+                lo, hi = g["min"][0], g["max"][0]
+                path = f"{g['path']}.{g['names'][0]}" if g["path"] else g["names"][0]
+                out.append(
+                    {
+                        "name": _unique(_ident(name), used),
+                        "kind": "gripper",
+                        "role": "action",
+                        "stream": name,
+                        **timestamp,
+                        "path": path,
+                        "unit": _todo("m (closed and open are in this unit) | rad | count"),
+                        "closed": _todo(
+                            f"{lo:.6g} (the smallest value recorded, if it grows as it opens) | {hi:.6g}"
+                        ),
+                        "open": _todo(f"{hi:.6g} (the largest value recorded) | {lo:.6g}"),
+                        "target": _todo("right.gripper | left.gripper"),
+                        "action": {"type": "joint_target"},
+                    }
+                )
+            continue
+        leaf = g["path"].rsplit(".", 1)[-1]
+        cmd = command or bool(COMMAND.search(leaf))
+        joints = JOINT_KEY.search(leaf) or "position" in leaf.lower()
+        if not (cmd or joints) or NOT_JOINTS.search(leaf) or VELOCITY_KEY.search(leaf):
+            continue
+        cols = list(range(min(len(g["min"]), ARM_WIDTH)))
+        f = {
+            "name": _unique(_ident(name), used),
+            "kind": "joints",
+            "role": "action" if cmd else "state",
+            "stream": name,
+            **timestamp,
+            "path": g["path"],
+            "select": {"indices": cols},
+            "unit": _unit_todo(g, cols, None, limits, "rad | deg | m"),
+            "target": _todo("right.joints | left.joints | ..."),
+        }
+        if cmd:
+            f["action"] = {"type": _todo("joint_target (a position command) | velocity | delta")}
+        out.append(f)
+    return out
+
+
 def _rlds_fields(audit: dict, limits: dict, used: set[str], notes: list[str], language: dict):
     """Per-step features of an RLDS dataset: images as cameras, the instruction text as the language
     stream, observation state and action as joints to confirm (RLDS says nothing of their meaning, and
@@ -630,6 +800,57 @@ def _rlds_fields(audit: dict, limits: dict, used: set[str], notes: list[str], la
     return fields, cameras, language
 
 
+STATE_NAME = re.compile(
+    r"(^|[._/])(state|states|qpos|joint_?pos\w*|joint_?positions?)$|^observation\.joints?", re.I
+)
+ACTION_NAME = re.compile(r"(^|[._/])(action|actions)$|[._](cmd|command)s?$", re.I)
+INDEX_COLUMNS = ("timestamp", "frame_index", "episode_index", "index", "task_index")
+
+
+def _lerobot_state_action(streams: list[dict]) -> tuple[dict[str, str], dict[str, str]]:
+    """Feature -> role for the state and the action a LeRobot dataset records, by name (`observation.state`,
+    `state`, `qpos`, `observation.joint_positions`; `action`, `actions`, `*_cmd`), one of each; of several
+    states, the one as wide as the action is its pair. And a note for each other feature named so."""
+    vec = [
+        s
+        for s in streams
+        if s["type"] != "video"
+        and len(s.get("shape") or []) == 1
+        and s["name"] not in INDEX_COLUMNS
+        and _numeric(s["type"])
+    ]
+    acts = [s for s in vec if ACTION_NAME.search(s["name"])]
+    states = [s for s in vec if STATE_NAME.search(s["name"]) and s not in acts]
+    action = min(acts, key=lambda s: (s["name"] != "action", acts.index(s)), default=None)
+    state = min(
+        states,
+        key=lambda s: (
+            action is not None and s["shape"] != action["shape"],
+            s["name"] != "observation.state",
+            states.index(s),
+        ),
+        default=None,
+    )
+    picked = {s["name"]: role for s, role in ((state, "state"), (action, "action")) if s is not None}
+    also = {}
+    for s in states + acts:
+        if s["name"] not in picked:
+            role = "state" if s in states else "action"
+            chosen = state if role == "state" else action
+            also[s["name"]] = (
+                f"{s['name']} ({s['type']} {s['shape']}): named like a {role}, as is {chosen['name']}, which "
+                "the draft maps: map this one by hand if it is another part of the robot"
+            )
+    return picked, also
+
+
+def _numeric(dtype: str) -> bool:
+    try:
+        return bool(np.issubdtype(np.dtype(dtype), np.number))
+    except TypeError:
+        return False
+
+
 def _videos_without_files(audit: dict) -> set[str]:
     """LeRobot video features the audit found no files for (dataset_problems names them)."""
     out = set()
@@ -654,5 +875,5 @@ def draft_yaml(doc: dict, notes: list[str]) -> str:
         "# Contract draft written by `dataengine audit --draft-contract`.",
         "# Fill every `TODO:` value, then run `dataengine contract check` on this file.",
     ]
-    head += [f"#   unmapped: {n}" for n in notes]
+    head += [f"#   note: {n}" for n in notes]
     return "\n".join(head) + "\n" + dump_yaml(doc)

@@ -172,11 +172,25 @@ def _n(k: int, noun: str) -> str:
 
 
 def _print_audit(a: dict) -> None:
+    from .audit import layout_notes
+
     if a.get("recordings"):
+        lays = a.get("layouts") or []
+        audited = Path(lays[0]["files"][0]).name if lays else Path(a["path"]).name
+        same = len(lays[0]["files"]) if lays else len(a["recordings"])
+        many = len(lays) > 1
         out.print(
-            f"{a['folder']}: a folder of {_n(len(a['recordings']), 'recording')}; the first stands for them all",
+            f"{a['folder']}: a folder of {_n(len(a['recordings']), 'recording')} in "
+            + (
+                f"{len(lays)} layouts; {audited} stands for the {same} of its layout"
+                if many
+                else "one layout"
+            )
+            + ("" if many else f"; {audited} stands for them all"),
             highlight=False,
         )
+        for n in layout_notes(a):
+            out.print(f"[yellow]note:[/] {n}", highlight=False)
     head = f"{a['path']}  [bold]{a['format']}[/]"
     if a.get("codebase_version"):
         head += f" {a['codebase_version']}"
@@ -217,6 +231,8 @@ def _print_audit(a: dict) -> None:
         if names and s.get("type") != "video" and not s.get("joint_names"):
             flat = names[0] if isinstance(names[0], list) else names
             det.append("names: " + ", ".join(map(str, flat))[:100])
+        if s.get("labels"):  # what a vendor command's numbers are, by its first message
+            det.append(", ".join(f"{k}={v}" for k, v in s["labels"].items()))
         if s.get("declared") is not None and s["declared"] != s["count"]:
             det.append(f"declared {s['declared']}")
         t.add_row(
@@ -250,7 +266,7 @@ def _print_audit(a: dict) -> None:
 def _print_ranges(a: dict) -> None:
     """min..max per column, to judge units (degrees reach past 6.3) and indices (a time column grows)."""
     from adapters.lerobot import feature_names
-    from adapters.ranges import format_ranges
+    from adapters.ranges import format_ranges, saturated_columns
 
     lines = []
     for s in a["streams"]:
@@ -262,6 +278,11 @@ def _print_ranges(a: dict) -> None:
             names = g.get("names") or (s.get("joint_names") if g["path"] in JOINT_ARRAYS else None)
             what = f"{s['name']} {g['path']}".rstrip()
             lines.append(f"  {what} ({g['rows']} rows): {format_ranges(g, names, limit=12)}")
+            for k, clip in list(saturated_columns(g).items())[:12]:  # the signature of normalised units
+                label = names[k] if names and k < len(names) else f"column {k}"
+                lines.append(
+                    f"    {label} {clip}: normalised units or raw counts? a contract must state a calibration"
+                )
     if lines:
         out.print("value ranges (min..max):", highlight=False)
         for line in lines:

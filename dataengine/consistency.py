@@ -588,6 +588,8 @@ def action_against_state(c: Contract, ce: CanonicalEpisode, th: TierThresholds, 
     T = ce.num_frames
     for d in both:
         s, a = ce.state[:, d], ce.action[:, d]
+        if not np.isfinite(s).any():  # a field the episode lacks: Tier 0's to say
+            continue
         if np.isfinite(a).all() and np.nanmax(s) - np.nanmin(s) > 1e-3 and np.ptp(a) == 0:
             out.append(
                 Finding(
@@ -603,6 +605,8 @@ def action_against_state(c: Contract, ce: CanonicalEpisode, th: TierThresholds, 
             )
             break
     joints = [d for d in both if any(s.kind == "joints" and s.start <= d < s.stop for s in lay.segments)]
+    # only slots with values on both sides: a missing stream leaves its slots all NaN
+    joints = [d for d in joints if np.isfinite(ce.state[:, d]).any() and np.isfinite(ce.action[:, d]).any()]
     if joints and T > 20 and c.control.action_source == "stream":
         s, a = ce.state[:, joints], ce.action[:, joints]
         moved = (np.nanmax(s, axis=0) - np.nanmin(s, axis=0)) > 1e-2

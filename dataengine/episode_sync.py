@@ -105,7 +105,9 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
     def err(fld: str, code: str, msg: str) -> None:
         out.errors.append(EpisodeError(raw.source, raw.episode_id, fld, code, msg))
 
+    out.language = _resolve_language(lc, raw)  # the grid's fate does not change the instruction
     reqs = [(s, fr) for s, fr in field_requests(c)]
+    _zero_header_stamps(c, raw, err)
     # the grid: where all state streams overlap
     starts, ends = [], []
     for stream, fr in reqs:
@@ -176,5 +178,15 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
         cam_stamps = im.stamps(cam.timestamp)
         max_age = cam.max_age_s if cam.max_age_s is not None else default_max_age(cam_stamps, tiers)
         out.cameras[cam.view] = match_frames(cam_stamps, out.grid_ns, max_age, cam.stream)
-    out.language = _resolve_language(lc, raw)
     return out
+
+
+def _zero_header_stamps(c, raw: RawEpisode, err) -> None:
+    """A stream read on its header clock whose header stamps are all 0 (a driver that never sets them) has
+    no time at all: the grid would be one step. Said once per stream, with the way out."""
+    wanted = {(s, _field_of(c, fr.key).timestamp) for s, fr in field_requests(c)}
+    wanted |= {(cam.stream, cam.timestamp) for cam in c.cameras}
+    for stream in sorted({s for s, clock in wanted if clock == "header"}):
+        st = raw.streams.get(stream) or raw.images.get(stream)
+        if st is not None and st.header_ns is not None and len(st.header_ns) > 1 and not st.header_ns.any():
+            err(stream, "zero_stamps", f"every header stamp of {stream} is 0: use `timestamp: receive`")

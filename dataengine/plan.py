@@ -27,6 +27,7 @@ from .provenance import (
     source_sha256,
     write_cache,
 )
+from .saturation import SaturationNote
 from .sources import list_episodes, resolve_files
 from .tiers import contract_doubt
 
@@ -194,7 +195,7 @@ def plan(
         check_shared_output(out, executor, workers)
         write_cache(cache_path(lc.path), hashes)
         units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
-        acc, rates = PlanSummary(), StreamRates(lc)
+        acc, rates, clipped = PlanSummary(), StreamRates(lc), SaturationNote()
         first_of: dict[str, tuple[str, str]] = {}  # content sha256 -> the first episode that has it
         with ManifestWriter(out / fmt.MANIFEST) as manifest:
             for row in run_units(plan_unit, units, executor, workers):
@@ -209,10 +210,11 @@ def plan(
                 acc.add(row)
                 rates.add(row)
                 rates.add_offset(row)
+                clipped.add(row)
                 if on_row:
                     on_row(row)
         s = acc.as_dict()
-        s["problems"] = notes + rates.notes() + [str(p) for p in listing.problems]
+        s["problems"] = notes + rates.notes() + clipped.notes() + [str(p) for p in listing.problems]
         s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
         s["contract_doubt"] = contract_doubt(s, lc.contract.tiers)
         write_text(out / fmt.PLAN_SUMMARY, json.dumps(s, indent=2) + "\n")

@@ -33,6 +33,7 @@ from .contract.reads import value_reads
 from .episode_sync import SyncedEpisode
 from .findings import Finding, mask_intervals, per_frame
 from .layout import Layout, canonical_layout
+from .saturation import saturation_warnings
 from .sources import field_requests
 from .thresholds import TierThresholds
 
@@ -94,6 +95,9 @@ def tier0(
     unreadable = [e for e in raw.errors if e.code in ("unreadable", "missing_data")]
     if unreadable:
         return [Finding(0, "t0_unreadable", _named(unreadable[0]))]
+    zero = next((e for e in se.errors if e.code == "zero_stamps"), None)
+    if zero is not None:  # before the length it explains: one control step
+        out.append(Finding(0, "t0_zero_stamps", _named(zero)))
     cams = {cam.stream for cam in c.cameras}
     lang_stream = c.language.stream if c.language.source == "stream" else None
     field_streams = {s for s, _ in field_requests(c)}
@@ -615,7 +619,7 @@ def decide(
     skip = ce.defect.copy()
     for f in t2:
         skip |= f.frames
-    frame_findings = t1 + t2 + consistency(c, ce, th, lay, skip)
+    frame_findings = t1 + t2 + consistency(c, ce, th, lay, skip) + saturation_warnings(c, raw, ce.num_frames)
     findings = t0 + frame_findings
     if t0:
         return Decision("rejected", t0[0].code, findings)

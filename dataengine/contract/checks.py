@@ -215,6 +215,14 @@ def _control_checks(c: Contract) -> Iterator[Finding]:
                     ("fields", i, "action", "type"),
                     f"a {f.kind} action cannot be {f.action.type}; allowed: {', '.join(sorted(allowed))}",
                 )
+    if actions and not c.fields_by_role("state"):  # sync needs a state clock; every check needs a state
+        yield (
+            ("fields",),
+            "no field has role: state, so there is nothing to sync the commands to or to check them against; "
+            "a recording of commands only (a puppet or teleop recording that republishes the measured "
+            "positions) can map them as the state (role: state, no `action:`) with control.action_source: "
+            "next_state",
+        )
     joint_act = [f for f in actions if isinstance(f, JointsField) and f.target.endswith(".joints")]
     eef_act = [f for f in actions if isinstance(f, (PoseField, FkPoseField))]
     if c.control.action_source == "next_state":
