@@ -268,6 +268,8 @@ def _print_ranges(a: dict) -> None:
     from adapters.lerobot import feature_names
     from adapters.ranges import format_ranges, saturated_columns
 
+    from .audit import INDEX_COLUMNS
+
     lines = []
     for s in a["streams"]:
         groups = list(s.get("ranges") or [])  # ROS: per sub-message or array field
@@ -278,7 +280,8 @@ def _print_ranges(a: dict) -> None:
             names = g.get("names") or (s.get("joint_names") if g["path"] in JOINT_ARRAYS else None)
             what = f"{s['name']} {g['path']}".rstrip()
             lines.append(f"  {what} ({g['rows']} rows): {format_ranges(g, names, limit=12)}")
-            for k, clip in list(saturated_columns(g).items())[:12]:  # the signature of normalised units
+            clips = {} if s["name"] in INDEX_COLUMNS else saturated_columns(g)  # episode_index 0..1 is no unit
+            for k, clip in list(clips.items())[:12]:  # the signature of normalised units
                 label = names[k] if names and k < len(names) else f"column {k}"
                 lines.append(
                     f"    {label} {clip}: normalised units or raw counts? a contract must state a calibration"

@@ -45,7 +45,7 @@ def saturation_warnings(c: Contract, raw: RawEpisode, T: int) -> list[Finding]:
             continue
         k = min(hit)
         names = f.select.names
-        label = names[k] if names and k < len(names) else f"column {k}"
+        label = names[k] if names and k < len(names) else f"{f.target}.{f.offset + k}"  # its slot
         more = f" (and {len(hit) - 1} more)" if len(hit) > 1 else ""
         share = max((r["at_min"][j] + r["at_max"][j]) / r["rows"] for j in hit)
         out.append(

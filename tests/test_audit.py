@@ -3,8 +3,11 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import drafts
+import handmade
+import numpy as np
 import pyarrow.parquet as pq
 import pytest
 import yaml
@@ -145,3 +148,96 @@ def test_audit_errors_are_one_line(tmp_path):
     bad.write_bytes(b"#ROSBAG V2.0\n" + b"\0" * 50)
     r = _cli("audit", str(bad))
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and str(bad) in r.stderr
+
+
+def _clipped_joints(n: int, bound: float = 100.0) -> np.ndarray:
+    """(n, 6) joints in LeRobot's normalised -100..100 that reach their stops: 130 sin clipped to the bound,
+    so each column sits at exactly -100 and 100 on about a third of its rows."""
+    t = np.arange(n)[:, None] / 25.0
+    return np.clip(130 * np.sin(2 * np.pi * 0.25 * t + np.arange(6)[None, :]), -bound, bound)
+
+
+def test_a_joint_clipping_at_a_round_bound_is_called_normalised_not_degrees(tmp_path):
+    """-100..100 reaches past 2 pi, so its size alone says degrees; the clip at exactly +-100 says
+    normalised units, in the audit's value ranges and in the draft's unit TODO. Degrees that never clip
+    (+-90 peaks) still get `deg`."""
+    names = [f"joint{i}" for i in range(6)]
+    for name, q in (
+        ("clipped", _clipped_joints(400)),
+        ("degrees", 90 * np.sin(np.arange(400) / 20)[:, None] * np.ones(6)),
+    ):
+        handmade.lerobot_v21(
+            tmp_path / name, {"observation.state": (q, names), "action": (q, names)}, [200, 200]
+        )
+    r = _cli("audit", str(tmp_path / "clipped"), "--draft-contract", str(tmp_path / "d.yaml"))
+    assert r.returncode == 0, r.stderr
+    assert "joint0 saturates at exactly -100 and 100 on" in r.stdout and "normalised units" in r.stdout, (
+        r.stdout
+    )
+    doc = yaml.safe_load((tmp_path / "d.yaml").read_text())
+    units = {f["role"]: f["unit"] for f in doc["fields"]}
+    assert set(units) == {"state", "action"}
+    for u in units.values():
+        assert drafts.first_alternative(u[len("TODO: ") :]) == "normalised" and "calibration" in u, u
+    r = _cli("audit", str(tmp_path / "degrees"), "--draft-contract", str(tmp_path / "d2.yaml"))
+    assert r.returncode == 0 and "saturates" not in r.stdout, r.stdout
+    assert all(
+        f["unit"].startswith("TODO: deg (")
+        for f in yaml.safe_load((tmp_path / "d2.yaml").read_text())["fields"]
+    )
+
+
+def test_every_header_stamp_0_is_said_and_the_draft_takes_the_receive_clock(tmp_path):
+    handmade.joint_state_bag(tmp_path / "zero.bag", zero_stamps=True)
+    a = audit_source(tmp_path / "zero.bag")
+    assert "every header stamp of /arm/joint_states is 0: use `timestamp: receive`" in " ".join(a["notes"])
+    (s,) = a["streams"]
+    assert s.get("header_rate_hz") is None and s["rate_hz"] == pytest.approx(100, rel=0.01)
+    doc, notes = draft_contract(a, tmp_path)
+    assert (
+        doc["source"]["control_hz"]
+        == "TODO: 100 (the joint states rate on the receive clock; every header stamp is 0)"
+    )
+    (f,) = doc["fields"]
+    assert f["timestamp"] == "receive"
+    p = tmp_path / "c.yaml"
+    p.write_text(
+        drafts.fill(draft_yaml(doc, notes), [(r"robot name|profile id", "arm"), (r"instruction", "wave")])
+    )
+    assert check_contract_file(p) == []
+    plan(p, tmp_path / "out", workers=1)
+    (row,) = pq.read_table(tmp_path / "out/meta/manifest.parquet").to_pylist()
+    assert row["status"] == "retained" and row["source_frames"] > 300, row["reason"]
+    # a bag whose stamps are set keeps the header clock
+    handmade.joint_state_bag(tmp_path / "set.bag")
+    doc, _ = draft_contract(audit_source(tmp_path / "set.bag"), tmp_path)
+    assert "header clock" in doc["source"]["control_hz"] and "timestamp" not in doc["fields"][0]
+
+
+def test_a_folder_of_recordings_whose_layouts_differ_names_the_ones_that_differ(tmp_path):
+    """a.bag carries /arm/joint_states as Float64MultiArray, b.bag and c.bag as JointState: the two stand
+    for the folder (the majority, though a.bag is listed first) and the audit and the draft name a.bag."""
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    handmade.float_array_bag(rec / "a.bag")
+    for name in ("b.bag", "c.bag"):
+        handmade.joint_state_bag(rec / name, n=100)
+    r = _cli("audit", str(rec), "--draft-contract", str(tmp_path / "d.yaml"))
+    assert r.returncode == 0, r.stderr
+    assert "3 recordings in 2 layouts; b.bag stands for the 2 of its layout" in r.stdout, r.stdout
+    says = (
+        "1 of 3 recordings has another layout than b.bag: a.bag (/arm/joint_states is "
+        "std_msgs/msg/Float64MultiArray, not sensor_msgs/msg/JointState)"
+    )
+    assert says in r.stdout and says in (tmp_path / "d.yaml").read_text()
+    doc = yaml.safe_load((tmp_path / "d.yaml").read_text())
+    assert doc["fields"][0]["select"]["names"] == handmade.JOINTS  # drafted from b.bag
+    a = audit_source(rec)
+    assert [[Path(f).name for f in lay["files"]] for lay in a["layouts"]] == [["b.bag", "c.bag"], ["a.bag"]]
+    # one layout: nothing to say
+    (rec / "a.bag").unlink()
+    r = _cli("audit", str(rec))
+    assert (
+        "2 recordings in one layout; b.bag stands for them all" in r.stdout
+        and "another layout" not in r.stdout
+    )

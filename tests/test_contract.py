@@ -307,3 +307,39 @@ def test_a_missing_or_unknown_kind_is_named_plainly(tmp_path):
         with pytest.raises(ContractError) as e:
             parse_contract_text(doc, "c.yaml", base_dir=tmp_path / "s")
         assert want in str(e.value) and "discriminator" not in str(e.value)
+
+
+COMMANDS_ONLY = """contract_version: 1
+name: duck-dunk
+source:
+  format: ros1
+  files: [duck_dunk.bag]
+  revision: 0bb2b0e6d0e6
+  control_hz: 50
+  robot: {name: wx250, embodiment: wx250}
+language: {source: constant, value: dunk the duck}
+control: {supervision: joint, action_source: stream}
+fields:
+  - {name: arm_cmd, kind: joints, role: action, stream: /wx250/commands/joint_group, timestamp: receive,
+     path: cmd, select: {indices: [0, 1, 2, 3, 4]}, unit: rad, target: right.joints,
+     action: {type: joint_target}}
+  - {name: grip_cmd, kind: gripper, role: action, stream: /wx250/commands/joint_single, timestamp: receive,
+     path: cmd, unit: m, closed: 0.042, open: 0.072, target: right.gripper, action: {type: joint_target}}
+"""
+
+
+def test_a_contract_of_commands_only_is_refused_with_the_way_out(tmp_path):
+    """No state field: no grid to sync to and nothing to check the commands against (the plan used to say
+    `0 control steps`). The check says so in one line, and the way out passes."""
+    (issue,) = check_contract_file(_write(tmp_path, COMMANDS_ONLY))
+    assert str(issue).count("\n") == 0 and issue.field == "fields"
+    assert (
+        issue.message.startswith("no field has role: state") and "action_source: next_state" in issue.message
+    )
+    fixed = (
+        COMMANDS_ONLY.replace("action_source: stream", "action_source: next_state")
+        .replace("role: action", "role: state")
+        .replace(",\n     action: {type: joint_target}}", "}")
+        .replace(", action: {type: joint_target}}", "}")
+    )
+    assert check_contract_file(_write(tmp_path, fixed, "fixed.yaml")) == []

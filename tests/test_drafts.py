@@ -9,6 +9,7 @@ from pathlib import Path
 
 import drafts
 import h5py
+import handmade
 import numpy as np
 import pyarrow.parquet as pq
 import pytest
@@ -154,3 +155,56 @@ def test_the_draft_suggests_the_joint_unit_from_the_urdf_limits(shared_data, tmp
     assert f["unit"].startswith(f"TODO: {unit} (") and "URDF limits of 7 joint(s)" in f["unit"], f["unit"]
     assert "panda_joint1..panda_joint7 in URDF order" in f["unit"]
     assert doc["canonical_frame"] == "panda_link0" and doc["source"]["robot"]["urdf"].endswith("panda.urdf")
+
+
+def test_a_lerobot_draft_finds_state_and_action_under_other_names_and_converts(tmp_path):
+    """`state` and `actions` (and a wider `observation.qpos` beside them): the state as wide as the action
+    is its pair, the other is named in a note."""
+    q = handmade.joint_positions(300, 25.0)
+    names = [f"j{i}" for i in range(6)]
+    src = handmade.lerobot_v21(
+        tmp_path / "ds",
+        {
+            "state": (q, names),
+            "actions": (np.roll(q, -1, axis=0), names),
+            "observation.qpos": (np.c_[q, np.zeros((300, 3))], [*names, "a", "b", "c"]),
+        },
+        [150, 150],
+    )
+    text = _draft(src, tmp_path / "d.yaml")
+    doc = yaml.safe_load(text)
+    assert {f["stream"]: f["role"] for f in doc["fields"]} == {"state": "state", "actions": "action"}
+    assert "observation.qpos (float32 [9]): named like a state, as is state, which the draft maps" in text
+    c = _filled(tmp_path, text, [(r"robot name|profile id", "arm"), (r"revision", "v1")])
+    rows = _retained(c, tmp_path / "out")
+    assert [r["status"] for r in rows] == ["retained", "retained"], [r["reason"] for r in rows]
+
+
+def test_a_commands_only_bag_is_drafted_with_its_commands_as_the_state_and_converts(shared_data, tmp_path):
+    """The WidowX 250 puppet bag holds only the republished joint and gripper commands, in vendor message
+    types: the draft maps the 5 arm values (rad by the URDF's limits, in URDF order) and the gripper's finger
+    separation as the state, action from the next state, and says why."""
+    urdf = shared_data / "urdf/interbotix_xsarm/wx250_DERIVED.urdf"
+    text = _draft(
+        shared_data / "rosbag1/interbotix_xsarm/duck_dunk.bag", tmp_path / "d.yaml", "--urdf", str(urdf)
+    )
+    doc = yaml.safe_load(text)
+    assert "the commands are mapped as the state, with control.action_source: next_state" in text
+    assert doc["control"]["action_source"] == "next_state"
+    arm, grip = doc["fields"]
+    assert (arm["stream"], arm["path"], arm["role"], arm["timestamp"]) == (
+        "/wx250/commands/joint_group",
+        "cmd",
+        "state",
+        "receive",
+    )
+    assert arm["unit"].startswith("TODO: rad (") and "waist..wrist_rotate in URDF order" in arm["unit"]
+    assert (grip["kind"], grip["stream"], grip["role"]) == (
+        "gripper",
+        "/wx250/commands/joint_single",
+        "state",
+    )
+    assert doc["source"]["control_hz"].startswith("TODO: 50 (the commands rate on the receive clock")
+    c = _filled(tmp_path, text, [(r"robot name|profile id", "wx250"), (r"instruction", "dunk the duck")])
+    (row,) = _retained(c, tmp_path / "out")
+    assert row["retained_stop"] - row["retained_start"] > 500

@@ -33,6 +33,7 @@ GUARDRAILS = {
     "t1_delta_direction",
     "t1_gripper_direction",
     "t0_shared_column",
+    "t1_saturated",
 }
 
 
@@ -945,3 +946,120 @@ def test_joint_targets_trailing_the_state_are_rejected(tmp_path):
     row = _row(_synth_hdf5(tmp_path, delay))
     assert row["status"] == "rejected" and row["reason"] == "t1_action_lag", _why(row)
     assert "state[t-5]" in _why(row), _why(row)
+
+
+def _arm_contract(tmp: Path, files: str, fmt: str, fields: str, extra: str = "") -> Path:
+    """A one-arm contract around hand-written fields (no URDF)."""
+    p = tmp / "arm.yaml"
+    p.write_text(
+        f"""contract_version: 1
+name: arm
+source:
+  format: {fmt}
+  files: ["{files}"]
+  revision: test
+  control_hz: {extra or 25}
+  robot: {{name: arm, embodiment: arm}}
+language: {{source: constant, value: swing the waist}}
+control: {{supervision: joint, action_source: next_state}}
+fields:
+{fields}
+"""
+    )
+    return p
+
+
+WAIST = (
+    "  - {name: q, kind: joints, role: state, stream: /wx200/joint_states, select: {names: [waist, shoulder, "
+    "elbow, wrist_angle, wrist_rotate]}, unit: rad, target: right.joints}\n"
+)
+WAIST_CMD = (
+    "  - {name: q_cmd, kind: joints, role: action, stream: /wx200/commands/joint_singl, timestamp: receive,"
+    " sync: hold, path: cmd, select: {indices: [0]}, unit: rad, target: right.joints,"
+    " action: {type: joint_target}}\n"
+)
+
+
+def test_a_misspelt_command_topic_is_a_missing_field_without_a_numpy_warning(shared_data, tmp_path):
+    """The WidowX 200 waist commands under a wrong topic: the episode's slots are all NaN, and the action
+    lag detector's nanmax of them warned `All-NaN slice encountered` on stderr."""
+    import warnings
+
+    from dataengine.contract import load_contract
+    from dataengine.pipeline import process
+    from dataengine.sources import list_episodes
+
+    bag = shared_data / "rosbag1/interbotix_xsarm/waist_diagnostics.bag"
+    c = _arm_contract(tmp_path, str(bag), "ros1", WAIST + WAIST_CMD, "100")
+    c.write_text(c.read_text().replace("action_source: next_state", "action_source: stream"))
+    lc = load_contract(c)
+    (ref,) = list_episodes(lc, None).refs
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        o = process(lc, ref)
+    assert (
+        o.decision.reason == "t0_field_missing"
+        and "/wx200/commands/joint_singl" in o.decision.findings[0].message
+    )
+
+
+def test_a_misspelt_state_topic_keeps_the_constant_language(shared_data, tmp_path):
+    """With no state samples there is no grid; the instruction is still the contract's, and the episode is
+    not also said to lack one."""
+    bag = shared_data / "rosbag1/interbotix_xsarm/waist_diagnostics.bag"
+    c = _arm_contract(tmp_path, str(bag), "ros1", WAIST.replace("/wx200/joint_states", "/wx200/joint_state"))
+    r = _cli("plan", str(c), "-o", str(tmp_path / "out"))
+    assert r.returncode == 1 and "t0_field_missing x1" in r.stderr, r.stderr
+    (row,) = pq.read_table(tmp_path / "out/meta/manifest.parquet").to_pylist()
+    assert row["language"] == "swing the waist"
+    assert [f["code"] for f in json.loads(row["findings"])] == ["t0_field_missing", "t0_too_short"]
+
+
+def test_every_header_stamp_0_is_the_reason_with_the_way_out(tmp_path):
+    """A driver that never sets header.stamp: on the header clock the episode is one control step; the plan
+    says why and what to write instead."""
+    import handmade
+
+    handmade.joint_state_bag(tmp_path / "zero.bag", zero_stamps=True)
+    q = (
+        "  - {name: q, kind: joints, role: state, stream: /arm/joint_states, select: {names: [joint1, joint2,"
+        " joint3, joint4, joint5, joint6]}, unit: rad, target: right.joints}\n"
+    )
+    c = _arm_contract(tmp_path, "zero.bag", "ros1", q, "100")
+    r = _cli("plan", str(c), "-o", str(tmp_path / "out"))
+    assert r.returncode == 1 and "t0_zero_stamps x1" in r.stderr, r.stderr
+    assert "every header stamp of /arm/joint_states is 0: use `timestamp: receive`" in r.stdout + r.stderr
+    (row,) = pq.read_table(tmp_path / "out/meta/manifest.parquet").to_pylist()
+    assert row["reason"] == "t0_zero_stamps"
+    c.write_text(
+        c.read_text().replace("stream: /arm/joint_states,", "stream: /arm/joint_states, timestamp: receive,")
+    )
+    (row,) = _plan(c, tmp_path / "out2")
+    assert row["status"] == "retained", row["reason"]
+
+
+def test_joints_declared_in_degrees_that_clip_at_100_are_a_plan_note(tmp_path):
+    """LeRobot's normalised -100..100 declared `deg` passes every check of sizes (no URDF here); the clip at
+    exactly +-100 does not happen to degrees, and the plan says so once. Degrees that peak at 90 do not."""
+    import handmade
+
+    names = [f"joint{i}" for i in range(6)]
+    t = np.arange(400)[:, None] / 25.0
+    wave = np.sin(2 * np.pi * 0.25 * t + np.arange(6)[None, :])
+    fields = (
+        "  - {name: q, kind: joints, role: state, stream: observation.state, path: '', select: {indices: [0, 1, 2,"
+        " 3, 4, 5]}, unit: deg, target: right.joints}\n"
+    )
+    notes = {}
+    for name, q in (("clipped", np.clip(130 * wave, -100, 100)), ("degrees", 90 * wave)):
+        handmade.lerobot_v21(tmp_path / name, {"observation.state": (q, names)}, [200, 200])
+        c = _arm_contract(tmp_path, name, "lerobot", fields)
+        c.write_text(c.read_text().replace("revision: test", "revision: test\n  episodes: {mode: per_group}"))
+        s = plan(c, tmp_path / f"out_{name}", workers=1)
+        notes[name] = [p for p in s["problems"] if "t1_saturated" in p]
+    (note,) = notes["clipped"]
+    assert note.startswith(
+        "t1_saturated in 2 of 2 episodes, e.g. episode_000000: right.joints.0 (and 5 more) of q (declared deg)"
+    )
+    assert "saturates at exactly -100 and 100" in note and "normalised units or raw counts" in note, note
+    assert notes["degrees"] == []
