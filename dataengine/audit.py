@@ -73,7 +73,11 @@ def audit_source(path: Path, progress=None) -> dict:
         a["recordings"] = [str(r) for r in recs]
         a["folder"] = str(path)
         a["layouts"] = [
-            {"files": [str(r) for r in files], "differs": _layout_diff(dict(sig), dict(main))}
+            {
+                "files": [str(r) for r in files],
+                "differs": _layout_diff(dict(sig), dict(main)),
+                **({"unreadable": True} if UNREADABLE in dict(sig) else {}),
+            }
             for sig, files in sorted(groups.items(), key=lambda g: g[0] != main)  # the audited one first
         ]
         return a
@@ -117,11 +121,18 @@ def _layout_of(rec: Path, fmt: str) -> dict[str, str]:
     return {st["name"]: f"{st['type']} {st.get('shape')}" for st in audit_source(rec)["streams"]}
 
 
+UNREADABLE = ""  # the layout key of a recording that cannot be read (no stream is named "")
+
+
 def _layout_groups(recs: list[Path], fmt: str, progress=None) -> dict[tuple, list[Path]]:
     """Recordings by layout, in listing order."""
     groups: dict[tuple, list[Path]] = {}
     for k, r in enumerate(recs):
-        groups.setdefault(tuple(sorted(_layout_of(r, fmt).items())), []).append(r)
+        try:
+            lay = _layout_of(r, fmt)
+        except AuditError as e:  # one damaged file is a layout of its own, not the end of the audit
+            lay = {UNREADABLE: str(e).replace(f"{r}: ", "")}
+        groups.setdefault(tuple(sorted(lay.items())), []).append(r)
         if progress:
             progress(k + 1, len(recs))
     return groups
@@ -130,6 +141,8 @@ def _layout_groups(recs: list[Path], fmt: str, progress=None) -> dict[tuple, lis
 def _layout_diff(other: dict[str, str], main: dict[str, str], limit: int = 3) -> str:
     """How a layout differs from the audited one: `/arm is acme/Arm, not sensor_msgs/msg/JointState; no
     /odom; adds /imu (sensor_msgs/msg/Imu)`; empty for the audited layout itself."""
+    if UNREADABLE in other:
+        return other[UNREADABLE]
     out = [f"{n} is {other[n]}, not {main[n]}" for n in sorted(main) if n in other and other[n] != main[n]]
     out += [f"no {n}" for n in sorted(main) if n not in other]
     out += [f"adds {n} ({other[n]})" for n in sorted(other) if n not in main]
@@ -147,6 +160,11 @@ def layout_notes(audit: dict) -> list[str]:
         names = [Path(f).name for f in lay["files"]]
         shown = ", ".join(names[:5]) + (f" and {len(names) - 5} more" if len(names) > 5 else "")
         verb = "has" if len(names) == 1 else "have"
+        if lay.get("unreadable"):
+            out.append(
+                f"{len(names)} of {len(audit['recordings'])} recordings cannot be read: {shown} ({lay['differs']})"
+            )
+            continue
         out.append(
             f"{len(names)} of {len(audit['recordings'])} recordings {verb} another layout than {first}: "
             f"{shown} ({lay['differs']}); a contract for {first} does not read them"
@@ -225,21 +243,30 @@ def _unit_todo(rng: dict | None, cols: list[int] | None, names, limits, fallback
     idx = [k for k in idx if k < len(rng["min"])]
     clipped = saturated_columns(rng)
     hit = [k for k in idx if k in clipped]
+    said = ""
     if hit:  # a clip at +-100 is a normalised unit, however far past 2 pi it reaches: never degrees
         label = names[hit[0]] if names and hit[0] < len(names) else f"column {hit[0]}"
         more = f" (and {len(hit) - 1} more)" if len(hit) > 1 else ""
-        return _todo(
-            f"normalised ({label}{more} {clipped[hit[0]]}: normalised units or raw counts, not degrees or "
-            "radians: a contract must state a calibration to the joints' physical range)"
-        )
+        said = f"{label}{more} {clipped[hit[0]]}: normalised units or raw counts, not degrees or radians"
+        if 2 * len(hit) >= len(idx):
+            return _todo(
+                f"normalised ({said}: a contract must state a calibration to the joints' physical range)"
+            )
+        said = f"; {said}: map it by hand (a gripper?)"  # one such column among joints: the others decide
     picked = [names[k] for k in idx] if names else None
     assumed = ""
     if picked is None and limits:  # unnamed columns: the URDF's limited joints in its order, said so
         order = [n for n, (_lo, _hi, jtype) in limits.items() if jtype == "revolute"][: len(idx)]
         if len(order) == len(idx):
             picked, assumed = order, f"; columns taken as {order[0]}..{order[-1]} in URDF order"
-    unit, why = suggest_joint_unit([rng["min"][k] for k in idx], [rng["max"][k] for k in idx], picked, limits)
-    why += assumed
+    keep = [j for j, k in enumerate(idx) if k not in clipped]
+    unit, why = suggest_joint_unit(
+        [rng["min"][idx[j]] for j in keep],
+        [rng["max"][idx[j]] for j in keep],
+        [picked[j] for j in keep] if picked else None,
+        limits,
+    )
+    why += assumed + said
     other = "deg" if unit == "rad" else "rad"
     return _todo(f"{unit} ({why}) | {other}")
 
@@ -448,14 +475,12 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
                 continue
             side = _side(name)
             # the clock the engine uses: the header's, unless the messages have none (or it is all 0)
-            clock = (
-                (s["header_rate_hz"], "header clock")
-                if s.get("header_rate_hz")
-                else (
-                    s.get("rate_hz"),
-                    "receive clock" + ("; every header stamp is 0" * bool(s.get("header_stamps_zero"))),
-                )
-            )
+            if s.get("header_rate_hz"):
+                clock = (s["header_rate_hz"], "header clock")
+            elif s.get("header_stamps_zero"):
+                clock = (s.get("rate_hz"), "receive clock; every header stamp is 0")
+            else:
+                clock = (s.get("rate_hz"), "receive clock")
             if t.endswith("JointState"):
                 rates.append(("joint states", *clock))
                 fields += _joint_state_fields(s, side, limits, used, notes)

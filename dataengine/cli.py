@@ -280,7 +280,9 @@ def _print_ranges(a: dict) -> None:
             names = g.get("names") or (s.get("joint_names") if g["path"] in JOINT_ARRAYS else None)
             what = f"{s['name']} {g['path']}".rstrip()
             lines.append(f"  {what} ({g['rows']} rows): {format_ranges(g, names, limit=12)}")
-            clips = {} if s["name"] in INDEX_COLUMNS else saturated_columns(g)  # episode_index 0..1 is no unit
+            clips = (
+                {} if s["name"] in INDEX_COLUMNS else saturated_columns(g)
+            )  # episode_index 0..1 is no unit
             for k, clip in list(clips.items())[:12]:  # the signature of normalised units
                 label = names[k] if names and k < len(names) else f"column {k}"
                 lines.append(

@@ -187,6 +187,19 @@ def test_a_joint_clipping_at_a_round_bound_is_called_normalised_not_degrees(tmp_
     )
 
 
+def test_one_clipping_column_among_joints_is_named_and_the_others_decide_the_unit(tmp_path):
+    """Five joints in degrees and a gripper at 0..1 in the last column: the unit is the joints' (the 0..1
+    column leaves their typical reach alone) and the hint names the gripper column to map by hand."""
+    t = np.arange(400)[:, None] / 25.0
+    q = np.c_[90 * np.sin(t + np.arange(5)[None, :]), np.clip(2 * np.sin(t), 0, 1)]
+    names = [*(f"joint{i}" for i in range(5)), "gripper"]
+    handmade.lerobot_v21(tmp_path / "ds", {"observation.state": (q, names)}, [400])
+    doc, _ = draft_contract(audit_source(tmp_path / "ds"), tmp_path)
+    (f,) = doc["fields"]
+    assert f["unit"].startswith("TODO: deg (the typical joint reaches 90"), f["unit"]
+    assert "gripper saturates at exactly 1 on" in f["unit"] and "map it by hand" in f["unit"], f["unit"]
+
+
 def test_every_header_stamp_0_is_said_and_the_draft_takes_the_receive_clock(tmp_path):
     handmade.joint_state_bag(tmp_path / "zero.bag", zero_stamps=True)
     a = audit_source(tmp_path / "zero.bag")
@@ -222,20 +235,24 @@ def test_a_folder_of_recordings_whose_layouts_differ_names_the_ones_that_differ(
     handmade.float_array_bag(rec / "a.bag")
     for name in ("b.bag", "c.bag"):
         handmade.joint_state_bag(rec / name, n=100)
+    (rec / "d.bag").write_bytes((rec / "c.bag").read_bytes()[:3000])  # damaged: its own line, no failure
     r = _cli("audit", str(rec), "--draft-contract", str(tmp_path / "d.yaml"))
     assert r.returncode == 0, r.stderr
-    assert "3 recordings in 2 layouts; b.bag stands for the 2 of its layout" in r.stdout, r.stdout
+    assert "4 recordings in 3 layouts; b.bag stands for the 2 of its layout" in r.stdout, r.stdout
     says = (
-        "1 of 3 recordings has another layout than b.bag: a.bag (/arm/joint_states is "
+        "1 of 4 recordings has another layout than b.bag: a.bag (/arm/joint_states is "
         "std_msgs/msg/Float64MultiArray, not sensor_msgs/msg/JointState)"
     )
     assert says in r.stdout and says in (tmp_path / "d.yaml").read_text()
+    assert "1 of 4 recordings cannot be read: d.bag (cannot open bag: " in r.stdout
     doc = yaml.safe_load((tmp_path / "d.yaml").read_text())
     assert doc["fields"][0]["select"]["names"] == handmade.JOINTS  # drafted from b.bag
     a = audit_source(rec)
-    assert [[Path(f).name for f in lay["files"]] for lay in a["layouts"]] == [["b.bag", "c.bag"], ["a.bag"]]
+    groups = [[Path(f).name for f in lay["files"]] for lay in a["layouts"]]
+    assert groups == [["b.bag", "c.bag"], ["a.bag"], ["d.bag"]]
     # one layout: nothing to say
     (rec / "a.bag").unlink()
+    (rec / "d.bag").unlink()
     r = _cli("audit", str(rec))
     assert (
         "2 recordings in one layout; b.bag stands for them all" in r.stdout
