@@ -585,6 +585,8 @@ def action_against_state(c: Contract, ce: CanonicalEpisode, th: TierThresholds, 
     both = [d for d in _moving_dims(lay, ce.state_mask & ce.action_mask)]
     T = ce.num_frames
     joints = [d for d in both if any(s.kind == "joints" and s.start <= d < s.stop for s in lay.segments)]
+    # only slots with values on both sides: a missing stream leaves its slots all NaN
+    joints = [d for d in joints if np.isfinite(ce.state[:, d]).any() and np.isfinite(ce.action[:, d]).any()]
     if joints and T > 20 and c.control.action_source == "stream":
         s, a = ce.state[:, joints], ce.action[:, joints]
         moved = (np.nanmax(s, axis=0) - np.nanmin(s, axis=0)) > 1e-2

@@ -41,6 +41,7 @@ DETECTORS = {
     "t1_action_lag": "joint targets trailing the state",
     "t1_joint_target_swap": "a joint target tracking another joint's state",
     "t1_normalized_units": "joints declared deg/rad that saturate at round bounds (normalised units)",
+    "t1_saturated": "a joint at exactly a round bound on many samples (a warning; one joint is not a verdict)",
     "t2_gap": "a gap in a stream's samples",
     "t2_jitter": "sustained irregular sample intervals",
     "t2_camera_stale": "a required camera without a frame within its max age",

@@ -34,6 +34,7 @@ from .contract.reads import value_reads
 from .episode_sync import SyncedEpisode
 from .findings import Finding, mask_intervals, per_frame
 from .layout import Layout, canonical_layout
+from .saturation import saturation_warnings
 from .scales import scales
 from .sources import field_requests
 from .stale import channel_quanta, frozen_findings
@@ -99,6 +100,9 @@ def tier0(
     unreadable = [e for e in raw.errors if e.code in ("unreadable", "missing_data")]
     if unreadable:
         return [Finding(0, "t0_unreadable", _named(unreadable[0]))]
+    zero = next((e for e in se.errors if e.code == "zero_stamps"), None)
+    if zero is not None:  # before the length it explains: one control step
+        out.append(Finding(0, "t0_zero_stamps", _named(zero)))
     cams = {cam.stream for cam in c.cameras}
     lang_stream = c.language.stream if c.language.source == "stream" else None
     field_streams = {s for s, _ in field_requests(c)}
@@ -629,6 +633,7 @@ def decide(
         skip |= f.frames
     # the scale checks first: a unit mistake also moves targets away from their joints (the swap check)
     checks = t1 + t2 + scales(c, ce, th, lay, raw) + consistency(c, ce, th, lay, skip)
+    checks += saturation_warnings(c, raw, ce.num_frames)
     frame_findings = [f for f in checks if f.code not in th.off]
     findings = t0 + frame_findings
     if t0:
