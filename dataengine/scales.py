@@ -191,9 +191,10 @@ def normalised_units(c: Contract, ce: CanonicalEpisode, raw, th: TierThresholds)
 
 def action_scale(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
     """Joint targets against their own joints: over an episode each joint's command spans about its motion.
-    Targets in deg over states in rad (or the reverse) span 57 times more (or less) on every joint: the
-    median ratio over the field's moving joints outside [1/x, x] is a verdict. A target wider than its
-    joint alone is `action_range`'s warning."""
+    Targets in deg over states in rad (or the reverse) span 57 times more (or less) on every joint while
+    still following them in shape: the median ratio over the field's moving joints outside [1/x, x] is a
+    verdict. Targets that follow other joints (the arms' blocks swapped) are the swap check's. A target wider
+    than its joint alone is `action_range`'s warning."""
     if c.control.action_source != "stream":
         return []
     ratio_max, least = th.action_scale_ratio_max, th.action_scale_min_span
@@ -211,8 +212,8 @@ def action_scale(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Lay
         if judged.sum() < min(2, len(dims)):
             continue
         ratio = float(np.median(sa[judged] / ss[judged]))
-        if 1.0 / ratio_max <= ratio <= ratio_max:
-            continue
+        if 1.0 / ratio_max <= ratio <= ratio_max or _shape_agreement(s[:, judged], a[:, judged]) < 0.5:
+            continue  # same scale; or targets that do not follow their joints at all (a swap: not a unit)
         state = next(
             (g.name for g in c.fields_by_role("state") if getattr(g, "target", "") == f.target), "its joints"
         )
@@ -230,6 +231,18 @@ def action_scale(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Lay
             )
         )
     return out
+
+
+def _shape_agreement(s: np.ndarray, a: np.ndarray) -> float:
+    """Median over joints of the correlation of target and state: a target in another unit still follows its
+    own joint (scaled), one read from another joint's column does not."""
+    ok = np.isfinite(s).all(axis=1) & np.isfinite(a).all(axis=1)
+    cors = []
+    for j in range(s.shape[1]):
+        x, y = s[ok, j], a[ok, j]
+        if len(x) > 2 and np.std(x) > 0 and np.std(y) > 0:
+            cors.append(float(np.corrcoef(x, y)[0, 1]))
+    return float(np.median(cors)) if cors else 0.0
 
 
 def scales(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, raw) -> list[Finding]:

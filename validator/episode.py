@@ -251,8 +251,10 @@ def _target_scale(st: np.ndarray, ac: np.ndarray, th: Thresholds) -> float | Non
         if judged.sum() < min(2, st.shape[1]):
             return None
         ratio = float(np.median(sa[judged] / ss[judged]))
+        cors = [float(np.corrcoef(st[:, j], ac[:, j])[0, 1]) for j in np.flatnonzero(judged)]
     ok = 1.0 / th.action_scale_ratio_max <= ratio <= th.action_scale_ratio_max
-    return None if ok else ratio
+    # a target on another scale still follows its own joint; one that follows none is a swap's
+    return None if ok or float(np.median(cors)) < 0.5 else ratio
 
 
 SWAP_RATIO = 0.5  # a target this much closer to another joint than to its own reads the wrong column
