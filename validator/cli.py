@@ -70,6 +70,18 @@ def main_cmd(
             "--json report; `dataengine-validate merge` gives the verdict",
         ),
     ] = None,
+    state_key: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--state-key",
+            help="another writer's LeRobot dataset: the feature(s) holding the state, for the motion checks "
+            "(repeat it or separate by commas; default observation.state, else one named like a state)",
+        ),
+    ] = None,
+    action_key: Annotated[
+        list[str] | None,
+        typer.Option("--action-key", help="the same for the action (default action, else actions, *.action)"),
+    ] = None,
 ):
     """Check datasets independently of the engine that wrote them: ours fully, any other LeRobot v2.0, v2.1
     or v3.0 dataset by every check that needs none of our sidecars."""
@@ -91,11 +103,19 @@ def main_cmd(
             raise typer.Exit(2)
         part = (i, n)
     try:
-        rep = validate(datasets, sample, workers, seed, allow_empty, part)
+        rep = validate(
+            datasets, sample, workers, seed, allow_empty, part, _keys(state_key), _keys(action_key)
+        )
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         raise typer.Exit(2) from None
     _emit(rep, json_out, junit, partial=part is not None, strict=strict)
+
+
+def _keys(given: list[str] | None) -> list[str] | None:
+    """--state-key a --state-key b, or --state-key a,b."""
+    keys = [k.strip() for g in given or [] for k in g.split(",") if k.strip()]
+    return keys or None
 
 
 def _emit(

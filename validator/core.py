@@ -235,18 +235,27 @@ def validate_dataset(
     seed: int = 0,
     allow_empty: bool = False,
     shard: tuple[int, int] | None = None,
+    state_keys: list[str] | None = None,
+    action_keys: list[str] | None = None,
 ) -> Report:
     """Every check of one dataset. With `shard=(i, n)`, only the episodes whose index is i modulo n, and the
     dataset-level checks (metadata, counts, manifest, file hashes) only on shard 0; the statistics and the
-    duplicate digests are kept as mergeable partials (`merge_partials`) instead of being judged."""
+    duplicate digests are kept as mergeable partials (`merge_partials`) instead of being judged.
+    `state_keys`, `action_keys`: the features another writer's dataset keeps its state and action in."""
     if generic.applies(root):
         if shard is not None:
             raise ValueError(
                 f"--shard: {root} was not written by this engine (no meta/canonical.json): validate it whole"
             )
-        return generic.validate(Path(root), sample, workers, seed, allow_empty)
+        return generic.validate(Path(root), sample, workers, seed, allow_empty, state_keys, action_keys)
     i, n = shard or (0, 1)
     rep = Report(datasets=[str(Path(root).resolve())])  # absolute: read from anywhere
+    for flag, given, ours in (
+        ("--state-key", state_keys, "observation.state"),
+        ("--action-key", action_keys, "action"),
+    ):
+        if given and list(given) != [ours]:
+            rep.note(f"{Path(root).name}: {flag} not used: a dataset of this engine keeps it in {ours}")
     rep.skip("time.sync", "engine datasets: time.timestamp checks each timestamp exactly")
     rep.skip("values.constant", "engine datasets: the masks say which channels exist")
     meta = rep if i == 0 else Report()  # dataset-level findings belong to shard 0 alone
@@ -382,15 +391,19 @@ def validate(
     seed: int = 0,
     allow_empty: bool = False,
     shard: tuple[int, int] | None = None,
+    state_keys: list[str] | None = None,
+    action_keys: list[str] | None = None,
 ) -> Report:
     workers = workers or min(os.cpu_count() or 1, 8)
     if shard is not None:
         if len(paths) != 1 or sample is not None:
             raise ValueError("--shard validates one dataset, every episode of its shard (not with --sample)")
-        return validate_dataset(Path(paths[0]), None, workers, seed, allow_empty, shard)
+        return validate_dataset(
+            Path(paths[0]), None, workers, seed, allow_empty, shard, state_keys, action_keys
+        )
     total = Report()
     for p in paths:
-        r = validate_dataset(Path(p), sample, workers, seed, allow_empty)
+        r = validate_dataset(Path(p), sample, workers, seed, allow_empty, None, state_keys, action_keys)
         total.datasets += r.datasets
         total.sampled |= r.sampled
         total.merge(r)

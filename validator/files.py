@@ -1,10 +1,11 @@
 """Dataset-level checks every LeRobot v3 layout shares, ours or not: rows per packed data file, episodes
-tiling their video files, and exact duplicate episodes. `ds` is anything with root, name, fps, info and
+tiling their video files and the codec those hold, and exact duplicate episodes. `ds` is anything with root, name, fps, info and
 episodes (the engine's datasets and foreign LeRobot ones alike)."""
 
 from __future__ import annotations
 
-from .report import Failure, Report
+from . import codec
+from .report import Failure, Report, ranges
 from .video import PTS_TOL_S
 
 
@@ -44,13 +45,15 @@ def data_file_offsets(ds, rep: Report) -> dict[int, int]:
     return first_row
 
 
-def check_video_files(ds, rep: Report) -> None:
-    """Each video file's episodes tile it in episode order, and the file holds exactly their frames."""
+def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
+    """Each video file's episodes tile it in episode order, the file holds exactly their frames, and it holds
+    the codec info.json states. `foreign`: a dataset someone else wrote, judged by LeRobot's rules: its
+    loader seeks an episode from `from_timestamp` and never reads `to_timestamp`, so a `to_timestamp` up to
+    one frame off (the file holding the frames) and a misnamed codec are warnings there, failures in ours."""
     import av
 
-    fps = ds.fps
-    keys = sorted(k for k, f in (ds.info.get("features") or {}).items() if f.get("dtype") == "video")
-    for key in keys:
+    feats = ds.info.get("features") or {}
+    for key in sorted(k for k, f in feats.items() if f.get("dtype") == "video"):
         by_file: dict[str, list[dict]] = {}
         for e in sorted(ds.episodes, key=lambda e: e["episode_index"]):
             if e.get(f"videos/{key}/chunk_index") is None:
@@ -61,35 +64,72 @@ def check_video_files(ds, rep: Report) -> None:
                 file_index=e[f"videos/{key}/file_index"],
             )
             by_file.setdefault(rel, []).append(e)
+        codecs: dict[str, str] = {}
+        slack: list[tuple[int, float]] = []  # (episode, to_timestamp's error in frames), foreign: a warning
         for rel, members in sorted(by_file.items()):
-            rep.ran("video.span")
-            frames = 0
-            for e in members:
-                a, b = float(e[f"videos/{key}/from_timestamp"]), float(e[f"videos/{key}/to_timestamp"])
-                want_a, want_b = frames / fps, (frames + int(e["length"])) / fps
-                if abs(a - want_a) > PTS_TOL_S or abs(b - want_b) > PTS_TOL_S:
-                    rep.fail(
-                        Failure(
-                            "video.span",
-                            ds.name,
-                            int(e["episode_index"]),
-                            f"{rel} episodes metadata videos/{key}",
-                            f"[{want_a:.6f}, {want_b:.6f}) s (after {frames} frames of earlier episodes)",
-                            f"[{a:.6f}, {b:.6f}) s",
-                        )
-                    )
-                    break
-                frames += int(e["length"])
+            frames = sum(int(e["length"]) for e in members)  # what the file must hold, whatever its spans say
             try:
                 with av.open(str(ds.root / rel)) as c:
                     n = c.streams.video[0].frames
+                    codecs[rel] = codec.of_stream(c.streams.video[0])
             except Exception:
-                continue  # video.open reports it, per episode
+                n = None  # video.open reports it, per episode
+            holds = n is not None and n in (0, frames)  # 0: the container does not say; the decode checks
+            slack += _check_span(ds, rep, key, rel, members, foreign and holds)
+            if n is None:
+                continue
             rep.ran("video.frames")
             if n and n != frames:
                 rep.fail(
                     Failure("video.frames", ds.name, None, rel, f"{frames} frames (its episodes)", f"{n}")
                 )
+        if slack:
+            ks = [k for k, _ in slack]
+            side = {True: "short", False: "long"}
+            off = {side[d < 0] for _, d in slack}
+            rep.warn(
+                Failure(
+                    "video.span",
+                    ds.name,
+                    ks[0] if len(ks) == 1 else None,
+                    f"meta/episodes videos/{key}/to_timestamp",
+                    "from_timestamp + length / fps",
+                    f"up to one frame {' or '.join(sorted(off))} for episodes {ranges(ks)}",
+                    "LeRobot's loader seeks from from_timestamp and never reads to_timestamp; "
+                    "the files hold their episodes' frames",
+                )
+            )
+        codec.judge(ds.name, key, feats[key], codecs, rep, warn=foreign)
+
+
+def _check_span(
+    ds, rep: Report, key: str, rel: str, members: list[dict], lenient: bool
+) -> list[tuple[int, float]]:
+    """The episodes of one file tile it from 0 by their lengths. `lenient`: a to_timestamp off by at most
+    one frame behind a right from_timestamp is returned (for one warning) instead of failing."""
+    rep.ran("video.span")
+    fps, frames, slack = ds.fps, 0, []
+    for e in members:
+        a, b = float(e[f"videos/{key}/from_timestamp"]), float(e[f"videos/{key}/to_timestamp"])
+        want_a, want_b = frames / fps, (frames + int(e["length"])) / fps
+        frames += int(e["length"])
+        if abs(a - want_a) <= PTS_TOL_S and abs(b - want_b) <= PTS_TOL_S:
+            continue
+        if lenient and abs(a - want_a) <= PTS_TOL_S and abs(b - want_b) <= 1 / fps + PTS_TOL_S:
+            slack.append((int(e["episode_index"]), (b - want_b) * fps))
+            continue
+        rep.fail(
+            Failure(
+                "video.span",
+                ds.name,
+                int(e["episode_index"]),
+                f"{rel} episodes metadata videos/{key}",
+                f"[{want_a:.6f}, {want_b:.6f}) s (after {frames - int(e['length'])} frames of earlier episodes)",
+                f"[{a:.6f}, {b:.6f}) s",
+            )
+        )
+        break
+    return slack
 
 
 def check_duplicates(ds, rep: Report) -> None:

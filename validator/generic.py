@@ -22,6 +22,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from multiprocessing import get_context
@@ -31,10 +32,12 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+from . import codec
 from .dataset import read_tasks
 from .episode import FROZEN_FRAMES, episode_rows, first_spike, frozen_start
 from .files import check_duplicates, check_video_files, data_file_offsets
-from .report import Failure, Report
+from .keys import MotionKeys, choose
+from .report import Failure, Report, ranges
 from .stats_check import QUANTILES, Moments
 from .video import check_video
 
@@ -202,19 +205,6 @@ def load(root: Path) -> Foreign:
     return ds
 
 
-def _ranges(ks: list[int]) -> str:
-    """[0, 1, 2, 5] -> '0..2, 5'."""
-    out, ks = [], sorted(ks)
-    i = 0
-    while i < len(ks):
-        j = i
-        while j + 1 < len(ks) and ks[j + 1] == ks[j] + 1:
-            j += 1
-        out.append(f"{ks[i]}" if i == j else f"{ks[i]}..{ks[j]}")
-        i = j + 1
-    return ", ".join(out)
-
-
 def _hw(f: dict) -> tuple[int, int] | None:
     """(height, width) of a video/image feature, whichever order its names give ([h, w, c] or [c, h, w])."""
     shape, names = f.get("shape") or [], f.get("names") or []
@@ -338,7 +328,7 @@ def _check_counts(ds: Foreign, rep: Report) -> None:
         fail(
             f"{meta} episode_index",
             f"0..{n - 1}, each once",
-            _ranges(got) if len(set(got)) == n else "repeats",
+            ranges(got) if len(set(got)) == n else "repeats",
         )
     if ds.version == "v3.0":
         start = 0
@@ -373,8 +363,8 @@ def _present(ds: Foreign, rep: Report) -> tuple[list[dict], dict[int, set[str]]]
     videos = sorted(k for k, f in feats.items() if f.get("dtype") == "video")
     have, views = [], {}
     missing_data: dict[str, list[int]] = {}
-    missing_video: dict[str, list[int]] = {}
-    first_video: dict[str, str] = {}
+    missing_video: dict[str, list[int]] = {}  # view -> episodes
+    video_files: dict[str, list[str]] = {}  # view -> the missing files, in episode order
     for e in ds.episodes:
         k = int(e["episode_index"])
         rel = _path(ds.info["data_path"], ds.info, e)
@@ -398,9 +388,8 @@ def _present(ds: Foreign, rep: Report) -> tuple[list[dict], dict[int, set[str]]]
             if (ds.root / vrel).is_file():
                 views[k].add(key)
             else:
-                group = vrel if ds.version == "v3.0" else f"{key} videos"
-                missing_video.setdefault(group, []).append(k)
-                first_video.setdefault(group, vrel)
+                missing_video.setdefault(key, []).append(k)
+                video_files.setdefault(key, []).append(vrel)
     n = len(ds.episodes)
     meta = REQUIRED[ds.version][0]
     if missing_data:
@@ -413,24 +402,55 @@ def _present(ds: Foreign, rep: Report) -> tuple[list[dict], dict[int, set[str]]]
                 None,
                 "data files",
                 f"data for the {n} episodes {meta} and meta/info.json (total_episodes, splits) list",
-                f"{n - len(gone)} episodes with data; none for episodes {_ranges(gone)}",
+                f"{n - len(gone)} episodes with data; none for episodes {ranges(gone)}",
                 f"{first} is missing: a copy of part of a dataset keeps its full metadata",
             )
         )
-    for where, ks in sorted(missing_video.items()):
+    for key, ks in sorted(missing_video.items()):
+        files = list(dict.fromkeys(video_files[key]))
         rep.fail(
             Failure(
                 "video.open",
                 ds.name,
                 ks[0] if len(ks) == 1 else None,
-                where
-                if len(ks) == 1 or ds.version == "v3.0"
-                else f"{first_video[where]} and {len(ks) - 1} more",
+                files[0] if len(files) == 1 else f"{files[0]} and {len(files) - 1} more",
                 "the video file",
-                f"missing for episodes {_ranges(ks)}",
+                f"missing for episodes {ranges(ks)}",
+                near_miss(ds.root, files[0]),
             )
         )
     return have, views
+
+
+def near_miss(root: Path, rel: str) -> str:
+    """Where a file that the path template names, and the disk lacks, is instead: the same file (numbers
+    compared by value, so chunk-0 is chunk-000) under another folder. '' when there is none."""
+
+    def norm(parts):
+        return [re.sub(r"\d+", lambda m: str(int(m.group())), p) for p in parts]
+
+    def common(a, b):
+        k = 0
+        while k < min(len(a), len(b)) and a[-1 - k] == b[-1 - k]:
+            k += 1
+        return k
+
+    want = Path(rel).parts
+    best = None
+    for p in root.rglob(f"*{Path(rel).suffix}"):
+        got = p.relative_to(root).parts
+        score = (common(norm(want), norm(got)), common(want, got))
+        if score[0] >= 2 and p.is_file() and (best is None or score > best[0]):
+            best = (score, got)
+    if best is None:
+        return ""
+    (_, raw), got = best
+    if raw >= 2 and raw < len(want):  # the same tail under another folder
+        return (
+            f"found under {'/'.join(got[: len(got) - raw])}/, not {'/'.join(want[: len(want) - raw])}/: "
+            "the files are not where meta/info.json video_path puts them"
+        )
+    return f"found as {'/'.join(got)}: the files are not named as meta/info.json video_path names them"
 
 
 @dataclass
@@ -444,11 +464,12 @@ class Context:
     seed: int
     stats_file: str
     targets: dict = field(default_factory=dict)  # feature -> quantile -> (stats.json value, tolerance)
+    keys: MotionKeys = field(default_factory=lambda: MotionKeys(("observation.state",), ("action",)))
 
 
 @dataclass
 class EpisodeStats:
-    """What the dataset-level statistics check needs of one episode."""
+    """What the dataset-level checks (statistics, codecs) need of one episode."""
 
     count: int
     moments: dict[str, Moments]
@@ -456,6 +477,7 @@ class EpisodeStats:
     worst_step: float  # the largest |timestamp step - 1/fps|
     below: dict[str, dict[str, np.ndarray]]  # values below each stats.json quantile - tol, per channel
     upto: dict[str, dict[str, np.ndarray]]  # ... at or below it + tol
+    codecs: dict[str, tuple[str, str]] = field(default_factory=dict)  # view -> (its file, the codec it holds)
 
 
 def _matrix(col: pa.ChunkedArray, n: int) -> np.ndarray:
@@ -612,13 +634,20 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
     values = {
         k: v for k, v in x.items() if k not in INDEX_COLUMNS and feats[k].get("dtype", "").startswith("float")
     }
+    if not values:
+        rep.skip("values.finite", "no float feature")
     for key, v in values.items():
         rep.ran("values.finite")
         bad = ~np.isfinite(v)
         if bad.any():
             r, d = np.argwhere(bad)[0]
             fail("values.finite", f"{rel} frame {r} {key}[{d}]", "a finite value", v[r, d])
-    st, ac = values.get("observation.state"), values.get("action")
+    keys = ctx.keys  # the dataset's state and action, by LeRobot's names or as chosen (validator/keys.py)
+    st = np.concatenate([values[k] for k in keys.state], axis=1) if keys.state else None
+    ac = np.concatenate([values[k] for k in keys.action], axis=1) if keys.action else None
+    state_name = " + ".join(keys.state)
+    if st is not None and n <= FROZEN_FRAMES:
+        rep.skip("values.state_frozen", f"every episode has {FROZEN_FRAMES} frames or fewer: no run to judge")
     if st is not None and n > FROZEN_FRAMES:
         rep.ran("values.state_frozen")
         same = (np.diff(st, axis=0) == 0).all(axis=1)
@@ -626,27 +655,32 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
         if same.all():
             fail(
                 "values.state_frozen",
-                f"{rel} observation.state",
+                f"{rel} {state_name}",
                 "a state that changes",
                 f"all {st.shape[1]} channels identical on all {n} frames",
             )
         elif a is not None:
             fail(
                 "values.state_frozen",
-                f"{rel} frames {a}..{a + FROZEN_FRAMES - 1} observation.state",
+                f"{rel} frames {a}..{a + FROZEN_FRAMES - 1} {state_name}",
                 "a state that changes while the robot moves",
                 f"{FROZEN_FRAMES} identical frames",
             )
-    for key in ("observation.state", "action"):
-        v = values.get(key)
-        if v is None or n < CONSTANT_MIN_FRAMES:
+    if n < CONSTANT_MIN_FRAMES:
+        why = f"every episode has fewer than {CONSTANT_MIN_FRAMES} frames"
+        for code in ("values.constant", "values.spike", "values.action_frozen"):
+            rep.skip(code, why)
+    state_flat = st is not None and bool((np.ptp(st, axis=0) == 0).all())  # state_frozen says it
+    for key in dict.fromkeys(keys.state + keys.action):
+        v = values[key]
+        if n < CONSTANT_MIN_FRAMES:
             continue
         rep.ran("values.constant")
         flat = np.flatnonzero(np.ptp(v, axis=0) == 0)
-        if len(flat) and not (key == "observation.state" and len(flat) == v.shape[1]):  # state_frozen says it
+        if len(flat) and not (key in keys.state and state_flat):
             warn(
                 "values.constant",
-                f"{rel} {key}[{_ranges(flat.tolist())}]",
+                f"{rel} {key}[{ranges(flat.tolist())}]",
                 "channels that change",
                 f"{len(flat)} of {v.shape[1]} channels constant over all {n} frames",
             )
@@ -662,16 +696,27 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
                     f"{v[k, d]:.4g} between {v[k - 1, d]:.4g} and {v[k + 1, d]:.4g}",
                 )
                 break
-    if st is not None and ac is not None and st.shape == ac.shape and n >= CONSTANT_MIN_FRAMES:
-        same_names = feats["observation.state"].get("names") == feats["action"].get("names")
-        rep.ran("values.action_frozen")
+    if st is not None and ac is not None and st.shape != ac.shape:
+        rep.skip(
+            "values.action_frozen",
+            f"the state has {st.shape[1]} channels, the action {ac.shape[1]}: no channel pairs with one",
+        )
+    elif st is not None and ac is not None and n >= CONSTANT_MIN_FRAMES:
+        # channel d of the action is the target of channel d of the state only where both name them alike
+        same_names = [feats[k].get("names") for k in keys.state] == [
+            feats[k].get("names") for k in keys.action
+        ]
+        if not same_names:
+            rep.skip("values.action_frozen", "the state and the action name their channels differently")
+        else:
+            rep.ran("values.action_frozen")
         # exactly 0 throughout is an unused (padded) channel, not a frozen one
         frozen = np.flatnonzero((np.ptp(ac, axis=0) == 0) & (ac[0] != 0) & (np.ptp(st, axis=0) > MOVING))
         if same_names and len(frozen):
             d = int(frozen[0])
             fail(
                 "values.action_frozen",
-                f"{rel} action[{d}]",
+                f"{rel} {' + '.join(keys.action)}[{d}]",
                 "an action that follows its moving state",
                 f"{ac[0, d]:.4g} on all {n} frames while the state spans {np.ptp(st[:, d]):.3g}",
             )
@@ -683,6 +728,7 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
     # --- videos ---
     moving = (np.abs(np.diff(st, axis=0)) > 1e-4).any(axis=1) if st is not None else None
     rng = np.random.default_rng([ctx.seed, e])
+    codecs = {}
     for key in sorted(views):
         vrel = _path(ctx.info["video_path"], ctx.info, ep, key)
         from_ts = float(ep.get(f"videos/{key}/from_timestamp") or 0.0)
@@ -704,6 +750,8 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
             rep.ran(c, k)
         for f in vr.failures:
             rep.fail(f)
+        if vr.codec:
+            codecs[key] = (vrel, vr.codec)
     # --- statistics, by LeRobot's definitions ---
     moments, quantiles, bounds, below, upto = {}, {}, {}, {}, {}
     for key, v in x.items():
@@ -746,7 +794,7 @@ def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set
                 else:
                     where, sep = f"{ctx.stats_file} {key}", "."
                 _compare(s, want, np.ptp(v, axis=0), where, stats_fail, sep, bounds[key])
-    return rep, EpisodeStats(n, moments, quantiles, worst, below, upto)
+    return rep, EpisodeStats(n, moments, quantiles, worst, below, upto, codecs)
 
 
 def _run(args):
@@ -754,24 +802,43 @@ def _run(args):
 
 
 def validate(
-    root: Path, sample: int | None = None, workers: int = 1, seed: int = 0, allow_empty: bool = False
+    root: Path,
+    sample: int | None = None,
+    workers: int = 1,
+    seed: int = 0,
+    allow_empty: bool = False,
+    state_keys: list[str] | None = None,
+    action_keys: list[str] | None = None,
 ) -> Report:
+    """`state_keys`, `action_keys`: the features the motion checks read (default: LeRobot's names, else
+    those proposed from the features' names); a key the dataset lacks is a ValueError (a usage error)."""
     rep = Report(datasets=[str(Path(root).resolve())])
     ds = load(root)
     for f in ds.problems:
         rep.fail(f)
     rep.ran("meta.files", 1 + len(REQUIRED.get(ds.version, ())))
+    for code, why in NOT_APPLICABLE.items():
+        rep.skip(code, why)
     if ds.info is None:
-        return rep
+        return _unreached(rep, "meta/info.json does not read (see meta.files)")
     rep.note(
         f"{ds.root.name}: a LeRobot {ds.version} dataset not written by this engine (no meta/canonical.json): "
         "LeRobot's own rules; the contract, mask and rotation checks need our sidecars"
     )
-    for code, why in NOT_APPLICABLE.items():
-        rep.skip(code, why)
     rep.what.update(WHAT)
-    if not _check_info(ds, rep) or ds.episodes is None:
-        return rep
+    if not _check_info(ds, rep):
+        return _unreached(
+            rep, "meta/info.json does not describe a dataset this validator reads (see schema.info)"
+        )
+    if ds.episodes is None:
+        return _unreached(rep, f"{REQUIRED[ds.version][0]} does not read (see meta.files)")
+    try:
+        keys = choose(ds.info["features"], state_keys, action_keys)
+    except ValueError as e:
+        raise ValueError(f"{ds.root}: {e}") from None
+    if keys.why:
+        rep.note(f"{ds.root.name}: {keys.why}")
+    _skip_motion(rep, keys)
     _check_counts(ds, rep)
     rep.ran("dataset.empty")
     if not ds.episodes and not allow_empty:
@@ -783,7 +850,9 @@ def validate(
     if ds.version == "v3.0":
         first_row = data_file_offsets(ds, rep)
         if ds.info.get("video_path"):
-            check_video_files(ds, rep)
+            check_video_files(ds, rep, foreign=True)
+    else:
+        rep.skip("video.span", f"LeRobot {ds.version}: one video file per episode, nothing to tile")
     start, acc = {}, 0
     for e in ds.episodes:  # the global index of an episode's first row, by LeRobot's numbering
         k = int(e["episode_index"])
@@ -794,7 +863,9 @@ def validate(
         pick = np.random.default_rng(seed).choice(len(eps), sample, replace=False)
         eps = [eps[k] for k in sorted(pick)]
         rep.sampled = True
-    ctx = Context(ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks, seed, ds.stats_file, _targets(ds))
+    ctx = Context(
+        ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks, seed, ds.stats_file, _targets(ds), keys
+    )
     units = []
     for e in eps:
         k = int(e["episode_index"])
@@ -821,6 +892,10 @@ def validate(
             f"{ds.root.name}: statistics of image and video features are not recomputed "
             "(LeRobot computes them from sampled, downscaled frames)"
         )
+    if ds.version != "v3.0":  # one file per episode: the files' codecs are what the episodes' decode read
+        for key in sorted({k for s in per for k in s.codecs}):
+            seen = dict(s.codecs[key] for s in per if key in s.codecs)
+            codec.judge(ds.name, key, ds.info["features"][key], seen, rep, warn=True)
     check_duplicates(ds, rep)
     _dataset_stats(ds, rep, per, complete=len(per) == len(ds.episodes) and not rep.sampled)
     videos = any(f.get("dtype") == "video" for f in ds.info["features"].values())
@@ -828,6 +903,34 @@ def validate(
         rep.skip(
             code, "no video file to decode (see video.open)" if videos else "the dataset declares no video"
         )
+    if not ds.episodes:
+        return _unreached(rep, "the dataset holds no episode")
+    if not per:
+        return _unreached(rep, "no episode's data file reads (see schema.parquet)")
+    return rep
+
+
+MOTION = ("values.state_frozen", "values.constant", "values.spike", "values.action_frozen")
+
+
+def _skip_motion(rep: Report, keys: MotionKeys) -> None:
+    """The motion checks without a state or an action to read say so (the episodes give the other
+    reasons: too few frames, channels that do not pair)."""
+    if not keys.state:
+        rep.skip("values.state_frozen", keys.missing("state"))
+    for role, have in (("state", keys.state), ("action", keys.action)):
+        if not have:
+            rep.skip("values.action_frozen", keys.missing(role))
+    if not keys.state and not keys.action:
+        for code in ("values.constant", "values.spike"):
+            rep.skip(code, keys.missing("state") + "; " + keys.missing("action"))
+
+
+def _unreached(rep: Report, why: str) -> Report:
+    """Every check validation stopped before: its reason, never an empty one."""
+    for t in rep.tallies.values():
+        if t.checked == 0 and not t.skipped:
+            t.skipped = why
     return rep
 
 

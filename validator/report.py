@@ -34,6 +34,7 @@ CHECKS: dict[str, str] = {
     "video.span": "episodes tile their (packed) video file in order: from 0, each from = the last to, to - from = length / fps",
     "video.seek": "each episode starts on a keyframe; seeking to random frames decodes the sequential picture",
     "video.resolution": "frames decode at the declared height and width",
+    "video.codec": "every video file holds the codec meta/info.json states (the file's, as PyAV reads it)",
     "video.black": "no black or near-empty frame (luma at most 20, or flat)",
     "video.frozen": "no camera frozen (consecutive frames alike) for 30+ frames while the state moves",
     "video.content": "synthetic sources: the frame's code blocks and tint match its view and order",
@@ -51,6 +52,19 @@ CHECKS: dict[str, str] = {
 }
 
 MAX_LISTED = 20  # failures per check kept in full; the rest are counted
+
+
+def ranges(ks: list[int]) -> str:
+    """[0, 1, 2, 5] -> '0..2, 5': episodes named in one finding, however many."""
+    out, ks = [], sorted(ks)
+    i = 0
+    while i < len(ks):
+        j = i
+        while j + 1 < len(ks) and ks[j + 1] == ks[j] + 1:
+            j += 1
+        out.append(f"{ks[i]}" if i == j else f"{ks[i]}..{ks[j]}")
+        i = j + 1
+    return ", ".join(out)
 
 
 @dataclass

@@ -9,7 +9,7 @@ from pathlib import Path
 import av
 import numpy as np
 
-from . import pattern
+from . import codec, pattern
 from .report import Failure
 
 SEEKS = 3  # random frames per episode and view
@@ -25,6 +25,7 @@ class VideoResult:
     checked: dict[str, int] = field(default_factory=dict)
     failures: list[Failure] = field(default_factory=list)
     codes: np.ndarray | None = None  # synthetic: the code of every frame
+    codec: str | None = None  # what the file holds (FFmpeg's name), for the caller to judge
 
 
 def _signature(frame) -> np.ndarray:
@@ -64,6 +65,7 @@ def check_video(
             fail("video.open", rel, "one video stream", f"{len(container.streams.video)}")
             return res
         stream = container.streams.video[0]
+        res.codec = codec.of_stream(stream)
         targets = sorted({int(k) for k in rng.integers(0, max(rows, 1), SEEKS)}) if rows else []
         signatures: dict[int, np.ndarray] = {}
         codes: list[int] = []

@@ -1,0 +1,75 @@
+"""The codec a video file holds against the one info.json states. LeRobot decodes whatever the file holds,
+so a wrong `video.codec` misleads only the reader of the metadata; the file is the truth."""
+
+from __future__ import annotations
+
+import av
+
+from .report import Failure, Report
+
+# container tags and encoder spellings PyAV does not resolve to a codec
+ALIASES = {"avc1": "h264", "avc": "h264", "h265": "hevc", "hvc1": "hevc", "hev1": "hevc", "mp4v": "mpeg4"}
+ALIASES |= {"av01": "av1", "vp09": "vp9", "vp08": "vp8"}
+
+
+def canonical(name: str) -> str:
+    """FFmpeg's codec name for a decoder, an encoder or a common tag: libsvtav1, libdav1d -> av1."""
+    name = str(name).strip().lower()
+    name = ALIASES.get(name, name)
+    for mode in ("r", "w"):
+        try:
+            return av.Codec(name, mode).canonical_name
+        except Exception:  # an unknown name in this mode
+            continue
+    return name
+
+
+def describe(name: str) -> str:
+    """mpeg4 -> 'mpeg4 (MPEG-4 part 2)': the name and what it is."""
+    try:
+        return f"{name} ({av.Codec(name, 'r').long_name})"
+    except Exception:
+        return name
+
+
+def of_stream(stream) -> str:
+    return stream.codec_context.codec.canonical_name
+
+
+def declared(feature: dict) -> tuple[str | None, str]:
+    """info.json's codec of a video feature and where it says it (LeRobot wrote `info`, older sets
+    `video_info`)."""
+    for where in ("info", "video_info"):
+        block = feature.get(where)
+        if isinstance(block, dict) and block.get("video.codec"):
+            return str(block["video.codec"]), f"features.{{key}}.{where}.video.codec"
+    return None, ""
+
+
+def judge(dataset: str, key: str, feature: dict, seen: dict[str, str], rep: Report, warn: bool) -> None:
+    """One finding per codec that disagrees with info.json, naming its files (not one per episode). `warn`:
+    a dataset someone else wrote, whose loader reads the file, not the metadata."""
+    want, where = declared(feature)
+    rep.ran("video.codec", len(seen))
+    if want is None:
+        if seen:
+            rep.note(
+                f"{key}: meta/info.json states no video.codec; the files hold "
+                + ", ".join(describe(c) for c in sorted(set(seen.values())))
+            )
+        return
+    by_codec: dict[str, list[str]] = {}
+    for rel, got in sorted(seen.items()):
+        if canonical(got) != canonical(want):
+            by_codec.setdefault(got, []).append(rel)
+    for got, files in sorted(by_codec.items()):
+        f = Failure(
+            "video.codec",
+            dataset,
+            None,
+            files[0] if len(files) == 1 else f"{files[0]} and {len(files) - 1} more files",
+            f"{want} (meta/info.json {where.format(key=key)})",
+            describe(got),
+            "the file is what a decoder reads: info.json names another codec",
+        )
+        rep.warn(f) if warn else rep.fail(f)
