@@ -78,8 +78,11 @@ def write_v3(
     info_codec: str = "mpeg4",
     one_file_per_episode: bool = True,
     hw: tuple[int, int] = (48, 64),
+    edit=None,
 ) -> Path:
-    """Episodes 0..len(lengths)-1, one data file, videos under videos/ as info.json's template says."""
+    """Episodes 0..len(lengths)-1, one data file, videos under videos/ as info.json's template says.
+    `edit(episode, state, action)` changes an episode's arrays in place before anything is computed from
+    them (a planted defect with statistics that agree)."""
     cols: dict[str, list] = {
         k: [] for k in (state_key, action_key, "timestamp", "frame_index", "episode_index", "index")
     }
@@ -88,6 +91,8 @@ def write_v3(
     pictures_all: list[np.ndarray] = []
     for e, n in enumerate(lengths):
         st, ac = _motion(e, n)
+        if edit is not None:
+            edit(e, st, ac)
         cols[state_key] += list(st)
         cols[action_key] += list(ac)
         cols["timestamp"] += list((np.arange(n) / fps).astype(np.float32))
@@ -133,10 +138,9 @@ def write_v3(
     )
     (out / "data/chunk-000").mkdir(parents=True, exist_ok=True)
     pq.write_table(table, out / "data/chunk-000/file-000.parquet")
-    numeric = [c for c in table.column_names]
     for row in episodes:
         a, b = row["dataset_from_index"], row["dataset_to_index"]
-        for key in numeric:
+        for key in table.column_names:
             v = np.asarray(table.column(key).slice(a, b - a).to_pylist(), np.float64)
             for stat, value in _stats(v).items():
                 row[f"stats/{key}/{stat}"] = value

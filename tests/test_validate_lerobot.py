@@ -15,6 +15,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import foreign_lerobot as foreign
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
@@ -421,3 +422,263 @@ def test_cli_strict_warnings_and_report(clean, tmp_path):
     assert strict.returncode == 1 and "invalid: values.constant" in strict.stdout
     shard = _cli(ds, "--shard", "0/2", "--json", tmp_path / "p.json")
     assert shard.returncode == 2 and "validate it whole" in shard.stderr and "Traceback" not in shard.stderr
+
+
+# --- datasets other writers leave: their names, folders, codecs and spans (tests/foreign_lerobot.py) ---
+
+FPS = 30
+
+
+def _write(tmp_path: Path, name: str = "ds", **kw) -> Path:
+    return foreign.write_v3(tmp_path / name, fps=FPS, **kw)
+
+
+def _frozen_state(e, st, ac):  # 45 identical frames in the middle of episode 0
+    if e == 0:
+        st[40:85] = st[40]
+
+
+def _spike_in_action(e, st, ac):
+    if e == 1:
+        ac[50, 2] += 1.0
+
+
+def _unknown_names(tmp_path):
+    return _write(tmp_path, state_key="obs_vec", action_key="cmd")
+
+
+def _short_episodes(tmp_path):
+    return _write(tmp_path, lengths=(6, 8))
+
+
+def _info_unreadable(tmp_path):
+    ds = _write(tmp_path)
+    (ds / "meta/info.json").write_text("{")
+    return ds
+
+
+def _no_data(tmp_path):
+    ds = _write(tmp_path)
+    (ds / "data/chunk-000/file-000.parquet").unlink()
+    return ds
+
+
+def _video_elsewhere(tmp_path):
+    ds = _write(tmp_path, state_key="state", action_key="actions")
+    (ds / "videos").rename(ds / "video")
+    return ds
+
+
+SKIPPING = {
+    "names of its own": _unknown_names,
+    "episodes of 6 and 8 frames": _short_episodes,
+    "info.json unreadable": _info_unreadable,
+    "no data file": _no_data,
+    "videos under video/": _video_elsewhere,
+}
+
+
+@pytest.mark.parametrize("case", sorted(SKIPPING))
+def test_every_skipped_check_names_its_reason(tmp_path, case):
+    """The README's promise: no check passes silently. Whatever stops a check (no state to read, episodes
+    too short, metadata that does not read, files absent), its row says why."""
+    rep = _run(SKIPPING[case](tmp_path))
+    silent = [c for c, t in rep.tallies.items() if t.checked == 0 and not t.skipped]
+    assert not silent, silent
+    assert any(t.checked == 0 for t in rep.tallies.values())
+
+
+def test_every_skip_on_the_real_fixtures_and_ours_names_its_reason(shared_data, synth_dataset):
+    reports = {ds.name: _run(ds) for ds in (*(shared_data / "lerobot").iterdir(), synth_dataset)}
+    for name, rep in reports.items():
+        silent = [c for c, t in rep.tallies.items() if t.checked == 0 and not t.skipped]
+        assert not silent, (name, silent)
+    # G1's videos decode: video.span is skipped because v2.1 has nothing to tile, not for want of a file
+    span = reports[Path(G1).name].tallies["video.span"]
+    assert span.skipped == "LeRobot v2.1: one video file per episode, nothing to tile"
+
+
+def test_motion_checks_without_a_state_say_how_to_name_one(tmp_path):
+    rep = _run(_unknown_names(tmp_path))
+    assert rep.ok
+    for code in ("values.state_frozen", "values.spike", "values.constant", "values.action_frozen"):
+        assert rep.tallies[code].checked == 0 and "--state-key" in rep.tallies[code].skipped, code
+    assert "observation.state, state, *.state or observation.*joint*" in rep.tallies["values.spike"].skipped
+
+
+@pytest.mark.parametrize(
+    ("state", "action", "read"),
+    [
+        ("state", "actions", "the state from state (no observation.state; the float vector named state)"),
+        (
+            "observation.joint_positions",
+            "action",
+            "the state from observation.joint_positions (no observation.state; joint positions)",
+        ),
+        ("observation.arm.state", "robot.action", "the action from robot.action (no action; float vectors"),
+    ],
+)
+def test_motion_checks_read_the_features_named_like_state_and_action(tmp_path, state, action, read):
+    """A state kept as `state` or `observation.joint_positions` and an action as `actions`: the motion checks
+    read them, a note says which and why, and a frozen state and an action spike are caught there."""
+    ds = _write(tmp_path, state_key=state, action_key=action, lengths=(120, 100), edit=_frozen_state)
+    rep = _run(ds)
+    assert _failed(rep) == {"values.state_frozen": 1}, [f.line() for f in rep.failures]
+    assert f"frames 40..79 {state}" in _lines(rep, "values.state_frozen")[0]
+    assert any(read in n for n in rep.notes), rep.notes
+    rep = _run(_write(tmp_path, "spike", state_key=state, action_key=action, edit=_spike_in_action))
+    assert _failed(rep) == {"values.spike": 1} and f"frame 50 {action}[2]" in _lines(rep, "values.spike")[0]
+    assert rep.tallies["values.action_frozen"].checked == 2  # state and action name their joints alike
+
+
+def test_joint_positions_are_the_state_not_the_velocities_beside_them(tmp_path):
+    ds = _write(tmp_path, state_key="observation.joint_positions", action_key="actions")
+    info = json.loads((ds / "meta/info.json").read_text())
+    info["features"]["observation.joint_velocities"] = info["features"]["observation.joint_positions"]
+    (ds / "meta/info.json").write_text(json.dumps(info))
+    t = pq.read_table(ds / "data/chunk-000/file-000.parquet")
+    pq.write_table(
+        t.append_column("observation.joint_velocities", t.column("observation.joint_positions")),
+        ds / "data/chunk-000/file-000.parquet",
+    )
+    from validator.keys import choose
+
+    keys = choose(info["features"])
+    assert keys.state == ("observation.joint_positions",) and keys.action == ("actions",)
+
+
+def test_the_user_names_state_and_action_on_the_command_line(tmp_path):
+    """Names no rule recognises: told with --state-key and --action-key (repeated or comma-separated), the
+    motion checks run and catch a spike; a key the dataset lacks is a usage error in one line."""
+    ds = _write(tmp_path, state_key="obs_vec", action_key="cmd", edit=_spike_in_action)
+    assert _cli(ds).returncode == 0  # nothing reads cmd: the spike goes unseen, and the table says why
+    r = _cli(ds, "--state-key", "obs_vec", "--action-key", "cmd")
+    assert r.returncode == 1 and "values.spike" in r.stdout and "frame 50 cmd[2]" in r.stdout, r.stdout
+    assert "the action from cmd (as --action-key says)" in r.stdout
+    r = _cli(ds, "--state-key", "obs_vec,cmd")  # the state read as both features side by side
+    assert r.returncode == 1 and "frame 50 cmd[2]" in r.stdout, r.stdout
+    r = _cli(ds, "--state-key", "observation.state")
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert str(ds) in line and "--state-key observation.state" in line and "obs_vec" in line
+
+
+def test_the_keys_of_our_own_datasets_are_fixed(synth_dataset):
+    rep = validate([synth_dataset], workers=1, state_keys=["state"])
+    assert rep.ok and any("--state-key not used" in n for n in rep.notes)
+
+
+def test_videos_beside_the_template_are_named_once(tmp_path):
+    """info.json's video_path says videos/, the files are under video/: one finding that says where."""
+    ds = _video_elsewhere(tmp_path)
+    rep = _run(ds)
+    assert _failed(rep) == {"video.open": 1}
+    (line,) = _lines(rep, "video.open")
+    assert "missing for episodes 0..1" in line and "found under video/, not videos/" in line
+    ds = _write(tmp_path, "chunks")  # another chunk naming: chunk-0 for chunk-000
+    d = ds / f"videos/{foreign.VIEW}"
+    (d / "chunk-000").rename(d / "chunk-0")
+    (line,) = _lines(_run(ds), "video.open")
+    assert f"found as videos/{foreign.VIEW}/chunk-0/file-000.mp4" in line
+
+
+def test_a_v2_video_folder_beside_the_template_is_named_once(clean, tmp_path):
+    ds = tmp_path / "ds"
+    shutil.copytree(clean["v2.1"], ds)
+    (ds / "videos").rename(ds / "video")
+    (line,) = _lines(_run(ds), "video.open")
+    assert "episode_000000.mp4 and 1 more" in line and "found under video/, not videos/" in line
+
+
+def test_the_codec_is_read_from_the_file(tmp_path):
+    """info.json says h264, the files hold MPEG-4 Part 2: LeRobot decodes them all the same, so for a
+    dataset someone else wrote the disagreement is a warning (one, naming both codecs), failing --strict."""
+    ds = _write(tmp_path, codec="mpeg4", info_codec="h264")
+    rep = _run(ds)
+    assert rep.ok and rep.tallies["video.codec"].checked == 2 and rep.tallies["video.codec"].warned == 1
+    (w,) = [f.line() for f in rep.warnings if f.check == "video.codec"]
+    assert "file-000.mp4 and 1 more files" in w and "expected h264" in w and "got mpeg4 (MPEG-4 part 2)" in w
+    assert _run(_write(tmp_path, "h264", codec="libx264", info_codec="h264")).ok  # an encoder's name agrees
+    r = _cli(ds, "--strict")
+    assert r.returncode == 1 and "invalid: video.codec" in r.stdout
+
+
+def test_a_v2_codec_is_read_from_the_file(clean, tmp_path):
+    ds = tmp_path / "ds"
+    shutil.copytree(clean["v2.1"], ds)
+    key = "observation.images.cam_high"
+    _edit_json(ds, "meta/info.json", lambda d: d["features"][key]["info"].update({"video.codec": "h264"}))
+    rep = _run(ds)
+    assert rep.ok and rep.tallies["video.codec"].warned == 1
+    assert "got av1" in [f.line() for f in rep.warnings if f.check == "video.codec"][0]
+
+
+def test_our_own_datasets_must_state_their_codec(synth_dataset, tmp_path):
+    """In our output, info.json records what each file holds: a wrong codec there is a failure."""
+    ds = tmp_path / "ds"
+    shutil.copytree(synth_dataset, ds)
+
+    def h264(d):
+        for f in d["features"].values():
+            if f.get("dtype") == "video":
+                f["info"]["video.codec"] = "h264"
+
+    _edit_json(ds, "meta/info.json", h264)
+    rep = _run(ds)
+    assert _failed(rep) == {"video.codec": 3}, [f.line() for f in rep.failures]
+    assert "got av1" in _lines(rep, "video.codec")[0]
+
+
+def _to_timestamp(frames: float, episodes=None):
+    def fn(rows):
+        for r in rows:
+            if episodes is None or r["episode_index"] in episodes:
+                r[f"videos/{foreign.VIEW}/to_timestamp"] += frames / FPS
+
+    return fn
+
+
+@pytest.mark.parametrize("one_file_per_episode", [True, False], ids=["one file per episode", "packed"])
+def test_a_to_timestamp_one_frame_short_is_a_warning_for_lerobot_sets(tmp_path, one_file_per_episode):
+    """LeRobot's loader seeks each episode from from_timestamp and never reads to_timestamp: one frame short
+    where the file holds the frames loads fine, so it is one warning. Two frames short still fails, and the
+    file's own frame count is then judged against its episodes' lengths (it was once 'expected 0')."""
+    ds = _write(tmp_path, one_file_per_episode=one_file_per_episode)
+    foreign.edit_episodes(ds, _to_timestamp(-1))
+    rep = _run(ds)
+    assert rep.ok, [f.line() for f in rep.failures]
+    (w,) = [f.line() for f in rep.warnings if f.check == "video.span"]
+    assert "to_timestamp" in w and "up to one frame short for episodes 0..1" in w
+    assert rep.tallies["video.frames"].checked >= 3 and not rep.tallies["video.frames"].failed
+    foreign.edit_episodes(ds, _to_timestamp(-1, {1}))
+    rep = _run(ds)
+    assert _failed(rep) == {"video.span": 1} and rep.failures[0].episode == 1, [
+        f.line() for f in rep.failures
+    ]
+
+
+def test_a_span_failure_leaves_the_file_expected_to_hold_its_episodes(tmp_path):
+    """The bug a third-party set showed: a file holding exactly its one episode's frames was reported as
+    'expected 0 frames (its episodes), got 48' once that episode's span failed."""
+    ds = _write(tmp_path)
+    foreign.edit_episodes(ds, _to_timestamp(-3, {0}))
+    rep = _run(ds)
+    assert _failed(rep) == {"video.span": 1}, [f.line() for f in rep.failures]
+    assert not any("expected 0 frames" in f.line() for f in rep.failures)
+
+
+def test_our_own_to_timestamp_one_frame_short_still_fails(synth_dataset, tmp_path):
+    """Our writer states every span exactly: one frame short there is a bug of ours, and a failure; the
+    packed file still holds its episodes' frames (no video.frames finding beside it)."""
+    ds = tmp_path / "ds"
+    shutil.copytree(synth_dataset, ds)
+    fps = json.loads((ds / "meta/info.json").read_text())["fps"]
+    p = next((ds / "meta/episodes").rglob("*.parquet"))
+    t = pq.read_table(p)
+    key = "videos/observation.images.primary/to_timestamp"
+    v = t.column(key).to_pylist()
+    v[0] -= 1 / fps
+    pq.write_table(_set(t, key, v), p)
+    rep = _run(ds)
+    assert _failed(rep) == {"video.span": 1}, [f.line() for f in rep.failures]
+    assert rep.failures[0].episode == 0 and not rep.warnings
