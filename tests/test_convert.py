@@ -533,3 +533,21 @@ def test_the_dataset_card_says_what_the_dataset_is(src, converted):
     sha = (converted / "meta" / "contract.sha256").read_text().strip()
     assert f"{kept} retained of {len(rows)}" in card and sha in card and "embodiment" in card
     assert "rejected by reason" in card and "dataengine-validate" in card
+
+
+def test_the_dataset_card_states_the_real_verdict(converted, tmp_path):
+    """A dataset that fails validation: its card says invalid and exit 1, nowhere that it passed."""
+    from dataengine.corpus.lerobot_meta import write_card_verdict
+    from validator.core import validate
+
+    ds = tmp_path / "ds"
+    shutil.copytree(converted, ds)
+    info = json.loads((ds / "meta" / "info.json").read_text())
+    info["total_frames"] += 1
+    (ds / "meta" / "info.json").write_text(json.dumps(info))
+    rep = validate([ds], workers=1)
+    assert not rep.ok
+    write_card_verdict(ds, rep.to_dict())
+    card = (ds / "README.md").read_text()
+    assert "**invalid** (exit 1)" in card and "Failed: `schema.counts`" in card
+    assert "every check passed" not in card and "**valid**" not in card

@@ -190,7 +190,8 @@ def dataset_card(out: Path, rows: list[dict], verdict: dict | None = None) -> st
     lines += [
         "",
         "Every decision, with its reason and the source file's sha256, is in `meta/manifest.parquet`.",
-        "Check it with `dataengine-validate .` (exit 0: every check passed).",
+        # no verdict here: this line is written before any validation (the section below states it)
+        "Check it with `dataengine-validate .` (exit 0 when every check passes, 1 when one fails).",
         "",
     ]
     if verdict is not None:
@@ -202,7 +203,8 @@ def dataset_card(out: Path, rows: list[dict], verdict: dict | None = None) -> st
         lines += [
             "## Validation",
             "",
-            f"`dataengine-validate`: **{'valid' if verdict.get('ok') else 'invalid'}**, "
+            f"`dataengine-validate`: **{'valid' if verdict.get('ok') else 'invalid'}** "
+            f"(exit {0 if verdict.get('ok') else 1}), "
             f"{verdict.get('episodes_checked', 0)} episodes checked: {count['passed']} checks passed, "
             f"{count['failed']} failed, {count['warning']} with warnings, {count['skipped']} skipped "
             "(not applicable here)." + (f" Failed: {', '.join(f'`{c}`' for c in failed)}." if failed else ""),
