@@ -7,14 +7,18 @@ What LeRobot itself defines is checked by its rules:
 - rows: columns as info.json declares them, frame_index, episode_index, the global index and task_index;
 - time: consecutive timestamps 1/fps apart within `tolerance_s` (LeRobotDataset's default, 1e-4 s); the
   tolerance the dataset needs is reported as a note;
+- motion: frozen, spike, constant and action-frozen over the state and action, by LeRobot's names or those
+  the user gives or validator/keys.py proposes;
 - video: the same per-episode decode as for our datasets (frames, pts, seeks, resolution, black, frozen),
-  and for v3 packed files their episodes tiling them;
+  for v3 packed files their episodes tiling them (a `to_timestamp` one frame off, which LeRobot's loader
+  never reads, is a warning), and the codec the files hold against the one info.json states (a warning);
 - statistics: min, max, mean, population std and count recomputed per episode and compared with
   episodes_stats.jsonl (v2.1) or the `stats/` columns (v3.0); stats.json (v2.0, v3.0) against the
   count-weighted aggregate, which is how LeRobot merges episodes, quantiles included (those LeRobot 0.4
   estimates from histograms, so they match within 1 % of the channel's range).
 
-Checks that need our sidecars are skipped with their reason, never passed silently.
+Checks that need our sidecars are skipped with their reason, never passed silently; so is every check
+that cannot run here (no state to read, episodes too short, metadata that does not read).
 """
 
 from __future__ import annotations
@@ -908,9 +912,6 @@ def validate(
     if not per:
         return _unreached(rep, "no episode's data file reads (see schema.parquet)")
     return rep
-
-
-MOTION = ("values.state_frozen", "values.constant", "values.spike", "values.action_frozen")
 
 
 def _skip_motion(rep: Report, keys: MotionKeys) -> None:
