@@ -376,6 +376,18 @@ def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
         assert codec == expect, (r["episode_key"], a, codec)
         seen.setdefault(codec, set()).add(ondisk.video_file(out, r["episode_index"], "wrist_left"))
     assert set(seen) == {"h264", "libdav1d"} and not seen["h264"] & seen["libdav1d"]
+    # one codec per view is all info.json states: the validator warns of the other files', and fails a
+    # codec no file holds
+    from validator.core import validate
+
+    rep = validate([out], workers=1)
+    assert rep.ok and rep.tallies["video.codec"].warned == 3, [f.line() for f in rep.failures]
+    assert all("several codecs" in f.message for f in rep.warnings if f.check == "video.codec")
+    info = json.loads((out / "meta" / "info.json").read_text())
+    info["features"]["observation.images.wrist_left"]["info"]["video.codec"] = "hevc"
+    (out / "meta" / "info.json").write_text(json.dumps(info))
+    rep = validate([out], workers=1)
+    assert rep.failed_checks() == ["video.codec"] and rep.tallies["video.codec"].failed == 2
 
 
 def test_per_episode_failures_are_recorded_not_raised(tmp_path):

@@ -47,8 +47,11 @@ def declared(feature: dict) -> tuple[str | None, str]:
 
 
 def judge(dataset: str, key: str, feature: dict, seen: dict[str, str], rep: Report, warn: bool) -> None:
-    """One finding per codec that disagrees with info.json, naming its files (not one per episode). `warn`:
-    a dataset someone else wrote, whose loader reads the file, not the metadata."""
+    """One finding per codec that disagrees with info.json, naming its files (not one per episode).
+
+    `warn`: a dataset someone else wrote, whose loader reads each file's codec, not the metadata: a warning.
+    In ours a failure, but for a view whose files hold several codecs, info.json's among them (stream-copied
+    episodes beside re-encoded ones): one codec per view is all info.json can state, so a warning."""
     want, where = declared(feature)
     rep.ran("video.codec", len(seen))
     if want is None:
@@ -62,6 +65,7 @@ def judge(dataset: str, key: str, feature: dict, seen: dict[str, str], rep: Repo
     for rel, got in sorted(seen.items()):
         if canonical(got) != canonical(want):
             by_codec.setdefault(got, []).append(rel)
+    mixed = len(by_codec) < len(set(seen.values()))  # some files hold the stated codec
     for got, files in sorted(by_codec.items()):
         f = Failure(
             "video.codec",
@@ -70,6 +74,8 @@ def judge(dataset: str, key: str, feature: dict, seen: dict[str, str], rep: Repo
             files[0] if len(files) == 1 else f"{files[0]} and {len(files) - 1} more files",
             f"{want} (meta/info.json {where.format(key=key)})",
             describe(got),
-            "the file is what a decoder reads: info.json names another codec",
+            "the view's files hold several codecs, info.json states one"
+            if mixed
+            else "the file is what a decoder reads: info.json names another codec",
         )
-        rep.warn(f) if warn else rep.fail(f)
+        rep.warn(f) if warn or mixed else rep.fail(f)
