@@ -550,13 +550,16 @@ def test_joint_positions_are_the_state_not_the_velocities_beside_them(tmp_path):
 def test_the_user_names_state_and_action_on_the_command_line(tmp_path):
     """Names no rule recognises: told with --state-key and --action-key (repeated or comma-separated), the
     motion checks run and catch a spike; a key the dataset lacks is a usage error in one line."""
+    from validator.cli import _keys
+
     ds = _write(tmp_path, state_key="obs_vec", action_key="cmd", edit=_spike_in_action)
-    assert _cli(ds).returncode == 0  # nothing reads cmd: the spike goes unseen, and the table says why
+    assert _run(ds).ok  # nothing reads cmd: the spike goes unseen, and the table says why
     r = _cli(ds, "--state-key", "obs_vec", "--action-key", "cmd")
     assert r.returncode == 1 and "values.spike" in r.stdout and "frame 50 cmd[2]" in r.stdout, r.stdout
     assert "the action from cmd (as --action-key says)" in r.stdout
-    r = _cli(ds, "--state-key", "obs_vec,cmd")  # the state read as both features side by side
-    assert r.returncode == 1 and "frame 50 cmd[2]" in r.stdout, r.stdout
+    assert _keys(["obs_vec,cmd", " extra "]) == ["obs_vec", "cmd", "extra"] and _keys([]) is None
+    rep = validate([ds], workers=1, state_keys=_keys(["obs_vec,cmd"]))  # both features side by side
+    assert "frame 50 cmd[2]" in _lines(rep, "values.spike")[0]
     r = _cli(ds, "--state-key", "observation.state")
     assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
     (line,) = r.stderr.strip().splitlines()
