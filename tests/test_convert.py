@@ -376,6 +376,18 @@ def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
         assert codec == expect, (r["episode_key"], a, codec)
         seen.setdefault(codec, set()).add(ondisk.video_file(out, r["episode_index"], "wrist_left"))
     assert set(seen) == {"h264", "libdav1d"} and not seen["h264"] & seen["libdav1d"]
+    # one codec per view is all info.json states: the validator warns of the other files', and fails a
+    # codec no file holds
+    from validator.core import validate
+
+    rep = validate([out], workers=1)
+    assert rep.ok and rep.tallies["video.codec"].warned == 3, [f.line() for f in rep.failures]
+    assert all("several codecs" in f.message for f in rep.warnings if f.check == "video.codec")
+    info = json.loads((out / "meta" / "info.json").read_text())
+    info["features"]["observation.images.wrist_left"]["info"]["video.codec"] = "hevc"
+    (out / "meta" / "info.json").write_text(json.dumps(info))
+    rep = validate([out], workers=1)
+    assert rep.failed_checks() == ["video.codec"] and rep.tallies["video.codec"].failed == 2
 
 
 def test_per_episode_failures_are_recorded_not_raised(tmp_path):
@@ -533,3 +545,21 @@ def test_the_dataset_card_says_what_the_dataset_is(src, converted):
     sha = (converted / "meta" / "contract.sha256").read_text().strip()
     assert f"{kept} retained of {len(rows)}" in card and sha in card and "embodiment" in card
     assert "rejected by reason" in card and "dataengine-validate" in card
+
+
+def test_the_dataset_card_states_the_real_verdict(converted, tmp_path):
+    """A dataset that fails validation: its card says invalid and exit 1, nowhere that it passed."""
+    from dataengine.corpus.lerobot_meta import write_card_verdict
+    from validator.core import validate
+
+    ds = tmp_path / "ds"
+    shutil.copytree(converted, ds)
+    info = json.loads((ds / "meta" / "info.json").read_text())
+    info["total_frames"] += 1
+    (ds / "meta" / "info.json").write_text(json.dumps(info))
+    rep = validate([ds], workers=1)
+    assert not rep.ok
+    write_card_verdict(ds, rep.to_dict())
+    card = (ds / "README.md").read_text()
+    assert "**invalid** (exit 1)" in card and "Failed: `schema.counts`" in card
+    assert "every check passed" not in card and "**valid**" not in card
