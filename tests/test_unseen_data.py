@@ -382,3 +382,32 @@ def test_joint_targets_on_another_scale_than_their_joints_are_rejected_as_scale_
     assert "t1_joint_target_swap" not in _codes(rows[0])
     (f,) = [x for x in json.loads(rows[0]["findings"]) if x["code"] == "t1_action_scale"]
     assert "degrees and radians" in f["message"] and "left_q_cmd" in f["message"], f["message"]
+
+
+REAL = [
+    "robosuite_lift_panda",
+    "husky_base_odometry",
+    "unitree_g1_inspire_v21",
+    "so101_follower_v30",
+    "bridge_widowx_rlds",
+    "interbotix_wx200_waist",
+    "interbotix_wx250_puppet",
+]
+
+
+@pytest.mark.parametrize("name", REAL)
+def test_no_detector_rejects_or_cuts_the_clean_real_fixtures(shared_data, tmp_path, name):
+    """The README's table of detectors on real data: no detector rejects an episode of a shipped contract,
+    masks a slot, or costs it a frame; what is not kept is stationary trims, the last frame's missing next
+    sample, or (SO-101, whose states never change) a true stationary verdict."""
+    from dataengine.thresholds import DETECTORS
+
+    s = plan(_shipped(name, tmp_path), tmp_path / "out", workers=1)
+    rows = _rows(tmp_path / "out")
+    assert not [r["reason"] for r in rows if r["reason"] in DETECTORS], name
+    assert set(s["rejected_by_reason"]) <= {"t0_unreadable", "t3_stationary"}, s["rejected_by_reason"]
+    assert set(s["lost_frames_by_reason"]) <= {"t3_trim_prefix", "t3_trim_suffix", "t2_unsynced"}, s[
+        "lost_frames_by_reason"
+    ]
+    assert s.get("lost_frames_by_reason", {}).get("t2_unsynced", 0) <= 1 and not s["masked_by_detector"]
+    assert s["retained"] >= (0 if name == "so101_follower_v30" else 1)
