@@ -21,7 +21,7 @@ from .canonicalize import CanonicalEpisode, joint_slots
 from .contract.model import BasePoseField, BaseVelocityField, Contract, GripperField, JointsField
 from .findings import Finding
 from .layout import Layout
-from .slots import slot_sources
+from .slots import label, slot_sources
 from .stale import frozen_actions, resolution
 from .thresholds import TierThresholds
 
@@ -528,7 +528,7 @@ def _spread(col: np.ndarray) -> float:
     return quantiles.percentile(fin, 95) - quantiles.percentile(fin, 5)
 
 
-def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
+def spikes(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
     """One frame out and straight back, far beyond the slot's typical step (inside its limits too): a
     corrupt sample. The frame is flagged, so the retained segment never contains it (the validator's
     values.spike would fail it)."""
@@ -560,7 +560,8 @@ def spikes(ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[
             if len(cols):
                 j = int(cols[0])
                 k = int(np.flatnonzero(hit[:, j])[0]) + 1
-                worst = (lay.slot_names()[dims[j]], k, float(v[k, j]), float(v[k - 1, j]), float(v[k + 1, j]))
+                where = label(slot_sources(c, lay, which), dims[j], lay.slot_names())
+                worst = (where, k, float(v[k, j]), float(v[k - 1, j]), float(v[k + 1, j]))
         if worst is not None:
             name, k, x, a, b = worst
             out.append(
@@ -697,6 +698,6 @@ def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layo
     out += twist_against_pose(c, ce, th, lay, skip) + delta_action_against_state(c, ce, th, lay, skip)
     out += joint_velocity_against_position(c, ce, th, lay, skip)
     out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)
-    out += spikes(ce, th, lay, skip) + action_against_state(c, ce, th, lay)
+    out += spikes(c, ce, th, lay, skip) + action_against_state(c, ce, th, lay)
     out += joint_targets_follow_their_joints(c, ce, th, lay)
     return out

@@ -588,6 +588,21 @@ def action_lags_the_state(ds):
     restamp(ds)
 
 
+def joint_targets_in_degrees(ds):
+    """Every joint target written 57.3 times too large (degrees under a state in radians): each still
+    follows its own joint, on another scale."""
+
+    def fn(c):
+        ac = c["action"]
+        am = c["action_mask"][0]
+        for d in (d for s in LAY.segments if s.kind == "joints" for d in range(s.start, s.stop) if am[d]):
+            ac[:, d] = np.degrees(ac[:, d])
+        c["action"] = ac
+
+    edit_rows(ds, 0, fn)
+    restamp(ds)
+
+
 def joint_targets_swapped(ds):
     """The two most-moving joints' targets in each other's columns (a select in another order): in range,
     moving like joints, only not like their own."""
@@ -761,6 +776,13 @@ MUTANTS = [
         "two joints' targets in each other's columns",
         joint_targets_swapped,
         "values.action_swap",
+        needs=("joints",),
+    ),
+    Mutant(  # beyond the URDF limits too, where the dataset carries one; the validator once said action_swap
+        "joint targets in degrees over a state in radians",
+        joint_targets_in_degrees,
+        "values.action_scale",
+        ("contract.joint_limits", "values.action_lag", "values.spike"),
         needs=("joints",),
     ),
 ]

@@ -241,8 +241,8 @@ def _edit_json(ds, rel, fn):
     p.write_text(json.dumps(d))
 
 
-def _frozen(v):
-    v[60:110] = v[60]
+def _frozen(v):  # 3.3 s at 30 fps: past the engine's frozen_max_s of 2 s, while the action goes on
+    v[60:160] = v[60]
 
 
 def _spike(v):
@@ -342,7 +342,7 @@ DEFECTS = [
         "values.finite",
     ),
     (
-        "state frozen 50 frames",
+        "state frozen 100 frames",
         ALL,
         lambda ds, v: _edit_column(ds, v, "observation.state", _frozen),
         "values.state_frozen",
@@ -433,9 +433,9 @@ def _write(tmp_path: Path, name: str = "ds", **kw) -> Path:
     return foreign.write_v3(tmp_path / name, fps=FPS, **kw)
 
 
-def _frozen_state(e, st, ac):  # 45 identical frames in the middle of episode 0
+def _frozen_state(e, st, ac):  # 80 identical frames (2.7 s) in the middle of episode 0
     if e == 0:
-        st[40:85] = st[40]
+        st[20:100] = st[20]
 
 
 def _spike_in_action(e, st, ac):
@@ -524,7 +524,7 @@ def test_motion_checks_read_the_features_named_like_state_and_action(tmp_path, s
     ds = _write(tmp_path, state_key=state, action_key=action, lengths=(120, 100), edit=_frozen_state)
     rep = _run(ds)
     assert _failed(rep) == {"values.state_frozen": 1}, [f.line() for f in rep.failures]
-    assert f"frames 40..79 {state}" in _lines(rep, "values.state_frozen")[0]
+    assert f"frames 20.. {state}" in _lines(rep, "values.state_frozen")[0]
     assert any(read in n for n in rep.notes), rep.notes
     rep = _run(_write(tmp_path, "spike", state_key=state, action_key=action, edit=_spike_in_action))
     assert _failed(rep) == {"values.spike": 1} and f"frame 50 {action}[2]" in _lines(rep, "values.spike")[0]

@@ -77,6 +77,7 @@ NOT_APPLICABLE = {
     "values.masked_zero": "no masks: a LeRobot dataset not written by this engine",
     "values.action_lag": "needs the control mode a contract declares",
     "values.action_swap": "needs the control mode a contract declares",
+    "values.action_scale": "needs the contract's joint slots (which targets command which joints)",
     "time.timestamp": "LeRobot timestamps are checked by time.sync",
     "time.source_monotonic": "no source_timestamp_ns column",
     "time.gap": "no source_timestamp_ns column (time.sync bounds every step)",
