@@ -37,6 +37,8 @@ class TopicMessages:
     chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]]  # (chunk bytes as uint8, data start, data length)
     order: np.ndarray  # permutation of the concatenated chunk entries into log-time order
     _flat_cache: tuple | None = None
+    encoding: str = "cdr"  # the channel's message encoding
+    schema: object = None  # the channel's mcap Schema record (None: a schemaless channel)
 
     def __len__(self) -> int:
         return len(self.log_ns)
@@ -129,7 +131,7 @@ def _rows(bufs: list[np.ndarray], which: np.ndarray, start: np.ndarray, width: i
 @dataclass
 class IndexedBag:
     topics: dict[str, TopicMessages]  # every topic of the file(s), requested or not, with its type
-    typestore: object  # rosbags typestore with the files' schemas registered
+    typestore: object  # rosbags typestore with the files' ROS 2 schemas registered (None: there are none)
 
 
 _STORES: dict[str, object] = {}  # schema set digest -> typestore: bags of one dataset share their types
@@ -199,7 +201,9 @@ def _message_index(mm, pos: int, channel: int) -> np.ndarray | None:
     return np.frombuffer(mm, dtype="<u8", count=n // 8, offset=pos + 15).reshape(-1, 2)
 
 
-def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: dict) -> bool:
+def _read_file(
+    path: Path, span: tuple[int, int] | None, into: dict, schemas: dict, any_encoding: bool = False
+) -> bool:
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
@@ -210,9 +214,10 @@ def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: di
     channels = summary.channels
     for ch in channels.values():
         sc = summary.schemas.get(ch.schema_id)
-        if ch.message_encoding != "cdr" or sc is None or sc.encoding != "ros2msg":
+        if ch.message_encoding == "cdr" and sc is not None and sc.encoding == "ros2msg":
+            schemas[sc.name] = sc.data.decode()
+        elif not any_encoding:
             return False
-        schemas[sc.name] = sc.data.decode()
     found = dict.fromkeys(channels, 0)
     parts: dict[int, list] = {c: [] for c in channels}
     for ci in summary.chunk_indexes:
@@ -254,25 +259,32 @@ def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: di
     if any(declared.get(c, 0) != n for c, n in found.items()):
         return False
     for cid, ch in channels.items():
-        msgtype = summary.schemas[ch.schema_id].name
-        into.setdefault(ch.topic, []).append((msgtype, parts[cid]))
+        sc = summary.schemas.get(ch.schema_id)
+        key = (sc.name if sc else "", ch.message_encoding, sc.encoding if sc else "", sc.data if sc else b"")
+        if not any_encoding:  # ROS 2 storage: files of one bag agree on the type name (as rosbags requires)
+            key = (key[0], "cdr", "ros2msg", b"")
+        into.setdefault(ch.topic, []).append((key, parts[cid], sc))
     return True
 
 
-def read(files: list[Path], span: tuple[int, int] | None = None) -> IndexedBag | None:
-    """Every topic of the MCAP file(s) located through their indexes, or None: read with rosbags instead."""
+def read(
+    files: list[Path], span: tuple[int, int] | None = None, any_encoding: bool = False
+) -> IndexedBag | None:
+    """Every topic of the MCAP file(s) located through their indexes, or None: read with rosbags instead.
+    `any_encoding`: channels of every message encoding (JSON, protobuf, ...), not only ROS 2 CDR."""
     per_topic: dict[str, list] = {}
     schemas: dict[str, str] = {}
     try:
         for f in files:
-            if not _read_file(f, span, per_topic, schemas):
+            if not _read_file(f, span, per_topic, schemas, any_encoding):
                 return None
         topics: dict[str, TopicMessages] = {}
         for topic, entries in per_topic.items():
-            types = {t for t, _ in entries}
-            if len(types) != 1:
+            kinds = {k for k, _, _ in entries}  # one type, encoding and schema per topic across files
+            if len(kinds) != 1:
                 return None
-            pieces = [p for _, ps in entries for p in ps]
+            (msgtype, encoding, _, _), sc = kinds.pop(), entries[0][2]
+            pieces = [p for _, ps, _ in entries for p in ps]
             if pieces:
                 log = np.concatenate([p[1] for p in pieces])
                 pos = np.concatenate([np.full(len(p[1]), k, dtype=np.int64) for k, p in enumerate(pieces)])
@@ -281,7 +293,7 @@ def read(files: list[Path], span: tuple[int, int] | None = None) -> IndexedBag |
             else:
                 log, order = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
             chunks = [(p[0], p[2], p[3]) for p in pieces]
-            topics[topic] = TopicMessages(types.pop(), log[order], chunks, order)
-        return IndexedBag(topics, _typestore_for(schemas))
+            topics[topic] = TopicMessages(msgtype, log[order], chunks, order, encoding=encoding, schema=sc)
+        return IndexedBag(topics, _typestore_for(schemas) if schemas or not any_encoding else None)
     except Exception:  # a damaged or unusual file: rosbags reads it and reports what is wrong
         return None

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import batch_decode, mcap_index
+from . import batch_decode, mcap_index, static
 from .paths import PathError, VectorConverter, compile_path, joint_indices, raw_getter, resolve
 from .ranges import MAX_COLUMNS as MAX_RANGE_COLUMNS
 from .ranges import RangeAccumulator
@@ -272,6 +272,10 @@ def episodes(path: Path, fmt: str, split: dict | None = None) -> list[EpisodeRef
                 if v == split["value"]:
                     marks.append(t)
         start, end = reader.start_time, reader.end_time + 1
+        if start == 0:  # static messages latched at 0 (adapters.static): the episodes begin with the rest
+            later = next((t for _, t, _ in reader.messages(start=1)), None)
+            start = later if later is not None and later >= static.WALL_CLOCK_NS else start
+            marks = [m for m in marks if m >= start]
     finally:
         reader.close()
     bounds = sorted({start, *marks, end})
@@ -282,7 +286,12 @@ def episodes(path: Path, fmt: str, split: dict | None = None) -> list[EpisodeRef
 
 
 def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions | None = None) -> RawEpisode:
-    opts = opts or ReadOptions()
+    ep = _read(ref, requests, opts or ReadOptions())
+    static.settle(ep)  # messages latched at log time 0 hold from the start, not from 1970
+    return ep
+
+
+def _read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> RawEpisode:
     keep_image_bytes = opts.keep_image_bytes
     ep = RawEpisode(str(ref.source), ref.episode_id, ref.format)
     if opts.indexed_mcap and ref.source.suffix != ".bag":
@@ -652,11 +661,20 @@ def audit(path: Path, progress=None) -> dict:
         declared_of: dict[str, int] = {}
         for c in conns:
             declared_of[c.topic] = declared_of.get(c.topic, 0) + int(c.msgcount)
+        every = {t: np.asarray(v, dtype=np.int64) for t, v in times.items()}
+        real = static.recording_start(list(every.values()))  # None unless some are static at log time 0
         for topic in sorted(declared_of):
             c = next(c for c in conns if c.topic == topic)
-            ts = np.asarray(times[topic], dtype=np.int64)
+            ts = every[topic]
             entry = {"name": topic, "type": c.msgtype, "count": int(len(ts)), "declared": declared_of[topic]}
-            entry.update(_rate(ts))
+            n_static = int((ts == 0).sum()) if real is not None else 0
+            entry.update(_rate(ts[ts > 0] if n_static else ts))
+            if n_static:
+                entry["static"] = n_static
+                notes.append(
+                    f"{topic}: {n_static} static message(s) logged at time 0 (latched, valid from the start): "
+                    "kept out of the span, read as stamped at the recording's start"
+                )
             if topic in first:
                 msgtype, payload = first[topic]
                 entry.update(_describe_first(reader, msgtype, payload, ros1))
@@ -672,8 +690,8 @@ def audit(path: Path, progress=None) -> dict:
             "path": str(path),
             "storage": [p.name for p in storage_files(path)],
             "episodes": 1,
-            "duration_s": (reader.end_time - reader.start_time) / 1e9 if total else 0.0,
-            "start_ns": int(reader.start_time) if total else None,
+            "duration_s": (reader.end_time - (real or reader.start_time)) / 1e9 if total else 0.0,
+            "start_ns": int(real or reader.start_time) if total else None,
             "messages": int(sum(len(v) for v in times.values())),
             "streams": topics,
             "notes": notes,

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adapters import hdf5, lerobot, rlds, ros, sniff, zarr_store
+from adapters import hdf5, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
 from adapters.types import AdapterError
 
 from .errors import EngineError
@@ -72,7 +72,9 @@ def audit_source(path: Path, progress=None) -> dict:
         return a
     fmt = detect_format(path)
     try:
-        if fmt in ros.FORMATS:
+        if fmt == "mcap":  # a ROS 2 recording goes on to adapters.ros; JSON/protobuf channels are read here
+            a = mcap_msgs.audit(path, progress)
+        elif fmt in ros.FORMATS:
             a = ros.audit(path, progress)
         elif fmt == "lerobot":
             a = lerobot.audit(path, progress)

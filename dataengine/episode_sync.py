@@ -106,12 +106,18 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
         out.errors.append(EpisodeError(raw.source, raw.episode_id, fld, code, msg))
 
     reqs = [(s, fr) for s, fr in field_requests(c)]
+    # streams of static messages only (latched at log time 0, adapters.static): valid from the start
+    static = {
+        k
+        for k, n in raw.metadata.get("static_messages", {}).items()
+        if k in raw.streams and n == len(raw.streams[k])
+    }
     # the grid: where all state streams overlap
     starts, ends = [], []
     for stream, fr in reqs:
         f = _field_of(c, fr.key)
         s = raw.streams.get(stream)
-        if f.role != "state" or s is None or len(s) == 0:
+        if f.role != "state" or s is None or len(s) == 0 or stream in static:
             continue
         st = s.stamps(f.timestamp)
         a, b = robust_span(st)
@@ -145,8 +151,13 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
             continue  # missing streams and values were reported by the reader
         vals = s.values[fr.key]
         stamps = s.stamps(f.timestamp)
+        mode = "hold" if stream in static else f.sync  # a latched value holds over the whole episode
+        if stream in static:  # from the grid's first frame, which header stamps may put before any log time
+            stamps = np.minimum(stamps, out.grid_ns[0])
         max_age = (
-            f.max_age_s
+            None
+            if stream in static
+            else f.max_age_s
             if f.max_age_s is not None
             else (None if f.sync == "hold" else default_max_age(stamps, tiers))
         )
@@ -165,7 +176,7 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
                 scaled, conv, orthonormalize=False
             )  # canonicalize measures, then projects
         out.values[fr.key] = resample(
-            stamps, vals, out.grid_ns, f.sync, max_age, stream, rotation=spec is not None
+            stamps, vals, out.grid_ns, mode, max_age, stream, rotation=spec is not None
         )
         if isinstance(f, BaseVelocityField) and out.values[fr.key].values.shape[1] == 0:
             err(fr.key, "bad_shape", f"{stream}: no values")

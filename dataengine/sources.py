@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from adapters import hdf5, lerobot, rlds, ros, sniff, zarr_store
+from adapters import hdf5, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
 from adapters.types import (
     AdapterError,
     EpisodeError,
@@ -33,7 +33,7 @@ READERS: dict[str, ModuleType] = {
     "ros1": ros,
     "ros2-sqlite3": ros,
     "ros2-mcap": ros,
-    "mcap": ros,
+    "mcap": mcap_msgs,  # ROS 2 channels only: adapters.ros, as a ROS 2 recording; else JSON/protobuf
     "hdf5": hdf5,
     "lerobot": lerobot,
     "zarr": zarr_store,
@@ -80,6 +80,7 @@ def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
         time_unit=c.source.time_unit,
         keep_image_bytes=keep_image_bytes,
         video_pairing=c.source.video_pairing,
+        stamp_paths=tuple(sorted(c.source.stamps.items())),
     )
 
 

@@ -178,6 +178,11 @@ class SourceSpec(Strict):
         "each sample's time; absent: sample index / control_hz",
     )
     time_unit: Literal["s", "ms", "us", "ns"] = "s"
+    stamps: dict[str, str] = Field(
+        default_factory=dict,
+        description="JSON/protobuf MCAP: topic -> path of the message's own stamp (a {sec, nsec} struct, or "
+        "a number in `time_unit`), where it is not at `timestamp` or `header.stamp`; read by `timestamp: header`",
+    )
     video_pairing: Literal["index", "timestamp"] = Field(
         "index",
         description="LeRobot: pair row k with the video frame at its frame_index (the order LeRobot writes "
