@@ -357,7 +357,13 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
         "rlds",
     ):  # arrays only a template can name (robosuite's `states`)
         return _from_template(layout[0], source, src.stem), notes
-    if fmt in ros.FORMATS:
+    if fmt == "mcap" and any(s.get("message_encoding") in ("json", "protobuf") for s in audit["streams"]):
+        fields, cameras, rates = _mcap_fields(audit, limits, used, notes)
+        for what, rate in rates:
+            if rate:
+                control_hz = _todo(f"{rate:.3g} (the {what} rate on the messages' own clock)")
+                break
+    elif fmt in ros.FORMATS:
         rates = []
         for s in audit["streams"]:
             name, t = s["name"], s["type"]
@@ -591,6 +597,108 @@ def _joint_state_fields(
             f["velocity"] = {"path": "velocity", "unit": _todo("rad/s (REP 103) | deg/s")}
         out.append(f)
     return out
+
+
+ACTION_TOPIC = re.compile(r"(action|cmd|command|target|goal)", re.I)
+JOINT_ARRAY = re.compile(r"(^|\.)(position|positions|joint_positions|qpos|q)$")
+
+
+def _mcap_fields(audit: dict, limits: dict, used: set[str], notes: list[str]):
+    """Streams of a JSON/protobuf MCAP by what their schema fields and names say: an array of positions
+    with a name list (by name) or on an arm-like topic (by index) as joints, a {position, orientation} pair
+    as a pose, camera messages as cameras. Grippers, single values and the rest are notes to map by hand."""
+    fields: list[dict] = []
+    cameras: list[dict] = []
+    rates: list[tuple[str, float | None]] = []
+    for s in audit["streams"]:
+        name, t = s["name"], s["type"]
+        if s["count"] == 0:
+            notes.append(f"{name} ({t}): no messages")
+            continue
+        if s.get("message_encoding") not in ("json", "protobuf", "cdr"):
+            notes.append(f"{name} ({t}): message encoding {s.get('message_encoding')!r} is not read")
+            continue
+        if s.get("image"):
+            raw = "format" not in {f["path"] for f in s.get("fields", [])} and s.get("encoding") != "jpeg"
+            cameras.append(
+                {
+                    "view": _todo("primary | wrist_left | wrist_right"),
+                    "stream": name,
+                    "encoding": "raw" if raw else "jpeg",
+                    **({} if s.get("has_header") else {"timestamp": "receive"}),
+                }
+            )
+            continue
+        side = _side(name)
+        stamp = {} if s.get("has_header") else {"timestamp": "receive"}
+        if s.get("static"):
+            stamp = {**stamp, "sync": "hold"}
+        action = bool(ACTION_TOPIC.search(name))
+        groups = {g["path"]: g for g in s.get("ranges", [])}
+        mapped = False
+        for path, g in groups.items():
+            width = len(g["min"])
+            names = (
+                (s.get("name_lists") or {}).get(path.rpartition(".")[0]) if g.get("names") is None else None
+            )
+            if g.get("names") is not None:  # scalars of one sub-message
+                keys = g["names"]
+                orient = path.rsplit(".", 1)[0] + ".orientation" if "." in path else "orientation"
+                if path.endswith("position") and keys == ["x", "y", "z"] and orient in groups:
+                    fields.append(
+                        {
+                            "name": _unique(_ident(name), used),
+                            "kind": "pose",
+                            "role": "action" if action else "state",
+                            "stream": name,
+                            **stamp,
+                            "target": f"{side}.eef" if side else _todo("right.eef | left.eef"),
+                            "position": {"path": path, "unit": _todo("m | mm")},
+                            "orientation": {
+                                "path": orient,
+                                "rotation": {"convention": "quat", "order": "xyzw"},
+                            },
+                            "frame": {
+                                "parent": _todo("base_link (the canonical frame) | a frame under `frames:`")
+                            },
+                            **({"action": {"type": _todo("pose_target | delta")}} if action else {}),
+                        }
+                    )
+                    mapped = True
+                continue
+            if not JOINT_ARRAY.search(path) or width < 2 or NOT_JOINTS.search(name + " " + path):
+                continue
+            if names is None and not re.search(r"(arm|joint)", name + path, re.I):
+                continue
+            cols = list(range(min(width, ARM_WIDTH)))
+            f = {
+                "name": _unique(_ident(name), used),
+                "kind": "joints",
+                "role": "action" if action else "state",
+                "stream": name,
+                **stamp,
+                "path": path,
+                "select": {"names": names[: len(cols)]} if names else {"indices": cols},
+                "unit": _unit_todo(g, cols, names, limits, "rad | deg | m"),
+                "target": f"{side}.joints"
+                if side
+                else _todo("right.joints | left.joints | body.torso | ..."),
+            }
+            if action:
+                f["action"] = {"type": "joint_target"}
+            else:
+                vel = groups.get(path.rpartition(".")[0] + ".velocity" if "." in path else "velocity")
+                if vel is not None and len(vel["min"]) == width:
+                    f["velocity"] = {"path": vel["path"], "unit": _todo("rad/s | deg/s")}
+                rates.append(("joint state", s.get("header_rate_hz") or s.get("rate_hz")))
+            if width > ARM_WIDTH:
+                notes.append(f"{name}: {width} values at {path}; the draft maps the first {ARM_WIDTH}")
+            fields.append(f)
+            mapped = True
+        if not mapped:
+            what = ", ".join(f"{p} ({len(g['min'])})" for p, g in groups.items()) or "no numeric values"
+            notes.append(f"{name} ({t}): {what}: map it by hand")
+    return fields, cameras, rates
 
 
 def _rlds_fields(audit: dict, limits: dict, used: set[str], notes: list[str], language: dict):

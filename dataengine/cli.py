@@ -221,7 +221,7 @@ def _print_audit(a: dict) -> None:
             det.append(f"declared {s['declared']}")
         t.add_row(
             s["name"],
-            str(s.get("type")),
+            str(s.get("type")) + (f" ({s['message_encoding']})" if s.get("message_encoding") else ""),
             str(s.get("shape", "")) if s.get("shape") is not None else "",
             str(s.get("count", "")),
             _rates(rate, hdr),

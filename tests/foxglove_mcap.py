@@ -40,7 +40,11 @@ def trajectory(n: int, hz: float) -> dict:
 def _jpeg(k: int) -> bytes:
     import cv2
 
-    img = np.full((48, 64, 3), (k * 37) % 255, dtype=np.uint8)
+    img = np.zeros((48, 64, 3), dtype=np.uint8)
+    img[:, :, 1] = np.linspace(40, 200, 64, dtype=np.uint8)[
+        None, :
+    ]  # never flat (pass 2 refuses flat frames)
+    cv2.putText(img, str(k), (4, 36), cv2.FONT_HERSHEY_SIMPLEX, 0.9, (255, 255, 255), 2)
     ok, buf = cv2.imencode(".jpg", img)
     assert ok
     return buf.tobytes()
@@ -133,7 +137,7 @@ def _messages(tr: dict, hz: float, camera: bool):
         out.append(
             ("/right-ee-state", "abc.Gripper", log, {"timestamp": stamp(st), "position": [tr["grip"][k]]})
         )
-        pose = {"position": {"x": 0.3 + 0.01 * k, "y": 0.0, "z": 0.2},
+        pose = {"position": {"x": 0.3 + 0.05 * np.sin(tr["t"][k]), "y": 0.0, "z": 0.2},
                 "orientation": {"x": 0.0, "y": 0.0, "z": 0.0, "w": 1.0}}  # fmt: skip
         out.append(("/right-ee-pose", "foxglove.PoseInFrame", log,
                     {"timestamp": stamp(st), "frame_id": "base", "pose": pose}))  # fmt: skip
