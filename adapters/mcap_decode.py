@@ -35,7 +35,10 @@ def proto_class(name: str, data: bytes) -> type:
     cls = _PROTO_CLASSES.get(key)
     if cls is not None:
         return cls
-    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    try:
+        from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+    except ImportError:  # an optional dependency; the engine refuses such a source before reading it
+        raise DecodeError("protobuf messages need the protobuf package, which is not installed") from None
 
     try:
         fds = descriptor_pb2.FileDescriptorSet.FromString(bytes(data))

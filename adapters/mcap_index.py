@@ -106,6 +106,15 @@ class RawMessages(Sequence):
     def lengths(self) -> np.ndarray:
         return self._length
 
+    def tolist(self) -> list[bytes]:
+        """Every message as bytes: each chunk copied once, then sliced (no NumPy scalar per message)."""
+        whole = [b.tobytes() for b in self._bufs]
+        ends = self._start + self._length
+        return [
+            whole[w][a:e]
+            for w, a, e in zip(self._which.tolist(), self._start.tolist(), ends.tolist(), strict=True)
+        ]
+
     def packed(self) -> np.ndarray | None:
         if len(self) == 0 or not (self._length == self._length[0]).all():
             return None
@@ -137,7 +146,7 @@ class IndexedBag:
 _STORES: dict[str, object] = {}  # schema set digest -> typestore: bags of one dataset share their types
 
 
-def _typestore_for(schemas: dict[str, str]):
+def typestore_for(schemas: dict[str, str]):
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     digest = hashlib.sha256(repr(sorted(schemas.items())).encode()).hexdigest()
@@ -159,6 +168,9 @@ def _typestore_for(schemas: dict[str, str]):
             store.register(types)
         _STORES[digest] = store
     return store
+
+
+_typestore_for = typestore_for  # the name tests/test_mcap_index.py knows
 
 
 def _u64(buf, pos: int) -> int:
@@ -294,6 +306,6 @@ def read(
                 log, order = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
             chunks = [(p[0], p[2], p[3]) for p in pieces]
             topics[topic] = TopicMessages(msgtype, log[order], chunks, order, encoding=encoding, schema=sc)
-        return IndexedBag(topics, _typestore_for(schemas) if schemas or not any_encoding else None)
+        return IndexedBag(topics, typestore_for(schemas) if schemas or not any_encoding else None)
     except Exception:  # a damaged or unusual file: rosbags reads it and reports what is wrong
         return None

@@ -14,6 +14,7 @@ the log time.
 from __future__ import annotations
 
 import base64
+import itertools
 import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -25,7 +26,7 @@ import numpy as np
 from . import mcap_index, static
 from .mcap_decode import ENCODINGS, DecodeError, MessageDecoders
 from .paths import PathError, joint_indices, parse_path
-from .ranges import MAX_COLUMNS, RangeAccumulator
+from .ranges import MAX_COLUMNS, RangeAccumulator, rate_stats
 from .types import AdapterError, EpisodeRef, ImageRef, ImageStream, RawEpisode, RawStream, ReadOptions
 
 FORMATS = ("mcap",)
@@ -82,6 +83,15 @@ def is_ros2(path: Path) -> bool:
     return all(enc == "cdr" and senc == "ros2msg" for _, enc, senc in channels(path))
 
 
+def optional_modules(path: Path) -> list[tuple[str, str]]:
+    """(module, why) for what the file's channels need beyond the core: protobuf for protobuf messages."""
+    try:
+        encodings = {enc for _, enc, _ in channels(path)} if path.is_file() else set()
+    except AdapterError:
+        return []  # the reader says what is wrong with it
+    return [("google.protobuf", "its protobuf channels")] if "protobuf" in encodings else []
+
+
 def topics(path: Path) -> tuple[dict[str, Topic], object]:
     """Every topic of the file, and the rosbags typestore of its ROS 2 schemas (or None)."""
     bag = mcap_index.read([path], None, any_encoding=True)
@@ -118,7 +128,7 @@ def _scan(path: Path) -> tuple[dict[str, Topic], object]:
         for t, (sc, enc, log, raws) in found.items()
     }
     ros2 = {t.msgtype: t.schema.data.decode() for t in out.values() if t.encoding == "cdr" and t.schema}
-    store = mcap_index._typestore_for(ros2) if ros2 else None
+    store = mcap_index.typestore_for(ros2) if ros2 else None
     return out, store
 
 
@@ -177,6 +187,49 @@ def getter(path: str):
     return get
 
 
+def fast_getter(path: str, first):
+    """`getter(path)` made of C-level item/attribute getters, for a topic whose first message resolves:
+    JSON dicts and lists index by key or position, protobuf messages by attribute. Raises what those
+    raise (KeyError, AttributeError, IndexError, TypeError): the caller then resolves message by message."""
+    getter(path)(first)  # the path is checked on the first message: a protobuf method is no field
+    steps = []
+    obj_is_dict = isinstance(first, dict)
+    for kind, arg in parse_path(path):
+        if kind == "attr" and not obj_is_dict:
+            steps.append(operator.attrgetter(arg))
+        else:
+            steps.append(operator.itemgetter(slice(*arg) if kind == "slice" else arg))
+    if not steps:
+        return lambda m: m
+    if len(steps) == 1:
+        return steps[0]
+    if len(steps) == 2:
+        a, b = steps
+        return lambda m: b(a(m))
+
+    def get(m):
+        for step in steps:
+            m = step(m)
+        return m
+
+    return get
+
+
+def resolve_all(path: str, msgs: list) -> list:
+    """`path` in every message: the fast getter when the topic is regular, else one by one (raises
+    Missing or PathError for the first message that lacks it)."""
+    if not msgs:
+        return []
+    get = getter(path)
+    try:
+        fast = fast_getter(path, msgs[0])
+        return list(map(fast, msgs))
+    except Missing:
+        raise
+    except (KeyError, AttributeError, IndexError, TypeError):
+        return [get(m) for m in msgs]
+
+
 _VECTOR = (("x", "y", "z", "w"), ("x", "y", "z"), ("x", "y", "theta"))
 
 
@@ -212,14 +265,18 @@ def _batch(values: list) -> np.ndarray:
         return np.asarray(values, dtype=np.float64)[:, None]
     if isinstance(first, np.ndarray):
         return np.stack(values).astype(np.float64).reshape(len(values), -1)
-    if isinstance(first, list):
-        return np.asarray(values, dtype=np.float64).reshape(len(values), -1)  # ragged: ValueError
-    keys = _vector_keys_safe(first)
+    keys = None if isinstance(first, list) else _vector_keys_safe(first)
     if keys is not None:
         get = operator.itemgetter(*keys) if isinstance(first, dict) else operator.attrgetter(*keys)
-        return np.asarray([get(v) for v in values], dtype=np.float64)
-    if hasattr(first, "__len__") and not isinstance(first, (str, bytes, dict)):  # protobuf repeated
-        return np.asarray([list(v) for v in values], dtype=np.float64).reshape(len(values), -1)
+        return np.asarray(list(map(get, values)), dtype=np.float64)
+    if hasattr(first, "__len__") and not isinstance(
+        first, (str, bytes, dict)
+    ):  # JSON list, protobuf repeated
+        width = len(first)
+        if any(len(v) != width for v in values):
+            raise ValueError("values of different widths")
+        flat = np.fromiter(itertools.chain.from_iterable(values), dtype=np.float64, count=len(values) * width)
+        return flat.reshape(len(values), width)
     raise TypeError(type(first).__name__)
 
 
@@ -239,12 +296,11 @@ def _stamp_parts(v) -> tuple[str, str] | None:
 def stamps(msgs: list, path: str, scale_ns: float) -> np.ndarray:
     """int64 ns of the stamp at `path` in every message: a {sec, nsec}-like struct, or a number in the
     source's time unit. Raises Missing or PathError."""
-    get = getter(path)
-    vals = [get(m) for m in msgs]
+    vals = resolve_all(path, msgs)
     parts = _stamp_parts(vals[0]) if vals else None
     if parts is not None:
         pick = operator.itemgetter(*parts) if isinstance(vals[0], dict) else operator.attrgetter(*parts)
-        sn = np.asarray([pick(v) for v in vals], dtype=np.int64).reshape(-1, 2)
+        sn = np.asarray(list(map(pick, vals)), dtype=np.int64).reshape(-1, 2)
         return sn[:, 0] * 1_000_000_000 + sn[:, 1]
     if vals and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
         return np.round(np.asarray(vals, dtype=np.float64) * scale_ns).astype(np.int64)
@@ -292,15 +348,15 @@ def extract(req, msgs: list, topic: str, msgtype: str) -> tuple[np.ndarray, tupl
                 _missing_msg(topic, msgtype, req.path, e),
             )
     try:  # regular messages (the same width, the same name list): one step per field
-        values = [get(m) for m in msgs]
+        values = resolve_all(req.path, msgs)
         arr = _batch(values) if values else np.zeros((0, 0))
         if req.names:
             head = req.path.rpartition(".")[0]
-            gn = getter(f"{head}.name" if head else "name")
-            names = [list(gn(m)) for m in msgs]
-            if not all(n == names[0] for n in names):
+            names = resolve_all(f"{head}.name" if head else "name", msgs)
+            n0 = list(names[0])
+            if not all(n == n0 for n in names):  # compared in C, list to list or to a repeated field
                 raise ValueError("name lists differ")
-            idx, missing = joint_indices(names[0], req.names)
+            idx, missing = joint_indices(n0, req.names)
             if missing or max(idx) >= arr.shape[1]:
                 raise ValueError("not every name")
             arr = arr[:, idx]
@@ -380,7 +436,7 @@ def _image_view(m) -> SimpleNamespace:
 
 
 def _images(ep, req, msgs, keep_bytes: bool) -> list[ImageRef] | None:
-    from .ros import _image_ref, image_problem
+    from .ros import image_problem, image_ref
 
     if not msgs:
         return []
@@ -389,7 +445,7 @@ def _images(ep, req, msgs, keep_bytes: bool) -> list[ImageRef] | None:
     if why is not None:
         ep.error(req.stream, "unsupported_encoding", f"{req.stream}: {why}")
         return None
-    return [_image_ref(v, keep_bytes, req.stream, i) for i, v in enumerate(views)]
+    return [image_ref(v, keep_bytes, req.stream, i) for i, v in enumerate(views)]
 
 
 # --- reading ----------------------------------------------------------------------------------------------
@@ -477,7 +533,9 @@ def read(ref: EpisodeRef, requests, opts: ReadOptions | None = None) -> RawEpiso
         if ref.key is not None:  # a split episode: its span, and the static messages valid in every one
             a, b = ref.key
             keep = np.flatnonzero(((t.log_ns >= a) & (t.log_ns < b)) | ((t.log_ns == 0) & wall))
-        raws = t.raws if len(keep) == len(t.log_ns) else [t.raws[int(i)] for i in keep]
+        raws = t.raws.tolist() if hasattr(t.raws, "tolist") else list(t.raws)  # requested topics only
+        if len(keep) != len(raws):
+            raws = [raws[i] for i in keep.tolist()]
         try:
             msgs = _decode(t, store, raws)
         except DecodeError as e:
@@ -645,12 +703,6 @@ def _json_fields(doc, prefix: str, depth: int) -> list[dict]:
     return out
 
 
-def _rate(ts: np.ndarray) -> dict:
-    from .ros import _rate as ros_rate
-
-    return ros_rate(ts)
-
-
 def audit(path: Path, progress=None) -> dict:
     """Topics with schema, encoding, count, rate and span, the schema's fields, JointState-like names and
     numeric value ranges; static messages are said and kept out of the span."""
@@ -678,7 +730,7 @@ def audit(path: Path, progress=None) -> dict:
             "count": int(len(log)),
             "declared": int(len(log)),
         }
-        entry.update(_rate(live))
+        entry.update(rate_stats(live))
         if n_static:
             entry["static"] = n_static
             notes.append(
@@ -735,7 +787,7 @@ def _describe(entry: dict, msgs: list, t: Topic) -> None:
         entry["stamp_path"] = stamp
         try:
             st = stamps(msgs, stamp, 1e9)
-            rate = _rate(st[st > 0])["rate_hz"]
+            rate = rate_stats(st[st > 0])["rate_hz"]
             if rate:  # from every k-th message: k times the sampled rate
                 entry["header_rate_hz"] = rate * max(1, len(t.log_ns) // RANGE_MESSAGES)
         except (Missing, PathError, ValueError, TypeError):

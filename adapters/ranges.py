@@ -47,6 +47,20 @@ def _list(a: np.ndarray) -> list[float | None]:
     return [float(x) if np.isfinite(x) else None for x in a]
 
 
+def rate_stats(ts: np.ndarray) -> dict:
+    """Rate (1 / median dt), dt percentiles and span of message times (int64 ns), in any order."""
+    if len(ts) < 2:
+        return {"rate_hz": None, "dt_p5_s": None, "dt_p95_s": None, "span_s": 0.0}
+    dt = np.diff(np.sort(ts)) / 1e9
+    med = float(np.median(dt))
+    return {
+        "rate_hz": (1.0 / med) if med > 0 else None,
+        "dt_p5_s": float(np.percentile(dt, 5)),
+        "dt_p95_s": float(np.percentile(dt, 95)),
+        "span_s": float((ts.max() - ts.min()) / 1e9),
+    }
+
+
 def column_ranges(rows) -> dict | None:
     acc = RangeAccumulator()
     acc.add(rows)

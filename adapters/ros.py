@@ -26,7 +26,7 @@ import numpy as np
 from . import batch_decode, mcap_index, static
 from .paths import PathError, VectorConverter, compile_path, joint_indices, raw_getter, resolve
 from .ranges import MAX_COLUMNS as MAX_RANGE_COLUMNS
-from .ranges import RangeAccumulator
+from .ranges import RangeAccumulator, rate_stats
 from .types import (
     AdapterError,
     EpisodeRef,
@@ -386,11 +386,10 @@ def _read_indexed(
                 col.header = stamps
                 if keep_bytes:
                     col.frames = [
-                        _image_ref(deserialize(r, tm.msgtype), True, req.stream, i)
-                        for i, r in enumerate(raws)
+                        image_ref(deserialize(r, tm.msgtype), True, req.stream, i) for i, r in enumerate(raws)
                     ]
                 elif first is not None:
-                    enc = _image_ref(first, False, req.stream, 0).encoding
+                    enc = image_ref(first, False, req.stream, 0).encoding
                     col.frames = [ImageRef(enc, key=req.stream, index=i) for i in range(len(tm))]
         elif req.image:
             col.recv = []
@@ -427,7 +426,7 @@ def image_problem(msg) -> str | None:
     return None
 
 
-def _image_ref(msg, keep_bytes: bool, stream: str, index: int) -> ImageRef:
+def image_ref(msg, keep_bytes: bool, stream: str, index: int) -> ImageRef:
     if getattr(msg, "format", None) is not None:
         enc = "png" if bytes(msg.data[:4]) == b"\x89PNG" else "jpeg"
         return ImageRef(enc, data=bytes(msg.data) if keep_bytes else None, key=stream, index=index)
@@ -474,7 +473,7 @@ def _ingest(
             st = _stamp_of(m)
             col.header.append(st if st is not None else t)
             col.has_header &= st is not None
-            col.frames.append(_image_ref(m, keep_bytes, col.req.stream, len(col.frames)))
+            col.frames.append(image_ref(m, keep_bytes, col.req.stream, len(col.frames)))
             continue
         col.recv.append(t)
         if msg is None:  # hot path: keep the bytes; they are decoded in one batch at the end
@@ -668,7 +667,7 @@ def audit(path: Path, progress=None) -> dict:
             ts = every[topic]
             entry = {"name": topic, "type": c.msgtype, "count": int(len(ts)), "declared": declared_of[topic]}
             n_static = int((ts == 0).sum()) if real is not None else 0
-            entry.update(_rate(ts[ts > 0] if n_static else ts))
+            entry.update(rate_stats(ts[ts > 0] if n_static else ts))
             if n_static:
                 entry["static"] = n_static
                 notes.append(
@@ -683,7 +682,7 @@ def audit(path: Path, progress=None) -> dict:
             if entry.get("has_header") and len(heads[topic]) == len(ts):
                 hdr = _header_stamps(heads[topic], ros1)
                 if hdr is not None:
-                    entry["header_rate_hz"] = _rate(hdr)["rate_hz"]
+                    entry["header_rate_hz"] = rate_stats(hdr)["rate_hz"]
             topics.append(entry)
         return {
             "format": "ros1" if ros1 else ("mcap" if path.suffix == ".mcap" else "ros2"),
@@ -764,19 +763,6 @@ def _header_stamps(heads: list[bytes], ros1: bool) -> np.ndarray | None:
     if (nsec >= 1_000_000_000).any():
         return None
     return sec * 1_000_000_000 + nsec
-
-
-def _rate(ts: np.ndarray) -> dict:
-    if len(ts) < 2:
-        return {"rate_hz": None, "dt_p5_s": None, "dt_p95_s": None, "span_s": 0.0}
-    dt = np.diff(np.sort(ts)) / 1e9
-    med = float(np.median(dt))
-    return {
-        "rate_hz": (1.0 / med) if med > 0 else None,
-        "dt_p5_s": float(np.percentile(dt, 5)),
-        "dt_p95_s": float(np.percentile(dt, 95)),
-        "span_s": float((ts.max() - ts.min()) / 1e9),
-    }
 
 
 def _describe_first(reader, msgtype: str, payload, ros1: bool) -> dict:

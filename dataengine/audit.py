@@ -73,6 +73,9 @@ def audit_source(path: Path, progress=None) -> dict:
     fmt = detect_format(path)
     try:
         if fmt == "mcap":  # a ROS 2 recording goes on to adapters.ros; JSON/protobuf channels are read here
+            from .sources import require_for
+
+            require_for(mcap_msgs, path)
             a = mcap_msgs.audit(path, progress)
         elif fmt in ros.FORMATS:
             a = ros.audit(path, progress)

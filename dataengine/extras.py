@@ -18,7 +18,7 @@ EXTRA_OF = {
     "ray": "cluster",
     "transformers": "model",
     "safetensors": "model",
-    "google": "rlds",  # google.protobuf
+    "google": "protobuf",  # google.protobuf: protobuf MCAP channels; [rlds] installs it too
     "google_crc32c": "rlds",
 }
 
@@ -36,13 +36,14 @@ def missing_extra_message(e: ImportError, what: str = "this command") -> str | N
     return f"{what} needs {name}, from the [{extra}] extra: {install_hint(extra)}"
 
 
-def require(module: str, what: str) -> None:
-    """Refuse now, in one line, when `module` (an optional dependency) is not installed."""
+def require(module: str, what: str, extra: str | None = None) -> None:
+    """Refuse now, in one line, when `module` (an optional dependency) is not installed; `extra` names the
+    extra to install when it is not the module's own (a format that needs more than that module)."""
     try:
         found = importlib.util.find_spec(module) is not None
     except (ImportError, ValueError):
         found = False
     if not found:
         top = module.split(".")[0]
-        extra = EXTRA_OF.get(top, "all")
+        extra = extra or EXTRA_OF.get(top, "all")
         raise EngineError(f"{what} needs {module}, from the [{extra}] extra: {install_hint(extra)}")

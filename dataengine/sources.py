@@ -46,6 +46,7 @@ class SourceError(EngineError):
 
 
 NEEDS = {"rlds": ("google.protobuf", "google_crc32c")}  # format -> optional modules its reader imports
+EXTRA_FOR = {"rlds": "rlds"}  # format -> the extra that installs all of them
 
 
 def reader_for(fmt: str) -> ModuleType:
@@ -54,8 +55,14 @@ def reader_for(fmt: str) -> ModuleType:
     except KeyError:
         raise SourceError(f"no reader for source format {fmt!r}; known: {', '.join(READERS)}") from None
     for module in NEEDS.get(fmt, ()):  # refused here, not as every episode's read error
-        require(module, f"reading {fmt} sources")
+        require(module, f"reading {fmt} sources", EXTRA_FOR.get(fmt))
     return mod
+
+
+def require_for(mod: ModuleType, path: Path) -> None:
+    """Refuse a source whose content needs an optional module (an MCAP file's protobuf channels)."""
+    for module, what in getattr(mod, "optional_modules", lambda p: ())(path):
+        require(module, f"{path}: reading {what}")
 
 
 def resolve_files(lc: LoadedContract) -> list[Path]:
@@ -106,6 +113,7 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
         if wrong:  # a reader that copes with the other format would hide the contract's mistake
             raise SourceError(wrong)
         try:
+            require_for(mod, path)
             refs.extend(mod.episodes(path, c.source.format, split))
             if mod in (lerobot, rlds):  # metadata that disagrees with the files, damaged shards
                 problems.extend(mod.dataset_problems(path))

@@ -369,3 +369,23 @@ def test_static_messages_in_a_ros2_mcap_hold_from_the_start(tmp_path):
     a = pq.read_table(tmp_path / "ds/meta/manifest.parquet").to_pylist()[0]["retained_start"]
     np.testing.assert_allclose(st[:, lay.slice("right.joints")][:, :6], q[a : a + len(st)], atol=2e-6)
     np.testing.assert_allclose(st[:, lay.slice("body.aux")][:, :2], [fm.CALIBRATION] * len(st), atol=1e-7)
+
+
+def test_protobuf_channels_need_the_protobuf_extra_and_json_needs_none(tmp_path):
+    from test_extras import _run_hidden
+
+    for enc in ENCODINGS:
+        (tmp_path / enc).mkdir()
+        fm.write(tmp_path / enc / "ep0.mcap", enc, seconds=2, camera=False)
+        _contract(tmp_path / enc, cameras=[])
+    r = _run_hidden(tmp_path, "plan", tmp_path / "protobuf/contract.yaml", "-o", tmp_path / "out")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
+    assert (
+        "ep0.mcap: reading its protobuf channels needs google.protobuf, from the [protobuf] extra" in lines[0]
+    )
+    assert not (tmp_path / "out").exists()
+    r = _run_hidden(tmp_path, "audit", tmp_path / "protobuf/ep0.mcap")
+    assert r.returncode == 2 and "[protobuf] extra" in r.stderr and "Traceback" not in r.stderr
+    r = _run_hidden(tmp_path, "plan", tmp_path / "json/contract.yaml", "-o", tmp_path / "out")
+    assert r.returncode == 0, r.stderr[-2000:]
