@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import static
+
 _OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x05, 0x06, 0x07
 _MSG_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, record length, channel_id, sequence, log_time, publish_time
 
@@ -262,6 +264,8 @@ def _read_file(
                 return False
             if span is not None:
                 keep = (log >= span[0]) & (log < span[1])
+                if span[0] >= static.WALL_CLOCK_NS:  # static messages (log time 0) hold in every episode
+                    keep |= log == 0
                 log, at, length = log[keep], at[keep], length[keep]
             # position in the file orders ties in log time as the file does
             parts[cid].append(

@@ -16,6 +16,7 @@ is kept as its compressed bytes (or as a lazy reference to the message).
 from __future__ import annotations
 
 import gc
+import itertools
 import sqlite3
 import struct
 from collections.abc import Iterator
@@ -345,7 +346,10 @@ def _read_into(
     conns = [c for c in reader.connections if c.topic in wanted]
     span = {} if ref.key is None else {"start": ref.key[0], "stop": ref.key[1]}
     counts = dict.fromkeys(wanted, 0)
-    for conn, t, raw in reader.messages(connections=conns, **span):
+    latched = []  # a split episode of a wall-clock recording: the static messages (log time 0) hold in it too
+    if span and span["start"] >= static.WALL_CLOCK_NS:
+        latched = list(reader.messages(connections=conns, start=0, stop=1))
+    for conn, t, raw in itertools.chain(latched, reader.messages(connections=conns, **span)):
         counts[conn.topic] += 1
         _ingest(wanted[conn.topic], conn.msgtype, t, raw, reader, ros1, keep_bytes, ep)
     expected = {c.topic: c.msgcount for c in conns}

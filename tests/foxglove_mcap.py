@@ -78,6 +78,7 @@ def proto_files():
     msg(robot, "Bimanual", [stamp, ("arms", F.TYPE_MESSAGE, rep, ".abc.ArmState")])
     msg(robot, "Gripper", [stamp, ("position", F.TYPE_DOUBLE, rep, None)])
     msg(robot, "Calibration", [("offsets", F.TYPE_DOUBLE, rep, None)])
+    msg(robot, "Marker", [stamp])
     fox = descriptor_pb2.FileDescriptorProto(
         name="foxglove/geometry.proto", package="foxglove", syntax="proto3",
         dependency=["google/protobuf/timestamp.proto"],
@@ -116,7 +117,7 @@ def descriptor_set(type_name: str) -> bytes:
 # --- the recording ----------------------------------------------------------------------------------------
 
 
-def _messages(tr: dict, hz: float, camera: bool):
+def _messages(tr: dict, hz: float, camera: bool, marks=()):
     """(topic, type, log_ns, plain dict) in log-time order; stamps as {sec, nsec}."""
     n = len(tr["t"])
     out = [("/calibration", "abc.Calibration", 0, {"offsets": CALIBRATION})]
@@ -127,6 +128,8 @@ def _messages(tr: dict, hz: float, camera: bool):
     for k in range(n):
         st = int(tr["stamps"][k])
         log = st + LAG_NS
+        if k in marks:  # an episode starts here (source.episodes: {mode: topic})
+            out.append(("/episode-start", "abc.Marker", log, {"timestamp": stamp(st)}))
         q, qd = tr["q"][k].tolist(), tr["qd"][k].tolist()
         out.append(("/right-arm-state", "abc.ArmState", log,
                     {"timestamp": stamp(st), "name": JOINTS, "position": q, "velocity": qd}))  # fmt: skip
@@ -197,12 +200,14 @@ def write(
     camera: bool = True,
     chunk_size: int = 64 * 1024,
     use_index: bool = True,
+    marks: tuple[int, ...] = (),
 ) -> dict:
-    """Write the recording in `encoding` (protobuf or json); returns its ground truth."""
+    """Write the recording in `encoding` (protobuf or json); returns its ground truth. `marks`: steps at
+    which a message on /episode-start begins an episode."""
     from mcap.writer import IndexType, Writer
 
     tr = trajectory(int(seconds * hz), hz)
-    msgs = _messages(tr, hz, camera)
+    msgs = _messages(tr, hz, camera, marks)
     classes = proto_classes() if encoding == "protobuf" else {}
     with open(path, "wb") as f:
         w = Writer(f, chunk_size=chunk_size, index_types=IndexType.ALL if use_index else IndexType.NONE,

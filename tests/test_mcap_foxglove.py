@@ -312,8 +312,9 @@ def test_the_plan_rejects_a_wrong_path_with_its_reason(tmp_path):
 # --- static messages on the ROS 2 MCAP path ---------------------------------------------------------------
 
 
-def _ros2_with_static(path: Path, n: int = 100) -> np.ndarray:
-    """A rosbag2 MCAP: JointState at 50 Hz in 2024 and one latched Float64MultiArray logged at time 0."""
+def _ros2_with_static(path: Path, n: int = 100, marks: tuple[int, ...] = ()) -> np.ndarray:
+    """A rosbag2 MCAP: JointState at 50 Hz in 2024 and one latched Float64MultiArray logged at time 0;
+    `marks`: steps at which a std_msgs/Empty on /episode-start begins an episode."""
     from rosbags.rosbag2 import StoragePlugin, Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -327,8 +328,11 @@ def _ros2_with_static(path: Path, n: int = 100) -> np.ndarray:
     m = T["std_msgs/msg/Float64MultiArray"](layout=layout, data=np.array(fm.CALIBRATION))
     w.write(cal, 0, store.serialize_cdr(m, "std_msgs/msg/Float64MultiArray"))
     q = np.stack([0.4 * np.sin(np.arange(n) / 50 + k) for k in range(6)], axis=1)
+    split = w.add_connection("/episode-start", "std_msgs/msg/Empty", typestore=store)
     for k in range(n):
         t = fm.T0 + k * 20_000_000
+        if k in marks:
+            w.write(split, t, store.serialize_cdr(T["std_msgs/msg/Empty"](), "std_msgs/msg/Empty"))
         st = T["builtin_interfaces/msg/Time"](sec=t // 10**9, nanosec=t % 10**9)
         msg = T["sensor_msgs/msg/JointState"](
             header=T["std_msgs/msg/Header"](stamp=st, frame_id=""), name=fm.JOINTS, position=q[k],
@@ -339,20 +343,23 @@ def _ros2_with_static(path: Path, n: int = 100) -> np.ndarray:
     return q
 
 
-def test_static_messages_in_a_ros2_mcap_hold_from_the_start(tmp_path):
+@pytest.mark.parametrize("split", [False, True], ids=["per_file", "split_by_topic"])
+def test_static_messages_in_a_ros2_mcap_hold_from_the_start(tmp_path, split):
     src = tmp_path / "bag"
-    q = _ros2_with_static(src)
+    q = _ros2_with_static(src, n=150, marks=(0, 75) if split else ())
     r = _cli("audit", src, "--json")
     a = json.loads(r.stdout)[0]
-    assert abs(a["duration_s"] - 99 / 50) < 0.01 and a["start_ns"] == fm.T0  # not from 1970
+    assert abs(a["duration_s"] - 149 / 50) < 0.01 and a["start_ns"] == fm.T0  # not from 1970
     assert any("/calibration: 1 static message" in n for n in a["notes"])
+    episodes = {"mode": "topic", "topic": "/episode-start"} if split else {"mode": "per_file"}
     c = _contract(
         tmp_path,
         "bag",
         cameras=[],
         source={"format": "ros2-mcap", "files": ["bag"], "revision": "test", "control_hz": 50,
-                "robot": {"name": "yam", "embodiment": "yam_test"}},  # fmt: skip
+                "robot": {"name": "yam", "embodiment": "yam_test"}, "episodes": episodes},  # fmt: skip
         control={"supervision": "joint", "action_source": "next_state"},
+        tiers={"min_length_steps": 10},
         fields=[
             {"name": "arm", "kind": "joints", "role": "state", "stream": "/joint_states", "path": "position",
              "select": {"names": fm.JOINTS}, "unit": "rad", "target": "right.joints"},
@@ -362,13 +369,34 @@ def test_static_messages_in_a_ros2_mcap_hold_from_the_start(tmp_path):
     )  # fmt: skip
     r = _cli("convert", c, "-o", tmp_path / "ds", "--workers", "1")
     assert r.returncode == 0, r.stderr + r.stdout
+
+    _check_static_episodes(tmp_path / "ds", q, [0, 75] if split else [0])
+
+
+def _check_static_episodes(ds: Path, q: np.ndarray, firsts: list[int]) -> None:
+    """Every episode retained, its joints the values written from its first step, the latched calibration
+    in every frame of every episode."""
     import ondisk
 
-    st = ondisk.vectors(ondisk.episode_table(tmp_path / "ds", 0), "observation.state")
     lay = canonical_layout()
-    a = pq.read_table(tmp_path / "ds/meta/manifest.parquet").to_pylist()[0]["retained_start"]
-    np.testing.assert_allclose(st[:, lay.slice("right.joints")][:, :6], q[a : a + len(st)], atol=2e-6)
-    np.testing.assert_allclose(st[:, lay.slice("body.aux")][:, :2], [fm.CALIBRATION] * len(st), atol=1e-7)
+    rows = pq.read_table(ds / "meta/manifest.parquet").to_pylist()
+    assert [r["status"] for r in rows] == ["retained"] * len(firsts), rows
+    for k, (row, first) in enumerate(zip(rows, firsts, strict=True)):
+        st = ondisk.vectors(ondisk.episode_table(ds, k), "observation.state")
+        a = first + row["retained_start"]
+        np.testing.assert_allclose(st[:, lay.slice("right.joints")][:, :6], q[a : a + len(st)], atol=2e-6)
+        np.testing.assert_allclose(st[:, lay.slice("body.aux")][:, :2], [fm.CALIBRATION] * len(st), atol=1e-7)
+
+
+def test_static_messages_hold_in_every_episode_of_a_split_recording(tmp_path):
+    tr = fm.write(tmp_path / "ep.mcap", "protobuf", seconds=3, camera=False, marks=(0, 75))
+    source = {"format": "mcap", "files": ["*.mcap"], "revision": "test", "control_hz": 50,
+              "robot": {"name": "yam", "embodiment": "yam_test"},
+              "episodes": {"mode": "topic", "topic": "/episode-start"}}  # fmt: skip
+    c = _contract(tmp_path, cameras=[], source=source, tiers={"min_length_steps": 10})
+    r = _cli("convert", c, "-o", tmp_path / "ds", "--workers", "1")
+    assert r.returncode == 0, r.stderr + r.stdout
+    _check_static_episodes(tmp_path / "ds", tr["q"], [0, 75])
 
 
 def test_protobuf_channels_need_the_protobuf_extra_and_json_needs_none(tmp_path):
