@@ -52,24 +52,52 @@ class Topic:
 
 
 def channels(path: Path) -> list[tuple[str, str, str]]:
-    """(topic, message encoding, schema encoding) of every channel, from the summary or by a scan."""
+    """(topic, message encoding, schema encoding) of every channel: from the summary, else by a scan of the
+    data section (of what is readable in a damaged file). AdapterError when not one channel can be read."""
     from mcap.reader import make_reader
 
     try:
         with open(path, "rb") as f:
-            r = make_reader(f)
-            summary = r.get_summary()
-            if summary is not None:
-                return [
-                    (c.topic, c.message_encoding, _schema_enc(summary.schemas.get(c.schema_id)))
-                    for c in summary.channels.values()
-                ]
-            seen = {}
-            for sc, ch, _ in r.iter_messages(log_time_order=False):
-                seen.setdefault(ch.id, (ch.topic, ch.message_encoding, _schema_enc(sc)))
-            return list(seen.values())
+            summary = make_reader(f).get_summary()
+        if summary is not None:
+            return [
+                (c.topic, c.message_encoding, _schema_enc(summary.schemas.get(c.schema_id)))
+                for c in summary.channels.values()
+            ]
+    except Exception:  # a damaged summary or footer: scan the records
+        pass
+    seen: dict[str, tuple[str, str, str]] = {}
+    try:
+        for sc, ch, _ in _records(path):
+            seen.setdefault(ch.topic, (ch.topic, ch.message_encoding, _schema_enc(sc)))
     except Exception as e:
-        raise AdapterError(f"{path}: cannot read MCAP: {type(e).__name__}: {e}") from None
+        if not seen:
+            raise AdapterError(f"{path}: cannot read MCAP: {type(e).__name__}: {e}") from None
+    return list(seen.values())
+
+
+def _records(path: Path):
+    """(schema, channel, message or None) through the data section, in file order, up to DataEnd: the
+    summary after it is not needed (and may be what is damaged). A channel is yielded once without message."""
+    from mcap.records import Channel, DataEnd, Message, Schema
+    from mcap.stream_reader import StreamReader
+
+    schemas: dict[int, object] = {}
+    chans: dict[int, object] = {}
+    with open(path, "rb") as f:
+        for rec in StreamReader(f).records:
+            if isinstance(rec, DataEnd):
+                return
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel) and rec.id not in chans:
+                chans[rec.id] = rec
+                yield schemas.get(rec.schema_id), rec, None
+            elif isinstance(rec, Message):
+                ch = chans.get(rec.channel_id)
+                if ch is None:
+                    raise AdapterError(f"message on channel {rec.channel_id}, which no record declares")
+                yield schemas.get(ch.schema_id), ch, rec
 
 
 def _schema_enc(sc) -> str:
@@ -80,7 +108,11 @@ def is_ros2(path: Path) -> bool:
     """Every channel is ROS 2 CDR with a ros2msg schema (or there is none): a ROS 2 recording."""
     if not path.is_file():
         return True  # a rosbag2 directory, or nothing: adapters.ros says what it is
-    return all(enc == "cdr" and senc == "ros2msg" for _, enc, senc in channels(path))
+    try:
+        found = channels(path)
+    except AdapterError:
+        return True  # unreadable: rosbags reads it and says what is wrong, as for any ROS 2 file
+    return all(enc == "cdr" and senc == "ros2msg" for _, enc, senc in found)
 
 
 def optional_modules(path: Path) -> list[tuple[str, str]]:
@@ -104,29 +136,22 @@ def topics(path: Path) -> tuple[dict[str, Topic], object]:
 
 
 def _scan(path: Path) -> tuple[dict[str, Topic], object]:
-    """Without a usable index: every message through the `mcap` reader, in log-time order."""
-    from mcap.reader import make_reader
-
+    """Without a usable index or summary: every message of the data section, sorted by log time (file
+    order for ties, as the indexed path)."""
     found: dict[str, tuple] = {}
     try:
-        with open(path, "rb") as f:
-            r = make_reader(f)
-            summary = r.get_summary()
-            for sc, ch, msg in r.iter_messages(log_time_order=True):
-                entry = found.setdefault(ch.topic, (sc, ch.message_encoding, [], []))
+        for sc, ch, msg in _records(path):
+            entry = found.setdefault(ch.topic, (sc, ch.message_encoding, [], []))
+            if msg is not None:
                 entry[2].append(msg.log_time)
                 entry[3].append(bytes(msg.data))
-            if summary is not None:  # channels without messages are topics too
-                for ch in summary.channels.values():
-                    found.setdefault(
-                        ch.topic, (summary.schemas.get(ch.schema_id), ch.message_encoding, [], [])
-                    )
     except Exception as e:
         raise AdapterError(f"{path}: cannot read MCAP: {type(e).__name__}: {e}") from None
-    out = {
-        t: Topic(t, sc, enc, np.asarray(log, dtype=np.int64), raws)
-        for t, (sc, enc, log, raws) in found.items()
-    }
+    out = {}
+    for t, (sc, enc, log, raws) in found.items():
+        log = np.asarray(log, dtype=np.int64)
+        order = np.argsort(log, kind="stable")
+        out[t] = Topic(t, sc, enc, log[order], [raws[i] for i in order.tolist()])
     ros2 = {t.msgtype: t.schema.data.decode() for t in out.values() if t.encoding == "cdr" and t.schema}
     store = mcap_index.typestore_for(ros2) if ros2 else None
     return out, store
@@ -501,13 +526,7 @@ def read(ref: EpisodeRef, requests, opts: ReadOptions | None = None) -> RawEpiso
     from . import ros
 
     opts = opts or ReadOptions()
-    try:
-        ros2 = is_ros2(ref.source)
-    except AdapterError as e:
-        ep = RawEpisode(str(ref.source), ref.episode_id, ref.format)
-        ep.error("", "unreadable", str(e).split(": ", 1)[-1])
-        return ep
-    if ros2:
+    if is_ros2(ref.source):
         return ros.read(ref, requests, opts)
     ep = RawEpisode(str(ref.source), ref.episode_id, ref.format)
     try:
@@ -529,41 +548,48 @@ def read(ref: EpisodeRef, requests, opts: ReadOptions | None = None) -> RawEpiso
                 f"topic {stream!r} is not in the file (topics: {', '.join(sorted(found)) or 'none'})",
             )
             continue
-        keep = np.arange(len(t.log_ns))
-        if ref.key is not None:  # a split episode: its span, and the static messages valid in every one
-            a, b = ref.key
-            keep = np.flatnonzero(((t.log_ns >= a) & (t.log_ns < b)) | ((t.log_ns == 0) & wall))
-        raws = t.raws.tolist() if hasattr(t.raws, "tolist") else list(t.raws)  # requested topics only
-        if len(keep) != len(raws):
-            raws = [raws[i] for i in keep.tolist()]
         try:
-            msgs = _decode(t, store, raws)
-        except DecodeError as e:
-            code = "unsupported_encoding" if "not one this engine reads" in str(e) else "unknown_type"
-            ep.error(stream, code, f"{stream}: {e}")
-            continue
-        recv = t.log_ns[keep]
-        header = _header(ep, stream, t.msgtype, msgs, stamp_paths.get(stream), opts)
-        if len(msgs) == 0:
-            ep.error(stream, "empty_stream", f"topic {stream!r} has no message in this episode")
-        for req in reqs:
-            if req.image:
-                frames = _images(ep, req, msgs, opts.keep_image_bytes)
-                if frames is not None:
-                    ep.images[stream] = ImageStream(
-                        stream, header if header is not None else recv, recv, frames
-                    )
-                continue
-            s = ep.streams.get(stream) or RawStream(stream, t.msgtype, header, recv)
-            for fr in req.fields:
-                vals, problem = extract(fr, msgs, stream, t.msgtype)
-                if problem:
-                    ep.error(fr.key, *problem)
-                s.values[fr.key] = vals
-            ep.streams[stream] = s
+            _read_stream(ep, t, reqs, store, ref.key, wall, stamp_paths.get(stream), opts)
+        except Exception as e:  # whatever a damaged file does to a decoder: this stream's error, not a crash
+            ep.error(stream, "unreadable", f"{stream}: cannot read: {type(e).__name__}: {e}")
     static.settle(ep)
     ep.metadata["reader"] = "mcap-" + "+".join(sorted({found[s].encoding for s in by_stream if s in found}))
     return ep
+
+
+def _read_stream(ep: RawEpisode, t: Topic, reqs: list, store, key, wall: bool, stamp_path, opts) -> None:
+    """One topic's requests into `ep`: decoded once, then each field along its path."""
+    stream = t.name
+    keep = np.arange(len(t.log_ns))
+    if key is not None:  # a split episode: its span, and the static messages valid in every one
+        a, b = key
+        keep = np.flatnonzero(((t.log_ns >= a) & (t.log_ns < b)) | ((t.log_ns == 0) & wall))
+    raws = t.raws.tolist() if hasattr(t.raws, "tolist") else list(t.raws)  # requested topics only
+    if len(keep) != len(raws):
+        raws = [raws[i] for i in keep.tolist()]
+    try:
+        msgs = _decode(t, store, raws)
+    except DecodeError as e:
+        code = "unsupported_encoding" if "not one this engine reads" in str(e) else "unknown_type"
+        ep.error(stream, code, f"{stream}: {e}")
+        return
+    recv = t.log_ns[keep]
+    header = _header(ep, stream, t.msgtype, msgs, stamp_path, opts)
+    if len(msgs) == 0:
+        ep.error(stream, "empty_stream", f"topic {stream!r} has no message in this episode")
+    for req in reqs:
+        if req.image:
+            frames = _images(ep, req, msgs, opts.keep_image_bytes)
+            if frames is not None:
+                ep.images[stream] = ImageStream(stream, header if header is not None else recv, recv, frames)
+            continue
+        s = ep.streams.get(stream) or RawStream(stream, t.msgtype, header, recv)
+        for fr in req.fields:
+            vals, problem = extract(fr, msgs, stream, t.msgtype)
+            if problem:
+                ep.error(fr.key, *problem)
+            s.values[fr.key] = vals
+        ep.streams[stream] = s
 
 
 def _header(ep, stream: str, msgtype: str, msgs: list, path: str | None, opts: ReadOptions):

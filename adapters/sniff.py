@@ -86,6 +86,15 @@ def recordings(path: Path) -> list[Path]:
 def mismatch(path: Path, declared: str) -> str | None:
     """One line when `path` is recognisably not the declared format, else None."""
     kind = detect(path)
+    if kind == "mcap" and declared == "ros2-mcap" and path.is_file():  # ROS 2 messages only, then
+        from .mcap_msgs import channels, is_ros2
+
+        if not is_ros2(path):
+            other = sorted({enc for _, enc, _ in channels(path)} - {"cdr"})
+            return (
+                f"{path}: the contract declares format ros2-mcap, but this is an MCAP file with "
+                f"{' and '.join(other)} channels (format: mcap)"
+            )
     if kind is None or declared in COMPATIBLE.get(kind, {declared}):
         return None
     fits = sorted(COMPATIBLE[kind])

@@ -417,3 +417,60 @@ def test_protobuf_channels_need_the_protobuf_extra_and_json_needs_none(tmp_path)
     assert r.returncode == 2 and "[protobuf] extra" in r.stderr and "Traceback" not in r.stderr
     r = _run_hidden(tmp_path, "plan", tmp_path / "json/contract.yaml", "-o", tmp_path / "out")
     assert r.returncode == 0, r.stderr[-2000:]
+
+
+def test_format_ros2_mcap_for_a_protobuf_mcap_is_refused_in_one_line(tmp_path):
+    fm.write(tmp_path / "ep0.mcap", "protobuf", seconds=2, camera=False)
+    source = {"format": "ros2-mcap", "files": ["*.mcap"], "revision": "test", "control_hz": 50,
+              "robot": {"name": "yam", "embodiment": "yam_test"}}  # fmt: skip
+    r = _cli("plan", _contract(tmp_path, cameras=[], source=source), "-o", tmp_path / "plan")
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert (
+        "ep0.mcap: the contract declares format ros2-mcap, but this is an MCAP file with protobuf channels"
+        in lines[0]
+    )
+    assert "(format: mcap)" in lines[0] and not (tmp_path / "plan").exists()
+
+
+@pytest.mark.parametrize("enc", ENCODINGS)
+def test_damaged_files_give_episode_errors_never_an_exception(tmp_path, enc):
+    """Byte flips and truncations anywhere in a small JSON or protobuf MCAP."""
+    good = tmp_path / "good.mcap"
+    fm.write(good, enc, seconds=1, camera=False, chunk_size=2048)
+    assert mcap_msgs.read(EpisodeRef("mcap", good, "good"), REQUESTS[:5], ReadOptions()).ok
+    data = good.read_bytes()
+    rng = np.random.default_rng(7)
+    bad = tmp_path / "bad.mcap"
+    for case in range(25):
+        b = bytearray(data)
+        if case % 5 == 4:
+            b = b[: int(rng.integers(8, len(b)))]
+        else:
+            for at in rng.integers(0, len(b), size=8):
+                b[at] ^= 0xFF
+        bad.write_bytes(bytes(b))
+        ep = mcap_msgs.read(EpisodeRef("mcap", bad, "bad"), REQUESTS[:5], ReadOptions())
+        assert all("\n" not in str(e) for e in ep.errors)
+        try:
+            mcap_msgs.audit(bad)
+        except Exception as e:  # an unreadable file is one AdapterError line
+            assert type(e).__name__ == "AdapterError" and "\n" not in str(e), repr(e)
+
+
+def test_a_damaged_summary_reads_through_the_data_section(recording, tmp_path):
+    import struct
+
+    enc, path, tr = recording
+    data = bytearray(path.read_bytes())
+    summary_start = struct.unpack_from("<Q", data, len(data) - 8 - 4 - 8 - 8)[0]
+    assert 0 < summary_start < len(data) - 37
+    for at in range(summary_start + 1, len(data) - 37, 7):  # the footer and magic stay
+        data[at] ^= 0x5A
+    bad = tmp_path / "bad_summary.mcap"
+    bad.write_bytes(bytes(data))
+    ep = _read(bad)
+    assert ep.ok, ep.errors
+    np.testing.assert_array_equal(ep.streams["/right-arm-state"].values["q"], tr["q"][:, ::-1])
+    assert len(ep.images["/top-camera"]) == len(tr["t"]) // 5
+    assert ep.metadata["static_messages"] == {"/calibration": 1}
