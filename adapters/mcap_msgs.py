@@ -105,14 +105,14 @@ def _schema_enc(sc) -> str:
 
 
 def is_ros2(path: Path) -> bool:
-    """Every channel is ROS 2 CDR with a ros2msg schema (or there is none): a ROS 2 recording."""
+    """Every channel is ROS 2 CDR (or there is none): a ROS 2 recording, for adapters.ros."""
     if not path.is_file():
         return True  # a rosbag2 directory, or nothing: adapters.ros says what it is
     try:
         found = channels(path)
     except AdapterError:
         return True  # unreadable: rosbags reads it and says what is wrong, as for any ROS 2 file
-    return all(enc == "cdr" and senc == "ros2msg" for _, enc, senc in found)
+    return all(enc == "cdr" for _, enc, _ in found)  # ros2msg or ros2idl schemas: rosbags knows both
 
 
 def optional_modules(path: Path) -> list[tuple[str, str]]:
