@@ -28,12 +28,12 @@ JOINTS = [f"joint{k}" for k in range(1, 7)]
 CALIBRATION = [0.25, -0.5]
 
 
-def trajectory(n: int, hz: float) -> dict:
+def trajectory(n: int, hz: float, t0: int = T0) -> dict:
     t = np.arange(n) / hz
     q = np.stack([0.4 * np.sin(2 * np.pi * 0.3 * t + k) + 0.1 * k for k in range(6)], axis=1)
     qd = np.stack([0.4 * 2 * np.pi * 0.3 * np.cos(2 * np.pi * 0.3 * t + k) for k in range(6)], axis=1)
     grip = 0.5 + 0.5 * np.cos(2 * np.pi * 0.2 * t)
-    stamps = T0 + np.round(t * 1e9).astype(np.int64)
+    stamps = t0 + np.round(t * 1e9).astype(np.int64)
     return {"t": t, "q": q, "qd": qd, "grip": grip, "stamps": stamps}
 
 
@@ -201,12 +201,13 @@ def write(
     chunk_size: int = 64 * 1024,
     use_index: bool = True,
     marks: tuple[int, ...] = (),
+    t0: int = T0,
 ) -> dict:
     """Write the recording in `encoding` (protobuf or json); returns its ground truth. `marks`: steps at
-    which a message on /episode-start begins an episode."""
+    which a message on /episode-start begins an episode; `t0`: the first stamp (0: simulated time)."""
     from mcap.writer import IndexType, Writer
 
-    tr = trajectory(int(seconds * hz), hz)
+    tr = trajectory(int(seconds * hz), hz, t0)
     msgs = _messages(tr, hz, camera, marks)
     classes = proto_classes() if encoding == "protobuf" else {}
     with open(path, "wb") as f:

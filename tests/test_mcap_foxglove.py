@@ -474,3 +474,18 @@ def test_a_damaged_summary_reads_through_the_data_section(recording, tmp_path):
     np.testing.assert_array_equal(ep.streams["/right-arm-state"].values["q"], tr["q"][:, ::-1])
     assert len(ep.images["/top-camera"]) == len(tr["t"]) // 5
     assert ep.metadata["static_messages"] == {"/calibration": 1}
+
+
+def test_a_recording_in_simulated_time_has_no_static_messages(tmp_path):
+    """Log times from 0 (a simulator's clock): time 0 is the first step, not a latched message."""
+    path = tmp_path / "sim.mcap"
+    tr = fm.write(path, "json", seconds=2, camera=False, t0=0)
+    ep = _read(path, REQUESTS[:5])
+    assert ep.ok and "static_messages" not in ep.metadata
+    assert ep.streams["/calibration"].recv_ns.tolist() == [0]
+    np.testing.assert_array_equal(ep.streams["/right-arm-state"].header_ns, tr["stamps"])
+    a = mcap_msgs.audit(path)
+    assert (
+        not any("static" in n for n in a["notes"])
+        and abs(a["duration_s"] - (len(tr["t"]) - 1) / 50 - 1e-3) < 1e-6
+    )
