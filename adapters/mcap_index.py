@@ -109,11 +109,12 @@ class RawMessages(Sequence):
         return self._length
 
     def tolist(self) -> list[bytes]:
-        """Every message as bytes: each chunk copied once, then sliced (no NumPy scalar per message)."""
-        whole = [b.tobytes() for b in self._bufs]
+        """Every message as bytes, sliced from memoryviews of the chunks with plain ints (no NumPy scalar
+        per message, and no copy of the chunks, which hold the other topics' messages too)."""
+        views = [memoryview(b) for b in self._bufs]
         ends = self._start + self._length
         return [
-            whole[w][a:e]
+            bytes(views[w][a:e])
             for w, a, e in zip(self._which.tolist(), self._start.tolist(), ends.tolist(), strict=True)
         ]
 

@@ -3,8 +3,8 @@ channels.
 
 A file whose every channel is ROS 2 CDR is a ROS 2 recording and goes to `adapters.ros` exactly as before.
 Any other file is read here: messages are located through the file's message indexes (adapters.mcap_index)
-or, without a usable index, by the `mcap` reader; each topic is decoded in one batch by the decoder of its
-channel's encoding (adapters.mcap_decode), and values are taken along the same dotted paths as ROS fields
+or, without a usable index or summary, by the `mcap` stream reader through the data section; each topic is
+decoded in one batch by the decoder of its channel's encoding (adapters.mcap_decode), and values are taken along the same dotted paths as ROS fields
 (`pose.position`, `arms[1].position`, `position[3]`, names from a `name` list beside an array). A field's
 `timestamp: header` is the message's own stamp: the path the contract gives for the topic, else a Foxglove
 `timestamp` or a ROS-style `header.stamp` ({sec, nsec}, {seconds, nanos}, {sec, nanosec}); without one it is
