@@ -489,3 +489,18 @@ def test_a_recording_in_simulated_time_has_no_static_messages(tmp_path):
         not any("static" in n for n in a["notes"])
         and abs(a["duration_s"] - (len(tr["t"]) - 1) / 50 - 1e-3) < 1e-6
     )
+
+
+def test_the_decoders_plug_into_the_mcap_reader(recording):
+    """MessageDecoders is an `mcap` DecoderFactory: any mcap reader decodes the file's JSON/protobuf with it."""
+    from mcap.reader import make_reader
+
+    from adapters.mcap_decode import MessageDecoders
+
+    enc, path, tr = recording
+    with open(path, "rb") as f:
+        r = make_reader(f, decoder_factories=[MessageDecoders()])
+        msgs = [m for _, _, _, m in r.iter_decoded_messages(topics=["/right-arm-state"])]
+    pos = [list(m["position"] if enc == "json" else m.position) for m in msgs]
+    np.testing.assert_array_equal(pos, tr["q"])
+    assert MessageDecoders().decoder_for("flatbuffer", None) is None  # not ours: the next factory's
