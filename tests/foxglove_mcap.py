@@ -12,6 +12,7 @@ Topics (stamps are {sec, nsec} / google.protobuf.Timestamp at `timestamp`; log t
 - /right-ee-pose     foxglove.PoseInFrame {timestamp, frame_id, pose {position, orientation}}
 - /calibration       abc.Calibration {offsets[2]}: one static message, logged at time 0
 - /top-camera        foxglove.CompressedImage {timestamp, frame_id, data, format}: JPEG at hz / 5
+- /episode-start     abc.Marker {timestamp}: at the steps `marks` names (an episode split), none by default
 """
 
 from __future__ import annotations

@@ -504,3 +504,55 @@ def test_the_decoders_plug_into_the_mcap_reader(recording):
     pos = [list(m["position"] if enc == "json" else m.position) for m in msgs]
     np.testing.assert_array_equal(pos, tr["q"])
     assert MessageDecoders().decoder_for("flatbuffer", None) is None  # not ours: the next factory's
+
+
+def test_a_file_mixing_ros2_and_protobuf_channels_reads_both(tmp_path):
+    from mcap.writer import Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    T = store.types
+    cls = fm.proto_classes()["abc.Gripper"]
+    path = tmp_path / "mixed.mcap"
+    js_def = (
+        "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n"
+    )
+    q = np.stack([np.linspace(0, 1, 20) + k for k in range(6)], axis=1)
+    with open(path, "wb") as f:
+        w = Writer(f)
+        w.start(profile="", library="tests")
+        ros_ch = w.register_channel(
+            "/joint_states",
+            "cdr",
+            w.register_schema("sensor_msgs/msg/JointState", "ros2msg", js_def.encode()),
+        )
+        pb_ch = w.register_channel(
+            "/gripper",
+            "protobuf",
+            w.register_schema("abc.Gripper", "protobuf", fm.descriptor_set("abc.Gripper")),
+        )
+        for k in range(20):
+            t = fm.T0 + k * 20_000_000
+            st = T["builtin_interfaces/msg/Time"](sec=t // 10**9, nanosec=t % 10**9)
+            m = T["sensor_msgs/msg/JointState"](
+                header=T["std_msgs/msg/Header"](stamp=st, frame_id=""),
+                name=fm.JOINTS,
+                position=q[k],
+                velocity=np.zeros(0),
+                effort=np.zeros(0),
+            )
+            w.add_message(
+                ros_ch, log_time=t, publish_time=t, data=store.serialize_cdr(m, "sensor_msgs/msg/JointState")
+            )
+            g = cls(position=[k / 20])
+            g.timestamp.seconds, g.timestamp.nanos = t // 10**9, t % 10**9
+            w.add_message(pb_ch, log_time=t, publish_time=t, data=g.SerializeToString())
+        w.finish()  # fmt: skip
+    assert not mcap_msgs.is_ros2(path)
+    ep = _read(path, [StreamRequest("/joint_states", (FieldRequest("q", "position", names=tuple(fm.JOINTS)),)),
+                      StreamRequest("/gripper", (FieldRequest("g", "position[0]"),))])  # fmt: skip
+    assert ep.ok, ep.errors
+    assert ep.metadata["reader"] == "mcap-cdr+protobuf"
+    np.testing.assert_array_equal(ep.streams["/joint_states"].values["q"], q)
+    np.testing.assert_array_equal(ep.streams["/joint_states"].header_ns, ep.streams["/gripper"].header_ns)
+    np.testing.assert_allclose(ep.streams["/gripper"].values["g"][:, 0], np.arange(20) / 20)
