@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+from . import static
+
 _OP_MESSAGE, _OP_CHUNK, _OP_MESSAGE_INDEX = 0x05, 0x06, 0x07
 _MSG_HEAD = 1 + 8 + 2 + 4 + 8 + 8  # opcode, record length, channel_id, sequence, log_time, publish_time
 
@@ -37,6 +39,8 @@ class TopicMessages:
     chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]]  # (chunk bytes as uint8, data start, data length)
     order: np.ndarray  # permutation of the concatenated chunk entries into log-time order
     _flat_cache: tuple | None = None
+    encoding: str = "cdr"  # the channel's message encoding
+    schema: object = None  # the channel's mcap Schema record (None: a schemaless channel)
 
     def __len__(self) -> int:
         return len(self.log_ns)
@@ -104,6 +108,16 @@ class RawMessages(Sequence):
     def lengths(self) -> np.ndarray:
         return self._length
 
+    def tolist(self) -> list[bytes]:
+        """Every message as bytes, sliced from memoryviews of the chunks with plain ints (no NumPy scalar
+        per message, and no copy of the chunks, which hold the other topics' messages too)."""
+        views = [memoryview(b) for b in self._bufs]
+        ends = self._start + self._length
+        return [
+            bytes(views[w][a:e])
+            for w, a, e in zip(self._which.tolist(), self._start.tolist(), ends.tolist(), strict=True)
+        ]
+
     def packed(self) -> np.ndarray | None:
         if len(self) == 0 or not (self._length == self._length[0]).all():
             return None
@@ -129,13 +143,13 @@ def _rows(bufs: list[np.ndarray], which: np.ndarray, start: np.ndarray, width: i
 @dataclass
 class IndexedBag:
     topics: dict[str, TopicMessages]  # every topic of the file(s), requested or not, with its type
-    typestore: object  # rosbags typestore with the files' schemas registered
+    typestore: object  # rosbags typestore with the files' ROS 2 schemas registered (None: there are none)
 
 
 _STORES: dict[str, object] = {}  # schema set digest -> typestore: bags of one dataset share their types
 
 
-def _typestore_for(schemas: dict[str, str]):
+def typestore_for(schemas: dict[str, str]):
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     digest = hashlib.sha256(repr(sorted(schemas.items())).encode()).hexdigest()
@@ -157,6 +171,9 @@ def _typestore_for(schemas: dict[str, str]):
             store.register(types)
         _STORES[digest] = store
     return store
+
+
+_typestore_for = typestore_for  # the name tests/test_mcap_index.py knows
 
 
 def _u64(buf, pos: int) -> int:
@@ -199,7 +216,9 @@ def _message_index(mm, pos: int, channel: int) -> np.ndarray | None:
     return np.frombuffer(mm, dtype="<u8", count=n // 8, offset=pos + 15).reshape(-1, 2)
 
 
-def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: dict) -> bool:
+def _read_file(
+    path: Path, span: tuple[int, int] | None, into: dict, schemas: dict, any_encoding: bool = False
+) -> bool:
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
@@ -210,9 +229,10 @@ def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: di
     channels = summary.channels
     for ch in channels.values():
         sc = summary.schemas.get(ch.schema_id)
-        if ch.message_encoding != "cdr" or sc is None or sc.encoding != "ros2msg":
+        if ch.message_encoding == "cdr" and sc is not None and sc.encoding == "ros2msg":
+            schemas[sc.name] = sc.data.decode()
+        elif not any_encoding:
             return False
-        schemas[sc.name] = sc.data.decode()
     found = dict.fromkeys(channels, 0)
     parts: dict[int, list] = {c: [] for c in channels}
     for ci in summary.chunk_indexes:
@@ -245,6 +265,8 @@ def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: di
                 return False
             if span is not None:
                 keep = (log >= span[0]) & (log < span[1])
+                if span[0] >= static.WALL_CLOCK_NS:  # static messages (log time 0) hold in every episode
+                    keep |= log == 0
                 log, at, length = log[keep], at[keep], length[keep]
             # position in the file orders ties in log time as the file does
             parts[cid].append(
@@ -254,25 +276,32 @@ def _read_file(path: Path, span: tuple[int, int] | None, into: dict, schemas: di
     if any(declared.get(c, 0) != n for c, n in found.items()):
         return False
     for cid, ch in channels.items():
-        msgtype = summary.schemas[ch.schema_id].name
-        into.setdefault(ch.topic, []).append((msgtype, parts[cid]))
+        sc = summary.schemas.get(ch.schema_id)
+        key = (sc.name if sc else "", ch.message_encoding, sc.encoding if sc else "", sc.data if sc else b"")
+        if not any_encoding:  # ROS 2 storage: files of one bag agree on the type name (as rosbags requires)
+            key = (key[0], "cdr", "ros2msg", b"")
+        into.setdefault(ch.topic, []).append((key, parts[cid], sc))
     return True
 
 
-def read(files: list[Path], span: tuple[int, int] | None = None) -> IndexedBag | None:
-    """Every topic of the MCAP file(s) located through their indexes, or None: read with rosbags instead."""
+def read(
+    files: list[Path], span: tuple[int, int] | None = None, any_encoding: bool = False
+) -> IndexedBag | None:
+    """Every topic of the MCAP file(s) located through their indexes, or None: read with rosbags instead.
+    `any_encoding`: channels of every message encoding (JSON, protobuf, ...), not only ROS 2 CDR."""
     per_topic: dict[str, list] = {}
     schemas: dict[str, str] = {}
     try:
         for f in files:
-            if not _read_file(f, span, per_topic, schemas):
+            if not _read_file(f, span, per_topic, schemas, any_encoding):
                 return None
         topics: dict[str, TopicMessages] = {}
         for topic, entries in per_topic.items():
-            types = {t for t, _ in entries}
-            if len(types) != 1:
+            kinds = {k for k, _, _ in entries}  # one type, encoding and schema per topic across files
+            if len(kinds) != 1:
                 return None
-            pieces = [p for _, ps in entries for p in ps]
+            (msgtype, encoding, _, _), sc = kinds.pop(), entries[0][2]
+            pieces = [p for _, ps, _ in entries for p in ps]
             if pieces:
                 log = np.concatenate([p[1] for p in pieces])
                 pos = np.concatenate([np.full(len(p[1]), k, dtype=np.int64) for k, p in enumerate(pieces)])
@@ -281,7 +310,7 @@ def read(files: list[Path], span: tuple[int, int] | None = None) -> IndexedBag |
             else:
                 log, order = np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
             chunks = [(p[0], p[2], p[3]) for p in pieces]
-            topics[topic] = TopicMessages(types.pop(), log[order], chunks, order)
-        return IndexedBag(topics, _typestore_for(schemas))
+            topics[topic] = TopicMessages(msgtype, log[order], chunks, order, encoding=encoding, schema=sc)
+        return IndexedBag(topics, typestore_for(schemas) if schemas or not any_encoding else None)
     except Exception:  # a damaged or unusual file: rosbags reads it and reports what is wrong
         return None

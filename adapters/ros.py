@@ -16,6 +16,7 @@ is kept as its compressed bytes (or as a lazy reference to the message).
 from __future__ import annotations
 
 import gc
+import itertools
 import sqlite3
 import struct
 from collections.abc import Iterator
@@ -23,10 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import batch_decode, mcap_index
+from . import batch_decode, mcap_index, static
 from .paths import PathError, VectorConverter, compile_path, joint_indices, raw_getter, resolve
 from .ranges import MAX_COLUMNS as MAX_RANGE_COLUMNS
-from .ranges import RangeAccumulator
+from .ranges import RangeAccumulator, rate_stats
 from .types import (
     AdapterError,
     EpisodeRef,
@@ -272,6 +273,10 @@ def episodes(path: Path, fmt: str, split: dict | None = None) -> list[EpisodeRef
                 if v == split["value"]:
                     marks.append(t)
         start, end = reader.start_time, reader.end_time + 1
+        if start == 0:  # static messages latched at 0 (adapters.static): the episodes begin with the rest
+            later = next((t for _, t, _ in reader.messages(start=1)), None)
+            start = later if later is not None and later >= static.WALL_CLOCK_NS else start
+            marks = [m for m in marks if m >= start]
     finally:
         reader.close()
     bounds = sorted({start, *marks, end})
@@ -282,7 +287,12 @@ def episodes(path: Path, fmt: str, split: dict | None = None) -> list[EpisodeRef
 
 
 def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions | None = None) -> RawEpisode:
-    opts = opts or ReadOptions()
+    ep = _read(ref, requests, opts or ReadOptions())
+    static.settle(ep)  # messages latched at log time 0 hold from the start, not from 1970
+    return ep
+
+
+def _read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> RawEpisode:
     keep_image_bytes = opts.keep_image_bytes
     ep = RawEpisode(str(ref.source), ref.episode_id, ref.format)
     if opts.indexed_mcap and ref.source.suffix != ".bag":
@@ -336,7 +346,10 @@ def _read_into(
     conns = [c for c in reader.connections if c.topic in wanted]
     span = {} if ref.key is None else {"start": ref.key[0], "stop": ref.key[1]}
     counts = dict.fromkeys(wanted, 0)
-    for conn, t, raw in reader.messages(connections=conns, **span):
+    latched = []  # a split episode of a wall-clock recording: the static messages (log time 0) hold in it too
+    if span and span["start"] >= static.WALL_CLOCK_NS:
+        latched = list(reader.messages(connections=conns, start=0, stop=1))
+    for conn, t, raw in itertools.chain(latched, reader.messages(connections=conns, **span)):
         counts[conn.topic] += 1
         _ingest(wanted[conn.topic], conn.msgtype, t, raw, reader, ros1, keep_bytes, ep)
     expected = {c.topic: c.msgcount for c in conns}
@@ -377,11 +390,10 @@ def _read_indexed(
                 col.header = stamps
                 if keep_bytes:
                     col.frames = [
-                        _image_ref(deserialize(r, tm.msgtype), True, req.stream, i)
-                        for i, r in enumerate(raws)
+                        image_ref(deserialize(r, tm.msgtype), True, req.stream, i) for i, r in enumerate(raws)
                     ]
                 elif first is not None:
-                    enc = _image_ref(first, False, req.stream, 0).encoding
+                    enc = image_ref(first, False, req.stream, 0).encoding
                     col.frames = [ImageRef(enc, key=req.stream, index=i) for i in range(len(tm))]
         elif req.image:
             col.recv = []
@@ -418,7 +430,7 @@ def image_problem(msg) -> str | None:
     return None
 
 
-def _image_ref(msg, keep_bytes: bool, stream: str, index: int) -> ImageRef:
+def image_ref(msg, keep_bytes: bool, stream: str, index: int) -> ImageRef:
     if getattr(msg, "format", None) is not None:
         enc = "png" if bytes(msg.data[:4]) == b"\x89PNG" else "jpeg"
         return ImageRef(enc, data=bytes(msg.data) if keep_bytes else None, key=stream, index=index)
@@ -465,7 +477,7 @@ def _ingest(
             st = _stamp_of(m)
             col.header.append(st if st is not None else t)
             col.has_header &= st is not None
-            col.frames.append(_image_ref(m, keep_bytes, col.req.stream, len(col.frames)))
+            col.frames.append(image_ref(m, keep_bytes, col.req.stream, len(col.frames)))
             continue
         col.recv.append(t)
         if msg is None:  # hot path: keep the bytes; they are decoded in one batch at the end
@@ -652,11 +664,20 @@ def audit(path: Path, progress=None) -> dict:
         declared_of: dict[str, int] = {}
         for c in conns:
             declared_of[c.topic] = declared_of.get(c.topic, 0) + int(c.msgcount)
+        every = {t: np.asarray(v, dtype=np.int64) for t, v in times.items()}
+        real = static.recording_start(list(every.values()))  # None unless some are static at log time 0
         for topic in sorted(declared_of):
             c = next(c for c in conns if c.topic == topic)
-            ts = np.asarray(times[topic], dtype=np.int64)
+            ts = every[topic]
             entry = {"name": topic, "type": c.msgtype, "count": int(len(ts)), "declared": declared_of[topic]}
-            entry.update(_rate(ts))
+            n_static = int((ts == 0).sum()) if real is not None else 0
+            entry.update(rate_stats(ts[ts > 0] if n_static else ts))
+            if n_static:
+                entry["static"] = n_static
+                notes.append(
+                    f"{topic}: {n_static} static message(s) logged at time 0 (latched, valid from the start): "
+                    "kept out of the span, read as stamped at the recording's start"
+                )
             if topic in first:
                 msgtype, payload = first[topic]
                 entry.update(_describe_first(reader, msgtype, payload, ros1))
@@ -667,15 +688,15 @@ def audit(path: Path, progress=None) -> dict:
                 if hdr is not None and len(hdr) > 1 and not hdr.any():
                     entry["header_stamps_zero"] = True  # a driver that never sets them: no header clock
                 elif hdr is not None:
-                    entry["header_rate_hz"] = _rate(hdr)["rate_hz"]
+                    entry["header_rate_hz"] = rate_stats(hdr)["rate_hz"]
             topics.append(entry)
         return {
             "format": "ros1" if ros1 else ("mcap" if path.suffix == ".mcap" else "ros2"),
             "path": str(path),
             "storage": [p.name for p in storage_files(path)],
             "episodes": 1,
-            "duration_s": (reader.end_time - reader.start_time) / 1e9 if total else 0.0,
-            "start_ns": int(reader.start_time) if total else None,
+            "duration_s": (reader.end_time - (real or reader.start_time)) / 1e9 if total else 0.0,
+            "start_ns": int(real or reader.start_time) if total else None,
             "messages": int(sum(len(v) for v in times.values())),
             "streams": topics,
             "notes": notes,
@@ -758,19 +779,6 @@ def _header_stamps(heads: list[bytes], ros1: bool) -> np.ndarray | None:
     if (nsec >= 1_000_000_000).any():
         return None
     return sec * 1_000_000_000 + nsec
-
-
-def _rate(ts: np.ndarray) -> dict:
-    if len(ts) < 2:
-        return {"rate_hz": None, "dt_p5_s": None, "dt_p95_s": None, "span_s": 0.0}
-    dt = np.diff(np.sort(ts)) / 1e9
-    med = float(np.median(dt))
-    return {
-        "rate_hz": (1.0 / med) if med > 0 else None,
-        "dt_p5_s": float(np.percentile(dt, 5)),
-        "dt_p95_s": float(np.percentile(dt, 95)),
-        "span_s": float((ts.max() - ts.min()) / 1e9),
-    }
 
 
 def _describe_first(reader, msgtype: str, payload, ros1: bool) -> dict:

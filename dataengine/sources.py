@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from adapters import hdf5, lerobot, rlds, ros, sniff, zarr_store
+from adapters import hdf5, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
 from adapters.types import (
     AdapterError,
     EpisodeError,
@@ -33,7 +33,7 @@ READERS: dict[str, ModuleType] = {
     "ros1": ros,
     "ros2-sqlite3": ros,
     "ros2-mcap": ros,
-    "mcap": ros,
+    "mcap": mcap_msgs,  # ROS 2 channels only: adapters.ros, as a ROS 2 recording; else JSON/protobuf
     "hdf5": hdf5,
     "lerobot": lerobot,
     "zarr": zarr_store,
@@ -46,6 +46,7 @@ class SourceError(EngineError):
 
 
 NEEDS = {"rlds": ("google.protobuf", "google_crc32c")}  # format -> optional modules its reader imports
+EXTRA_FOR = {"rlds": "rlds"}  # format -> the extra that installs all of them
 
 
 def reader_for(fmt: str) -> ModuleType:
@@ -54,8 +55,14 @@ def reader_for(fmt: str) -> ModuleType:
     except KeyError:
         raise SourceError(f"no reader for source format {fmt!r}; known: {', '.join(READERS)}") from None
     for module in NEEDS.get(fmt, ()):  # refused here, not as every episode's read error
-        require(module, f"reading {fmt} sources")
+        require(module, f"reading {fmt} sources", EXTRA_FOR.get(fmt))
     return mod
+
+
+def require_for(mod: ModuleType, path: Path) -> None:
+    """Refuse a source whose content needs an optional module (an MCAP file's protobuf channels)."""
+    for module, what in getattr(mod, "optional_modules", lambda p: ())(path):
+        require(module, f"{path}: reading {what}")
 
 
 def resolve_files(lc: LoadedContract) -> list[Path]:
@@ -80,6 +87,7 @@ def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
         time_unit=c.source.time_unit,
         keep_image_bytes=keep_image_bytes,
         video_pairing=c.source.video_pairing,
+        stamp_paths=tuple(sorted(c.source.stamps.items())),
     )
 
 
@@ -105,6 +113,7 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
         if wrong:  # a reader that copes with the other format would hide the contract's mistake
             raise SourceError(wrong)
         try:
+            require_for(mod, path)
             refs.extend(mod.episodes(path, c.source.format, split))
             if mod in (lerobot, rlds):  # metadata that disagrees with the files, damaged shards
                 problems.extend(mod.dataset_problems(path))
