@@ -92,7 +92,7 @@ def video_keys(info: dict) -> list[str]:
 
 def _data_path(root: Path, info: dict, row: dict) -> Path:
     chunks = int(info.get("chunks_size", 1000))
-    if str(info.get("codebase_version", "")).startswith("v2"):
+    if _v2(info):
         ep = int(row["episode_index"])
         return root / info["data_path"].format(episode_chunk=ep // chunks, episode_index=ep)
     return root / info["data_path"].format(
@@ -100,22 +100,97 @@ def _data_path(root: Path, info: dict, row: dict) -> Path:
     )
 
 
-def _video_path(root: Path, info: dict, row: dict, key: str) -> tuple[Path, float]:
-    chunks = int(info.get("chunks_size", 1000))
-    if str(info.get("codebase_version", "")).startswith("v2"):
-        ep = int(row["episode_index"])
-        return root / info["video_path"].format(
-            episode_chunk=ep // chunks, video_key=key, episode_index=ep
-        ), 0.0
-    return (
-        root
-        / info["video_path"].format(
-            video_key=key,
-            chunk_index=row[f"videos/{key}/chunk_index"],
-            file_index=row[f"videos/{key}/file_index"],
-        ),
-        float(row.get(f"videos/{key}/from_timestamp", 0.0)),
-    )
+def _video_path(
+    root: Path, info: dict, row: dict, key: str, template: str | None = None
+) -> tuple[Path, float]:
+    """The episode's file of video `key` and where its frames start in it. `template`: the contract's
+    `source.video_path`, for a dataset whose files are not where its info.json says."""
+    template = template or info["video_path"]
+    fields = _video_fields(info, row, key)
+    try:
+        rel = template.format(**fields)
+    except (KeyError, IndexError, ValueError) as e:
+        raise AdapterError(
+            f"{root}: video path template {template!r}: {type(e).__name__}: {e} (the fields of a "
+            f"{info.get('codebase_version')} dataset: {', '.join(fields)})"
+        ) from None
+    start = 0.0 if _v2(info) else float(row.get(f"videos/{key}/from_timestamp", 0.0))
+    return root / rel, start
+
+
+def _v2(info: dict) -> bool:
+    return str(info.get("codebase_version", "")).startswith("v2")
+
+
+def _video_fields(info: dict, row: dict, key: str) -> dict:
+    ep = int(row["episode_index"])
+    if _v2(info):
+        return {
+            "episode_chunk": ep // int(info.get("chunks_size", 1000)),
+            "video_key": key,
+            "episode_index": ep,
+        }
+    return {
+        "video_key": key,
+        "chunk_index": row[f"videos/{key}/chunk_index"],
+        "file_index": row[f"videos/{key}/file_index"],
+        "episode_index": ep,
+    }
+
+
+def near_miss(root: Path, template: str, missing: Path) -> tuple[str, str] | None:
+    """A missing video file found after all where one literal folder of the template is named otherwise
+    (`video/` for `videos/`, as hand-copied sets have it): (where it is, the template that finds it)."""
+    parts = template.split("/")
+    rel = missing.relative_to(root).parts
+    if len(rel) != len(parts):
+        return None
+    for i, comp in enumerate(parts[:-1]):
+        if "{" in comp:
+            continue
+        parent = root.joinpath(*rel[:i])
+        try:
+            names = sorted(d.name for d in parent.iterdir() if d.is_dir() and d.name != comp)
+        except OSError:
+            continue
+        for name in names:
+            found = parent / name / Path(*rel[i + 1 :])
+            if found.is_file():
+                return found.relative_to(root).as_posix(), "/".join([*parts[:i], name, *parts[i + 1 :]])
+    return None
+
+
+def _missing_video(root: Path, template: str, path: Path, overridden: bool) -> str:
+    """The clause after "missing" that says where the file is after all, and what to set."""
+    hit = None if overridden else near_miss(root, template, path)
+    if hit is None:
+        return ""
+    found, fix = hit
+    return f' (found at {found}: set `source.video_path: "{fix}"` in the contract)'
+
+
+# how datasets spell a codec in info.json's video.codec, against FFmpeg's name of the format
+CODEC_ALIASES = {
+    "avc1": "h264",
+    "avc": "h264",
+    "libx264": "h264",
+    "h265": "hevc",
+    "hvc1": "hevc",
+    "hev1": "hevc",
+    "libx265": "hevc",
+    "av01": "av1",
+    "libsvtav1": "av1",
+    "libaom-av1": "av1",
+    "libdav1d": "av1",
+    "mp4v": "mpeg4",
+    "vp09": "vp9",
+    "libvpx-vp9": "vp9",
+}
+
+
+def declared_codec(info: dict, key: str) -> str | None:
+    c = ((info.get("features", {}).get(key) or {}).get("info") or {}).get("video.codec")
+    return None if c in (None, "") else CODEC_ALIASES.get(str(c).lower(), str(c).lower())
 
 
 def _snap_to_frames(ts: np.ndarray, fps: float) -> np.ndarray:
@@ -134,8 +209,10 @@ def episodes(root: Path, fmt: str = "lerobot", split: dict | None = None) -> lis
     ]
 
 
-def dataset_problems(root: Path) -> list[EpisodeError]:
-    """Dataset-wide disagreements between info.json, the episode metadata and the files on disk."""
+def dataset_problems(root: Path, opts: ReadOptions | None = None) -> list[EpisodeError]:
+    """Dataset-wide disagreements between info.json, the episode metadata and the files on disk (the
+    files' codec included: read from the first file of each video feature)."""
+    template = opts.video_path if opts else None
     info = _info(root)
     rows = _episode_rows(root, info)
     out: list[EpisodeError] = []
@@ -174,22 +251,43 @@ def dataset_problems(root: Path) -> list[EpisodeError]:
             )
         )
     for key in video_keys(info):
-        missing = {
-            str(_video_path(root, info, r, key)[0].relative_to(root))
-            for r in present
-            if not _video_path(root, info, r, key)[0].is_file()
-        }
+        paths = sorted({_video_path(root, info, r, key, template)[0] for r in present})
+        missing = [q for q in paths if not q.is_file()]
         if missing:
+            hint = _missing_video(root, template or info["video_path"], missing[0], template is not None)
             out.append(
                 EpisodeError(
                     str(root),
                     "*",
                     key,
                     "missing_video",
-                    f"video {key}: {len(missing)} file(s) missing, e.g. {sorted(missing)[0]}",
+                    f"video {key}: {len(missing)} file(s) missing, e.g. {missing[0].relative_to(root)}{hint}",
                 )
             )
+        first = next((q for q in paths if q.is_file()), None)
+        mismatch = _codec_mismatch(root, info, key, first) if first else None
+        if mismatch:
+            out.append(EpisodeError(str(root / "meta" / "info.json"), "*", key, "codec_mismatch", mismatch))
     return out
+
+
+def _codec_mismatch(root: Path, info: dict, key: str, file: Path) -> str | None:
+    """What to say when info.json's video.codec is not what the file holds (one h264 in info.json over
+    MPEG-4 Part 2 files): the file's codec is the one that counts."""
+    from .video import VideoError, codec_long_name, file_codec
+
+    declared = declared_codec(info, key)
+    try:
+        real, _ = file_codec(file)
+    except VideoError:
+        return None  # an unreadable file is the episode's problem, found when it is read
+    if declared is None or declared == real:
+        return None
+    said = (info["features"][key].get("info") or {}).get("video.codec")
+    return (
+        f"video {key}: info.json says video.codec {said}, but {file.relative_to(root)} holds {real} "
+        f"({codec_long_name(real)}): the files are read as what they are"
+    )
 
 
 def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> RawEpisode:
@@ -248,7 +346,7 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
         ep.metadata["video_offset_s"] = float(np.median(np.asarray(times, dtype=np.float64) - pos / fps))
     for req in requests:
         if req.image:
-            _video_stream(ep, root, info, row, req, t, fidx, opts.video_pairing)
+            _video_stream(ep, root, info, row, req, t, fidx, opts.video_pairing, opts.video_path)
             continue
         if req.stream not in table.column_names:
             ep.error(
@@ -269,7 +367,7 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
     return ep
 
 
-def _video_stream(ep, root, info, row, req, t, frame_index, pairing: str = "index") -> None:
+def _video_stream(ep, root, info, row, req, t, frame_index, pairing: str = "index", template=None) -> None:
     """Pairing `index`: row k meets frame `frame_index[k]` (LeRobot writes one frame per row, in order),
     whatever the timestamps say. Pairing `timestamp` (LeRobot's loader rule): video frame j is at j / fps
     past the episode's start in the file, and each row meets the frame at its timestamp, so a time column
@@ -283,9 +381,14 @@ def _video_stream(ep, root, info, row, req, t, frame_index, pairing: str = "inde
             f"{key!r} is not a video feature (video features: {', '.join(video_keys(info)) or 'none'})",
         )
         return
-    path, t0 = _video_path(root, info, row, key)
+    try:
+        path, t0 = _video_path(root, info, row, key, template)
+    except AdapterError as e:
+        ep.error(key, "missing_video", str(e).split(": ", 1)[-1])
+        return
     if not path.is_file():
-        ep.error(key, "missing_video", f"video file {path.relative_to(root)} is missing")
+        hint = _missing_video(root, template or info["video_path"], path, template is not None)
+        ep.error(key, "missing_video", f"video file {path.relative_to(root)} is missing{hint}")
         return
     fps = float(info.get("fps", 30))
     if pairing == "timestamp":
@@ -333,6 +436,10 @@ def audit(root: Path, progress=None) -> dict:
     for feat in feats:
         if feat["type"] != "video" and is_low_dim(feat.get("shape") or [], feat["type"] or "f8"):
             feat["range"] = _column_range(files[:RANGE_FILES], feat["name"])
+        if (
+            feat["type"] == "video"
+        ):  # what the files hold, read from the container: info.json may say otherwise
+            feat.update(_file_codec(root, info, rows, feat["name"]))
     return {
         "format": "lerobot",
         "path": str(root),
@@ -354,6 +461,22 @@ def audit(root: Path, progress=None) -> dict:
         if offsets and abs(max(offsets, key=abs)) > 1e-3
         else [],
     }
+
+
+def _file_codec(root: Path, info: dict, rows: list[dict], key: str) -> dict:
+    """{codec, pix_fmt} of the feature's first video file on disk, or {} when it has none."""
+    from .video import VideoError, file_codec
+
+    for r in rows:
+        try:
+            path = _video_path(root, info, r, key)[0]
+            if not path.is_file():
+                continue
+            codec, pix_fmt = file_codec(path)
+        except (AdapterError, VideoError):
+            return {}
+        return {"codec": codec, "pix_fmt": pix_fmt, "codec_file": path.relative_to(root).as_posix()}
+    return {}
 
 
 def _video_offsets(files: list[Path], fps: float) -> list[float]:

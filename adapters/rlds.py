@@ -170,8 +170,9 @@ def episodes(path: Path, fmt: str = "rlds", split: dict | None = None) -> list[E
     return refs
 
 
-def dataset_problems(path: Path) -> list[EpisodeError]:
-    """Missing shards, broken framing and record counts that disagree with dataset_info.json."""
+def dataset_problems(path: Path, opts=None) -> list[EpisodeError]:
+    """Missing shards, broken framing and record counts that disagree with dataset_info.json. (`opts`: the
+    contract's read options, which every reader's dataset_problems takes; none applies here.)"""
     out = []
     expected = _shard_lengths(dataset_root(path))
     for sp, k, f in shards(path):

@@ -141,6 +141,7 @@ class ReadOptions:
     keep_image_bytes: bool = False  # pass 1 never needs pixels; pass 2 asks for them
     indexed_mcap: bool = True  # MCAP through its message indexes (adapters.mcap_index); False: rosbags only
     video_pairing: str = "index"  # LeRobot: rows meet video frames by frame_index, or by timestamp
+    video_path: str | None = None  # LeRobot: the video path template, instead of info.json's
 
     def time_scale_ns(self) -> float:
         return {"s": 1e9, "ms": 1e6, "us": 1e3, "ns": 1.0}[self.time_unit]

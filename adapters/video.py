@@ -15,6 +15,36 @@ class VideoError(Exception):
     pass
 
 
+def codec_name(stream) -> str:
+    """The stream's codec as FFmpeg names the format ("av1", "h264", "mpeg4"), not the decoder PyAV picked
+    for it ("libdav1d"): what LeRobot's info.json means by `video.codec`."""
+    return stream.codec_context.codec.canonical_name
+
+
+def codec_long_name(codec: str) -> str:
+    """ "MPEG-4 part 2" for "mpeg4": says which of the similarly named formats it is."""
+    import av
+
+    try:
+        return av.codec.Codec(codec, "r").long_name
+    except (ValueError, av.error.FFmpegError):
+        return codec
+
+
+def file_codec(path: str | Path) -> tuple[str, str]:
+    """(codec, pix_fmt) of a video file's first video stream, read from the container (nothing decoded)."""
+    import av
+
+    try:
+        with av.open(str(path)) as c:
+            if not c.streams.video:
+                raise VideoError(f"{path}: no video stream")
+            s = c.streams.video[0]
+            return codec_name(s), str(s.codec_context.pix_fmt)
+    except (OSError, av.error.FFmpegError) as e:
+        raise VideoError(f"{path}: cannot open video: {e}") from None
+
+
 class VideoReader:
     def __init__(self, path: str | Path):
         import av
@@ -39,7 +69,7 @@ class VideoReader:
 
     @property
     def codec(self) -> str:
-        return self._s.codec_context.name
+        return codec_name(self._s)
 
     @property
     def frame_count(self) -> int:

@@ -80,6 +80,7 @@ def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
         time_unit=c.source.time_unit,
         keep_image_bytes=keep_image_bytes,
         video_pairing=c.source.video_pairing,
+        video_path=c.source.video_path,
     )
 
 
@@ -107,7 +108,7 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
         try:
             refs.extend(mod.episodes(path, c.source.format, split))
             if mod in (lerobot, rlds):  # metadata that disagrees with the files, damaged shards
-                problems.extend(mod.dataset_problems(path))
+                problems.extend(mod.dataset_problems(path, read_options(c)))
         except AdapterError as e:
             problems.append(EpisodeError(str(path), "*", "", "unreadable", str(e).split(": ", 1)[-1]))
     return EpisodeListing(refs, problems)

@@ -64,7 +64,12 @@ def _joint_slots(contract, lay: Layout) -> dict[int, str]:
     return out
 
 
+RERUN_CODECS = ("av1", "h264")  # what rerun's video assets decode (corpus.video.COPY_CODECS copies only these)
+
+
 def from_dataset(root: Path, episode: int) -> EpisodeView:
+    from adapters.video import codec_long_name, file_codec
+
     from .contract.loader import parse_contract_text
     from .corpus.meta import DatasetMeta, EpisodeRows, vectors
     from .corpus.video import clip
@@ -79,7 +84,16 @@ def from_dataset(root: Path, episode: int) -> EpisodeView:
     videos = {}
     for view, span in ep.videos.items():  # the episode's frames only, not its whole packed file
         try:
+            codec, _ = file_codec(span.path)
+            if codec not in RERUN_CODECS:  # rerun would stop half-way with "unsupported codec"
+                raise EngineError(
+                    f"{span.path}: video codec {codec} ({codec_long_name(codec)}) is not one rerun plays "
+                    f"({', '.join(RERUN_CODECS)}); convert the source again: the engine re-encodes such "
+                    "streams to AV1"
+                )
             videos[view] = clip(span.path, span.from_timestamp, ep.length, ds.fps)
+        except EngineError:
+            raise
         except Exception as e:  # PyAV raises many kinds for a damaged file: name it in one line
             raise EngineError(f"{span.path}: unreadable video ({type(e).__name__}: {e})") from None
     lay = canonical_layout()
@@ -449,15 +463,29 @@ def _log_decisions(v: EpisodeView, rec) -> None:
 
 
 def record(v: EpisodeView, path: Path | None = None):
-    """A recording of the episode, saved to `path` when given."""
+    """A recording of the episode, saved to `path` when given: written under a temporary name and renamed
+    when complete (the stream is flushed and disconnected then), so a failure leaves no partial file."""
     import rerun as rr
 
+    from .atomic import commit, tmp_name
+
     rec = rr.RecordingStream("mmabc_dataengine", recording_id=v.name.replace("/", "_"))
-    if path is not None:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        rec.save(str(path), default_blueprint=blueprint(v, canonical_layout()))
-    log_episode(v, rec)
+    if path is None:
+        log_episode(v, rec)
+        return rec
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = tmp_name(path)
+    try:
+        rec.save(str(tmp), default_blueprint=blueprint(v, canonical_layout()))
+        log_episode(v, rec)
+        rec.flush()
+        rec.disconnect()
+        commit(tmp, path)
+    except BaseException:
+        rec.disconnect()  # the file sink lets go of the file before it is removed
+        tmp.unlink(missing_ok=True)
+        raise
     return rec
 
 

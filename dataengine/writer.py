@@ -25,7 +25,16 @@ from .corpus import format as fmt
 from .corpus.episode_writer import EpisodeUnit, Placement, Unreadable, stage_episode
 from .corpus.lerobot_meta import write_metadata, write_outputs
 from .corpus.meta import DatasetMeta
-from .corpus.packing import PackPlan, PackUnit, layout_of, pack_file, plan_from_layout, plan_packing
+from .corpus.packing import (
+    PackPlan,
+    PackUnit,
+    layout_of,
+    pack_file,
+    plan_from_layout,
+    plan_packing,
+    staged_as,
+    views_to_encode,
+)
 from .corpus.resume import (
     DoneRecord,
     damaged_files,
@@ -37,6 +46,7 @@ from .corpus.resume import (
     verified_done,
     write_final,
 )
+from .corpus.video import probe
 from .errors import EngineError
 from .executors import check_shared_output, run_units, threads_per_unit
 from .manifest import read_manifest, summary, write_manifest
@@ -120,14 +130,16 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
     pinned = {r["episode_uid"]: r.get("source_sha256") for r in rows}
     changed: dict[str, str | None] = {}  # source -> why it is not pass 1's file (None: unchanged)
 
-    def stage(placements: list[Placement]) -> list[Unreadable]:
+    def stage(placements: list[Placement], encode: dict[str, set[str]] | None = None) -> list[Unreadable]:
+        """`encode`: uid -> video keys to encode rather than copy; None (a first round): any staging that
+        verifies will do."""
         nonlocal refs
         todo, failed = [], []
         for p in placements:
             rec = staged.get(p.uid)
             if rec is None or list(rec.placement) != list(DoneRecord.key_of(p)):  # renumbered: not this one
                 rec = verified_done(out, p)
-            if rec is not None:
+            if rec is not None and (encode is None or staged_as(rec, encode.get(p.uid, set()))):
                 staged[p.uid] = rec
                 continue
             if p.source not in changed:
@@ -147,7 +159,14 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
                 raise OutputError(f"{p.source}: episode {p.episode_key} is no longer in the sources")
             todo.append((ref, p))
         threads = threads_per_unit(executor, workers, len(todo))
-        todo = [(EpisodeUnit(str(out), contract_path, ref, p, threads),) for ref, p in todo]
+        todo = [
+            (
+                EpisodeUnit(
+                    str(out), contract_path, ref, p, threads, tuple(sorted((encode or {}).get(p.uid, ())))
+                ),
+            )
+            for ref, p in todo
+        ]
         for result in run_units(stage_episode, todo, executor, workers):
             if isinstance(result, Unreadable):
                 failed.append(result)
@@ -167,10 +186,15 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
     if plan is None:
         finished = False
         (out / fmt.FINAL).unlink(missing_ok=True)
+        encode = None
         while True:  # once, unless a source fails to read in pass 2: then again, renumbered without it
-            failed = stage(placements)
+            failed = stage(placements, encode)
             if not failed:
-                break
+                # then once more for the views whose episodes would mix codecs (views_to_encode)
+                encode = views_to_encode([staged[p.uid] for p in placements])
+                if all(staged_as(staged[p.uid], encode.get(p.uid, set())) for p in placements):
+                    break
+                continue
             for f in failed:
                 _reject_in_pass2(
                     next(r for r in rows if r["episode_uid"] == f.placement.uid), f.message, f.code
@@ -183,12 +207,15 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
         plan = plan_packing(out, records, [p.length for p in placements], *sizes)
     known = {r: h for r, h in (final or {}).get("files", {}).items() if r not in bad} if finished else {}
     shas = _pack(out, plan, fps, known, executor, workers)
+    copied = _copied_files(plan, staged, known, set((final or {}).get("copied", ())))
     meta_intact = finished and bool(final.get("meta")) and not damaged_files(out, final["meta"])
     if meta_intact and not fresh:
         write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
     else:
-        write_metadata(out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes, executor, workers)
-    write_final(out, fingerprint(placements, *sizes), shas, meta_hashes(out), sizes)
+        write_metadata(
+            out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes, executor, workers, copied
+        )
+    write_final(out, fingerprint(placements, *sizes), shas, meta_hashes(out), sizes, copied)
     remove_staging(out)
     remove_orphans(out, set(shas))
     return WriteResult(
@@ -215,10 +242,33 @@ def _repair(out: Path, bad: set[str], placements: list[Placement], staged: dict,
     if bad:
         plan = plan_from_layout(layout, uid_of, {})
         need = {m.uid for f in plan.files if f.rel in bad for m in f.members}
-        failed = stage([p for p in placements if p.uid in need])
+        again = [p for p in placements if p.uid in need]
+        failed = stage(again)
+        if not failed:  # the codec each view has stands: decided as the first run did (views_to_encode)
+            known: dict[str, set[str]] = {}
+            for f in plan.files:
+                if f.key != "data" and f.rel not in bad:
+                    known.setdefault(f.key, set()).add(probe(out / f.rel).codec)
+            encode = views_to_encode([staged[p.uid] for p in again], known)
+            failed = stage(again, encode)
         if failed:
             raise OutputError(f"{failed[0].message}; the finished dataset needs it to rebuild: plan again")
     return plan_from_layout(layout, uid_of, staged)
+
+
+def _copied_files(plan: PackPlan, staged: dict, known: dict[str, str], copied_before: set[str]) -> set[str]:
+    """The packed video files that hold a source's packets (a stream copy) rather than our encode: from
+    their staged parts, or for a finished dataset's files kept as they are, from its final record."""
+    out = set()
+    for f in plan.files:
+        if f.key == "data":
+            continue
+        if f.rel in known:
+            if f.rel in copied_before:
+                out.add(f.rel)
+        elif all(staged[m.uid].part(f.key).copied for m in f.members):
+            out.add(f.rel)
+    return out
 
 
 def _pack(out: Path, plan: PackPlan, fps: float, known: dict[str, str], executor, workers) -> dict[str, str]:

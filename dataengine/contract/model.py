@@ -12,6 +12,7 @@ Checks that need more than the document itself (the canonical layout, the unit t
 from __future__ import annotations
 
 import re
+import string
 from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
@@ -163,6 +164,11 @@ class EpisodeSplit(Strict):
         return self
 
 
+# the fields LeRobot's video_path templates use: v3.0 video_key, chunk_index, file_index; v2.1 video_key,
+# episode_chunk, episode_index
+VIDEO_PATH_FIELDS = {"video_key", "chunk_index", "file_index", "episode_chunk", "episode_index"}
+
+
 class SourceSpec(Strict):
     format: SourceFormat
     files: list[str] = Field(min_length=1, description="globs relative to the contract's directory")
@@ -184,6 +190,13 @@ class SourceSpec(Strict):
         "frames in), or with the frame at its timestamp (LeRobot's loader rule: frame j is at j / fps); the "
         "offset between the two is measured and recorded either way",
     )
+    video_path: str | None = Field(
+        None,
+        description="LeRobot: the video path template, relative to the dataset, instead of info.json's, "
+        "for a set whose files are elsewhere, e.g. video/{video_key}/chunk-{chunk_index:03d}/"
+        "file-{file_index:03d}.mp4 (v3.0) or video/chunk-{episode_chunk:03d}/{video_key}/"
+        "episode_{episode_index:06d}.mp4 (v2.1)",
+    )
     hook: str | None = Field(
         None,
         description="name of a registered source hook (entry point "
@@ -194,6 +207,28 @@ class SourceSpec(Strict):
     def _pinned(self) -> SourceSpec:
         if not (self.revision or self.sha256):
             raise ValueError("pin the source with `revision` or `sha256`")
+        return self
+
+    @model_validator(mode="after")
+    def _video_path(self) -> SourceSpec:
+        if self.video_path is None:
+            return self
+        if self.format != "lerobot":
+            raise ValueError(f"video_path is for LeRobot sources, not format {self.format}")
+        t = self.video_path
+        if t.startswith("/") or ".." in t.split("/") or "\\" in t:
+            raise ValueError(f"video_path {t!r} must be relative to the dataset and stay inside it")
+        try:
+            names = {f for _, f, _, _ in string.Formatter().parse(t) if f is not None}
+        except ValueError as e:
+            raise ValueError(f"video_path {t!r}: {e}") from None
+        unknown = sorted(names - VIDEO_PATH_FIELDS)
+        if unknown or "video_key" not in names:
+            raise ValueError(
+                f"video_path {t!r}: "
+                + (f"unknown field(s) {', '.join(unknown)}; " if unknown else "")
+                + f"it needs {{video_key}} and may use {', '.join(sorted(VIDEO_PATH_FIELDS - {'video_key'}))}"
+            )
         return self
 
 

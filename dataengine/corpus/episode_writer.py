@@ -53,6 +53,7 @@ class EpisodeUnit:
     ref: EpisodeRef
     placement: Placement
     encoder_threads: int = 1  # the AV1 encoder's threads (executors.threads_per_unit)
+    encode: tuple[str, ...] = ()  # video keys to encode even where a copy is possible (one codec per view)
 
 
 @dataclass(frozen=True)
@@ -260,13 +261,17 @@ def _stage(unit: EpisodeUnit) -> DoneRecord:
         key = fmt.view_key(cam.view)
         rel = f"{folder}/{key}.mp4"
         what = f"camera {cam.view}"
-        if not _reading(what, out, stream_copy, im, pos, fps, out / rel):
+        forced = key in unit.encode
+        copyable = _reading(what, out, stream_copy, im, pos, fps, out / rel, forced)
+        if copyable is None or forced:
             frames, pix = _reading(what, out, decode_frames, im, pos)
             problem = camera_problem(frames, _moving(o.canonical, a, b))
             if problem is not None:  # what the validator's video.black / video.frozen would fail
                 raise SourceReadError(f"camera {cam.view} ({cam.stream}): {problem[1]}", problem[0])
             encode_video(out / rel, frames, pix, fps, unit.encoder_threads)
-        parts.append(StagedPart(key, rel, sha256_file(out / rel), (out / rel).stat().st_size))
+        copied = copyable is not None and not forced
+        size = (out / rel).stat().st_size
+        parts.append(StagedPart(key, rel, sha256_file(out / rel), size, copied, copyable))
     record = DoneRecord.of(p, parts)
     write_done(out, record)  # last: its presence means every file above is complete
     return record

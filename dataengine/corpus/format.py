@@ -41,6 +41,7 @@ STAGING = "staging"
 LOCK = ".dataengine.lock"
 
 VIDEO = {"codec": "libsvtav1", "pix_fmt": "yuv420p", "gop": 2, "crf": "30", "preset": "10"}
+ENCODED_CODEC = "av1"  # the format VIDEO's encoder writes, as FFmpeg (and info.json's video.codec) names it
 
 VECTOR_FEATURES = {  # name -> dtype; each [dims] with the layout's slot names
     "observation.state": "float32",
@@ -89,8 +90,39 @@ class FileLocation:
         return EPISODES_PATH.format(chunk_index=self.chunk_index, file_index=self.file_index)
 
 
+def file_facts(codec: str, pix_fmt: str, copied: bool) -> dict:
+    """What one video file holds, in info.json's `video.*` terms: our encode's settings, or for a stream
+    copy the source's codec and pixel format and no encoder settings (we did not choose them)."""
+    if copied:
+        return {"video.codec": codec, "video.pix_fmt": pix_fmt, "video.copied": True}
+    return {
+        "video.codec": codec,
+        "video.pix_fmt": pix_fmt,
+        "video.g": VIDEO["gop"],
+        "video.crf": int(VIDEO["crf"]),
+    }
+
+
+def video_info(files: dict[str, dict], fps: float, shape: list[int]) -> dict:
+    """A view's info.json `info`: each fact true of every one of its files (LeRobot's keys, in its order);
+    where the files differ (copies beside our encodes), `video.files` gives each file what is its own."""
+    facts = list(files.values())
+    common = {k: v for k, v in facts[0].items() if all(k in f and f[k] == v for f in facts)}
+    info = {"video.fps": fps, "video.height": shape[0], "video.width": shape[1]}
+    for k in ("video.codec", "video.pix_fmt"):
+        if k in common:
+            info[k] = common[k]
+    info.update({"video.is_depth_map": False, "has_audio": False})
+    info.update({k: v for k, v in common.items() if k not in info})
+    own = {rel: {k: v for k, v in f.items() if k not in common} for rel, f in sorted(files.items())}
+    if any(own.values()):
+        info["video.files"] = own
+    return info
+
+
 def features(dims: int, slot_names: list[str], videos: dict[str, dict], fps: float) -> dict:
-    """info.json's features: the canonical vectors, each view (key -> {shape, codec}) and the scalars."""
+    """info.json's features: the canonical vectors, each view (key -> {shape, files: rel -> file_facts})
+    and the scalars."""
     out: dict = {
         k: {"dtype": dtype, "shape": [dims], "names": slot_names} for k, dtype in VECTOR_FEATURES.items()
     }
@@ -100,17 +132,7 @@ def features(dims: int, slot_names: list[str], videos: dict[str, dict], fps: flo
             "dtype": "video",
             "shape": shape,
             "names": ["height", "width", "channels"],
-            "info": {
-                "video.fps": fps,
-                "video.height": shape[0],
-                "video.width": shape[1],
-                "video.codec": v["codec"],
-                "video.pix_fmt": VIDEO["pix_fmt"],
-                "video.is_depth_map": False,
-                "has_audio": False,
-                "video.g": VIDEO["gop"],
-                "video.crf": int(VIDEO["crf"]),
-            },
+            "info": video_info(v["files"], fps, shape),
         }
     out.update({k: {"dtype": dtype, "shape": [1], "names": None} for k, dtype in SCALAR_FEATURES.items()})
     return out

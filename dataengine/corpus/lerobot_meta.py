@@ -70,20 +70,21 @@ def write_metadata(
     sizes: tuple[float, float],
     executor: str = "local",
     workers: int | None = None,
+    copied: set[str] = frozenset(),
 ) -> None:
+    """`copied`: the packed video files that hold a source's packets rather than our encode."""
     from ..stats import compute as compute_stats
 
     c = lc.contract
     lay = canonical_layout()
     fps = c.source.control_hz
-    videos = {}
-    for f in plan.files:  # each view's shape and codec, from its first packed file
-        if f.key != "data" and f.key not in videos:
-            s = probe(out / f.rel)
-            videos[f.key] = {
-                "shape": [s.height, s.width, 3],
-                "codec": {"libdav1d": "av1"}.get(s.codec, s.codec),
-            }
+    videos: dict[str, dict] = {}
+    for f in plan.files:  # each view's shape from its first packed file, and what every file holds
+        if f.key == "data":
+            continue
+        s = probe(out / f.rel)
+        v = videos.setdefault(f.key, {"shape": [s.height, s.width, 3], "files": {}})
+        v["files"][f.rel] = fmt.file_facts(s.codec, s.pix_fmt, f.rel in copied)
     ep_rows = _episode_rows(placements, plan, tasks_of, fps)
     info = {
         "codebase_version": fmt.CODEBASE_VERSION,

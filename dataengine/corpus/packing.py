@@ -85,12 +85,13 @@ def plan_packing(out: Path, records: list[DoneRecord], lengths: list[int], data_
         limit = _limit(data_mb if key == "data" else video_mb)
         groups: list[list[Member]] = []
         size = frames = 0
-        stream: StreamFormat | None = None
+        stream: tuple[StreamFormat, bool | None] | None = None
         for rec, n in zip(records, lengths, strict=True):
             part = rec.part(key)
             if part is None:
                 continue
-            this = probe(out / part.rel) if key != "data" else None
+            # a file holds one stream format, and either copies or our encodes, so info.json can say which
+            this = (probe(out / part.rel), part.copied) if key != "data" else None
             if not groups or size + part.size > limit or this != stream:
                 groups.append([])
                 size = frames = 0
@@ -101,6 +102,38 @@ def plan_packing(out: Path, records: list[DoneRecord], lengths: list[int], data_
             frames += n
         files += [PackedFile(key, fmt.FileLocation.of(i), tuple(g)) for i, g in enumerate(groups)]
     return PackPlan(tuple(files), slots)
+
+
+def views_to_encode(
+    records: list[DoneRecord], known: dict[str, set[str]] | None = None
+) -> dict[str, set[str]]:
+    """uid -> the video keys it must encode rather than copy, so that every view holds one codec and
+    info.json's `video.codec` is true of each of its files: where a view's episodes would mix codecs (an
+    H.264 source copied where its cut falls on a keyframe, encoded to AV1 where it does not), the copies
+    that are not AV1 are encoded too. A pure function of what each episode could be (its `copyable`), never
+    of what was staged before, so a resumed or repaired run decides the same. `known`: key -> codecs of
+    a finished dataset's files that are not staged again."""
+    would = {}  # (uid, key) -> the codec staging gives unless told to encode
+    for r in records:
+        for part in r.parts:
+            if part.key != "data":
+                would[(r.uid, part.key)] = part.copyable or fmt.ENCODED_CODEC
+    out: dict[str, set[str]] = {}
+    for key in sorted({k for _, k in would}):
+        codecs = {c for (_, k), c in would.items() if k == key} | set((known or {}).get(key, ()))
+        if len(codecs) > 1:
+            for (uid, k), c in would.items():
+                if k == key and c != fmt.ENCODED_CODEC:
+                    out.setdefault(uid, set()).add(key)
+    return out
+
+
+def staged_as(record: DoneRecord, encode: set[str]) -> bool:
+    """Whether a staged episode's videos are what staging with `encode` gives: a copy exactly where one is
+    possible and not refused."""
+    return all(
+        p.copied == (p.copyable is not None and p.key not in encode) for p in record.parts if p.key != "data"
+    )
 
 
 def layout_of(meta) -> list[tuple[int, int, dict[str, Slot]]]:

@@ -28,6 +28,10 @@ class StagedPart:
     rel: str  # path relative to the dataset root
     sha256: str
     size: int
+    # a video: whether the file holds the source's packets (a stream copy) or our AV1 encode, and the source
+    # codec when a copy was possible (also when this view had to be encoded: what decides that is in writer)
+    copied: bool | None = None
+    copyable: str | None = None
 
 
 @dataclass(frozen=True)
@@ -79,6 +83,8 @@ def verified_done(out: Path, placement) -> DoneRecord | None:
         return None
     if list(rec.placement) != list(DoneRecord.key_of(placement)):
         return None
+    if any(p.key != "data" and p.copied is None for p in rec.parts):  # staged before copies were recorded
+        return None
     for part in rec.parts:
         f = out / part.rel
         if not f.is_file() or f.stat().st_size != part.size or sha256_file(f) != part.sha256:
@@ -127,8 +133,14 @@ def read_final(out: Path) -> dict | None:
         return None
 
 
-def write_final(out: Path, fingerprint_: str, files: dict[str, str], meta: dict[str, str], sizes) -> None:
+def write_final(
+    out: Path, fingerprint_: str, files: dict[str, str], meta: dict[str, str], sizes, copied=()
+) -> None:
+    """`copied`: the video files holding a source's packets, not our encode. Kept here because a rebuild of a
+    finished dataset writes info.json again when the staging that said so is long gone."""
     doc = {"fingerprint": fingerprint_, "files": files, "meta": meta, "sizes": list(sizes)}
+    if copied:  # only then, so that a dataset without copies keeps its bytes
+        doc["copied"] = sorted(copied)
     write_text(out / fmt.FINAL, json.dumps(doc, indent=0, sort_keys=True) + "\n")
 
 

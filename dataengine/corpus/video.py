@@ -136,35 +136,51 @@ def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, thr
         raise
 
 
-def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
+# What a stream copy may carry into the dataset: codecs that both LeRobot's loader (torchcodec or PyAV) and
+# rerun's video assets decode. Anything else (MPEG-4 Part 2, HEVC, VP9, MJPEG, ...) is re-encoded to AV1.
+COPY_CODECS = ("av1", "h264")
+
+
+def stream_copy(
+    stream, positions: np.ndarray, fps: float, path: Path, check_only: bool = False
+) -> str | None:
     """Copy an already-encoded source video's packets for the retained frames instead of re-encoding.
 
-    Only when it is exact: the frames are one contiguous run of the source video, the run starts on a
-    keyframe, the packets need no reordering (no B-frames), and the source frame rate is the control rate.
-    Returns False (and writes nothing) otherwise, and the caller re-encodes.
+    Only when it is exact and the output may carry it: the codec is one of COPY_CODECS, the frames are one
+    contiguous run of the source video, the run starts on a keyframe, the packets need no reordering (no
+    B-frames: rerun and LeRobot's seeking assume presentation order is decode order), and the source frame
+    rate is the control rate. Returns the source codec when the copy is possible (and, unless `check_only`,
+    written to `path`), None otherwise (nothing written), and the caller re-encodes.
     """
     import av
 
+    from adapters.video import codec_name
+
     refs = [stream.frames[int(i)] for i in positions]
     if not refs or refs[0].encoding != "video" or len({r.file for r in refs}) != 1:
-        return False
+        return None
     idx = np.array([r.index for r in refs])
     if not (np.diff(idx) == 1).all():
-        return False
+        return None
     start_s = refs[0].timestamp_s
     with av.open(refs[0].file) as src:
         s = src.streams.video[0]
+        codec = codec_name(s)
+        if codec not in COPY_CODECS or s.codec_context.has_b_frames:
+            return None
         if abs(float(s.average_rate or 0) - fps) > 1e-6:
-            return False
+            return None
         tb = float(s.time_base)
         packets = [p for p in src.demux(s) if p.size and p.pts is not None]
         frame_of = lambda p: int(round(p.pts * tb * fps - start_s * fps))  # noqa: E731
         chosen = [p for p in packets if 0 <= frame_of(p) < len(refs)]
         if len(chosen) != len(refs) or not chosen[0].is_keyframe:
-            return False
+            return None
         pts = [p.pts for p in chosen]
         if pts != sorted(pts) or any(p.dts is not None and p.dts != p.pts for p in chosen):
-            return False  # reordered (B-frames): a cut could orphan references
+            return None  # reordered (B-frames): a cut could orphan references
+        if check_only:
+            return codec
         tmp = tmp_name(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         try:
@@ -180,7 +196,7 @@ def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
         except BaseException:
             tmp.unlink(missing_ok=True)
             raise
-    return True
+    return codec
 
 
 # --- packing ----------------------------------------------------------------------------------------------
@@ -190,7 +206,7 @@ def stream_copy(stream, positions: np.ndarray, fps: float, path: Path) -> bool:
 class StreamFormat:
     """What must agree for two episodes' videos to share one file by stream copy."""
 
-    codec: str
+    codec: str  # FFmpeg's name of the format: av1, h264
     width: int
     height: int
     pix_fmt: str
@@ -201,11 +217,13 @@ class StreamFormat:
 def probe(path: Path) -> StreamFormat:
     import av
 
+    from adapters.video import codec_name
+
     with av.open(str(path)) as c:
         s = c.streams.video[0]
         cc = s.codec_context
         return StreamFormat(
-            codec=cc.name,
+            codec=codec_name(s),
             width=cc.width,
             height=cc.height,
             pix_fmt=str(cc.pix_fmt),
