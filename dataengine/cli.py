@@ -210,8 +210,8 @@ def _print_audit(a: dict) -> None:
             det.append(f"{s['resolution'][0]}x{s['resolution'][1]} {s.get('encoding', '')}")
         if s.get("type") == "video" and s.get("info"):
             i = s["info"]
-            said, real = i.get("video.codec"), s.get("codec")  # info.json's word, and the file's
-            codec = said if real is None else real if said in (None, real) else f"{real} (info.json: {said})"
+            said, real = i.get("video.codec"), s.get("codec")  # the dataset's word, and the file's
+            codec = said if real is None else real if said in (None, real) else f"{real} (declared {said})"
             det.append(f"{i.get('video.width')}x{i.get('video.height')} {codec}")
         names = s.get("names")
         if isinstance(names, dict):

@@ -64,7 +64,10 @@ def _joint_slots(contract, lay: Layout) -> dict[int, str]:
     return out
 
 
-RERUN_CODECS = ("av1", "h264")  # what rerun's video assets decode (corpus.video.COPY_CODECS copies only these)
+RERUN_CODECS = (
+    "av1",
+    "h264",
+)  # what rerun's video assets decode (corpus.video.COPY_CODECS copies only these)
 
 
 def from_dataset(root: Path, episode: int) -> EpisodeView:

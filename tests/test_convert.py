@@ -352,16 +352,18 @@ def test_ray_executor_matches_local(src, converted, tmp_path):
     assert _outputs_digest(tmp_path / "ray") == _outputs_digest(converted)
 
 
-def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
-    """Source videos (H.264, keyframe every 10 frames, no B-frames) are copied packet for packet when the
-    retained segment starts on a keyframe, and re-encoded to AV1 otherwise; content is exact either way.
-    Packing keeps the two apart: episodes share a video file only when their streams can be remuxed."""
+def test_lerobot_views_hold_one_codec_when_some_cuts_miss_a_keyframe(tmp_path):
+    """Source videos are H.264 (keyframe every 10 frames, no B-frames): an episode whose retained segment
+    starts on a keyframe could be copied, the others must be encoded to AV1. A view holds one codec, so that
+    info.json's video.codec is true of each file: here every view is AV1, the would-be copies included, and
+    content is exact. A finished dataset whose file of a would-be copy is damaged rebuilds it as AV1 again,
+    byte for byte."""
     src = tmp_path / "lr"
     write_synthetic(src, SynthConfig(fmt="lerobot", episodes=9, seed=0, defects=True))
     out = tmp_path / "o"
     assert _cli("convert", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
     truth = json.loads((src / "truth.json").read_text())
-    seen = {}
+    starts = {}
     for r in pq.read_table(out / "meta" / "manifest.parquet").to_pylist():
         if r["status"] != "retained":
             continue
@@ -372,10 +374,24 @@ def test_lerobot_video_is_stream_copied_when_the_cut_is_on_a_keyframe(tmp_path):
         assert n == r["retained_stop"] - a
         got = [decode_frame(f.to_ndarray(format="bgr24")) for f in frames]
         assert got == e["camera_frame"]["wrist_left"][a : a + n]
-        expect = "h264" if a % 10 == 0 else "libdav1d"
-        assert codec == expect, (r["episode_key"], a, codec)
-        seen.setdefault(codec, set()).add(ondisk.video_file(out, r["episode_index"], "wrist_left"))
-    assert set(seen) == {"h264", "libdav1d"} and not seen["h264"] & seen["libdav1d"]
+        assert codec == "libdav1d", (r["episode_key"], a, codec)
+        starts[r["episode_index"]] = a
+    on_key = [k for k, a in starts.items() if a % 10 == 0]
+    assert on_key and len(on_key) < len(starts)  # both kinds of cut are here
+    info = ondisk.info(out)
+    for view in ("primary", "wrist_left", "wrist_right"):
+        vi = info["features"][f"observation.images.{view}"]["info"]
+        assert (vi["video.codec"], vi["video.g"], vi["video.crf"]) == (
+            "av1",
+            2,
+            30,
+        ) and "video.files" not in vi
+    before = _outputs_digest(out)
+    damaged = ondisk.video_file(out, on_key[0], "wrist_left")
+    damaged.write_bytes(b"damaged")
+    r = _cli("write", str(out))
+    assert r.returncode == 0, r.stderr
+    assert _outputs_digest(out) == before
 
 
 def test_per_episode_failures_are_recorded_not_raised(tmp_path):

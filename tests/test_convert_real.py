@@ -83,6 +83,27 @@ def test_g1_v21_subset(shared_data, tmp_path):
         frames, codec = ondisk.episode_frames(tmp_path / "g1", k, "primary")
         assert len(frames) == e["length"] == data.num_rows and codec in ("libdav1d", "av1")
         assert info["features"][key]["shape"] == [480, 640, 3]
+    # episode 29's cut (frame 8) is on a keyframe: its AV1 packets are the source's; episode 30's (frame 1)
+    # is not: encoded. info.json says what is true of both files, and what each holds of its own
+    src = shared_data / "lerobot/unitree_g1_inspire_v21_subset/videos/chunk-000/observation.images.cam_high"
+    cuts = {r["episode_index"]: (r["episode_key"], r["retained_start"]) for r in kept}
+    vi = info["features"]["observation.images.primary"]["info"]
+    assert (vi["video.codec"], vi["video.pix_fmt"]) == ("av1", "yuv420p") and "video.g" not in vi
+    for k, (name, a) in cuts.items():
+        ours = _packets(ondisk.video_file(tmp_path / "g1", k, "primary"))
+        rel = ondisk.video_file(tmp_path / "g1", k, "primary").relative_to(tmp_path / "g1").as_posix()
+        if name == "episode_000029":
+            assert a == 8 and ours == _packets(src / f"{name}.mp4")[a : a + len(ours)]
+            assert vi["video.files"][rel] == {"video.copied": True}
+        else:
+            assert a == 1 and vi["video.files"][rel] == {"video.g": 2, "video.crf": 30}
+
+
+def _packets(path) -> list[bytes]:
+    import av
+
+    with av.open(str(path)) as c:
+        return [bytes(p) for p in c.demux(c.streams.video[0]) if p.size]
 
 
 def test_robosuite_lift_eef_from_fk_and_delta_actions(shared_data, tmp_path):

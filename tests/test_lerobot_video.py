@@ -118,7 +118,7 @@ def test_audit_reports_the_files_codec_and_the_disagreement(mpeg4_src):
         for p in said
     )
     table = _cli("audit", str(mpeg4_src / "source"))
-    assert table.returncode == 0 and "mpeg4 (info.json: h264)" in table.stdout, table.stdout
+    assert table.returncode == 0 and "mpeg4 (declared h264)" in table.stdout, table.stdout
     assert "note:" in table.stdout and "holds mpeg4" in table.stdout
 
 

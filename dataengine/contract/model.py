@@ -192,7 +192,7 @@ class SourceSpec(Strict):
     )
     video_path: str | None = Field(
         None,
-        description="LeRobot: the video path template, relative to the dataset, instead of info.json's, "
+        description="LeRobot: the video path template, relative to the dataset, instead of its metadata's, "
         "for a set whose files are elsewhere, e.g. video/{video_key}/chunk-{chunk_index:03d}/"
         "file-{file_index:03d}.mp4 (v3.0) or video/chunk-{episode_chunk:03d}/{video_key}/"
         "episode_{episode_index:06d}.mp4 (v2.1)",
