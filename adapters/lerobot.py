@@ -433,13 +433,24 @@ def audit(root: Path, progress=None) -> dict:
     files = sorted({_data_path(root, info, r) for r in rows if _data_path(root, info, r).is_file()})
     present_rows = sum(pq.read_metadata(f).num_rows for f in files)
     offsets = _video_offsets(files[:5], float(info.get("fps", 30))) if video_keys(info) else []
+    moved = suggested_video_path(root, info, rows)  # videos under another folder than info.json says
     for feat in feats:
         if feat["type"] != "video" and is_low_dim(feat.get("shape") or [], feat["type"] or "f8"):
             feat["range"] = _column_range(files[:RANGE_FILES], feat["name"])
-        if (
-            feat["type"] == "video"
-        ):  # what the files hold, read from the container: info.json may say otherwise
-            feat.update(_file_codec(root, info, rows, feat["name"]))
+        if feat["type"] == "video":  # what the files hold, from the container: info.json may say otherwise
+            feat.update(_file_codec(root, info, rows, feat["name"], moved))
+    notes = []
+    if offsets and abs(max(offsets, key=abs)) > 1e-3:
+        notes.append(
+            f"row timestamps are {max(offsets, key=abs):+.3f} s off the video clock at the same frame_index "
+            "(frame j at j / fps): the engine pairs row k with frame_index k unless the contract says "
+            "`source.video_pairing: timestamp` (LeRobot's loader rule, which picks other frames here)"
+        )
+    if moved:
+        notes.append(
+            f"the videos are not where info.json's video_path says ({info['video_path']}) but at {moved}: "
+            "a contract needs `source.video_path` (the draft sets it)"
+        )
     return {
         "format": "lerobot",
         "path": str(root),
@@ -451,25 +462,41 @@ def audit(root: Path, progress=None) -> dict:
         "rows_on_disk": present_rows,
         "streams": feats,
         "tasks": sorted(set(_tasks(root, info).values()) - {None}),
-        "problems": [str(p) for p in dataset_problems(root)],
+        "problems": [
+            str(p) for p in dataset_problems(root, ReadOptions(video_path=moved) if moved else None)
+        ],
         "video_offset_s": max(offsets, key=abs) if offsets else None,
-        "notes": [
-            f"row timestamps are {max(offsets, key=abs):+.3f} s off the video clock at the same frame_index "
-            "(frame j at j / fps): the engine pairs row k with frame_index k unless the contract says "
-            "`source.video_pairing: timestamp` (LeRobot's loader rule, which picks other frames here)"
-        ]
-        if offsets and abs(max(offsets, key=abs)) > 1e-3
-        else [],
+        "video_path": moved,
+        "notes": notes,
     }
 
 
-def _file_codec(root: Path, info: dict, rows: list[dict], key: str) -> dict:
+def suggested_video_path(root: Path, info: dict, rows: list[dict]) -> str | None:
+    """The template that finds the videos when they are not where info.json says but one folder name off
+    (near_miss); None when the first file found is where it should be, or none is found at all."""
+    if not info.get("video_path"):
+        return None
+    for r in rows:
+        for key in video_keys(info):
+            try:
+                path = _video_path(root, info, r, key)[0]
+            except (AdapterError, KeyError):
+                return None
+            if path.is_file():
+                return None
+            hit = near_miss(root, info["video_path"], path)
+            if hit:
+                return hit[1]
+    return None
+
+
+def _file_codec(root: Path, info: dict, rows: list[dict], key: str, template: str | None = None) -> dict:
     """{codec, pix_fmt} of the feature's first video file on disk, or {} when it has none."""
     from .video import VideoError, file_codec
 
     for r in rows:
         try:
-            path = _video_path(root, info, r, key)[0]
+            path = _video_path(root, info, r, key, template)[0]
             if not path.is_file():
                 continue
             codec, pix_fmt = file_codec(path)

@@ -453,6 +453,10 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
             schema_version=audit["codebase_version"],
             episodes={"mode": "per_group"},
         )
+        if audit.get(
+            "video_path"
+        ):  # the videos are elsewhere than info.json says: where the audit found them
+            source["video_path"] = audit["video_path"]
         language = {"source": "metadata", "key": "task"}
         no_files = _videos_without_files(audit)
         for s in audit["streams"]:

@@ -244,6 +244,15 @@ def test_videos_under_video_are_found_with_the_override(lerobot_src, tmp_path):
     for x in rows:  # each episode's rejection says it too
         said = [f["message"] for f in json.loads(x["findings"])]
         assert any(hint.replace("000000", x["episode_key"][-6:]) in m for m in said), said
+    # the audit finds them too, reads their codec there, and its draft carries the override
+    a = audit_source(src / "source")
+    assert a["video_path"] == V21_UNDER_VIDEO and not [p for p in a["problems"] if "missing" in p]
+    assert any(f"but at {V21_UNDER_VIDEO}" in n for n in a["notes"])
+    assert {f["codec"] for f in a["streams"] if f["type"] == "video"} == {"h264"}
+    draft = tmp_path / "draft.yaml"
+    assert _cli("audit", str(src / "source"), "--draft-contract", str(draft)).returncode == 0
+    assert yaml.safe_load(draft.read_text())["source"]["video_path"] == V21_UNDER_VIDEO
+    assert len(yaml.safe_load(draft.read_text())["cameras"]) == 3
     doc = yaml.safe_load((src / "contract.yaml").read_text())
     doc["source"]["video_path"] = V21_UNDER_VIDEO
     (src / "contract.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
