@@ -808,9 +808,7 @@ def view(
     if not save and not serve:
         raise EngineError("view: give --save FILE.rrd or --serve")
     path = save or Path("build") / "view" / (v.name.replace("/", "_") + ".rrd")
-    rec = record(v, path)
-    rec.flush()
-    rec.disconnect()
+    record(v, path)  # complete (flushed and renamed) when it returns, or not there at all
     for note in v.notes:
         err.print(f"[yellow]note:[/] {note}", highlight=False)
     out.print(f"recording: {path}  (open it with `rerun {path}`)")
@@ -928,9 +926,7 @@ def demo(
     )
     rrd = out_dir / "episode.rrd"
     if with_frames:
-        rec = record(from_dataset(with_frames[0], 0), rrd)
-        rec.flush()
-        rec.disconnect()
+        record(from_dataset(with_frames[0], 0), rrd)
     out.rule("outputs")
     out.print(
         f"validation of all {len(datasets)} datasets: {'[green]valid[/]' if rep.ok else '[red]INVALID[/]'} -> {out_dir}/validation.json"
