@@ -191,9 +191,11 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
             failed = stage(placements, encode)
             if not failed:
                 # then once more for the views whose episodes would mix codecs (views_to_encode)
-                encode = views_to_encode([staged[p.uid] for p in placements])
+                asked, encode = encode, views_to_encode([staged[p.uid] for p in placements])
                 if all(staged_as(staged[p.uid], encode.get(p.uid, set())) for p in placements):
                     break
+                if encode == asked:  # staging just ran with these: it cannot disagree with them
+                    raise OutputError(f"{out}: staged videos disagree with the codec chosen for their view")
                 continue
             for f in failed:
                 _reject_in_pass2(

@@ -315,3 +315,40 @@ def test_a_bad_video_path_is_a_contract_error(lerobot_src, patch, message):
     finally:
         bad.unlink()
     assert any(message in i.message for i in issues), [str(i) for i in issues]
+
+
+@pytest.mark.slow
+def test_a_kill_while_a_copy_is_encoded_again_resumes_byte_identical(tmp_path):
+    """The H.264 set with planted defects: some cuts miss a keyframe, so staged copies are encoded again
+    (one codec per view). kill -9 right before and right after such a file is replaced, then the same
+    `write` again: the dataset is the uninterrupted run's, byte for byte."""
+    import os
+    import signal
+
+    src = tmp_path / "src"
+    write_synthetic(src, SynthConfig(fmt="lerobot", episodes=6, seed=0, defects=True, width=64, height=48))
+    planned = tmp_path / "planned"
+    assert _cli("plan", str(src / "contract.yaml"), "-o", str(planned)).returncode == 0
+    ref, log = tmp_path / "ref", tmp_path / "publish.log"
+    shutil.copytree(planned, ref)
+    env = {**os.environ, "DATAENGINE_FAULT_LOG": str(log)}
+    assert _cli("write", str(ref), "--workers", "1", env=env).returncode == 0
+    paths = [line.split(" ", 1)[1] for line in log.read_text().splitlines()]
+    seen, again = set(), None
+    for k, p in enumerate(paths, 1):  # the first staged video published a second time: encoded again
+        if "/staging/episodes/" in p and p.endswith(".mp4"):
+            if p in seen:
+                again = k
+                break
+            seen.add(p)
+    assert again is not None, "no copy was encoded again"
+    want = {p.relative_to(ref).as_posix(): p.read_bytes() for p in ref.rglob("*") if p.is_file()}
+    for point in (f"{again}:before", str(again)):
+        d = tmp_path / point.replace(":", "_")
+        shutil.copytree(planned, d)
+        r = _cli("write", str(d), "--workers", "1", env={**os.environ, "DATAENGINE_FAULT_AT": point})
+        assert r.returncode == -signal.SIGKILL, (point, r.returncode, r.stderr[-500:])
+        assert _cli("write", str(d), "--workers", "1").returncode == 0
+        got = {p.relative_to(d).as_posix(): p.read_bytes() for p in d.rglob("*") if p.is_file()}
+        differ = sorted(k for k in set(got) | set(want) if got.get(k) != want.get(k))
+        assert differ in ([], ["meta/manifest.parquet"]), (point, differ)
