@@ -142,6 +142,8 @@ def near_miss(root: Path, template: str, missing: Path) -> tuple[str, str] | Non
     """A missing video file found after all where one literal folder of the template is named otherwise
     (`video/` for `videos/`, as hand-copied sets have it): (where it is, the template that finds it)."""
     parts = template.split("/")
+    if not missing.is_relative_to(root):  # a template of the source's own that leaves it: not looked for
+        return None
     rel = missing.relative_to(root).parts
     if len(rel) != len(parts):
         return None

@@ -283,6 +283,12 @@ def test_a_v3_set_under_video_with_the_override(shared_data, tmp_path):
     fix = "video/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
     assert {x["reason"] for x in rows} == {"t0_camera_missing"}, r.stderr
     assert f'set `source.video_path: "{fix}"`' in json.loads(rows[0]["findings"])[0]["message"]
+    doc["source"]["video_path"] = V21_UNDER_VIDEO  # v2.1's fields name nothing in a v3.0 set: said so
+    contract.write_text(yaml.safe_dump(doc, sort_keys=False))
+    _cli("plan", str(contract), "-o", str(tmp_path / "p2"))
+    rows = pq.read_table(tmp_path / "p2" / "meta" / "manifest.parquet").to_pylist()
+    said = json.loads(rows[0]["findings"])[0]["message"]
+    assert "KeyError: 'episode_chunk' (the fields of a v3.0 dataset: video_key, chunk_index" in said, said
     doc["source"]["video_path"] = fix
     contract.write_text(yaml.safe_dump(doc, sort_keys=False))
     _cli("plan", str(contract), "-o", str(tmp_path / "p2"))
