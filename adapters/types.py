@@ -142,6 +142,7 @@ class ReadOptions:
     indexed_mcap: bool = True  # MCAP through its message indexes (adapters.mcap_index); False: rosbags only
     video_pairing: str = "index"  # LeRobot: rows meet video frames by frame_index, or by timestamp
     stamp_paths: tuple[tuple[str, str], ...] = ()  # JSON/protobuf MCAP: (topic, path of its own stamp)
+    video_path: str | None = None  # LeRobot: the video path template, instead of info.json's
 
     def time_scale_ns(self) -> float:
         return {"s": 1e9, "ms": 1e6, "us": 1e3, "ns": 1.0}[self.time_unit]

@@ -225,7 +225,9 @@ def _print_audit(a: dict) -> None:
             det.append(f"{s['resolution'][0]}x{s['resolution'][1]} {s.get('encoding', '')}")
         if s.get("type") == "video" and s.get("info"):
             i = s["info"]
-            det.append(f"{i.get('video.width')}x{i.get('video.height')} {i.get('video.codec')}")
+            said, real = i.get("video.codec"), s.get("codec")  # the dataset's word, and the file's
+            codec = said if real is None else real if said in (None, real) else f"{real} (declared {said})"
+            det.append(f"{i.get('video.width')}x{i.get('video.height')} {codec}")
         names = s.get("names")
         if isinstance(names, dict):
             names = next(iter(names.values()), None)
@@ -863,9 +865,7 @@ def view(
     if not save and not serve:
         raise EngineError("view: give --save FILE.rrd or --serve")
     path = save or Path("build") / "view" / (v.name.replace("/", "_") + ".rrd")
-    rec = record(v, path)
-    rec.flush()
-    rec.disconnect()
+    record(v, path)  # complete (flushed and renamed) when it returns, or not there at all
     for note in v.notes:
         err.print(f"[yellow]note:[/] {escape(note)}", highlight=False)
     out.print(f"recording: {path}  (open it with `rerun {path}`)")
@@ -983,9 +983,7 @@ def demo(
     )
     rrd = out_dir / "episode.rrd"
     if with_frames:
-        rec = record(from_dataset(with_frames[0], 0), rrd)
-        rec.flush()
-        rec.disconnect()
+        record(from_dataset(with_frames[0], 0), rrd)
     out.rule("outputs")
     out.print(
         f"validation of all {len(datasets)} datasets: {'[green]valid[/]' if rep.ok else '[red]INVALID[/]'} -> {out_dir}/validation.json"

@@ -88,6 +88,7 @@ def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
         keep_image_bytes=keep_image_bytes,
         video_pairing=c.source.video_pairing,
         stamp_paths=tuple(sorted(c.source.stamps.items())),
+        video_path=c.source.video_path,
     )
 
 
@@ -116,7 +117,7 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
             require_for(mod, path)
             refs.extend(mod.episodes(path, c.source.format, split))
             if mod in (lerobot, rlds):  # metadata that disagrees with the files, damaged shards
-                problems.extend(mod.dataset_problems(path))
+                problems.extend(mod.dataset_problems(path, read_options(c)))
         except AdapterError as e:
             problems.append(EpisodeError(str(path), "*", "", "unreadable", str(e).split(": ", 1)[-1]))
     return EpisodeListing(refs, problems)
