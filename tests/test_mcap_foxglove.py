@@ -209,7 +209,7 @@ def test_the_draft_maps_joints_by_name_and_index_and_converts(tmp_path):
     assert cmd["role"] == "action" and cmd["select"] == {"indices": [0, 1, 2, 3, 4, 5]}
     assert by["/right-ee-pose:pose"]["position"]["path"] == "pose.position"
     assert doc["cameras"] == [{"view": "primary", "stream": "/top-camera", "encoding": "jpeg"}]
-    assert "unmapped: /right-ee-state" in text and "TODO:" in text
+    assert "note: /right-ee-state" in text and "TODO:" in text
     # take each suggestion; the left arm's all-zero command and the pose are left out (one arm, joint control)
     doc["fields"] = [f for f in doc["fields"] if f.get("path") not in ("arms[0].position", None)]
     filled = drafts.fill(yaml.safe_dump(doc, sort_keys=False), [("robot name", "yam"), ("profile id", "yam_test"),
