@@ -411,3 +411,120 @@ def test_no_detector_rejects_or_cuts_the_clean_real_fixtures(shared_data, tmp_pa
     ]
     assert s.get("lost_frames_by_reason", {}).get("t2_unsynced", 0) <= 1 and not s["masked_by_detector"]
     assert s["retained"] >= (0 if name == "so101_follower_v30" else 1)
+
+
+# --- spikes against the channel's own scale ---------------------------------------------------------------------
+
+
+def _hand_in_counts(demo):
+    """A 10-DoF hand in raw 0..250 counts: three fingers close and open, the others hold at 120 with one-frame
+    flicks of 2 counts on a tenth of the frames (the dual-arm set's pattern)."""
+    T = demo["actions"].shape[0]
+    t = np.arange(T) / 25.0
+    hand = np.full((T, 10), 120.0)
+    hand[:, :3] = np.round(125 + 120 * np.sin(0.8 * t))[:, None]
+    rng = np.random.default_rng(4)
+    for k in range(3, 10):
+        at = rng.choice(np.arange(1, T - 1), T // 10, replace=False)
+        hand[at, k] += rng.choice([-2.0, 2.0], len(at))
+    demo["obs"].create_dataset("left_hand", data=hand)
+
+
+def _with_hand(doc):
+    doc["fields"].append(
+        {
+            "name": "left_hand",
+            "kind": "joints",
+            "role": "state",
+            "stream": "obs/left_hand",
+            "path": "",
+            "select": {"indices": list(range(10))},
+            "unit": "1",  # counts, as the G1's hands: dimensionless
+            "target": "left.hand",
+        }
+    )
+
+
+def test_a_hand_in_raw_counts_flicking_two_counts_has_no_spike_and_validates(tmp_path):
+    """Before: 'typical step of 1e-09', and 85% of the frames cut."""
+    out = tmp_path / "out"
+    r = _cli("convert", str(_synth_edited(tmp_path, _hand_in_counts, _with_hand)), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    rows = _rows(out)
+    assert all(x["status"] == "retained" for x in rows) and not any("t1_spike" in _codes(x) for x in rows)
+    plain = tmp_path / "plain"
+    assert _cli("plan", str(_synth_edited(tmp_path / "p", None, None)), "-o", str(plain)).returncode == 0
+    kept = {x["episode_key"]: x["retained_stop"] - x["retained_start"] for x in _rows(plain)}
+    assert {x["episode_key"]: x["retained_stop"] - x["retained_start"] for x in rows} == kept
+    v = _validate(out)
+    assert v.returncode == 0, v.stdout[-3000:]
+
+
+def test_an_idle_channel_in_normalised_units_flicking_is_no_spike_for_the_generic_validator(tmp_path):
+    """The Piper set's pattern on a LeRobot set someone else wrote: a joint holding at 30.0 (of -100..100)
+    flicks by 0.6 now and then; 21 values.spike failures before, for sub-1 % noise."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    import foreign_lerobot as foreign
+
+    from validator.core import validate
+
+    def normalised(e, st, ac):
+        rng = np.random.default_rng(e)
+        st *= 100 / max(np.abs(st).max(), 1e-9)
+        st[:, 0] = 30.0
+        at = rng.choice(np.arange(1, len(st) - 1), len(st) // 8, replace=False)
+        st[at, 0] += rng.choice([-0.6, 0.6], len(at))
+        ac[:] = st
+
+    ds = foreign.write_v3(tmp_path / "ds", lengths=(120, 100), edit=normalised)
+    rep = validate([ds], workers=1)
+    assert "values.spike" not in rep.failed_checks() and rep.tallies["values.spike"].checked > 0, [
+        f.line() for f in rep.failures
+    ]
+
+    def spiked(e, st, ac):
+        normalised(e, st, ac)
+        st[60, 2] += 300.0  # a corrupt sample: out of the range and straight back
+
+    rep = validate([foreign.write_v3(tmp_path / "spiked", lengths=(120, 100), edit=spiked)], workers=1)
+    assert "values.spike" in rep.failed_checks()
+
+
+def test_a_retuned_or_switched_off_spike_check_reaches_the_validator(tmp_path):
+    """A contract's tiers reach the validator through meta/canonical.json: `spike_min: 1.0` keeps a 0.52 rad
+    excursion, and its own validator passes it; before, `dataengine-validate` failed what the engine wrote."""
+
+    def spike(demo):
+        q = demo["obs/left_joint_pos"][()]
+        q[80, 1] += 30.0  # degrees: 0.52 rad out and straight back
+        demo["obs/left_joint_pos"][...] = q
+
+    def tiers(**kw):
+        def edit(doc):
+            _no_urdf(doc)  # no FK or limit to see the excursion: the spike check alone
+            doc.setdefault("tiers", {}).update(kw)
+
+        return edit
+
+    for name, kw, skipped in (("min", {"spike_min": 1.0}, False), ("off", {"off": ["t1_spike"]}, True)):
+        out = tmp_path / name / "out"
+        r = _cli("convert", str(_synth_edited(tmp_path / name, spike, tiers(**kw))), "-o", str(out))
+        assert r.returncode == 0, r.stderr
+        row = next(x for x in _rows(out) if x["episode_key"] == "episode_000")
+        assert row["retained_start"] <= 80 < row["retained_stop"] and "t1_spike" not in _codes(row)
+        v = _validate(out)
+        assert v.returncode == 0, v.stdout[-3000:]
+        assert ("tiers.off" in v.stdout) == skipped, v.stdout
+
+
+def test_an_unknown_detector_in_tiers_off_is_a_contract_error_naming_the_known_ones(tmp_path):
+    from dataengine.contract import check_contract_file
+
+    def off(doc):
+        doc["tiers"] = {"off": ["t1_frozn"]}
+
+    (issue,) = check_contract_file(_synth_edited(tmp_path, None, off))
+    assert "tiers.off" in issue.field and "t1_frozn" in issue.message and "t1_frozen" in issue.message, str(
+        issue
+    )
+    assert issue.line is not None
