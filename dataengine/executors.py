@@ -134,12 +134,25 @@ def _connect(workers: int | None):
         if address:
             ray.init(address=address, **quiet)
         else:  # "local": a new cluster even when one started by `ray start` runs on this machine
+            _short_ray_tmpdir()
             ray.init(address="local", num_cpus=workers or default_workers(), **quiet)
     except (ConnectionError, RuntimeError, ValueError) as e:
         where = f"the Ray cluster at {address}" if address else "a local Ray cluster"
         raise EngineError(f"cannot start or connect to {where}: {str(e).splitlines()[0]}") from None
     atexit.register(ray.shutdown)
     return ray
+
+
+RAY_SOCKET_ROOM = 107 - 70  # AF_UNIX paths hold 107 bytes; a session's plasma socket adds about 70
+
+
+def _short_ray_tmpdir() -> None:
+    """A local Ray cluster keeps its sockets under RAY_TMPDIR, else the temporary directory: under a long
+    TMPDIR (a cluster job's, a test runner's) they would not fit, so Ray gets /tmp unless RAY_TMPDIR says."""
+    import tempfile
+
+    if not os.environ.get("RAY_TMPDIR") and len(tempfile.gettempdir()) > RAY_SOCKET_ROOM:
+        os.environ["RAY_TMPDIR"] = "/tmp"
 
 
 def _reachable(address: str) -> None:

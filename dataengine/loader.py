@@ -450,6 +450,14 @@ def collate(samples: list[dict]) -> dict:
     return out
 
 
+def _worker_start_method() -> str:
+    """forkserver, or spawn where the temporary directory's path is too long for forkserver's Unix socket
+    (107 bytes, `pymp-XXXX/listener-XXXX` included): a cluster job's long TMPDIR."""
+    import tempfile
+
+    return "forkserver" if len(tempfile.gettempdir()) <= 67 else "spawn"
+
+
 def make_dataloader(
     source,
     batch_size: int = 8,
@@ -476,5 +484,5 @@ def make_dataloader(
         pin_memory=pin_memory,
         prefetch_factor=prefetch_factor if num_workers > 0 else None,
         persistent_workers=num_workers > 0,
-        multiprocessing_context="forkserver" if num_workers > 0 else None,
+        multiprocessing_context=_worker_start_method() if num_workers > 0 else None,
     )

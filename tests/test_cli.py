@@ -75,3 +75,19 @@ def test_a_section_rule_in_a_log_is_a_line_not_the_log_width():
     )
     (line,) = r.stdout.splitlines()
     assert "plan summary" in line and len(line) <= 100, len(line)
+
+
+def test_the_validator_runs_in_parallel_under_a_long_temporary_directory(synth_dataset, tmp_path):
+    """forkserver's Unix socket lives under TMPDIR and holds 107 bytes: a cluster job's long TMPDIR must
+    not make `--workers 2` crash (AF_UNIX path too long)."""
+    import os
+
+    long = tmp_path / ("a_long_temporary_directory_name_" * 3)
+    long.mkdir()
+    r = subprocess.run(
+        [sys.executable, "-m", "validator.cli", str(synth_dataset), "--workers", "2"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "TMPDIR": str(long)},
+    )
+    assert r.returncode == 0 and "Traceback" not in r.stderr, r.stderr[-2000:]

@@ -18,8 +18,13 @@ ray = pytest.importorskip("ray")
 
 @pytest.fixture(scope="module")
 def cluster():
+    import os
+    import tempfile
+
     from ray.cluster_utils import Cluster
 
+    if len(tempfile.gettempdir()) > 37 and not os.environ.get("RAY_TMPDIR"):  # sockets must fit 107 bytes
+        os.environ["RAY_TMPDIR"] = "/tmp"
     c = Cluster(initialize_head=True, head_node_args={"num_cpus": 1, "include_dashboard": False})
     c.add_node(num_cpus=1)
     yield c

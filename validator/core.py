@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 import os
 from concurrent.futures import ProcessPoolExecutor
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +14,7 @@ from .contract_view import urdf_limits, view_of
 from .dataset import Dataset, load
 from .episode import Context, check_episode, file_hash
 from .files import check_duplicates, check_video_files, data_file_offsets
+from .pools import pool_context
 from .report import Failure, Report
 from .tiers_view import thresholds_of
 
@@ -173,7 +173,7 @@ def _check_hashes(
     files = sorted(want)
     paths = [ds.root / f for f in files]
     if workers > 1 and len(paths) > 1:
-        with ProcessPoolExecutor(min(workers, len(paths)), mp_context=get_context("forkserver")) as pool:
+        with ProcessPoolExecutor(min(workers, len(paths)), mp_context=pool_context()) as pool:
             got = list(pool.map(file_hash, paths))
     else:
         got = [file_hash(p) for p in paths]
@@ -308,7 +308,7 @@ def validate_dataset(
     mine = [e for e in eps if int(e["episode_index"]) % n == i]
     units = [(ctx, _with_masked(e, rows), first_row.get(int(e["episode_index"]), 0)) for e in mine]
     if workers > 1 and len(units) > 1:  # forkserver: forking a process that already runs threads can hang
-        with ProcessPoolExecutor(min(workers, len(units)), mp_context=get_context("forkserver")) as pool:
+        with ProcessPoolExecutor(min(workers, len(units)), mp_context=pool_context()) as pool:
             results = list(pool.map(_run_episode, units))
     else:
         results = [_run_episode(u) for u in units]

@@ -29,7 +29,6 @@ import math
 import re
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +40,7 @@ from .dataset import read_tasks
 from .episode import episode_rows, first_spike, frozen_run, resolution
 from .files import check_duplicates, check_video_files, data_file_offsets
 from .keys import MotionKeys, choose
+from .pools import pool_context
 from .report import Failure, Report, ranges
 from .stats_check import QUANTILES, Moments
 from .tiers_view import Thresholds
@@ -892,7 +892,7 @@ def validate(
         stored = ds.episode_stats.get(k) if ds.stats_file else None
         units.append((ctx, e, first_row.get(k, 0), start[k], views[k], stored))
     if workers > 1 and len(units) > 1:  # forkserver: forking a process that already runs threads can hang
-        with ProcessPoolExecutor(min(workers, len(units)), mp_context=get_context("forkserver")) as pool:
+        with ProcessPoolExecutor(min(workers, len(units)), mp_context=pool_context()) as pool:
             results = list(pool.map(_run, units))
     else:
         results = [_run(u) for u in units]
