@@ -17,7 +17,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from .console import console
+from .console import console, markup_mode
 from .errors import EngineError
 from .extras import missing_extra_message, require
 
@@ -25,6 +25,7 @@ app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
+    rich_markup_mode=markup_mode(),
     help="MM-ABC data engine: robot demonstrations to the masked 80-D canonical format.",
 )
 contract_app = typer.Typer(no_args_is_help=True, help="Check frame contracts and export their schema.")

@@ -32,3 +32,9 @@ def console(stderr: bool = False) -> Console:
     if _isatty(sys.stderr if stderr else sys.stdout):
         return Console(stderr=stderr)
     return LogConsole(stderr=stderr, width=LOG_WIDTH, soft_wrap=True)
+
+
+def markup_mode():
+    """typer's rich help and usage-error panels on a terminal; off one, click's plain text, whose error is
+    one line (a rich panel wraps it to COLUMNS)."""
+    return "rich" if _isatty(sys.stderr) else None

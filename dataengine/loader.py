@@ -450,12 +450,27 @@ def collate(samples: list[dict]) -> dict:
     return out
 
 
-def _worker_start_method() -> str:
-    """forkserver, or spawn where the temporary directory's path is too long for forkserver's Unix socket
-    (107 bytes, `pymp-XXXX/listener-XXXX` included): a cluster job's long TMPDIR."""
+SOCKET_ROOM = 107 - 40  # AF_UNIX paths hold 107 bytes; multiprocessing's `pymp-XXXX/listener-XXXX` adds ~40
+
+
+def _long_tempdir() -> bool:
     import tempfile
 
-    return "forkserver" if len(tempfile.gettempdir()) <= 67 else "spawn"
+    return len(tempfile.gettempdir()) > SOCKET_ROOM
+
+
+def _worker_start_method() -> str:
+    """forkserver, or spawn where the temporary directory's path is too long for forkserver's Unix socket:
+    a cluster job's long TMPDIR."""
+    return "spawn" if _long_tempdir() else "forkserver"
+
+
+def _short_worker_tempdir(_worker_id: int) -> None:
+    """A worker sends its tensors' file descriptors through a Unix socket under its temporary directory:
+    under a long TMPDIR it keeps that socket under /tmp."""
+    import tempfile
+
+    tempfile.tempdir = "/tmp"
 
 
 def make_dataloader(
@@ -485,4 +500,5 @@ def make_dataloader(
         prefetch_factor=prefetch_factor if num_workers > 0 else None,
         persistent_workers=num_workers > 0,
         multiprocessing_context=_worker_start_method() if num_workers > 0 else None,
+        worker_init_fn=_short_worker_tempdir if num_workers > 0 and _long_tempdir() else None,
     )

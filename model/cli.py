@@ -18,8 +18,13 @@ EXTRA_OF = {
     "matplotlib": "report",
 }  # pyproject
 
+# rich usage-error panels on a terminal only: off one, click's plain one-line error (a panel wraps to COLUMNS)
 app = typer.Typer(
-    add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False, help="MM-ABC policy."
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode="rich" if sys.stderr.isatty() else None,
+    help="MM-ABC policy.",
 )
 
 

@@ -17,7 +17,12 @@ from rich.table import Table
 from .core import validate
 from .report import Report
 
-app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+# rich usage-error panels on a terminal only: off one, click's plain one-line error (a panel wraps to COLUMNS)
+app = typer.Typer(
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode="rich" if sys.stderr.isatty() else None,
+)
 
 
 def _console(stderr: bool = False) -> Console:
@@ -152,7 +157,11 @@ def _emit(
     raise typer.Exit(0 if rep.ok else 1)
 
 
-merge_app = typer.Typer(add_completion=False, pretty_exceptions_enable=False)
+merge_app = typer.Typer(
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    rich_markup_mode="rich" if sys.stderr.isatty() else None,
+)
 
 
 @merge_app.command()
