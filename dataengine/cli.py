@@ -557,7 +557,7 @@ def _print_losses(s: dict) -> None:
             for k, n in lost.items()
         ]
         out.print("frames not kept in retained episodes: " + ", ".join(parts), highlight=False)
-    rejected = s.get("rejected_frames_by_reason") or {}
+    rejected = {k: n for k, n in (s.get("rejected_frames_by_reason") or {}).items() if n}
     if rejected:
         out.print(
             "frames of rejected episodes: " + ", ".join(f"{n} {k}" for k, n in rejected.items()),

@@ -570,7 +570,7 @@ def spikes(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, s
                     "t1_spike",
                     f"{name} ({which}) jumps to {x:.4g} at frame {k} between {a:.4g} and {b:.4g} and straight back "
                     f"({int(flagged.sum())} frame(s)): a corrupt sample (tiers.spike_factor, spike_min and "
-                    "spike_range_fraction retune it, tiers.off: [t1_spike] turns it off)",
+                    "spike_range_fraction retune it, tiers.disable: [t1_spike] turns it off)",
                     th.spike_factor,
                     x,
                     flagged,

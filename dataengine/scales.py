@@ -179,7 +179,7 @@ def normalised_units(c: Contract, ce: CanonicalEpisode, raw, th: TierThresholds)
                 f"{', '.join(f'{b:g}' for b in bounds)} (up to {worst:.0%} of the samples): normalised units or "
                 f"raw counts, not {f.unit}: state the mapping in the field (calibration: {{raw: [lo, hi], "
                 f"physical: [lo, hi]}}, physical in {f.unit}); if these really are {f.unit}, "
-                "tiers.off: [t1_normalized_units]",
+                "tiers.disable: [t1_normalized_units]",
                 share,
                 worst,
                 np.ones(ce.num_frames, dtype=bool),
@@ -223,7 +223,7 @@ def action_scale(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Lay
                 "t1_action_scale",
                 f"{f.name}'s targets span {ratio:.3g} times what {state} move over the episode (median of "
                 f"{int(judged.sum())} joints{_hint(ratio)}): check the unit of {f.name} against {state}'s "
-                f"(tiers.action_scale_ratio_max retunes it, tiers.off: [t1_action_scale] turns it off)",
+                f"(tiers.action_scale_ratio_max retunes it, tiers.disable: [t1_action_scale] turns it off)",
                 ratio_max,
                 ratio,
                 np.ones(ce.num_frames, dtype=bool),

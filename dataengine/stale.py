@@ -152,7 +152,7 @@ def frozen_findings(
         )
         for d in dims
     }
-    hint = f"tiers.frozen_max_s (now {th.frozen_max_s} s) retunes it, tiers.off: [t1_frozen] turns it off"
+    hint = f"tiers.frozen_max_s (now {th.frozen_max_s} s) retunes it, tiers.disable: [t1_frozen] turns it off"
     out: list[Finding] = []
     stale = np.zeros(T, dtype=bool)
     worst = None  # (frames, message)
@@ -233,7 +233,7 @@ def frozen_actions(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: L
     names = lay.slot_names()
     sources = slot_sources(c, lay, "action")
     dims = _moving_dims(lay, ce.state_mask & ce.action_mask)
-    hint = "tiers.off: [t1_action_frozen] turns this check off"
+    hint = "tiers.disable: [t1_action_frozen] turns this check off"
     by_field: dict[str, list[int]] = {}
     for d in _moving_dims(lay, ce.action_mask):
         by_field.setdefault(sources[d].field if d in sources else names[d], []).append(d)

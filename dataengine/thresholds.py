@@ -12,7 +12,7 @@ from pydantic import BaseModel, ConfigDict, Field, field_validator
 
 ACTION_CHUNK = 64  # the model's action horizon (paper, Section 4)
 
-# The detectors a contract may switch off with `tiers: {off: [CODE, ...]}`, and what each judges. Structural
+# The detectors a contract may switch off with `tiers: {disable: [CODE, ...]}`, and what each judges. Structural
 # Tier 0 verdicts (unreadable, missing field, too short, non-finite) cannot be: their data cannot be written.
 DETECTORS = {
     "t0_camera_black": "a black or flat camera frame (pass 2, decoded pixels)",
@@ -51,13 +51,14 @@ DETECTORS = {
 class TierThresholds(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    off: list[str] = Field(
+    disable: list[str] = Field(
         [],
         description="detectors switched off for this source (their findings are not recorded and the "
-        "validator skips its counterpart, saying so): " + ", ".join(DETECTORS),
+        "validator skips its counterpart, saying so; `disable`, not `off`, which YAML reads as false): "
+        + ", ".join(DETECTORS),
     )
 
-    @field_validator("off")
+    @field_validator("disable")
     @classmethod
     def _known_detectors(cls, v: list[str]) -> list[str]:
         unknown = [c for c in v if c not in DETECTORS]

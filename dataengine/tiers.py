@@ -483,7 +483,7 @@ def tier2(
             "t2_jitter",
             jitter & ~gaps & ~amb,
             f"sample interval deviates up to {worst_dev:.0%} from nominal, sustained (tiers.jitter_max_frac, "
-            "jitter_min_count and jitter_chance retune it, tiers.off: [t2_jitter] turns it off)",
+            "jitter_min_count and jitter_chance retune it, tiers.disable: [t2_jitter] turns it off)",
             th.jitter_max_frac,
             worst_dev,
         ),
@@ -634,7 +634,7 @@ def decide(
     # the scale checks first: a unit mistake also moves targets away from their joints (the swap check)
     checks = t1 + t2 + scales(c, ce, th, lay, raw) + consistency(c, ce, th, lay, skip)
     checks += saturation_warnings(c, raw, ce.num_frames)
-    frame_findings = [f for f in checks if f.code not in th.off]
+    frame_findings = [f for f in checks if f.code not in th.disable]
     findings = t0 + frame_findings
     if t0:
         return Decision("rejected", t0[0].code, findings)

@@ -115,7 +115,7 @@ def test_a_continuous_joint_held_while_its_command_moves_is_a_stuck_encoder():
     (f,) = frozen_findings(c, _episode(state, cmd), c.tiers, LAY)
     assert f.code == "t1_frozen" and "right_q[right_j1]" in f.message and "stuck encoder" in f.message
     assert f.frames[200:320].all() and not f.frames[:199].any() and not f.frames[321:].any()
-    assert "tiers.off: [t1_frozen]" in f.message and "tiers.frozen_max_s" in f.message
+    assert "tiers.disable: [t1_frozen]" in f.message and "tiers.frozen_max_s" in f.message
 
 
 def test_an_encoder_held_at_one_count_while_commanded_is_blocked_not_stuck():

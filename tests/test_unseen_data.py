@@ -506,7 +506,7 @@ def test_a_retuned_or_switched_off_spike_check_reaches_the_validator(tmp_path):
 
         return edit
 
-    for name, kw, skipped in (("min", {"spike_min": 1.0}, False), ("off", {"off": ["t1_spike"]}, True)):
+    for name, kw, skipped in (("min", {"spike_min": 1.0}, False), ("off", {"disable": ["t1_spike"]}, True)):
         out = tmp_path / name / "out"
         r = _cli("convert", str(_synth_edited(tmp_path / name, spike, tiers(**kw))), "-o", str(out))
         assert r.returncode == 0, r.stderr
@@ -514,17 +514,17 @@ def test_a_retuned_or_switched_off_spike_check_reaches_the_validator(tmp_path):
         assert row["retained_start"] <= 80 < row["retained_stop"] and "t1_spike" not in _codes(row)
         v = _validate(out)
         assert v.returncode == 0, v.stdout[-3000:]
-        assert ("tiers.off" in v.stdout) == skipped, v.stdout
+        assert ("tiers.disable" in v.stdout) == skipped, v.stdout
 
 
-def test_an_unknown_detector_in_tiers_off_is_a_contract_error_naming_the_known_ones(tmp_path):
+def test_an_unknown_detector_in_tiers_disable_is_a_contract_error_naming_the_known_ones(tmp_path):
     from dataengine.contract import check_contract_file
 
     def off(doc):
-        doc["tiers"] = {"off": ["t1_frozn"]}
+        doc["tiers"] = {"disable": ["t1_frozn"]}
 
     (issue,) = check_contract_file(_synth_edited(tmp_path, None, off))
-    assert "tiers.off" in issue.field and "t1_frozn" in issue.message and "t1_frozen" in issue.message, str(
-        issue
+    assert "tiers.disable" in issue.field and "t1_frozn" in issue.message and "t1_frozen" in issue.message, (
+        str(issue)
     )
     assert issue.line is not None

@@ -3,7 +3,7 @@
 what the engine judged with the same numbers: a contract that retunes or switches off a detector does not
 make its own output fail validation. Datasets that carry no thresholds get the engine's defaults.
 
-Each engine detector that has a counterpart here is listed in COUNTERPARTS: `tiers.off: [t1_spike]` skips
+Each engine detector that has a counterpart here is listed in COUNTERPARTS: `tiers.disable: [t1_spike]` skips
 `values.spike`, and the report says why."""
 
 from __future__ import annotations
@@ -35,18 +35,18 @@ class Thresholds:
     stationary_eef_eps_m: float = 0.002
     action_scale_ratio_max: float = 20.0
     action_scale_min_span: float = 0.1
-    off: frozenset[str] = field(default_factory=frozenset)
+    disable: frozenset[str] = field(default_factory=frozenset)
 
     def skipped(self) -> dict[str, str]:
         """Validator check -> why it is skipped, for the detectors the contract switched off."""
         return {
-            COUNTERPARTS[d]: f"the contract switches off its engine detector {d} (tiers.off)"
-            for d in sorted(self.off)
+            COUNTERPARTS[d]: f"the contract switches off its engine detector {d} (tiers.disable)"
+            for d in sorted(self.disable)
             if d in COUNTERPARTS
         }
 
 
 def thresholds_of(profile: dict | None) -> Thresholds:
     got = (profile or {}).get("thresholds") or {}
-    known = {k: got[k] for k in Thresholds.__dataclass_fields__ if k in got and k != "off"}
-    return Thresholds(**known, off=frozenset(got.get("off") or ()))
+    known = {k: got[k] for k in Thresholds.__dataclass_fields__ if k in got and k != "disable"}
+    return Thresholds(**known, disable=frozenset(got.get("disable") or ()))
