@@ -48,6 +48,44 @@ DETECTORS = {
 }
 
 
+# The thresholds that retune each detector (a detector without any is judged by the contract's own values,
+# a gripper's closed/open, or by nothing one could tune).
+RETUNE = {
+    "t1_eef_speed": ("eef_speed_max_mps",),
+    "t1_workspace": ("workspace_min_m", "workspace_max_m"),
+    "t1_fk_disagreement": ("fk_pos_tol_m", "fk_rot_tol_rad"),
+    "t1_rotation_invalid": ("rotation_tol",),
+    "t1_frozen": ("frozen_max_s", "frozen_quantum"),
+    "t1_gripper_chatter": ("gripper_max_switch_hz", "gripper_switch_window_s"),
+    "t1_twist_pose": ("twist_pose_ratio_max", "twist_pose_window_ratio_max"),
+    "t1_base_not_planar": ("base_tilt_max_rad",),
+    "t1_joint_limits": ("joint_limit_tol_rad",),
+    "t1_implausible": ("tcp_reach_max_m",),
+    "t1_joint_unit": ("degree_joints_min_reach", "radian_joints_max_reach"),
+    "t1_joint_velocity": ("joint_velocity_ratio_max", "joint_velocity_window_ratio_max"),
+    "t1_delta_action": ("delta_action_ratio_max",),
+    "t1_delta_direction": ("delta_direction_min_cos", "delta_direction_max_lag"),
+    "t1_gripper_direction": ("gripper_direction_min_anticorrelation",),
+    "t1_action_range": ("action_range_factor", "action_range_min"),
+    "t1_action_scale": ("action_scale_ratio_max", "action_scale_min_span"),
+    "t1_spike": ("spike_factor", "spike_min", "spike_range_fraction"),
+    "t1_action_frozen": ("stationary_joint_eps_rad", "stationary_eef_eps_m"),
+    "t1_action_lag": ("action_lag_frames",),
+    "t1_joint_target_swap": ("joint_target_other_ratio", "joint_target_min_span"),
+    "t1_normalized_units": ("normalized_saturation_share",),
+    "t2_gap": ("gap_factor", "stale_max_age_s"),
+    "t2_jitter": ("jitter_max_frac", "jitter_min_count", "jitter_chance"),
+    "t2_camera_stale": ("stale_max_age_s",),
+}
+
+
+def how_to_tune(code: str) -> str:
+    """What a detector's message says about switching it off or retuning it, in the contract's `tiers:`."""
+    keys = RETUNE.get(code, ())
+    retune = f"tiers.{', '.join(keys)} retune{'s' if len(keys) == 1 else ''} it, " if keys else ""
+    return f"{retune}tiers.disable: [{code}] turns it off"
+
+
 class TierThresholds(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 

@@ -19,7 +19,7 @@ Thresholds come from `TierThresholds` (defaults in one place, overridden by the 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,7 +38,7 @@ from .saturation import saturation_warnings
 from .scales import scales
 from .sources import field_requests
 from .stale import channel_quanta, frozen_findings
-from .thresholds import TierThresholds
+from .thresholds import DETECTORS, TierThresholds, how_to_tune
 
 # verdicts that say the contract, not the episode, is wrong (a unit, index, order or direction): when
 # they reject more than a few episodes, the episodes they could not judge are wrong in the same way
@@ -473,8 +473,7 @@ def tier2(
             "t2_gap",
             gaps,
             f"gap: no sample within max age or dt above {th.gap_factor}x nominal and the stream's max age "
-            f"(largest dt {max_dt:.3f} s, p95 age {worst_age:.3f} s; tiers.gap_factor and stale_max_age_s "
-            "retune it)",
+            f"(largest dt {max_dt:.3f} s, p95 age {worst_age:.3f} s)",
             th.gap_factor,
             max_dt,
         ),
@@ -600,6 +599,13 @@ class Decision:
         return self.retained[1] - self.retained[0]
 
 
+def _tunable(f: Finding) -> Finding:
+    """Every detector's message says how to retune it or switch it off (unless it already does)."""
+    if f.code not in DETECTORS or "tiers.disable" in f.message:
+        return f
+    return replace(f, message=f"{f.message} ({how_to_tune(f.code)})")
+
+
 def mask_suspect_slots(ce: CanonicalEpisode, findings: list[Finding]) -> list[tuple[str, int]]:
     """Drops the slots findings mask (one suspect channel) from this episode's masks and values, so that
     segmenting, Tier 3 and the written rows see them as unmapped. The profile's masks are not touched."""
@@ -634,7 +640,7 @@ def decide(
     # the scale checks first: a unit mistake also moves targets away from their joints (the swap check)
     checks = t1 + t2 + scales(c, ce, th, lay, raw) + consistency(c, ce, th, lay, skip)
     checks += saturation_warnings(c, raw, ce.num_frames)
-    frame_findings = [f for f in checks if f.code not in th.disable]
+    frame_findings = [_tunable(f) for f in checks if f.code not in th.disable]
     findings = t0 + frame_findings
     if t0:
         return Decision("rejected", t0[0].code, findings)

@@ -528,3 +528,45 @@ def test_an_unknown_detector_in_tiers_disable_is_a_contract_error_naming_the_kno
         str(issue)
     )
     assert issue.line is not None
+
+
+def test_every_detector_message_says_how_to_retune_or_switch_it_off(tmp_path):
+    """The synthetic source's planted defects, every detector finding they raise: each names tiers.disable."""
+    from dataengine.synth import SynthConfig, write_synthetic
+    from dataengine.thresholds import DETECTORS
+
+    write_synthetic(tmp_path / "s", SynthConfig(fmt="ros1", episodes=6, seed=2, defects=True))
+    plan(tmp_path / "s/contract.yaml", tmp_path / "out", workers=1)
+    found = [f for r in _rows(tmp_path / "out") for f in json.loads(r["findings"]) if f["code"] in DETECTORS]
+    assert {f["code"] for f in found} >= {"t1_frozen", "t2_gap", "t1_gripper_chatter"}, {
+        f["code"] for f in found
+    }
+    assert all(f"tiers.disable: [{f['code']}]" in f["message"] for f in found), [
+        f["message"] for f in found if "tiers.disable" not in f["message"]
+    ]
+
+
+def test_a_camera_check_disabled_in_the_contract_is_disabled_in_pass_2_and_in_the_validator(tmp_path):
+    def black(demo):
+        im = demo["obs/primary_image"][()]
+        im[90:95] = 0  # five black frames mid-episode
+        demo["obs/primary_image"][...] = im
+
+    out = tmp_path / "on"
+    r = _cli("convert", str(_synth_edited(tmp_path / "a", black)), "-o", str(out))
+    row = next(x for x in _rows(out) if x["episode_key"] == "episode_000")
+    assert row["status"] == "rejected" and row["reason"] == "t0_camera_black", (row["reason"], r.stderr)
+    assert "tiers.disable: [t0_camera_black]" in json.dumps(json.loads(row["findings"]))
+
+    def disabled(doc):
+        doc.setdefault("tiers", {})["disable"] = ["t0_camera_black"]
+        doc["source"]["revision"] = "edited"  # black frames carry no synthetic frame code: video.content is off
+
+    out = tmp_path / "off"
+    r = _cli("convert", str(_synth_edited(tmp_path / "b", black, disabled)), "-o", str(out))
+    assert r.returncode == 0, r.stderr
+    assert all(x["status"] == "retained" for x in _rows(out))
+    v = _validate(out)
+    assert v.returncode == 0 and "switches off its engine detector t0_camera_black" in v.stdout, v.stdout[
+        -3000:
+    ]

@@ -567,10 +567,13 @@ def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, P
             e,
             moving,
         )
+        skipped = ctx.thresholds.skipped()  # video.black / video.frozen, when the contract disables them
         for c, k in vr.checked.items():
-            rep.ran(c, k)
+            if c not in skipped:
+                rep.ran(c, k)
         for f in vr.failures:
-            rep.fail(f)
+            if f.check not in skipped:
+                rep.fail(f)
         if vr.codes is not None:
             codes[view] = vr.codes
     if len(codes) > 1:  # synthetic cameras share one clock: every view shows the same counter per row

@@ -20,6 +20,7 @@ from ..canonicalize import rebase
 from ..errors import EngineError
 from ..layout import canonical_layout
 from ..pipeline import process
+from ..thresholds import how_to_tune
 from . import format as fmt
 from .resume import DoneRecord, StagedPart, staged_dir, write_done
 from .video import decode_frames, encode_video, stream_copy
@@ -267,8 +268,12 @@ def _stage(unit: EpisodeUnit) -> DoneRecord:
         if copyable is None or forced:
             frames, pix = _reading(what, out, decode_frames, im, pos)
             problem = camera_problem(frames, _moving(o.canonical, a, b))
-            if problem is not None:  # what the validator's video.black / video.frozen would fail
-                raise SourceReadError(f"camera {cam.view} ({cam.stream}): {problem[1]}", problem[0])
+            if (
+                problem is not None and problem[0] not in c.tiers.disable
+            ):  # what video.black/frozen would fail
+                raise SourceReadError(
+                    f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
+                )
             encode_video(out / rel, frames, pix, fps, unit.encoder_threads)
         copied = copyable is not None and not forced
         size = (out / rel).stat().st_size
