@@ -560,7 +560,8 @@ def test_a_camera_check_disabled_in_the_contract_is_disabled_in_pass_2_and_in_th
 
     def disabled(doc):
         doc.setdefault("tiers", {})["disable"] = ["t0_camera_black"]
-        doc["source"]["revision"] = "edited"  # black frames carry no synthetic frame code: video.content is off
+        # black frames carry no synthetic frame code: not a synthetic source, so video.content is off
+        doc["source"]["revision"] = "edited"
 
     out = tmp_path / "off"
     r = _cli("convert", str(_synth_edited(tmp_path / "b", black, disabled)), "-o", str(out))
