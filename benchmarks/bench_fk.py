@@ -8,7 +8,7 @@ import time
 import numpy as np
 import yourdfpy
 
-from dataengine.kinematics import KinematicModel, resolve_urdf
+from dataengine.core.kinematics import KinematicModel, resolve_urdf
 
 N = 2000
 

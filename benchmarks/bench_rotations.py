@@ -8,7 +8,7 @@ import time
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from dataengine import rotations as R
+from dataengine.core import rotations as R
 
 N = 50_000
 

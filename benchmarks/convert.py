@@ -101,11 +101,11 @@ def per_episode(out: Path) -> tuple[float, float]:
     for the episodes `plan` put in `out`'s manifest: pass 1 is `plan_unit` (read, sync, canonicalise,
     decide), pass 2 `stage_episode` with one encoder thread (read again, decode, check and encode every
     camera, write the data file), each episode once through each, warm (one episode of each first)."""
-    from dataengine.corpus.episode_writer import EpisodeUnit, stage_episode
-    from dataengine.manifest import read_manifest
-    from dataengine.plan import PlanUnit, pinned_contract, plan_unit
-    from dataengine.sources import list_episodes
-    from dataengine.writer import placements_from_manifest
+    from dataengine.dataset.manifest import read_manifest
+    from dataengine.episode.sources import list_episodes
+    from dataengine.passes.episode_writer import EpisodeUnit, stage_episode
+    from dataengine.passes.plan import PlanUnit, pinned_contract, plan_unit
+    from dataengine.passes.writer import placements_from_manifest
 
     info = json.loads((out / "meta" / "plan.json").read_text())
     path, sha = info["contract_path"], info["contract_sha256"]

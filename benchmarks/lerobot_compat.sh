@@ -83,7 +83,7 @@ HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1 "$VENV/bin/python" - "$CO/dataset" <<'PY'
 import sys
 import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from dataengine.loader import make_dataloader
+from dataengine.readers.loader import make_dataloader
 
 torch.set_num_threads(1)
 ds = LeRobotDataset("local/coinstalled", root=sys.argv[1], video_backend="pyav")

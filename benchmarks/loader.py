@@ -17,7 +17,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from dataengine.loader import FrameReader, make_dataloader
+from dataengine.readers.loader import FrameReader, make_dataloader
 from dataengine.synth import SynthConfig, write_synthetic
 
 LEROBOT_PY = Path("build/lerobot-venv/bin/python")
@@ -103,7 +103,7 @@ def lerobot(ds: Path, samples: int) -> float | None:
 
 def peak_rss_children_mib(ds: Path, samples: int) -> float:
     code = (
-        "import sys, resource; from dataengine.loader import make_dataloader\n"
+        "import sys, resource; from dataengine.readers.loader import make_dataloader\n"
         f"dl = make_dataloader({str(ds)!r}, batch_size=8, num_workers=2, limit={samples // 2}, image_size=224)\n"
         "for b in dl: pass\n"
         "del dl\n"

@@ -21,7 +21,7 @@ sys.path = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).re
 
 import torch  # noqa: E402
 
-from dataengine.loader import EpisodeDataset, collate  # noqa: E402
+from dataengine.readers.loader import EpisodeDataset, collate  # noqa: E402
 from dataengine.synth import SynthConfig, write_synthetic  # noqa: E402
 from model.config import paper, tiny  # noqa: E402
 from model.mmapt import MMAPT  # noqa: E402
@@ -41,7 +41,7 @@ def expert_flops(c, context_tokens: int) -> dict:
 
 def learn(steps: int, seeds: int) -> None:
     """Held-out error (normalised MSE) of x and v heads trained on the same mixture with paired seeds."""
-    from dataengine.mixture import build
+    from dataengine.corpus.mixture import build
     from model.evaluate import heldout_errors
     from model.train import train
 

@@ -26,7 +26,7 @@ PY = sys.executable
 
 # pass 2 with the staging area kept (remove_staging patched out), so the packing step can be rerun alone
 KEEP_STAGING = """
-import sys, dataengine.writer as w
+import sys, dataengine.passes.writer as w
 w.remove_staging = lambda out: None
 from dataengine.cli import main
 sys.argv = ["dataengine", "write", sys.argv[1], "--workers", sys.argv[2]]
@@ -38,12 +38,12 @@ main()
 PACK_ONLY = """
 import sys
 from pathlib import Path
-from dataengine.corpus.packing import PackUnit, pack_file, plan_packing
-from dataengine.corpus.resume import verified_done
-from dataengine.manifest import read_manifest
-from dataengine.plan import pinned_contract
+from dataengine.dataset.packing import PackUnit, pack_file, plan_packing
+from dataengine.dataset.resume import verified_done
+from dataengine.dataset.manifest import read_manifest
+from dataengine.passes.plan import pinned_contract
 import json
-from dataengine.writer import placements_from_manifest
+from dataengine.passes.writer import placements_from_manifest
 
 out = Path(sys.argv[1])
 plan_info = json.loads((out / "meta/plan.json").read_text())
@@ -67,7 +67,7 @@ print(base / 1024, peak / 1024, len(plan.files))
 
 
 KILL_WHILE_PACKING = """
-import os, signal, sys, dataengine.writer as w
+import os, signal, sys, dataengine.passes.writer as w
 real, done = w.pack_file, []
 def hit(unit):
     packed = real(unit)

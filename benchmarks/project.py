@@ -1,7 +1,7 @@
 """Projected wall time of converting the paper's corpus, from throughput measured here.
 
 Measured: `dataengine convert` with one worker per core of this machine (each episode's encoder on one
-thread: the split a 16-core node uses, see `dataengine.executors.threads_per_unit`) of a synthetic
+thread: the split a 16-core node uses, see `dataengine.base.executors.threads_per_unit`) of a synthetic
 3-camera ROS 2 MCAP source at 640x480 (JPEG cameras, AV1 output), `--reps` times; the median and the
 worst repetition give camera frames written per core-second. The rate is marginal: the same command on
 as many 4 s episodes is timed too, and the extra frames of the larger run over its extra time leave
@@ -63,7 +63,7 @@ def content_factor(out: Path, n: int = 150) -> float | None:
     if not real.is_file():
         print(f"content: no real camera fixture at {real}; the projection is for the synthetic content only")
         return None
-    from dataengine.corpus.format import VIDEO
+    from dataengine.dataset.format import VIDEO
 
     synth = frames_of(next((out / "videos").rglob("*.mp4")), n)
     real_frames = frames_of(real, n)

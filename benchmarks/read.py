@@ -11,8 +11,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from dataengine import sources
 from dataengine.contract import load_contract
+from dataengine.episode import sources
 from dataengine.synth import SynthConfig, write_synthetic
 
 REPEATS = 3

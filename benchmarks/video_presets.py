@@ -1,5 +1,5 @@
 """What the AV1 preset costs and buys, on real camera frames: SVT-AV1 presets 8, 10 (the dataset's,
-`dataengine/corpus/format.py`) and 11 (SVT-AV1 4.x's fastest; LeRobot 0.4.4 asks for 12, which SVT-AV1
+`dataengine/dataset/format.py`) and 11 (SVT-AV1 4.x's fastest; LeRobot 0.4.4 asks for 12, which SVT-AV1
 4.x maps to 11 and 3.0 to 10), each at the dataset's other settings (crf 30, g=2, yuv420p), one encoder
 thread.
 

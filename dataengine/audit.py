@@ -18,9 +18,8 @@ import numpy as np
 from adapters import hdf5, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
 from adapters.ranges import saturated_columns
 from adapters.types import AdapterError
-
-from .errors import EngineError
-from .yamlio import dump_yaml
+from dataengine.base.errors import EngineError
+from dataengine.base.yamlio import dump_yaml
 
 TODO = "TODO"
 
@@ -84,7 +83,7 @@ def audit_source(path: Path, progress=None) -> dict:
     fmt = detect_format(path)
     try:
         if fmt == "mcap":  # a ROS 2 recording goes on to adapters.ros; JSON/protobuf channels are read here
-            from .sources import require_for
+            from dataengine.episode.sources import require_for
 
             require_for(mcap_msgs, path)
             a = mcap_msgs.audit(path, progress)
@@ -230,7 +229,7 @@ def suggest_joint_unit(
 def urdf_limits(urdf: Path | None) -> dict[str, tuple[float, float, str]]:
     if urdf is None:
         return {}
-    from .kinematics import inspect_urdf
+    from dataengine.core.kinematics import inspect_urdf
 
     info = inspect_urdf(urdf)
     return {
@@ -361,7 +360,7 @@ def _from_template(template: str, source: dict, name: str) -> dict:
     cannot be true of another file."""
     import yaml
 
-    from .paths import contracts_dir
+    from dataengine.base.paths import contracts_dir
 
     doc = yaml.safe_load((contracts_dir() / f"{template}.yaml").read_text())  # a shipped, trusted file
     doc["source"].pop("revision", None)  # the template's upstream commit is not this file's; sha256 pins it
@@ -458,7 +457,7 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
         ),
     }
     control_hz: object = _todo("control rate in Hz")
-    from .provenance import files_of, hash_files, pin_of
+    from dataengine.passes.provenance import files_of, hash_files, pin_of
 
     # pinned by content: the plan refuses other files under this name
     # over exactly what `files` resolves to: a folder's recordings, not its LICENSE beside them
@@ -1007,7 +1006,7 @@ def _canonical_frame(urdf: Path | None) -> str:
     """The URDF's root link (FK is expressed in it), else base_link (REP 105)."""
     if urdf is None:
         return "base_link"
-    from .kinematics import inspect_urdf
+    from dataengine.core.kinematics import inspect_urdf
 
     return inspect_urdf(urdf).base_link
 

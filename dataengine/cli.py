@@ -17,9 +17,9 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from .console import console, markup_mode
-from .errors import EngineError
-from .extras import missing_extra_message, require
+from dataengine.base.console import console, markup_mode
+from dataengine.base.errors import EngineError
+from dataengine.base.extras import missing_extra_message, require
 
 app = typer.Typer(
     add_completion=False,
@@ -42,7 +42,7 @@ err = console(stderr=True)
 @app.command()
 def layout(as_json: Annotated[bool, typer.Option("--json", help="print JSON instead of a table")] = False):
     """Print the canonical 80-D layout."""
-    from .layout import canonical_layout
+    from dataengine.core.layout import canonical_layout
 
     lay = canonical_layout()
     if as_json:
@@ -71,7 +71,7 @@ def layout(as_json: Annotated[bool, typer.Option("--json", help="print JSON inst
 @contract_app.command("check")
 def contract_check(files: Annotated[list[Path], typer.Argument(help="contract YAML files")]):
     """Validate contracts; print `FILE:LINE: field: message` per problem, exit 2 if any."""
-    from .contract import check_contract_file
+    from dataengine.contract import check_contract_file
 
     bad = 0
     for f in files:
@@ -92,8 +92,8 @@ def contract_schema(
     check: Annotated[bool, typer.Option("--check", help="exit 1 if contracts/schema.json is stale")] = False,
 ):
     """Print (or write, or check) the JSON Schema of a contract."""
-    from .contract.schema import contract_schema_text
-    from .paths import contract_schema_path
+    from dataengine.base.paths import contract_schema_path
+    from dataengine.contract.schema import contract_schema_text
 
     text = contract_schema_text()
     path = contract_schema_path()
@@ -126,7 +126,7 @@ def audit(
     ] = None,
 ):
     """Audit sources before writing a contract: streams, rates, value ranges, joints, cameras, episodes."""
-    from .audit import audit_source, draft_contract, draft_yaml
+    from dataengine.audit import audit_source, draft_contract, draft_yaml
 
     results = []
     for src in [*sources, *([urdf] if urdf else [])]:
@@ -174,7 +174,7 @@ def _n(k: int, noun: str) -> str:
 
 
 def _print_audit(a: dict) -> None:
-    from .audit import layout_notes
+    from dataengine.audit import layout_notes
 
     if a.get("recordings"):
         lays = a.get("layouts") or []
@@ -271,8 +271,7 @@ def _print_ranges(a: dict) -> None:
     """min..max per column, to judge units (degrees reach past 6.3) and indices (a time column grows)."""
     from adapters.lerobot import feature_names
     from adapters.ranges import format_ranges, saturated_columns
-
-    from .audit import INDEX_COLUMNS
+    from dataengine.audit import INDEX_COLUMNS
 
     lines = []
     for s in a["streams"]:
@@ -344,7 +343,7 @@ def synth(
 ):
     """Write synthetic sources with ground truth: the dual-arm mobile platform (with planted defects), or a
     corpus robot generated from its URDF (--robot NAME, --robot all, --urdf PATH)."""
-    from .synth import SynthConfig, write_synthetic
+    from dataengine.synth import SynthConfig, write_synthetic
 
     if list_robots:
         _list_robots()
@@ -373,7 +372,7 @@ def synth(
 
 
 def _list_robots() -> None:
-    from .synth.embodiments import ROBOTS, urdf_path
+    from dataengine.synth.embodiments import ROBOTS, urdf_path
 
     t = Table(show_edge=False)
     for col in ("robot", "arms", "base", "rate Hz", "format", "unit", "URDF", "what"):
@@ -406,7 +405,7 @@ def _list_robots() -> None:
 def _synth_robot(out_dir, robot, urdf, arms, fmt, episodes, seed, duration) -> None:
     from dataclasses import replace
 
-    from .synth.embodiments import ROBOTS, robot_from_urdf, write_corpus, write_robot
+    from dataengine.synth.embodiments import ROBOTS, robot_from_urdf, write_corpus, write_robot
 
     if urdf is not None:
         spec = robot_from_urdf(urdf, arms, fmt or "lerobot")
@@ -460,7 +459,7 @@ def _run_plan(
     workers: int | None,
     follow_symlinks: bool = False,
 ) -> dict:
-    from .plan import plan
+    from dataengine.passes.plan import plan
 
     counts = {"retained": 0, "rejected": 0, "frames": 0}
     with _progress_bar("pass 1 (plan)") as p:
@@ -490,10 +489,10 @@ def _run_write(
     video_mb: float | None = None,
 ):
 
-    from .atomic import OutputError
-    from .corpus import format as fmt
-    from .tables import read_columns
-    from .writer import write
+    from dataengine.base.atomic import OutputError
+    from dataengine.base.tables import read_columns
+    from dataengine.dataset import format as fmt
+    from dataengine.passes.writer import write
 
     manifest = out_dir / fmt.MANIFEST
     if not manifest.is_file():
@@ -651,15 +650,15 @@ def _refuse_unwritable(out_dir: Path, s: dict, allow_empty: bool) -> None:
     the reasons, after the manifest recorded every decision. So is a plan whose contract-mistake verdicts
     reject more than a few episodes (`tiers.contract_doubt`): its other episodes are not written."""
     if s.get("contract_doubt"):
-        from .errors import ContractDoubt
+        from dataengine.base.errors import ContractDoubt
 
         raise ContractDoubt(f"{out_dir}: {s['contract_doubt']}")
     if s["retained"] or allow_empty:
         return
-    from .corpus import format as fmt
+    from dataengine.dataset import format as fmt
 
     reasons = ", ".join(f"{k} x{v}" for k, v in s["rejected_by_reason"].items()) or "no episode found"
-    from .errors import NothingRetained
+    from dataengine.base.errors import NothingRetained
 
     raise NothingRetained(
         f"{out_dir}: no episode retained of {s['episodes']} ({reasons}); every reason is in "
@@ -692,8 +691,8 @@ def _planned(out_dir: Path) -> dict:
     """The plan's summary from its manifest (statuses and reasons only), or an empty one when there is no
     plan (`write` then says so itself)."""
 
-    from .corpus import format as fmt
-    from .tables import read_columns
+    from dataengine.base.tables import read_columns
+    from dataengine.dataset import format as fmt
 
     try:
         rows = read_columns(out_dir / fmt.MANIFEST, ["status", "reason"]).to_pylist()
@@ -752,9 +751,9 @@ def convert(
 @app.command()
 def pin(contract: Annotated[Path, typer.Argument(help="frame contract")]):
     """Print the sha256 that pins the contract's sources (its `source.sha256`): over every file's sha256."""
-    from .contract import load_contract
-    from .provenance import files_of, hash_files, pin_of
-    from .sources import resolve_files
+    from dataengine.contract import load_contract
+    from dataengine.episode.sources import resolve_files
+    from dataengine.passes.provenance import files_of, hash_files, pin_of
 
     lc = load_contract(contract)
     files = sorted({f for s in resolve_files(lc) for f in files_of(s)})
@@ -773,9 +772,9 @@ def stats(
     dataset: Annotated[Path, typer.Argument(help="a converted dataset directory")],
 ):
     """Recompute meta/stats.json and meta/normalization.json from the written parquet."""
-    from .atomic import DirectoryLock, clean_temporaries
-    from .corpus import format as fmt
-    from .stats import compute
+    from dataengine.base.atomic import DirectoryLock, clean_temporaries
+    from dataengine.dataset import format as fmt
+    from dataengine.dataset.stats import compute
 
     if not (dataset / fmt.INFO).is_file():
         raise EngineError(f"{dataset}: not a converted dataset (no {fmt.INFO})")
@@ -799,8 +798,8 @@ def mix(
     cap: Annotated[float, typer.Option("--cap", help="largest probability of one profile")] = 0.2,
 ):
     """The training mixture: p = CapNorm(hours ** alpha; cap), written as mixture.json for the loader."""
-    from .atomic import write_text
-    from .mixture import build
+    from dataengine.base.atomic import write_text
+    from dataengine.corpus.mixture import build
 
     doc = build(datasets, alpha, cap)
     write_text(out_file, json.dumps(doc, indent=1) + "\n")
@@ -834,7 +833,7 @@ def report(
 ):
     """Corpus report: a static HTML page with plots (hours, mixture, rejections, trims, distributions)."""
     require("matplotlib", "dataengine report")
-    from .report import build
+    from dataengine.corpus.report import build
 
     page = build(datasets, out_dir, mixture, validation)
     out.print(f"report: {page} (open it in a browser)")
@@ -860,7 +859,7 @@ def view(
 ):
     """Inspect one episode in rerun: cameras, every slot (action over state), 3-D poses, the robot, decisions."""
     require("rerun", "dataengine view")
-    from .view import from_dataset, from_source, record, serve_file
+    from dataengine.readers.view import from_dataset, from_source, record, serve_file
 
     v = from_source(target, sources, episode) if source else from_dataset(target, episode)
     if not save and not serve:
@@ -885,7 +884,7 @@ def sample(
     """Draw training samples as the loader gives them: each view now and at +32/+64, and the action chunk."""
     require("torch", "dataengine sample")
     require("matplotlib", "dataengine sample")
-    from .sample_plot import plot_samples
+    from dataengine.readers.sample_plot import plot_samples
 
     plot_samples(source, n, save, seed, image_size)
     out.print(f"samples: {save}")
@@ -902,11 +901,10 @@ def demo(
     workers: WorkersOpt = None,
 ):
     """Synthetic sources in every format -> convert (plan + write) -> decisions checked against the truth."""
+    from dataengine.base.paths import contracts_dir
+    from dataengine.contract import check_contract_file
+    from dataengine.synth import FORMATS, SynthConfig, write_synthetic
     from validator.core import validate
-
-    from .contract import check_contract_file
-    from .paths import contracts_dir
-    from .synth import FORMATS, SynthConfig, write_synthetic
 
     out.rule("MM-ABC data engine demo")
     first = None
@@ -959,12 +957,12 @@ def demo(
             + ("[green]ok[/]" if not issues else f"[yellow]not checkable here[/] ({issues[0].message})")
         )
     # validate -> mix -> report -> view, as a training team would run them
-    from .atomic import write_text
-    from .corpus.meta import DatasetMeta
-    from .mixture import MixtureError
-    from .mixture import build as build_mixture
-    from .report import build as build_report
-    from .view import from_dataset, record
+    from dataengine.base.atomic import write_text
+    from dataengine.corpus.mixture import MixtureError
+    from dataengine.corpus.mixture import build as build_mixture
+    from dataengine.corpus.report import build as build_report
+    from dataengine.dataset.meta import DatasetMeta
+    from dataengine.readers.view import from_dataset, record
 
     datasets = [out_dir / f / "dataset" for f in FORMATS]
     rep = validate(datasets, workers=workers)
@@ -1011,8 +1009,8 @@ def corpus_build(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)
     """Plan, write (packed), validate every profile, then mix, report and write the corpus manifest;
     resumes as a whole; exit 1 if a profile failed or is invalid."""
     require("matplotlib", "dataengine corpus build (its report)")
-    from .corpus.build import build
-    from .corpus.spec import load_corpus
+    from dataengine.corpus.build import build
+    from dataengine.corpus.spec import load_corpus
 
     lc = load_corpus(corpus)
     done = {"episodes": 0, "hours": 0.0}
@@ -1046,8 +1044,8 @@ def corpus_build(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)
 @corpus_app.command("status")
 def corpus_status(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)")]):
     """Each profile: done, stale (its contract or sources changed), running, failed, invalid or not built."""
-    from .corpus.build import status
-    from .corpus.spec import load_corpus
+    from dataengine.corpus.build import status
+    from dataengine.corpus.spec import load_corpus
 
     rows = status(load_corpus(corpus))
     w = max([len("profile")] + [len(n) for n, _, _ in rows])
@@ -1063,11 +1061,11 @@ def corpus_schema(
     write: Annotated[bool, typer.Option("--write", help="write contracts/corpus.schema.json")] = False,
 ):
     """Print (or write) the JSON Schema of a corpus file."""
-    from .corpus.spec import corpus_schema_text
-    from .paths import corpus_schema_path
+    from dataengine.base.paths import corpus_schema_path
+    from dataengine.corpus.spec import corpus_schema_text
 
     if write:
-        from .atomic import write_text
+        from dataengine.base.atomic import write_text
 
         write_text(corpus_schema_path(), corpus_schema_text())
         print(f"wrote {corpus_schema_path()}")

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dataengine.loader import MixtureIterableDataset, collate
+from dataengine.readers.loader import MixtureIterableDataset, collate
 
 from .inference import use_trained_normalization
 from .train import checkpoint_config, load_checkpoint

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dataengine.layout import canonical_layout
-from dataengine.loader import EpisodeDataset, collate, project_rotations
+from dataengine.core.layout import canonical_layout
+from dataengine.readers.loader import EpisodeDataset, collate, project_rotations
 
 from .train import checkpoint_config, load_checkpoint
 
@@ -87,7 +87,7 @@ def use_trained_normalization(profile, trained: list[dict]) -> None:
     """A profile the model was trained on is normalised (and its prediction denormalised) exactly as in
     training, with the statistics the checkpoint carries, even if the dataset's own were recomputed since.
     A profile it never saw keeps the dataset's statistics."""
-    from dataengine.loader import Normalizer
+    from dataengine.readers.loader import Normalizer
 
     for p in trained:
         if p.get("name") == profile.name and "normalization" in p:

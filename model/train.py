@@ -52,7 +52,7 @@ def save_checkpoint(
 
     from safetensors.torch import save_file
 
-    from dataengine.layout import canonical_layout
+    from dataengine.core.layout import canonical_layout
 
     out.mkdir(parents=True, exist_ok=True)
     state = {
@@ -235,7 +235,7 @@ def train(
 ) -> dict:
     """`holdout` keeps the last fraction of each dataset's episodes out of training (recorded in the
     checkpoint, so `mmabc eval` scores exactly those)."""
-    from dataengine.loader import MixtureIterableDataset, collate
+    from dataengine.readers.loader import MixtureIterableDataset, collate
 
     out = Path(out)
     world = int(os.environ.get("WORLD_SIZE", "1"))

@@ -21,8 +21,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from ondisk import data_file, episodes, row_range, video_file
 
-from dataengine.layout import canonical_layout
-from dataengine.stats import compute as engine_stats
+from dataengine.core.layout import canonical_layout
+from dataengine.dataset.stats import compute as engine_stats
 
 LAY = canonical_layout()
 EPISODES = "meta/episodes/chunk-000/file-000.parquet"  # one file holds every episode of these small datasets

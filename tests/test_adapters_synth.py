@@ -11,11 +11,12 @@ import yaml
 
 from adapters import ros
 from adapters.types import EpisodeRef, FieldRequest, ReadOptions, StreamRequest
-from dataengine import se3, sources
 from dataengine.contract import load_contract
-from dataengine.episode_sync import sync_episode
-from dataengine.gripper import normalize_gripper
-from dataengine.layout import canonical_layout
+from dataengine.core import se3
+from dataengine.core.gripper import normalize_gripper
+from dataengine.core.layout import canonical_layout
+from dataengine.episode import sources
+from dataengine.episode.episode_sync import sync_episode
 from dataengine.synth import FORMATS, SynthConfig, write_synthetic
 
 LAY = canonical_layout()
@@ -87,7 +88,7 @@ def test_every_format_syncs_to_the_ground_truth(synth, fmt):
         # flange pose (mm + slerped rotation) -> mount -> TCP, all from the contract's declarations
         f = c.field(f"{arm}_eef")
         fr = next(x for x in c.frames if x.name == f.frame.parent)
-        from dataengine import rotations
+        from dataengine.core import rotations
 
         mount = se3.make(
             rotations.to_matrix(

@@ -14,7 +14,7 @@ import yaml
 
 from dataengine.audit import AuditError, audit_source, detect_format, draft_contract, draft_yaml
 from dataengine.contract import check_contract_file
-from dataengine.plan import plan
+from dataengine.passes.plan import plan
 from dataengine.synth import SynthConfig, write_synthetic
 
 

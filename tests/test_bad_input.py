@@ -97,8 +97,8 @@ def test_a_parquet_read_names_a_missing_column_instead_of_dropping_it(tmp_path):
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from dataengine.errors import EngineError
-    from dataengine.tables import read_table
+    from dataengine.base.errors import EngineError
+    from dataengine.base.tables import read_table
 
     path = tmp_path / "rows.parquet"
     pq.write_table(pa.table({"status": ["retained"], "reason": [None]}), path)

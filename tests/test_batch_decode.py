@@ -7,8 +7,8 @@ import pytest
 import adapters.ros as ros
 from adapters import batch_decode
 from adapters.types import EpisodeRef, FieldRequest, StreamRequest
-from dataengine import sources
 from dataengine.contract import load_contract
+from dataengine.episode import sources
 from dataengine.synth import SynthConfig, write_synthetic
 
 

@@ -5,14 +5,13 @@ import json
 import numpy as np
 import pytest
 
-from dataengine import sources
-from dataengine.canonicalize import CanonicalEpisode, canonicalize, frame_to_canonical, rebase
 from dataengine.contract import load_contract
-from dataengine.episode_sync import sync_episode
-from dataengine.layout import canonical_layout
-from dataengine.synth import FORMATS, SynthConfig, write_synthetic
-from dataengine.thresholds import TierThresholds
-from dataengine.tiers import (
+from dataengine.contract.thresholds import TierThresholds
+from dataengine.core.layout import canonical_layout
+from dataengine.episode import sources
+from dataengine.episode.canonicalize import CanonicalEpisode, canonicalize, frame_to_canonical, rebase
+from dataengine.episode.episode_sync import sync_episode
+from dataengine.episode.tiers import (
     chatter_mask,
     decide,
     longest_segment,
@@ -20,6 +19,7 @@ from dataengine.tiers import (
     stationary_trim,
     tier1,
 )
+from dataengine.synth import FORMATS, SynthConfig, write_synthetic
 
 LAY = canonical_layout()
 # which detector codes must cover each planted defect, exactly
@@ -239,8 +239,8 @@ def test_speed_workspace_and_rotation_detectors():
 
 
 def test_timing_masks_gap_and_jitter():
-    from dataengine.sync import control_grid
-    from dataengine.tiers import timing_masks
+    from dataengine.episode.sync import control_grid
+    from dataengine.episode.tiers import timing_masks
 
     ms = 1_000_000
     s = np.arange(0, 2000, 20, dtype=np.int64) * ms  # 50 Hz
@@ -263,7 +263,7 @@ def test_timing_masks_gap_and_jitter():
 
 def test_timing_of_a_stream_shorter_than_the_jitter_window():
     """A 10-step episode (RLDS fixtures cut to 10 steps) has 9 intervals, fewer than the 10-interval window."""
-    from dataengine.tiers import timing_masks
+    from dataengine.episode.tiers import timing_masks
 
     stamps = (np.arange(10) * 2e8).astype(np.int64)
     stamps[5] += int(1.5e8)  # one late sample

@@ -69,7 +69,7 @@ def test_output_off_a_terminal_never_wraps_a_path_or_a_name(tmp_path):
 
 def test_a_section_rule_in_a_log_is_a_line_not_the_log_width():
     r = subprocess.run(
-        [sys.executable, "-c", "from dataengine.console import console; console().rule('plan summary')"],
+        [sys.executable, "-c", "from dataengine.base.console import console; console().rule('plan summary')"],
         capture_output=True,
         text=True,
     )

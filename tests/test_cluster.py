@@ -142,8 +142,8 @@ def test_corpus_build_on_the_cluster_equals_local(cluster, source, local, tmp_pa
 def test_a_node_that_cannot_see_the_output_is_refused_before_any_work(cluster, tmp_path, monkeypatch):
     """Simulated nodes with their own disks: the probe task writes where the driver cannot see it, or
     cannot write at all. Both refuse in one line naming the output and the node."""
-    import dataengine.executors as ex
-    from dataengine.errors import EngineError
+    import dataengine.base.executors as ex
+    from dataengine.base.errors import EngineError
 
     monkeypatch.setenv("RAY_ADDRESS", cluster.address)
     out = tmp_path / "out"

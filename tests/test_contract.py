@@ -8,9 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from dataengine.base.paths import contract_schema_path, contracts_dir
 from dataengine.contract import check_contract_file, load_contract
 from dataengine.contract.schema import contract_schema_text
-from dataengine.paths import contract_schema_path, contracts_dir
 from dataengine.synth import FORMATS
 from dataengine.synth.contracts import contract_yaml
 from dataengine.synth.robot import urdf_text
@@ -292,8 +292,8 @@ def test_cli_schema_check_passes():
 
 
 def test_a_missing_or_unknown_kind_is_named_plainly(tmp_path):
+    from dataengine.base.errors import ContractError
     from dataengine.contract.loader import parse_contract_text
-    from dataengine.errors import ContractError
     from dataengine.synth import SynthConfig, write_synthetic
 
     write_synthetic(tmp_path / "s", SynthConfig(fmt="hdf5", episodes=1, seed=0, duration_s=2.0))

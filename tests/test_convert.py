@@ -16,12 +16,12 @@ import ondisk
 import pyarrow.parquet as pq
 import pytest
 
-from dataengine.canonicalize import rebase
-from dataengine.layout import canonical_layout
-from dataengine.plan import plan
+from dataengine.core.layout import canonical_layout
+from dataengine.episode.canonicalize import rebase
+from dataengine.passes.plan import plan
+from dataengine.passes.writer import write
 from dataengine.synth import SynthConfig, tree_digest, write_synthetic
 from dataengine.synth.pattern import decode_frame
-from dataengine.writer import write
 
 LAY = canonical_layout()
 
@@ -209,24 +209,24 @@ def test_kill_9_during_pass_2_then_resume_is_byte_identical(src, converted, tmp_
 # the process kills itself there (deterministic, unlike a timed kill)
 KILL_POINTS = {
     "inside a packed video file": """
-import dataengine.corpus.packing as m
-from dataengine.atomic import tmp_name
+import dataengine.dataset.packing as m
+from dataengine.base.atomic import tmp_name
 def hit(parts, fps, path):
     tmp_name(path).write_bytes(b"half a file")
     die()
 m.concat = hit""",
     "after the first packed file": """
-import dataengine.writer as m
+import dataengine.passes.writer as m
 real = m.pack_file
 def hit(unit):
     real(unit)
     die()
 m.pack_file = hit""",
     "after the final record": """
-import dataengine.writer as m
+import dataengine.passes.writer as m
 m.remove_staging = lambda out: die()""",
     "while removing the staging area": """
-import shutil, dataengine.writer as m
+import shutil, dataengine.passes.writer as m
 def hit(out):
     for d in sorted((out / "staging" / "episodes").iterdir())[:3]:
         shutil.rmtree(d)
@@ -257,7 +257,7 @@ def test_disk_full_while_packing_is_one_line_and_a_rerun_completes(src, converte
     out = tmp_path / "full"
     assert _cli("plan", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
     driver = (
-        "import errno, sys, dataengine.corpus.packing as m\n"
+        "import errno, sys, dataengine.dataset.packing as m\n"
         "def full(parts, fps, path):\n"
         "    raise OSError(errno.ENOSPC, 'No space left on device', str(path))\n"
         "m.concat = full\n"
@@ -276,7 +276,7 @@ def test_disk_full_while_packing_is_one_line_and_a_rerun_completes(src, converte
 def test_packed_files_respect_their_size_and_every_reader_agrees(src, converted, tmp_path):
     """Small limits: several packed files, each holding several episodes, none past its limit by more
     than one episode; byte-identical across worker counts; valid; the engine's readers find the episodes."""
-    from dataengine.corpus.meta import DatasetMeta, EpisodeRows
+    from dataengine.dataset.meta import DatasetMeta, EpisodeRows
     from validator.core import validate
 
     outs = {}
@@ -429,7 +429,7 @@ def test_per_episode_failures_are_recorded_not_raised(tmp_path):
 
 
 def test_an_engine_failure_on_one_episode_is_recorded_and_the_run_goes_on(src, tmp_path, monkeypatch):
-    import dataengine.pipeline as pipeline
+    import dataengine.episode.pipeline as pipeline
 
     real = pipeline.canonicalize
 
@@ -561,7 +561,7 @@ def test_the_dataset_card_says_what_the_dataset_is(src, converted):
 
 def test_the_dataset_card_states_the_real_verdict(converted, tmp_path):
     """A dataset that fails validation: its card says invalid and exit 1, nowhere that it passed."""
-    from dataengine.corpus.lerobot_meta import write_card_verdict
+    from dataengine.dataset.lerobot_meta import write_card_verdict
     from validator.core import validate
 
     ds = tmp_path / "ds"

@@ -9,8 +9,8 @@ import ondisk
 import pyarrow.parquet as pq
 import pytest
 
+from dataengine.base.paths import contracts_dir
 from dataengine.contract import check_contract_file
-from dataengine.paths import contracts_dir
 
 
 def _convert(name: str, out, *extra):

@@ -79,7 +79,7 @@ def test_build_gives_validated_profiles_a_mixture_a_report_and_one_manifest(buil
     by = kept.group_by(["embodiment"]).aggregate([("retained_hours", "sum")]).to_pylist()
     assert by[0]["retained_hours_sum"] == pytest.approx(sum(v["hours"] for v in state.values()))
     # a training job reads the corpus directory directly
-    from dataengine.loader import make_dataloader
+    from dataengine.readers.loader import make_dataloader
 
     batch = next(iter(make_dataloader(built, batch_size=2, num_workers=0, limit=2, image_size=32)))
     assert batch["state"].shape == (2, 80)
@@ -179,8 +179,8 @@ def test_a_bad_corpus_file_is_one_line_per_problem(sources):
 
 
 def test_corpus_schema_file_is_current_and_the_shipped_corpus_file_loads(repo):
+    from dataengine.base.paths import corpus_schema_path
     from dataengine.corpus.spec import corpus_schema_text, load_corpus
-    from dataengine.paths import corpus_schema_path
 
     assert corpus_schema_path().read_text() == corpus_schema_text(), "run `make schema`"
     c = load_corpus(repo / "contracts" / "corpora" / "fixtures.yaml")

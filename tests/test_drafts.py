@@ -16,7 +16,7 @@ import pytest
 import yaml
 
 from dataengine.contract import check_contract_file
-from dataengine.plan import plan
+from dataengine.passes.plan import plan
 
 
 def _draft(src: Path, out: Path, *extra: str) -> str:
@@ -146,7 +146,7 @@ def test_the_draft_suggests_the_joint_unit_from_the_urdf_limits(shared_data, tmp
     g = zarr.open_group(str(tmp_path / "s.zarr"), mode="w")
     g.create_array("data/joint_pos", data=np.degrees(q) if unit == "deg" else q)
     g.create_array("meta/episode_ends", data=np.array([len(q)], dtype=np.int64))
-    from dataengine.kinematics import resolve_urdf
+    from dataengine.core.kinematics import resolve_urdf
 
     urdf = resolve_urdf("example-robot-data://panda_description/urdf/panda.urdf")
     text = _draft(tmp_path / "s.zarr", tmp_path / "d.yaml", "--urdf", str(urdf))

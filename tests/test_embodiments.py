@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from dataengine.layout import canonical_layout
+from dataengine.core.layout import canonical_layout
 
 LAY = canonical_layout()
 
@@ -158,7 +158,7 @@ def _state_mask(ds: Path) -> np.ndarray:
 def test_the_loader_batches_mixed_embodiments_with_their_own_masks(corpus):
     import torch
 
-    from dataengine.loader import make_dataloader
+    from dataengine.readers.loader import make_dataloader
 
     torch.set_num_threads(1)
     dl = make_dataloader(corpus, batch_size=24, num_workers=0, image_size=32, seed=3)

@@ -10,8 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from dataengine.errors import EngineError
-from dataengine.extras import EXTRA_OF, missing_extra_message, require
+from dataengine.base.errors import EngineError
+from dataengine.base.extras import EXTRA_OF, missing_extra_message, require
 
 REPO = Path(__file__).resolve().parent.parent
 DIST_OF = {  # module -> the distribution that installs it

@@ -1,5 +1,5 @@
 """kill -9 at 20 seeded points across plan, write, packing, stats and corpus build: each run is killed at
-its N-th file publish (dataengine.atomic's fault hook, just before or just after the rename), resumed by
+its N-th file publish (dataengine.base.atomic's fault hook, just before or just after the rename), resumed by
 running the same command again, and must end byte-identical to an uninterrupted run."""
 
 import json

@@ -12,9 +12,9 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from dataengine.base.errors import ContractError
+from dataengine.base.paths import contracts_dir
 from dataengine.contract.loader import parse_contract_text
-from dataengine.errors import ContractError
-from dataengine.paths import contracts_dir
 
 CONTRACTS = sorted(p for p in contracts_dir().glob("*.yaml") if p.name != "canonical80.yaml")
 ODD_VALUES = [

@@ -13,8 +13,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
-from dataengine.paths import contracts_dir
-from dataengine.plan import plan
+from dataengine.base.paths import contracts_dir
+from dataengine.passes.plan import plan
 
 GUARDRAILS = {
     "t1_twist_pose",
@@ -59,7 +59,7 @@ def _findings(row: dict, codes=GUARDRAILS) -> list[dict]:
 
 
 def _why(row: dict) -> str:
-    from dataengine.manifest import why
+    from dataengine.passes.decisions import why
 
     return why(row)
 
@@ -401,8 +401,8 @@ def test_a_contract_mistake_on_many_episodes_writes_none_of_the_rest(shared_data
 
 
 def test_contract_doubt_counts_only_judged_episodes():
-    from dataengine.thresholds import TierThresholds
-    from dataengine.tiers import contract_doubt
+    from dataengine.contract.thresholds import TierThresholds
+    from dataengine.episode.tiers import contract_doubt
 
     th = TierThresholds()
 
@@ -499,7 +499,7 @@ def test_interpolating_between_equal_neighbours_invents_no_motion():
     detectors would read float noise as motion)."""
     import numpy as np
 
-    from dataengine.sync import resample
+    from dataengine.episode.sync import resample
 
     stamps = np.array([0, 13_000_000, 31_000_000, 47_000_000, 80_000_000])
     v = np.full((5, 3), [0.1, -2.7, 1.3])
@@ -514,10 +514,10 @@ def test_interpolating_between_equal_neighbours_invents_no_motion():
 def test_a_still_robot_with_float_noise_is_stationary_not_frozen():
     import numpy as np
 
-    from dataengine.canonicalize import CanonicalEpisode
-    from dataengine.layout import canonical_layout
-    from dataengine.thresholds import TierThresholds
-    from dataengine.tiers import tier1
+    from dataengine.contract.thresholds import TierThresholds
+    from dataengine.core.layout import canonical_layout
+    from dataengine.episode.canonicalize import CanonicalEpisode
+    from dataengine.episode.tiers import tier1
 
     lay = canonical_layout()
     T = 300
@@ -651,9 +651,9 @@ def test_fk_uses_every_mapped_joint_on_the_chain(shared_data, tmp_path):
     import pinocchio as pin
 
     from dataengine.contract import load_contract
-    from dataengine.layout import canonical_layout
-    from dataengine.pipeline import process
-    from dataengine.sources import list_episodes
+    from dataengine.core.layout import canonical_layout
+    from dataengine.episode.pipeline import process
+    from dataengine.episode.sources import list_episodes
 
     lc = load_contract(_r1_source(tmp_path, shared_data, with_torso=True))
     o = process(lc, list_episodes(lc).refs[0], with_images=False)
@@ -684,8 +684,8 @@ def test_a_chain_joint_no_field_maps_is_a_plan_note(shared_data, tmp_path):
 
 def test_a_urdf_with_double_dashes_in_comments_loads_as_ros_would(shared_data, tmp_path):
     """`--` inside an XML comment is invalid XML that ROS's parser accepts (real URDFs carry it)."""
-    from dataengine.errors import EngineError
-    from dataengine.kinematics import KinematicModel, inspect_urdf
+    from dataengine.base.errors import EngineError
+    from dataengine.core.kinematics import KinematicModel, inspect_urdf
     from validator.contract_view import urdf_limits
 
     text = (shared_data / "urdf" / "galaxea_r1" / "r1_robot.urdf").read_text()
@@ -723,7 +723,7 @@ def test_the_source_pin_is_verified_and_each_file_hashed_once(shared_data, tmp_p
     assert "source.sha256" in line and "not the pinned sources" in line and str(wrong) in line, line
     assert not (tmp_path / "refused").exists()  # refused before anything is written
     # the hashes are cached by size and mtime: a cached value is trusted while they match...
-    from dataengine.provenance import cache_path
+    from dataengine.passes.provenance import cache_path
 
     cache = cache_path(
         tmp_path / "husky_base_odometry.yaml"
@@ -863,8 +863,8 @@ def _g1_contract(tmp: Path, root: Path, pairing: str | None) -> Path:
 def test_a_lerobot_timestamp_offset_is_measured_reported_and_paired_by_rule(shared_data, tmp_path):
     from dataengine.audit import audit_source
     from dataengine.contract import load_contract
-    from dataengine.episode_sync import sync_episode
-    from dataengine.sources import list_episodes, read_episode
+    from dataengine.episode.episode_sync import sync_episode
+    from dataengine.episode.sources import list_episodes, read_episode
 
     root = _g1_with_offset(shared_data, tmp_path, 2 / 30)  # two frames at 30 fps
     a = audit_source(root)
@@ -888,8 +888,8 @@ def test_a_lerobot_timestamp_offset_is_measured_reported_and_paired_by_rule(shar
 
 def test_lerobot_sources_without_an_offset_pair_identically_either_way(shared_data, tmp_path):
     from dataengine.contract import load_contract
-    from dataengine.episode_sync import sync_episode
-    from dataengine.sources import list_episodes, read_episode
+    from dataengine.episode.episode_sync import sync_episode
+    from dataengine.episode.sources import list_episodes, read_episode
 
     root = shared_data / "lerobot/unitree_g1_inspire_v21_subset"
     got = []
@@ -936,7 +936,7 @@ def test_a_one_frame_spike_is_flagged_and_cut_out(tmp_path):
 def test_a_command_channel_frozen_for_the_whole_episode_is_masked_and_a_frozen_stream_rejected(tmp_path):
     """One channel of left_q_cmd constant while its joint moves: that action slot is masked for the episode
     (the manifest says so); every channel of it constant is a stale command stream."""
-    from dataengine.layout import canonical_layout
+    from dataengine.core.layout import canonical_layout
 
     def freeze(cols):
         def edit(demo):
@@ -1008,8 +1008,8 @@ def test_a_misspelt_command_topic_is_a_missing_field_without_a_numpy_warning(sha
     import warnings
 
     from dataengine.contract import load_contract
-    from dataengine.pipeline import process
-    from dataengine.sources import list_episodes
+    from dataengine.episode.pipeline import process
+    from dataengine.episode.sources import list_episodes
 
     bag = shared_data / "rosbag1/interbotix_xsarm/waist_diagnostics.bag"
     c = _arm_contract(tmp_path, str(bag), "ros1", WAIST + WAIST_CMD, "100")

@@ -77,7 +77,7 @@ def test_the_loader_extra_reads_a_batch(core_venv, tmp_path):
          env=env)  # fmt: skip
     read = (
         "import sys, torch; torch.set_num_threads(1)\n"
-        "from dataengine.loader import make_dataloader\n"
+        "from dataengine.readers.loader import make_dataloader\n"
         "b = next(iter(make_dataloader([sys.argv[1]], batch_size=2, num_workers=0, image_size=64)))\n"
         "print(tuple(b['actions'].shape), tuple(b['images'].shape), 'matplotlib' in sys.modules)\n"
     )

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from dataengine.errors import KinematicsError
-from dataengine.kinematics import KinematicModel, inspect_urdf, resolve_urdf
+from dataengine.base.errors import KinematicsError
+from dataengine.core.kinematics import KinematicModel, inspect_urdf, resolve_urdf
 from dataengine.synth import robot
 
 
@@ -122,7 +122,7 @@ def test_urdf_inspection_is_cached_and_a_bad_entry_is_read_again(tmp_path):
     urdf.write_text(robot.urdf_text())
     env = dict(os.environ, DATAENGINE_CACHE_DIR=str(tmp_path / "cache"))
     probe = (
-        "import sys, json; from dataengine.kinematics import inspect_urdf; i = inspect_urdf(sys.argv[1]); "
+        "import sys, json; from dataengine.core.kinematics import inspect_urdf; i = inspect_urdf(sys.argv[1]); "
         "print(json.dumps([i.robot_name, i.base_link, sorted(i.joints), list(i.actuated), "
         "[(j.lower, j.upper, j.mimic_of) for j in i.joints.values()], 'yourdfpy' in sys.modules]))"
     )

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import yaml
 
-from dataengine.errors import LayoutError
-from dataengine.layout import canonical_layout, parse_layout
-from dataengine.paths import canonical_layout_path
+from dataengine.base.errors import LayoutError
+from dataengine.base.paths import canonical_layout_path
+from dataengine.core.layout import canonical_layout, parse_layout
 
 # DESIGN.md's table, written out independently of contracts/canonical80.yaml
 EXPECTED = [

@@ -206,7 +206,7 @@ def test_view_of_a_codec_rerun_cannot_play_is_one_line_and_leaves_no_file(mpeg4_
 
 
 def test_a_failure_while_writing_the_rrd_leaves_no_file(mpeg4_converted, tmp_path, monkeypatch):
-    import dataengine.view as view
+    import dataengine.readers.view as view
 
     def broken(v, rec):  # something logged, then a failure: the sink had started writing
         import rerun as rr
@@ -265,7 +265,7 @@ def test_videos_under_video_are_found_with_the_override(lerobot_src, tmp_path):
 
 def test_a_v3_set_under_video_with_the_override(shared_data, tmp_path):
     """The real SO-101 v3.0 set with its folder renamed: the v3 fields (chunk_index, file_index) work."""
-    from dataengine.paths import contracts_dir
+    from dataengine.base.paths import contracts_dir
 
     src = tmp_path / "so101"
     shutil.copytree(shared_data / "lerobot/so101_v30", src)

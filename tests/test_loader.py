@@ -8,8 +8,8 @@ import pyarrow.parquet as pq
 import pytest
 from scipy.stats import chisquare
 
-from dataengine.layout import canonical_layout
-from dataengine.loader import (
+from dataengine.core.layout import canonical_layout
+from dataengine.readers.loader import (
     CHUNK,
     SPLIT,
     VIEWS,

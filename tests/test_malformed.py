@@ -404,7 +404,7 @@ def _base(bases: Path, name: str, d: Path, shared_data: Path) -> None:
         shutil.copytree(shared_data / "rlds/octo_bridge_debug/bridge_dataset/1.0.0", d / "bridge")
         for f in (d / "bridge").iterdir():
             f.chmod(0o644)
-        from dataengine.paths import contracts_dir
+        from dataengine.base.paths import contracts_dir
 
         text = (contracts_dir() / "bridge_widowx_rlds.yaml").read_text()
         (d / "contract.yaml").write_text(
@@ -462,7 +462,7 @@ def test_malformed_input(case, bases, tmp_path, request):
 def test_joint_state_names_reordered_mid_episode_are_still_read_by_name(tmp_path):
     """ "Read as intact" means the right values: each message's names pick its own entries."""
     from dataengine.contract import load_contract
-    from dataengine.sources import list_episodes, read_episode
+    from dataengine.episode.sources import list_episodes, read_episode
 
     _bag(tmp_path / "source", {"rename": True})
     _bag_contract(tmp_path)

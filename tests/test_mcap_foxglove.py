@@ -18,7 +18,7 @@ import yaml
 
 from adapters import mcap_msgs
 from adapters.types import EpisodeRef, FieldRequest, ReadOptions, StreamRequest
-from dataengine.layout import canonical_layout
+from dataengine.core.layout import canonical_layout
 
 ENCODINGS = ["protobuf", "json"]
 REQUESTS = [

@@ -8,8 +8,8 @@ import pytest
 
 from adapters import mcap_index, ros
 from adapters.types import EpisodeRef, FieldRequest, ReadOptions, StreamRequest
-from dataengine import sources
 from dataengine.contract import load_contract
+from dataengine.episode import sources
 from dataengine.synth import SynthConfig, write_synthetic
 
 

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dataengine.mixture import MixtureError, build, capnorm
+from dataengine.corpus.mixture import MixtureError, build, capnorm
 
 
 @settings(max_examples=300, deadline=None)

@@ -13,7 +13,7 @@ torch.set_num_threads(1)
 
 @pytest.fixture(scope="module")
 def setup(synth_dataset):
-    from dataengine.loader import EpisodeDataset, collate
+    from dataengine.readers.loader import EpisodeDataset, collate
 
     cfg = tiny()
     torch.manual_seed(0)

@@ -166,7 +166,7 @@ def test_tokenizer_disagreeing_with_the_config_is_refused(qwen_dir, tmp_path):
 
 
 def test_instruction_carries_embodiment_and_control(synth_dataset):
-    from dataengine.loader import EpisodeDataset, collate
+    from dataengine.readers.loader import EpisodeDataset, collate
     from model.policy import prompt_texts
 
     assert instruction("pick", "piper", "joint", 30.0) == "robot: piper; control: joint at 30 Hz\npick"
@@ -178,7 +178,7 @@ def test_instruction_carries_embodiment_and_control(synth_dataset):
 
 @pytest.fixture(scope="module")
 def mixture(synth_dataset, tmp_path_factory):
-    from dataengine.mixture import build
+    from dataengine.corpus.mixture import build
 
     p = tmp_path_factory.mktemp("mmb") / "mixture.json"
     p.write_text(json.dumps(build([synth_dataset], cap=1.0)))

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from dataengine.loader import MixtureIterableDataset, collate
+from dataengine.readers.loader import MixtureIterableDataset, collate
 from model.train import load_checkpoint, train
 
 torch.set_num_threads(1)
@@ -18,7 +18,7 @@ torch.set_num_threads(1)
 
 @pytest.fixture(scope="module")
 def mixture(synth_dataset, tmp_path_factory):
-    from dataengine.mixture import build
+    from dataengine.corpus.mixture import build
 
     p = tmp_path_factory.mktemp("mm") / "mixture.json"
     p.write_text(json.dumps(build([synth_dataset], cap=1.0)))
@@ -114,7 +114,7 @@ def test_resume_refuses_what_would_not_be_exact(mixture, tmp_path):
 
 def test_sampling_uses_the_checkpoints_normalisation(mixture, synth_dataset, tmp_path):
     """A dataset whose statistics were recomputed since training is still normalised as in training."""
-    from dataengine.loader import EpisodeDataset
+    from dataengine.readers.loader import EpisodeDataset
     from model.inference import use_trained_normalization
 
     train(mixture, tmp_path / "ck", "tiny", 1, 2, ckpt_every=1)
@@ -265,9 +265,9 @@ def test_cli_train_and_sample(mixture, synth_dataset, tmp_path):
 
 
 def test_predicted_rotations_are_projected_onto_so3():
-    from dataengine.layout import canonical_layout
-    from dataengine.loader import project_rotations
-    from dataengine.rotations import rot6d_to_matrix
+    from dataengine.core.layout import canonical_layout
+    from dataengine.core.rotations import rot6d_to_matrix
+    from dataengine.readers.loader import project_rotations
 
     sl = canonical_layout().slice("right.eef_rot6d")
     pred = np.random.default_rng(0).normal(size=(64, 80))
@@ -287,7 +287,7 @@ def test_tiny_overfits_one_short_episode(tmp_path):
     """The policy learns what the engine feeds it: trained on one 4 s synthetic episode (100 frames), its
     5-step samples on those frames reach 0.2x the mean chunk's error. At the paper's d(t)^-2 weighting the
     same 200 steps reach only 0.58x (measured): the t = 0 prediction is still the mean chunk."""
-    from dataengine.loader import EpisodeDataset
+    from dataengine.readers.loader import EpisodeDataset
     from dataengine.synth import SynthConfig, write_synthetic
 
     write_synthetic(tmp_path / "src", SynthConfig(fmt="ros2-mcap", episodes=1, seed=0, duration_s=4.0))

@@ -1,11 +1,11 @@
-"""dataengine.quantiles equals NumPy's percentile (linear) and median bit for bit."""
+"""dataengine.core.quantiles equals NumPy's percentile (linear) and median bit for bit."""
 
 import warnings
 
 import numpy as np
 import pytest
 
-from dataengine.quantiles import median, nanmedian_columns, percentile
+from dataengine.core.quantiles import median, nanmedian_columns, percentile
 
 
 def _arrays(rng, trials):

@@ -10,8 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
-from dataengine.mixture import build as build_mixture
-from dataengine.report import build
+from dataengine.corpus.mixture import build as build_mixture
+from dataengine.corpus.report import build
 from validator.core import validate
 
 

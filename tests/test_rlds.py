@@ -197,7 +197,7 @@ def test_audit_lists_splits_features_and_ranges(bridge):
 
 
 def test_bridge_converts_with_the_shipped_contract_and_validates(shared_data, tmp_path):
-    from dataengine.paths import contracts_dir
+    from dataengine.base.paths import contracts_dir
 
     out = tmp_path / "bridge"
     r = _cli("convert", str(contracts_dir() / "bridge_widowx_rlds.yaml"), "-o", str(out), "--workers", "1")
@@ -211,7 +211,7 @@ def test_bridge_converts_with_the_shipped_contract_and_validates(shared_data, tm
 
     data = ondisk.episode_table(out, 0)
     st = ondisk.vectors(data, "observation.state")
-    from dataengine.layout import canonical_layout
+    from dataengine.core.layout import canonical_layout
 
     lay = canonical_layout()
     k = kept[0]
@@ -231,7 +231,7 @@ def test_the_bridge_draft_is_its_template_and_converts_as_written(bridge, tmp_pa
     assert r.returncode == 0, r.stderr
     assert "bridge_widowx_rlds.yaml is its template" in " ".join(r.stdout.split())
     assert "TODO:" not in d.read_text().split("\n", 2)[2]
-    from dataengine.plan import plan
+    from dataengine.passes.plan import plan
 
     plan(d, tmp_path / "out", workers=1)
     rows = pq.read_table(tmp_path / "out/meta/manifest.parquet").to_pylist()
@@ -280,8 +280,8 @@ def test_bridge_delta_actions_become_absolute_targets(shared_data, tmp_path):
     import ondisk
     from scipy.spatial.transform import Rotation
 
-    from dataengine.layout import canonical_layout
-    from dataengine.paths import contracts_dir
+    from dataengine.base.paths import contracts_dir
+    from dataengine.core.layout import canonical_layout
 
     out = tmp_path / "b"
     r = _cli("convert", str(contracts_dir() / "bridge_widowx_rlds.yaml"), "-o", str(out), "--workers", "1")
@@ -311,7 +311,7 @@ def test_the_fixtures_val_split_is_a_copy_of_train_and_pass_1_rejects_it(shared_
     the written dataset has no duplicate left (the validator's values.duplicate_episode agrees)."""
     import pyarrow.parquet as pq
 
-    from dataengine.paths import contracts_dir
+    from dataengine.base.paths import contracts_dir
 
     text = (contracts_dir() / "bridge_widowx_rlds.yaml").read_text()
     both = text.replace("/bridge_dataset-train.tfrecord-*", "").replace(

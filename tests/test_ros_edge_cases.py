@@ -93,7 +93,7 @@ def test_a_message_type_defined_only_in_the_bag_reads_without_a_hook(tmp_path, r
     assert r.returncode == 0, r.stderr
     import ondisk
 
-    from dataengine.layout import canonical_layout
+    from dataengine.core.layout import canonical_layout
 
     st = ondisk.vectors(ondisk.episode_table(tmp_path / "out", 0), "observation.state")
     rows = pq.read_table(tmp_path / "out/meta/manifest.parquet").to_pylist()

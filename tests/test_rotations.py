@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from scipy.spatial.transform import Rotation
 
-from dataengine import rotations as R
-from dataengine.rotations import RotationConvention as C
+from dataengine.core import rotations as R
+from dataengine.core.rotations import RotationConvention as C
 
 finite = st.floats(-1e3, 1e3, allow_nan=False, allow_infinity=False)
 quat_raw = arrays(np.float64, 4, elements=st.floats(-1, 1, allow_nan=False))

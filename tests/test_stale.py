@@ -1,13 +1,13 @@
-"""Stale streams, stuck channels and stale commands against idle channels (dataengine/stale.py), each on a
+"""Stale streams, stuck channels and stale commands against idle channels (dataengine/episode/stale.py), each on a
 small canonical episode with a known pattern: what real recordings look like when a part holds still by
 design (an unused arm, a finger, a wrist), and what a stale driver or a stuck encoder looks like."""
 
 import numpy as np
 
-from dataengine.canonicalize import CanonicalEpisode
 from dataengine.contract.model import Contract
-from dataengine.layout import canonical_layout
-from dataengine.stale import frozen_actions, frozen_findings, resolution
+from dataengine.core.layout import canonical_layout
+from dataengine.episode.canonicalize import CanonicalEpisode
+from dataengine.episode.stale import frozen_actions, frozen_findings, resolution
 
 LAY = canonical_layout()
 HZ = 50.0

@@ -7,12 +7,12 @@ import numpy as np
 import ondisk
 import pytest
 
-from dataengine import stats
-from dataengine.canonicalize import canonicalize, profile_masks
 from dataengine.contract import load_contract
-from dataengine.episode_sync import sync_episode
-from dataengine.layout import canonical_layout
-from dataengine.sources import list_episodes, read_episode
+from dataengine.core.layout import canonical_layout
+from dataengine.dataset import stats
+from dataengine.episode.canonicalize import canonicalize, profile_masks
+from dataengine.episode.episode_sync import sync_episode
+from dataengine.episode.sources import list_episodes, read_episode
 
 
 def _data(seed=0, n=4000, d=6):
@@ -128,7 +128,7 @@ def test_per_episode_stats_columns_are_each_episodes_own(synth_dataset):
     its rows by numpy; the engine's own readers never load them (they are most of the file)."""
     import pyarrow.parquet as pq
 
-    from dataengine.corpus.meta import DatasetMeta
+    from dataengine.dataset.meta import DatasetMeta
 
     f = pq.ParquetFile(synth_dataset / "meta/episodes/chunk-000/file-000.parquet")
     rows = f.read().to_pylist()

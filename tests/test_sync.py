@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from dataengine.sync import control_grid, match_frames, resample
+from dataengine.episode.sync import control_grid, match_frames, resample
 
 MS = 1_000_000
 

@@ -9,11 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from dataengine import rotations, se3
+from dataengine.base.errors import EngineError
 from dataengine.contract import load_contract
-from dataengine.errors import EngineError
-from dataengine.gripper import normalize_gripper
-from dataengine.layout import canonical_layout
+from dataengine.core import rotations, se3
+from dataengine.core.gripper import normalize_gripper
+from dataengine.core.layout import canonical_layout
 from dataengine.synth import FORMATS, SynthConfig, tree_digest, write_synthetic
 from dataengine.synth.pattern import decode_frame, render_frame
 

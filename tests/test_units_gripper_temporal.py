@@ -1,11 +1,11 @@
 import numpy as np
 import pytest
 
-from dataengine import se3
-from dataengine.errors import UnitError
-from dataengine.gripper import denormalize_gripper, normalize_gripper
-from dataengine.temporal import action_from_next_state, apply_delay, delay_ns, delay_to_steps
-from dataengine.units import check_dimension, from_si, get_unit, to_si
+from dataengine.base.errors import UnitError
+from dataengine.core import se3
+from dataengine.core.gripper import denormalize_gripper, normalize_gripper
+from dataengine.core.temporal import action_from_next_state, apply_delay, delay_ns, delay_to_steps
+from dataengine.core.units import check_dimension, from_si, get_unit, to_si
 
 
 @pytest.mark.parametrize(

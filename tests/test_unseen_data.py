@@ -11,10 +11,10 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from dataengine.layout import canonical_layout
-from dataengine.paths import contracts_dir
-from dataengine.plan import plan
-from dataengine.tiers import timing_masks
+from dataengine.base.paths import contracts_dir
+from dataengine.core.layout import canonical_layout
+from dataengine.episode.tiers import timing_masks
+from dataengine.passes.plan import plan
 
 LAY = canonical_layout()
 
@@ -182,7 +182,7 @@ def test_a_masked_command_channel_is_masked_in_the_rows_the_validator_and_the_lo
     assert not amask[ep, slot].any() and (action[ep, slot] == 0).all() and amask[~ep, slot].all()
     v = _validate(out)
     assert v.returncode == 0, v.stdout[-3000:]
-    from dataengine.loader import EpisodeDataset
+    from dataengine.readers.loader import EpisodeDataset
 
     ds = EpisodeDataset(out, image_size=32)
     pi, ei = 0, next(i for i, e in enumerate(ds.profiles[0].episodes) if e.index == k)
@@ -400,7 +400,7 @@ def test_no_detector_rejects_or_cuts_the_clean_real_fixtures(shared_data, tmp_pa
     """The README's table of detectors on real data: no detector rejects an episode of a shipped contract,
     masks a slot, or costs it a frame; what is not kept is stationary trims, the last frame's missing next
     sample, or (SO-101, whose states never change) a true stationary verdict."""
-    from dataengine.thresholds import DETECTORS
+    from dataengine.contract.thresholds import DETECTORS
 
     s = plan(_shipped(name, tmp_path), tmp_path / "out", workers=1)
     rows = _rows(tmp_path / "out")
@@ -532,8 +532,8 @@ def test_an_unknown_detector_in_tiers_disable_is_a_contract_error_naming_the_kno
 
 def test_every_detector_message_says_how_to_retune_or_switch_it_off(tmp_path):
     """The synthetic source's planted defects, every detector finding they raise: each names tiers.disable."""
+    from dataengine.contract.thresholds import DETECTORS
     from dataengine.synth import SynthConfig, write_synthetic
-    from dataengine.thresholds import DETECTORS
 
     write_synthetic(tmp_path / "s", SynthConfig(fmt="ros1", episodes=6, seed=2, defects=True))
     plan(tmp_path / "s/contract.yaml", tmp_path / "out", workers=1)

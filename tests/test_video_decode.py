@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from adapters.types import ImageRef, ImageStream
-from dataengine.corpus import video
+from dataengine.dataset import video
 
 
 def _stream(n: int, encoding: str = "jpeg") -> ImageStream:
@@ -63,7 +63,7 @@ def test_the_encoder_thread_count_does_not_change_the_bitstream(tmp_path):
 
 
 def test_threads_per_unit_splits_the_cores_between_the_units_that_run_at_once(monkeypatch):
-    from dataengine import executors
+    from dataengine.base import executors
 
     monkeypatch.setattr(executors, "default_workers", lambda: 16)
     split = executors.threads_per_unit
@@ -84,7 +84,7 @@ def test_the_cheap_black_and_flat_tests_decide_exactly_as_the_full_frame_would()
     # camera_problem clears most frames from a 64th of their pixels: on frames built to sit on the
     # thresholds (grey exactly 20, one bright pixel, a faint texture the stride misses) it must agree
     # with the full-frame definition every time
-    from dataengine.corpus.episode_writer import camera_problem
+    from dataengine.passes.episode_writer import camera_problem
 
     rng = np.random.default_rng(1)
     cases = []
@@ -116,7 +116,7 @@ def _encode_each_frame_afresh(path, frames, fmt, fps):
     """The plain PyAV loop: every grid step its own frame, converted by the encoder itself."""
     import av
 
-    from dataengine.corpus.format import VIDEO
+    from dataengine.dataset.format import VIDEO
 
     h, w = frames[0].shape[:2]
     with av.open(str(path), "w", format="mp4") as c:

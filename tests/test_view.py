@@ -7,8 +7,8 @@ import numpy as np
 import pyarrow as pa
 import pytest
 
-from dataengine.layout import canonical_layout
-from dataengine.view import from_dataset, from_source, record, start_server
+from dataengine.core.layout import canonical_layout
+from dataengine.readers.view import from_dataset, from_source, record, start_server
 
 LAY = canonical_layout()
 
@@ -131,7 +131,7 @@ def test_serve_binds_localhost_only(synth_dataset, tmp_path):
 
 
 def test_view_errors_name_the_problem(synth_dataset):
-    from dataengine.errors import EngineError
+    from dataengine.base.errors import EngineError
 
     with pytest.raises(EngineError, match="no episode 99"):
         from_dataset(synth_dataset, 99)
@@ -141,7 +141,7 @@ def test_package_meshes_of_the_example_robot_data_wheel_are_found(synth_dataset,
     """A URDF whose meshes are package://example-robot-data/... (the Panda) is drawn with them."""
     import shutil
 
-    from dataengine.kinematics import example_robot_data_root
+    from dataengine.core.kinematics import example_robot_data_root
 
     monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
     d = tmp_path / "d"
@@ -166,7 +166,7 @@ def test_a_urdf_whose_meshes_do_not_resolve_is_drawn_as_lines_and_said_once(
     """The PiPER URDF's meshes are package://piper_description/..., which nothing here provides."""
     import shutil
 
-    from dataengine.view import unresolved_meshes
+    from dataengine.readers.view import unresolved_meshes
 
     monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
     d = tmp_path / "d"

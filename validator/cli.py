@@ -27,7 +27,7 @@ app = typer.Typer(
 
 def _console(stderr: bool = False) -> Console:
     """Styled and wrapped on a terminal; in a log one line per message and tables at their natural width
-    (a path or number is never split, whatever COLUMNS says). The engine's dataengine/console.py does the
+    (a path or number is never split, whatever COLUMNS says). The engine's dataengine/base/console.py does the
     same; this package keeps its own copy."""
     if (sys.stderr if stderr else sys.stdout).isatty():
         return Console(stderr=stderr)

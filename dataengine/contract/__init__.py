@@ -4,7 +4,7 @@
 checks that need the layout, the unit table and the URDF.
 """
 
-from .loader import LoadedContract, check_contract_file, load_contract
-from .model import Contract
+from dataengine.contract.loader import LoadedContract, check_contract_file, load_contract
+from dataengine.contract.model import Contract
 
 __all__ = ["Contract", "LoadedContract", "check_contract_file", "load_contract"]

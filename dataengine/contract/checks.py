@@ -11,11 +11,8 @@ import importlib.metadata
 from collections.abc import Iterator
 from pathlib import Path
 
-from ..errors import KinematicsError, UnitError
-from ..kinematics import URDFInfo, inspect_urdf, resolve_urdf
-from ..layout import Layout
-from ..units import KIND_DIMENSIONS, check_dimension, get_unit
-from .model import (
+from dataengine.base.errors import KinematicsError, UnitError
+from dataengine.contract.model import (
     BasePoseField,
     BaseVelocityField,
     Contract,
@@ -25,7 +22,10 @@ from .model import (
     PoseField,
     ScalarField,
 )
-from .reads import value_reads
+from dataengine.contract.reads import value_reads
+from dataengine.core.kinematics import URDFInfo, inspect_urdf, resolve_urdf
+from dataengine.core.layout import Layout
+from dataengine.core.units import KIND_DIMENSIONS, check_dimension, get_unit
 
 Loc = tuple
 Finding = tuple[Loc, str]

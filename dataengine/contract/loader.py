@@ -17,11 +17,11 @@ from pathlib import Path
 import yaml
 from pydantic import BaseModel, ValidationError
 
-from ..errors import ContractError, Issue
-from ..layout import Layout, canonical_layout
-from . import model as m
-from .checks import semantic_findings
-from .model import Contract
+from dataengine.base.errors import ContractError, Issue
+from dataengine.contract import model as m
+from dataengine.contract.checks import semantic_findings
+from dataengine.contract.model import Contract
+from dataengine.core.layout import Layout, canonical_layout
 
 # Discriminator keys: pydantic puts the tag value in an error's location; it is not a YAML key.
 _TAG_KEYS = ("kind", "convention")

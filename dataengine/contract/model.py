@@ -17,8 +17,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
-from ..rotations import RotationConvention
-from ..thresholds import TierThresholds
+from dataengine.contract.thresholds import TierThresholds
+from dataengine.core.rotations import RotationConvention
 
 CANONICAL_VIEWS = ("primary", "wrist_left", "wrist_right")
 SourceFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap", "mcap", "hdf5", "lerobot", "zarr", "rlds"]

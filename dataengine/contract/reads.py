@@ -1,6 +1,6 @@
 """What each field of a contract reads from its source: one stream value per field or field part.
 
-The reader requests (`dataengine.sources.field_requests`) and the contract check that two fields of one
+The reader requests (`dataengine.episode.sources.field_requests`) and the contract check that two fields of one
 role never read the same value are both built on this list, so they cannot disagree about it.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .model import (
+from dataengine.contract.model import (
     BasePoseField,
     BaseVelocityField,
     Contract,

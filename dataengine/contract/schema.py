@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from .model import Contract
+from dataengine.contract.model import Contract
 
 SCHEMA_ID = "https://mmabc.dev/schemas/contract-v1.json"
 

@@ -20,11 +20,11 @@ import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
-from ..atomic import write_text
-from ..errors import EngineError
-from . import format as fmt
-from .inputs import changes, profile_inputs, read_record, write_record
-from .spec import LoadedCorpus, ProfileSpec
+from dataengine.base.atomic import write_text
+from dataengine.base.errors import EngineError
+from dataengine.corpus.inputs import changes, profile_inputs, read_record, write_record
+from dataengine.corpus.spec import LoadedCorpus, ProfileSpec
+from dataengine.dataset import format as fmt
 
 STATE = "corpus.json"
 MANIFEST = "manifest.parquet"
@@ -66,7 +66,7 @@ def _write_state(out: Path, corpus: LoadedCorpus, states: dict[str, ProfileState
 
 
 def _profile_name(corpus: LoadedCorpus, p: ProfileSpec) -> tuple[object, str]:
-    from ..contract import load_contract
+    from dataengine.contract import load_contract
 
     lc = load_contract(corpus.contract_path(p))
     return lc, lc.contract.name
@@ -77,8 +77,8 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
     on_episode() per episode written."""
     import os
 
-    from ..plan import plan
-    from ..writer import write
+    from dataengine.passes.plan import plan
+    from dataengine.passes.writer import write
 
     spec, out = corpus.spec, corpus.output
     ex = spec.executor
@@ -170,9 +170,8 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
 
 def _validate(dataset: Path, report: Path, workers: int | None) -> bool:
     """The independent validator, through its importable entry point (it imports nothing of ours)."""
+    from dataengine.dataset.lerobot_meta import write_card_verdict
     from validator.core import validate
-
-    from .lerobot_meta import write_card_verdict
 
     rep = validate([dataset], workers=workers)
     write_text(report, rep.to_json())
@@ -188,9 +187,9 @@ def _corpus_manifest(out: Path, states: list[ProfileState]) -> None:
     import pyarrow.compute as pc
     import pyarrow.parquet as pq
 
-    from ..atomic import OutputError, commit, tmp_name
-    from ..manifest import SCHEMA
-    from .meta import DatasetMeta
+    from dataengine.base.atomic import OutputError, commit, tmp_name
+    from dataengine.dataset.manifest import SCHEMA
+    from dataengine.dataset.meta import DatasetMeta
 
     schema = SCHEMA.append(pa.field("dataset", pa.string())).append(pa.field("retained_hours", pa.float64()))
     target = out / MANIFEST
@@ -215,8 +214,8 @@ def _corpus_manifest(out: Path, states: list[ProfileState]) -> None:
 
 
 def _mixture(out: Path, datasets: list[Path], alpha: float, cap: float) -> tuple[str | None, str | None]:
-    from ..mixture import MixtureError
-    from ..mixture import build as build_mixture
+    from dataengine.corpus.mixture import MixtureError
+    from dataengine.corpus.mixture import build as build_mixture
 
     if not datasets:
         return None, "no valid profile with retained frames"
@@ -229,7 +228,7 @@ def _mixture(out: Path, datasets: list[Path], alpha: float, cap: float) -> tuple
 
 
 def _report(out: Path, datasets: list[Path], mixture: str | None) -> None:
-    from ..report import build as build_report
+    from dataengine.corpus.report import build as build_report
 
     if datasets:
         build_report(datasets, out / "report", Path(mixture) if mixture else None)
@@ -238,7 +237,7 @@ def _report(out: Path, datasets: list[Path], mixture: str | None) -> None:
 def status(corpus: LoadedCorpus) -> list[tuple[str, str, str]]:
     """(profile, state, detail) per profile: done, stale (contract or sources changed since it was built),
     running (a live writer holds its lock), failed, invalid, or not built."""
-    from ..atomic import DirectoryLock
+    from dataengine.base.atomic import DirectoryLock
 
     state = read_state(corpus.output)
     out = []

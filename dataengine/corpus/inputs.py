@@ -16,8 +16,8 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from ..atomic import write_bytes
-from ..provenance import SCHEMA, FileHash, hash_files
+from dataengine.base.atomic import write_bytes
+from dataengine.passes.provenance import SCHEMA, FileHash, hash_files
 
 INPUTS_DIR = "inputs"
 
@@ -61,7 +61,7 @@ def write_record(out: Path, profile: str, inputs: ProfileInputs) -> None:
 def source_files(lc, sources: list[Path] | None) -> list[Path]:
     """Every file the profile's episodes are read from (a directory source, e.g. a LeRobot dataset or a
     ROS 2 bag, stands for every file under it)."""
-    from ..sources import list_episodes
+    from dataengine.episode.sources import list_episodes
 
     files: set[Path] = set()
     for src in {Path(r.source) for r in list_episodes(lc, sources).refs}:

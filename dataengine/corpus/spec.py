@@ -11,7 +11,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from ..errors import ContractError, Issue
+from dataengine.base.errors import ContractError, Issue
 
 SCHEMA_ID = "https://mmabc.dev/schemas/corpus-v1.json"
 
@@ -75,7 +75,7 @@ class LoadedCorpus:
 
 
 def load_corpus(path: str | Path) -> LoadedCorpus:
-    from ..contract.loader import validate_yaml_model
+    from dataengine.contract.loader import validate_yaml_model
 
     p = Path(path)
     try:

@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError
-from ..layout import canonical_layout
-from ..thresholds import TierThresholds
-from . import episode as E
-from . import robot, writers
-from .contracts import ROS_FORMATS, contract_yaml
+from dataengine.base.errors import EngineError
+from dataengine.contract.thresholds import TierThresholds
+from dataengine.core.layout import canonical_layout
+from dataengine.synth import episode as E
+from dataengine.synth import robot, writers
+from dataengine.synth.contracts import ROS_FORMATS, contract_yaml
 
 FORMATS = ("ros2-mcap", "ros2-sqlite3", "ros1", "hdf5", "lerobot")
 TOLERANCE = {"ros2-mcap": 1e-9, "ros2-sqlite3": 1e-9, "ros1": 1e-9, "hdf5": 1e-9, "lerobot": 1e-5}

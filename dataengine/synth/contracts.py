@@ -7,10 +7,10 @@ an inverted gripper range (raw 1000 = closed, 0 = open), a header-less cmd_vel t
 
 from __future__ import annotations
 
-from ..yamlio import dump_yaml
-from . import robot
-from .episode import CONTROL_HZ, GRIP_CLOSED_RAW, GRIP_OPEN_RAW, VIEWS
-from .writers import ACTION_LAYOUT, STATE_LAYOUT
+from dataengine.base.yamlio import dump_yaml
+from dataengine.synth import robot
+from dataengine.synth.episode import CONTROL_HZ, GRIP_CLOSED_RAW, GRIP_OPEN_RAW, VIEWS
+from dataengine.synth.writers import ACTION_LAYOUT, STATE_LAYOUT
 
 ROS_FORMATS = ("ros2-mcap", "ros2-sqlite3", "ros1")
 TCP = {

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import EngineError
-from ..yamlio import dump_yaml
-from .pattern import render_frame
+from dataengine.base.errors import EngineError
+from dataengine.base.yamlio import dump_yaml
+from dataengine.synth.pattern import render_frame
 
 SHARED_URDFS = Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "urdf"
 CAM_W, CAM_H = 64, 48
@@ -253,7 +253,7 @@ def urdf_path(spec: RobotSpec) -> Path:
 
 
 def _joints(urdf: Path) -> dict[str, JointInfo]:
-    from ..kinematics import inspect_urdf
+    from dataengine.core.kinematics import inspect_urdf
 
     out = {}
     for j in inspect_urdf(urdf).joints.values():
@@ -303,7 +303,7 @@ def mapped_joints(spec: RobotSpec) -> list[str]:
 
 
 def record(spec: RobotSpec, episode: int, seed: int, duration_s: float) -> Recording:
-    from ..kinematics import KinematicModel
+    from dataengine.core.kinematics import KinematicModel
 
     urdf = urdf_path(spec)
     info = _joints(urdf)
@@ -341,7 +341,7 @@ def record(spec: RobotSpec, episode: int, seed: int, duration_s: float) -> Recor
 
 
 def _child_link(urdf: Path, joint: str) -> str:
-    from ..kinematics import inspect_urdf
+    from dataengine.core.kinematics import inspect_urdf
 
     return inspect_urdf(urdf).joints[joint].child
 
@@ -524,7 +524,7 @@ def _in_unit(v: float, j: JointInfo, spec: RobotSpec) -> float:
 
 
 def _root(spec: RobotSpec) -> str:
-    from ..kinematics import inspect_urdf
+    from dataengine.core.kinematics import inspect_urdf
 
     return inspect_urdf(urdf_path(spec)).base_link
 
@@ -563,7 +563,7 @@ def _frames(n: int) -> list[np.ndarray]:
 def write_ros(spec: RobotSpec, rec: Recording, info, path: Path) -> list[Path]:
     import cv2
 
-    from .writers import RosMessages
+    from dataengine.synth.writers import RosMessages
 
     ros1 = spec.fmt == "ros1"
     m = RosMessages(ros1)
@@ -651,7 +651,7 @@ def write_lerobot(spec: RobotSpec, recs: list[Recording], info, root: Path) -> l
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    from .writers import encode_mp4
+    from dataengine.synth.writers import encode_mp4
 
     cols = _columns(spec, info)
     files, rows, index = [], [], 0
@@ -797,7 +797,7 @@ def robot_from_urdf(urdf: Path, arms: int, fmt: str = "lerobot", control_hz: flo
     """A spec for any URDF: the first `arms` runs of up to 7 revolute joints (not grippers, fingers or
     wheels, not mimic), in URDF order; a prismatic or revolute joint named like a gripper or finger after
     each run is its gripper. A starting point, not a substitute for a curated spec."""
-    from ..kinematics import inspect_urdf
+    from dataengine.core.kinematics import inspect_urdf
 
     ui = inspect_urdf(urdf)
     movable = [j for j in ui.joints.values() if j.type in ("revolute", "prismatic") and not j.mimic_of]

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from .. import rotations as rot
-from ..layout import Layout
-from . import robot
+from dataengine.core import rotations as rot
+from dataengine.core.layout import Layout
+from dataengine.synth import robot
 
 CONTROL_HZ = 25.0
 JOINT_HZ = 100.0

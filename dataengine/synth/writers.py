@@ -17,9 +17,9 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from . import robot
-from .episode import CONTROL_HZ, VIEWS, Episode
-from .pattern import render_frame
+from dataengine.synth import robot
+from dataengine.synth.episode import CONTROL_HZ, VIEWS, Episode
+from dataengine.synth.pattern import render_frame
 
 JPEG_QUALITY = 90
 ARM_JOINTS = {arm: robot.joint_names(arm) + [f"{arm}_gripper"] for arm in robot.ARMS}

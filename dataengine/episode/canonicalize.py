@@ -1,0 +1,536 @@
+"""Canonicalisation: a synced episode becomes 80-D state and action, with masks, driven only by the contract.
+
+Per field: units to SI; orientations projected onto SO(3) and written as the canonical 6-D form; poses
+chained from their parent frame into the canonical frame and moved from the recorded link to the TCP; EEF
+from pinocchio FK where the contract asks; grippers normalised to 0 = closed, 1 = open; base twist in the
+base frame; base pose kept absolute here and re-based on the first retained frame by `rebase`. Actions get
+their temporal semantics (delay, next state) and deltas become absolute targets. The action mask follows
+the control mode: only the supervised representation is kept.
+
+Nothing is filled: a frame whose inputs were invalid in sync is marked in `defect` with the field that
+caused it, and its values are NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from dataengine.contract import LoadedContract
+from dataengine.contract.model import (
+    BasePoseField,
+    BaseVelocityField,
+    Contract,
+    FkPoseField,
+    GripperField,
+    JointsField,
+    PoseField,
+    ScalarField,
+    Transform,
+)
+from dataengine.core import rotations, se3
+from dataengine.core.gripper import normalize_gripper
+from dataengine.core.kinematics import KinematicModel, resolve_urdf
+from dataengine.core.layout import Layout, canonical_layout
+from dataengine.core.temporal import apply_delay, delay_to_steps
+from dataengine.core.units import get_unit
+from dataengine.episode.episode_sync import SyncedEpisode
+
+JOINT_TARGETS = ("joints", "hand", "torso", "head", "lift")
+
+
+@dataclass
+class CanonicalEpisode:
+    episode_id: str
+    grid_ns: np.ndarray
+    state: np.ndarray  # (T, 80), NaN where a mapped input is invalid
+    action: np.ndarray  # (T, 80)
+    state_mask: np.ndarray  # (80,) bool: slots the contract fills in the state
+    action_mask: np.ndarray  # (80,) bool: slots that supervise the action (control mode)
+    defect: np.ndarray  # (T,) bool: some mapped input invalid at this frame
+    field_invalid: dict[str, np.ndarray] = field(default_factory=dict)  # field -> (T,) bool
+    recorded_eef: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (T, 4, 4) from a pose stream
+    fk_eef: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (T, 4, 4) FK of the state joints
+    rotation_error: dict[str, np.ndarray] = field(default_factory=dict)  # field -> (T,) before projection
+    gripper_out_of_range: dict[str, np.ndarray] = field(default_factory=dict)
+    gripper_raw_range: dict[str, tuple[float, float]] = field(default_factory=dict)  # field -> raw min, max
+    base_pose_absolute: np.ndarray | None = None  # (T, 3) x, y, yaw (unwrapped) in the odometry frame
+    base_tilt: np.ndarray | None = None  # (T,) angle of the base's z axis from vertical, rad
+    joint_velocity: dict[str, np.ndarray] = field(default_factory=dict)  # joints field -> (T, w) SI rates
+    # canonical slot -> (URDF joint, lower, upper, field) for mapped joints with position limits
+    joint_limits: dict[int, tuple[str, float, float, str]] = field(default_factory=dict)
+    # delta pose action field -> (T, 8): each command's |translation| (m), rotation angle (rad), translation
+    # (3, canonical frame) and rotation's sin(angle) x axis (3, canonical frame), before its delay, NaN where
+    # invalid; Tier 1 compares them with the state's own steps, in size and in direction
+    pose_delta: dict[str, np.ndarray] = field(default_factory=dict)
+
+    @property
+    def num_frames(self) -> int:
+        return len(self.grid_ns)
+
+
+# --- frames ----------------------------------------------------------------------------------------------
+
+
+def transform_matrix(t: Transform) -> np.ndarray:
+    rot = np.eye(3)
+    if t.rotation is not None:
+        rot = rotations.to_matrix(np.array([t.rotation.value]), t.rotation.rotation.to_convention())[0]
+    return se3.make(rot, np.asarray(t.xyz, dtype=np.float64) * get_unit(t.unit).scale)
+
+
+def frame_to_canonical(c: Contract, name: str) -> np.ndarray:
+    """T_canonical_name: the static chain from a declared frame to the canonical frame."""
+    frames = {f.name: f for f in c.frames}
+    out = np.eye(4)
+    seen = set()
+    while name != c.canonical_frame:
+        if name in seen or name not in frames:
+            raise ValueError(f"frame {name!r} does not lead to {c.canonical_frame!r}")
+        seen.add(name)
+        out = transform_matrix(frames[name].transform) @ out
+        name = frames[name].parent
+    return out
+
+
+@lru_cache(maxsize=8)
+def _kinematics(urdf: Path) -> KinematicModel:
+    return KinematicModel(urdf)
+
+
+# --- the canonicaliser -------------------------------------------------------------------------------------
+
+
+def _si(values: np.ndarray, unit: str, scale: float = 1.0) -> np.ndarray:
+    return values * (get_unit(unit).scale * scale)
+
+
+def joint_slots(layout: Layout, f) -> slice:
+    seg = layout.segment(f.target)
+    return slice(seg.start + f.offset, seg.start + f.offset + f.width)
+
+
+def _pose_slots(layout: Layout, target: str) -> tuple[slice, slice]:
+    arm = target.split(".")[0]
+    return layout.slice(f"{arm}.eef_pos"), layout.slice(f"{arm}.eef_rot6d")
+
+
+def _write_pose(arr: np.ndarray, layout: Layout, target: str, t: np.ndarray) -> None:
+    ps, rs = _pose_slots(layout, target)
+    arr[:, ps] = t[:, :3, 3]
+    arr[:, rs] = rotations.matrix_to_rot6d(t[:, :3, :3])
+
+
+def _yaw(r: np.ndarray) -> np.ndarray:
+    return np.arctan2(r[:, 1, 0], r[:, 0, 0])
+
+
+def canonicalize(lc: LoadedContract, se: SyncedEpisode, layout: Layout | None = None) -> CanonicalEpisode:
+    c = lc.contract
+    lay = layout or canonical_layout()
+    T = len(se.grid_ns)
+    state = np.zeros((T, lay.dims))
+    action = np.zeros((T, lay.dims))
+    smask = np.zeros(lay.dims, dtype=bool)
+    amask = np.zeros(lay.dims, dtype=bool)
+    ce = CanonicalEpisode(se.episode_id, se.grid_ns, state, action, smask, amask, np.zeros(T, dtype=bool))
+    hz = c.source.control_hz
+
+    def synced(key: str) -> tuple[np.ndarray, np.ndarray]:
+        s = se.values.get(key)
+        if s is None:  # reader reported it missing: every frame invalid
+            return None, np.zeros(T, dtype=bool)
+        return s.values, s.valid.copy()
+
+    def mark(f_name: str, ok: np.ndarray) -> None:
+        bad = ~ok
+        ce.field_invalid[f_name] = ce.field_invalid.get(f_name, np.zeros(T, dtype=bool)) | bad
+
+    # state first: actions may be deltas on it
+    pose_state: dict[str, np.ndarray] = {}
+    joint_state: dict[str, np.ndarray] = {}  # field name -> (T, w) SI
+    for f in c.fields_by_role("state"):
+        _canon_field(c, lay, f, synced, mark, state, smask, ce, pose_state, joint_state, hz, T)
+    ce.joint_limits = _joint_limits(lc, c, lay)
+    # FK poses and the FK cross-check need the state joints in SI
+    for f in c.fields:
+        if isinstance(f, FkPoseField):
+            src = joint_state.get(f.joints)
+            if src is None:
+                continue
+            tgt = state if f.role == "state" else action
+            t = _fk_pose(lc, c, f.joints, src, f.link, f.parent, f.tcp, joint_state)
+            ok = np.isfinite(t).all(axis=(1, 2))
+            _write_pose(tgt, lay, f.target, t)
+            (smask if f.role == "state" else amask)[
+                np.r_[_pose_slots(lay, f.target)[0], _pose_slots(lay, f.target)[1]]
+            ] = True
+            mark(f.name, ok)
+            if f.role == "state":
+                pose_state[f.target.split(".")[0]] = t
+    for f in c.fields_by_role("state"):
+        if isinstance(f, PoseField) and f.frame.link:
+            arm = f.target.split(".")[0]
+            jf = next(
+                (
+                    j
+                    for j in c.fields_by_role("state")
+                    if isinstance(j, JointsField) and j.target == f"{arm}.joints"
+                ),
+                None,
+            )
+            if jf is not None and jf.name in joint_state:
+                ce.fk_eef[arm] = _fk_pose(
+                    lc,
+                    c,
+                    jf.name,
+                    joint_state[jf.name],
+                    f.frame.link,
+                    jf.urdf_parent or c.canonical_frame,
+                    f.frame.tcp,
+                    joint_state,
+                )
+    # actions
+    if c.control.action_source == "next_state":
+        keep = _supervised_slots(lay, c, smask)
+        shifted, ok = apply_delay(state, -1)
+        action[:, keep] = shifted[:, keep]
+        amask[keep] = True
+        # the frame before an invalid one has no valid next state to act towards
+        ok &= np.isfinite(shifted[:, keep]).all(axis=1)
+        ce.field_invalid["action<-next_state"] = ~ok
+    else:
+        for f in c.fields_by_role("action"):
+            _canon_field(
+                c, lay, f, synced, mark, action, amask, ce, pose_state, joint_state, hz, T, state=state
+            )
+        drop = _unsupervised_slots(lay, c)
+        amask[drop] = False
+        action[:, drop] = 0.0
+    # defects: any mapped input invalid; values at those frames are NaN, never filled
+    for bad in ce.field_invalid.values():
+        ce.defect |= bad
+    state[:, ~smask] = 0.0
+    action[:, ~amask] = 0.0
+    state[ce.defect] = np.where(smask, np.nan, 0.0)
+    action[ce.defect] = np.where(amask, np.nan, 0.0)
+    return ce
+
+
+def profile_masks(c: Contract, layout: Layout | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The (state, action) slot masks the contract defines: the same for every episode of the source,
+    whatever its data (canonicalize sets exactly these; a test holds them equal)."""
+    lay = layout or canonical_layout()
+    smask = np.zeros(lay.dims, dtype=bool)
+    amask = np.zeros(lay.dims, dtype=bool)
+
+    def slots(f) -> list[slice]:
+        if isinstance(f, (JointsField, ScalarField)):
+            return [joint_slots(lay, f)]
+        if isinstance(f, (PoseField, FkPoseField)):
+            return list(_pose_slots(lay, f.target))
+        if isinstance(f, GripperField):
+            return [lay.slice(f.target)]
+        if isinstance(f, BaseVelocityField):
+            return [lay.slice("body.base_vel")]
+        if isinstance(f, BasePoseField):
+            return [lay.slice("body.base_pose")]
+        raise TypeError(f"no slots for field kind {type(f).__name__}")
+
+    for f in c.fields:
+        if f.role == "state":
+            for sl in slots(f):
+                smask[sl] = True
+    if c.control.action_source == "next_state":
+        amask = _supervised_slots(lay, c, smask)
+    else:
+        for f in c.fields:
+            if f.role == "action":
+                for sl in slots(f):
+                    amask[sl] = True
+        amask[_unsupervised_slots(lay, c)] = False
+    return smask, amask
+
+
+def _supervised_slots(lay: Layout, c: Contract, smask: np.ndarray) -> np.ndarray:
+    keep = smask.copy()
+    keep[_unsupervised_slots(lay, c)] = False
+    return keep
+
+
+def _unsupervised_slots(lay: Layout, c: Contract) -> np.ndarray:
+    """Slots of the representation the control mode does not supervise (joint vs EEF)."""
+    drop = np.zeros(lay.dims, dtype=bool)
+    if c.control.supervision == "joint":
+        for arm in ("left", "right"):
+            drop[lay.slice(f"{arm}.eef_pos")] = True
+            drop[lay.slice(f"{arm}.eef_rot6d")] = True
+    else:
+        for arm in ("left", "right"):
+            drop[lay.slice(f"{arm}.joints")] = True
+            drop[lay.slice(f"{arm}.hand")] = True
+    return drop
+
+
+def _urdf_names(f) -> list[str]:
+    return list(f.urdf_joints or f.select.names or [])
+
+
+def _fk_pose(
+    lc, c: Contract, joints_field: str, q_si: np.ndarray, link: str, parent: str, tcp, joint_state: dict
+) -> np.ndarray:
+    """FK of `link` from the joints field, and from every other state joints field's joints on the same
+    chain (an arm on a torso moves with the torso: holding it at 0 puts the TCP elsewhere)."""
+    km = _kinematics(resolve_urdf(c.source.robot.urdf, lc.base_dir))
+    names, cols = _urdf_names(c.field(joints_field)), [q_si]
+    chain = set(km.chain_joints(link))
+    for f in c.fields_by_role("state"):
+        if not isinstance(f, JointsField) or f.name == joints_field or f.name not in joint_state:
+            continue
+        for k, name in enumerate(_urdf_names(f)):
+            if name in chain and name not in names:
+                names.append(name)
+                cols.append(joint_state[f.name][:, k : k + 1])
+    q_si = np.concatenate(cols, axis=1)
+    ok = np.isfinite(q_si).all(axis=1)
+    out = np.full((len(q_si), 4, 4), np.nan)
+    if ok.any():
+        t = km.fk_frame(names, q_si[ok], link)
+        base = frame_to_canonical(c, parent)
+        tt = base @ t
+        if tcp is not None:
+            tt = tt @ transform_matrix(tcp)
+        out[ok] = tt
+    return out
+
+
+def fk_notes(lc: LoadedContract) -> list[str]:
+    """One line per FK link whose chain has movable joints no field maps: FK holds them at 0, which is
+    right only if they never move. Said once per plan, not per episode."""
+    c = lc.contract
+    if not c.source.robot.urdf:
+        return []
+    mapped = {n for f in c.fields_by_role("state") if isinstance(f, JointsField) for n in _urdf_names(f)}
+    links = [(f.name, f.link) for f in c.fields if isinstance(f, FkPoseField)]
+    links += [
+        (f.name, f.frame.link) for f in c.fields_by_role("state") if isinstance(f, PoseField) and f.frame.link
+    ]
+    if not links:
+        return []
+    km = _kinematics(resolve_urdf(c.source.robot.urdf, lc.base_dir))
+    mimic = km.mimic_joints
+    out = []
+    for field_name, link in links:
+        held = [
+            j for j in km.chain_joints(link) if j not in mapped and not (j in mimic and mimic[j][0] in mapped)
+        ]
+        if held:
+            out.append(
+                f"{field_name}: FK of {link} has {', '.join(held)} held at 0 (on its chain, mapped by no field): "
+                "map them, or the pose is right only while they stay at 0"
+            )
+    return out
+
+
+def _joint_limits(lc, c: Contract, lay: Layout) -> dict[int, tuple[str, float, float, str]]:
+    """URDF position limits of the joints the state fields map by URDF name (continuous joints have none)."""
+    if not c.source.robot.urdf:
+        return {}
+    out = {}
+    for f in c.fields_by_role("state"):
+        if not isinstance(f, JointsField):
+            continue
+        names = f.urdf_joints or f.select.names
+        if not names:
+            continue
+        km = _kinematics(resolve_urdf(c.source.robot.urdf, lc.base_dir))
+        limits = km.position_limits(list(names))
+        sl = joint_slots(lay, f)
+        for k, name in enumerate(names):
+            if name in limits:
+                out[sl.start + k] = (name, *limits[name], f.name)
+    return out
+
+
+def _action_shift(f, hz: float, values: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a = f.action
+    steps = delay_to_steps(hz, a.delay_steps, a.delay_s)
+    if steps == 0:
+        return values, ok
+    shifted, valid = apply_delay(values.reshape(len(values), -1), steps)
+    okd, _ = apply_delay(ok[:, None].astype(np.float64), steps)
+    return shifted.reshape((len(values),) + values.shape[1:]), valid & (np.nan_to_num(okd[:, 0]) > 0.5)
+
+
+def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state, hz, T, state=None) -> None:
+    is_action = f.role == "action"
+    if isinstance(f, FkPoseField):
+        return  # handled after the state joints are known
+    if isinstance(f, (JointsField, ScalarField)):
+        v, ok = synced(f.name)
+        sl = joint_slots(lay, f)
+        if v is None:
+            mark(f.name, ok)
+            mask[sl] = True
+            return
+        if isinstance(f, JointsField) and f.calibration is not None:  # normalised units or counts
+            v = f.calibration.apply(v)
+        si = _si(v, f.unit)
+        if not is_action and isinstance(f, JointsField):
+            joint_state[f.name] = np.where(ok[:, None], si, np.nan)
+            if f.velocity is not None:  # checked against the positions in Tier 1; fills no slot
+                vel, vok = synced(f"{f.name}.velocity")
+                if vel is not None and vel.shape == si.shape:
+                    ce.joint_velocity[f.name] = np.where(vok[:, None], _si(vel, f.velocity.unit), np.nan)
+        if is_action:
+            si, ok = _action_shift(f, hz, si, ok)
+            if f.action.type == "delta" and state is not None:
+                si = _delta_on(si, state[:, sl], f.action.delta_reference)
+            elif f.action.type == "velocity" and state is not None:
+                si = state[:, sl] + si / hz  # a velocity command: the position it reaches in one step
+        arr[:, sl] = si
+        mask[sl] = True
+        mark(f.name, ok & np.isfinite(si).all(axis=1))
+    elif isinstance(f, GripperField):
+        v, ok = synced(f.name)
+        sl = lay.slice(f.target)
+        mask[sl] = True
+        if v is None:
+            mark(f.name, ok)
+            return
+        frac, oor = normalize_gripper(
+            _si(v[:, 0], f.unit), f.closed * get_unit(f.unit).scale, f.open * get_unit(f.unit).scale
+        )
+        if is_action:
+            frac2, ok = _action_shift(f, hz, frac[:, None], ok)
+            frac = frac2[:, 0]
+        ce.gripper_out_of_range[f.name] = oor & ok
+        raw = np.where(ok, v[:, 0], np.nan)
+        if np.isfinite(raw).any():
+            ce.gripper_raw_range[f.name] = (float(np.nanmin(raw)), float(np.nanmax(raw)))
+        arr[:, sl] = frac[:, None]
+        mark(f.name, ok & np.isfinite(frac))
+    elif isinstance(f, PoseField):
+        pos, ok_p = synced(f"{f.name}.position")
+        rot, ok_r = synced(f"{f.name}.orientation")
+        ps, rs = _pose_slots(lay, f.target)
+        mask[ps] = True
+        mask[rs] = True
+        if pos is None or rot is None:
+            mark(f.name, ok_p & ok_r)
+            return
+        ok = ok_p & ok_r
+        p = _si(pos, f.position.unit, f.position.scale)
+        err, det = rotations.orthonormality_error(np.nan_to_num(rot))
+        ce.rotation_error[f.name] = np.where(ok, np.maximum(err, det), 0.0)
+        r = rotations.project_to_so3(
+            np.nan_to_num(rot, nan=0.0) + np.where(ok, 0.0, 1.0)[:, None, None] * np.eye(3)
+        )
+        parent = frame_to_canonical(c, f.frame.parent)
+        if is_action and f.action.type == "delta":
+            # a delta is a displacement: rotate it into the canonical frame, then add it to the state pose
+            arm = f.target.split(".")[0]
+            cur = pose_state.get(arm)
+            if cur is None:
+                mark(f.name, np.zeros(T, dtype=bool))
+                return
+            dp = p @ parent[:3, :3].T
+            dr = parent[:3, :3] @ r @ parent[:3, :3].T if f.action.rotation_delta_frame == "world" else r
+            # the turn's direction in the canonical frame: a body-frame delta R d turns about R's view of d's axis
+            axis = rotations.axis_sine(dr)
+            if f.action.rotation_delta_frame != "world":
+                axis = np.einsum("tij,tj->ti", cur[:, :3, :3], axis)
+            mag = np.c_[np.linalg.norm(dp, axis=1), rotations.rotation_angle(dr), dp, axis]
+            ce.pose_delta[f.name] = np.where(ok[:, None], mag, np.nan)
+            t = np.empty_like(cur)
+            t[:] = cur
+            t[:, :3, 3] = cur[:, :3, 3] + dp
+            t[:, :3, :3] = rotations.apply_delta(cur[:, :3, :3], dr, f.action.rotation_delta_frame)
+            t, ok = _action_shift(f, hz, t, ok)
+        else:
+            t = parent @ se3.make(r, p)
+            if f.frame.tcp is not None:
+                t = t @ transform_matrix(f.frame.tcp)
+            if is_action:
+                t, ok = _action_shift(f, hz, t, ok)
+        ok &= np.isfinite(t).all(axis=(1, 2))
+        _write_pose(arr, lay, f.target, np.where(ok[:, None, None], t, np.nan))
+        mark(f.name, ok)
+        if not is_action:
+            arm = f.target.split(".")[0]
+            pose_state[arm] = t
+            ce.recorded_eef[arm] = np.where(ok[:, None, None], t, np.nan)
+    elif isinstance(f, BaseVelocityField):
+        lin, ok_l = synced(f"{f.name}.linear")
+        ang, ok_a = synced(f"{f.name}.angular")
+        sl = lay.slice("body.base_vel")
+        mask[sl] = True
+        if lin is None or ang is None:
+            mark(f.name, ok_l & ok_a)
+            return
+        ok = ok_l & ok_a
+        v = np.c_[
+            _si(lin[:, :2], f.linear.unit, f.linear.scale), _si(ang[:, -1:], f.angular.unit, f.angular.scale)
+        ]
+        if f.frame == "odom":
+            yaw_src = synced(f"{f.base_pose}.orientation")
+            yaw = _yaw(np.nan_to_num(yaw_src[0])) if yaw_src[0] is not None else np.zeros(T)
+            ok &= yaw_src[1]
+            cy, sy = np.cos(yaw), np.sin(yaw)
+            v = np.c_[cy * v[:, 0] + sy * v[:, 1], -sy * v[:, 0] + cy * v[:, 1], v[:, 2]]
+        if is_action:
+            v, ok = _action_shift(f, hz, v, ok)
+        arr[:, sl] = v
+        mark(f.name, ok & np.isfinite(v).all(axis=1))
+    elif isinstance(f, BasePoseField):
+        pos, ok_p = synced(f"{f.name}.position")
+        rot, ok_r = synced(f"{f.name}.orientation")
+        sl = lay.slice("body.base_pose")
+        mask[sl] = True
+        if pos is None or rot is None:
+            mark(f.name, ok_p & ok_r)
+            return
+        ok = ok_p & ok_r
+        xy = _si(pos[:, :2], f.position.unit, f.position.scale)
+        yaw = np.where(ok, _yaw(np.nan_to_num(rot)), np.nan)
+        if not is_action:
+            ce.base_tilt = np.where(ok, np.arccos(np.clip(np.nan_to_num(rot)[:, 2, 2], -1.0, 1.0)), np.nan)
+        yaw = rotations.unwrap_angle(yaw)
+        absolute = np.c_[xy, yaw]
+        if is_action:
+            absolute, ok = _action_shift(f, hz, absolute, ok)
+        else:
+            ce.base_pose_absolute = np.where(ok[:, None], absolute, np.nan)
+        arr[:, sl] = absolute  # absolute until `rebase` makes it relative to the first retained frame
+        mark(f.name, ok & np.isfinite(absolute).all(axis=1))
+
+
+def _delta_on(delta: np.ndarray, current: np.ndarray, reference: str) -> np.ndarray:
+    if reference == "state":
+        return current + delta
+    # previous_action: targets accumulate from the first state
+    return current[:1] + np.cumsum(delta, axis=0)
+
+
+def rebase(
+    values: np.ndarray, start: int, layout: Layout | None = None, reference: np.ndarray | None = None
+) -> np.ndarray:
+    """Base pose slots relative to frame `start`: position rotated into that frame's heading, yaw offset.
+
+    `reference` is the (x, y, yaw) to re-base on (default: the state's own row `start`), so that state and
+    action share one reference.
+    """
+    lay = layout or canonical_layout()
+    sl = lay.slice("body.base_pose")
+    out = values.copy()
+    ref = values[start, sl] if reference is None else reference
+    x0, y0, yaw0 = ref
+    c, s = np.cos(yaw0), np.sin(yaw0)
+    dx, dy = values[:, sl][:, 0] - x0, values[:, sl][:, 1] - y0
+    out[:, sl.start] = c * dx + s * dy
+    out[:, sl.start + 1] = -s * dx + c * dy
+    out[:, sl.start + 2] = values[:, sl][:, 2] - yaw0
+    return out

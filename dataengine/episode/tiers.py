@@ -1,0 +1,801 @@
+"""Quality tiers (paper, Section 5.4): small detectors, each returning a per-frame mask or an episode verdict
+with its reason code, threshold and measured value; then segmenting and stationary trimming.
+
+- Tier 0, episode: unreadable, field missing, too short, state/action length mismatch, no finite frame,
+  required camera missing, language missing.
+- Tier 1, per frame: non-finite input, EEF speed, workspace, invalid rotation, frozen channel, gripper
+  chatter, gripper out of range, FK disagreement (recorded EEF vs FK of the joints), and the physical-
+  consistency detectors of `consistency.py` (twist against pose, planar base, URDF joint limits, TCP
+  reach, degree joints, delta actions against the state in size and direction, gripper direction, joint
+  targets against their own joints), which reject the episode outright when the disagreement is
+  systematic (a contract mistake).
+- Tier 2, per frame: backward timestamp jumps, gaps / stale streams, jitter.
+- Segmenting keeps the longest contiguous frame run free of Tier 1-2 flags; interior frames are never
+  removed. Tier 3 trims stationary prefix and suffix and rejects stationary or motionless episodes.
+
+Thresholds come from `TierThresholds` (defaults in one place, overridden by the contract's `tiers:`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from adapters.types import RawEpisode
+from dataengine.contract.model import Contract
+from dataengine.contract.reads import value_reads
+from dataengine.contract.thresholds import DETECTORS, TierThresholds, how_to_tune
+from dataengine.core import quantiles, rotations
+from dataengine.core.layout import Layout, canonical_layout
+from dataengine.episode.canonicalize import CanonicalEpisode
+from dataengine.episode.consistency import consistency
+from dataengine.episode.episode_sync import SyncedEpisode
+from dataengine.episode.findings import Finding, mask_intervals, per_frame
+from dataengine.episode.saturation import saturation_warnings
+from dataengine.episode.scales import scales
+from dataengine.episode.sources import field_requests
+from dataengine.episode.stale import channel_quanta, frozen_findings
+
+# verdicts that say the contract, not the episode, is wrong (a unit, index, order or direction): when
+# they reject more than a few episodes, the episodes they could not judge are wrong in the same way
+CONTRACT_MISTAKES = frozenset(
+    {
+        "t0_shared_column",
+        "t1_base_not_planar",
+        "t1_delta_action",
+        "t1_delta_direction",
+        "t1_gripper_direction",
+        "t1_implausible",
+        "t1_joint_target_swap",
+        "t1_joint_unit",
+        "t1_joint_velocity",
+        "t1_twist_pose",
+        "t1_action_scale",
+        "t1_normalized_units",
+    }
+)
+
+
+def contract_doubt(summary: dict, th: TierThresholds) -> str | None:
+    """Why a plan must not be written, from its reason counts, or None."""
+    by = summary["rejected_by_reason"]
+    mistakes = {k: v for k, v in by.items() if k in CONTRACT_MISTAKES}
+    wrong = sum(mistakes.values())
+    judged = summary["retained"] + wrong
+    if not wrong or not summary["retained"] or wrong <= th.contract_mistake_max_share * judged:
+        return None  # nothing retained is refused as such, with every reason
+    worst = max(mistakes, key=mistakes.get)
+    example = summary.get("reason_examples", {}).get(worst, worst)
+    return (
+        f"{wrong} of {judged} judged episodes are rejected for a contract mistake "
+        f"({', '.join(f'{k} x{v}' for k, v in sorted(mistakes.items()))}), so the {summary['retained']} "
+        f"retained are likely wrong the same way: fix the contract (e.g. {example}), or set "
+        f"tiers.contract_mistake_max_share: 1 in it to write them anyway"
+    )
+
+
+FIELD_ERRORS = {
+    "missing_stream",
+    "missing_joint",
+    "unknown_type",
+    "bad_path",
+    "short_array",
+    "bad_shape",
+    "empty_stream",
+    "count_mismatch",
+}
+
+
+# --- Tier 0 -------------------------------------------------------------------------------------------------
+
+
+def tier0(
+    c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, th: TierThresholds
+) -> list[Finding]:
+    out: list[Finding] = []
+    unreadable = [e for e in raw.errors if e.code in ("unreadable", "missing_data")]
+    if unreadable:
+        return [Finding(0, "t0_unreadable", _named(unreadable[0]))]
+    zero = next((e for e in se.errors if e.code == "zero_stamps"), None)
+    if zero is not None:  # before the length it explains: one control step
+        out.append(Finding(0, "t0_zero_stamps", _named(zero)))
+    cams = {cam.stream for cam in c.cameras}
+    lang_stream = c.language.stream if c.language.source == "stream" else None
+    field_streams = {s for s, _ in field_requests(c)}
+    for e in raw.errors:
+        if (
+            e.code in FIELD_ERRORS
+            and e.field not in cams
+            and e.field != lang_stream
+            and (e.field in field_streams or e.field in {f.name for f in c.fields} or "." in e.field)
+        ):
+            out.append(Finding(0, "t0_field_missing", _named(e, f"{e.field}: {e.message}")))
+            break
+    shared = shared_columns(c, raw)
+    if shared is not None:
+        out.append(shared)
+    counts = [e for e in raw.errors if e.code == "count_mismatch"]
+    if counts and not out:  # the source contradicts itself: which of the two is right cannot be known here
+        out.append(Finding(0, "t0_length_mismatch", _named(counts[0])))
+    for cam in c.cameras:
+        im = raw.images.get(cam.stream)
+        if cam.required and (im is None or len(im) == 0):
+            why = next((e.message for e in raw.errors if e.field == cam.stream), "no frames")
+            out.append(Finding(0, "t0_camera_missing", f"camera {cam.view} ({cam.stream}): {why}"))
+    if th.require_language and not se.language:
+        out.append(Finding(0, "t0_language_missing", f"no language instruction ({c.language.source})"))
+    n = len(se.grid_ns)
+    if n < th.min_length_steps:
+        out.append(Finding(0, "t0_too_short", f"{n} control steps", th.min_length_steps, n))
+    mism = length_mismatch(c, raw)
+    if mism is not None:
+        out.append(mism)
+    if ce is not None and n and ce.defect.all():
+        out.append(
+            Finding(0, "t0_non_finite", "no frame has valid values for every mapped field", None, float(n))
+        )
+    return out
+
+
+def shared_columns(c: Contract, raw: RawEpisode) -> Finding | None:
+    """Two fields of one role reading one column of a row-per-step stream. The contract check compares
+    names with names and indices with indices; here a dataset's feature names meet indices (a hand's
+    `select.indices` shifted into the arm's named joints)."""
+    owner: dict[tuple, str] = {}
+    for r in value_reads(c):
+        for k in raw.columns.get(r.key, ()):
+            prev = owner.setdefault((r.role, r.stream, r.path, k), r.key)
+            if prev.split(".")[0] != r.field:
+                return Finding(
+                    0,
+                    "t0_shared_column",
+                    f"{r.key} and {prev} ({r.role}) both read column {k} of {r.stream}: check the select of "
+                    "both (an index off by one takes the neighbouring field's column)",
+                )
+    return None
+
+
+def _named(e, message: str | None = None) -> str:
+    """A reader's message with the file it is about, once (a truncated bag says `cannot open bag: ...`)."""
+    msg = message if message is not None else e.message
+    name = Path(e.file).name if e.file else ""
+    return msg if not name or name in msg else f"{name}: {msg}"
+
+
+def length_mismatch(c: Contract, raw: RawEpisode) -> Finding | None:
+    """State and action streams must cover the same span (grid formats: the same number of rows)."""
+    spans = {"state": [], "action": []}
+    for stream, fr in field_requests(c):
+        f = c.field(fr.key.split(".")[0])
+        s = raw.streams.get(stream)
+        if s is not None and len(s):
+            st = s.stamps(getattr(f, "timestamp", "header"))
+            spans[f.role].append((len(s), int(st.min()), int(st.max())))
+    if not spans["state"] or not spans["action"]:
+        return None
+    grid = c.source.format in ("hdf5", "lerobot", "zarr", "rlds")
+    if grid:
+        ns = {n for n, _, _ in spans["state"]}
+        na = {n for n, _, _ in spans["action"]}
+        if ns != na:
+            return Finding(
+                0,
+                "t0_length_mismatch",
+                f"state rows {sorted(ns)} vs action rows {sorted(na)}",
+                0,
+                float(abs(max(ns) - max(na))),
+            )
+        return None
+    s0, s1 = max(a for _, a, _ in spans["state"]), min(b for _, _, b in spans["state"])
+    a0, a1 = max(a for _, a, _ in spans["action"]), min(b for _, _, b in spans["action"])
+    miss = max(0, s1 - s0 - max(0, min(s1, a1) - max(s0, a0))) / 1e9
+    tol = max(2.0 / c.source.control_hz, 0.05 * (s1 - s0) / 1e9)
+    if miss > tol:
+        return Finding(
+            0, "t0_length_mismatch", f"actions leave {miss:.2f} s of the state span uncovered", tol, miss
+        )
+    return None
+
+
+# --- Tier 1 -------------------------------------------------------------------------------------------------
+
+
+def _binarize(g: np.ndarray, lo: float = 0.4, hi: float = 0.6) -> np.ndarray:
+    """Open/closed with hysteresis; NaN keeps the previous state."""
+    out = np.zeros(len(g), dtype=np.int8)
+    cur = 1 if (np.isfinite(g[0]) and g[0] >= 0.5) else 0
+    for k, v in enumerate(g):  # sequential by nature (hysteresis); episodes are short
+        if v > hi:
+            cur = 1
+        elif v < lo:
+            cur = 0
+        out[k] = cur
+    return out
+
+
+def gripper_switches(g: np.ndarray) -> np.ndarray:
+    """Frames at which the binarized gripper changes state."""
+    b = _binarize(g)
+    return np.flatnonzero(np.diff(b) != 0) + 1
+
+
+def chatter_mask(g: np.ndarray, hz: float, max_switch_hz: float, window_s: float) -> tuple[np.ndarray, float]:
+    """Gripper chatter: a burst of open/close switches, each within 1/max_switch_hz of the previous one,
+    with more than max_switch_hz * window_s switches. Flags the frames from the burst's first switch to
+    its last. Returns the mask and the fastest burst's switch rate."""
+    ev = gripper_switches(g)
+    mask = np.zeros(len(g), dtype=bool)
+    if len(ev) < 2:
+        return mask, 0.0
+    max_gap = hz / max_switch_hz
+    need = int(np.floor(max_switch_hz * window_s)) + 1
+    worst = 0.0
+    groups = np.split(ev, np.flatnonzero(np.diff(ev) > max_gap) + 1)
+    for grp in groups:
+        if len(grp) >= 2:
+            worst = max(worst, (len(grp) - 1) * hz / max(grp[-1] - grp[0], 1))
+        if len(grp) >= need:
+            mask[grp[0] : grp[-1] + 1] = True
+    return mask, worst
+
+
+def tier1(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, quanta: dict | None = None
+) -> list[Finding]:
+    out: list[Finding | None] = []
+    T, hz = ce.num_frames, c.source.control_hz
+    st = ce.state
+    if T == 0:
+        return []
+    for arm in ("left", "right"):
+        ps = lay.slice(f"{arm}.eef_pos")
+        if not ce.state_mask[ps].all():
+            continue
+        p = st[:, ps]
+        speed = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1) * hz]
+        m = np.nan_to_num(speed) > th.eef_speed_max_mps
+        out.append(
+            per_frame(
+                1,
+                "t1_eef_speed",
+                m,
+                f"{arm} TCP faster than {th.eef_speed_max_mps} m/s",
+                th.eef_speed_max_mps,
+                np.nanmax(speed[m]) if m.any() else None,
+            )
+        )
+        lo, hi = np.array(th.workspace_min_m), np.array(th.workspace_max_m)
+        outside = np.isfinite(p).all(axis=1) & ((p < lo) | (p > hi)).any(axis=1)
+        out.append(
+            per_frame(
+                1,
+                "t1_workspace",
+                outside,
+                f"{arm} TCP outside the workspace box",
+                f"{th.workspace_min_m}..{th.workspace_max_m}",
+            )
+        )
+        if arm in ce.fk_eef and arm in ce.recorded_eef:
+            rec, fk = ce.recorded_eef[arm], ce.fk_eef[arm]
+            both = np.isfinite(rec).all(axis=(1, 2)) & np.isfinite(fk).all(axis=(1, 2))
+            dpos = np.where(both, np.linalg.norm(np.nan_to_num(rec[:, :3, 3] - fk[:, :3, 3]), axis=1), 0.0)
+            drot = np.zeros(T)
+            if both.any():
+                drot[both] = rotations.rotation_angle(rotations.relative(fk[both, :3, :3], rec[both, :3, :3]))
+            m = both & ((dpos > th.fk_pos_tol_m) | (drot > th.fk_rot_tol_rad))
+            out.append(
+                per_frame(
+                    1,
+                    "t1_fk_disagreement",
+                    m,
+                    f"{arm} recorded TCP vs FK(joints): up to {dpos.max() * 1e3:.1f} mm, "
+                    f"{np.degrees(drot.max()):.1f} deg",
+                    f"{th.fk_pos_tol_m} m / {th.fk_rot_tol_rad} rad",
+                    float(dpos.max()),
+                )
+            )
+    for name, err in ce.rotation_error.items():
+        m = err > th.rotation_tol
+        out.append(
+            per_frame(
+                1,
+                "t1_rotation_invalid",
+                m,
+                f"{name}: rotation not orthonormal (det/orthogonality)",
+                th.rotation_tol,
+                err.max() if m.any() else None,
+            )
+        )
+    out += frozen_findings(c, ce, th, lay, quanta)  # stale streams and stuck channels, not idle ones
+    for arm in ("left", "right"):
+        gs = lay.slice(f"{arm}.gripper")
+        if ce.state_mask[gs].all():
+            m, rate = chatter_mask(st[:, gs.start], hz, th.gripper_max_switch_hz, th.gripper_switch_window_s)
+            out.append(
+                per_frame(
+                    1,
+                    "t1_gripper_chatter",
+                    m,
+                    f"{arm} gripper switches {rate:.1f}/s",
+                    th.gripper_max_switch_hz,
+                    rate,
+                )
+            )
+    for name, oor in ce.gripper_out_of_range.items():
+        if not oor.any():
+            continue
+        g = c.field(name)
+        lo, hi = ce.gripper_raw_range.get(name, (float("nan"), float("nan")))
+        a, b = sorted((g.closed, g.open))
+        excess = max(a - lo, hi - b, 0.0) / (b - a)
+        likely = f", by {excess:.0%} of the range: a likely unit or range error" if excess > 0.2 else ""
+        out.append(
+            per_frame(
+                1,
+                "t1_gripper_range",
+                oor,
+                f"{name}: raw values {lo:.4g}..{hi:.4g} {g.unit} leave the declared closed {g.closed:g} / open "
+                f"{g.open:g} on {int(oor.sum())} frames{likely}: check its unit, closed and open",
+                f"{g.closed:g}..{g.open:g}",
+                hi if abs(hi - g.open) > abs(lo - g.closed) else lo,
+            )
+        )
+    return [f for f in out if f is not None]
+
+
+# --- Tier 2 -------------------------------------------------------------------------------------------------
+
+
+def timing_masks(
+    stamps_ns: np.ndarray,
+    grid_ns: np.ndarray,
+    gap_factor: float,
+    jitter_frac: float,
+    jitter_window: int = 10,
+    jitter_min_count: int = 3,
+    gap_min_s: float = 0.0,
+    jitter_chance: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Grid points inside a sample interval that is a gap (dt > gap_factor x the stream's median dt, and
+    longer than `gap_min_s`, the stream's max age in sync) or jittered (|dt - median| / median > jitter_frac,
+    short of a gap) where jitter is sustained: at least `jitter_min_count` jittered intervals among the
+    `jitter_window` around it, and more than the stream's own background of jittered intervals puts into
+    a window by chance (`background_jitter_count`): a stream irregular throughout is judged against itself.
+    Backward steps are Tier 2's
+    non-monotonic finding, not jitter. Returns (gap mask, jitter mask, largest dt, worst deviation)."""
+    gap = np.zeros(len(grid_ns), dtype=bool)
+    jit = np.zeros(len(grid_ns), dtype=bool)
+    s = np.asarray(stamps_ns, dtype=np.int64)
+    if len(s) < 3:
+        return gap, jit, 0.0, 0.0
+    dt = np.diff(s).astype(np.float64)
+    fwd = dt > 0
+    if not fwd.any():
+        return gap, jit, 0.0, 0.0
+    nominal = quantiles.median(dt[fwd])
+    dev = np.where(fwd, np.abs(dt - nominal) / nominal, 0.0)
+    is_gap = fwd & (dt > max(gap_factor * nominal, gap_min_s * 1e9))
+    is_jit = fwd & ~is_gap & (dev > jitter_frac)
+    need = max(jitter_min_count, background_jitter_count(is_jit, jitter_window, jitter_chance))
+    # jittered intervals among the window centred on each (np.convolve's "same" would return the window's
+    # length, not the stream's, for a stream shorter than the window)
+    c = np.r_[0, np.cumsum(is_jit.astype(np.int64))]
+    k = np.arange(len(is_jit))
+    lo = np.clip(k - jitter_window // 2, 0, len(is_jit))
+    hi = np.clip(k - jitter_window // 2 + jitter_window, 0, len(is_jit))
+    is_jit &= (c[hi] - c[lo]) >= need
+    for mask, sel in ((gap, is_gap), (jit, is_jit)):
+        for i in np.flatnonzero(sel):  # grid points strictly inside (s_i, s_i+1)
+            mask[np.searchsorted(grid_ns, s[i], "right") : np.searchsorted(grid_ns, s[i + 1], "left")] = True
+    worst_dev = float(dev[is_jit].max()) if is_jit.any() else 0.0
+    return gap, jit, float(dt[fwd].max() / 1e9), worst_dev
+
+
+BACKGROUND_MIN_EVENTS = 20  # irregular moments a stream must show throughout for them to be its background
+
+
+def background_jitter_count(is_jit: np.ndarray, window: int, chance: float) -> int:
+    """The fewest jittered intervals in a window of `window` that the stream's own background explains with
+    less than `chance` expected windows over the whole stream. Jittered intervals come in runs (a message
+    late, the next one catching up: two), so events are counted: each run is one event of the median run
+    length, events independent at the stream's own rate. 0 (no background) when chance is 0 or the stream
+    shows fewer than BACKGROUND_MIN_EVENTS such moments."""
+    n = len(is_jit)
+    if chance <= 0 or n == 0 or not is_jit.any():
+        return 0
+    edges = np.diff(np.r_[0, is_jit.astype(np.int8), 0])
+    lengths = np.flatnonzero(edges == -1) - np.flatnonzero(edges == 1)
+    starts = len(lengths)
+    if starts < BACKGROUND_MIN_EVENTS:
+        return 0  # a few irregular moments are no background (and a burst must not define its own)
+    run = float(np.median(lengths))
+    p = starts / n
+    tail = 1.0
+    for k in range(window + 1):  # P(events >= k), k = 0, 1, ...
+        if tail * n < chance:
+            return int(np.ceil(k * run))
+        tail -= math.comb(window, k) * p**k * (1 - p) ** (window - k)
+    return int(np.ceil((window + 1) * run))  # beyond any window: the background explains every count
+
+
+def tier2(
+    c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThresholds, raw: RawEpisode | None = None
+) -> list[Finding]:
+    T = len(se.grid_ns)
+    amb = np.zeros(T, dtype=bool)
+    stale = np.zeros(T, dtype=bool)
+    nonfin = np.zeros(T, dtype=bool)
+    jumps, worst_age = 0, 0.0
+    for s in se.values.values():
+        if s.ambiguous is not None:
+            amb |= s.ambiguous
+            stale |= s.stale
+            nonfin |= s.non_finite
+        jumps += s.diagnostics.backward_jumps
+        worst_age = max(worst_age, s.diagnostics.p95_age_s or 0.0)
+    # gaps and jitter from each mapped stream's own sample times (header or receive, as the contract says)
+    dt_gap = np.zeros(T, dtype=bool)
+    jitter = np.zeros(T, dtype=bool)
+    max_dt, worst_dev = 0.0, 0.0
+    if raw is not None and T:
+        seen = set()
+        for stream, fr in field_requests(c):
+            f = c.field(fr.key.split(".")[0])
+            src = getattr(f, "timestamp", "header")
+            rs = raw.streams.get(stream)
+            if rs is None or (stream, src) in seen:
+                continue
+            seen.add((stream, src))
+            g, j, mdt, dev = timing_masks(
+                rs.stamps(src),
+                se.grid_ns,
+                th.gap_factor,
+                th.jitter_max_frac,
+                th.jitter_window,
+                th.jitter_min_count,
+                getattr(f, "max_age_s", None) or th.stale_max_age_s,
+                th.jitter_chance,
+            )
+            dt_gap |= g
+            jitter |= j
+            max_dt, worst_dev = max(max_dt, mdt), max(worst_dev, dev)
+    gaps = (stale | dt_gap) & ~amb
+    out: list[Finding | None] = [
+        per_frame(
+            2, "t2_non_monotonic", amb, f"{jumps} backward timestamp jump(s): revisited span is ambiguous"
+        ),
+        per_frame(
+            2,
+            "t2_gap",
+            gaps,
+            f"gap: no sample within max age or dt above {th.gap_factor}x nominal and the stream's max age "
+            f"(largest dt {max_dt:.3f} s, p95 age {worst_age:.3f} s)",
+            th.gap_factor,
+            max_dt,
+        ),
+        per_frame(
+            2,
+            "t2_jitter",
+            jitter & ~gaps & ~amb,
+            f"sample interval deviates up to {worst_dev:.0%} from nominal, sustained (tiers.jitter_max_frac, "
+            "jitter_min_count and jitter_chance retune it, tiers.disable: [t2_jitter] turns it off)",
+            th.jitter_max_frac,
+            worst_dev,
+        ),
+        per_frame(1, "t1_non_finite", nonfin & ~amb & ~stale, "NaN/inf in a mapped field"),
+    ]
+    cam_stale = np.zeros(T, dtype=bool)
+    for cam in c.cameras:
+        m = se.cameras.get(cam.view)
+        if cam.required and m is not None:
+            cam_stale |= ~m.valid
+    out.append(
+        per_frame(
+            2,
+            "t2_camera_stale",
+            cam_stale,
+            "a required camera has no frame within its max age",
+            th.stale_max_age_s,
+        )
+    )
+    # anything else the canonicaliser could not fill (before a stream's first sample, delay shifts)
+    other = ce.defect & ~amb & ~stale & ~nonfin
+    out.append(per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames"))
+    for e in se.errors:  # samples left off the grid as a clock error: said, not silently dropped
+        if e.code == "clock_outlier":
+            out.append(Finding(2, "t2_clock_outlier", e.message, None, None, np.zeros(T, dtype=bool)))
+    return [f for f in out if f is not None]
+
+
+# --- segmenting and Tier 3 ----------------------------------------------------------------------------------
+
+
+def longest_segment(bad: np.ndarray) -> tuple[int, int]:
+    """[start, stop) of the longest run without a flagged frame (the earliest on ties); (0, 0) if none."""
+    runs = mask_intervals(~np.asarray(bad, dtype=bool))
+    if not runs:
+        return 0, 0
+    a, b = max(runs, key=lambda r: (r[1] - r[0], -r[0]))
+    return a, b
+
+
+def _motion_channels(ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """State channels that show motion, each with its stillness threshold."""
+    cols, eps = [], []
+    for s in lay.segments:
+        m = np.flatnonzero(ce.state_mask[s.slice]) + s.start
+        if s.kind in ("joints", "hand", "torso", "head"):
+            e = th.stationary_joint_eps_rad
+        elif s.kind == "eef_pos":
+            e = th.stationary_eef_eps_m
+        elif s.kind == "base_pose":
+            e = th.stationary_base_eps_m
+        elif s.kind in ("lift",):
+            e = th.stationary_eef_eps_m
+        elif s.kind == "gripper":  # opening and closing is the task (a release is its last step)
+            e = th.stationary_gripper_eps
+        else:
+            continue
+        cols.extend(m.tolist())
+        eps.extend([e] * len(m))
+    return np.asarray(cols, dtype=int), np.asarray(eps)
+
+
+def _largest_motion(
+    x: np.ndarray, eps: np.ndarray, cols: np.ndarray, lay: Layout
+) -> tuple[str, float, float]:
+    """(channel, its range over the segment, its threshold) for the channel closest to moving."""
+    if x.size == 0:
+        return "no channel", 0.0, 0.0
+    rng = np.nanmax(x, axis=0) - np.nanmin(x, axis=0)
+    j = int(np.nanargmax(rng / eps))
+    return lay.slot_names()[int(cols[j])], float(rng[j]), float(eps[j])
+
+
+def stationary_trim(x: np.ndarray, eps: np.ndarray) -> tuple[int, int]:
+    """Stationary prefix and suffix lengths. Frames that stay within `eps` of the segment's first frame are
+    still; all but the last of them are trimmed, so the retained segment starts at the pose the motion leaves
+    from (whose action is the first move). Symmetrically at the end, the first frame of the final rest is
+    kept as the pose the motion arrives at."""
+    if len(x) == 0 or x.shape[1] == 0:
+        return 0, 0
+    d0 = (np.abs(x - x[0]) / eps).max(axis=1)
+    moved = np.flatnonzero(d0 > 1.0)
+    if len(moved) == 0:
+        return len(x), 0
+    prefix = max(int(moved[0]) - 1, 0)
+    d1 = (np.abs(x - x[-1]) / eps).max(axis=1)
+    last_moved = int(np.flatnonzero(d1 > 1.0)[-1])
+    suffix = max(len(x) - 1 - last_moved - 1, 0)
+    return prefix, suffix
+
+
+def still_fraction(x: np.ndarray, eps: np.ndarray, window: int) -> float:
+    """Fraction of frames whose displacement over the next `window` frames stays within eps."""
+    if len(x) <= window:
+        return 1.0
+    disp = (np.abs(x[window:] - x[:-window]) / eps).max(axis=1)
+    return float((disp <= 1.0).mean())
+
+
+@dataclass
+class Decision:
+    status: str  # retained | rejected
+    reason: str | None
+    findings: list[Finding] = field(default_factory=list)
+    segment: tuple[int, int] = (0, 0)  # longest valid segment, [start, stop) in source frames
+    retained: tuple[int, int] = (0, 0)  # after Tier 3 trims
+    trim_prefix: int = 0
+    trim_suffix: int = 0
+    masked: list[tuple[str, int]] = field(default_factory=list)  # (feature, slot) masked for this episode
+    pieces: list[Decision] = field(default_factory=list)  # segments: all: the other retained segments
+
+    @property
+    def retained_frames(self) -> int:
+        return self.retained[1] - self.retained[0]
+
+
+def _tunable(f: Finding) -> Finding:
+    """Every detector's message says how to retune it or switch it off (unless it already does)."""
+    if f.code not in DETECTORS or "tiers.disable" in f.message:
+        return f
+    return replace(f, message=f"{f.message} ({how_to_tune(f.code)})")
+
+
+def mask_suspect_slots(ce: CanonicalEpisode, findings: list[Finding]) -> list[tuple[str, int]]:
+    """Drops the slots findings mask (one suspect channel) from this episode's masks and values, so that
+    segmenting, Tier 3 and the written rows see them as unmapped. The profile's masks are not touched."""
+    masked = sorted({m for f in findings for m in f.masked})
+    if masked:
+        ce.state_mask, ce.action_mask = ce.state_mask.copy(), ce.action_mask.copy()
+        for feature, d in masked:
+            if feature == "state":
+                ce.state_mask[d], ce.state[:, d] = False, 0.0
+            else:
+                ce.action_mask[d], ce.action[:, d] = False, 0.0
+    return masked
+
+
+def decide(
+    c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, layout: Layout | None = None
+) -> Decision:
+    lay = layout or canonical_layout()
+    th = c.tiers
+    t0 = tier0(c, raw, se, ce, th)
+    if any(f.code == "t0_unreadable" for f in t0) or ce is None:
+        if not t0:  # no Tier 0 verdict explains the missing canonical values: say what did
+            why = next((e.message for e in raw.errors), "no canonical values")
+            t0 = [Finding(0, "t0_engine_error", why)]
+        return Decision("rejected", t0[0].code, t0)
+    quanta = channel_quanta(c, raw, lay)  # each channel's recorded resolution: the scale it is judged on
+    t1, t2 = tier1(c, ce, th, lay, quanta), tier2(c, se, ce, th, raw)
+    # consistency is judged on frames whose inputs are otherwise sound (a gap is not a unit error)
+    skip = ce.defect.copy()
+    for f in t2:
+        skip |= f.frames
+    # the scale checks first: a unit mistake also moves targets away from their joints (the swap check)
+    checks = t1 + t2 + scales(c, ce, th, lay, raw) + consistency(c, ce, th, lay, skip)
+    checks += saturation_warnings(c, raw, ce.num_frames)
+    frame_findings = [_tunable(f) for f in checks if f.code not in th.disable]
+    findings = t0 + frame_findings
+    if t0:
+        return Decision("rejected", t0[0].code, findings)
+    systematic = next((f for f in frame_findings if f.verdict), None)
+    if systematic is not None:  # a contract mistake: no segment of this episode is trustworthy
+        return Decision("rejected", systematic.code, findings)
+    masked = mask_suspect_slots(ce, frame_findings)
+    bad = ce.defect.copy()
+    for f in frame_findings:
+        bad |= f.frames
+    if th.segments == "all":
+        kept = every_segment(c, ce, th, lay, bad, masked)
+        if kept:
+            primary = max(kept, key=lambda d: (d.retained_frames, -d.retained[0]))
+            primary.findings = findings + primary.findings
+            primary.pieces = [d for d in kept if d is not primary]
+            return primary
+    a, b = longest_segment(bad)
+    dec = Decision("retained", None, findings, (a, b), (a, b), masked=masked)
+    if b - a < th.min_length_steps:
+        dec.status, dec.reason = "rejected", "seg_too_short"
+        dec.findings.append(
+            Finding(
+                0, "seg_too_short", f"longest valid segment {b - a} frames", th.min_length_steps, float(b - a)
+            )
+        )
+        return dec
+    return judge_segment(c, ce, th, lay, dec, len(bad))
+
+
+def every_segment(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, bad: np.ndarray, masked
+) -> list[Decision]:
+    """`tiers.segments: all`: each run of unflagged frames at least min_length_steps long, judged by Tier 3
+    on its own; the retained ones, each to become its own episode (the manifest records its source episode
+    and range)."""
+    out = []
+    for a, b in mask_intervals(~np.asarray(bad, dtype=bool)):
+        if b - a >= th.min_length_steps:
+            d = judge_segment(
+                c, ce, th, lay, Decision("retained", None, [], (a, b), (a, b), masked=masked), len(bad)
+            )
+            if d.status == "retained":
+                out.append(d)
+    return out
+
+
+def judge_segment(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, dec: Decision, n: int
+) -> Decision:
+    """Tier 3 on the segment dec.segment: stationary prefix and suffix trimmed, then stationary or
+    motionless segments rejected."""
+    a, b = dec.segment
+    cols, eps = _motion_channels(ce, th, lay)
+    x = ce.state[a:b][:, cols]
+    pre, suf = stationary_trim(x, eps)
+    if pre >= b - a:
+        dec.status, dec.reason = "rejected", "t3_stationary"
+        name, moved, eps_j = _largest_motion(x, eps, cols, lay)
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_stationary",
+                f"no motion beyond the stillness thresholds: the most, {name}, moves {moved:.3g} "
+                f"(threshold {eps_j:g})",
+                eps_j,
+                moved,
+            )
+        )
+        return dec
+    dec.trim_prefix, dec.trim_suffix = pre, suf
+    ra, rb = a + pre, b - suf
+    dec.retained = (ra, rb)
+    if pre:
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_trim_prefix",
+                f"{pre} stationary frames trimmed",
+                None,
+                float(pre),
+                _frames(n, a, ra),
+            )
+        )
+    if suf:
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_trim_suffix",
+                f"{suf} stationary frames trimmed",
+                None,
+                float(suf),
+                _frames(n, rb, b),
+            )
+        )
+    if rb - ra < th.min_length_steps:
+        dec.status, dec.reason = "rejected", "t3_too_short_after_trim"
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_too_short_after_trim",
+                f"{rb - ra} frames after trimming",
+                th.min_length_steps,
+                float(rb - ra),
+            )
+        )
+        return dec
+    xs = ce.state[ra:rb][:, cols]
+    frac = still_fraction(xs, eps, max(1, int(round(th.stationary_window_s * c.source.control_hz))))
+    if frac > th.stationary_max_fraction:
+        dec.status, dec.reason = "rejected", "t3_stationary"
+        dec.findings.append(
+            Finding(
+                3,
+                "t3_stationary",
+                f"{frac:.0%} of frames are still over {th.stationary_window_s} s windows (limit "
+                f"{th.stationary_max_fraction:.0%})",
+                th.stationary_max_fraction,
+                frac,
+            )
+        )
+        return dec
+    disp = _total_displacement(ce, ra, rb, lay)
+    if disp < th.min_total_displacement_m:
+        dec.status, dec.reason = "rejected", "t3_negligible_motion"
+        dec.findings.append(
+            Finding(
+                3, "t3_negligible_motion", f"EEF/base travel {disp:.4f} m", th.min_total_displacement_m, disp
+            )
+        )
+    return dec
+
+
+def _frames(n: int, a: int, b: int) -> np.ndarray:
+    m = np.zeros(n, dtype=bool)
+    m[a:b] = True
+    return m
+
+
+def _total_displacement(ce: CanonicalEpisode, a: int, b: int, lay: Layout) -> float:
+    """Largest path length of any TCP or of the base over the segment; joint-only sources use the joint
+    path in radians (a joint-space trajectory still moves the robot)."""
+    best = 0.0
+    for name in ("left.eef_pos", "right.eef_pos"):
+        sl = lay.slice(name)
+        if ce.state_mask[sl].all():
+            best = max(best, float(np.nansum(np.linalg.norm(np.diff(ce.state[a:b, sl], axis=0), axis=1))))
+    sl = lay.slice("body.base_pose")
+    if ce.state_mask[sl].all():
+        xy = ce.state[a:b, sl][:, :2]
+        best = max(best, float(np.nansum(np.linalg.norm(np.diff(xy, axis=0), axis=1))))
+    if best == 0.0:
+        for name in ("left.joints", "right.joints"):
+            sl = lay.slice(name)
+            m = ce.state_mask[sl]
+            if m.any():
+                q = ce.state[a:b, sl][:, m]
+                best = max(best, float(np.nansum(np.abs(np.diff(q, axis=0)).max(axis=1))))
+    return best

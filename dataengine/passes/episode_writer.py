@@ -1,0 +1,282 @@
+"""One retained episode's files, written into the staging area by a worker: its rows as a parquet file and
+one AV1 (or stream-copied) video per view. Packing (`packing`) later concatenates staged episodes into the
+dataset's files; the done record (`resume`) written last says the staged files are complete."""
+
+from __future__ import annotations
+
+import errno
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from adapters.types import EpisodeRef
+from dataengine.base.atomic import OutputError, sha256_file, write_bytes
+from dataengine.base.errors import EngineError
+from dataengine.contract.thresholds import how_to_tune
+from dataengine.core.layout import canonical_layout
+from dataengine.dataset import format as fmt
+from dataengine.dataset.resume import DoneRecord, StagedPart, staged_dir, write_done
+from dataengine.dataset.video import decode_frames, encode_video, stream_copy
+from dataengine.episode.canonicalize import rebase
+from dataengine.episode.pipeline import process
+
+
+@dataclass(frozen=True)
+class Placement:
+    """Where a retained episode goes, decided from the manifest alone (so independent of workers and order),
+    and what decides its content: another contract or another cut is another episode."""
+
+    uid: str
+    source: str
+    episode_key: str
+    episode_index: int
+    from_index: int
+    task_index: int
+    retained: tuple[int, int]
+    contract_sha256: str
+
+    @property
+    def length(self) -> int:
+        return self.retained[1] - self.retained[0]
+
+
+@dataclass(frozen=True)
+class EpisodeUnit:
+    """A worker's task: stage one episode."""
+
+    out: str
+    contract_path: str
+    ref: EpisodeRef
+    placement: Placement
+    encoder_threads: int = 1  # the AV1 encoder's threads (executors.threads_per_unit)
+    encode: tuple[str, ...] = ()  # video keys to encode even where a copy is possible (one codec per view)
+
+
+@dataclass(frozen=True)
+class Staged:
+    placement: Placement
+    record: DoneRecord
+
+
+@dataclass(frozen=True)
+class Unreadable:
+    """The source failed to read where pass 1 did not look: the episode is rejected, not the run."""
+
+    placement: Placement
+    message: str
+    code: str = "t0_unreadable"  # or t0_source_changed: the file is not the one pass 1 decided on
+
+
+class SourceReadError(Exception):
+    def __init__(self, message: str, code: str = "t0_unreadable"):
+        super().__init__(message)
+        self.code = code
+
+
+def _reading(what: str, out: Path, fn, *args):
+    """`fn(*args)` (reading the source, maybe writing a copy into `out`), with failures to read the source
+    raised as SourceReadError. Engine errors (a missing URDF: configuration, not data) and failures to
+    write into `out` (disk full, permissions) pass through and stop the run."""
+    import av
+
+    from adapters.video import VideoError
+
+    try:
+        return fn(*args)
+    except EngineError:
+        raise
+    except OSError as e:
+        target = getattr(e, "filename", None)
+        ours = target is not None and Path(str(target)).resolve().is_relative_to(out.resolve())
+        if ours or e.errno in (errno.ENOSPC, errno.EDQUOT, errno.EROFS):
+            raise
+        raise SourceReadError(f"{what}: {type(e).__name__}: {e}") from None
+    except (VideoError, ValueError, EOFError, RuntimeError, av.error.FFmpegError) as e:
+        # av's InvalidDataError is a ValueError; a truncated video is a VideoError or one of these
+        raise SourceReadError(f"{what}: {type(e).__name__}: {e}") from None
+
+
+def stage_episode(unit: EpisodeUnit) -> Staged | Unreadable:
+    """Runs in a worker."""
+    import av
+
+    p, ref = unit.placement, unit.ref
+    try:
+        return Staged(p, _stage(unit))
+    except SourceReadError as e:
+        return Unreadable(p, f"{ref.source}: episode {ref.episode_id}: {e}", e.code)
+    except (OSError, av.error.FFmpegError) as e:  # disk full, unwritable directory, encoder failure
+        raise OutputError(f"{ref.source}: episode {ref.episode_id}: cannot write its output: {e}") from None
+
+
+def write_parquet(tables, path: Path) -> None:
+    """Tables (one row group each) into one parquet file, atomically. Staged and packed data files both go
+    through here, so a packed file of one episode is its staged file byte for byte."""
+    tables = iter(tables)
+    first = next(tables)
+    buf = io.BytesIO()
+    with pq.ParquetWriter(buf, first.schema) as w:
+        w.write_table(first, row_group_size=max(first.num_rows, 1))
+        for t in tables:
+            w.write_table(t, row_group_size=max(t.num_rows, 1))
+    write_bytes(path, buf.getvalue())
+
+
+def rows_table(ce, se, p: Placement, fps: float) -> pa.Table:
+    lay = canonical_layout()
+    a, b = p.retained
+    n = b - a
+    bp = lay.slice("body.base_pose")
+    state, action = ce.state.copy(), ce.action.copy()
+    if ce.state_mask[bp].all():  # base pose relative to the first retained frame, state and action alike
+        ref_pose = state[a, bp].copy()
+        state = rebase(state, a, lay, ref_pose)
+        if ce.action_mask[bp].all():
+            action = rebase(action, a, lay, ref_pose)
+    # + 0.0 turns -0.0 (e.g. an inverted gripper range at its end) into +0.0: no sign on a zero
+    state, action = state[a:b].astype(np.float32) + 0.0, action[a:b].astype(np.float32) + 0.0
+    fi = np.arange(n, dtype=np.int64)
+
+    def vec(x):
+        return pa.FixedSizeListArray.from_arrays(pa.array(x.ravel()), lay.dims)
+
+    return pa.table(
+        {
+            "observation.state": vec(state),
+            "action": vec(action),
+            "observation.state_mask": vec(np.tile(ce.state_mask, n)),
+            "action_mask": vec(np.tile(ce.action_mask, n)),
+            "timestamp": pa.array((fi / fps).astype(np.float32)),
+            "frame_index": pa.array(fi),
+            "episode_index": pa.array(np.full(n, p.episode_index, dtype=np.int64)),
+            "index": pa.array(p.from_index + fi),
+            "task_index": pa.array(np.full(n, p.task_index, dtype=np.int64)),
+            "source_timestamp_ns": pa.array(se.grid_ns[a:b].astype(np.int64)),
+        }
+    )
+
+
+BLACK_LEVEL = 20  # 8-bit: a frame no brighter than this shows nothing
+FLAT_STD = 1.0
+FROZEN_FRAMES = 30  # pictures alike this long while the robot moves: a frozen camera
+FROZEN_DIFF = 0.25  # mean absolute change of a 16x16 grey thumbnail
+
+
+def _moving(ce, a: int, b: int) -> np.ndarray:
+    lay = canonical_layout()
+    kinds = ("joints", "hand", "torso", "head", "lift", "eef_pos")
+    dims = [d for s in lay.segments if s.kind in kinds for d in range(s.start, s.stop) if ce.state_mask[d]]
+    if not dims:
+        return np.zeros(max(b - a - 1, 0), dtype=bool)
+    return (np.abs(np.diff(ce.state[a:b, dims], axis=0)) > 1e-4).any(axis=1)
+
+
+def camera_problem(frames: list[np.ndarray], moving: np.ndarray) -> tuple[str, str] | None:
+    """(reason code, message) for a camera that shows nothing or stops, found when its pixels are decoded
+    in pass 2: the episode is rejected, never written for the validator to fail."""
+    if not frames:
+        return None
+    rows: dict[int, int] = {}  # a message serving several grid steps is one shared image: checked once
+    picks, order = [], []
+    s0, s1 = max(1, frames[0].shape[0] // 16), max(1, frames[0].shape[1] // 16)
+    for k, f in enumerate(frames):
+        j = rows.get(id(f))
+        if j is None:
+            problem = _black_or_flat(f)
+            if problem is not None:
+                return "t0_camera_black", f"frame {k} is black or flat ({problem})"
+            j = rows[id(f)] = len(picks)
+            picks.append(f[::s0, ::s1][:16, :16])
+        order.append(j)
+    thumbs = np.stack(picks)
+    thumbs = (thumbs.mean(axis=3) if thumbs.ndim == 4 else thumbs).astype(np.float32)[order]
+    alike = (np.abs(np.diff(thumbs, axis=0)).mean(axis=(1, 2)) < FROZEN_DIFF).tolist()
+    run = 0
+    for k, same in enumerate(alike):
+        run = run + 1 if same else 0
+        if run >= FROZEN_FRAMES - 1:
+            s = k + 1 - run
+            if k < len(moving) and moving[s : k + 1].mean() > 0.5:
+                return "t0_camera_frozen", f"frames {s}..{k + 1} show one picture while the robot moves"
+    return None
+
+
+def _black_or_flat(f: np.ndarray) -> str | None:
+    """The grey frame's max <= BLACK_LEVEL or std < FLAT_STD, decided exactly, but from a 64th of the
+    pixels for any frame that is clearly neither (the full-frame grey costs more than the AV1 encode's
+    input conversion). Grey >= the brightest channel / 3, a sample's max is at most the frame's, and an
+    8x8-strided sample's std is at most 8x the frame's (its squared deviations are a subset of the frame's,
+    with >= 1/64 of its pixels), so the cheap tests can only clear a frame, never condemn one."""
+    sub = f[::8, ::8]
+    if int(sub.max()) > 3 * BLACK_LEVEL:
+        if float((sub.mean(axis=2) if f.ndim == 3 else sub).std()) >= 8 * FLAT_STD:
+            return None
+    if f.ndim == 3:  # 3x the grey frame in exact integers: 12x faster than a float mean over channels
+        g3 = f[..., 0].astype(np.uint16)
+        g3 += f[..., 1]
+        g3 += f[..., 2]
+        top, std = g3.max() / 3, g3.std() / 3
+    else:
+        top, std = f.max(), f.std()
+    if top <= BLACK_LEVEL or std < FLAT_STD:
+        return f"max {top:.0f}, std {std:.2f}"
+    return None
+
+
+def _stage(unit: EpisodeUnit) -> DoneRecord:
+    from dataengine.passes.plan import pinned_contract
+
+    out, p, ref = Path(unit.out), unit.placement, unit.ref
+    lc = pinned_contract(unit.contract_path, p.contract_sha256)
+    c = lc.contract
+    o = _reading("source", out, process, lc, ref, True)
+    d = o.decision
+    kept = [tuple(d.retained)] + [tuple(x.retained) for x in d.pieces]  # segments: all keeps several
+    if d.status != "retained" or p.retained not in kept:
+        raise OutputError(
+            f"{ref.source}: episode {ref.episode_id}: pass 2 decides {d.status} {d.retained}, the "
+            f"manifest says {p.retained[0]}..{p.retained[1]}; the source changed, plan again"
+        )
+    fps = c.source.control_hz
+    a, b = p.retained
+    folder = staged_dir(p.uid)
+    parts = []
+    data_rel = f"{folder}/data.parquet"
+    write_parquet([rows_table(o.canonical, o.synced, p, fps)], out / data_rel)
+    parts.append(StagedPart("data", data_rel, sha256_file(out / data_rel), (out / data_rel).stat().st_size))
+    for cam in c.cameras:
+        m = o.synced.cameras.get(cam.view)
+        im = o.raw.images.get(cam.stream)
+        if m is None or im is None:
+            continue
+        pos = m.index[a:b]
+        if (pos < 0).any():
+            raise OutputError(
+                f"{ref.source}: episode {ref.episode_id}: camera {cam.view} has no frame for "
+                f"{int((pos < 0).sum())} retained steps"
+            )
+        key = fmt.view_key(cam.view)
+        rel = f"{folder}/{key}.mp4"
+        what = f"camera {cam.view}"
+        forced = key in unit.encode
+        copyable = _reading(what, out, stream_copy, im, pos, fps, out / rel, forced)
+        if copyable is None or forced:
+            frames, pix = _reading(what, out, decode_frames, im, pos)
+            problem = camera_problem(frames, _moving(o.canonical, a, b))
+            if (
+                problem is not None and problem[0] not in c.tiers.disable
+            ):  # what video.black/frozen would fail
+                raise SourceReadError(
+                    f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
+                )
+            encode_video(out / rel, frames, pix, fps, unit.encoder_threads)
+        copied = copyable is not None and not forced
+        size = (out / rel).stat().st_size
+        parts.append(StagedPart(key, rel, sha256_file(out / rel), size, copied, copyable))
+    record = DoneRecord.of(p, parts)
+    write_done(out, record)  # last: its presence means every file above is complete
+    return record

@@ -1,0 +1,337 @@
+"""Pass 2 (`dataengine write`): the retained segments as a LeRobot-v3 dataset with packed files.
+
+Three steps, each resumable (see `corpus.resume`):
+1. **Stage.** Each retained episode is one work unit on the executor: its rows and videos go to
+   `staging/episodes/<uid>/`, then its done record. Episodes are independent, so any worker count or order
+   gives the same staged bytes.
+2. **Pack.** Staged episodes are concatenated in episode order into `data/` files of at most
+   `data_mb` and `videos/<key>/` files of at most `video_mb` per view (stream copy). Each packed file is a
+   work unit with its own pack record.
+3. **Finish.** Metadata from the packed files (info.json, meta/episodes, stats, the manifest's outputs),
+   then `meta/final.json`, then the staging area and any file the dataset no longer lists are removed.
+
+A finished dataset's file count grows with its hours, not its episodes. A rerun of a finished dataset
+verifies its files against `meta/final.json` and rebuilds only a damaged file (staging its episodes again).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from dataengine.base.atomic import DirectoryLock, OutputError, clean_temporaries, write_text
+from dataengine.base.errors import EngineError
+from dataengine.base.executors import check_shared_output, run_units, threads_per_unit
+from dataengine.dataset import format as fmt
+from dataengine.dataset.lerobot_meta import write_metadata, write_outputs
+from dataengine.dataset.manifest import read_manifest, write_manifest
+from dataengine.dataset.meta import DatasetMeta
+from dataengine.dataset.packing import (
+    PackPlan,
+    PackUnit,
+    layout_of,
+    pack_file,
+    plan_from_layout,
+    plan_packing,
+    staged_as,
+    views_to_encode,
+)
+from dataengine.dataset.resume import (
+    DoneRecord,
+    damaged_files,
+    fingerprint,
+    meta_hashes,
+    read_final,
+    remove_orphans,
+    remove_staging,
+    verified_done,
+    write_final,
+)
+from dataengine.dataset.video import probe
+from dataengine.episode.sources import list_episodes
+from dataengine.passes.decisions import summary
+from dataengine.passes.episode_writer import EpisodeUnit, Placement, Unreadable, stage_episode
+from dataengine.passes.plan import pinned_contract
+
+
+@dataclass(frozen=True)
+class WriteResult:
+    written: int  # episodes staged by this run (from their source)
+    skipped: int  # episodes whose files were already complete
+    episodes: int
+    frames: int
+    files: int  # data and video files of the finished dataset
+    unreadable: tuple[str, ...]  # episodes rejected in pass 2, one message each
+
+
+def placements_from_manifest(
+    rows: list[dict], contract_sha: str
+) -> tuple[list[Placement], dict[str, int], dict[str, str]]:
+    """Indices from the manifest alone (retained rows in manifest order): independent of workers and order."""
+    kept = [r for r in rows if r["status"] == "retained"]
+    tasks: dict[str, int] = {}
+    placements, start = [], 0
+    for i, r in enumerate(kept):
+        task = r["language"] or ""
+        tasks.setdefault(task, len(tasks))
+        r["episode_index"], r["dataset_from_index"] = i, start
+        p = Placement(
+            uid=r["episode_uid"],
+            source=r["source"],
+            episode_key=r["episode_key"],
+            episode_index=i,
+            from_index=start,
+            task_index=tasks[task],
+            retained=(r["retained_start"], r["retained_stop"]),
+            contract_sha256=contract_sha,
+        )
+        placements.append(p)
+        start += p.length
+    tasks_of = {r["episode_uid"]: r["language"] or "" for r in kept}
+    return placements, tasks, tasks_of
+
+
+def write(
+    out: Path,
+    executor: str = "local",
+    workers: int | None = None,
+    on_episode=None,
+    data_mb: float | None = None,
+    video_mb: float | None = None,
+) -> WriteResult:
+    """`data_mb`/`video_mb`: the packed files' size limits; by default the ones this dataset was packed
+    with (meta/final.json), else LeRobot's 100 and 500. 0 gives one file per episode."""
+    out = Path(out)
+    packed_with = (read_final(out) or {}).get("sizes") or [fmt.DATA_FILE_MB, fmt.VIDEO_FILE_MB]
+    data_mb = float(packed_with[0] if data_mb is None else data_mb)
+    video_mb = float(packed_with[1] if video_mb is None else video_mb)
+    if data_mb < 0 or video_mb < 0:
+        raise EngineError(f"file sizes must be >= 0 MB (got data {data_mb}, video {video_mb})")
+    try:
+        plan_info = json.loads((out / fmt.PLAN).read_text())
+        rows = read_manifest(out / fmt.MANIFEST)
+    except (OSError, ValueError):
+        raise OutputError(f"{out}: no plan here (run `dataengine plan` first)") from None
+    with DirectoryLock(out):
+        clean_temporaries(out)
+        check_shared_output(out, executor, workers)
+        return _write(out, plan_info, rows, executor, workers, on_episode, (data_mb, video_mb))
+
+
+def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteResult:
+    contract_path, contract_sha = plan_info["contract_path"], plan_info["contract_sha256"]
+    lc = pinned_contract(contract_path, contract_sha)
+    fps = lc.contract.source.control_hz
+    refs = None  # listed only when an episode has to be staged
+    staged: dict[str, object] = {}  # uid -> DoneRecord
+    fresh: set[str] = set()
+    unreadable: list[str] = []
+
+    pinned = {r["episode_uid"]: r.get("source_sha256") for r in rows}
+    changed: dict[str, str | None] = {}  # source -> why it is not pass 1's file (None: unchanged)
+
+    def stage(placements: list[Placement], encode: dict[str, set[str]] | None = None) -> list[Unreadable]:
+        """`encode`: uid -> video keys to encode rather than copy; None (a first round): any staging that
+        verifies will do."""
+        nonlocal refs
+        todo, failed = [], []
+        for p in placements:
+            rec = staged.get(p.uid)
+            if rec is None or list(rec.placement) != list(DoneRecord.key_of(p)):  # renumbered: not this one
+                rec = verified_done(out, p)
+            if rec is not None and (encode is None or staged_as(rec, encode.get(p.uid, set()))):
+                staged[p.uid] = rec
+                continue
+            if p.source not in changed:
+                changed[p.source] = source_change(lc, Path(p.source), pinned.get(p.uid), executor, workers)
+            if changed[p.source] is not None:  # only this source's episodes; the others are written
+                failed.append(
+                    Unreadable(
+                        p, f"{p.source}: episode {p.episode_key}: {changed[p.source]}", "t0_source_changed"
+                    )
+                )
+                continue
+            if refs is None:
+                sources = [Path(s) for s in plan_info["sources"]] or None
+                refs = {(str(r.source), r.episode_id): r for r in list_episodes(lc, sources).refs}
+            ref = refs.get((p.source, p.episode_key))
+            if ref is None:
+                raise OutputError(f"{p.source}: episode {p.episode_key} is no longer in the sources")
+            todo.append((ref, p))
+        threads = threads_per_unit(executor, workers, len(todo))
+        todo = [
+            (
+                EpisodeUnit(
+                    str(out), contract_path, ref, p, threads, tuple(sorted((encode or {}).get(p.uid, ())))
+                ),
+            )
+            for ref, p in todo
+        ]
+        for result in run_units(stage_episode, todo, executor, workers):
+            if isinstance(result, Unreadable):
+                failed.append(result)
+                continue
+            uid = result.placement.uid
+            staged[uid] = result.record
+            if on_episode and uid not in fresh:  # a renumbered rewrite is not progress
+                on_episode(result.placement)
+            fresh.add(uid)
+        return failed
+
+    placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
+    final = read_final(out)
+    finished = final is not None and final.get("fingerprint") == fingerprint(placements, *sizes)
+    bad = damaged_files(out, final.get("files") or {}) if finished else set()
+    plan = _repair(out, bad, placements, staged, stage) if finished else None
+    if plan is None:
+        finished = False
+        (out / fmt.FINAL).unlink(missing_ok=True)
+        encode = None
+        while True:  # once, unless a source fails to read in pass 2: then again, renumbered without it
+            failed = stage(placements, encode)
+            if not failed:
+                # then once more for the views whose episodes would mix codecs (views_to_encode)
+                asked, encode = encode, views_to_encode([staged[p.uid] for p in placements])
+                if all(staged_as(staged[p.uid], encode.get(p.uid, set())) for p in placements):
+                    break
+                if encode == asked:  # staging just ran with these: it cannot disagree with them
+                    raise OutputError(f"{out}: staged videos disagree with the codec chosen for their view")
+                continue
+            for f in failed:
+                _reject_in_pass2(
+                    next(r for r in rows if r["episode_uid"] == f.placement.uid), f.message, f.code
+                )
+                unreadable.append(f.message)
+            write_manifest(out / fmt.MANIFEST, rows)  # the decision is recorded before the rewrite
+            _update_plan_summary(out, rows)
+            placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
+        records = [staged[p.uid] for p in placements]
+        plan = plan_packing(out, records, [p.length for p in placements], *sizes)
+    known = {r: h for r, h in (final or {}).get("files", {}).items() if r not in bad} if finished else {}
+    shas = _pack(out, plan, fps, known, executor, workers)
+    copied = _copied_files(plan, staged, known, set((final or {}).get("copied", ())))
+    meta_intact = finished and bool(final.get("meta")) and not damaged_files(out, final["meta"])
+    if meta_intact and not fresh:
+        write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
+    else:
+        write_metadata(
+            out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes, executor, workers, copied
+        )
+    write_final(out, fingerprint(placements, *sizes), shas, meta_hashes(out), sizes, copied)
+    remove_staging(out)
+    remove_orphans(out, set(shas))
+    return WriteResult(
+        written=len(fresh),
+        skipped=len(placements) - len(fresh),
+        episodes=len(placements),
+        frames=sum(p.length for p in placements),
+        files=len(shas),
+        unreadable=tuple(unreadable),
+    )
+
+
+def _repair(out: Path, bad: set[str], placements: list[Placement], staged: dict, stage) -> PackPlan | None:
+    """A dataset finished for this very plan: its packing stands. Files that no longer verify are rebuilt
+    from their members, staged again from the sources (or found in staging when a kill interrupted).
+    None when its metadata cannot say where the episodes are: then it is written as a new one."""
+    try:
+        layout = layout_of(DatasetMeta(out))
+    except (EngineError, KeyError, ValueError, IndexError):
+        return None
+    uid_of = {p.episode_index: p.uid for p in placements}
+    if sorted(uid_of) != [e[0] for e in layout]:
+        return None
+    if bad:
+        plan = plan_from_layout(layout, uid_of, {})
+        need = {m.uid for f in plan.files if f.rel in bad for m in f.members}
+        again = [p for p in placements if p.uid in need]
+        failed = stage(again)
+        if not failed:  # the codec each view has stands: decided as the first run did (views_to_encode)
+            known: dict[str, set[str]] = {}
+            for f in plan.files:
+                if f.key != "data" and f.rel not in bad:
+                    known.setdefault(f.key, set()).add(probe(out / f.rel).codec)
+            encode = views_to_encode([staged[p.uid] for p in again], known)
+            failed = stage(again, encode)
+        if failed:
+            raise OutputError(f"{failed[0].message}; the finished dataset needs it to rebuild: plan again")
+    return plan_from_layout(layout, uid_of, staged)
+
+
+def _copied_files(plan: PackPlan, staged: dict, known: dict[str, str], copied_before: set[str]) -> set[str]:
+    """The packed video files that hold a source's packets (a stream copy) rather than our encode: from
+    their staged parts, or for a finished dataset's files kept as they are, from its final record."""
+    out = set()
+    for f in plan.files:
+        if f.key == "data":
+            continue
+        if f.rel in known:
+            if f.rel in copied_before:
+                out.add(f.rel)
+        elif all(staged[m.uid].part(f.key).copied for m in f.members):
+            out.add(f.rel)
+    return out
+
+
+def _pack(out: Path, plan: PackPlan, fps: float, known: dict[str, str], executor, workers) -> dict[str, str]:
+    """Every packed file's sha256: `known` ones (verified files of a finished dataset whose members are not
+    staged) as they are, the rest packed on the executor."""
+    shas, units = {}, []
+    for f in plan.files:
+        if f.rel in known:
+            shas[f.rel] = known[f.rel]
+        elif all(m.staged for m in f.members):
+            units.append((PackUnit(str(out), f, fps),))
+        else:
+            raise OutputError(f"{out / f.rel}: cannot be rebuilt: not every episode of it is staged")
+    for packed in run_units(pack_file, units, executor, workers):
+        shas[packed.rel] = packed.sha256
+    return {f.rel: shas[f.rel] for f in plan.files}
+
+
+def source_change(lc, source: Path, pinned: str | None, executor: str, workers) -> str | None:
+    """Why a source is not the file pass 1 decided on, or None. Its files are hashed through the plan's
+    cache (by size and mtime), so an unchanged source costs a stat per file; a file that is gone says so."""
+    from dataengine.passes.provenance import cache_path, files_of, hash_files, read_cache, source_sha256
+
+    if pinned is None:  # planned before sources were hashed
+        return None
+    if not source.exists():
+        return f"{source} is gone since pass 1"
+    hashes = hash_files(files_of(source), read_cache(cache_path(lc.path)), executor, workers)
+    now = source_sha256(source, {h.path: h for h in hashes})
+    if now != pinned:
+        return f"the source changed since pass 1 (sha256 {pinned[:12]}... -> {now[:12]}...)"
+    return None
+
+
+def _update_plan_summary(out: Path, rows: list[dict]) -> None:
+    try:
+        old = json.loads((out / fmt.PLAN_SUMMARY).read_text())
+    except (OSError, ValueError):
+        old = {}
+    new = summary(rows)
+    new.update({k: old[k] for k in ("problems", "contract") if k in old})
+    write_text(out / fmt.PLAN_SUMMARY, json.dumps(new, indent=2) + "\n")
+
+
+def _reject_in_pass2(row: dict, message: str, code: str = "t0_unreadable") -> None:
+    findings = json.loads(row.get("findings") or "[]")
+    again = (
+        "plan again to decide it on the new file"
+        if code == "t0_source_changed"
+        else ("once the source is repaired, plan again to retry it")
+    )
+    findings.append({"tier": 0, "code": code, "message": f"{message} (found in pass 2; {again})"})
+    row.update(
+        status="rejected",
+        reason=code,
+        tier=0,
+        findings=json.dumps(findings),
+        retained_start=None,
+        retained_stop=None,
+        episode_index=None,
+        dataset_from_index=None,
+        outputs=None,
+    )

@@ -1,0 +1,2 @@
+"""Readers of converted datasets: the training loader (also `dataengine.loader`), episode inspection in
+rerun (view) and sample plots."""
