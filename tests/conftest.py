@@ -75,7 +75,7 @@ def synth_dataset(tmp_path_factory) -> Path:
 
 
 def pytest_terminal_summary(terminalreporter):
-    """The mutation suite's detection table (tests/test_validator.py), whenever it ran."""
+    """The mutation suite's detection table (tests/validator/test_validator.py), whenever it ran."""
     try:
         from test_validator import DETECTIONS
     except ImportError:

@@ -1,7 +1,7 @@
 """Names and links from a source cannot reach outside the output or the source: crafted LeRobot metadata
 (`../` in a task, NUL bytes, a camera key with `/`), HDF5 group names that look like paths, and symlinks
 that leave a source directory (refused unless --follow-symlinks). Contract YAML is safe-loaded with
-limits (tests/test_malformed.py)."""
+limits (tests/robustness/test_malformed.py)."""
 
 import json
 import os

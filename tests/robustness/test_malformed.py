@@ -420,7 +420,7 @@ def _base(bases: Path, name: str, d: Path, shared_data: Path) -> None:
 def test_malformed_input(case, bases, tmp_path, request):
     if case.base == "rlds":
         request.getfixturevalue("shared_data")
-    shared = Path(__file__).resolve().parents[2] / "shared" / "data"
+    shared = Path(__file__).resolve().parents[3] / "shared" / "data"
     d = tmp_path / "src"
     _base(bases, case.base, d, shared)
     case.damage(d)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 OPTIONAL = ("torch", "ray", "rerun", "matplotlib", "transformers", "safetensors", "google.protobuf")
 TORCH_SPEC = os.environ.get("TORCH_SPEC", "torch==2.13.0")  # the Makefile's: the local CPU build
 

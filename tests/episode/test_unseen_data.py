@@ -97,7 +97,6 @@ def test_the_widowx_200_bag_keeps_its_whole_recording_and_validates(shared_data,
 
 def test_the_widowx_200_draft_from_the_audit_keeps_the_recording(shared_data, tmp_path):
     """The README's path: audit with the URDF, take every suggestion, name the robot and the task."""
-    sys.path.insert(0, str(Path(__file__).parent))
     from drafts import fill
 
     bag = shared_data / "rosbag1" / "interbotix_xsarm" / "waist_diagnostics.bag"
@@ -463,7 +462,6 @@ def test_a_hand_in_raw_counts_flicking_two_counts_has_no_spike_and_validates(tmp
 def test_an_idle_channel_in_normalised_units_flicking_is_no_spike_for_the_generic_validator(tmp_path):
     """The Piper set's pattern on a LeRobot set someone else wrote: a joint holding at 30.0 (of -100..100)
     flicks by 0.6 now and then; 21 values.spike failures before, for sub-1 % noise."""
-    sys.path.insert(0, str(Path(__file__).parent))
     import foreign_lerobot as foreign
 
     from validator.core import validate

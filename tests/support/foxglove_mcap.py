@@ -214,7 +214,7 @@ def write(
     with open(path, "wb") as f:
         w = Writer(f, chunk_size=chunk_size, index_types=IndexType.ALL if use_index else IndexType.NONE,
                    use_summary_offsets=use_index)  # fmt: skip
-        w.start(profile="", library="tests/foxglove_mcap.py")
+        w.start(profile="", library="tests/support/foxglove_mcap.py")
         channels: dict[str, int] = {}
         for topic, tname, log, plain in msgs:
             if topic not in channels:

@@ -3,7 +3,7 @@
 import ast
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 OURS = {"dataengine", "adapters", "validator", "model"}
 
 
@@ -187,3 +187,19 @@ def test_no_module_of_the_engine_imports_itself_through_a_circle():
     for m in sorted(graph):
         visit(m)
     assert not circles, circles
+
+
+MAX_FUNCTION_LINES = 80  # issue 33: a function longer than a screen is split by meaning
+
+
+def test_no_function_outside_tests_and_benchmarks_is_over_80_lines():
+    """Every def in our packages, nested ones on their own (a long inner function is still long)."""
+    long = []
+    for pkg in sorted(OURS):
+        for f in sorted((REPO / pkg).rglob("*.py")):
+            for node in ast.walk(ast.parse(f.read_text(), str(f))):
+                if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    n = node.end_lineno - node.lineno + 1
+                    if n > MAX_FUNCTION_LINES:
+                        long.append(f"{f.relative_to(REPO)}:{node.lineno} {node.name} ({n} lines)")
+    assert not long, "over 80 lines, split by meaning: " + "; ".join(long)

@@ -16,7 +16,7 @@ from validator.core import validate
 from validator.report import CHECKS
 
 DETECTIONS: list[tuple[str, str, str, str]] = []  # (base, mutant, expected, caught by) for the summary table
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _convert(contract: Path, out: Path, *args: str) -> Path:

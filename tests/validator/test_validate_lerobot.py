@@ -424,7 +424,7 @@ def test_cli_strict_warnings_and_report(clean, tmp_path):
     assert shard.returncode == 2 and "validate it whole" in shard.stderr and "Traceback" not in shard.stderr
 
 
-# --- datasets other writers leave: their names, folders, codecs and spans (tests/foreign_lerobot.py) ---
+# --- datasets other writers leave: their names, folders, codecs and spans (tests/support/foreign_lerobot.py) ---
 
 FPS = 30
 

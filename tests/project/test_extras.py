@@ -1,5 +1,5 @@
 """The core works without the extras, and a command that needs one names it in one line: checked here in
-seconds by hiding the optional modules from a subprocess (tests/test_install.py does it for real, in
+seconds by hiding the optional modules from a subprocess (tests/project/test_install.py does it for real, in
 fresh venvs), and against pyproject.toml's extras."""
 
 import os
@@ -13,7 +13,7 @@ import pytest
 from dataengine.base.errors import EngineError
 from dataengine.base.extras import EXTRA_OF, missing_extra_message, require
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 DIST_OF = {  # module -> the distribution that installs it
     "torch": "torch",
     "rerun": "rerun-sdk",
