@@ -51,14 +51,18 @@ demo-corpus: $(STAMP)
 	@echo "corpus: $(CORPUS_OUT)/src/corpus (report: $(CORPUS_OUT)/src/corpus/report/index.html); checkpoint: $(CORPUS_OUT)/ckpt"
 
 # `make test` is what CI runs (.ci/run): everything, the slow kill -9 runs included. `make test-all` is the
-# same; `make test-fast` leaves the `slow` tests out, for the edit-test loop.
+# same; `make test-fast` leaves the `slow` tests out, for the edit-test loop. Test files run on TEST_WORKERS
+# pytest-xdist workers (auto: one per core), a whole file per worker so module fixtures are built once;
+# TEST_WORKERS=0 runs them in this process.
+TEST_WORKERS ?= auto
+PYTEST := $(BIN)/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile)
 test: $(STAMP)
-	$(BIN)/python -m pytest
+	$(PYTEST)
 
 test-all: test
 
 test-fast: $(STAMP)
-	$(BIN)/python -m pytest -m "not slow"
+	$(PYTEST) -m "not slow"
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

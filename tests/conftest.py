@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -45,47 +46,88 @@ def shared_data() -> Path:
     return SHARED_DATA.resolve()
 
 
-@pytest.fixture(scope="session")
-def synth_dataset(tmp_path_factory) -> Path:
-    """A converted synthetic dataset (ROS 2 MCAP, 8 episodes with planted defects: 5 retained, 730 frames).
-    Shared by the stats and validator tests: copy it before changing anything."""
-    import subprocess
-    import sys
+def built_once(tmp_path_factory, name: str, build) -> Path:
+    """A fixture's output built once per test run, also when pytest-xdist runs several workers: the first
+    worker to take the lock builds it under the run's shared temporary root, the others wait and reuse it.
+    `build(path)` writes into `path`; a build that fails leaves no marker, so the next worker tries again."""
+    import fcntl
 
-    from dataengine.synth import SynthConfig, write_synthetic
+    root = tmp_path_factory.getbasetemp()
+    if os.environ.get("PYTEST_XDIST_WORKER"):  # basetemp is per worker; its parent is the run's
+        root = root.parent
+    out, done = root / f"shared-{name}", root / f"shared-{name}.done"
+    with open(root / f"shared-{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not done.exists():
+            if out.exists():
+                import shutil
 
-    root = tmp_path_factory.mktemp("synth_dataset")
-    write_synthetic(root / "src", SynthConfig(fmt="ros2-mcap", episodes=8, seed=3, defects=True))
-    out = root / "dataset"
-    r = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "dataengine.cli",
-            "convert",
-            str(root / "src" / "contract.yaml"),
-            "-o",
-            str(out),
-        ],
-        capture_output=True,
-        text=True,
-    )
-    assert r.returncode == 0, r.stderr
+                shutil.rmtree(out)
+            build(out)
+            done.touch()
     return out
 
 
+@pytest.fixture(scope="session")
+def synth_dataset(tmp_path_factory) -> Path:
+    """A converted synthetic dataset (ROS 2 MCAP, 8 episodes with planted defects: 5 retained, 730 frames).
+    Shared by the stats, validator, loader, report and model tests: copy it before changing anything."""
+
+    def convert(root: Path) -> None:
+        import subprocess
+        import sys
+
+        from dataengine.synth import SynthConfig, write_synthetic
+
+        write_synthetic(root / "src", SynthConfig(fmt="ros2-mcap", episodes=8, seed=3, defects=True))
+        r = subprocess.run(
+            [sys.executable, "-m", "dataengine.cli", "convert", str(root / "src" / "contract.yaml"), "-o",
+             str(root / "dataset")],
+            capture_output=True,
+            text=True,
+        )  # fmt: skip
+        assert r.returncode == 0, r.stderr
+
+    return built_once(tmp_path_factory, "synth_dataset", convert) / "dataset"
+
+
 def pytest_terminal_summary(terminalreporter):
-    """The mutation suite's detection table (tests/validator/test_validator.py), whenever it ran."""
-    try:
-        from test_validator import DETECTIONS
-    except ImportError:
-        return
-    if not DETECTIONS:
+    """The mutation suite's detection table (tests/validator/test_validator.py), whenever it ran. Each case
+    records its row as a user property of its report, which pytest-xdist carries back from its workers."""
+    rows = [
+        tuple(json.loads(value))
+        for outcome in ("passed", "failed")
+        for rep in terminalreporter.stats.get(outcome, [])
+        if getattr(rep, "when", "") == "call"
+        for key, value in getattr(rep, "user_properties", [])
+        if key == "detection"
+    ]
+    if not rows:
         return
     tr = terminalreporter
     tr.section("validator mutation suite: detections")
     tr.write_line(f"{'dataset':10s} {'planted defect':52s} {'expected check':24s} caught by")
-    for base, name, expect, got in sorted(DETECTIONS):
+    for base, name, expect, got in sorted(rows):
         tr.write_line(f"{base:10s} {name:52s} {expect:24s} {got}")
-    caught = sum(e in g.split(", ") for _, _, e, g in DETECTIONS)
-    tr.write_line(f"detected {caught}/{len(DETECTIONS)} by the expected check")
+    caught = sum(e in g.split(", ") for _, _, e, g in rows)
+    tr.write_line(f"detected {caught}/{len(rows)} by the expected check")
+
+
+# The longest files, longest first (measured with `--durations`, README "Development"): pytest-xdist hands out
+# whole files in collection order, so starting these first lets the workers finish together. A file not
+# listed keeps its place; a stale entry only costs balance, never a test.
+LONGEST_FIRST = (
+    "tests/model/test_model_train.py",
+    "tests/passes/test_faults.py",
+    "tests/validator/test_validator.py",
+    "tests/project/test_install.py",
+    "tests/corpus/test_corpus.py",
+    "tests/synth/test_embodiments.py",
+    "tests/episode/test_unseen_data.py",
+    "tests/passes/test_cluster.py",
+)
+
+
+def pytest_collection_modifyitems(session, config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.nodeid.split("::")[0], len(rank)))  # stable: the rest in order

@@ -15,7 +15,6 @@ from mutants import MUTANTS
 from validator.core import validate
 from validator.report import CHECKS
 
-DETECTIONS: list[tuple[str, str, str, str]] = []  # (base, mutant, expected, caught by) for the summary table
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -89,7 +88,7 @@ CASES = [(m, base) for m in MUTANTS for base in ("synthetic", "unpacked", "g1", 
 
 
 @pytest.mark.parametrize("mutant,base", CASES, ids=[f"{b}-{m.name}" for m, b in CASES])
-def test_mutant_is_caught_by_its_check(bases, tmp_path, mutant, base):
+def test_mutant_is_caught_by_its_check(bases, tmp_path, mutant, base, record_property):
     if base not in bases:
         pytest.skip("real fixtures absent (../shared/data)")
     src, has = bases[base]
@@ -100,7 +99,10 @@ def test_mutant_is_caught_by_its_check(bases, tmp_path, mutant, base):
     mutant.plant(ds)
     rep = validate([ds], workers=1)
     failed = set(rep.failed_checks())
-    DETECTIONS.append((base, mutant.name, mutant.expect, ", ".join(sorted(failed)) or "NOT CAUGHT"))
+    # a row of the summary table (conftest.py), carried in the report
+    record_property(
+        "detection", json.dumps([base, mutant.name, mutant.expect, ", ".join(sorted(failed)) or "NOT CAUGHT"])
+    )
     assert mutant.expect in failed, [f.line() for f in rep.failures]
     assert failed <= {mutant.expect, *mutant.also}, [f.line() for f in rep.failures]
     f = next(f for f in rep.failures if f.check == mutant.expect)
