@@ -13,9 +13,11 @@ caused it, and its values are NaN.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -128,96 +130,146 @@ def _yaw(r: np.ndarray) -> np.ndarray:
     return np.arctan2(r[:, 1, 0], r[:, 0, 0])
 
 
+@dataclass
+class _Canon:
+    """One episode being canonicalised: what every field handler reads and writes."""
+
+    lc: LoadedContract
+    se: SyncedEpisode
+    lay: Layout
+    ce: CanonicalEpisode
+    pose_state: dict[str, np.ndarray] = field(default_factory=dict)  # arm -> (T, 4, 4) state EEF pose
+    joint_state: dict[str, np.ndarray] = field(default_factory=dict)  # joints field -> (T, w) SI
+
+    @property
+    def c(self) -> Contract:
+        return self.lc.contract
+
+    @property
+    def T(self) -> int:
+        return len(self.se.grid_ns)
+
+    @property
+    def hz(self) -> float:
+        return self.c.source.control_hz
+
+    def synced(self, key: str) -> tuple[np.ndarray | None, np.ndarray]:
+        s = self.se.values.get(key)
+        if s is None:  # reader reported it missing: every frame invalid
+            return None, np.zeros(self.T, dtype=bool)
+        return s.values, s.valid.copy()
+
+    def mark(self, f_name: str, ok: np.ndarray) -> None:
+        bad = ~ok
+        inv = self.ce.field_invalid
+        inv[f_name] = inv.get(f_name, np.zeros(self.T, dtype=bool)) | bad
+
+
 def canonicalize(lc: LoadedContract, se: SyncedEpisode, layout: Layout | None = None) -> CanonicalEpisode:
     c = lc.contract
     lay = layout or canonical_layout()
     T = len(se.grid_ns)
-    state = np.zeros((T, lay.dims))
-    action = np.zeros((T, lay.dims))
-    smask = np.zeros(lay.dims, dtype=bool)
-    amask = np.zeros(lay.dims, dtype=bool)
-    ce = CanonicalEpisode(se.episode_id, se.grid_ns, state, action, smask, amask, np.zeros(T, dtype=bool))
-    hz = c.source.control_hz
-
-    def synced(key: str) -> tuple[np.ndarray, np.ndarray]:
-        s = se.values.get(key)
-        if s is None:  # reader reported it missing: every frame invalid
-            return None, np.zeros(T, dtype=bool)
-        return s.values, s.valid.copy()
-
-    def mark(f_name: str, ok: np.ndarray) -> None:
-        bad = ~ok
-        ce.field_invalid[f_name] = ce.field_invalid.get(f_name, np.zeros(T, dtype=bool)) | bad
-
+    ce = CanonicalEpisode(
+        se.episode_id,
+        se.grid_ns,
+        np.zeros((T, lay.dims)),
+        np.zeros((T, lay.dims)),
+        np.zeros(lay.dims, dtype=bool),
+        np.zeros(lay.dims, dtype=bool),
+        np.zeros(T, dtype=bool),
+    )
+    cx = _Canon(lc, se, lay, ce)
     # state first: actions may be deltas on it
-    pose_state: dict[str, np.ndarray] = {}
-    joint_state: dict[str, np.ndarray] = {}  # field name -> (T, w) SI
     for f in c.fields_by_role("state"):
-        _canon_field(c, lay, f, synced, mark, state, smask, ce, pose_state, joint_state, hz, T)
+        canon_handler(f)(cx, f, ce.state, ce.state_mask)
     ce.joint_limits = _joint_limits(lc, c, lay)
     # FK poses and the FK cross-check need the state joints in SI
-    for f in c.fields:
-        if isinstance(f, FkPoseField):
-            src = joint_state.get(f.joints)
-            if src is None:
-                continue
-            tgt = state if f.role == "state" else action
-            t = _fk_pose(lc, c, f.joints, src, f.link, f.parent, f.tcp, joint_state)
-            ok = np.isfinite(t).all(axis=(1, 2))
-            _write_pose(tgt, lay, f.target, t)
-            (smask if f.role == "state" else amask)[
-                np.r_[_pose_slots(lay, f.target)[0], _pose_slots(lay, f.target)[1]]
-            ] = True
-            mark(f.name, ok)
-            if f.role == "state":
-                pose_state[f.target.split(".")[0]] = t
-    for f in c.fields_by_role("state"):
-        if isinstance(f, PoseField) and f.frame.link:
-            arm = f.target.split(".")[0]
-            jf = next(
-                (
-                    j
-                    for j in c.fields_by_role("state")
-                    if isinstance(j, JointsField) and j.target == f"{arm}.joints"
-                ),
-                None,
-            )
-            if jf is not None and jf.name in joint_state:
-                ce.fk_eef[arm] = _fk_pose(
-                    lc,
-                    c,
-                    jf.name,
-                    joint_state[jf.name],
-                    f.frame.link,
-                    jf.urdf_parent or c.canonical_frame,
-                    f.frame.tcp,
-                    joint_state,
-                )
-    # actions
+    _fk_fields(cx)
+    _fk_cross_check(cx)
     if c.control.action_source == "next_state":
-        keep = _supervised_slots(lay, c, smask)
-        shifted, ok = apply_delay(state, -1)
-        action[:, keep] = shifted[:, keep]
-        amask[keep] = True
-        # the frame before an invalid one has no valid next state to act towards
-        ok &= np.isfinite(shifted[:, keep]).all(axis=1)
-        ce.field_invalid["action<-next_state"] = ~ok
+        _actions_from_next_state(cx)
     else:
-        for f in c.fields_by_role("action"):
-            _canon_field(
-                c, lay, f, synced, mark, action, amask, ce, pose_state, joint_state, hz, T, state=state
+        _actions_from_streams(cx)
+    _apply_defects(ce)
+    return ce
+
+
+def _fk_fields(cx: _Canon) -> None:
+    """Poses the source does not record: FK of the state joints, into the state or the action."""
+    ce, lay = cx.ce, cx.lay
+    for f in cx.c.fields:
+        if not isinstance(f, FkPoseField):
+            continue
+        src = cx.joint_state.get(f.joints)
+        if src is None:
+            continue
+        is_state = f.role == "state"
+        t = _fk_pose(cx.lc, cx.c, f.joints, src, f.link, f.parent, f.tcp, cx.joint_state)
+        ok = np.isfinite(t).all(axis=(1, 2))
+        _write_pose(ce.state if is_state else ce.action, lay, f.target, t)
+        ps, rs = _pose_slots(lay, f.target)
+        (ce.state_mask if is_state else ce.action_mask)[np.r_[ps, rs]] = True
+        cx.mark(f.name, ok)
+        if is_state:
+            cx.pose_state[f.target.split(".")[0]] = t
+
+
+def _fk_cross_check(cx: _Canon) -> None:
+    """FK of the state joints at each recorded pose's link, for Tier 1 to compare with the recording."""
+    c = cx.c
+    for f in c.fields_by_role("state"):
+        if not (isinstance(f, PoseField) and f.frame.link):
+            continue
+        arm = f.target.split(".")[0]
+        jf = next(
+            (
+                j
+                for j in c.fields_by_role("state")
+                if isinstance(j, JointsField) and j.target == f"{arm}.joints"
+            ),
+            None,
+        )
+        if jf is not None and jf.name in cx.joint_state:
+            cx.ce.fk_eef[arm] = _fk_pose(
+                cx.lc,
+                c,
+                jf.name,
+                cx.joint_state[jf.name],
+                f.frame.link,
+                jf.urdf_parent or c.canonical_frame,
+                f.frame.tcp,
+                cx.joint_state,
             )
-        drop = _unsupervised_slots(lay, c)
-        amask[drop] = False
-        action[:, drop] = 0.0
-    # defects: any mapped input invalid; values at those frames are NaN, never filled
+
+
+def _actions_from_next_state(cx: _Canon) -> None:
+    ce = cx.ce
+    keep = _supervised_slots(cx.lay, cx.c, ce.state_mask)
+    shifted, ok = apply_delay(ce.state, -1)
+    ce.action[:, keep] = shifted[:, keep]
+    ce.action_mask[keep] = True
+    # the frame before an invalid one has no valid next state to act towards
+    ok &= np.isfinite(shifted[:, keep]).all(axis=1)
+    ce.field_invalid["action<-next_state"] = ~ok
+
+
+def _actions_from_streams(cx: _Canon) -> None:
+    ce = cx.ce
+    for f in cx.c.fields_by_role("action"):
+        canon_handler(f)(cx, f, ce.action, ce.action_mask)
+    drop = _unsupervised_slots(cx.lay, cx.c)
+    ce.action_mask[drop] = False
+    ce.action[:, drop] = 0.0
+
+
+def _apply_defects(ce: CanonicalEpisode) -> None:
+    """Any mapped input invalid makes the frame a defect; its values are NaN, never filled."""
     for bad in ce.field_invalid.values():
         ce.defect |= bad
-    state[:, ~smask] = 0.0
-    action[:, ~amask] = 0.0
-    state[ce.defect] = np.where(smask, np.nan, 0.0)
-    action[ce.defect] = np.where(amask, np.nan, 0.0)
-    return ce
+    ce.state[:, ~ce.state_mask] = 0.0
+    ce.action[:, ~ce.action_mask] = 0.0
+    ce.state[ce.defect] = np.where(ce.state_mask, np.nan, 0.0)
+    ce.action[ce.defect] = np.where(ce.action_mask, np.nan, 0.0)
 
 
 def profile_masks(c: Contract, layout: Layout | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -226,30 +278,16 @@ def profile_masks(c: Contract, layout: Layout | None = None) -> tuple[np.ndarray
     lay = layout or canonical_layout()
     smask = np.zeros(lay.dims, dtype=bool)
     amask = np.zeros(lay.dims, dtype=bool)
-
-    def slots(f) -> list[slice]:
-        if isinstance(f, (JointsField, ScalarField)):
-            return [joint_slots(lay, f)]
-        if isinstance(f, (PoseField, FkPoseField)):
-            return list(_pose_slots(lay, f.target))
-        if isinstance(f, GripperField):
-            return [lay.slice(f.target)]
-        if isinstance(f, BaseVelocityField):
-            return [lay.slice("body.base_vel")]
-        if isinstance(f, BasePoseField):
-            return [lay.slice("body.base_pose")]
-        raise TypeError(f"no slots for field kind {type(f).__name__}")
-
     for f in c.fields:
         if f.role == "state":
-            for sl in slots(f):
+            for sl in field_slots(lay, f):
                 smask[sl] = True
     if c.control.action_source == "next_state":
         amask = _supervised_slots(lay, c, smask)
     else:
         for f in c.fields:
             if f.role == "action":
-                for sl in slots(f):
+                for sl in field_slots(lay, f):
                     amask[sl] = True
         amask[_unsupervised_slots(lay, c)] = False
     return smask, amask
@@ -365,147 +403,257 @@ def _action_shift(f, hz: float, values: np.ndarray, ok: np.ndarray) -> tuple[np.
     return shifted.reshape((len(values),) + values.shape[1:]), valid & (np.nan_to_num(okd[:, 0]) > 0.5)
 
 
-def _canon_field(c, lay, f, synced, mark, arr, mask, ce, pose_state, joint_state, hz, T, state=None) -> None:
+# --- one handler per field kind ----------------------------------------------------------------------------
+# Each reads the field's synced inputs, writes its slots of `arr` (the state or the action), sets them in
+# `mask` and marks the frames whose inputs were invalid. A missing input still claims its slots: the mask is
+# the contract's, not the data's.
+
+
+def _missing(cx: _Canon, f, ok: np.ndarray, mask: np.ndarray, *slots: slice) -> None:
+    for sl in slots:
+        mask[sl] = True
+    cx.mark(f.name, ok)
+
+
+def _write_segment(cx: _Canon, f, si: np.ndarray, ok: np.ndarray, arr: np.ndarray, mask: np.ndarray) -> None:
+    """Joint-like SI values (joints, scalars) into their segment; an action gets its temporal semantics."""
+    sl = joint_slots(cx.lay, f)
+    if f.role == "action":
+        si, ok = _action_shift(f, cx.hz, si, ok)
+        current = cx.ce.state[:, sl]
+        if f.action.type == "delta":
+            si = _delta_on(si, current, f.action.delta_reference)
+        elif f.action.type == "velocity":
+            si = current + si / cx.hz  # a velocity command: the position it reaches in one step
+    arr[:, sl] = si
+    mask[sl] = True
+    cx.mark(f.name, ok & np.isfinite(si).all(axis=1))
+
+
+def _canon_joints(cx: _Canon, f: JointsField, arr: np.ndarray, mask: np.ndarray) -> None:
+    v, ok = cx.synced(f.name)
+    if v is None:
+        _missing(cx, f, ok, mask, joint_slots(cx.lay, f))
+        return
+    if f.calibration is not None:  # normalised units or counts
+        v = f.calibration.apply(v)
+    si = _si(v, f.unit)
+    if f.role == "state":
+        _keep_joint_state(cx, f, si, ok)
+    _write_segment(cx, f, si, ok, arr, mask)
+
+
+def _keep_joint_state(cx: _Canon, f: JointsField, si: np.ndarray, ok: np.ndarray) -> None:
+    """The state joints in SI, for FK and deltas; their recorded rates, checked in Tier 1 (no slot)."""
+    cx.joint_state[f.name] = np.where(ok[:, None], si, np.nan)
+    if f.velocity is None:
+        return
+    vel, vok = cx.synced(f"{f.name}.velocity")
+    if vel is not None and vel.shape == si.shape:
+        cx.ce.joint_velocity[f.name] = np.where(vok[:, None], _si(vel, f.velocity.unit), np.nan)
+
+
+def _canon_scalar(cx: _Canon, f: ScalarField, arr: np.ndarray, mask: np.ndarray) -> None:
+    v, ok = cx.synced(f.name)
+    if v is None:
+        _missing(cx, f, ok, mask, joint_slots(cx.lay, f))
+        return
+    _write_segment(cx, f, _si(v, f.unit), ok, arr, mask)
+
+
+def _canon_gripper(cx: _Canon, f: GripperField, arr: np.ndarray, mask: np.ndarray) -> None:
+    v, ok = cx.synced(f.name)
+    sl = cx.lay.slice(f.target)
+    if v is None:
+        _missing(cx, f, ok, mask, sl)
+        return
+    scale = get_unit(f.unit).scale
+    frac, oor = normalize_gripper(_si(v[:, 0], f.unit), f.closed * scale, f.open * scale)
+    if f.role == "action":
+        frac2, ok = _action_shift(f, cx.hz, frac[:, None], ok)
+        frac = frac2[:, 0]
+    cx.ce.gripper_out_of_range[f.name] = oor & ok
+    raw = np.where(ok, v[:, 0], np.nan)
+    if np.isfinite(raw).any():
+        cx.ce.gripper_raw_range[f.name] = (float(np.nanmin(raw)), float(np.nanmax(raw)))
+    mask[sl] = True
+    arr[:, sl] = frac[:, None]
+    cx.mark(f.name, ok & np.isfinite(frac))
+
+
+def _canon_pose(cx: _Canon, f: PoseField, arr: np.ndarray, mask: np.ndarray) -> None:
+    pos, ok_p = cx.synced(f"{f.name}.position")
+    rot, ok_r = cx.synced(f"{f.name}.orientation")
+    ps, rs = _pose_slots(cx.lay, f.target)
+    if pos is None or rot is None:
+        _missing(cx, f, ok_p & ok_r, mask, ps, rs)
+        return
+    mask[ps] = True
+    mask[rs] = True
+    ok = ok_p & ok_r
+    p = _si(pos, f.position.unit, f.position.scale)
+    r = _projected_rotation(cx, f, rot, ok)
+    parent = frame_to_canonical(cx.c, f.frame.parent)
+    arm = f.target.split(".")[0]
     is_action = f.role == "action"
-    if isinstance(f, FkPoseField):
-        return  # handled after the state joints are known
-    if isinstance(f, (JointsField, ScalarField)):
-        v, ok = synced(f.name)
-        sl = joint_slots(lay, f)
-        if v is None:
-            mark(f.name, ok)
-            mask[sl] = True
+    if is_action and f.action.type == "delta":
+        cur = cx.pose_state.get(arm)
+        if cur is None:  # no state pose to add the displacement to
+            cx.mark(f.name, np.zeros(cx.T, dtype=bool))
             return
-        if isinstance(f, JointsField) and f.calibration is not None:  # normalised units or counts
-            v = f.calibration.apply(v)
-        si = _si(v, f.unit)
-        if not is_action and isinstance(f, JointsField):
-            joint_state[f.name] = np.where(ok[:, None], si, np.nan)
-            if f.velocity is not None:  # checked against the positions in Tier 1; fills no slot
-                vel, vok = synced(f"{f.name}.velocity")
-                if vel is not None and vel.shape == si.shape:
-                    ce.joint_velocity[f.name] = np.where(vok[:, None], _si(vel, f.velocity.unit), np.nan)
+        t = _delta_pose_target(cx, f, cur, parent, p, r, ok)
+        t, ok = _action_shift(f, cx.hz, t, ok)
+    else:
+        t = parent @ se3.make(r, p)
+        if f.frame.tcp is not None:
+            t = t @ transform_matrix(f.frame.tcp)
         if is_action:
-            si, ok = _action_shift(f, hz, si, ok)
-            if f.action.type == "delta" and state is not None:
-                si = _delta_on(si, state[:, sl], f.action.delta_reference)
-            elif f.action.type == "velocity" and state is not None:
-                si = state[:, sl] + si / hz  # a velocity command: the position it reaches in one step
-        arr[:, sl] = si
-        mask[sl] = True
-        mark(f.name, ok & np.isfinite(si).all(axis=1))
-    elif isinstance(f, GripperField):
-        v, ok = synced(f.name)
-        sl = lay.slice(f.target)
-        mask[sl] = True
-        if v is None:
-            mark(f.name, ok)
-            return
-        frac, oor = normalize_gripper(
-            _si(v[:, 0], f.unit), f.closed * get_unit(f.unit).scale, f.open * get_unit(f.unit).scale
+            t, ok = _action_shift(f, cx.hz, t, ok)
+    ok &= np.isfinite(t).all(axis=(1, 2))
+    _write_pose(arr, cx.lay, f.target, np.where(ok[:, None, None], t, np.nan))
+    cx.mark(f.name, ok)
+    if not is_action:
+        cx.pose_state[arm] = t
+        cx.ce.recorded_eef[arm] = np.where(ok[:, None, None], t, np.nan)
+
+
+def _projected_rotation(cx: _Canon, f: PoseField, rot: np.ndarray, ok: np.ndarray) -> np.ndarray:
+    """The recorded rotations projected onto SO(3); how far off they were is kept for Tier 1."""
+    err, det = rotations.orthonormality_error(np.nan_to_num(rot))
+    cx.ce.rotation_error[f.name] = np.where(ok, np.maximum(err, det), 0.0)
+    # invalid frames get the identity added so that their projection stays defined
+    return rotations.project_to_so3(
+        np.nan_to_num(rot, nan=0.0) + np.where(ok, 0.0, 1.0)[:, None, None] * np.eye(3)
+    )
+
+
+def _delta_pose_target(
+    cx: _Canon,
+    f: PoseField,
+    cur: np.ndarray,
+    parent: np.ndarray,
+    p: np.ndarray,
+    r: np.ndarray,
+    ok: np.ndarray,
+) -> np.ndarray:
+    """A delta is a displacement: rotated into the canonical frame, then added to the state pose `cur`."""
+    world = f.action.rotation_delta_frame == "world"
+    dp = p @ parent[:3, :3].T
+    dr = parent[:3, :3] @ r @ parent[:3, :3].T if world else r
+    # the turn's direction in the canonical frame: a body-frame delta R d turns about R's view of d's axis
+    axis = rotations.axis_sine(dr)
+    if not world:
+        axis = np.einsum("tij,tj->ti", cur[:, :3, :3], axis)
+    mag = np.c_[np.linalg.norm(dp, axis=1), rotations.rotation_angle(dr), dp, axis]
+    cx.ce.pose_delta[f.name] = np.where(ok[:, None], mag, np.nan)
+    t = np.empty_like(cur)
+    t[:] = cur
+    t[:, :3, 3] = cur[:, :3, 3] + dp
+    t[:, :3, :3] = rotations.apply_delta(cur[:, :3, :3], dr, f.action.rotation_delta_frame)
+    return t
+
+
+def _canon_fk_pose(cx: _Canon, f: FkPoseField, arr: np.ndarray, mask: np.ndarray) -> None:
+    """Nothing yet: FK needs every state joints field, so `_fk_fields` runs it after them."""
+
+
+def _canon_base_velocity(cx: _Canon, f: BaseVelocityField, arr: np.ndarray, mask: np.ndarray) -> None:
+    lin, ok_l = cx.synced(f"{f.name}.linear")
+    ang, ok_a = cx.synced(f"{f.name}.angular")
+    sl = cx.lay.slice("body.base_vel")
+    if lin is None or ang is None:
+        _missing(cx, f, ok_l & ok_a, mask, sl)
+        return
+    mask[sl] = True
+    ok = ok_l & ok_a
+    v = np.c_[
+        _si(lin[:, :2], f.linear.unit, f.linear.scale), _si(ang[:, -1:], f.angular.unit, f.angular.scale)
+    ]
+    if f.frame == "odom":
+        v, yaw_ok = _odom_twist_in_base(cx, f, v)
+        ok &= yaw_ok
+    if f.role == "action":
+        v, ok = _action_shift(f, cx.hz, v, ok)
+    arr[:, sl] = v
+    cx.mark(f.name, ok & np.isfinite(v).all(axis=1))
+
+
+def _odom_twist_in_base(cx: _Canon, f: BaseVelocityField, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """An odometry-frame twist rotated into the base frame by the base pose field's yaw (and its validity)."""
+    rot, yaw_ok = cx.synced(f"{f.base_pose}.orientation")
+    yaw = _yaw(np.nan_to_num(rot)) if rot is not None else np.zeros(cx.T)
+    cy, sy = np.cos(yaw), np.sin(yaw)
+    return np.c_[cy * v[:, 0] + sy * v[:, 1], -sy * v[:, 0] + cy * v[:, 1], v[:, 2]], yaw_ok
+
+
+def _canon_base_pose(cx: _Canon, f: BasePoseField, arr: np.ndarray, mask: np.ndarray) -> None:
+    pos, ok_p = cx.synced(f"{f.name}.position")
+    rot, ok_r = cx.synced(f"{f.name}.orientation")
+    sl = cx.lay.slice("body.base_pose")
+    if pos is None or rot is None:
+        _missing(cx, f, ok_p & ok_r, mask, sl)
+        return
+    mask[sl] = True
+    ok = ok_p & ok_r
+    xy = _si(pos[:, :2], f.position.unit, f.position.scale)
+    yaw = np.where(ok, _yaw(np.nan_to_num(rot)), np.nan)
+    is_action = f.role == "action"
+    if not is_action:
+        cx.ce.base_tilt = np.where(ok, np.arccos(np.clip(np.nan_to_num(rot)[:, 2, 2], -1.0, 1.0)), np.nan)
+    absolute = np.c_[xy, rotations.unwrap_angle(yaw)]
+    if is_action:
+        absolute, ok = _action_shift(f, cx.hz, absolute, ok)
+    else:
+        cx.ce.base_pose_absolute = np.where(ok[:, None], absolute, np.nan)
+    arr[:, sl] = absolute  # absolute until `rebase` makes it relative to the first retained frame
+    cx.mark(f.name, ok & np.isfinite(absolute).all(axis=1))
+
+
+FieldHandler = Callable[[_Canon, Any, np.ndarray, np.ndarray], None]
+
+# field class -> its handler; every kind of the contract's FieldSpec has one (a test holds them equal)
+CANON_HANDLERS: dict[type, FieldHandler] = {
+    JointsField: _canon_joints,
+    ScalarField: _canon_scalar,
+    GripperField: _canon_gripper,
+    PoseField: _canon_pose,
+    FkPoseField: _canon_fk_pose,
+    BaseVelocityField: _canon_base_velocity,
+    BasePoseField: _canon_base_pose,
+}
+
+# field class -> the canonical slots it fills, for `profile_masks`
+FIELD_SLOTS: dict[type, Callable[[Layout, Any], list[slice]]] = {
+    JointsField: lambda lay, f: [joint_slots(lay, f)],
+    ScalarField: lambda lay, f: [joint_slots(lay, f)],
+    PoseField: lambda lay, f: list(_pose_slots(lay, f.target)),
+    FkPoseField: lambda lay, f: list(_pose_slots(lay, f.target)),
+    GripperField: lambda lay, f: [lay.slice(f.target)],
+    BaseVelocityField: lambda lay, f: [lay.slice("body.base_vel")],
+    BasePoseField: lambda lay, f: [lay.slice("body.base_pose")],
+}
+
+
+def _for_kind(table: dict[type, Any], f) -> Any:
+    """The entry for the field's class or, like isinstance, the nearest base class that has one."""
+    return next((table[k] for k in type(f).__mro__ if k in table), None)
+
+
+def canon_handler(f) -> FieldHandler:
+    handler = _for_kind(CANON_HANDLERS, f)
+    if handler is None:
+        raise TypeError(
+            f"field {getattr(f, 'name', '?')!r}: no canonicalisation handler for its kind "
+            f"{getattr(f, 'kind', '?')!r} ({type(f).__name__}); add one to CANON_HANDLERS"
         )
-        if is_action:
-            frac2, ok = _action_shift(f, hz, frac[:, None], ok)
-            frac = frac2[:, 0]
-        ce.gripper_out_of_range[f.name] = oor & ok
-        raw = np.where(ok, v[:, 0], np.nan)
-        if np.isfinite(raw).any():
-            ce.gripper_raw_range[f.name] = (float(np.nanmin(raw)), float(np.nanmax(raw)))
-        arr[:, sl] = frac[:, None]
-        mark(f.name, ok & np.isfinite(frac))
-    elif isinstance(f, PoseField):
-        pos, ok_p = synced(f"{f.name}.position")
-        rot, ok_r = synced(f"{f.name}.orientation")
-        ps, rs = _pose_slots(lay, f.target)
-        mask[ps] = True
-        mask[rs] = True
-        if pos is None or rot is None:
-            mark(f.name, ok_p & ok_r)
-            return
-        ok = ok_p & ok_r
-        p = _si(pos, f.position.unit, f.position.scale)
-        err, det = rotations.orthonormality_error(np.nan_to_num(rot))
-        ce.rotation_error[f.name] = np.where(ok, np.maximum(err, det), 0.0)
-        r = rotations.project_to_so3(
-            np.nan_to_num(rot, nan=0.0) + np.where(ok, 0.0, 1.0)[:, None, None] * np.eye(3)
-        )
-        parent = frame_to_canonical(c, f.frame.parent)
-        if is_action and f.action.type == "delta":
-            # a delta is a displacement: rotate it into the canonical frame, then add it to the state pose
-            arm = f.target.split(".")[0]
-            cur = pose_state.get(arm)
-            if cur is None:
-                mark(f.name, np.zeros(T, dtype=bool))
-                return
-            dp = p @ parent[:3, :3].T
-            dr = parent[:3, :3] @ r @ parent[:3, :3].T if f.action.rotation_delta_frame == "world" else r
-            # the turn's direction in the canonical frame: a body-frame delta R d turns about R's view of d's axis
-            axis = rotations.axis_sine(dr)
-            if f.action.rotation_delta_frame != "world":
-                axis = np.einsum("tij,tj->ti", cur[:, :3, :3], axis)
-            mag = np.c_[np.linalg.norm(dp, axis=1), rotations.rotation_angle(dr), dp, axis]
-            ce.pose_delta[f.name] = np.where(ok[:, None], mag, np.nan)
-            t = np.empty_like(cur)
-            t[:] = cur
-            t[:, :3, 3] = cur[:, :3, 3] + dp
-            t[:, :3, :3] = rotations.apply_delta(cur[:, :3, :3], dr, f.action.rotation_delta_frame)
-            t, ok = _action_shift(f, hz, t, ok)
-        else:
-            t = parent @ se3.make(r, p)
-            if f.frame.tcp is not None:
-                t = t @ transform_matrix(f.frame.tcp)
-            if is_action:
-                t, ok = _action_shift(f, hz, t, ok)
-        ok &= np.isfinite(t).all(axis=(1, 2))
-        _write_pose(arr, lay, f.target, np.where(ok[:, None, None], t, np.nan))
-        mark(f.name, ok)
-        if not is_action:
-            arm = f.target.split(".")[0]
-            pose_state[arm] = t
-            ce.recorded_eef[arm] = np.where(ok[:, None, None], t, np.nan)
-    elif isinstance(f, BaseVelocityField):
-        lin, ok_l = synced(f"{f.name}.linear")
-        ang, ok_a = synced(f"{f.name}.angular")
-        sl = lay.slice("body.base_vel")
-        mask[sl] = True
-        if lin is None or ang is None:
-            mark(f.name, ok_l & ok_a)
-            return
-        ok = ok_l & ok_a
-        v = np.c_[
-            _si(lin[:, :2], f.linear.unit, f.linear.scale), _si(ang[:, -1:], f.angular.unit, f.angular.scale)
-        ]
-        if f.frame == "odom":
-            yaw_src = synced(f"{f.base_pose}.orientation")
-            yaw = _yaw(np.nan_to_num(yaw_src[0])) if yaw_src[0] is not None else np.zeros(T)
-            ok &= yaw_src[1]
-            cy, sy = np.cos(yaw), np.sin(yaw)
-            v = np.c_[cy * v[:, 0] + sy * v[:, 1], -sy * v[:, 0] + cy * v[:, 1], v[:, 2]]
-        if is_action:
-            v, ok = _action_shift(f, hz, v, ok)
-        arr[:, sl] = v
-        mark(f.name, ok & np.isfinite(v).all(axis=1))
-    elif isinstance(f, BasePoseField):
-        pos, ok_p = synced(f"{f.name}.position")
-        rot, ok_r = synced(f"{f.name}.orientation")
-        sl = lay.slice("body.base_pose")
-        mask[sl] = True
-        if pos is None or rot is None:
-            mark(f.name, ok_p & ok_r)
-            return
-        ok = ok_p & ok_r
-        xy = _si(pos[:, :2], f.position.unit, f.position.scale)
-        yaw = np.where(ok, _yaw(np.nan_to_num(rot)), np.nan)
-        if not is_action:
-            ce.base_tilt = np.where(ok, np.arccos(np.clip(np.nan_to_num(rot)[:, 2, 2], -1.0, 1.0)), np.nan)
-        yaw = rotations.unwrap_angle(yaw)
-        absolute = np.c_[xy, yaw]
-        if is_action:
-            absolute, ok = _action_shift(f, hz, absolute, ok)
-        else:
-            ce.base_pose_absolute = np.where(ok[:, None], absolute, np.nan)
-        arr[:, sl] = absolute  # absolute until `rebase` makes it relative to the first retained frame
-        mark(f.name, ok & np.isfinite(absolute).all(axis=1))
+    return handler
+
+
+def field_slots(lay: Layout, f) -> list[slice]:
+    slots = _for_kind(FIELD_SLOTS, f)
+    if slots is None:
+        raise TypeError(f"no slots for field kind {type(f).__name__}")
+    return slots(lay, f)
 
 
 def _delta_on(delta: np.ndarray, current: np.ndarray, reference: str) -> np.ndarray:

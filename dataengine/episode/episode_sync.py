@@ -105,7 +105,6 @@ def _resolve_language(lc: LoadedContract, raw: RawEpisode) -> str | None:
 
 def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
     c = lc.contract
-    tiers = c.tiers
     out = SyncedEpisode(raw.episode_id, np.zeros(0, dtype=np.int64), errors=list(raw.errors))
 
     def err(fld: str, code: str, msg: str) -> None:
@@ -120,7 +119,39 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
         for k, n in raw.metadata.get("static_messages", {}).items()
         if k in raw.streams and n == len(raw.streams[k])
     }
-    # the grid: where all state streams overlap
+    if not _set_grid(c, raw, reqs, static, out, err):
+        return out
+    for stream, fr in reqs:
+        f = _field_of(c, fr.key)
+        s = raw.streams.get(stream)
+        if isinstance(f, FkPoseField) or s is None or fr.key not in s.values:
+            continue  # missing streams and values were reported by the reader
+        _sync_field(c, f, stream, fr.key, s, stream in static, out, err)
+    _match_cameras(c, raw, out)
+    return out
+
+
+def _set_grid(c, raw: RawEpisode, reqs, static: set[str], out: SyncedEpisode, err) -> bool:
+    """The control grid where all state streams overlap, into `out`; False (said why) when there is none."""
+    starts, ends = _state_spans(c, raw, reqs, static, out, err)
+    if not starts:
+        err("", "no_state", "no state stream has samples: nothing to sync")
+        return False
+    steps = (min(ends) - max(starts)) / 1e9 * c.source.control_hz
+    if steps > MAX_GRID_STEPS:  # a clock error, not an episode: never allocate it
+        days = (min(ends) - max(starts)) / 86400e9
+        err("", "unreadable", f"the state streams span {days:.0f} days: a clock error in the timestamps")
+        return False
+    out.grid_ns = control_grid(max(starts), min(ends), c.source.control_hz)
+    if len(out.grid_ns) == 0:
+        err("", "empty", "the state streams do not overlap in time")
+        return False
+    return True
+
+
+def _state_spans(c, raw: RawEpisode, reqs, static: set[str], out: SyncedEpisode, err) -> tuple[list, list]:
+    """First and last stamp of each sampled state stream (static ones span everything); stamps outside
+    a stream's core are said once per stream, as a clock error."""
     starts, ends = [], []
     for stream, fr in reqs:
         f = _field_of(c, fr.key)
@@ -140,62 +171,47 @@ def sync_episode(lc: LoadedContract, raw: RawEpisode) -> SyncedEpisode:
                 f"{stream}: {len(far)} sample(s) stamped far outside the episode "
                 f"(e.g. {when}): a clock error; not used",
             )
-    if not starts:
-        err("", "no_state", "no state stream has samples: nothing to sync")
-        return out
-    steps = (min(ends) - max(starts)) / 1e9 * c.source.control_hz
-    if steps > MAX_GRID_STEPS:  # a clock error, not an episode: never allocate it
-        days = (min(ends) - max(starts)) / 86400e9
-        err("", "unreadable", f"the state streams span {days:.0f} days: a clock error in the timestamps")
-        return out
-    out.grid_ns = control_grid(max(starts), min(ends), c.source.control_hz)
-    if len(out.grid_ns) == 0:
-        err("", "empty", "the state streams do not overlap in time")
-        return out
-    for stream, fr in reqs:
-        f = _field_of(c, fr.key)
-        s = raw.streams.get(stream)
-        if isinstance(f, FkPoseField) or s is None or fr.key not in s.values:
-            continue  # missing streams and values were reported by the reader
-        vals = s.values[fr.key]
-        stamps = s.stamps(f.timestamp)
-        mode = "hold" if stream in static else f.sync  # a latched value holds over the whole episode
-        if stream in static:  # from the grid's first frame, which header stamps may put before any log time
-            stamps = np.minimum(stamps, out.grid_ns[0])
-        max_age = (
-            None
-            if stream in static
-            else f.max_age_s
-            if f.max_age_s is not None
-            else (None if f.sync == "hold" else default_max_age(stamps, tiers))
-        )
-        spec = _orientation_spec(f, fr.key)
-        if spec is not None:
-            conv = spec.rotation.to_convention()
-            if vals.shape[1] != conv.width:
-                err(
-                    fr.key,
-                    "bad_shape",
-                    f"{stream}: {spec.rotation.convention} needs {conv.width} values, got {vals.shape[1]}",
-                )
-                continue
-            scaled = vals * spec.scale if conv.kind in ("euler", "axis_angle") else vals
-            vals = rotations.to_matrix(
-                scaled, conv, orthonormalize=False
-            )  # canonicalize measures, then projects
-        out.values[fr.key] = resample(
-            stamps, vals, out.grid_ns, mode, max_age, stream, rotation=spec is not None
-        )
-        if isinstance(f, BaseVelocityField) and out.values[fr.key].values.shape[1] == 0:
-            err(fr.key, "bad_shape", f"{stream}: no values")
+    return starts, ends
+
+
+def _sync_field(c, f, stream: str, key: str, s, is_static: bool, out: SyncedEpisode, err) -> None:
+    """One requested value resampled onto the grid with the field's mode and max age."""
+    vals = s.values[key]
+    stamps = s.stamps(f.timestamp)
+    mode = "hold" if is_static else f.sync  # a latched value holds over the whole episode
+    if is_static:  # from the grid's first frame, which header stamps may put before any log time
+        stamps = np.minimum(stamps, out.grid_ns[0])
+        max_age = None
+    elif f.max_age_s is not None:
+        max_age = f.max_age_s
+    else:
+        max_age = None if f.sync == "hold" else default_max_age(stamps, c.tiers)
+    spec = _orientation_spec(f, key)
+    if spec is not None:
+        conv = spec.rotation.to_convention()
+        if vals.shape[1] != conv.width:
+            err(
+                key,
+                "bad_shape",
+                f"{stream}: {spec.rotation.convention} needs {conv.width} values, got {vals.shape[1]}",
+            )
+            return
+        scaled = vals * spec.scale if conv.kind in ("euler", "axis_angle") else vals
+        vals = rotations.to_matrix(scaled, conv, orthonormalize=False)  # canonicalize measures, then projects
+    out.values[key] = resample(stamps, vals, out.grid_ns, mode, max_age, stream, rotation=spec is not None)
+    if isinstance(f, BaseVelocityField) and out.values[key].values.shape[1] == 0:
+        err(key, "bad_shape", f"{stream}: no values")
+
+
+def _match_cameras(c, raw: RawEpisode, out: SyncedEpisode) -> None:
+    """Each camera's frames matched as-of to the grid."""
     for cam in c.cameras:
         im = raw.images.get(cam.stream)
         if im is None:
             continue
         cam_stamps = im.stamps(cam.timestamp)
-        max_age = cam.max_age_s if cam.max_age_s is not None else default_max_age(cam_stamps, tiers)
+        max_age = cam.max_age_s if cam.max_age_s is not None else default_max_age(cam_stamps, c.tiers)
         out.cameras[cam.view] = match_frames(cam_stamps, out.grid_ns, max_age, cam.stream)
-    return out
 
 
 def _zero_header_stamps(c, raw: RawEpisode, err) -> None:

@@ -140,42 +140,9 @@ def resample(
         diag = StreamDiagnostics(stream, mode, 0, T, 0.0, 0, T, 0, 0, 0, None)
         return Synced(out, valid, diag)
     if mode in ("asof", "hold"):
-        fresh = (
-            has
-            if (mode == "hold" and max_age is None)
-            else has & (age <= (max_age if max_age is not None else np.iinfo(np.int64).max))
-        )
-        ok = fresh & finite[k0c]
-        out[ok] = v[k0c[ok]]
-        stale_m = has & ~fresh
-        nonfin_m = fresh & ~finite[k0c]
+        ok, stale_m, nonfin_m = _resample_asof(mode, v, finite, has, k0c, age, max_age, out)
     else:
-        exact = has & (age == 0)
-        k1 = np.clip(k0 + 1, 0, len(s) - 1)
-        has_next = has & (k0 + 1 < len(s))
-        lim = max_age if max_age is not None else np.iinfo(np.int64).max
-        # the bracketing samples must be at most max_age apart: never interpolate across a gap
-        span = np.where(has_next, s[k1] - s[k0c], np.iinfo(np.int64).max)
-        near = has_next & (span <= lim)
-        ok_exact = exact & finite[k0c]
-        ok_interp = ~exact & near & finite[k0c] & finite[k1]
-        out[ok_exact] = v[k0c[ok_exact]]
-        if ok_interp.any():
-            i0, i1 = k0c[ok_interp], k1[ok_interp]
-            w = (grid[ok_interp] - s[i0]) / (s[i1] - s[i0])
-            if rotation:
-                q = _slerp(Rotation.from_matrix(v[i0]).as_quat(), Rotation.from_matrix(v[i1]).as_quat(), w)
-                r = Rotation.from_quat(q).as_matrix()
-                same = (v[i0] == v[i1]).all(axis=(1, 2))
-                r[same] = v[i0][same]  # no round trip through a quaternion for a rotation that holds
-                out[ok_interp] = r
-            else:
-                w = w.reshape((-1,) + (1,) * (v.ndim - 1))
-                # v0 + w (v1 - v0): exactly v0 between equal neighbours (a still joint invents no motion)
-                out[ok_interp] = v[i0] + w * (v[i1] - v[i0])
-        ok = ok_exact | ok_interp
-        stale_m = has & ~exact & ~near
-        nonfin_m = (exact & ~finite[k0c]) | (~exact & near & ~(finite[k0c] & finite[k1]))
+        ok, stale_m, nonfin_m = _resample_interp(s, v, finite, grid, k0, k0c, age, max_age, rotation, out)
     amb = _flag_spans(grid, spans)
     ok &= ~amb
     stale, non_finite = int(np.count_nonzero(stale_m)), int(np.count_nonzero(nonfin_m))
@@ -196,6 +163,54 @@ def resample(
         quantiles.percentile(ages, 95) if len(ages) else None,
     )
     return Synced(out, valid, diag, stale_m & ~amb, amb, nonfin_m & ~amb)
+
+
+def _resample_asof(mode: Mode, v, finite, has, k0c, age, max_age, out) -> tuple[np.ndarray, ...]:
+    """The last sample at or before each grid time, if fresh enough; (valid, stale, non-finite) masks."""
+    fresh = (
+        has
+        if (mode == "hold" and max_age is None)
+        else has & (age <= (max_age if max_age is not None else np.iinfo(np.int64).max))
+    )
+    ok = fresh & finite[k0c]
+    out[ok] = v[k0c[ok]]
+    return ok, has & ~fresh, fresh & ~finite[k0c]
+
+
+def _resample_interp(s, v, finite, grid, k0, k0c, age, max_age, rotation, out) -> tuple[np.ndarray, ...]:
+    """Exact samples, else interpolation between bracketing samples at most max_age apart; (valid, stale,
+    non-finite) masks."""
+    has = k0 >= 0
+    exact = has & (age == 0)
+    k1 = np.clip(k0 + 1, 0, len(s) - 1)
+    has_next = has & (k0 + 1 < len(s))
+    lim = max_age if max_age is not None else np.iinfo(np.int64).max
+    # the bracketing samples must be at most max_age apart: never interpolate across a gap
+    span = np.where(has_next, s[k1] - s[k0c], np.iinfo(np.int64).max)
+    near = has_next & (span <= lim)
+    ok_exact = exact & finite[k0c]
+    ok_interp = ~exact & near & finite[k0c] & finite[k1]
+    out[ok_exact] = v[k0c[ok_exact]]
+    if ok_interp.any():
+        i0, i1 = k0c[ok_interp], k1[ok_interp]
+        w = (grid[ok_interp] - s[i0]) / (s[i1] - s[i0])
+        out[ok_interp] = _interpolate(v[i0], v[i1], w, rotation)
+    stale_m = has & ~exact & ~near
+    nonfin_m = (exact & ~finite[k0c]) | (~exact & near & ~(finite[k0c] & finite[k1]))
+    return ok_exact | ok_interp, stale_m, nonfin_m
+
+
+def _interpolate(v0: np.ndarray, v1: np.ndarray, w: np.ndarray, rotation: bool) -> np.ndarray:
+    """Values a fraction `w` of the way from v0 to v1: slerp for rotation matrices, linear otherwise."""
+    if rotation:
+        q = _slerp(Rotation.from_matrix(v0).as_quat(), Rotation.from_matrix(v1).as_quat(), w)
+        r = Rotation.from_quat(q).as_matrix()
+        same = (v0 == v1).all(axis=(1, 2))
+        r[same] = v0[same]  # no round trip through a quaternion for a rotation that holds
+        return r
+    w = w.reshape((-1,) + (1,) * (v0.ndim - 1))
+    # v0 + w (v1 - v0): exactly v0 between equal neighbours (a still joint invents no motion)
+    return v0 + w * (v1 - v0)
 
 
 def match_frames(stamps_ns, grid_ns: np.ndarray, max_age_s: float, stream: str = "") -> FrameMatch:

@@ -119,100 +119,115 @@ def write(
         return _write(out, plan_info, rows, executor, workers, on_episode, (data_mb, video_mb))
 
 
-def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteResult:
-    contract_path, contract_sha = plan_info["contract_path"], plan_info["contract_sha256"]
-    lc = pinned_contract(contract_path, contract_sha)
-    fps = lc.contract.source.control_hz
-    refs = None  # listed only when an episode has to be staged
-    staged: dict[str, object] = {}  # uid -> DoneRecord
-    fresh: set[str] = set()
-    unreadable: list[str] = []
+class _Stager:
+    """Stages episodes for one run of pass 2, remembering what is staged and verified, which episodes this
+    run staged itself, and which sources changed since pass 1. Called with placements (and the video keys
+    to encode per uid, or None: any staging that verifies will do); returns the episodes that failed."""
 
-    pinned = {r["episode_uid"]: r.get("source_sha256") for r in rows}
-    changed: dict[str, str | None] = {}  # source -> why it is not pass 1's file (None: unchanged)
+    def __init__(self, out: Path, plan_info: dict, rows: list[dict], lc, executor, workers, on_episode):
+        self.out, self.plan_info, self.lc = out, plan_info, lc
+        self.executor, self.workers, self.on_episode = executor, workers, on_episode
+        self.staged: dict[str, object] = {}  # uid -> DoneRecord
+        self.fresh: set[str] = set()  # uids staged by this run
+        self.refs = None  # listed only when an episode has to be staged
+        self.pinned = {r["episode_uid"]: r.get("source_sha256") for r in rows}
+        self.changed: dict[str, str | None] = {}  # source -> why it is not pass 1's file (None: unchanged)
 
-    def stage(placements: list[Placement], encode: dict[str, set[str]] | None = None) -> list[Unreadable]:
-        """`encode`: uid -> video keys to encode rather than copy; None (a first round): any staging that
-        verifies will do."""
-        nonlocal refs
+    def __call__(
+        self, placements: list[Placement], encode: dict[str, set[str]] | None = None
+    ) -> list[Unreadable]:
         todo, failed = [], []
         for p in placements:
-            rec = staged.get(p.uid)
-            if rec is None or list(rec.placement) != list(DoneRecord.key_of(p)):  # renumbered: not this one
-                rec = verified_done(out, p)
-            if rec is not None and (encode is None or staged_as(rec, encode.get(p.uid, set()))):
-                staged[p.uid] = rec
+            if self._reuse(p, encode):
                 continue
-            if p.source not in changed:
-                changed[p.source] = source_change(lc, Path(p.source), pinned.get(p.uid), executor, workers)
-            if changed[p.source] is not None:  # only this source's episodes; the others are written
+            why = self._source_changed(p)
+            if why is not None:  # only this source's episodes; the others are written
                 failed.append(
-                    Unreadable(
-                        p, f"{p.source}: episode {p.episode_key}: {changed[p.source]}", "t0_source_changed"
-                    )
+                    Unreadable(p, f"{p.source}: episode {p.episode_key}: {why}", "t0_source_changed")
                 )
                 continue
-            if refs is None:
-                sources = [Path(s) for s in plan_info["sources"]] or None
-                refs = {(str(r.source), r.episode_id): r for r in list_episodes(lc, sources).refs}
-            ref = refs.get((p.source, p.episode_key))
-            if ref is None:
-                raise OutputError(f"{p.source}: episode {p.episode_key} is no longer in the sources")
-            todo.append((ref, p))
-        threads = threads_per_unit(executor, workers, len(todo))
-        todo = [
+            todo.append((self._ref(p), p))
+        return failed + self._run(todo, encode)
+
+    def _reuse(self, p: Placement, encode: dict[str, set[str]] | None) -> bool:
+        """Whether the episode is already staged, verified, and with the videos `encode` asks for."""
+        rec = self.staged.get(p.uid)
+        if rec is None or list(rec.placement) != list(DoneRecord.key_of(p)):  # renumbered: not this one
+            rec = verified_done(self.out, p)
+        if rec is not None and (encode is None or staged_as(rec, encode.get(p.uid, set()))):
+            self.staged[p.uid] = rec
+            return True
+        return False
+
+    def _source_changed(self, p: Placement) -> str | None:
+        if p.source not in self.changed:
+            self.changed[p.source] = source_change(
+                self.lc, Path(p.source), self.pinned.get(p.uid), self.executor, self.workers
+            )
+        return self.changed[p.source]
+
+    def _ref(self, p: Placement):
+        if self.refs is None:
+            sources = [Path(s) for s in self.plan_info["sources"]] or None
+            self.refs = {(str(r.source), r.episode_id): r for r in list_episodes(self.lc, sources).refs}
+        ref = self.refs.get((p.source, p.episode_key))
+        if ref is None:
+            raise OutputError(f"{p.source}: episode {p.episode_key} is no longer in the sources")
+        return ref
+
+    def _run(self, todo: list, encode: dict[str, set[str]] | None) -> list[Unreadable]:
+        """Stage the episodes on the executor; the ones that fail to read."""
+        threads = threads_per_unit(self.executor, self.workers, len(todo))
+        contract_path = self.plan_info["contract_path"]
+        units = [
             (
                 EpisodeUnit(
-                    str(out), contract_path, ref, p, threads, tuple(sorted((encode or {}).get(p.uid, ())))
+                    str(self.out),
+                    contract_path,
+                    ref,
+                    p,
+                    threads,
+                    tuple(sorted((encode or {}).get(p.uid, ()))),
                 ),
             )
             for ref, p in todo
         ]
-        for result in run_units(stage_episode, todo, executor, workers):
+        failed = []
+        for result in run_units(stage_episode, units, self.executor, self.workers):
             if isinstance(result, Unreadable):
                 failed.append(result)
                 continue
             uid = result.placement.uid
-            staged[uid] = result.record
-            if on_episode and uid not in fresh:  # a renumbered rewrite is not progress
-                on_episode(result.placement)
-            fresh.add(uid)
+            self.staged[uid] = result.record
+            if self.on_episode and uid not in self.fresh:  # a renumbered rewrite is not progress
+                self.on_episode(result.placement)
+            self.fresh.add(uid)
         return failed
 
+
+def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteResult:
+    contract_sha = plan_info["contract_sha256"]
+    lc = pinned_contract(plan_info["contract_path"], contract_sha)
+    stage = _Stager(out, plan_info, rows, lc, executor, workers, on_episode)
+    unreadable: list[str] = []
     placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
     final = read_final(out)
     finished = final is not None and final.get("fingerprint") == fingerprint(placements, *sizes)
     bad = damaged_files(out, final.get("files") or {}) if finished else set()
-    plan = _repair(out, bad, placements, staged, stage) if finished else None
+    plan = _repair(out, bad, placements, stage.staged, stage) if finished else None
     if plan is None:
         finished = False
         (out / fmt.FINAL).unlink(missing_ok=True)
-        encode = None
-        while True:  # once, unless a source fails to read in pass 2: then again, renumbered without it
-            failed = stage(placements, encode)
-            if not failed:
-                # then once more for the views whose episodes would mix codecs (views_to_encode)
-                asked, encode = encode, views_to_encode([staged[p.uid] for p in placements])
-                if all(staged_as(staged[p.uid], encode.get(p.uid, set())) for p in placements):
-                    break
-                if encode == asked:  # staging just ran with these: it cannot disagree with them
-                    raise OutputError(f"{out}: staged videos disagree with the codec chosen for their view")
-                continue
-            for f in failed:
-                _reject_in_pass2(
-                    next(r for r in rows if r["episode_uid"] == f.placement.uid), f.message, f.code
-                )
-                unreadable.append(f.message)
-            write_manifest(out / fmt.MANIFEST, rows)  # the decision is recorded before the rewrite
-            _update_plan_summary(out, rows)
-            placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
-        records = [staged[p.uid] for p in placements]
+        placements, tasks, tasks_of = _stage_all(
+            out, rows, contract_sha, (placements, tasks, tasks_of), stage, unreadable
+        )
+        records = [stage.staged[p.uid] for p in placements]
         plan = plan_packing(out, records, [p.length for p in placements], *sizes)
     known = {r: h for r, h in (final or {}).get("files", {}).items() if r not in bad} if finished else {}
-    shas = _pack(out, plan, fps, known, executor, workers)
-    copied = _copied_files(plan, staged, known, set((final or {}).get("copied", ())))
+    shas = _pack(out, plan, lc.contract.source.control_hz, known, executor, workers)
+    copied = _copied_files(plan, stage.staged, known, set((final or {}).get("copied", ())))
     meta_intact = finished and bool(final.get("meta")) and not damaged_files(out, final["meta"])
-    if meta_intact and not fresh:
+    if meta_intact and not stage.fresh:
         write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
     else:
         write_metadata(
@@ -222,13 +237,39 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
     remove_staging(out)
     remove_orphans(out, set(shas))
     return WriteResult(
-        written=len(fresh),
-        skipped=len(placements) - len(fresh),
+        written=len(stage.fresh),
+        skipped=len(placements) - len(stage.fresh),
         episodes=len(placements),
         frames=sum(p.length for p in placements),
         files=len(shas),
         unreadable=tuple(unreadable),
     )
+
+
+def _stage_all(
+    out: Path, rows: list[dict], contract_sha: str, listing: tuple, stage: _Stager, unreadable: list[str]
+):
+    """Every retained episode staged, once unless a source fails to read in pass 2: then it is rejected in
+    the manifest and the rest staged again, renumbered without it. (placements, tasks, tasks_of) of the
+    episodes that made it, starting from `listing`; the messages of the rejected ones go to `unreadable`."""
+    placements, tasks, tasks_of = listing
+    encode = None
+    while True:
+        failed = stage(placements, encode)
+        if not failed:
+            # then once more for the views whose episodes would mix codecs (views_to_encode)
+            asked, encode = encode, views_to_encode([stage.staged[p.uid] for p in placements])
+            if all(staged_as(stage.staged[p.uid], encode.get(p.uid, set())) for p in placements):
+                return placements, tasks, tasks_of
+            if encode == asked:  # staging just ran with these: it cannot disagree with them
+                raise OutputError(f"{out}: staged videos disagree with the codec chosen for their view")
+            continue
+        for f in failed:
+            _reject_in_pass2(next(r for r in rows if r["episode_uid"] == f.placement.uid), f.message, f.code)
+            unreadable.append(f.message)
+        write_manifest(out / fmt.MANIFEST, rows)  # the decision is recorded before the rewrite
+        _update_plan_summary(out, rows)
+        placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
 
 
 def _repair(out: Path, bad: set[str], placements: list[Placement], staged: dict, stage) -> PackPlan | None:
