@@ -77,13 +77,9 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
     on_episode() per episode written."""
     import os
 
-    from dataengine.passes.plan import plan
-    from dataengine.passes.writer import write
-
     spec, out = corpus.spec, corpus.output
-    ex = spec.executor
-    if ex.ray_address:
-        os.environ["RAY_ADDRESS"] = ex.ray_address
+    if spec.executor.ray_address:
+        os.environ["RAY_ADDRESS"] = spec.executor.ray_address
     out.mkdir(parents=True, exist_ok=True)
     before = read_state(out)
     states: dict[str, ProfileState] = {}
@@ -100,59 +96,17 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
         if name in names:
             raise EngineError(f"{corpus.path}: profile {name!r} appears twice (each contract is one profile)")
         names.append(name)
-        dataset = out / name
         sources = corpus.sources(p)
         inputs = profile_inputs(lc, sources, read_record(out, name))
         write_record(out, name, inputs)  # the hashes are cached even if this build does not finish
         old = before.get(name)
-        final = (dataset / fmt.FINAL).is_file()
+        final = (out / name / fmt.FINAL).is_file()
         if old and old["status"] == "done" and old["inputs_sha256"] == inputs.digest and final:
             states[name] = ProfileState(**old)
             if on_profile:
                 on_profile(name, "up to date", states[name].hours)
             continue
-        st = ProfileState(
-            name,
-            str(corpus.contract_path(p)),
-            str(dataset),
-            inputs.digest,
-            "failed",
-            contract_sha256=lc.sha256,
-        )
-        try:
-            if on_profile:
-                on_profile(name, "plan", 0.0)
-            s = plan(corpus.contract_path(p), dataset, sources, ex.kind, ex.workers)
-            if not s["retained"]:  # the decisions are in its manifest; an empty dataset is no profile
-                reasons = ", ".join(f"{k} x{v}" for k, v in s["rejected_by_reason"].items())
-                raise EngineError(
-                    f"no episode retained of {s['episodes']} ({reasons or 'no episode found'}); every "
-                    f"reason is in {dataset / fmt.MANIFEST}"
-                )
-            if s["contract_doubt"]:
-                raise EngineError(s["contract_doubt"])
-            if on_profile:
-                on_profile(name, "write", 0.0)
-            w = write(
-                dataset,
-                ex.kind,
-                ex.workers,
-                on_episode,
-                spec.packing.data_file_mb,
-                spec.packing.video_file_mb,
-            )
-            if on_profile:
-                on_profile(name, "validate", w.frames / lc.contract.source.control_hz / 3600)
-            valid = _validate(dataset, out / "validation" / f"{name}.json", ex.workers)
-            st.status = "done" if valid else "invalid"
-            st.error = None if valid else f"the validator failed it: {out / 'validation' / f'{name}.json'}"
-            st.episodes, st.retained, st.frames = s["episodes"], w.episodes, w.frames
-            st.hours = w.frames / lc.contract.source.control_hz / 3600
-        except EngineError as e:  # this profile's failure is recorded; the others go on
-            st.error = str(e).splitlines()[0]
-            if on_profile:
-                on_profile(name, "failed", 0.0)
-        states[name] = st
+        states[name] = _build_profile(corpus, p, lc, name, inputs.digest, sources, on_profile, on_episode)
         _write_state(
             out,
             corpus,
@@ -166,6 +120,53 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
     _report(out, good, result.mixture)
     result.ok = all(s.status == "done" for s in states.values()) and result.mixture_error is None
     return result
+
+
+def _build_profile(
+    corpus: LoadedCorpus, p: ProfileSpec, lc, name: str, digest: str, sources, on_profile, on_episode
+) -> ProfileState:
+    """One profile planned, written and validated into OUTPUT/<name>; a failure is recorded in its
+    state (status failed, the error's first line) so that the other profiles go on."""
+    from dataengine.passes.plan import plan
+    from dataengine.passes.writer import write
+
+    spec, out = corpus.spec, corpus.output
+    ex = spec.executor
+    dataset = out / name
+    st = ProfileState(
+        name, str(corpus.contract_path(p)), str(dataset), digest, "failed", contract_sha256=lc.sha256
+    )
+    try:
+        if on_profile:
+            on_profile(name, "plan", 0.0)
+        s = plan(corpus.contract_path(p), dataset, sources, ex.kind, ex.workers)
+        if not s["retained"]:  # the decisions are in its manifest; an empty dataset is no profile
+            reasons = ", ".join(f"{k} x{v}" for k, v in s["rejected_by_reason"].items())
+            raise EngineError(
+                f"no episode retained of {s['episodes']} ({reasons or 'no episode found'}); every "
+                f"reason is in {dataset / fmt.MANIFEST}"
+            )
+        if s["contract_doubt"]:
+            raise EngineError(s["contract_doubt"])
+        if on_profile:
+            on_profile(name, "write", 0.0)
+        w = write(
+            dataset, ex.kind, ex.workers, on_episode, spec.packing.data_file_mb, spec.packing.video_file_mb
+        )
+        hours = w.frames / lc.contract.source.control_hz / 3600
+        if on_profile:
+            on_profile(name, "validate", hours)
+        report = out / "validation" / f"{name}.json"
+        valid = _validate(dataset, report, ex.workers)
+        st.status = "done" if valid else "invalid"
+        st.error = None if valid else f"the validator failed it: {report}"
+        st.episodes, st.retained, st.frames = s["episodes"], w.episodes, w.frames
+        st.hours = hours
+    except EngineError as e:
+        st.error = str(e).splitlines()[0]
+        if on_profile:
+            on_profile(name, "failed", 0.0)
+    return st
 
 
 def _validate(dataset: Path, report: Path, workers: int | None) -> bool:

@@ -302,17 +302,11 @@ def build(
         profiles.append(p)
     mixture = None
     if mixture_file is not None:
-        try:
-            mixture = json.loads(Path(mixture_file).read_text())
-        except (OSError, ValueError) as e:
-            raise EngineError(f"{mixture_file}: cannot read the mixture ({e})") from None
+        mixture = _read_report(mixture_file, "the mixture")
         _same_datasets(mixture_file, [q.get("dataset", "") for q in mixture.get("profiles", [])], datasets)
     validation = None
     if validation_file is not None:
-        try:
-            validation = json.loads(Path(validation_file).read_text())
-        except (OSError, ValueError) as e:
-            raise EngineError(f"{validation_file}: cannot read the validator report ({e})") from None
+        validation = _read_report(validation_file, "the validator report")
         _same_datasets(validation_file, validation.get("datasets", []), datasets)
     out.mkdir(parents=True, exist_ok=True)  # only once every input has been read
     _hours_and_mixture(profiles, mixture, out)
@@ -324,6 +318,28 @@ def build(
         if png is not None:
             write_bytes(out / png[0], png[1])
         dists.append((p.name, png[0] if png else None))
+    parts = _overview_html(profiles, mixture)
+    for name, img in dists:
+        parts.append(
+            f"<img src='{img}' alt='distributions {html.escape(name)}'>"
+            if img
+            else f"<p>{name}: no frames</p>"
+        )
+    parts += _validation_html(validation)
+    page = f"<!doctype html><html><head><meta charset='utf-8'><title>MM-ABC corpus report</title><style>{CSS}</style></head><body>{''.join(parts)}</body></html>\n"
+    write_text(out / "index.html", page)
+    return out / "index.html"
+
+
+def _read_report(file: Path, what: str) -> dict:
+    try:
+        return json.loads(Path(file).read_text())
+    except (OSError, ValueError) as e:
+        raise EngineError(f"{file}: cannot read {what} ({e})") from None
+
+
+def _overview_html(profiles: list, mixture: dict | None) -> list[str]:
+    """The page up to the distributions: totals, one row per profile, embodiments, the figures' headings."""
     probs = {q["profile"]: q for q in (mixture or {}).get("profiles", [])}
     total_h = sum(p.hours for p in profiles)
     rows = [
@@ -342,7 +358,7 @@ def build(
         ]
         for p in profiles
     ]
-    parts = [
+    return [
         f"<h1>MM-ABC corpus report</h1><p>{len(profiles)} profile(s), {total_h:.4f} cleaned hours, "
         f"{sum(p.frames for p in profiles)} frames, {sum(p.retained for p in profiles)} retained and "
         f"{sum(p.rejected for p in profiles)} rejected episodes.</p>",
@@ -370,28 +386,24 @@ def build(
         "<h2>Trims and control rates</h2><img src='trims_rates.png' alt='trims and rates'>",
         "<h2>Distributions of the unmasked slots</h2>",
     ]
-    for name, img in dists:
-        parts.append(
-            f"<img src='{img}' alt='distributions {html.escape(name)}'>"
-            if img
-            else f"<p>{name}: no frames</p>"
-        )
-    parts.append("<h2>Validation</h2>")
-    if validation:
-        ok = validation.get("ok")
-        parts.append(
-            f"<p class='{'ok' if ok else 'bad'}'>{'valid' if ok else 'INVALID'}</p>"
-            + _table(
-                ["check", "checked", "failed", "status"],
-                [[c, v["checked"], v["failed"], v["status"]] for c, v in validation["checks"].items()],
-            )
-        )
-        for f in validation.get("failures", [])[:50]:
-            parts.append(
-                f"<p class='bad'>{html.escape(f['check'])}: episode {f['episode']}: {html.escape(f['where'])}</p>"
-            )
-    else:
+
+
+def _validation_html(validation: dict | None) -> list[str]:
+    """The validator's verdict, its checks and its first failures, or a note that none was given."""
+    parts = ["<h2>Validation</h2>"]
+    if not validation:
         parts.append("<p class='muted'>no validator report given (--validation report.json)</p>")
-    page = f"<!doctype html><html><head><meta charset='utf-8'><title>MM-ABC corpus report</title><style>{CSS}</style></head><body>{''.join(parts)}</body></html>\n"
-    write_text(out / "index.html", page)
-    return out / "index.html"
+        return parts
+    ok = validation.get("ok")
+    parts.append(
+        f"<p class='{'ok' if ok else 'bad'}'>{'valid' if ok else 'INVALID'}</p>"
+        + _table(
+            ["check", "checked", "failed", "status"],
+            [[c, v["checked"], v["failed"], v["status"]] for c, v in validation["checks"].items()],
+        )
+    )
+    for f in validation.get("failures", [])[:50]:
+        parts.append(
+            f"<p class='bad'>{html.escape(f['check'])}: episode {f['episode']}: {html.escape(f['where'])}</p>"
+        )
+    return parts

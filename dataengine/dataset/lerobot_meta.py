@@ -76,21 +76,43 @@ def write_metadata(
 
     c = lc.contract
     lay = canonical_layout()
-    fps = c.source.control_hz
+    videos = _video_features(out, plan, copied)
+    ep_rows = _episode_rows(placements, plan, tasks_of, c.source.control_hz)
+    info = _info(c, lay, ep_rows, len(tasks), sizes, videos)
+    write_text(out / fmt.INFO, json.dumps(info, indent=4) + "\n")
+    _write_episodes(out, ep_rows)
+    buf = io.BytesIO()
+    pq.write_table(tasks_table(tasks), buf)
+    write_bytes(out / fmt.TASKS, buf.getvalue())
+    canonical = {"layout": lay.to_dict(), "profiles": {c.name: _profile(c, lay, _copy_urdf(out, lc))}}
+    write_text(out / fmt.CANONICAL, json.dumps(canonical, indent=1) + "\n")
+    write_text(out / fmt.CONTRACT, lc.text)
+    write_text(out / fmt.CONTRACT_SHA, lc.sha256 + "\n")
+    compute_stats(out, executor=executor, workers=workers)  # from the parquet just written, never from memory
+    write_outputs(out, placements, plan, shas, manifest_rows)
+
+
+def _video_features(out: Path, plan: PackPlan, copied: set[str]) -> dict[str, dict]:
+    """Each view's shape from its first packed file, and what every file holds."""
     videos: dict[str, dict] = {}
-    for f in plan.files:  # each view's shape from its first packed file, and what every file holds
+    for f in plan.files:
         if f.key == "data":
             continue
         s = probe(out / f.rel)
         v = videos.setdefault(f.key, {"shape": [s.height, s.width, 3], "files": {}})
         v["files"][f.rel] = fmt.file_facts(s.codec, s.pix_fmt, f.rel in copied)
-    ep_rows = _episode_rows(placements, plan, tasks_of, fps)
-    info = {
+    return videos
+
+
+def _info(c, lay, ep_rows: list[dict], n_tasks: int, sizes: tuple[float, float], videos: dict) -> dict:
+    """LeRobot v3's info.json."""
+    fps = c.source.control_hz
+    return {
         "codebase_version": fmt.CODEBASE_VERSION,
         "robot_type": c.source.robot.name,
         "total_episodes": len(ep_rows),
         "total_frames": sum(e["length"] for e in ep_rows),
-        "total_tasks": len(tasks),
+        "total_tasks": n_tasks,
         "chunks_size": fmt.CHUNKS_SIZE,
         "data_files_size_in_mb": sizes[0],
         "video_files_size_in_mb": sizes[1],
@@ -100,45 +122,35 @@ def write_metadata(
         "video_path": fmt.VIDEO_PATH if videos else None,
         "features": fmt.features(lay.dims, lay.slot_names(), videos, fps),
     }
-    write_text(out / fmt.INFO, json.dumps(info, indent=4) + "\n")
-    _write_episodes(out, ep_rows)
-    buf = io.BytesIO()
-    pq.write_table(tasks_table(tasks), buf)
-    write_bytes(out / fmt.TASKS, buf.getvalue())
+
+
+def _copy_urdf(out: Path, lc) -> dict | None:
+    """A copy of the robot description keeps the dataset self-describing; where it is and what it was."""
+    robot = lc.contract.source.robot
+    if not robot.urdf:
+        return None
+    src = resolve_urdf(robot.urdf, lc.base_dir)
+    write_bytes(out / fmt.ROBOT_URDF, src.read_bytes())
+    return {"file": fmt.ROBOT_URDF, "source": robot.urdf, "sha256": sha256_file(out / fmt.ROBOT_URDF)}
+
+
+def _profile(c, lay, urdf: dict | None) -> dict:
+    """canonical.json's entry for this source: its robot, masks, control and thresholds."""
     smask, amask = profile_masks(c, lay)
-    urdf = None
-    if c.source.robot.urdf:  # a copy of the robot description keeps the dataset self-describing
-        src = resolve_urdf(c.source.robot.urdf, lc.base_dir)
-        write_bytes(out / fmt.ROBOT_URDF, src.read_bytes())
-        urdf = {
-            "file": fmt.ROBOT_URDF,
-            "source": c.source.robot.urdf,
-            "sha256": sha256_file(out / fmt.ROBOT_URDF),
-        }
-    canonical = {
-        "layout": lay.to_dict(),
-        "profiles": {
-            c.name: {
-                "embodiment": c.source.robot.embodiment,
-                "robot": {
-                    "name": c.source.robot.name,
-                    "arms": c.source.robot.arms,
-                    "base": c.source.robot.base,
-                },
-                "state_mask": smask.tolist(),
-                "action_mask": amask.tolist(),
-                "control": c.control.model_dump(),
-                "control_hz": fps,
-                "thresholds": c.tiers.model_dump(),
-                "urdf": urdf,
-            }
+    return {
+        "embodiment": c.source.robot.embodiment,
+        "robot": {
+            "name": c.source.robot.name,
+            "arms": c.source.robot.arms,
+            "base": c.source.robot.base,
         },
+        "state_mask": smask.tolist(),
+        "action_mask": amask.tolist(),
+        "control": c.control.model_dump(),
+        "control_hz": c.source.control_hz,
+        "thresholds": c.tiers.model_dump(),
+        "urdf": urdf,
     }
-    write_text(out / fmt.CANONICAL, json.dumps(canonical, indent=1) + "\n")
-    write_text(out / fmt.CONTRACT, lc.text)
-    write_text(out / fmt.CONTRACT_SHA, lc.sha256 + "\n")
-    compute_stats(out, executor=executor, workers=workers)  # from the parquet just written, never from memory
-    write_outputs(out, placements, plan, shas, manifest_rows)
 
 
 def write_outputs(

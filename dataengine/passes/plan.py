@@ -165,54 +165,16 @@ def plan(
     if not listing.refs and listing.problems:  # nothing to decide: the sources themselves are bad
         raise EngineError(str(listing.problems[0]))
     if not follow_symlinks:
-        for s in sorted({Path(r.source) for r in listing.refs}):
-            outside = links_outside(s)
-            if outside:
-                link, target = outside[0]
-                raise EngineError(
-                    f"{link}: a symlink to {target}, outside the source {s}; pass --follow-symlinks to read it"
-                )
+        _refuse_links_outside(listing)
     notes = fk_notes(lc)  # contract-wide, so said once here rather than per episode
-    # every source file hashed (cached by size and mtime), and the pin checked, before any decision
-    sources_of = sorted({Path(r.source) for r in listing.refs})
-    planned = sorted({f for s in sources_of for f in files_of(s)})
-    if sources:
-        pinned_files: list[Path] | None = None  # sources given on the command line: not the pinned set
-    else:
-        pinned_files = sorted({f for s in resolve_files(lc) for f in files_of(s)})
-    cache = read_cache(cache_path(lc.path))
-    hashes = hash_files(sorted(set(planned) | set(pinned_files or [])), cache, executor, workers)
-    by_path = {h.path: h for h in hashes}
-    if pinned_files is not None:
-        check_pin(lc.path, lc.contract.source.sha256, [by_path[str(f)] for f in pinned_files])
-    elif lc.contract.source.sha256:
-        notes.append("sources given on the command line: source.sha256 (the contract's pin) not checked")
-    source_sha = {str(s): source_sha256(s, by_path) for s in sources_of}
+    hashes, source_sha = _hash_sources(lc, listing, sources, executor, workers, notes)
     if on_listed:
         on_listed(len(listing.refs))
     with DirectoryLock(out):
         clean_temporaries(out)  # what a killed plan or write left under temporary names
         check_shared_output(out, executor, workers)
         write_cache(cache_path(lc.path), hashes)
-        units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
-        acc, rates, clipped = PlanSummary(), StreamRates(lc), SaturationNote()
-        first_of: dict[str, tuple[str, str]] = {}  # content sha256 -> the first episode that has it
-        with ManifestWriter(out / fmt.MANIFEST) as manifest:
-            for row in (r for rows in run_units(plan_unit, units, executor, workers) for r in rows):
-                row["source_sha256"] = source_sha[row["source"]]
-                digest = row.get("content_sha256")
-                if row["status"] == "retained" and digest:  # listing order: the first copy stays
-                    if digest in first_of:
-                        reject_duplicate(row, first_of[digest])
-                    else:
-                        first_of[digest] = (row["source"], row["episode_key"])
-                manifest.add(row)
-                acc.add(row)
-                rates.add(row)
-                rates.add_offset(row)
-                clipped.add(row)
-                if on_row:
-                    on_row(row)
+        acc, rates, clipped = _decide_all(out, lc, listing, source_sha, executor, workers, on_row)
         s = acc.as_dict()
         s["problems"] = notes + rates.notes() + clipped.notes() + [str(p) for p in listing.problems]
         s["contract"] = {"path": str(lc.path.resolve()), "sha256": lc.sha256, "name": lc.contract.name}
@@ -232,3 +194,59 @@ def plan(
             + "\n",
         )
     return s
+
+
+def _refuse_links_outside(listing) -> None:
+    for s in sorted({Path(r.source) for r in listing.refs}):
+        outside = links_outside(s)
+        if outside:
+            link, target = outside[0]
+            raise EngineError(
+                f"{link}: a symlink to {target}, outside the source {s}; pass --follow-symlinks to read it"
+            )
+
+
+def _hash_sources(lc: LoadedContract, listing, sources, executor, workers, notes: list[str]):
+    """Every source file hashed (cached by size and mtime), and the contract's pin checked, before any
+    decision: (the hashes, source -> its sha256). A pin left unchecked is said in `notes`."""
+    sources_of = sorted({Path(r.source) for r in listing.refs})
+    planned = sorted({f for s in sources_of for f in files_of(s)})
+    if sources:
+        pinned_files: list[Path] | None = None  # sources given on the command line: not the pinned set
+    else:
+        pinned_files = sorted({f for s in resolve_files(lc) for f in files_of(s)})
+    cache = read_cache(cache_path(lc.path))
+    hashes = hash_files(sorted(set(planned) | set(pinned_files or [])), cache, executor, workers)
+    by_path = {h.path: h for h in hashes}
+    if pinned_files is not None:
+        check_pin(lc.path, lc.contract.source.sha256, [by_path[str(f)] for f in pinned_files])
+    elif lc.contract.source.sha256:
+        notes.append("sources given on the command line: source.sha256 (the contract's pin) not checked")
+    return hashes, {str(s): source_sha256(s, by_path) for s in sources_of}
+
+
+def _decide_all(
+    out: Path, lc: LoadedContract, listing, source_sha: dict[str, str], executor, workers, on_row
+):
+    """Every episode decided on the executor, its rows streamed into the manifest (a later copy of a
+    retained episode's content rejected as a duplicate) and into the summaries said once per plan."""
+    units = ((PlanUnit(str(lc.path.resolve()), lc.sha256, ref),) for ref in listing.refs)
+    acc, rates, clipped = PlanSummary(), StreamRates(lc), SaturationNote()
+    first_of: dict[str, tuple[str, str]] = {}  # content sha256 -> the first episode that has it
+    with ManifestWriter(out / fmt.MANIFEST) as manifest:
+        for row in (r for rows in run_units(plan_unit, units, executor, workers) for r in rows):
+            row["source_sha256"] = source_sha[row["source"]]
+            digest = row.get("content_sha256")
+            if row["status"] == "retained" and digest:  # listing order: the first copy stays
+                if digest in first_of:
+                    reject_duplicate(row, first_of[digest])
+                else:
+                    first_of[digest] = (row["source"], row["episode_key"])
+            manifest.add(row)
+            acc.add(row)
+            rates.add(row)
+            rates.add_offset(row)
+            clipped.add(row)
+            if on_row:
+                on_row(row)
+    return acc, rates, clipped
