@@ -9,6 +9,9 @@ the control mode: only the supervised representation is kept.
 
 Nothing is filled: a frame whose inputs were invalid in sync is marked in `defect` with the field that
 caused it, and its values are NaN.
+
+Each field kind of the contract has one handler (`CANON_HANDLERS`) and its slots (`FIELD_SLOTS`); a kind
+without them is refused by name, never skipped.
 """
 
 from __future__ import annotations
