@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import av
 
+from .registry import check
 from .report import Failure, Report
 
 # container tags and encoder spellings PyAV does not resolve to a codec
@@ -46,6 +47,7 @@ def declared(feature: dict) -> tuple[str | None, str]:
     return None, ""
 
 
+@check("video.codec", level="file", reads="each video file's stream, info.json's video.codec")
 def judge(dataset: str, key: str, feature: dict, seen: dict[str, str], rep: Report, warn: bool) -> None:
     """One finding per codec that disagrees with info.json, naming its files (not one per episode).
 

@@ -15,6 +15,7 @@ from .dataset import Dataset, load
 from .episode import Context, check_episode, file_hash
 from .files import check_duplicates, check_video_files, data_file_offsets
 from .pools import pool_context
+from .registry import OURS, check
 from .report import Failure, Report
 from .tiers_view import thresholds_of
 
@@ -28,6 +29,7 @@ SCALARS = {
 }
 
 
+@check("schema.info", level="dataset", kinds=(OURS,), reads="meta/info.json, the layout's dims")
 def _check_info(ds: Dataset, rep: Report, dims: int) -> bool:
     def fail(where, expected, actual):
         rep.fail(Failure("schema.info", ds.name, None, f"meta/info.json {where}", str(expected), str(actual)))
@@ -69,6 +71,7 @@ def _check_info(ds: Dataset, rep: Report, dims: int) -> bool:
     return rep.tallies["schema.info"].failed == before
 
 
+@check("schema.counts", level="dataset", kinds=(OURS,), reads="meta/info.json totals, the episodes metadata")
 def _check_counts(ds: Dataset, rep: Report) -> None:
     def fail(where, expected, actual):
         rep.fail(Failure("schema.counts", ds.name, None, where, str(expected), str(actual)))
@@ -96,6 +99,12 @@ def _check_counts(ds: Dataset, rep: Report) -> None:
         start += int(e["length"])
 
 
+@check(
+    "manifest.episodes",
+    level="dataset",
+    kinds=(OURS,),
+    reads="meta/manifest.parquet, the episodes, data/ and videos/",
+)
 def _check_manifest(ds: Dataset, rep: Report) -> dict[int, dict]:
     """Retained rows vs episodes on disk; returns retained rows by episode_index."""
 
@@ -145,6 +154,9 @@ def _check_manifest(ds: Dataset, rep: Report) -> dict[int, dict]:
     return by_index
 
 
+@check(
+    "manifest.sha256", level="dataset", kinds=(OURS,), reads="the manifest's outputs, every file they name"
+)
 def _check_hashes(
     ds: Dataset, rows: dict[int, dict], episodes: list[dict], rep: Report, workers: int
 ) -> None:
@@ -262,12 +274,7 @@ def validate_dataset(
         return generic.validate(Path(root), sample, workers, seed, allow_empty, state_keys, action_keys)
     i, n = shard or (0, 1)
     rep = Report(datasets=[str(Path(root).resolve())])  # absolute: read from anywhere
-    for flag, given, ours in (
-        ("--state-key", state_keys, "observation.state"),
-        ("--action-key", action_keys, "action"),
-    ):
-        if given and list(given) != [ours]:
-            rep.note(f"{Path(root).name}: {flag} not used: a dataset of this engine keeps it in {ours}")
+    _note_unused_keys(rep, Path(root), state_keys, action_keys)
     rep.skip("time.sync", "engine datasets: time.timestamp checks each timestamp exactly")
     rep.skip("values.constant", "engine datasets: the masks say which channels exist")
     meta = rep if i == 0 else Report()  # dataset-level findings belong to shard 0 alone
@@ -281,19 +288,7 @@ def validate_dataset(
     if not _check_info(ds, meta, dims):
         return _as_partial(rep, shard, None, True, ds) if shard else rep
     _check_counts(ds, meta)
-    meta.ran("dataset.empty")
-    if not ds.episodes and not allow_empty:  # a CI job must not go green with no data
-        meta.fail(
-            Failure(
-                "dataset.empty",
-                ds.name,
-                None,
-                "meta/episodes",
-                "at least one episode",
-                "0",
-                "every source episode was rejected: see meta/manifest.parquet; --allow-empty accepts it",
-            )
-        )
+    _check_not_empty(ds, meta, allow_empty)
     rows = _check_manifest(ds, meta) if ds.manifest is not None else {}
     first_row = data_file_offsets(ds, meta)
     check_video_files(ds, meta)
@@ -307,6 +302,43 @@ def validate_dataset(
         _check_hashes(ds, rows, eps, rep, workers)
     mine = [e for e in eps if int(e["episode_index"]) % n == i]
     units = [(ctx, _with_masked(e, rows), first_row.get(int(e["episode_index"]), 0)) for e in mine]
+    total, complete = _check_episodes(rep, units, workers)
+    if shard is not None:
+        return _as_partial(rep, shard, total, complete, ds)
+    check_duplicates(ds, rep)
+    _judge_stats(ds, rep, total, complete)
+    return rep
+
+
+def _note_unused_keys(rep: Report, root: Path, state_keys, action_keys) -> None:
+    for flag, given, ours in (
+        ("--state-key", state_keys, "observation.state"),
+        ("--action-key", action_keys, "action"),
+    ):
+        if given and list(given) != [ours]:
+            rep.note(f"{root.name}: {flag} not used: a dataset of this engine keeps it in {ours}")
+
+
+@check("dataset.empty", level="dataset", kinds=(OURS,), reads="the episodes metadata")
+def _check_not_empty(ds: Dataset, rep: Report, allow_empty: bool) -> None:
+    rep.ran("dataset.empty")
+    if not ds.episodes and not allow_empty:  # a CI job must not go green with no data
+        rep.fail(
+            Failure(
+                "dataset.empty",
+                ds.name,
+                None,
+                "meta/episodes",
+                "at least one episode",
+                "0",
+                "every source episode was rejected: see meta/manifest.parquet; --allow-empty accepts it",
+            )
+        )
+
+
+def _check_episodes(rep: Report, units: list, workers: int):
+    """Every episode's checks (validator.episode), in workers; their reports merged into `rep`. Returns
+    the merged partial statistics, and whether every episode's rows read."""
     if workers > 1 and len(units) > 1:  # forkserver: forking a process that already runs threads can hang
         with ProcessPoolExecutor(min(workers, len(units)), mp_context=pool_context()) as pool:
             results = list(pool.map(_run_episode, units))
@@ -320,13 +352,12 @@ def validate_dataset(
             complete = False
         else:
             total = partial if total is None else total.merge(partial)
-    if shard is not None:
-        return _as_partial(rep, shard, total, complete, ds)
-    check_duplicates(ds, rep)
-    _judge_stats(ds, rep, total, complete)
-    return rep
+    return total, complete
 
 
+@check(
+    "stats.match", level="dataset", kinds=(OURS,), reads="meta/stats.json, every episode's partial statistics"
+)
 def _judge_stats(ds, rep: Report, total, complete: bool) -> None:
     if rep.sampled:
         rep.skip("stats.match", "needs every episode (run without --sample)")

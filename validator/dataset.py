@@ -9,6 +9,7 @@ from pathlib import Path
 import pyarrow.parquet as pq
 import yaml
 
+from .registry import OURS, check
 from .report import Failure
 
 EPISODES_DIR = "meta/episodes"  # chunk-XXX/file-YYY.parquet, as many as the dataset has
@@ -78,6 +79,7 @@ def _episodes(path: Path) -> list[dict]:
 _YAML_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+@check("meta.files", level="dataset", kinds=(OURS,), reads="every meta/ file of ours")
 def load(root: Path) -> Dataset:
     ds = Dataset(Path(root))
     readers = {

@@ -5,10 +5,12 @@ episodes (the engine's datasets and foreign LeRobot ones alike)."""
 from __future__ import annotations
 
 from . import codec
+from .registry import check
 from .report import Failure, Report, ranges
 from .video import PTS_TOL_S
 
 
+@check("schema.counts", level="file", reads="each data file's row count, its episodes' lengths")
 def data_file_offsets(ds, rep: Report) -> dict[int, int]:
     """Episodes share data files (LeRobot v3 packing): each file holds its episodes' rows, in episode order.
     Returns each episode's first row inside its file."""
@@ -76,32 +78,41 @@ def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
                 n = None  # video.open reports it, per episode
             holds = n is not None and n in (0, frames)  # 0: the container does not say; the decode checks
             slack += _check_span(ds, rep, key, rel, members, foreign and holds)
-            if n is None:
-                continue
-            rep.ran("video.frames")
-            if n and n != frames:
-                rep.fail(
-                    Failure("video.frames", ds.name, None, rel, f"{frames} frames (its episodes)", f"{n}")
-                )
+            if n is not None:
+                _check_file_frames(ds, rep, rel, n, frames)
         if slack:
-            ks = [k for k, _ in slack]
-            side = {True: "short", False: "long"}
-            off = {side[d < 0] for _, d in slack}
-            rep.warn(
-                Failure(
-                    "video.span",
-                    ds.name,
-                    ks[0] if len(ks) == 1 else None,
-                    f"meta/episodes videos/{key}/to_timestamp",
-                    "from_timestamp + length / fps",
-                    f"up to one frame {' or '.join(sorted(off))} for episodes {ranges(ks)}",
-                    "LeRobot's loader seeks from from_timestamp and never reads to_timestamp; "
-                    "the files hold their episodes' frames",
-                )
-            )
+            _warn_slack(ds, rep, key, slack)
         codec.judge(ds.name, key, feats[key], codecs, rep, warn=foreign)
 
 
+@check("video.frames", level="file", reads="each video file's frame count, its episodes' lengths")
+def _check_file_frames(ds, rep: Report, rel: str, n: int, frames: int) -> None:
+    """The file holds its episodes' frames (n = 0: the container does not say; the decode checks)."""
+    rep.ran("video.frames")
+    if n and n != frames:
+        rep.fail(Failure("video.frames", ds.name, None, rel, f"{frames} frames (its episodes)", f"{n}"))
+
+
+def _warn_slack(ds, rep: Report, key: str, slack: list[tuple[int, float]]) -> None:
+    """One warning for every foreign episode whose to_timestamp is up to a frame off."""
+    ks = [k for k, _ in slack]
+    side = {True: "short", False: "long"}
+    off = {side[d < 0] for _, d in slack}
+    rep.warn(
+        Failure(
+            "video.span",
+            ds.name,
+            ks[0] if len(ks) == 1 else None,
+            f"meta/episodes videos/{key}/to_timestamp",
+            "from_timestamp + length / fps",
+            f"up to one frame {' or '.join(sorted(off))} for episodes {ranges(ks)}",
+            "LeRobot's loader seeks from from_timestamp and never reads to_timestamp; "
+            "the files hold their episodes' frames",
+        )
+    )
+
+
+@check("video.span", level="file", reads="the episodes' from/to timestamps in each video file")
 def _check_span(
     ds, rep: Report, key: str, rel: str, members: list[dict], lenient: bool
 ) -> list[tuple[int, float]]:
@@ -132,6 +143,7 @@ def _check_span(
     return slack
 
 
+@check("values.duplicate_episode", level="dataset", reads="every episode's digest")
 def check_duplicates(ds, rep: Report) -> None:
     """Two episodes with byte-identical state and action: one source episode listed twice, or a copy."""
     rep.ran("values.duplicate_episode", max(len(rep.digests), 1))

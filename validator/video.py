@@ -1,15 +1,18 @@
 """Video checks of one episode and view: open, count, presentation times, resolution, seeking and (for
-synthetic sources) the picture content. Each file is decoded once, front to back; seeks come after."""
+synthetic sources) the picture content. Each file is decoded once, front to back (`Decoded`); the checks
+registered at the `video` level judge that pass, in order; seeks come after."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import av
 import numpy as np
 
 from . import codec, pattern
+from .registry import OURS, check, checks, run
 from .report import Failure
 
 SEEKS = 3  # random frames per episode and view
@@ -26,6 +29,60 @@ class VideoResult:
     failures: list[Failure] = field(default_factory=list)
     codes: np.ndarray | None = None  # synthetic: the code of every frame
     codec: str | None = None  # what the file holds (FFmpeg's name), for the caller to judge
+
+
+@dataclass
+class Decoded:
+    """What one pass over an episode's frames found: the first of each kind of defect, and what the later
+    checks compare with (thumbnails, the pictures at the seek targets, the synthetic codes)."""
+
+    n: int = 0
+    error: str | None = None  # why decoding stopped early
+    not_key: float | None = None  # the first frame's time, when it is no keyframe
+    bad_pts: tuple | None = None  # (frame, expected s, got s)
+    bad_res: tuple | None = None  # (frame, declared (h, w), decoded (h, w))
+    bad_tint: tuple | None = None  # synthetic: (frame, the view its tint says)
+    black: tuple | None = None  # (frame, max luma, luma std)
+    codes: list[int] = field(default_factory=list)
+    thumbs: list[np.ndarray] = field(default_factory=list)
+    signatures: dict[int, np.ndarray] = field(default_factory=dict)
+
+
+@dataclass
+class VideoRun:
+    """One episode and view: the file, what it must hold, and the checks' findings."""
+
+    path: Path
+    rel: str
+    view: str
+    rows: int
+    fps: float
+    from_ts: float
+    shape: tuple[int, int] | None
+    synthetic: bool
+    rng: np.random.Generator  # the episode's, shared by its views in turn
+    dataset: str
+    episode: int
+    moving: np.ndarray | None  # (rows - 1,) bool: the state changes between rows k and k+1
+    res: VideoResult = field(default_factory=VideoResult)
+    container: av.container.InputContainer | None = None
+    targets: list[int] = field(default_factory=list)  # the frames seeking must reproduce
+
+    @property
+    def stream(self):
+        return self.container.streams.video[0]
+
+    def ran(self, check: str) -> None:
+        self.res.checked[check] = self.res.checked.get(check, 0) + 1
+
+    def fail(self, check: str, where: str, expected, actual, message: str = "") -> None:
+        self.res.failures.append(
+            Failure(check, self.dataset, self.episode, where, str(expected), str(actual), message)
+        )
+
+    @cached_property
+    def decoded(self) -> Decoded:
+        return _decode(self)
 
 
 def _signature(frame) -> np.ndarray:
@@ -45,135 +102,181 @@ def check_video(
     dataset: str,
     episode: int,
     moving: np.ndarray | None = None,  # (rows - 1,) bool: the state changes between rows k and k+1
+    kind: str = OURS,
 ) -> VideoResult:
-    res = VideoResult()
-
-    def ran(check: str) -> None:
-        res.checked[check] = res.checked.get(check, 0) + 1
-
-    def fail(check: str, where: str, expected, actual, message: str = "") -> None:
-        res.failures.append(Failure(check, dataset, episode, where, str(expected), str(actual), message))
-
-    ran("video.open")
+    v = VideoRun(path, rel, view, rows, fps, from_ts, shape, synthetic, rng, dataset, episode, moving)
     try:
-        container = av.open(str(path))
+        run(checks("video", kind), v)
+    finally:
+        if v.container is not None:
+            v.container.close()
+    return v.res
+
+
+def _decode(v: VideoRun) -> Decoded:
+    """Every frame of the episode, once: a packed file from the episode's first frame (a keyframe) to the
+    next episode's."""
+    d = Decoded()
+    container, stream = v.container, v.stream
+    end = v.from_ts + v.rows / v.fps - PTS_TOL_S  # the next episode of a packed file starts here
+    try:
+        if v.from_ts > 0:  # a packed file: start at the episode's first frame, a keyframe
+            container.seek(int(round(v.from_ts / stream.time_base)), stream=stream, backward=True)
+        for frame in container.decode(stream):
+            t = float(frame.time) if frame.time is not None else float("nan")
+            if t < v.from_ts - PTS_TOL_S:
+                continue  # an earlier episode's frame, decoded on the way from the keyframe
+            if t >= end and d.n > 0:
+                break
+            _look_at(v, d, frame, t)
+            d.n += 1
+    except Exception as e:  # a truncated or corrupt file stops decoding
+        d.error = f"decoding stopped after {d.n} frames: {type(e).__name__}: {e}"
+    return d
+
+
+def _look_at(v: VideoRun, d: Decoded, frame, t: float) -> None:
+    """Frame d.n of the episode, presented at t: the first defect of each kind, and what later checks need."""
+    n = d.n
+    if n == 0 and not frame.key_frame:
+        d.not_key = t
+    expected = v.from_ts + n / v.fps
+    if d.bad_pts is None and not abs(t - expected) <= PTS_TOL_S:
+        d.bad_pts = (n, expected, t)
+    if v.shape is not None and d.bad_res is None and (frame.height, frame.width) != v.shape:
+        d.bad_res = (n, v.shape, (frame.height, frame.width))
+    if v.synthetic:
+        y, u, w = _yuv_planes(frame)
+        d.codes.append(pattern.read_code(y))
+        tv = pattern.tint_view(y, u, w)
+        if d.bad_tint is None and tv != v.view:
+            d.bad_tint = (n, tv)
+    if n in v.targets:
+        d.signatures[n] = _signature(frame)
+    # every 16th pixel: black, flat and frozen concern the whole picture
+    y = _luma(frame)[::4, ::4]
+    if d.black is None and (y.max() <= BLACK_LUMA or y.std() < FLAT_STD):
+        d.black = (n, int(y.max()), float(y.std()))
+    d.thumbs.append(y[:: max(1, y.shape[0] // 16), :: max(1, y.shape[1] // 16)][:16, :16].astype(np.float32))
+
+
+# --- the checks, in the report's order ---
+
+
+@check("video.open", level="video", reads="the video file's container")
+def video_opens(v: VideoRun) -> bool:
+    v.ran("video.open")
+    try:
+        v.container = av.open(str(v.path))
     except Exception as e:
-        fail("video.open", rel, "a video file that opens", f"{type(e).__name__}: {e}")
-        return res
-    with container:
-        if len(container.streams.video) != 1:
-            fail("video.open", rel, "one video stream", f"{len(container.streams.video)}")
-            return res
-        stream = container.streams.video[0]
-        res.codec = codec.of_stream(stream)
-        targets = sorted({int(k) for k in rng.integers(0, max(rows, 1), SEEKS)}) if rows else []
-        signatures: dict[int, np.ndarray] = {}
-        codes: list[int] = []
-        bad_pts = bad_res = bad_tint = None
-        black, thumbs = None, []
-        n = 0
-        error = None
-        not_key = None
-        end = from_ts + rows / fps - PTS_TOL_S  # the next episode of a packed file starts here
-        try:
-            if from_ts > 0:  # a packed file: start at the episode's first frame, a keyframe
-                container.seek(int(round(from_ts / stream.time_base)), stream=stream, backward=True)
-            for frame in container.decode(stream):
-                t = float(frame.time) if frame.time is not None else float("nan")
-                if t < from_ts - PTS_TOL_S:
-                    continue  # an earlier episode's frame, decoded on the way from the keyframe
-                if t >= end and n > 0:
-                    break
-                if n == 0 and not frame.key_frame:
-                    not_key = t
-                expected = from_ts + n / fps
-                if bad_pts is None and not abs(t - expected) <= PTS_TOL_S:
-                    bad_pts = (n, expected, t)
-                if shape is not None and bad_res is None and (frame.height, frame.width) != shape:
-                    bad_res = (n, shape, (frame.height, frame.width))
-                if synthetic:
-                    y, u, v = _yuv_planes(frame)
-                    codes.append(pattern.read_code(y))
-                    tv = pattern.tint_view(y, u, v)
-                    if bad_tint is None and tv != view:
-                        bad_tint = (n, tv)
-                if n in targets:
-                    signatures[n] = _signature(frame)
-                # every 16th pixel: black, flat and frozen concern the whole picture
-                y = _luma(frame)[::4, ::4]
-                if black is None and (y.max() <= BLACK_LUMA or y.std() < FLAT_STD):
-                    black = (n, int(y.max()), float(y.std()))
-                thumbs.append(
-                    y[:: max(1, y.shape[0] // 16), :: max(1, y.shape[1] // 16)][:16, :16].astype(np.float32)
-                )
-                n += 1
-        except Exception as e:  # a truncated or corrupt file stops decoding
-            error = f"decoding stopped after {n} frames: {type(e).__name__}: {e}"
-        ran("video.frames")
-        if error or n != rows:
-            fail("video.frames", rel, f"{rows} frames", f"{n}", error or "")
-        ran("video.black")
-        if black is not None:
-            k, mx, sd = black
-            fail(
-                "video.black",
-                f"{rel} frame {k}",
-                "a picture",
-                f"a black or flat frame (max luma {mx}, std {sd:.2f})",
-            )
-        ran("video.frozen")
-        frozen = _frozen_span(thumbs, moving)
-        if frozen is not None:
-            a, b = frozen
-            fail(
-                "video.frozen",
-                f"{rel} frames {a}..{b}",
-                "a picture that changes while the robot moves",
-                f"{b - a + 1} frames alike",
-            )
-        ran("video.seek")
-        if not_key is not None:
-            fail(
-                "video.seek",
-                f"{rel} frame 0",
-                "a keyframe (an episode starts on one)",
-                f"a frame at {not_key:.6f} s",
-            )
-        ran("video.pts")
-        if bad_pts:
-            k, e, t = bad_pts
-            fail("video.pts", f"{rel} frame {k}", f"{e:.6f} s", f"{t:.6f} s")
-        if shape is not None:
-            ran("video.resolution")
-            if bad_res:
-                k, e, a = bad_res
-                fail("video.resolution", f"{rel} frame {k}", f"{e[0]}x{e[1]} (HxW)", f"{a[0]}x{a[1]}")
-        if synthetic:
-            ran("video.content")
-            c = np.asarray(codes)
-            back = np.flatnonzero(np.diff(c) < 0) if len(c) > 1 else []
-            if bad_tint:
-                fail("video.content", f"{rel} frame {bad_tint[0]}", f"the {view} tint", f"{bad_tint[1]} tint")
-            elif len(back):
-                k = int(back[0]) + 1
-                fail(
-                    "video.content",
-                    f"{rel} frame {k}",
-                    f"code >= {c[k - 1]}",
-                    f"{c[k]}",
-                    "picture order goes back",
-                )
-            res.codes = c
-        for k in targets:
-            if k >= n or k not in signatures:
-                continue
-            ran("video.seek")
-            got = _seek(container, stream, from_ts + k / fps)
-            if got is None:
-                fail("video.seek", f"{rel} frame {k}", "a frame after seeking", "none")
-            elif not np.array_equal(_signature(got), signatures[k]):
-                fail("video.seek", f"{rel} frame {k}", "the sequentially decoded picture", "another picture")
-    return res
+        v.fail("video.open", v.rel, "a video file that opens", f"{type(e).__name__}: {e}")
+        return False
+    if len(v.container.streams.video) != 1:
+        v.fail("video.open", v.rel, "one video stream", f"{len(v.container.streams.video)}")
+        return False
+    v.res.codec = codec.of_stream(v.stream)
+    # drawn only once the file opens: the next view's targets depend on it
+    v.targets = sorted({int(k) for k in v.rng.integers(0, max(v.rows, 1), SEEKS)}) if v.rows else []
+    return True
+
+
+@check("video.frames", level="video", reads="every decoded frame")
+def frame_count(v: VideoRun) -> None:
+    d = v.decoded
+    v.ran("video.frames")
+    if d.error or d.n != v.rows:
+        v.fail("video.frames", v.rel, f"{v.rows} frames", f"{d.n}", d.error or "")
+
+
+@check("video.black", level="video", reads="each frame's luma, every 4th pixel")
+def black_frame(v: VideoRun) -> None:
+    v.ran("video.black")
+    if v.decoded.black is not None:
+        k, mx, sd = v.decoded.black
+        v.fail(
+            "video.black",
+            f"{v.rel} frame {k}",
+            "a picture",
+            f"a black or flat frame (max luma {mx}, std {sd:.2f})",
+        )
+
+
+@check("video.frozen", level="video", reads="16x16 luma thumbnails, and whether the state moves")
+def frozen_camera(v: VideoRun) -> None:
+    v.ran("video.frozen")
+    frozen = _frozen_span(v.decoded.thumbs, v.moving)
+    if frozen is not None:
+        a, b = frozen
+        v.fail(
+            "video.frozen",
+            f"{v.rel} frames {a}..{b}",
+            "a picture that changes while the robot moves",
+            f"{b - a + 1} frames alike",
+        )
+
+
+@check("video.seek", level="video", reads="the first frame's keyframe flag")
+def starts_on_keyframe(v: VideoRun) -> None:
+    v.ran("video.seek")
+    if v.decoded.not_key is not None:
+        v.fail(
+            "video.seek",
+            f"{v.rel} frame 0",
+            "a keyframe (an episode starts on one)",
+            f"a frame at {v.decoded.not_key:.6f} s",
+        )
+
+
+@check("video.pts", level="video", reads="each frame's presentation time")
+def presentation_times(v: VideoRun) -> None:
+    v.ran("video.pts")
+    if v.decoded.bad_pts:
+        k, e, t = v.decoded.bad_pts
+        v.fail("video.pts", f"{v.rel} frame {k}", f"{e:.6f} s", f"{t:.6f} s")
+
+
+@check("video.resolution", level="video", reads="each frame's height and width")
+def resolution(v: VideoRun) -> None:
+    if v.shape is None:
+        return
+    v.ran("video.resolution")
+    if v.decoded.bad_res:
+        k, e, a = v.decoded.bad_res
+        v.fail("video.resolution", f"{v.rel} frame {k}", f"{e[0]}x{e[1]} (HxW)", f"{a[0]}x{a[1]}")
+
+
+@check("video.content", level="video", kinds=(OURS,), reads="synthetic frames' code blocks and tint")
+def synthetic_content(v: VideoRun) -> None:
+    if not v.synthetic:
+        return
+    v.ran("video.content")
+    d = v.decoded
+    c = np.asarray(d.codes)
+    back = np.flatnonzero(np.diff(c) < 0) if len(c) > 1 else []
+    if d.bad_tint:
+        v.fail(
+            "video.content", f"{v.rel} frame {d.bad_tint[0]}", f"the {v.view} tint", f"{d.bad_tint[1]} tint"
+        )
+    elif len(back):
+        k = int(back[0]) + 1
+        v.fail(
+            "video.content", f"{v.rel} frame {k}", f"code >= {c[k - 1]}", f"{c[k]}", "picture order goes back"
+        )
+    v.res.codes = c
+
+
+@check("video.seek", level="video", reads="random frames, sought and decoded again")
+def random_seeks(v: VideoRun) -> None:
+    d = v.decoded
+    for k in v.targets:
+        if k >= d.n or k not in d.signatures:
+            continue
+        v.ran("video.seek")
+        got = _seek(v.container, v.stream, v.from_ts + k / v.fps)
+        if got is None:
+            v.fail("video.seek", f"{v.rel} frame {k}", "a frame after seeking", "none")
+        elif not np.array_equal(_signature(got), d.signatures[k]):
+            v.fail("video.seek", f"{v.rel} frame {k}", "the sequentially decoded picture", "another picture")
 
 
 def _luma(frame) -> np.ndarray:
