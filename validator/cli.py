@@ -1,4 +1,5 @@
-"""`dataengine-validate DATASET... [--json report.json] [--junit junit.xml] [--sample N] [--workers N] [--strict]`.
+"""`dataengine-validate DATASET... [--json report.json] [--junit junit.xml] [--sample N] [--workers N] [--strict]`;
+`dataengine-validate --list-checks` prints every check.
 
 Exit codes: 0 every check passed, 1 a check failed, 2 usage error (e.g. a path that is not a directory).
 """
@@ -52,6 +53,18 @@ def _table(rep: Report) -> Table:
     return t
 
 
+def _list_checks(value: bool) -> None:
+    """Every check code, the kinds of dataset it applies to, where it runs and what it checks: one plain line
+    each (never wrapped), from the registry."""
+    if not value:
+        return
+    from .catalog import lines
+
+    for line in lines():
+        print(line)
+    raise typer.Exit(0)
+
+
 @app.command()
 def main_cmd(
     datasets: Annotated[list[Path], typer.Argument(help="converted dataset directories")],
@@ -88,6 +101,15 @@ def main_cmd(
         list[str] | None,
         typer.Option("--action-key", help="the same for the action (default action, else actions, *.action)"),
     ] = None,
+    list_checks: Annotated[
+        bool,
+        typer.Option(
+            "--list-checks",
+            is_eager=True,
+            callback=_list_checks,
+            help="print every check code with the datasets it applies to (ours, foreign) and what it checks",
+        ),
+    ] = False,
 ):
     """Check datasets independently of the engine that wrote them: ours fully, any other LeRobot v2.0, v2.1
     or v3.0 dataset by every check that needs none of our sidecars."""
