@@ -148,13 +148,12 @@ def _check_info(ds: Foreign, rep: Report) -> bool:
 
 @check(
     "schema.counts",
-    "schema.index",
     level="dataset",
     kinds=(FOREIGN,),
-    reads="meta/info.json totals, splits and chunks; the episodes metadata; the tasks",
+    reads="meta/info.json totals, splits and chunks; the episodes metadata",
 )
 def _check_counts(ds: Foreign, rep: Report) -> None:
-    """Totals, splits, chunks and row ranges against the episodes metadata; the episodes' tasks listed."""
+    """Totals, splits, chunks and row ranges against the episodes metadata."""
 
     def fail(where, expected, actual, message=""):
         rep.fail(Failure("schema.counts", ds.name, None, where, str(expected), str(actual), message))
@@ -214,7 +213,14 @@ def _check_counts(ds: Foreign, rep: Report) -> None:
                     f"{a}..{b}",
                 )
             start += int(e["length"])
-    for e in eps:
+
+
+@check(
+    "schema.index", level="dataset", kinds=(FOREIGN,), reads="the episodes metadata's tasks, the tasks file"
+)
+def _check_episode_tasks(ds: Foreign, rep: Report) -> None:
+    """Every task an episode lists is in the tasks file."""
+    for e in ds.episodes:
         if ds.tasks is not None and any(t not in ds.tasks for t in e.get("tasks") or []):
             rep.fail(
                 Failure(
@@ -369,6 +375,7 @@ def validate(
         return _unreached(rep, f"{REQUIRED[ds.version][0]} does not read (see meta.files)")
     keys = _motion_keys(ds, rep, state_keys, action_keys)
     _check_counts(ds, rep)
+    _check_episode_tasks(ds, rep)
     _check_not_empty(ds, rep, allow_empty)
     have, views = _present(ds, rep)
     first_row = _check_files(ds, rep)
