@@ -12,7 +12,7 @@ from validator import catalog, generic
 from validator.registry import FOREIGN, KINDS, LEVELS, OURS, REGISTRY
 from validator.report import CHECKS
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 MAX_LINES = 80
 
 
