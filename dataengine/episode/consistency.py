@@ -21,6 +21,7 @@ from dataengine.contract.thresholds import TierThresholds
 from dataengine.core import quantiles, rotations
 from dataengine.core.layout import Layout
 from dataengine.episode.canonicalize import CanonicalEpisode, joint_slots
+from dataengine.episode.detectors import Evidence, Stage, detector
 from dataengine.episode.findings import Finding
 from dataengine.episode.slots import label, slot_sources
 from dataengine.episode.stale import frozen_actions, resolution
@@ -92,6 +93,7 @@ def _systematic(ratio: float, total: float, min_total: float, ratio_max: float) 
     return total >= min_total and (not np.isfinite(ratio) or ratio > ratio_max or ratio < 1.0 / ratio_max)
 
 
+@detector("t1_twist_pose", tier=1, reads=("twist_pose_ratio_max", "twist_pose_window_ratio_max"))
 def twist_against_pose(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip
 ) -> list[Finding]:
@@ -146,6 +148,7 @@ def twist_against_pose(
     return out
 
 
+@detector("t1_joint_velocity", tier=1, reads=("joint_velocity_ratio_max", "joint_velocity_window_ratio_max"))
 def joint_velocity_against_position(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip
 ) -> list[Finding]:
@@ -191,6 +194,15 @@ def joint_velocity_against_position(
     return out
 
 
+@detector(
+    "t1_delta_action",
+    "t1_delta_direction",
+    tier=1,
+    reads={
+        "t1_delta_action": ("delta_action_ratio_max",),
+        "t1_delta_direction": ("delta_direction_min_cos", "delta_direction_max_lag"),
+    },
+)
 def delta_action_against_state(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip
 ) -> list[Finding]:
@@ -291,6 +303,7 @@ def _delta_directions(name: str, state: str, moved, steps, bad, th: TierThreshol
     return out
 
 
+@detector("t1_gripper_direction", tier=1, reads=("gripper_direction_min_anticorrelation",))
 def gripper_direction(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
     """A gripper's state and its command move the same way (correlation 0.7-0.97 on BridgeData, robosuite
     and the synthetic sources, the command leading). Opposite ways means one side has `closed` and `open`
@@ -326,6 +339,7 @@ def gripper_direction(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay
     return out
 
 
+@detector("t1_base_not_planar", tier=1, reads=("base_tilt_max_rad",))
 def base_planarity(c: Contract, ce: CanonicalEpisode, th: TierThresholds) -> Finding | None:
     """A planar (omni or differential) base turns about z only: a tilted orientation is a misread one."""
     if c.source.robot.base not in PLANAR_BASES or ce.base_tilt is None:
@@ -358,6 +372,7 @@ OVERSHOOT_SHARE = (
 )
 
 
+@detector("t1_joint_limits", tier=1, reads=("joint_limit_tol_rad",))
 def joint_limits(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> Finding | None:
     """Mapped joints (state and action) within their URDF limits, with the validator's tolerance."""
     if not ce.joint_limits:
@@ -410,6 +425,7 @@ def joint_limits(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Lay
     )
 
 
+@detector("t1_implausible", tier=1, reads=("tcp_reach_max_m",))
 def implausible_tcp(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
     """A TCP farther from the canonical frame than any arm reaches is a unit or frame error, not motion."""
     out = []
@@ -444,6 +460,7 @@ def _warning(code: str, message: str, threshold, value: float, T: int) -> Findin
     return Finding(1, code, message, threshold, float(value), np.zeros(T, dtype=bool))
 
 
+@detector("t1_zero_slot", tier=1)
 def zero_slots(c: Contract, ce: CanonicalEpisode, lay: Layout) -> list[Finding]:
     """A mapped joint slot that is exactly 0 on every frame while the field's other slots move is more
     often a wrong index than a joint resting at 0: a warning naming the slot and its field."""
@@ -475,6 +492,7 @@ def _kind_of(lay: Layout, d: int) -> str:
     return next(s.kind for s in lay.segments if s.start <= d < s.stop)
 
 
+@detector("t1_action_range", tier=1, reads=("action_range_factor", "action_range_min"))
 def action_range(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
     """Joint targets far outside the range the joints themselves cover (hand commands of -3..3 over hand
     positions of 0..1.8) are written in another unit, range or order than the state: a warning."""
@@ -528,6 +546,7 @@ def _spread(col: np.ndarray) -> float:
     return quantiles.percentile(fin, 95) - quantiles.percentile(fin, 5)
 
 
+@detector("t1_spike", tier=1, reads=("spike_factor", "spike_min", "spike_range_fraction"))
 def spikes(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
     """One frame out and straight back, far beyond the slot's typical step (inside its limits too): a
     corrupt sample. The frame is flagged, so the retained segment never contains it (the validator's
@@ -579,40 +598,39 @@ def spikes(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, s
     return out
 
 
-def action_against_state(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
-    """An action slot frozen for the whole episode while its state moves, and joint targets that trail
-    the state: the command stream is stale or shifted. Verdicts: no segment of such an episode teaches."""
-    out = frozen_actions(c, ce, th, lay)
-    both = [d for d in _moving_dims(lay, ce.state_mask & ce.action_mask)]
+@detector("t1_action_lag", tier=1, reads=("action_lag_frames",))
+def action_lag(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> Finding | None:
+    """Joint targets that trail the state: the command stream is shifted. A verdict: no segment of such an
+    episode teaches."""
     T = ce.num_frames
+    both = _moving_dims(lay, ce.state_mask & ce.action_mask)
     joints = [d for d in both if any(s.kind == "joints" and s.start <= d < s.stop for s in lay.segments)]
     # only slots with values on both sides: a missing stream leaves its slots all NaN
     joints = [d for d in joints if np.isfinite(ce.state[:, d]).any() and np.isfinite(ce.action[:, d]).any()]
-    if joints and T > 20 and c.control.action_source == "stream":
-        s, a = ce.state[:, joints], ce.action[:, joints]
-        moved = (np.nanmax(s, axis=0) - np.nanmin(s, axis=0)) > 1e-2
-        if moved.any():
-            s, a = s[:, moved], a[:, moved]
-            err = {}
-            for lag in range(-8, 9):  # err[lag]: action[t] against state[t + lag]
-                x = a[max(0, -lag) : T - max(0, lag)] - s[max(0, lag) : T - max(0, -lag)]
-                err[lag] = float(np.nanmean(np.abs(x)))
-            best = min(err, key=err.get)
-            if best <= -th.action_lag_frames and err[best] < 0.5 * err[0]:
-                out.append(
-                    Finding(
-                        1,
-                        "t1_action_lag",
-                        f"joint targets trail the state: action[t] matches state[t{best}] "
-                        f"(error {err[best]:.3g} against {err[0]:.3g} at lag 0): check the action's delay_steps "
-                        "or timestamp",
-                        float(th.action_lag_frames),
-                        float(-best),
-                        np.ones(T, dtype=bool),
-                        verdict=True,
-                    )
-                )
-    return out
+    if not joints or T <= 20 or c.control.action_source != "stream":
+        return None
+    s, a = ce.state[:, joints], ce.action[:, joints]
+    moved = (np.nanmax(s, axis=0) - np.nanmin(s, axis=0)) > 1e-2
+    if not moved.any():
+        return None
+    s, a = s[:, moved], a[:, moved]
+    err = {}
+    for lag in range(-8, 9):  # err[lag]: action[t] against state[t + lag]
+        x = a[max(0, -lag) : T - max(0, lag)] - s[max(0, lag) : T - max(0, -lag)]
+        err[lag] = float(np.nanmean(np.abs(x)))
+    best = min(err, key=err.get)
+    if not (best <= -th.action_lag_frames and err[best] < 0.5 * err[0]):  # NaN errors say nothing
+        return None
+    return Finding(
+        1,
+        "t1_action_lag",
+        f"joint targets trail the state: action[t] matches state[t{best}] "
+        f"(error {err[best]:.3g} against {err[0]:.3g} at lag 0): check the action's delay_steps or timestamp",
+        float(th.action_lag_frames),
+        float(-best),
+        np.ones(T, dtype=bool),
+        verdict=True,
+    )
 
 
 def _joint_owners(c: Contract, lay: Layout, role: str) -> dict[int, str]:
@@ -627,6 +645,7 @@ def _joint_owners(c: Contract, lay: Layout, role: str) -> dict[int, str]:
     return out
 
 
+@detector("t1_joint_target_swap", tier=1, reads=("joint_target_other_ratio", "joint_target_min_span"))
 def joint_targets_follow_their_joints(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout
 ) -> list[Finding]:
@@ -689,15 +708,24 @@ def joint_targets_follow_their_joints(
     return []
 
 
+CONSISTENCY = Stage(
+    "Tier 1, physical consistency",
+    base_planarity,  # a misread quaternion also breaks the heading rate, but planarity says why
+    joint_limits,
+    implausible_tcp,
+    gripper_direction,
+    twist_against_pose,
+    delta_action_against_state,
+    joint_velocity_against_position,
+    zero_slots,
+    action_range,
+    spikes,
+    frozen_actions,
+    action_lag,
+    joint_targets_follow_their_joints,
+)
+
+
 def consistency(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, skip) -> list[Finding]:
-    """Every detector, the most specific first: the first verdict names the episode's reason (a misread
-    quaternion also breaks the heading rate, but planarity says why)."""
-    out = [f for f in (base_planarity(c, ce, th), joint_limits(c, ce, th, lay)) if f is not None]
-    out += implausible_tcp(c, ce, th, lay)
-    out += gripper_direction(c, ce, th, lay)
-    out += twist_against_pose(c, ce, th, lay, skip) + delta_action_against_state(c, ce, th, lay, skip)
-    out += joint_velocity_against_position(c, ce, th, lay, skip)
-    out += zero_slots(c, ce, lay) + action_range(c, ce, th, lay)
-    out += spikes(c, ce, th, lay, skip) + action_against_state(c, ce, th, lay)
-    out += joint_targets_follow_their_joints(c, ce, th, lay)
-    return out
+    """Every detector, the most specific first: the first verdict names the episode's reason."""
+    return CONSISTENCY(Evidence(c, th, lay, ce=ce, skip=skip))

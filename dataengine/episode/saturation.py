@@ -18,13 +18,17 @@ from adapters.types import RawEpisode
 from dataengine.base.errors import UnitError
 from dataengine.contract.model import Contract, JointsField
 from dataengine.core.units import get_unit
+from dataengine.episode.detectors import Stage, detector
 from dataengine.episode.findings import Finding
 
 CODE = "t1_saturated"
 
 
-def saturation_warnings(c: Contract, raw: RawEpisode, T: int) -> list[Finding]:
-    """One warning per joints field in an angle or length unit with a column at a round bound."""
+@detector(CODE, tier=1)
+def saturation_warnings(c: Contract, raw: RawEpisode, ce) -> list[Finding]:
+    """One warning per joints field in an angle or length unit with a column at a round bound (a warning:
+    the round bounds are the data's, nothing to retune)."""
+    T = ce.num_frames
     out = []
     for f in c.fields:
         if not isinstance(f, JointsField) or f.calibration is not None:  # a calibration states the scale
@@ -59,6 +63,9 @@ def saturation_warnings(c: Contract, raw: RawEpisode, T: int) -> list[Finding]:
             )
         )
     return out
+
+
+SATURATION = Stage("Tier 1, warnings", saturation_warnings)
 
 
 class SaturationNote:

@@ -18,6 +18,7 @@ from dataengine.contract.model import Contract, JointsField
 from dataengine.contract.thresholds import TierThresholds
 from dataengine.core.layout import Layout
 from dataengine.episode.canonicalize import CanonicalEpisode, joint_slots
+from dataengine.episode.detectors import Evidence, Stage, detector
 from dataengine.episode.findings import Finding
 
 FACTOR_HINTS = (
@@ -51,6 +52,7 @@ def _values(ce: CanonicalEpisode, lay: Layout, f) -> np.ndarray:
     return (ce.state if f.role == "state" else ce.action)[:, joint_slots(lay, f)]
 
 
+@detector("t1_joint_unit", tier=1, reads=("degree_joints_min_reach",))
 def degrees_that_are_radians(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout
 ) -> list[Finding]:
@@ -90,6 +92,7 @@ def degrees_that_are_radians(
     return out
 
 
+@detector("t1_joint_unit", tier=1, reads=("radian_joints_max_reach",))
 def radians_that_are_degrees(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout
 ) -> list[Finding]:
@@ -139,6 +142,7 @@ def _round(b: float) -> bool:
     return any(abs(abs(b) - r) <= 1e-6 * r for r in ROUND_BOUNDS)
 
 
+@detector("t1_normalized_units", tier=1, reads=("normalized_saturation_share",))
 def normalised_units(c: Contract, ce: CanonicalEpisode, raw, th: TierThresholds) -> list[Finding]:
     """Joints declared deg or rad whose recorded values saturate exactly at a round bound (+-100, 0..100,
     +-1, raw counts such as 4095) on a share of the frames, on two joints at least (all of a narrower
@@ -189,6 +193,7 @@ def normalised_units(c: Contract, ce: CanonicalEpisode, raw, th: TierThresholds)
     return out
 
 
+@detector("t1_action_scale", tier=1, reads=("action_scale_ratio_max", "action_scale_min_span"))
 def action_scale(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
     """Joint targets against their own joints: over an episode each joint's command spans about its motion.
     Targets in deg over states in rad (or the reverse) span 57 times more (or less) on every joint while
@@ -245,10 +250,14 @@ def _shape_agreement(s: np.ndarray, a: np.ndarray) -> float:
     return float(np.median(cors)) if cors else 0.0
 
 
+SCALES = Stage(
+    "Tier 1, scales",
+    normalised_units,
+    degrees_that_are_radians,
+    radians_that_are_degrees,
+    action_scale,
+)
+
+
 def scales(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, raw) -> list[Finding]:
-    return (
-        normalised_units(c, ce, raw, th)
-        + degrees_that_are_radians(c, ce, th, lay)
-        + radians_that_are_degrees(c, ce, th, lay)
-        + action_scale(c, ce, th, lay)
-    )
+    return SCALES(Evidence(c, th, lay, raw=raw, ce=ce))

@@ -18,12 +18,15 @@ joints move rejects the episode.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from dataengine.contract.model import Contract, JointsField
 from dataengine.contract.thresholds import TierThresholds
 from dataengine.core.layout import Layout
 from dataengine.episode.canonicalize import CanonicalEpisode
+from dataengine.episode.detectors import detector
 from dataengine.episode.findings import Finding, mask_intervals
 from dataengine.episode.slots import label, slot_sources
 
@@ -122,54 +125,76 @@ def _velocity_travel(
     return 0.0
 
 
+@dataclass(frozen=True)
+class _Judged:
+    """The moving state channels of one episode, each on its own scale, and how long a hold may last."""
+
+    dims: list[int]  # slots of moving kinds the state maps
+    quantum: dict[int, float]  # slot -> its recorded resolution
+    eps: dict[int, float]  # slot -> motion smaller than this is holding still
+    min_frames: int  # holds longer than frozen_max_s
+    hint: str  # how a message says to retune or switch it off
+
+
+def _judged(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, quanta: dict) -> _Judged:
+    dims = _moving_dims(lay, ce.state_mask)
+    q = {d: quanta.get(("state", d), resolution(ce.state[:, d])) for d in dims}
+    return _Judged(
+        dims,
+        q,
+        {d: max(still_eps(_kind(lay, d), th), 3 * q[d]) for d in dims},
+        int(round(th.frozen_max_s * c.source.control_hz)),
+        f"tiers.frozen_max_s (now {th.frozen_max_s} s) retunes it, tiers.disable: [t1_frozen] turns it off",
+    )
+
+
+def _command_moves(c: Contract, ce: CanonicalEpisode, th: TierThresholds, d: int, eps: float, a: int, b: int):
+    """Slot d's own command moves beyond eps inside the hold [a, b): a command leads (or trails) its joint
+    by a few frames, so the hold's inside is judged."""
+    lag = th.action_lag_frames
+    return (
+        c.control.action_source == "stream"
+        and ce.action_mask[d]
+        and np.ptp(_finite(ce.action[a + lag : max(b - lag, a + lag + 1), d])) > eps
+    )
+
+
+@detector("t1_frozen", tier=1, reads=("frozen_max_s", "frozen_quantum"))
 def frozen_findings(
     c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, quanta: dict | None = None
 ) -> list[Finding]:
     """t1_frozen: frames of stale streams and of stuck channels; a channel stuck for most of the episode is
     masked instead (a warning with `masked`)."""
-    T, hz = ce.num_frames, c.source.control_hz
-    dims = _moving_dims(lay, ce.state_mask)
-    if T < 3 or not dims:
+    if ce.num_frames < 3 or not _moving_dims(lay, ce.state_mask):
         return []
-    st, ac = ce.state, ce.action
-    min_frames = int(round(th.frozen_max_s * hz))
-    names = lay.slot_names()
-    sources = slot_sources(c, lay, "state")
-    commands = c.control.action_source == "stream"
     quanta = quanta or {}
-    q = {d: quanta.get(("state", d), resolution(st[:, d])) for d in dims}
-    eps = {d: max(still_eps(_kind(lay, d), th), 3 * q[d]) for d in dims}
-    lag = (
-        th.action_lag_frames
-    )  # a command leads (or trails) its joint by a few frames: judge the hold's inside
-    cmd_moves = {
-        d: (
-            lambda a, b, d=d: (
-                commands
-                and ce.action_mask[d]
-                and np.ptp(_finite(ac[a + lag : max(b - lag, a + lag + 1), d])) > eps[d]
-            )
-        )
-        for d in dims
-    }
-    hint = f"tiers.frozen_max_s (now {th.frozen_max_s} s) retunes it, tiers.disable: [t1_frozen] turns it off"
-    out: list[Finding] = []
-    stale = np.zeros(T, dtype=bool)
+    ch = _judged(c, ce, th, lay, quanta)
+    return _stale_streams(c, ce, th, lay, ch) + _stuck_channels(c, ce, th, lay, ch, quanta)
+
+
+def _stale_streams(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, ch: _Judged
+) -> list[Finding]:
+    """Every channel of one stream holding while its commands move, the robot moves elsewhere, or it moved
+    before and after: one finding over all such holds, named by the longest."""
+    hz, st = c.source.control_hz, ce.state
+    names, sources = lay.slot_names(), slot_sources(c, lay, "state")
+    stale = np.zeros(ce.num_frames, dtype=bool)
     worst = None  # (frames, message)
     by_stream: dict[str, list[int]] = {}
-    for d in dims:
+    for d in ch.dims:
         by_stream.setdefault(sources[d].stream if d in sources else names[d], []).append(d)
     for stream, g in by_stream.items():
         same = _holds(st[:, g], th.frozen_tol)
         if same[1:].all():
             continue  # never changes: unused or still, Tier 3's to judge
-        counted = all(q[d] >= th.frozen_quantum for d in g if moves(st[:, d], eps[d], 0.0))
-        others = [d for d in dims if d not in g]
-        for a, b in _runs(same, min_frames):
-            ordered = any(cmd_moves[d](a, b) for d in g)
+        counted = all(ch.quantum[d] >= th.frozen_quantum for d in g if moves(st[:, d], ch.eps[d], 0.0))
+        others = [d for d in ch.dims if d not in g]
+        for a, b in _runs(same, ch.min_frames):
+            ordered = any(_command_moves(c, ce, th, d, ch.eps[d], a, b) for d in g)
             if counted and not ordered:
                 continue  # counts hold exactly when still
-            elsewhere = any(np.ptp(_finite(st[a:b, d])) > eps[d] for d in others)
+            elsewhere = any(np.ptp(_finite(st[a:b, d])) > ch.eps[d] for d in others)
             inside = not same[1 : a + 1].all() and not same[b:].all()  # it moved before and after
             if ordered or elsewhere or inside:
                 stale[a:b] = True
@@ -178,20 +203,41 @@ def frozen_findings(
                         b - a,
                         f"every channel of {stream} holds one value for {(b - a) / hz:.2f} s (frames {a}..{b}) "
                         f"while {'its commands move' if ordered else 'the robot moves'}: a stale stream "
-                        f"(limit {th.frozen_max_s} s; {hint})",
+                        f"(limit {th.frozen_max_s} s; {ch.hint})",
                     )
-    if worst is not None:
-        out.append(Finding(1, "t1_frozen", worst[1], th.frozen_max_s, worst[0] / hz, stale))
+    if worst is None:
+        return []
+    return [Finding(1, "t1_frozen", worst[1], th.frozen_max_s, worst[0] / hz, stale)]
+
+
+def _stuck_runs(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, ch: _Judged, d: int, quanta: dict
+) -> list[tuple[int, int, str]]:
+    """Slot d's holds while its own velocity says it moves, or (continuous values) its own command moves."""
+    runs = []
+    for a, b in _runs(_holds(ce.state[:, d : d + 1], th.frozen_tol), ch.min_frames):
+        travel = _velocity_travel(c, ce, lay, d, a, b, quanta.get(("velocity", d)))
+        if travel > ch.eps[d]:
+            runs.append((a, b, f"its velocity integrates to {travel:.3g}"))
+        elif ch.quantum[d] < th.frozen_quantum and _command_moves(c, ce, th, d, ch.eps[d], a, b):
+            lag = th.action_lag_frames
+            runs.append((a, b, f"its command moves {np.ptp(_finite(ce.action[a + lag : b - lag, d])):.3g}"))
+    return runs
+
+
+def _stuck_channels(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, ch: _Judged, quanta: dict
+) -> list[Finding]:
+    """One finding per channel stuck for most of the episode (its slot masked), then one over the others'
+    stuck frames, named by the longest hold."""
+    T, hz = ce.num_frames, c.source.control_hz
+    names, sources = lay.slot_names(), slot_sources(c, lay, "state")
+    commands = c.control.action_source == "stream"
+    out: list[Finding] = []
     stuck = np.zeros(T, dtype=bool)
     worst = None
-    for d in dims:
-        runs = []
-        for a, b in _runs(_holds(st[:, d : d + 1], th.frozen_tol), min_frames):
-            travel = _velocity_travel(c, ce, lay, d, a, b, quanta.get(("velocity", d)))
-            if travel > eps[d]:
-                runs.append((a, b, f"its velocity integrates to {travel:.3g}"))
-            elif q[d] < th.frozen_quantum and cmd_moves[d](a, b):
-                runs.append((a, b, f"its command moves {np.ptp(_finite(ac[a + lag : b - lag, d])):.3g}"))
+    for d in ch.dims:
+        runs = _stuck_runs(c, ce, th, lay, ch, d, quanta)
         if not runs:
             continue
         held = sum(b - a for a, b, _ in runs)
@@ -202,7 +248,7 @@ def frozen_findings(
                 Finding(
                     1,
                     "t1_frozen",
-                    f"{what}; the slot is masked in the state for this episode ({hint})",
+                    f"{what}; the slot is masked in the state for this episode ({ch.hint})",
                     th.frozen_max_s,
                     held / hz,
                     np.zeros(T, dtype=bool),
@@ -213,7 +259,7 @@ def frozen_findings(
         for a, b, _ in runs:
             stuck[a:b] = True
         if worst is None or b - a > worst[0]:
-            worst = (b - a, f"{what} (limit {th.frozen_max_s} s; {hint})")
+            worst = (b - a, f"{what} (limit {th.frozen_max_s} s; {ch.hint})")
     if worst is not None:
         out.append(Finding(1, "t1_frozen", worst[1], th.frozen_max_s, worst[0] / hz, stuck))
     return out
@@ -224,6 +270,7 @@ def _finite(x: np.ndarray) -> np.ndarray:
     return x if len(x) else np.zeros(1)
 
 
+@detector("t1_action_frozen", tier=1, reads=("stationary_joint_eps_rad", "stationary_eef_eps_m"))
 def frozen_actions(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
     """t1_action_frozen: action channels constant for the whole episode while their own joint moves. The
     whole command stream so is stale (a verdict); some of its channels only are masked for the episode."""

@@ -31,11 +31,12 @@ from dataengine.contract.thresholds import DETECTORS, TierThresholds, how_to_tun
 from dataengine.core import quantiles, rotations
 from dataengine.core.layout import Layout, canonical_layout
 from dataengine.episode.canonicalize import CanonicalEpisode
-from dataengine.episode.consistency import consistency
+from dataengine.episode.consistency import CONSISTENCY
+from dataengine.episode.detectors import Evidence, Stage, declared, detector
 from dataengine.episode.episode_sync import SyncedEpisode
 from dataengine.episode.findings import Finding, mask_intervals, per_frame
-from dataengine.episode.saturation import saturation_warnings
-from dataengine.episode.scales import scales
+from dataengine.episode.saturation import SATURATION
+from dataengine.episode.scales import SCALES
 from dataengine.episode.sources import field_requests
 from dataengine.episode.stale import channel_quanta, frozen_findings
 
@@ -92,16 +93,21 @@ FIELD_ERRORS = {
 # --- Tier 0 -------------------------------------------------------------------------------------------------
 
 
-def tier0(
-    c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, th: TierThresholds
-) -> list[Finding]:
-    out: list[Finding] = []
-    unreadable = [e for e in raw.errors if e.code in ("unreadable", "missing_data")]
-    if unreadable:
-        return [Finding(0, "t0_unreadable", _named(unreadable[0]))]
+@detector("t0_unreadable", tier=0, structural="a source that cannot be opened or holds no data")
+def unreadable(raw: RawEpisode) -> Finding | None:
+    errors = [e for e in raw.errors if e.code in ("unreadable", "missing_data")]
+    return Finding(0, "t0_unreadable", _named(errors[0])) if errors else None
+
+
+@detector("t0_zero_stamps", tier=0, structural="a header clock that is all 0 (one control step)")
+def zero_stamps(se: SyncedEpisode) -> Finding | None:
     zero = next((e for e in se.errors if e.code == "zero_stamps"), None)
-    if zero is not None:  # before the length it explains: one control step
-        out.append(Finding(0, "t0_zero_stamps", _named(zero)))
+    return None if zero is None else Finding(0, "t0_zero_stamps", _named(zero))
+
+
+@detector("t0_field_missing", tier=0, structural="a mapped field the source does not deliver")
+def field_missing(c: Contract, raw: RawEpisode) -> Finding | None:
+    """The first reader error about a field's stream or value (cameras and language have their own)."""
     cams = {cam.stream for cam in c.cameras}
     lang_stream = c.language.stream if c.language.source == "stream" else None
     field_streams = {s for s, _ in field_requests(c)}
@@ -112,34 +118,11 @@ def tier0(
             and e.field != lang_stream
             and (e.field in field_streams or e.field in {f.name for f in c.fields} or "." in e.field)
         ):
-            out.append(Finding(0, "t0_field_missing", _named(e, f"{e.field}: {e.message}")))
-            break
-    shared = shared_columns(c, raw)
-    if shared is not None:
-        out.append(shared)
-    counts = [e for e in raw.errors if e.code == "count_mismatch"]
-    if counts and not out:  # the source contradicts itself: which of the two is right cannot be known here
-        out.append(Finding(0, "t0_length_mismatch", _named(counts[0])))
-    for cam in c.cameras:
-        im = raw.images.get(cam.stream)
-        if cam.required and (im is None or len(im) == 0):
-            why = next((e.message for e in raw.errors if e.field == cam.stream), "no frames")
-            out.append(Finding(0, "t0_camera_missing", f"camera {cam.view} ({cam.stream}): {why}"))
-    if th.require_language and not se.language:
-        out.append(Finding(0, "t0_language_missing", f"no language instruction ({c.language.source})"))
-    n = len(se.grid_ns)
-    if n < th.min_length_steps:
-        out.append(Finding(0, "t0_too_short", f"{n} control steps", th.min_length_steps, n))
-    mism = length_mismatch(c, raw)
-    if mism is not None:
-        out.append(mism)
-    if ce is not None and n and ce.defect.all():
-        out.append(
-            Finding(0, "t0_non_finite", "no frame has valid values for every mapped field", None, float(n))
-        )
-    return out
+            return Finding(0, "t0_field_missing", _named(e, f"{e.field}: {e.message}"))
+    return None
 
 
+@detector("t0_shared_column", tier=0, structural="two fields of one role reading one column of a stream")
 def shared_columns(c: Contract, raw: RawEpisode) -> Finding | None:
     """Two fields of one role reading one column of a row-per-step stream. The contract check compares
     names with names and indices with indices; here a dataset's feature names meet indices (a hand's
@@ -158,6 +141,40 @@ def shared_columns(c: Contract, raw: RawEpisode) -> Finding | None:
     return None
 
 
+@detector("t0_length_mismatch", tier=0, structural="a source whose own row counts disagree")
+def count_mismatch(raw: RawEpisode, found: list[Finding]) -> Finding | None:
+    """The source contradicts itself: which of the two is right cannot be known here. Said only when no
+    earlier verdict explains it."""
+    counts = [e for e in raw.errors if e.code == "count_mismatch"]
+    return Finding(0, "t0_length_mismatch", _named(counts[0])) if counts and not found else None
+
+
+@detector("t0_camera_missing", tier=0, structural="a required camera without frames")
+def camera_missing(c: Contract, raw: RawEpisode) -> list[Finding]:
+    out = []
+    for cam in c.cameras:
+        im = raw.images.get(cam.stream)
+        if cam.required and (im is None or len(im) == 0):
+            why = next((e.message for e in raw.errors if e.field == cam.stream), "no frames")
+            out.append(Finding(0, "t0_camera_missing", f"camera {cam.view} ({cam.stream}): {why}"))
+    return out
+
+
+@detector("t0_language_missing", tier=0, reads=("require_language",), structural="no language instruction")
+def language_missing(c: Contract, se: SyncedEpisode, th: TierThresholds) -> Finding | None:
+    if th.require_language and not se.language:
+        return Finding(0, "t0_language_missing", f"no language instruction ({c.language.source})")
+    return None
+
+
+@detector("t0_too_short", tier=0, reads=("min_length_steps",), structural="fewer control steps than needed")
+def too_short(se: SyncedEpisode, th: TierThresholds) -> Finding | None:
+    n = len(se.grid_ns)
+    if n < th.min_length_steps:
+        return Finding(0, "t0_too_short", f"{n} control steps", th.min_length_steps, n)
+    return None
+
+
 def _named(e, message: str | None = None) -> str:
     """A reader's message with the file it is about, once (a truncated bag says `cannot open bag: ...`)."""
     msg = message if message is not None else e.message
@@ -165,6 +182,7 @@ def _named(e, message: str | None = None) -> str:
     return msg if not name or name in msg else f"{name}: {msg}"
 
 
+@detector("t0_length_mismatch", tier=0, structural="state and action streams covering different spans")
 def length_mismatch(c: Contract, raw: RawEpisode) -> Finding | None:
     """State and action streams must cover the same span (grid formats: the same number of rows)."""
     spans = {"state": [], "action": []}
@@ -198,6 +216,36 @@ def length_mismatch(c: Contract, raw: RawEpisode) -> Finding | None:
             0, "t0_length_mismatch", f"actions leave {miss:.2f} s of the state span uncovered", tol, miss
         )
     return None
+
+
+@detector("t0_non_finite", tier=0, structural="no frame with valid values for every mapped field")
+def no_finite_frame(se: SyncedEpisode, ce: CanonicalEpisode | None) -> Finding | None:
+    n = len(se.grid_ns)
+    if ce is not None and n and ce.defect.all():
+        return Finding(0, "t0_non_finite", "no frame has valid values for every mapped field", None, float(n))
+    return None
+
+
+READ = Stage("Tier 0, readable", unreadable)  # an unreadable episode has nothing else to judge
+TIER0 = Stage(
+    "Tier 0, episode",
+    zero_stamps,  # before the length it explains: one control step
+    field_missing,
+    shared_columns,
+    count_mismatch,
+    camera_missing,
+    language_missing,
+    too_short,
+    length_mismatch,
+    no_finite_frame,
+)
+
+
+def tier0(
+    c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, th: TierThresholds
+) -> list[Finding]:
+    ev = Evidence(c, th, raw=raw, se=se, ce=ce)
+    return READ(ev) or TIER0(ev)
 
 
 # --- Tier 1 -------------------------------------------------------------------------------------------------
@@ -242,61 +290,77 @@ def chatter_mask(g: np.ndarray, hz: float, max_switch_hz: float, window_s: float
     return mask, worst
 
 
-def tier1(
-    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, quanta: dict | None = None
-) -> list[Finding]:
+@detector(
+    "t1_eef_speed",
+    "t1_workspace",
+    "t1_fk_disagreement",
+    tier=1,
+    reads={
+        "t1_eef_speed": ("eef_speed_max_mps",),
+        "t1_workspace": ("workspace_min_m", "workspace_max_m"),
+        "t1_fk_disagreement": ("fk_pos_tol_m", "fk_rot_tol_rad"),
+    },
+)
+def tcp_motion(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding | None]:
+    """Each arm's TCP: its speed, the workspace box, and the recorded pose against FK of the joints."""
     out: list[Finding | None] = []
-    T, hz = ce.num_frames, c.source.control_hz
-    st = ce.state
-    if T == 0:
-        return []
     for arm in ("left", "right"):
         ps = lay.slice(f"{arm}.eef_pos")
         if not ce.state_mask[ps].all():
             continue
-        p = st[:, ps]
-        speed = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1) * hz]
-        m = np.nan_to_num(speed) > th.eef_speed_max_mps
-        out.append(
-            per_frame(
-                1,
-                "t1_eef_speed",
-                m,
-                f"{arm} TCP faster than {th.eef_speed_max_mps} m/s",
-                th.eef_speed_max_mps,
-                np.nanmax(speed[m]) if m.any() else None,
-            )
-        )
-        lo, hi = np.array(th.workspace_min_m), np.array(th.workspace_max_m)
-        outside = np.isfinite(p).all(axis=1) & ((p < lo) | (p > hi)).any(axis=1)
-        out.append(
-            per_frame(
-                1,
-                "t1_workspace",
-                outside,
-                f"{arm} TCP outside the workspace box",
-                f"{th.workspace_min_m}..{th.workspace_max_m}",
-            )
-        )
+        p = ce.state[:, ps]
+        out += [_tcp_speed(arm, p, c.source.control_hz, th), _outside_workspace(arm, p, th)]
         if arm in ce.fk_eef and arm in ce.recorded_eef:
-            rec, fk = ce.recorded_eef[arm], ce.fk_eef[arm]
-            both = np.isfinite(rec).all(axis=(1, 2)) & np.isfinite(fk).all(axis=(1, 2))
-            dpos = np.where(both, np.linalg.norm(np.nan_to_num(rec[:, :3, 3] - fk[:, :3, 3]), axis=1), 0.0)
-            drot = np.zeros(T)
-            if both.any():
-                drot[both] = rotations.rotation_angle(rotations.relative(fk[both, :3, :3], rec[both, :3, :3]))
-            m = both & ((dpos > th.fk_pos_tol_m) | (drot > th.fk_rot_tol_rad))
-            out.append(
-                per_frame(
-                    1,
-                    "t1_fk_disagreement",
-                    m,
-                    f"{arm} recorded TCP vs FK(joints): up to {dpos.max() * 1e3:.1f} mm, "
-                    f"{np.degrees(drot.max()):.1f} deg",
-                    f"{th.fk_pos_tol_m} m / {th.fk_rot_tol_rad} rad",
-                    float(dpos.max()),
-                )
-            )
+            out.append(_fk_disagreement(arm, ce, th))
+    return out
+
+
+def _tcp_speed(arm: str, p: np.ndarray, hz: float, th: TierThresholds) -> Finding | None:
+    speed = np.r_[0.0, np.linalg.norm(np.diff(p, axis=0), axis=1) * hz]
+    m = np.nan_to_num(speed) > th.eef_speed_max_mps
+    return per_frame(
+        1,
+        "t1_eef_speed",
+        m,
+        f"{arm} TCP faster than {th.eef_speed_max_mps} m/s",
+        th.eef_speed_max_mps,
+        np.nanmax(speed[m]) if m.any() else None,
+    )
+
+
+def _outside_workspace(arm: str, p: np.ndarray, th: TierThresholds) -> Finding | None:
+    lo, hi = np.array(th.workspace_min_m), np.array(th.workspace_max_m)
+    outside = np.isfinite(p).all(axis=1) & ((p < lo) | (p > hi)).any(axis=1)
+    return per_frame(
+        1,
+        "t1_workspace",
+        outside,
+        f"{arm} TCP outside the workspace box",
+        f"{th.workspace_min_m}..{th.workspace_max_m}",
+    )
+
+
+def _fk_disagreement(arm: str, ce: CanonicalEpisode, th: TierThresholds) -> Finding | None:
+    rec, fk = ce.recorded_eef[arm], ce.fk_eef[arm]
+    both = np.isfinite(rec).all(axis=(1, 2)) & np.isfinite(fk).all(axis=(1, 2))
+    dpos = np.where(both, np.linalg.norm(np.nan_to_num(rec[:, :3, 3] - fk[:, :3, 3]), axis=1), 0.0)
+    drot = np.zeros(ce.num_frames)
+    if both.any():
+        drot[both] = rotations.rotation_angle(rotations.relative(fk[both, :3, :3], rec[both, :3, :3]))
+    m = both & ((dpos > th.fk_pos_tol_m) | (drot > th.fk_rot_tol_rad))
+    return per_frame(
+        1,
+        "t1_fk_disagreement",
+        m,
+        f"{arm} recorded TCP vs FK(joints): up to {dpos.max() * 1e3:.1f} mm, {np.degrees(drot.max()):.1f} deg",
+        f"{th.fk_pos_tol_m} m / {th.fk_rot_tol_rad} rad",
+        float(dpos.max()),
+    )
+
+
+@detector("t1_rotation_invalid", tier=1, reads=("rotation_tol",))
+def invalid_rotations(ce: CanonicalEpisode, th: TierThresholds) -> list[Finding | None]:
+    out = []
     for name, err in ce.rotation_error.items():
         m = err > th.rotation_tol
         out.append(
@@ -309,11 +373,23 @@ def tier1(
                 err.max() if m.any() else None,
             )
         )
-    out += frozen_findings(c, ce, th, lay, quanta)  # stale streams and stuck channels, not idle ones
+    return out
+
+
+@detector("t1_gripper_chatter", tier=1, reads=("gripper_max_switch_hz", "gripper_switch_window_s"))
+def gripper_chatter(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout
+) -> list[Finding | None]:
+    out = []
     for arm in ("left", "right"):
         gs = lay.slice(f"{arm}.gripper")
         if ce.state_mask[gs].all():
-            m, rate = chatter_mask(st[:, gs.start], hz, th.gripper_max_switch_hz, th.gripper_switch_window_s)
+            m, rate = chatter_mask(
+                ce.state[:, gs.start],
+                c.source.control_hz,
+                th.gripper_max_switch_hz,
+                th.gripper_switch_window_s,
+            )
             out.append(
                 per_frame(
                     1,
@@ -324,6 +400,13 @@ def tier1(
                     rate,
                 )
             )
+    return out
+
+
+@detector("t1_gripper_range", tier=1)
+def gripper_range(c: Contract, ce: CanonicalEpisode) -> list[Finding | None]:
+    """Raw gripper values outside the declared closed..open (the contract's own values: nothing to retune)."""
+    out = []
     for name, oor in ce.gripper_out_of_range.items():
         if not oor.any():
             continue
@@ -343,7 +426,25 @@ def tier1(
                 hi if abs(hi - g.open) > abs(lo - g.closed) else lo,
             )
         )
-    return [f for f in out if f is not None]
+    return out
+
+
+TIER1 = Stage(
+    "Tier 1, per frame",
+    tcp_motion,
+    invalid_rotations,
+    frozen_findings,  # stale streams and stuck channels, not idle ones
+    gripper_chatter,
+    gripper_range,
+)
+
+
+def tier1(
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, quanta: dict | None = None
+) -> list[Finding]:
+    if ce.num_frames == 0:
+        return []
+    return TIER1(Evidence(c, th, lay, ce=ce, quanta=quanta))
 
 
 # --- Tier 2 -------------------------------------------------------------------------------------------------
@@ -421,93 +522,170 @@ def background_jitter_count(is_jit: np.ndarray, window: int, chance: float) -> i
     return int(np.ceil((window + 1) * run))  # beyond any window: the background explains every count
 
 
-def tier2(
-    c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThresholds, raw: RawEpisode | None = None
-) -> list[Finding]:
+@dataclass
+class _SyncMasks:
+    """What sync marked on the grid, over every mapped stream."""
+
+    ambiguous: np.ndarray  # inside a span a backward timestamp jump revisits
+    stale: np.ndarray  # no sample within max age
+    non_finite: np.ndarray
+    backward_jumps: int
+    worst_age: float  # the largest p95 sample age of a stream, s
+
+
+def _sync_masks(se: SyncedEpisode) -> _SyncMasks:
     T = len(se.grid_ns)
-    amb = np.zeros(T, dtype=bool)
-    stale = np.zeros(T, dtype=bool)
-    nonfin = np.zeros(T, dtype=bool)
-    jumps, worst_age = 0, 0.0
+    m = _SyncMasks(np.zeros(T, dtype=bool), np.zeros(T, dtype=bool), np.zeros(T, dtype=bool), 0, 0.0)
     for s in se.values.values():
         if s.ambiguous is not None:
-            amb |= s.ambiguous
-            stale |= s.stale
-            nonfin |= s.non_finite
-        jumps += s.diagnostics.backward_jumps
-        worst_age = max(worst_age, s.diagnostics.p95_age_s or 0.0)
-    # gaps and jitter from each mapped stream's own sample times (header or receive, as the contract says)
+            m.ambiguous |= s.ambiguous
+            m.stale |= s.stale
+            m.non_finite |= s.non_finite
+        m.backward_jumps += s.diagnostics.backward_jumps
+        m.worst_age = max(m.worst_age, s.diagnostics.p95_age_s or 0.0)
+    return m
+
+
+def _stream_timing(
+    c: Contract, se: SyncedEpisode, th: TierThresholds, raw: RawEpisode | None
+) -> tuple[np.ndarray, np.ndarray, float, float]:
+    """Gaps and jitter from each mapped stream's own sample times (header or receive, as the contract says):
+    (gap mask, jitter mask, largest dt, worst deviation), as `timing_masks` over all of them."""
+    T = len(se.grid_ns)
     dt_gap = np.zeros(T, dtype=bool)
     jitter = np.zeros(T, dtype=bool)
     max_dt, worst_dev = 0.0, 0.0
-    if raw is not None and T:
-        seen = set()
-        for stream, fr in field_requests(c):
-            f = c.field(fr.key.split(".")[0])
-            src = getattr(f, "timestamp", "header")
-            rs = raw.streams.get(stream)
-            if rs is None or (stream, src) in seen:
-                continue
-            seen.add((stream, src))
-            g, j, mdt, dev = timing_masks(
-                rs.stamps(src),
-                se.grid_ns,
-                th.gap_factor,
-                th.jitter_max_frac,
-                th.jitter_window,
-                th.jitter_min_count,
-                getattr(f, "max_age_s", None) or th.stale_max_age_s,
-                th.jitter_chance,
-            )
-            dt_gap |= g
-            jitter |= j
-            max_dt, worst_dev = max(max_dt, mdt), max(worst_dev, dev)
-    gaps = (stale | dt_gap) & ~amb
-    out: list[Finding | None] = [
-        per_frame(
-            2, "t2_non_monotonic", amb, f"{jumps} backward timestamp jump(s): revisited span is ambiguous"
-        ),
+    if raw is None or not T:
+        return dt_gap, jitter, max_dt, worst_dev
+    seen = set()
+    for stream, fr in field_requests(c):
+        f = c.field(fr.key.split(".")[0])
+        src = getattr(f, "timestamp", "header")
+        rs = raw.streams.get(stream)
+        if rs is None or (stream, src) in seen:
+            continue
+        seen.add((stream, src))
+        g, j, mdt, dev = timing_masks(
+            rs.stamps(src),
+            se.grid_ns,
+            th.gap_factor,
+            th.jitter_max_frac,
+            th.jitter_window,
+            th.jitter_min_count,
+            getattr(f, "max_age_s", None) or th.stale_max_age_s,
+            th.jitter_chance,
+        )
+        dt_gap |= g
+        jitter |= j
+        max_dt, worst_dev = max(max_dt, mdt), max(worst_dev, dev)
+    return dt_gap, jitter, max_dt, worst_dev
+
+
+@detector("t2_non_monotonic", tier=2, structural="backward timestamp jumps (the revisited span is ambiguous)")
+def backward_jumps(se: SyncedEpisode) -> Finding | None:
+    m = _sync_masks(se)
+    return per_frame(
+        2,
+        "t2_non_monotonic",
+        m.ambiguous,
+        f"{m.backward_jumps} backward timestamp jump(s): revisited span is ambiguous",
+    )
+
+
+@detector(
+    "t2_gap",
+    "t2_jitter",
+    tier=2,
+    reads={
+        "t2_gap": ("gap_factor", "stale_max_age_s"),
+        "t2_jitter": ("jitter_max_frac", "jitter_min_count", "jitter_chance"),
+    },
+)
+def sample_intervals(
+    c: Contract, se: SyncedEpisode, th: TierThresholds, raw: RawEpisode | None
+) -> list[Finding | None]:
+    """Gaps (stale in sync, or a long interval in a stream's own samples), then sustained jitter."""
+    m = _sync_masks(se)
+    dt_gap, jitter, max_dt, worst_dev = _stream_timing(c, se, th, raw)
+    gaps = (m.stale | dt_gap) & ~m.ambiguous
+    return [
         per_frame(
             2,
             "t2_gap",
             gaps,
             f"gap: no sample within max age or dt above {th.gap_factor}x nominal and the stream's max age "
-            f"(largest dt {max_dt:.3f} s, p95 age {worst_age:.3f} s)",
+            f"(largest dt {max_dt:.3f} s, p95 age {m.worst_age:.3f} s)",
             th.gap_factor,
             max_dt,
         ),
         per_frame(
             2,
             "t2_jitter",
-            jitter & ~gaps & ~amb,
+            jitter & ~gaps & ~m.ambiguous,
             f"sample interval deviates up to {worst_dev:.0%} from nominal, sustained (tiers.jitter_max_frac, "
             "jitter_min_count and jitter_chance retune it, tiers.disable: [t2_jitter] turns it off)",
             th.jitter_max_frac,
             worst_dev,
         ),
-        per_frame(1, "t1_non_finite", nonfin & ~amb & ~stale, "NaN/inf in a mapped field"),
     ]
-    cam_stale = np.zeros(T, dtype=bool)
+
+
+@detector("t1_non_finite", tier=1, structural="NaN or inf in a mapped field")
+def non_finite_values(se: SyncedEpisode) -> Finding | None:
+    m = _sync_masks(se)
+    return per_frame(1, "t1_non_finite", m.non_finite & ~m.ambiguous & ~m.stale, "NaN/inf in a mapped field")
+
+
+@detector("t2_camera_stale", tier=2, reads=("stale_max_age_s",))
+def camera_stale(c: Contract, se: SyncedEpisode, th: TierThresholds) -> Finding | None:
+    cam_stale = np.zeros(len(se.grid_ns), dtype=bool)
     for cam in c.cameras:
         m = se.cameras.get(cam.view)
         if cam.required and m is not None:
             cam_stale |= ~m.valid
-    out.append(
-        per_frame(
-            2,
-            "t2_camera_stale",
-            cam_stale,
-            "a required camera has no frame within its max age",
-            th.stale_max_age_s,
-        )
+    return per_frame(
+        2,
+        "t2_camera_stale",
+        cam_stale,
+        "a required camera has no frame within its max age",
+        th.stale_max_age_s,
     )
-    # anything else the canonicaliser could not fill (before a stream's first sample, delay shifts)
-    other = ce.defect & ~amb & ~stale & ~nonfin
-    out.append(per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames"))
-    for e in se.errors:  # samples left off the grid as a clock error: said, not silently dropped
-        if e.code == "clock_outlier":
-            out.append(Finding(2, "t2_clock_outlier", e.message, None, None, np.zeros(T, dtype=bool)))
-    return [f for f in out if f is not None]
+
+
+@detector("t2_unsynced", tier=2, structural="frames a mapped field has no value at, for any other reason")
+def unsynced(se: SyncedEpisode, ce: CanonicalEpisode) -> Finding | None:
+    """Anything else the canonicaliser could not fill (before a stream's first sample, delay shifts)."""
+    m = _sync_masks(se)
+    other = ce.defect & ~m.ambiguous & ~m.stale & ~m.non_finite
+    return per_frame(2, "t2_unsynced", other, "a mapped field has no value at these frames")
+
+
+@detector("t2_clock_outlier", tier=2, structural="samples left off the grid as a clock error")
+def clock_outliers(se: SyncedEpisode) -> list[Finding]:
+    """Said, not silently dropped; no frame flagged."""
+    T = len(se.grid_ns)
+    return [
+        Finding(2, "t2_clock_outlier", e.message, None, None, np.zeros(T, dtype=bool))
+        for e in se.errors
+        if e.code == "clock_outlier"
+    ]
+
+
+TIER2 = Stage(
+    "Tier 2, time",
+    backward_jumps,
+    sample_intervals,
+    non_finite_values,
+    camera_stale,
+    unsynced,
+    clock_outliers,
+)
+
+
+def tier2(
+    c: Contract, se: SyncedEpisode, ce: CanonicalEpisode, th: TierThresholds, raw: RawEpisode | None = None
+) -> list[Finding]:
+    return TIER2(Evidence(c, th, raw=raw, se=se, ce=ce))
 
 
 # --- segmenting and Tier 3 ----------------------------------------------------------------------------------
@@ -619,6 +797,26 @@ def mask_suspect_slots(ce: CanonicalEpisode, findings: list[Finding]) -> list[tu
     return masked
 
 
+# after Tier 1-2, on frames whose inputs are otherwise sound (a gap is not a unit error); the scale checks
+# first: a unit mistake also moves targets away from their joints (the swap check)
+CROSS_CHANNEL = (SCALES, CONSISTENCY, SATURATION)
+
+
+def frame_findings(
+    c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode, lay: Layout
+) -> list[Finding]:
+    """Tier 1-2 and the cross-channel stages, in judging order, less the detectors the contract disables."""
+    th = c.tiers
+    quanta = channel_quanta(c, raw, lay)  # each channel's recorded resolution: the scale it is judged on
+    t1, t2 = tier1(c, ce, th, lay, quanta), tier2(c, se, ce, th, raw)
+    skip = ce.defect.copy()
+    for f in t2:
+        skip |= f.frames
+    ev = Evidence(c, th, lay, raw=raw, se=se, ce=ce, quanta=quanta, skip=skip)
+    checks = t1 + t2 + [f for stage in CROSS_CHANNEL for f in stage(ev)]
+    return [_tunable(f) for f in checks if f.code not in th.disable]
+
+
 def decide(
     c: Contract, raw: RawEpisode, se: SyncedEpisode, ce: CanonicalEpisode | None, layout: Layout | None = None
 ) -> Decision:
@@ -630,25 +828,16 @@ def decide(
             why = next((e.message for e in raw.errors), "no canonical values")
             t0 = [Finding(0, "t0_engine_error", why)]
         return Decision("rejected", t0[0].code, t0)
-    quanta = channel_quanta(c, raw, lay)  # each channel's recorded resolution: the scale it is judged on
-    t1, t2 = tier1(c, ce, th, lay, quanta), tier2(c, se, ce, th, raw)
-    # consistency is judged on frames whose inputs are otherwise sound (a gap is not a unit error)
-    skip = ce.defect.copy()
-    for f in t2:
-        skip |= f.frames
-    # the scale checks first: a unit mistake also moves targets away from their joints (the swap check)
-    checks = t1 + t2 + scales(c, ce, th, lay, raw) + consistency(c, ce, th, lay, skip)
-    checks += saturation_warnings(c, raw, ce.num_frames)
-    frame_findings = [_tunable(f) for f in checks if f.code not in th.disable]
-    findings = t0 + frame_findings
+    flagged = frame_findings(c, raw, se, ce, lay)
+    findings = t0 + flagged
     if t0:
         return Decision("rejected", t0[0].code, findings)
-    systematic = next((f for f in frame_findings if f.verdict), None)
+    systematic = next((f for f in flagged if f.verdict), None)
     if systematic is not None:  # a contract mistake: no segment of this episode is trustworthy
         return Decision("rejected", systematic.code, findings)
-    masked = mask_suspect_slots(ce, frame_findings)
+    masked = mask_suspect_slots(ce, flagged)
     bad = ce.defect.copy()
-    for f in frame_findings:
+    for f in flagged:
         bad |= f.frames
     if th.segments == "all":
         kept = every_segment(c, ce, th, lay, bad, masked)
@@ -659,15 +848,31 @@ def decide(
             return primary
     a, b = longest_segment(bad)
     dec = Decision("retained", None, findings, (a, b), (a, b), masked=masked)
+    short = SEGMENTING.first(Evidence(c, th, lay, ce=ce, segment=(a, b)))
+    if short is not None:
+        return _rejected(dec, short)
+    return judge_segment(c, ce, th, lay, dec)
+
+
+@detector(
+    "seg_too_short", tier=0, reads=("min_length_steps",), structural="a longest valid segment too short"
+)
+def segment_too_short(th: TierThresholds, segment: tuple[int, int]) -> Finding | None:
+    a, b = segment
     if b - a < th.min_length_steps:
-        dec.status, dec.reason = "rejected", "seg_too_short"
-        dec.findings.append(
-            Finding(
-                0, "seg_too_short", f"longest valid segment {b - a} frames", th.min_length_steps, float(b - a)
-            )
+        return Finding(
+            0, "seg_too_short", f"longest valid segment {b - a} frames", th.min_length_steps, float(b - a)
         )
-        return dec
-    return judge_segment(c, ce, th, lay, dec, len(bad))
+    return None
+
+
+SEGMENTING = Stage("segmenting", segment_too_short)
+
+
+def _rejected(dec: Decision, why: Finding) -> Decision:
+    dec.status, dec.reason = "rejected", why.code
+    dec.findings.append(why)
+    return dec
 
 
 def every_segment(
@@ -679,98 +884,177 @@ def every_segment(
     out = []
     for a, b in mask_intervals(~np.asarray(bad, dtype=bool)):
         if b - a >= th.min_length_steps:
-            d = judge_segment(
-                c, ce, th, lay, Decision("retained", None, [], (a, b), (a, b), masked=masked), len(bad)
-            )
+            d = judge_segment(c, ce, th, lay, Decision("retained", None, [], (a, b), (a, b), masked=masked))
             if d.status == "retained":
                 out.append(d)
     return out
 
 
 def judge_segment(
-    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, dec: Decision, n: int
+    c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout, dec: Decision
 ) -> Decision:
     """Tier 3 on the segment dec.segment: stationary prefix and suffix trimmed, then stationary or
     motionless segments rejected."""
     a, b = dec.segment
     cols, eps = _motion_channels(ce, th, lay)
-    x = ce.state[a:b][:, cols]
-    pre, suf = stationary_trim(x, eps)
-    if pre >= b - a:
-        dec.status, dec.reason = "rejected", "t3_stationary"
-        name, moved, eps_j = _largest_motion(x, eps, cols, lay)
-        dec.findings.append(
-            Finding(
-                3,
-                "t3_stationary",
-                f"no motion beyond the stillness thresholds: the most, {name}, moves {moved:.3g} "
-                f"(threshold {eps_j:g})",
-                eps_j,
-                moved,
-            )
-        )
-        return dec
-    dec.trim_prefix, dec.trim_suffix = pre, suf
-    ra, rb = a + pre, b - suf
-    dec.retained = (ra, rb)
+    pre, suf = stationary_trim(ce.state[a:b][:, cols], eps)
+    ev = Evidence(c, th, lay, ce=ce, segment=(a, b), trim=(pre, suf))
+    if pre < b - a:  # something moves: the still ends go
+        dec.trim_prefix, dec.trim_suffix = pre, suf
+        dec.retained = (a + pre, b - suf)
+        dec.findings += TRIMS(ev)
+    why = TIER3.first(ev)
+    return dec if why is None else _rejected(dec, why)
+
+
+_STILL_EPS = (
+    "stationary_eef_eps_m",
+    "stationary_joint_eps_rad",
+    "stationary_base_eps_m",
+    "stationary_gripper_eps",
+)
+
+
+@detector(
+    "t3_trim_prefix", "t3_trim_suffix", tier=3, structural="stationary frames trimmed off a segment's ends"
+)
+def stationary_ends(ce: CanonicalEpisode, segment: tuple[int, int], trim: tuple[int, int]) -> list[Finding]:
+    """The still frames before the first motion and after the last, each flagged (all but the pose the
+    motion leaves from or arrives at)."""
+    (a, b), (pre, suf), n = segment, trim, len(ce.defect)
+    out = []
     if pre:
-        dec.findings.append(
+        out.append(
             Finding(
                 3,
                 "t3_trim_prefix",
                 f"{pre} stationary frames trimmed",
                 None,
                 float(pre),
-                _frames(n, a, ra),
+                _frames(n, a, a + pre),
             )
         )
     if suf:
-        dec.findings.append(
+        out.append(
             Finding(
                 3,
                 "t3_trim_suffix",
                 f"{suf} stationary frames trimmed",
                 None,
                 float(suf),
-                _frames(n, rb, b),
+                _frames(n, b - suf, b),
             )
         )
+    return out
+
+
+@detector("t3_stationary", tier=3, reads=_STILL_EPS, structural="a segment in which nothing moves")
+def motionless(
+    ce: CanonicalEpisode, th: TierThresholds, lay: Layout, segment: tuple[int, int], trim: tuple[int, int]
+) -> Finding | None:
+    """No channel moves beyond its stillness threshold: the trim would take every frame."""
+    (a, b), (pre, _) = segment, trim
+    if pre < b - a:
+        return None
+    cols, eps = _motion_channels(ce, th, lay)
+    name, moved, eps_j = _largest_motion(ce.state[a:b][:, cols], eps, cols, lay)
+    return Finding(
+        3,
+        "t3_stationary",
+        f"no motion beyond the stillness thresholds: the most, {name}, moves {moved:.3g} (threshold {eps_j:g})",
+        eps_j,
+        moved,
+    )
+
+
+def _retained(segment: tuple[int, int], trim: tuple[int, int]) -> tuple[int, int]:
+    return segment[0] + trim[0], segment[1] - trim[1]
+
+
+@detector(
+    "t3_too_short_after_trim",
+    tier=3,
+    reads=("min_length_steps",),
+    structural="a segment too short once trimmed",
+)
+def too_short_after_trim(
+    th: TierThresholds, segment: tuple[int, int], trim: tuple[int, int]
+) -> Finding | None:
+    ra, rb = _retained(segment, trim)
     if rb - ra < th.min_length_steps:
-        dec.status, dec.reason = "rejected", "t3_too_short_after_trim"
-        dec.findings.append(
-            Finding(
-                3,
-                "t3_too_short_after_trim",
-                f"{rb - ra} frames after trimming",
-                th.min_length_steps,
-                float(rb - ra),
-            )
+        return Finding(
+            3,
+            "t3_too_short_after_trim",
+            f"{rb - ra} frames after trimming",
+            th.min_length_steps,
+            float(rb - ra),
         )
-        return dec
+    return None
+
+
+@detector(
+    "t3_stationary",
+    tier=3,
+    reads=("stationary_window_s", "stationary_max_fraction"),
+    structural="a segment still over most of its windows",
+)
+def mostly_still(
+    c: Contract,
+    ce: CanonicalEpisode,
+    th: TierThresholds,
+    lay: Layout,
+    segment: tuple[int, int],
+    trim: tuple[int, int],
+) -> Finding | None:
+    ra, rb = _retained(segment, trim)
+    cols, eps = _motion_channels(ce, th, lay)
     xs = ce.state[ra:rb][:, cols]
     frac = still_fraction(xs, eps, max(1, int(round(th.stationary_window_s * c.source.control_hz))))
-    if frac > th.stationary_max_fraction:
-        dec.status, dec.reason = "rejected", "t3_stationary"
-        dec.findings.append(
-            Finding(
-                3,
-                "t3_stationary",
-                f"{frac:.0%} of frames are still over {th.stationary_window_s} s windows (limit "
-                f"{th.stationary_max_fraction:.0%})",
-                th.stationary_max_fraction,
-                frac,
-            )
-        )
-        return dec
+    if frac <= th.stationary_max_fraction:
+        return None
+    return Finding(
+        3,
+        "t3_stationary",
+        f"{frac:.0%} of frames are still over {th.stationary_window_s} s windows (limit "
+        f"{th.stationary_max_fraction:.0%})",
+        th.stationary_max_fraction,
+        frac,
+    )
+
+
+@detector(
+    "t3_negligible_motion",
+    tier=3,
+    reads=("min_total_displacement_m",),
+    structural="TCPs and base barely moving",
+)
+def negligible_motion(
+    ce: CanonicalEpisode, th: TierThresholds, lay: Layout, segment: tuple[int, int], trim: tuple[int, int]
+) -> Finding | None:
+    ra, rb = _retained(segment, trim)
     disp = _total_displacement(ce, ra, rb, lay)
     if disp < th.min_total_displacement_m:
-        dec.status, dec.reason = "rejected", "t3_negligible_motion"
-        dec.findings.append(
-            Finding(
-                3, "t3_negligible_motion", f"EEF/base travel {disp:.4f} m", th.min_total_displacement_m, disp
-            )
+        return Finding(
+            3, "t3_negligible_motion", f"EEF/base travel {disp:.4f} m", th.min_total_displacement_m, disp
         )
-    return dec
+    return None
+
+
+TRIMS = Stage("Tier 3, stationary ends", stationary_ends)
+TIER3 = Stage("Tier 3, motion", motionless, too_short_after_trim, mostly_still, negligible_motion)
+# judged elsewhere, listed with the others (`dataengine contract detectors`)
+ELSEWHERE = Stage(
+    "elsewhere",
+    declared("t0_camera_black", "t0_camera_frozen", tier=0, where="dataengine/passes/episode_writer.py"),
+    declared(
+        "t0_engine_error",
+        tier=0,
+        where="decide and pipeline.failed_outcome",
+        structural="an episode the engine itself failed on (its error says why)",
+    ),
+)
+# every stage, in judging order
+STAGES = (READ, TIER0, TIER1, TIER2, *CROSS_CHANNEL, SEGMENTING, TRIMS, TIER3, ELSEWHERE)
 
 
 def _frames(n: int, a: int, b: int) -> np.ndarray:
