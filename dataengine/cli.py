@@ -111,6 +111,22 @@ def contract_schema(
         sys.stdout.write(text)
 
 
+@contract_app.command("detectors")
+def contract_detectors(
+    markdown: Annotated[bool, typer.Option("--markdown", help="print the README's table instead")] = False,
+):
+    """List the quality detectors in judging order: code, tier, what it judges, how to retune it."""
+    from dataengine.episode.detectors import listing, markdown_table, plain_lines
+    from dataengine.episode.tiers import STAGES
+
+    rows = listing(STAGES)
+    if markdown:
+        sys.stdout.write(markdown_table(rows))
+        return
+    for line in plain_lines(rows):  # one line each, never wrapped: codes and threshold names stay whole
+        out.print(line, soft_wrap=True, highlight=False, markup=False, emoji=False)
+
+
 @app.command()
 def audit(
     sources: Annotated[

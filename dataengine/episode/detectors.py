@@ -86,16 +86,18 @@ def detector(*codes: str, tier: int, reads=(), structural: str | None = None):
     declaration as `fn.detector`). `reads`: the thresholds that retune it (a mapping code -> names for a
     detector of several codes). `structural`: what it judges, for a verdict no contract may switch off."""
 
+    if not codes:
+        raise ValueError("a detector emits at least one code")
+    per_code = _per_code(codes, reads)
+
     def declare(fn: Callable) -> Callable:
         inputs = tuple(inspect.signature(fn).parameters)
         unknown = set(inputs) - INPUTS
         if unknown:
             raise TypeError(f"{fn.__name__}: no evidence named {sorted(unknown)}; known: {sorted(INPUTS)}")
-        fn.detector = Detector(fn, tier, _per_code(codes, reads), structural, inputs=inputs)
+        fn.detector = Detector(fn, tier, per_code, structural, inputs=inputs)
         return fn
 
-    if not codes:
-        raise ValueError("a detector emits at least one code")
     return declare
 
 
