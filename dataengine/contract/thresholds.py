@@ -14,6 +14,8 @@ ACTION_CHUNK = 64  # the model's action horizon (paper, Section 4)
 
 # The detectors a contract may switch off with `tiers: {disable: [CODE, ...]}`, and what each judges. Structural
 # Tier 0 verdicts (unreadable, missing field, too short, non-finite) cannot be: their data cannot be written.
+# The episode layer's registry (dataengine/episode/detectors.py) declares exactly these codes, each with the
+# thresholds of RETUNE (tests/test_detectors.py); `dataengine contract detectors` lists them.
 DETECTORS = {
     "t0_camera_black": "a black or flat camera frame (pass 2, decoded pixels)",
     "t0_camera_frozen": "a camera whose pictures stay alike while the robot moves (pass 2)",

@@ -15,11 +15,18 @@ from __future__ import annotations
 import inspect
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from dataengine.contract.thresholds import DETECTORS, how_to_tune
+from dataengine.contract.thresholds import DETECTORS, TierThresholds, how_to_tune
 from dataengine.episode.findings import Finding
+
+if TYPE_CHECKING:  # annotations only: the detector modules import this one
+    from adapters.types import RawEpisode
+    from dataengine.core.layout import Layout
+    from dataengine.episode.canonicalize import CanonicalEpisode
+    from dataengine.episode.episode_sync import SyncedEpisode
 
 
 @dataclass(frozen=True)
@@ -27,11 +34,11 @@ class Evidence:
     """What the detectors of one episode may read."""
 
     c: object  # the Contract (tests pass a stub with the few attributes a detector reads)
-    th: object  # its TierThresholds
-    lay: object = None  # the canonical Layout
-    raw: object = None  # RawEpisode
-    se: object = None  # SyncedEpisode
-    ce: object = None  # CanonicalEpisode
+    th: TierThresholds
+    lay: Layout | None = None
+    raw: RawEpisode | None = None
+    se: SyncedEpisode | None = None
+    ce: CanonicalEpisode | None = None
     quanta: dict | None = None  # (feature, slot) -> recorded resolution (stale.channel_quanta)
     skip: np.ndarray | None = None  # frames the consistency detectors do not judge (unsound inputs)
     segment: tuple[int, int] = (0, 0)  # Tier 3: the segment judged, [start, stop)
@@ -43,6 +50,8 @@ INPUTS = frozenset(f.name for f in fields(Evidence)) | {"found"}
 
 @dataclass(frozen=True)
 class Detector:
+    """One detector's declaration, and the call that judges an episode with it."""
+
     judge: Callable | None  # None: judged elsewhere, declared here so that it is listed
     tier: int
     reads: Mapping[str, tuple[str, ...]]  # each code it emits -> the thresholds that retune it
@@ -62,7 +71,7 @@ class Detector:
         return self.structural if self.structural is not None else DETECTORS[code]
 
     def __call__(self, ev: Evidence, found: list[Finding]) -> list[Finding]:
-        got = self.judge(**{p: found if p == "found" else getattr(ev, p) for p in self.inputs})
+        got = self.judge(**{p: tuple(found) if p == "found" else getattr(ev, p) for p in self.inputs})
         if got is None:
             return []
         if isinstance(got, Finding):

@@ -13,7 +13,10 @@ with its reason code, threshold and measured value; then segmenting and stationa
 - Segmenting keeps the longest contiguous frame run free of Tier 1-2 flags; interior frames are never
   removed. Tier 3 trims stationary prefix and suffix and rejects stationary or motionless episodes.
 
-Thresholds come from `TierThresholds` (defaults in one place, overridden by the contract's `tiers:`).
+Each detector is a small function registered (`detectors.detector`) with its codes, tier and the thresholds
+that retune it; the stages here run them in the order they list them (`STAGES`, the judging order: the
+first verdict names the episode's reason). Thresholds come from `TierThresholds` (defaults in one place,
+overridden by the contract's `tiers:`).
 """
 
 from __future__ import annotations
@@ -142,7 +145,7 @@ def shared_columns(c: Contract, raw: RawEpisode) -> Finding | None:
 
 
 @detector("t0_length_mismatch", tier=0, structural="a source whose own row counts disagree")
-def count_mismatch(raw: RawEpisode, found: list[Finding]) -> Finding | None:
+def count_mismatch(raw: RawEpisode, found: tuple[Finding, ...]) -> Finding | None:
     """The source contradicts itself: which of the two is right cannot be known here. Said only when no
     earlier verdict explains it."""
     counts = [e for e in raw.errors if e.code == "count_mismatch"]
