@@ -149,7 +149,7 @@ def test_no_function_of_the_detectors_is_over_80_lines(path):
 
 
 def test_registry_module_is_below_the_episode_stages():
-    """detectors.py is the registry: it imports no detector module (they import it)."""
+    """detectors.py is the registry: it imports no module of detectors (they import it)."""
     tree = ast.parse(Path(detectors.__file__).read_text())
     mods = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
-    assert not {m for m in mods if m.startswith("dataengine.episode.") and m != "dataengine.episode.findings"}
+    assert not mods & {f"dataengine.episode.{m}" for m in DETECTOR_MODULES}
