@@ -152,4 +152,5 @@ def test_registry_module_is_below_the_episode_stages():
     """detectors.py is the registry: it imports no module of detectors (they import it)."""
     tree = ast.parse(Path(detectors.__file__).read_text())
     mods = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.module}
-    assert not mods & {f"dataengine.episode.{m}" for m in DETECTOR_MODULES}
+    stages = ("tiers", "consistency", "stale", "scales", "saturation", "pipeline")
+    assert not mods & {f"dataengine.episode.{m}" for m in stages}
