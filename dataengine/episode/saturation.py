@@ -18,6 +18,7 @@ from adapters.types import RawEpisode
 from dataengine.base.errors import UnitError
 from dataengine.contract.model import Contract, JointsField
 from dataengine.core.units import get_unit
+from dataengine.episode.canonicalize import CanonicalEpisode
 from dataengine.episode.detectors import Stage, detector
 from dataengine.episode.findings import Finding
 
@@ -25,7 +26,7 @@ CODE = "t1_saturated"
 
 
 @detector(CODE, tier=1)
-def saturation_warnings(c: Contract, raw: RawEpisode, ce) -> list[Finding]:
+def saturation_warnings(c: Contract, raw: RawEpisode, ce: CanonicalEpisode) -> list[Finding]:
     """One warning per joints field in an angle or length unit with a column at a round bound (a warning:
     the round bounds are the data's, nothing to retune)."""
     T = ce.num_frames
