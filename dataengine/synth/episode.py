@@ -155,6 +155,254 @@ def _in(t: np.ndarray, window: tuple[float, float]) -> np.ndarray:
     return (t >= window[0] - 1e-9) & (t < window[1] - 1e-9)
 
 
+@dataclass
+class _Recording:
+    """What one episode's streams are recorded from: the motion, the seeded generator (receive latencies,
+    quaternion sign flips), the time origin, and the defect windows that alter the readings."""
+
+    rng: np.random.Generator
+    motion: Motion
+    t0_ns: int
+    frozen_w: tuple[float, float] | None
+    chatter_w: tuple[float, float] | None
+
+    def stream(self, t: np.ndarray, values: dict[str, np.ndarray]) -> Stream:
+        """A stamped stream received 1-4 ms after its header time (one draw per message)."""
+        return Stream(
+            _ns(t, self.t0_ns), _ns(t, self.t0_ns) + self.rng.integers(1_000_000, 4_000_000, len(t)), values
+        )
+
+    def q(self, arm: str, t: np.ndarray) -> np.ndarray:
+        q = self.motion.q(arm, t)
+        if self.frozen_w and arm == "left":  # a stuck encoder: the reading holds while the arm moves
+            m = _in(t, self.frozen_w)
+            q[m, 2] = self.motion.q(arm, np.array([self.frozen_w[0]]))[0, 2]
+        return q
+
+    def grip(self, arm: str, t: np.ndarray) -> np.ndarray:
+        g = self.motion.grip(arm, t)
+        if self.chatter_w and arm == "left":
+            m = _in(t, self.chatter_w)
+            g[m] = (np.floor((t[m] - self.chatter_w[0]) / 0.08 + 1e-9) % 2 == 0).astype(np.float64)
+        return g
+
+
+def _grip_raw(frac):
+    return GRIP_CLOSED_RAW + frac * (GRIP_OPEN_RAW - GRIP_CLOSED_RAW)
+
+
+def _record_arms(rec: _Recording, tj: np.ndarray, dt: float, nan_burst: bool, streams: dict[str, Stream]):
+    """Joint states (deg, raw gripper), joint commands and flange poses of both arms."""
+    for arm in robot.ARMS:
+        q = rec.q(arm, tj)
+        g = rec.grip(arm, tj)
+        pos = np.concatenate([np.degrees(q), _grip_raw(g)[:, None]], axis=1)
+        if nan_burst and arm == "left":
+            pos[_in(tj, DEFECT_WINDOWS["nan_burst"])] = np.nan
+        streams[f"/{arm}_arm/joint_states"] = rec.stream(tj, {"position": pos})
+        # command: the joint target for the next control step, and a binary gripper command
+        qc = rec.motion.q(arm, tj + dt)
+        gc = np.where(rec.motion.grip(arm, tj + dt) > 0.5, 1.0, 0.0)
+        streams[f"/{arm}_arm/joint_cmd"] = rec.stream(
+            tj, {"position": np.concatenate([np.degrees(qc), _grip_raw(gc)[:, None]], axis=1)}
+        )
+        # flange pose in the arm's mount frame, mm and xyzw with random (valid) sign flips
+        fl = robot.flange_in_arm_base(rec.motion.q(arm, tj))
+        quat = Rotation.from_matrix(fl[:, :3, :3]).as_quat()
+        quat *= np.where(rec.rng.random(len(quat)) < 0.3, -1.0, 1.0)[:, None]
+        streams[f"/{arm}_arm/flange_pose"] = rec.stream(
+            tj, {"position": fl[:, :3, 3] * 1000.0, "orientation": quat}
+        )
+
+
+def _record_base(rec: _Recording, tb: np.ndarray, dt: float, streams: dict[str, Stream]):
+    """Odometry (pose and body twist) and the velocity command."""
+    xy, yaw, tw = rec.motion.base(tb)
+    yaw_q = Rotation.from_euler("z", yaw[:, None]).as_quat()
+    streams["/odom"] = rec.stream(
+        tb,
+        {
+            "position": np.c_[xy, np.zeros(len(tb))],
+            "orientation": yaw_q,
+            "linear": np.c_[tw[:, :2], np.zeros(len(tb))],
+            "angular": np.c_[np.zeros((len(tb), 2)), tw[:, 2]],
+        },
+    )
+    _, _, twc = rec.motion.base(tb + dt)
+    # cmd_vel is a bare Twist: no header, its time is the receive time (no latency, so truth stays exact)
+    streams["/cmd_vel"] = Stream(
+        _ns(tb, rec.t0_ns),
+        _ns(tb, rec.t0_ns),
+        {"linear": np.c_[twc[:, :2], np.zeros(len(tb))], "angular": np.c_[np.zeros((len(tb), 2)), twc[:, 2]]},
+    )
+
+
+class _DefectLog:
+    """The planted defects of one episode as truth.json lists them, and the grid frames they invalidate."""
+
+    def __init__(self, index: int, tg: np.ndarray):
+        self.index, self.tg = index, tg
+        self.defects: list[dict] = []
+        self.invalid = np.zeros(len(tg), dtype=bool)
+
+    def note(
+        self,
+        kind: str,
+        window: tuple[float, float],
+        stream: str,
+        detail: str,
+        flag: tuple[float, float] | None,
+        frames_range: tuple[int, int] | None = None,
+    ):
+        tg = self.tg
+        frames = np.flatnonzero(_in(tg, flag or window)) if frames_range is None else np.arange(*frames_range)
+        self.defects.append(
+            {
+                "kind": kind,
+                "episode": self.index,
+                "stream": stream,
+                "detail": detail,
+                "time_range_s": [window[0], window[1]],
+                "frames": [int(frames[0]), int(frames[-1]) + 1] if len(frames) else [0, 0],
+            }
+        )
+        if flag is not None:
+            self.invalid[_in(tg, flag)] = True
+
+    def episode_level(self, kinds: set[str]):
+        for kind in sorted(kinds):
+            self.defects.append(
+                {
+                    "kind": kind,
+                    "episode": self.index,
+                    "stream": "*",
+                    "detail": "",
+                    "time_range_s": None,
+                    "frames": None,
+                }
+            )
+
+
+def _jump_back(streams: dict[str, Stream], t0_ns: int, log: _DefectLog):
+    w = DEFECT_WINDOWS["timestamp_jump_back"]
+    s = streams["/left_arm/joint_states"]
+    m = _in((s.header_ns - t0_ns) / 1e9, w)
+    s.header_ns = s.header_ns.copy()
+    s.header_ns[m] -= int(JUMP_BACK_S * 1e9)
+    # ambiguous from the first revisited stamp; no valid stamp until the window ends
+    first_revisited = float((s.header_ns[m].min() - t0_ns) / 1e9)
+    log.note(
+        "timestamp_jump_back",
+        w,
+        "/left_arm/joint_states",
+        f"header stamps jump back {JUMP_BACK_S} s",
+        (first_revisited, w[1]),
+    )
+
+
+def _drop_gap(streams: dict[str, Stream], t0_ns: int, log: _DefectLog):
+    w = DEFECT_WINDOWS["gap"]
+    for name, s in streams.items():
+        if name == "/task/instruction":
+            continue
+        keep = ~_in((s.recv_ns - t0_ns) / 1e9, w) & ~_in((s.header_ns - t0_ns) / 1e9, w)
+        streams[name] = Stream(s.header_ns[keep], s.recv_ns[keep], {k: v[keep] for k, v in s.values.items()})
+    log.note("gap", w, "*", "no message on any stream", w)
+
+
+def _note_stationary(log: _DefectLog, duration_s: float):
+    # the robot is still before/after these times; the frame it leaves from and the frame it arrives at
+    # belong to the motion, so the trimmed frames are all still frames but those two
+    tg = log.tg
+    n_still = int(np.count_nonzero(tg < STATIONARY_PREFIX_S - 1e-9))
+    first_rest = int(np.flatnonzero(tg >= duration_s - STATIONARY_SUFFIX_S - 1e-9)[0])
+    log.note(
+        "stationary_prefix",
+        (0.0, STATIONARY_PREFIX_S),
+        "*",
+        "robot still (trimmed frames)",
+        None,
+        (0, n_still - 1),
+    )
+    log.note(
+        "stationary_suffix",
+        (duration_s - STATIONARY_SUFFIX_S, duration_s),
+        "*",
+        "robot still (trimmed frames)",
+        None,
+        (first_rest + 1, len(tg)),
+    )
+
+
+def _plant_frame_defects(
+    rec: _Recording, streams: dict[str, Stream], log: _DefectLog, frame_defects: list[str], duration_s: float
+):
+    """Frame-level defects on the recorded streams, in truth.json's order."""
+    if "nan_burst" in frame_defects:  # the NaNs themselves are written by _record_arms
+        w = DEFECT_WINDOWS["nan_burst"]
+        log.note("nan_burst", w, "/left_arm/joint_states", "position is NaN", w)
+    if "frozen_joint" in frame_defects:
+        log.note("frozen_joint", rec.frozen_w, "/left_arm/joint_states", "left_joint3 holds its value", None)
+    if "gripper_chatter" in frame_defects:
+        sw = _switch_frames(rec.grip("left", log.tg))
+        sw = sw[_in(log.tg[sw], rec.chatter_w)]
+        log.note(
+            "gripper_chatter",
+            rec.chatter_w,
+            "/left_arm/joint_states",
+            "gripper toggles every 0.08 s",
+            None,
+            (int(sw[0]), int(sw[-1]) + 1),
+        )
+    if "timestamp_jump_back" in frame_defects:
+        _jump_back(streams, rec.t0_ns, log)
+    if "gap" in frame_defects:
+        _drop_gap(streams, rec.t0_ns, log)
+    if "stationary_prefix_suffix" in frame_defects:
+        _note_stationary(log, duration_s)
+
+
+def _ground_truth(
+    rec: _Recording, layout: Layout, tg: np.ndarray, dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """State and action on the control grid: what the engine should recover from the records."""
+    motion = rec.motion
+    st = np.zeros((len(tg), layout.dims))
+    ac = np.zeros((len(tg), layout.dims))
+    for arm in robot.ARMS:
+        js = layout.segment(f"{arm}.joints")
+        q = rec.q(arm, tg)
+        st[:, js.start : js.start + robot.N_ARM_JOINTS] = q
+        tcp = tcp_in_base(arm, motion.q(arm, tg))  # the pose stream is not frozen: it carries the real motion
+        st[:, layout.slice(f"{arm}.eef_pos")] = tcp[:, :3, 3]
+        st[:, layout.slice(f"{arm}.eef_rot6d")] = rot.matrix_to_rot6d(tcp[:, :3, :3])
+        st[:, layout.slice(f"{arm}.gripper")] = rec.grip(arm, tg)[:, None]
+        ac[:, js.start : js.start + robot.N_ARM_JOINTS] = motion.q(arm, tg + dt)
+        ac[:, layout.slice(f"{arm}.gripper")] = (motion.grip(arm, tg + dt) > 0.5)[:, None]
+    xy, _, tw = motion.base(tg)
+    yaw_u = motion.unwrapped_yaw(tg)
+    c0, s0 = np.cos(yaw_u[0]), np.sin(yaw_u[0])
+    d = xy - xy[0]
+    st[:, layout.slice("body.base_vel")] = tw
+    st[:, layout.slice("body.base_pose")] = np.c_[
+        c0 * d[:, 0] + s0 * d[:, 1], -s0 * d[:, 0] + c0 * d[:, 1], yaw_u - yaw_u[0]
+    ]
+    ac[:, layout.slice("body.base_vel")] = motion.base(tg + dt)[2]
+    return st, ac
+
+
+def _camera_frames(streams: dict[str, Stream], grid_ns: np.ndarray) -> dict[str, np.ndarray]:
+    """Per view, the camera frame each grid step shows (-1 where none is fresh enough)."""
+    camera_frame = {}
+    for view in VIEWS:
+        s = streams[f"/cam_{view}/image/compressed"]
+        k = np.searchsorted(s.header_ns, grid_ns, side="right") - 1
+        age = grid_ns - s.header_ns[np.clip(k, 0, None)]
+        idx = np.where((k >= 0) & (age <= int(STALE_S * 1e9)), s.values["frame"][np.clip(k, 0, None)], -1)
+        camera_frame[view] = idx.astype(np.int64)
+    return camera_frame
+
+
 def build_episode(
     index: int,
     seed: int,
@@ -168,6 +416,7 @@ def build_episode(
 
     `grid_only` records every stream on the control grid (HDF5/LeRobot style) instead of at sensor rates.
     """
+    # the draw order on rng is the data: motion, language, then the streams as _record_* write them
     rng = np.random.default_rng([seed, index])
     stationary = "stationary_prefix_suffix" in frame_defects
     motion = Motion(
@@ -182,234 +431,47 @@ def build_episode(
     tg = _times(CONTROL_HZ, duration_s)
     grid_ns = _ns(tg, t0_ns)
     language = None if "no_language" in episode_defects else TASKS[int(rng.integers(len(TASKS)))]
-    lat = lambda n: rng.integers(1_000_000, 4_000_000, n)  # noqa: E731  receive latency, 1-4 ms
-
     rate = (
         {"joint": CONTROL_HZ, "base": CONTROL_HZ, "camera": CONTROL_HZ}
         if grid_only
         else {"joint": JOINT_HZ, "base": BASE_HZ, "camera": CAMERA_HZ}
     )
+    rec = _Recording(
+        rng,
+        motion,
+        t0_ns,
+        DEFECT_WINDOWS["frozen_joint"] if "frozen_joint" in frame_defects else None,
+        DEFECT_WINDOWS["gripper_chatter"] if "gripper_chatter" in frame_defects else None,
+    )
     streams: dict[str, Stream] = {}
-    defects: list[dict] = []
-    tj = _times(rate["joint"], duration_s)
-    frozen_w = DEFECT_WINDOWS["frozen_joint"] if "frozen_joint" in frame_defects else None
-    chatter_w = DEFECT_WINDOWS["gripper_chatter"] if "gripper_chatter" in frame_defects else None
-
-    def recorded_q(arm: str, t: np.ndarray) -> np.ndarray:
-        q = motion.q(arm, t)
-        if frozen_w and arm == "left":  # a stuck encoder: the reading holds while the arm moves
-            m = _in(t, frozen_w)
-            q[m, 2] = motion.q(arm, np.array([frozen_w[0]]))[0, 2]
-        return q
-
-    def recorded_grip(arm: str, t: np.ndarray) -> np.ndarray:
-        g = motion.grip(arm, t)
-        if chatter_w and arm == "left":
-            m = _in(t, chatter_w)
-            g[m] = (np.floor((t[m] - chatter_w[0]) / 0.08 + 1e-9) % 2 == 0).astype(np.float64)
-        return g
-
-    def grip_raw(frac):
-        return GRIP_CLOSED_RAW + frac * (GRIP_OPEN_RAW - GRIP_CLOSED_RAW)
-
-    for arm in robot.ARMS:
-        q = recorded_q(arm, tj)
-        g = recorded_grip(arm, tj)
-        pos = np.concatenate([np.degrees(q), grip_raw(g)[:, None]], axis=1)
-        if "nan_burst" in frame_defects and arm == "left":
-            pos[_in(tj, DEFECT_WINDOWS["nan_burst"])] = np.nan
-        streams[f"/{arm}_arm/joint_states"] = Stream(
-            _ns(tj, t0_ns), _ns(tj, t0_ns) + lat(len(tj)), {"position": pos}
-        )
-        # command: the joint target for the next control step, and a binary gripper command
-        qc = motion.q(arm, tj + dt)
-        gc = np.where(motion.grip(arm, tj + dt) > 0.5, 1.0, 0.0)
-        streams[f"/{arm}_arm/joint_cmd"] = Stream(
-            _ns(tj, t0_ns),
-            _ns(tj, t0_ns) + lat(len(tj)),
-            {"position": np.concatenate([np.degrees(qc), grip_raw(gc)[:, None]], axis=1)},
-        )
-        # flange pose in the arm's mount frame, mm and xyzw with random (valid) sign flips
-        fl = robot.flange_in_arm_base(motion.q(arm, tj))
-        quat = Rotation.from_matrix(fl[:, :3, :3]).as_quat()
-        quat *= np.where(rng.random(len(quat)) < 0.3, -1.0, 1.0)[:, None]
-        streams[f"/{arm}_arm/flange_pose"] = Stream(
-            _ns(tj, t0_ns),
-            _ns(tj, t0_ns) + lat(len(tj)),
-            {"position": fl[:, :3, 3] * 1000.0, "orientation": quat},
-        )
-    tb = _times(rate["base"], duration_s)
-    xy, yaw, tw = motion.base(tb)
-    yaw_q = Rotation.from_euler("z", yaw[:, None]).as_quat()
-    streams["/odom"] = Stream(
-        _ns(tb, t0_ns),
-        _ns(tb, t0_ns) + lat(len(tb)),
-        {
-            "position": np.c_[xy, np.zeros(len(tb))],
-            "orientation": yaw_q,
-            "linear": np.c_[tw[:, :2], np.zeros(len(tb))],
-            "angular": np.c_[np.zeros((len(tb), 2)), tw[:, 2]],
-        },
-    )
-    _, _, twc = motion.base(tb + dt)
-    # cmd_vel is a bare Twist: no header, its time is the receive time (no latency, so truth stays exact)
-    streams["/cmd_vel"] = Stream(
-        _ns(tb, t0_ns),
-        _ns(tb, t0_ns),
-        {"linear": np.c_[twc[:, :2], np.zeros(len(tb))], "angular": np.c_[np.zeros((len(tb), 2)), twc[:, 2]]},
-    )
+    _record_arms(rec, _times(rate["joint"], duration_s), dt, "nan_burst" in frame_defects, streams)
+    _record_base(rec, _times(rate["base"], duration_s), dt, streams)
     tc = _times(rate["camera"], duration_s)
     for view in VIEWS:
-        streams[f"/cam_{view}/image/compressed"] = Stream(
-            _ns(tc, t0_ns), _ns(tc, t0_ns) + lat(len(tc)), {"frame": np.arange(len(tc))}
-        )
+        streams[f"/cam_{view}/image/compressed"] = rec.stream(tc, {"frame": np.arange(len(tc))})
     if language is not None:
         streams["/task/instruction"] = Stream(
             np.array([t0_ns]), np.array([t0_ns]), {"data": np.array([language])}
         )
 
-    # --- frame-level defects on the recorded streams ---
-    invalid = np.zeros(len(tg), dtype=bool)
-
-    def note(
-        kind: str,
-        window: tuple[float, float],
-        stream: str,
-        detail: str,
-        flag: tuple[float, float] | None,
-        frames_range: tuple[int, int] | None = None,
-    ):
-        frames = np.flatnonzero(_in(tg, flag or window)) if frames_range is None else np.arange(*frames_range)
-        defects.append(
-            {
-                "kind": kind,
-                "episode": index,
-                "stream": stream,
-                "detail": detail,
-                "time_range_s": [window[0], window[1]],
-                "frames": [int(frames[0]), int(frames[-1]) + 1] if len(frames) else [0, 0],
-            }
-        )
-        if flag is not None:
-            invalid[_in(tg, flag)] = True
-
-    if "nan_burst" in frame_defects:
-        w = DEFECT_WINDOWS["nan_burst"]
-        note("nan_burst", w, "/left_arm/joint_states", "position is NaN", w)
-    if "frozen_joint" in frame_defects:
-        note("frozen_joint", frozen_w, "/left_arm/joint_states", "left_joint3 holds its value", None)
-    if "gripper_chatter" in frame_defects:
-        sw = _switch_frames(recorded_grip("left", tg))
-        sw = sw[_in(tg[sw], chatter_w)]
-        note(
-            "gripper_chatter",
-            chatter_w,
-            "/left_arm/joint_states",
-            "gripper toggles every 0.08 s",
-            None,
-            (int(sw[0]), int(sw[-1]) + 1),
-        )
-    if "timestamp_jump_back" in frame_defects:
-        w = DEFECT_WINDOWS["timestamp_jump_back"]
-        s = streams["/left_arm/joint_states"]
-        m = _in((s.header_ns - t0_ns) / 1e9, w)
-        s.header_ns = s.header_ns.copy()
-        s.header_ns[m] -= int(JUMP_BACK_S * 1e9)
-        # ambiguous from the first revisited stamp; no valid stamp until the window ends
-        first_revisited = float((s.header_ns[m].min() - t0_ns) / 1e9)
-        note(
-            "timestamp_jump_back",
-            w,
-            "/left_arm/joint_states",
-            f"header stamps jump back {JUMP_BACK_S} s",
-            (first_revisited, w[1]),
-        )
-    if "gap" in frame_defects:
-        w = DEFECT_WINDOWS["gap"]
-        for name, s in streams.items():
-            if name == "/task/instruction":
-                continue
-            keep = ~_in((s.recv_ns - t0_ns) / 1e9, w) & ~_in((s.header_ns - t0_ns) / 1e9, w)
-            streams[name] = Stream(
-                s.header_ns[keep], s.recv_ns[keep], {k: v[keep] for k, v in s.values.items()}
-            )
-        note("gap", w, "*", "no message on any stream", w)
-    if stationary:
-        # the robot is still before/after these times; the frame it leaves from and the frame it arrives at
-        # belong to the motion, so the trimmed frames are all still frames but those two
-        n_still = int(np.count_nonzero(tg < STATIONARY_PREFIX_S - 1e-9))
-        first_rest = int(np.flatnonzero(tg >= duration_s - STATIONARY_SUFFIX_S - 1e-9)[0])
-        note(
-            "stationary_prefix",
-            (0.0, STATIONARY_PREFIX_S),
-            "*",
-            "robot still (trimmed frames)",
-            None,
-            (0, n_still - 1),
-        )
-        note(
-            "stationary_suffix",
-            (duration_s - STATIONARY_SUFFIX_S, duration_s),
-            "*",
-            "robot still (trimmed frames)",
-            None,
-            (first_rest + 1, len(tg)),
-        )
-    for kind in sorted(episode_defects):
-        defects.append(
-            {
-                "kind": kind,
-                "episode": index,
-                "stream": "*",
-                "detail": "",
-                "time_range_s": None,
-                "frames": None,
-            }
-        )
-
-    # --- ground truth on the control grid (what the engine should recover from the records) ---
-    st = np.zeros((len(tg), layout.dims))
-    ac = np.zeros((len(tg), layout.dims))
-    for arm in robot.ARMS:
-        js = layout.segment(f"{arm}.joints")
-        q = recorded_q(arm, tg)
-        st[:, js.start : js.start + robot.N_ARM_JOINTS] = q
-        tcp = tcp_in_base(arm, motion.q(arm, tg))  # the pose stream is not frozen: it carries the real motion
-        st[:, layout.slice(f"{arm}.eef_pos")] = tcp[:, :3, 3]
-        st[:, layout.slice(f"{arm}.eef_rot6d")] = rot.matrix_to_rot6d(tcp[:, :3, :3])
-        st[:, layout.slice(f"{arm}.gripper")] = recorded_grip(arm, tg)[:, None]
-        ac[:, js.start : js.start + robot.N_ARM_JOINTS] = motion.q(arm, tg + dt)
-        ac[:, layout.slice(f"{arm}.gripper")] = (motion.grip(arm, tg + dt) > 0.5)[:, None]
-    xy, _, tw = motion.base(tg)
-    yaw_u = motion.unwrapped_yaw(tg)
-    c0, s0 = np.cos(yaw_u[0]), np.sin(yaw_u[0])
-    d = xy - xy[0]
-    st[:, layout.slice("body.base_vel")] = tw
-    st[:, layout.slice("body.base_pose")] = np.c_[
-        c0 * d[:, 0] + s0 * d[:, 1], -s0 * d[:, 0] + c0 * d[:, 1], yaw_u - yaw_u[0]
-    ]
-    ac[:, layout.slice("body.base_vel")] = motion.base(tg + dt)[2]
-
-    camera_frame = {}
-    for view in VIEWS:
-        s = streams[f"/cam_{view}/image/compressed"]
-        k = np.searchsorted(s.header_ns, grid_ns, side="right") - 1
-        age = grid_ns - s.header_ns[np.clip(k, 0, None)]
-        idx = np.where((k >= 0) & (age <= int(STALE_S * 1e9)), s.values["frame"][np.clip(k, 0, None)], -1)
-        camera_frame[view] = idx.astype(np.int64)
-    st[invalid] = np.nan
-    ac[invalid] = np.nan
+    log = _DefectLog(index, tg)
+    _plant_frame_defects(rec, streams, log, frame_defects, duration_s)
+    log.episode_level(episode_defects)
+    st, ac = _ground_truth(rec, layout, tg, dt)
+    camera_frame = _camera_frames(streams, grid_ns)
+    st[log.invalid] = np.nan
+    ac[log.invalid] = np.nan
     return Episode(
         index,
         duration_s,
         t0_ns,
         language,
-        defects,
+        log.defects,
         streams,
         grid_ns,
         st,
         ac,
-        ~invalid,
+        ~log.invalid,
         camera_frame,
         set(episode_defects),
     )
