@@ -45,70 +45,75 @@ def _frames() -> list[dict]:
     return out
 
 
+def _ros_arm_fields(arm: str) -> list[dict]:
+    """One arm's state (joints, flange pose, gripper) and commands (joint and gripper targets)."""
+    names = robot.joint_names(arm)
+    js, cmd = f"/{arm}_arm/joint_states", f"/{arm}_arm/joint_cmd"
+    return [
+        {
+            "name": f"{arm}_q",
+            "kind": "joints",
+            "role": "state",
+            "stream": js,
+            "path": "position",
+            "select": {"names": names},
+            "unit": "deg",
+            "target": f"{arm}.joints",
+        },
+        {
+            "name": f"{arm}_eef",
+            "kind": "pose",
+            "role": "state",
+            "stream": f"/{arm}_arm/flange_pose",
+            "target": f"{arm}.eef",
+            "position": {"path": "pose.position", "unit": "mm"},
+            "orientation": {"path": "pose.orientation", "rotation": QUAT},
+            "frame": {"parent": f"{arm}_arm_base", "link": f"{arm}_flange", "tcp": TCP},
+        },
+        {
+            "name": f"{arm}_grip",
+            "kind": "gripper",
+            "role": "state",
+            "stream": js,
+            "path": "position",
+            "select": {"names": [f"{arm}_gripper"]},
+            "unit": "count",
+            "closed": GRIP_CLOSED_RAW,
+            "open": GRIP_OPEN_RAW,
+            "target": f"{arm}.gripper",
+        },
+        {
+            "name": f"{arm}_q_cmd",
+            "kind": "joints",
+            "role": "action",
+            "stream": cmd,
+            "path": "position",
+            "select": {"names": names},
+            "unit": "deg",
+            "target": f"{arm}.joints",
+            "action": {"type": "joint_target", "delay_steps": 0},
+        },
+        {
+            "name": f"{arm}_grip_cmd",
+            "kind": "gripper",
+            "role": "action",
+            "stream": cmd,
+            "path": "position",
+            "select": {"names": [f"{arm}_gripper"]},
+            "sync": "hold",
+            "unit": "count",
+            "closed": GRIP_CLOSED_RAW,
+            "open": GRIP_OPEN_RAW,
+            "target": f"{arm}.gripper",
+            "action": {"type": "joint_target"},
+        },
+    ]
+
+
 def _ros_fields() -> list[dict]:
     f: list[dict] = []
     for arm in robot.ARMS:
-        names = robot.joint_names(arm)
-        js, cmd = f"/{arm}_arm/joint_states", f"/{arm}_arm/joint_cmd"
-        f += [
-            {
-                "name": f"{arm}_q",
-                "kind": "joints",
-                "role": "state",
-                "stream": js,
-                "path": "position",
-                "select": {"names": names},
-                "unit": "deg",
-                "target": f"{arm}.joints",
-            },
-            {
-                "name": f"{arm}_eef",
-                "kind": "pose",
-                "role": "state",
-                "stream": f"/{arm}_arm/flange_pose",
-                "target": f"{arm}.eef",
-                "position": {"path": "pose.position", "unit": "mm"},
-                "orientation": {"path": "pose.orientation", "rotation": QUAT},
-                "frame": {"parent": f"{arm}_arm_base", "link": f"{arm}_flange", "tcp": TCP},
-            },
-            {
-                "name": f"{arm}_grip",
-                "kind": "gripper",
-                "role": "state",
-                "stream": js,
-                "path": "position",
-                "select": {"names": [f"{arm}_gripper"]},
-                "unit": "count",
-                "closed": GRIP_CLOSED_RAW,
-                "open": GRIP_OPEN_RAW,
-                "target": f"{arm}.gripper",
-            },
-            {
-                "name": f"{arm}_q_cmd",
-                "kind": "joints",
-                "role": "action",
-                "stream": cmd,
-                "path": "position",
-                "select": {"names": names},
-                "unit": "deg",
-                "target": f"{arm}.joints",
-                "action": {"type": "joint_target", "delay_steps": 0},
-            },
-            {
-                "name": f"{arm}_grip_cmd",
-                "kind": "gripper",
-                "role": "action",
-                "stream": cmd,
-                "path": "position",
-                "select": {"names": [f"{arm}_gripper"]},
-                "sync": "hold",
-                "unit": "count",
-                "closed": GRIP_CLOSED_RAW,
-                "open": GRIP_OPEN_RAW,
-                "target": f"{arm}.gripper",
-                "action": {"type": "joint_target"},
-            },
-        ]
+        f += _ros_arm_fields(arm)
     f += [
         {
             "name": "base_twist",
@@ -142,109 +147,117 @@ def _ros_fields() -> list[dict]:
     return f
 
 
-def _grid_fields(fmt: str) -> list[dict]:
-    """HDF5 keeps one dataset per quantity; LeRobot packs them into observation.state / action vectors."""
-    lerobot = fmt == "lerobot"
+def _grid_src(
+    lerobot: bool, hdf5_key: str, state_cols: list[str] | None, unit: str, action: bool = False
+) -> dict:
+    """Where a quantity sits: its own HDF5 dataset, or columns of LeRobot's state / action vector."""
+    if not lerobot:
+        return {"stream": hdf5_key}
+    layout = ACTION_LAYOUT if action else STATE_LAYOUT
+    return {
+        "stream": "action" if action else "observation.state",
+        "indices": [layout.index(c) for c in state_cols],
+    }
 
-    def src(hdf5_key: str, state_cols: list[str] | None, unit: str, action: bool = False) -> dict:
-        if not lerobot:
-            return {"stream": hdf5_key}
-        layout = ACTION_LAYOUT if action else STATE_LAYOUT
-        return {
-            "stream": "action" if action else "observation.state",
-            "indices": [layout.index(c) for c in state_cols],
-        }
 
-    f: list[dict] = []
-    cmd_cols = {arm: [f"{arm}_joint{i + 1}_cmd.deg" for i in range(6)] for arm in robot.ARMS}
-    for k, arm in enumerate(robot.ARMS):
-        q = src(f"obs/{arm}_joint_pos", [f"{arm}_joint{i + 1}.deg" for i in range(6)], "deg")
-        g = src(f"obs/{arm}_gripper", [f"{arm}_gripper.raw"], "count")
-        pos = src(f"obs/{arm}_flange_pos", [f"{arm}_flange.{c}_mm" for c in "xyz"], "mm")
-        quat = src(f"obs/{arm}_flange_quat", [f"{arm}_flange.q{c}" for c in "xyzw"], "1")
-        qc = (
-            {"stream": "action", "indices": [ACTION_LAYOUT.index(c) for c in cmd_cols[arm]]}
-            if lerobot
-            else {"stream": "actions", "indices": list(range(7 * k, 7 * k + 6))}
-        )
-        gc = (
-            {"stream": "action", "indices": [ACTION_LAYOUT.index(f"{arm}_gripper_cmd.raw")]}
-            if lerobot
-            else {"stream": "actions", "indices": [7 * k + 6]}
-        )
-        f += [
-            {
-                "name": f"{arm}_q",
-                "kind": "joints",
-                "role": "state",
-                "stream": q["stream"],
-                "path": "",
-                "select": {"indices": q.get("indices", list(range(6)))},
-                "unit": "deg",
-                "target": f"{arm}.joints",
-                "urdf_joints": robot.joint_names(arm),
+def _grid_arm_state_fields(lerobot: bool, arm: str) -> list[dict]:
+    q = _grid_src(lerobot, f"obs/{arm}_joint_pos", [f"{arm}_joint{i + 1}.deg" for i in range(6)], "deg")
+    g = _grid_src(lerobot, f"obs/{arm}_gripper", [f"{arm}_gripper.raw"], "count")
+    pos = _grid_src(lerobot, f"obs/{arm}_flange_pos", [f"{arm}_flange.{c}_mm" for c in "xyz"], "mm")
+    quat = _grid_src(lerobot, f"obs/{arm}_flange_quat", [f"{arm}_flange.q{c}" for c in "xyzw"], "1")
+    return [
+        {
+            "name": f"{arm}_q",
+            "kind": "joints",
+            "role": "state",
+            "stream": q["stream"],
+            "path": "",
+            "select": {"indices": q.get("indices", list(range(6)))},
+            "unit": "deg",
+            "target": f"{arm}.joints",
+            "urdf_joints": robot.joint_names(arm),
+        },
+        {
+            "name": f"{arm}_eef",
+            "kind": "pose",
+            "role": "state",
+            "stream": pos["stream"],
+            "target": f"{arm}.eef",
+            "position": {"unit": "mm", **({"indices": pos["indices"]} if lerobot else {})},
+            "orientation": {
+                "rotation": QUAT,
+                **({"indices": quat["indices"]} if lerobot else {"stream": quat["stream"]}),
             },
-            {
-                "name": f"{arm}_eef",
-                "kind": "pose",
-                "role": "state",
-                "stream": pos["stream"],
-                "target": f"{arm}.eef",
-                "position": {"unit": "mm", **({"indices": pos["indices"]} if lerobot else {})},
-                "orientation": {
-                    "rotation": QUAT,
-                    **({"indices": quat["indices"]} if lerobot else {"stream": quat["stream"]}),
-                },
-                "frame": {"parent": f"{arm}_arm_base", "link": f"{arm}_flange", "tcp": TCP},
-            },
-            {
-                "name": f"{arm}_grip",
-                "kind": "gripper",
-                "role": "state",
-                "stream": g["stream"],
-                "path": "",
-                "select": {"indices": g.get("indices", [0])},
-                "unit": "count",
-                "closed": GRIP_CLOSED_RAW,
-                "open": GRIP_OPEN_RAW,
-                "target": f"{arm}.gripper",
-            },
-            {
-                "name": f"{arm}_q_cmd",
-                "kind": "joints",
-                "role": "action",
-                "stream": qc["stream"],
-                "path": "",
-                "select": {"indices": qc["indices"]},
-                "unit": "deg",
-                "target": f"{arm}.joints",
-                "action": {"type": "joint_target", "delay_steps": 0},
-            },
-            {
-                "name": f"{arm}_grip_cmd",
-                "kind": "gripper",
-                "role": "action",
-                "stream": gc["stream"],
-                "path": "",
-                "select": {"indices": gc["indices"]},
-                "sync": "hold",
-                "unit": "count",
-                "closed": GRIP_CLOSED_RAW,
-                "open": GRIP_OPEN_RAW,
-                "target": f"{arm}.gripper",
-                "action": {"type": "joint_target"},
-            },
-        ]
-    tw = src("obs/base_twist", ["base.vx", "base.vy", "base.wz"], "m/s")
-    bp = src("obs/base_pos", ["odom.x", "odom.y", "odom.z"], "m")
-    bq = src("obs/base_quat", ["odom.qx", "odom.qy", "odom.qz", "odom.qw"], "1")
+            "frame": {"parent": f"{arm}_arm_base", "link": f"{arm}_flange", "tcp": TCP},
+        },
+        {
+            "name": f"{arm}_grip",
+            "kind": "gripper",
+            "role": "state",
+            "stream": g["stream"],
+            "path": "",
+            "select": {"indices": g.get("indices", [0])},
+            "unit": "count",
+            "closed": GRIP_CLOSED_RAW,
+            "open": GRIP_OPEN_RAW,
+            "target": f"{arm}.gripper",
+        },
+    ]
+
+
+def _grid_arm_action_fields(lerobot: bool, k: int, arm: str) -> list[dict]:
+    """Arm k's joint and gripper targets: named action columns (LeRobot), or 7 per arm in `actions` (HDF5)."""
+    cmd_cols = [f"{arm}_joint{i + 1}_cmd.deg" for i in range(6)]
+    qc = (
+        {"stream": "action", "indices": [ACTION_LAYOUT.index(c) for c in cmd_cols]}
+        if lerobot
+        else {"stream": "actions", "indices": list(range(7 * k, 7 * k + 6))}
+    )
+    gc = (
+        {"stream": "action", "indices": [ACTION_LAYOUT.index(f"{arm}_gripper_cmd.raw")]}
+        if lerobot
+        else {"stream": "actions", "indices": [7 * k + 6]}
+    )
+    return [
+        {
+            "name": f"{arm}_q_cmd",
+            "kind": "joints",
+            "role": "action",
+            "stream": qc["stream"],
+            "path": "",
+            "select": {"indices": qc["indices"]},
+            "unit": "deg",
+            "target": f"{arm}.joints",
+            "action": {"type": "joint_target", "delay_steps": 0},
+        },
+        {
+            "name": f"{arm}_grip_cmd",
+            "kind": "gripper",
+            "role": "action",
+            "stream": gc["stream"],
+            "path": "",
+            "select": {"indices": gc["indices"]},
+            "sync": "hold",
+            "unit": "count",
+            "closed": GRIP_CLOSED_RAW,
+            "open": GRIP_OPEN_RAW,
+            "target": f"{arm}.gripper",
+            "action": {"type": "joint_target"},
+        },
+    ]
+
+
+def _grid_base_fields(lerobot: bool) -> list[dict]:
+    tw = _grid_src(lerobot, "obs/base_twist", ["base.vx", "base.vy", "base.wz"], "m/s")
+    bp = _grid_src(lerobot, "obs/base_pos", ["odom.x", "odom.y", "odom.z"], "m")
+    bq = _grid_src(lerobot, "obs/base_quat", ["odom.qx", "odom.qy", "odom.qz", "odom.qw"], "1")
     tw_i = tw.get("indices", [0, 1, 2])
     base_cmd = (
         [ACTION_LAYOUT.index(c) for c in ("base_cmd.vx", "base_cmd.vy", "base_cmd.wz")]
         if lerobot
         else [14, 15, 16]
     )
-    f += [
+    return [
         {
             "name": "base_twist",
             "kind": "base_velocity",
@@ -276,7 +289,15 @@ def _grid_fields(fmt: str) -> list[dict]:
             "action": {"type": "velocity"},
         },
     ]
-    return f
+
+
+def _grid_fields(fmt: str) -> list[dict]:
+    """HDF5 keeps one dataset per quantity; LeRobot packs them into observation.state / action vectors."""
+    lerobot = fmt == "lerobot"
+    f: list[dict] = []
+    for k, arm in enumerate(robot.ARMS):
+        f += _grid_arm_state_fields(lerobot, arm) + _grid_arm_action_fields(lerobot, k, arm)
+    return f + _grid_base_fields(lerobot)
 
 
 def contract_dict(fmt: str, seed: int) -> dict:

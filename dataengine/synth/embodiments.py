@@ -371,123 +371,131 @@ def _columns(spec: RobotSpec, info: dict[str, JointInfo]) -> list[str]:
     return mapped_joints(spec)
 
 
-def contract_dict(spec: RobotSpec, source_files: list[str], urdf_rel: str) -> dict:
-    info = _joints(urdf_path(spec))
-    ros = spec.fmt in ("ros1", "ros2-mcap")
-    cols = _columns(spec, info)
-    fields: list[dict] = []
+@dataclass(frozen=True)
+class _JointSource:
+    """Where a robot's joint readings sit in its recording: by name in the ROS JointState stream, or by
+    index into the grid formats' state vector (`_columns`)."""
 
-    def joints_field(name: str, target: str, names: list[str], si: str, offset: int = 0) -> dict:
-        unit = spec.unit if si == "rad" else "m"
-        f = {
-            "name": name,
-            "kind": "joints",
-            "role": "state",
-            "target": target,
-            "unit": unit,
-            "urdf_joints": names,
+    spec: RobotSpec
+    ros: bool
+    cols: list[str]
+
+    def select(self, names: list[str]) -> dict:
+        if self.ros:
+            return {"stream": "/joint_states", "path": "position", "select": {"names": names}}
+        return {
+            "stream": _state_stream(self.spec),
+            "path": "",
+            "select": {"indices": [self.cols.index(n) for n in names]},
         }
-        if offset:
-            f["offset"] = offset
-        if ros:
-            f.update(stream="/joint_states", path="position", select={"names": names})
-        else:
-            f.update(stream=_state_stream(spec), path="", select={"indices": [cols.index(n) for n in names]})
-        return f
 
-    for a in spec.arms:
-        for k, (off, names, si) in enumerate(_groups(info, a.joints)):
-            fields.append(joints_field(f"{a.side}_q{k if k else ''}", f"{a.side}.joints", names, si, off))
-        if a.gripper:
-            g = info[a.gripper]
-            f = {
-                "name": f"{a.side}_grip",
-                "kind": "gripper",
-                "role": "state",
-                "target": f"{a.side}.gripper",
-                "unit": "m" if g.kind == "prismatic" else spec.unit,
-                "closed": _in_unit(g.lower, g, spec),
-                "open": _in_unit(g.upper, g, spec),
-            }
-            if ros:
-                f.update(stream="/joint_states", path="position", select={"names": [a.gripper]})
-            else:
-                f.update(stream=_state_stream(spec), path="", select={"indices": [cols.index(a.gripper)]})
-            fields.append(f)
-        if a.hand:
-            fields.append(joints_field(f"{a.side}_hand", f"{a.side}.hand", list(a.hand), "rad"))
-        fields.append(
+
+def _joints_field(
+    src: _JointSource, name: str, target: str, names: list[str], si: str, offset: int = 0
+) -> dict:
+    unit = src.spec.unit if si == "rad" else "m"
+    f = {
+        "name": name,
+        "kind": "joints",
+        "role": "state",
+        "target": target,
+        "unit": unit,
+        "urdf_joints": names,
+    }
+    if offset:
+        f["offset"] = offset
+    f.update(src.select(names))
+    return f
+
+
+def _arm_fields(src: _JointSource, info: dict[str, JointInfo], a: ArmSpec) -> list[dict]:
+    """One arm: its joint groups (one per unit), gripper, hand, and the EEF by FK."""
+    spec = src.spec
+    fields = [
+        _joints_field(src, f"{a.side}_q{k if k else ''}", f"{a.side}.joints", names, si, off)
+        for k, (off, names, si) in enumerate(_groups(info, a.joints))
+    ]
+    if a.gripper:
+        g = info[a.gripper]
+        f = {
+            "name": f"{a.side}_grip",
+            "kind": "gripper",
+            "role": "state",
+            "target": f"{a.side}.gripper",
+            "unit": "m" if g.kind == "prismatic" else spec.unit,
+            "closed": _in_unit(g.lower, g, spec),
+            "open": _in_unit(g.upper, g, spec),
+        }
+        f.update(src.select([a.gripper]))
+        fields.append(f)
+    if a.hand:
+        fields.append(_joints_field(src, f"{a.side}_hand", f"{a.side}.hand", list(a.hand), "rad"))
+    fields.append(
+        {
+            "name": f"{a.side}_eef",
+            "kind": "fk_pose",
+            "role": "state",
+            "target": f"{a.side}.eef",
+            "joints": f"{a.side}_q",
+            "link": _child_link(urdf_path(spec), a.joints[-1]),
+            "parent": _root(spec),
+        }
+    )
+    return fields
+
+
+def _base_fields(spec: RobotSpec, ros: bool) -> list[dict]:
+    """A wheeled base's twist and odometry pose: the Odometry message's fields, or the grid formats' base
+    vectors (twist vx, vy, wz; pose xyz + quaternion xyzw)."""
+    if ros:
+        return [
             {
-                "name": f"{a.side}_eef",
-                "kind": "fk_pose",
+                "name": "base_twist",
+                "kind": "base_velocity",
                 "role": "state",
-                "target": f"{a.side}.eef",
-                "joints": f"{a.side}_q",
-                "link": _child_link(urdf_path(spec), a.joints[-1]),
-                "parent": _root(spec),
-            }
-        )
-    if spec.torso:
-        fields.append(joints_field("torso", "body.torso", list(spec.torso), "rad"))
-    if spec.lift:
-        fields.append(joints_field("lift", "body.lift", [spec.lift], "m"))
-    if spec.head:
-        fields.append(joints_field("head", "body.head", list(spec.head), "rad"))
-    if spec.base in ("omni", "differential"):
-        if ros:
-            fields += [
-                {
-                    "name": "base_twist",
-                    "kind": "base_velocity",
-                    "role": "state",
-                    "stream": "/odom",
-                    "frame": "base",
-                    "linear": {"path": "twist.twist.linear", "unit": "m/s"},
-                    "angular": {"path": "twist.twist.angular", "unit": "rad/s"},
+                "stream": "/odom",
+                "frame": "base",
+                "linear": {"path": "twist.twist.linear", "unit": "m/s"},
+                "angular": {"path": "twist.twist.angular", "unit": "rad/s"},
+            },
+            {
+                "name": "base_odom",
+                "kind": "base_pose",
+                "role": "state",
+                "stream": "/odom",
+                "position": {"path": "pose.pose.position", "unit": "m"},
+                "orientation": {
+                    "path": "pose.pose.orientation",
+                    "rotation": {"convention": "quat", "order": "xyzw"},
                 },
-                {
-                    "name": "base_odom",
-                    "kind": "base_pose",
-                    "role": "state",
-                    "stream": "/odom",
-                    "position": {"path": "pose.pose.position", "unit": "m"},
-                    "orientation": {
-                        "path": "pose.pose.orientation",
-                        "rotation": {"convention": "quat", "order": "xyzw"},
-                    },
-                },
-            ]
-        else:
-            fields += [
-                {
-                    "name": "base_twist",
-                    "kind": "base_velocity",
-                    "role": "state",
-                    "stream": _base_stream(spec),
-                    "frame": "base",
-                    "linear": {"path": "", "unit": "m/s", "indices": [0, 1]},
-                    "angular": {"path": "", "unit": "rad/s", "indices": [2]},
-                },
-                {
-                    "name": "base_odom",
-                    "kind": "base_pose",
-                    "role": "state",
-                    "stream": _base_stream(spec, pose=True),
-                    "position": {"path": "", "unit": "m", "indices": [0, 1, 2]},
-                    "orientation": {
-                        "path": "",
-                        "indices": [3, 4, 5, 6],
-                        "rotation": {"convention": "quat", "order": "xyzw"},
-                    },
-                },
-            ]
-    cam = {
-        "ros1": "/camera/image/compressed",
-        "ros2-mcap": "/camera/image/compressed",
-        "hdf5": "obs/primary_image",
-        "lerobot": "observation.images.primary",
-    }[spec.fmt]
-    enc = {"ros1": "jpeg", "ros2-mcap": "jpeg", "hdf5": "raw", "lerobot": "video"}[spec.fmt]
+            },
+        ]
+    return [
+        {
+            "name": "base_twist",
+            "kind": "base_velocity",
+            "role": "state",
+            "stream": _base_stream(spec),
+            "frame": "base",
+            "linear": {"path": "", "unit": "m/s", "indices": [0, 1]},
+            "angular": {"path": "", "unit": "rad/s", "indices": [2]},
+        },
+        {
+            "name": "base_odom",
+            "kind": "base_pose",
+            "role": "state",
+            "stream": _base_stream(spec, pose=True),
+            "position": {"path": "", "unit": "m", "indices": [0, 1, 2]},
+            "orientation": {
+                "path": "",
+                "indices": [3, 4, 5, 6],
+                "rotation": {"convention": "quat", "order": "xyzw"},
+            },
+        },
+    ]
+
+
+def _source_section(spec: RobotSpec, source_files: list[str], urdf_rel: str) -> dict:
     source: dict = {
         "format": spec.fmt,
         "files": source_files,
@@ -505,11 +513,36 @@ def contract_dict(spec: RobotSpec, source_files: list[str], urdf_rel: str) -> di
         source.update(time_key="timestamp", schema_version="v2.1", episodes={"mode": "per_group"})
     elif spec.fmt == "hdf5":
         source["episodes"] = {"mode": "per_group"}
+    return source
+
+
+def contract_dict(spec: RobotSpec, source_files: list[str], urdf_rel: str) -> dict:
+    info = _joints(urdf_path(spec))
+    ros = spec.fmt in ("ros1", "ros2-mcap")
+    src = _JointSource(spec, ros, _columns(spec, info))
+    fields: list[dict] = []
+    for a in spec.arms:
+        fields += _arm_fields(src, info, a)
+    if spec.torso:
+        fields.append(_joints_field(src, "torso", "body.torso", list(spec.torso), "rad"))
+    if spec.lift:
+        fields.append(_joints_field(src, "lift", "body.lift", [spec.lift], "m"))
+    if spec.head:
+        fields.append(_joints_field(src, "head", "body.head", list(spec.head), "rad"))
+    if spec.base in ("omni", "differential"):
+        fields += _base_fields(spec, ros)
+    cam = {
+        "ros1": "/camera/image/compressed",
+        "ros2-mcap": "/camera/image/compressed",
+        "hdf5": "obs/primary_image",
+        "lerobot": "observation.images.primary",
+    }[spec.fmt]
+    enc = {"ros1": "jpeg", "ros2-mcap": "jpeg", "hdf5": "raw", "lerobot": "video"}[spec.fmt]
     return {
         "contract_version": 1,
         "name": f"synth_{spec.name}",
         "description": f"Synthetic {spec.note or spec.name}, generated from {Path(spec.urdf).name}",
-        "source": source,
+        "source": _source_section(spec, source_files, urdf_rel),
         "canonical_frame": _root(spec),
         "cameras": [{"view": "primary", "stream": cam, "encoding": enc}],
         "language": {"source": "constant", "value": f"move the {spec.name}"},
