@@ -436,15 +436,245 @@ def _grid_fields(audit: dict, limits: dict, used: set[str], notes: list[str]) ->
     return fields
 
 
+def _files_pattern(audit: dict, src: Path, contract_dir: Path) -> str:
+    """The source's `files` entry, relative to the contract."""
+    rel = Path(os.path.relpath(src, contract_dir.resolve())).as_posix()
+    if audit.get("folder"):  # every recording in the folder, by the pattern they share
+        suffixes = {Path(r).suffix for r in audit["recordings"]}
+        rel = f"{rel}/*{suffixes.pop()}" if len(suffixes) == 1 else f"{rel}/*"
+    return rel
+
+
+def _pinned_source(audit: dict, src: Path, rel: str) -> dict:
+    """The source section's format, files and content hash (the plan refuses other files under this name),
+    over exactly what `files` resolves to: a folder's recordings, not its LICENSE beside them."""
+    from dataengine.passes.provenance import files_of, hash_files, pin_of
+
+    pinned = [Path(r).resolve() for r in audit["recordings"]] if audit.get("folder") else [src]
+    pinned_files = sorted({f for r in pinned for f in files_of(r)})
+    return {"format": audit["format"], "files": [rel], "sha256": pin_of(hash_files(pinned_files, {}))}
+
+
+def _ros_clock(s: dict) -> tuple[float | None, str]:
+    """The clock the engine uses: the header's, unless the messages have none (or it is all 0)."""
+    if s.get("header_rate_hz"):
+        return s["header_rate_hz"], "header clock"
+    if s.get("header_stamps_zero"):
+        return s.get("rate_hz"), "receive clock; every header stamp is 0"
+    return s.get("rate_hz"), "receive clock"
+
+
+def _odometry_fields(name: str, used: set[str]) -> list[dict]:
+    return [
+        {
+            "name": _unique("base_twist", used),
+            "kind": "base_velocity",
+            "role": "state",
+            "stream": name,
+            "linear": {"path": "twist.twist.linear", "unit": _todo("m/s (REP 103)")},
+            "angular": {"path": "twist.twist.angular", "unit": _todo("rad/s (REP 103)")},
+            "frame": "base",
+        },
+        {
+            "name": _unique("base_odom", used),
+            "kind": "base_pose",
+            "role": "state",
+            "stream": name,
+            "position": {"path": "pose.pose.position", "unit": _todo("m (REP 103)")},
+            "orientation": {
+                "path": "pose.pose.orientation",
+                "rotation": {"convention": "quat", "order": "xyzw"},
+            },
+        },
+    ]
+
+
+def _twist_command_field(name: str, t: str, used: set[str]) -> dict:
+    """A (stamped) Twist: the base velocity command, held between messages; a bare Twist has no header."""
+    base = "twist." if t.endswith("TwistStamped") else ""
+    return {
+        "name": _unique(_ident(name), used),
+        "kind": "base_velocity",
+        "role": "action",
+        "stream": name,
+        "timestamp": "header" if base else "receive",
+        "sync": "hold",
+        "linear": {"path": base + "linear", "unit": _todo("m/s (REP 103)")},
+        "angular": {"path": base + "angular", "unit": _todo("rad/s (REP 103)")},
+        "action": {"type": "velocity"},
+    }
+
+
+def _pose_stamped_field(name: str, side: str | None, used: set[str]) -> dict:
+    return {
+        "name": _unique(_ident(name), used),
+        "kind": "pose",
+        "role": "state",
+        "stream": name,
+        "target": f"{side}.eef" if side else _todo("right.eef | left.eef"),
+        "position": {"path": "pose.position", "unit": _todo("m (REP 103) | mm")},
+        "orientation": {
+            "path": "pose.orientation",
+            "rotation": {"convention": "quat", "order": "xyzw"},
+        },
+        "frame": {"parent": _todo("base_link (the canonical frame) | a frame under `frames:`")},
+    }
+
+
+def _ros_streams(audit: dict, limits: dict, used: set[str], notes: list[str], language: dict):
+    """Each ROS stream by its message type: (fields, cameras, language, rates of the streams that could be
+    the control stream as (what, rate, clock))."""
+    fields: list[dict] = []
+    cameras: list[dict] = []
+    rates: list[tuple] = []
+    for s in audit["streams"]:
+        name, t = s["name"], s["type"]
+        if s["count"] == 0:
+            notes.append(f"{name} ({t}): no messages")
+            continue
+        side = _side(name)
+        clock = _ros_clock(s)
+        if t.endswith("JointState"):
+            rates.append(("joint states", *clock))
+            fields += _joint_state_fields(s, side, limits, used, notes)
+        elif t.endswith("nav_msgs/msg/Odometry"):
+            rates.append(("odometry", *clock))
+            fields += _odometry_fields(name, used)
+        elif t.endswith("geometry_msgs/msg/Twist") or t.endswith("TwistStamped"):
+            fields.append(_twist_command_field(name, t, used))
+        elif t.endswith("PoseStamped"):
+            fields.append(_pose_stamped_field(name, side, used))
+        elif t.endswith("CompressedImage") or t.endswith("msg/Image"):
+            cameras.append(
+                {
+                    "view": _todo("primary | wrist_left | wrist_right"),
+                    "stream": name,
+                    "encoding": "jpeg" if t.endswith("CompressedImage") else "raw",
+                }
+            )
+        elif t.endswith("std_msgs/msg/String") and any(
+            k in name for k in ("instruction", "task", "language")
+        ):
+            language = {"source": "stream", "stream": name}
+        else:
+            got = _vendor_fields(s, limits, used)
+            if got:
+                rates.append(("commands" if got[0]["role"] == "action" else "state", *clock))
+                fields += got
+            else:
+                notes.append(f"{name} ({t}): not mapped")
+    return fields, cameras, language, rates
+
+
+def _ros_timing_and_roles(audit: dict, fields: list[dict], notes: list[str]) -> None:
+    """Receive time for streams whose header stamps are all 0; commands as the state when nothing is
+    measured."""
+    for f in fields:  # a stream whose header stamps are all 0 has only the receive clock
+        if next(s for s in audit["streams"] if s["name"] == f["stream"]).get("header_stamps_zero"):
+            _insert_after(f, "stream", timestamp="receive")
+    if fields and all(f["role"] == "action" and f["kind"] in ("joints", "gripper") for f in fields):
+        for f in fields:  # nothing measured to sync to: the commands stand for the state
+            f["role"] = "state"
+            f.pop("action", None)
+        notes.append(
+            "no stream holds the robot's state (JointState, odometry, a pose): the commands are mapped "
+            "as the state, with control.action_source: next_state (action[t] = state[t+1]); right where "
+            "they are the measured positions republished (a puppet or teleop recording): check that"
+        )
+
+
+def _ros_control_hz(rates: list[tuple]) -> str | None:
+    order = ("joint states", "state", "odometry", "commands")  # the control stream, when there is one
+    for what, rate, clock in sorted(rates, key=lambda r: order.index(r[0])):
+        if rate:
+            return _todo(f"{rate:.3g} (the {what} rate on the {clock})")
+    return None
+
+
+def _lerobot_joints_field(s: dict, role: str, limits: dict, used: set[str], notes: list[str]) -> dict:
+    from adapters.lerobot import feature_names
+
+    name = s["name"]
+    width = int(s["shape"][0])
+    cols = list(range(min(width, 7)))
+    f = {
+        "name": _unique("state" if role == "state" else "action", used),
+        "kind": "joints",
+        "role": role,
+        "stream": name,
+        "path": "",
+        "select": {"indices": cols},
+        "unit": _unit_todo(s.get("range"), cols, feature_names(s), limits, "rad | deg | m"),
+        "target": _todo("right.joints | left.joints | ..."),
+    }
+    if role == "action":
+        f["action"] = {"type": _todo("joint_target | pose_target | delta | velocity")}
+    if width > 7:
+        notes.append(f"{name}: {width} values; map the remaining ones with more fields")
+    return f
+
+
+def _lerobot_streams(audit: dict, limits: dict, used: set[str], notes: list[str], source: dict):
+    """LeRobot: the source's time and episode keys (into `source`), the videos as cameras, the state and
+    action features by name; (fields, cameras, language)."""
+    source.update(
+        revision=_todo(f"pin the dataset revision (codebase {audit['codebase_version']})"),
+        time_key="timestamp",
+        time_unit="s",
+        schema_version=audit["codebase_version"],
+        episodes={"mode": "per_group"},
+    )
+    if audit.get("video_path"):  # the videos are elsewhere than info.json says: where the audit found them
+        source["video_path"] = audit["video_path"]
+    fields: list[dict] = []
+    cameras: list[dict] = []
+    no_files = _videos_without_files(audit)
+    picked, also = _lerobot_state_action(audit["streams"])
+    for s in audit["streams"]:
+        name, t = s["name"], s["type"]
+        if t == "video":
+            if name in no_files:
+                notes.append(f"{name}: a video feature with no files on disk: not offered as a camera")
+                continue
+            cameras.append(
+                {"view": _todo("primary | wrist_left | wrist_right"), "stream": name, "encoding": "video"}
+            )
+        elif name in picked:
+            fields.append(_lerobot_joints_field(s, picked[name], limits, used, notes))
+        elif name not in INDEX_COLUMNS:
+            notes.append(also.get(name, f"{name} ({t}): not mapped"))
+    return fields, cameras, {"source": "metadata", "key": "task"}
+
+
+def _array_streams(audit: dict, limits: dict, used: set[str], notes: list[str], source: dict) -> list[dict]:
+    """HDF5, zarr: per-group episodes, a scalar time array as the time key, and the arrays by name."""
+    source["episodes"] = {"mode": "per_group"}
+    times = [
+        s["name"] for s in audit["streams"] if s["name"].rsplit("/", 1)[-1] in ("timestamp", "time", "t")
+    ]
+    if times and audit["streams"][[s["name"] for s in audit["streams"]].index(times[0])]["shape"] in (
+        [],
+        [1],
+    ):
+        source.update(time_key=times[0], time_unit=_todo("s | ms | us | ns"))
+    return _grid_fields(audit, limits, used, notes)
+
+
+def _robot_section(urdf: Path | None, contract_dir: Path, fields: list[dict]) -> dict:
+    robot: dict = {"name": _todo("robot name"), "embodiment": _todo("profile id")}
+    if urdf is not None:
+        robot["urdf"] = Path(os.path.relpath(Path(urdf).resolve(), contract_dir.resolve())).as_posix()
+    if any(f["kind"] in ("base_velocity", "base_pose") for f in fields):
+        robot["base"] = _todo("differential | omni | legged | fixed")
+    return robot
+
+
 def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) -> tuple[dict, list[str]]:
     """A contract dict for one audited source, plus notes on streams left unmapped. With a URDF, joint
     units are suggested from its limits and the draft points at it."""
     fmt = audit["format"]
     src = Path(audit.get("folder") or audit["path"]).resolve()
-    rel = Path(os.path.relpath(src, contract_dir.resolve())).as_posix()
-    if audit.get("folder"):  # every recording in the folder, by the pattern they share
-        suffixes = {Path(r).suffix for r in audit["recordings"]}
-        rel = f"{rel}/*{suffixes.pop()}" if len(suffixes) == 1 else f"{rel}/*"
+    rel = _files_pattern(audit, src, contract_dir)
     limits = urdf_limits(urdf)
     fields: list[dict] = []
     cameras: list[dict] = []
@@ -457,13 +687,7 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
         ),
     }
     control_hz: object = _todo("control rate in Hz")
-    from dataengine.passes.provenance import files_of, hash_files, pin_of
-
-    # pinned by content: the plan refuses other files under this name
-    # over exactly what `files` resolves to: a folder's recordings, not its LICENSE beside them
-    pinned = [Path(r).resolve() for r in audit["recordings"]] if audit.get("folder") else [src]
-    pinned_files = sorted({f for r in pinned for f in files_of(r)})
-    source: dict = {"format": fmt, "files": [rel], "sha256": pin_of(hash_files(pinned_files, {}))}
+    source = _pinned_source(audit, src, rel)
     layout = known_layout(audit)
     if layout is not None and fmt in (
         "hdf5",
@@ -477,182 +701,19 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
                 control_hz = _todo(f"{rate:.3g} (the {what} rate on the messages' own clock)")
                 break
     elif fmt in ros.FORMATS:
-        rates = []
-        for s in audit["streams"]:
-            name, t = s["name"], s["type"]
-            if s["count"] == 0:
-                notes.append(f"{name} ({t}): no messages")
-                continue
-            side = _side(name)
-            # the clock the engine uses: the header's, unless the messages have none (or it is all 0)
-            if s.get("header_rate_hz"):
-                clock = (s["header_rate_hz"], "header clock")
-            elif s.get("header_stamps_zero"):
-                clock = (s.get("rate_hz"), "receive clock; every header stamp is 0")
-            else:
-                clock = (s.get("rate_hz"), "receive clock")
-            if t.endswith("JointState"):
-                rates.append(("joint states", *clock))
-                fields += _joint_state_fields(s, side, limits, used, notes)
-            elif t.endswith("nav_msgs/msg/Odometry"):
-                rates.append(("odometry", *clock))
-                fields.append(
-                    {
-                        "name": _unique("base_twist", used),
-                        "kind": "base_velocity",
-                        "role": "state",
-                        "stream": name,
-                        "linear": {"path": "twist.twist.linear", "unit": _todo("m/s (REP 103)")},
-                        "angular": {"path": "twist.twist.angular", "unit": _todo("rad/s (REP 103)")},
-                        "frame": "base",
-                    }
-                )
-                fields.append(
-                    {
-                        "name": _unique("base_odom", used),
-                        "kind": "base_pose",
-                        "role": "state",
-                        "stream": name,
-                        "position": {"path": "pose.pose.position", "unit": _todo("m (REP 103)")},
-                        "orientation": {
-                            "path": "pose.pose.orientation",
-                            "rotation": {"convention": "quat", "order": "xyzw"},
-                        },
-                    }
-                )
-            elif t.endswith("geometry_msgs/msg/Twist") or t.endswith("TwistStamped"):
-                base = "twist." if t.endswith("TwistStamped") else ""
-                fields.append(
-                    {
-                        "name": _unique(_ident(name), used),
-                        "kind": "base_velocity",
-                        "role": "action",
-                        "stream": name,
-                        "timestamp": "header" if base else "receive",
-                        "sync": "hold",
-                        "linear": {"path": base + "linear", "unit": _todo("m/s (REP 103)")},
-                        "angular": {"path": base + "angular", "unit": _todo("rad/s (REP 103)")},
-                        "action": {"type": "velocity"},
-                    }
-                )
-            elif t.endswith("PoseStamped"):
-                fields.append(
-                    {
-                        "name": _unique(_ident(name), used),
-                        "kind": "pose",
-                        "role": "state",
-                        "stream": name,
-                        "target": f"{side}.eef" if side else _todo("right.eef | left.eef"),
-                        "position": {"path": "pose.position", "unit": _todo("m (REP 103) | mm")},
-                        "orientation": {
-                            "path": "pose.orientation",
-                            "rotation": {"convention": "quat", "order": "xyzw"},
-                        },
-                        "frame": {
-                            "parent": _todo("base_link (the canonical frame) | a frame under `frames:`")
-                        },
-                    }
-                )
-            elif t.endswith("CompressedImage") or t.endswith("msg/Image"):
-                cameras.append(
-                    {
-                        "view": _todo("primary | wrist_left | wrist_right"),
-                        "stream": name,
-                        "encoding": "jpeg" if t.endswith("CompressedImage") else "raw",
-                    }
-                )
-            elif t.endswith("std_msgs/msg/String") and any(
-                k in name for k in ("instruction", "task", "language")
-            ):
-                language = {"source": "stream", "stream": name}
-            else:
-                got = _vendor_fields(s, limits, used)
-                if got:
-                    rates.append(("commands" if got[0]["role"] == "action" else "state", *clock))
-                    fields += got
-                else:
-                    notes.append(f"{name} ({t}): not mapped")
-        for f in fields:  # a stream whose header stamps are all 0 has only the receive clock
-            if next(s for s in audit["streams"] if s["name"] == f["stream"]).get("header_stamps_zero"):
-                _insert_after(f, "stream", timestamp="receive")
-        if fields and all(f["role"] == "action" and f["kind"] in ("joints", "gripper") for f in fields):
-            for f in fields:  # nothing measured to sync to: the commands stand for the state
-                f["role"] = "state"
-                f.pop("action", None)
-            notes.append(
-                "no stream holds the robot's state (JointState, odometry, a pose): the commands are mapped "
-                "as the state, with control.action_source: next_state (action[t] = state[t+1]); right where "
-                "they are the measured positions republished (a puppet or teleop recording): check that"
-            )
-        order = ("joint states", "state", "odometry", "commands")  # the control stream, when there is one
-        for what, rate, clock in sorted(rates, key=lambda r: order.index(r[0])):
-            if rate:
-                control_hz = _todo(f"{rate:.3g} (the {what} rate on the {clock})")
-                break
+        fields, cameras, language, rates = _ros_streams(audit, limits, used, notes, language)
+        _ros_timing_and_roles(audit, fields, notes)
+        control_hz = _ros_control_hz(rates) or control_hz
     elif fmt == "lerobot":
         control_hz = float(audit["fps"])
-        source.update(
-            revision=_todo(f"pin the dataset revision (codebase {audit['codebase_version']})"),
-            time_key="timestamp",
-            time_unit="s",
-            schema_version=audit["codebase_version"],
-            episodes={"mode": "per_group"},
-        )
-        if audit.get(
-            "video_path"
-        ):  # the videos are elsewhere than info.json says: where the audit found them
-            source["video_path"] = audit["video_path"]
-        language = {"source": "metadata", "key": "task"}
-        no_files = _videos_without_files(audit)
-        picked, also = _lerobot_state_action(audit["streams"])
-        for s in audit["streams"]:
-            name, t = s["name"], s["type"]
-            if t == "video":
-                if name in no_files:
-                    notes.append(f"{name}: a video feature with no files on disk: not offered as a camera")
-                    continue
-                cameras.append(
-                    {"view": _todo("primary | wrist_left | wrist_right"), "stream": name, "encoding": "video"}
-                )
-            elif name in picked:
-                width = int(s["shape"][0])
-                role = picked[name]
-                cols = list(range(min(width, 7)))
-                from adapters.lerobot import feature_names
-
-                f = {
-                    "name": _unique("state" if role == "state" else "action", used),
-                    "kind": "joints",
-                    "role": role,
-                    "stream": name,
-                    "path": "",
-                    "select": {"indices": cols},
-                    "unit": _unit_todo(s.get("range"), cols, feature_names(s), limits, "rad | deg | m"),
-                    "target": _todo("right.joints | left.joints | ..."),
-                }
-                if role == "action":
-                    f["action"] = {"type": _todo("joint_target | pose_target | delta | velocity")}
-                fields.append(f)
-                if width > 7:
-                    notes.append(f"{name}: {width} values; map the remaining ones with more fields")
-            elif name not in INDEX_COLUMNS:
-                notes.append(also.get(name, f"{name} ({t}): not mapped"))
+        fields, cameras, language = _lerobot_streams(audit, limits, used, notes, source)
     elif fmt == "rlds":
         control_hz = _todo("control rate in Hz (RLDS stores none: see the dataset documentation)")
         source["episodes"] = {"mode": "per_group"}
         fields, cameras, language = _rlds_fields(audit, limits, used, notes, language)
     else:  # hdf5, zarr: arrays whose meaning the names suggest, and only the dataset's docs confirm
-        source["episodes"] = {"mode": "per_group"}
         control_hz = _todo("control rate in Hz (the file stores none: see the dataset documentation)")
-        times = [
-            s["name"] for s in audit["streams"] if s["name"].rsplit("/", 1)[-1] in ("timestamp", "time", "t")
-        ]
-        if times and audit["streams"][[s["name"] for s in audit["streams"]].index(times[0])]["shape"] in (
-            [],
-            [1],
-        ):
-            source.update(time_key=times[0], time_unit=_todo("s | ms | us | ns"))
-        fields = _grid_fields(audit, limits, used, notes)
+        fields = _array_streams(audit, limits, used, notes, source)
     if not fields:
         fields.append(
             {
@@ -666,12 +727,7 @@ def draft_contract(audit: dict, contract_dir: Path, urdf: Path | None = None) ->
             }
         )
     has_action = any(f["role"] == "action" for f in fields)
-    robot: dict = {"name": _todo("robot name"), "embodiment": _todo("profile id")}
-    if urdf is not None:
-        robot["urdf"] = Path(os.path.relpath(Path(urdf).resolve(), contract_dir.resolve())).as_posix()
-    if any(f["kind"] in ("base_velocity", "base_pose") for f in fields):
-        robot["base"] = _todo("differential | omni | legged | fixed")
-    source.update(control_hz=control_hz, robot=robot)
+    source.update(control_hz=control_hz, robot=_robot_section(urdf, contract_dir, fields))
     if len(cameras) == 1:
         cameras[0]["view"] = "primary"
     doc = {
@@ -804,6 +860,58 @@ ACTION_TOPIC = re.compile(r"(action|cmd|command|target|goal)", re.I)
 JOINT_ARRAY = re.compile(r"(^|\.)(position|positions|joint_positions|qpos|q)$")
 
 
+def _mcap_camera(s: dict) -> dict:
+    raw = "format" not in {f["path"] for f in s.get("fields", [])} and s.get("encoding") != "jpeg"
+    return {
+        "view": _todo("primary | wrist_left | wrist_right"),
+        "stream": s["name"],
+        "encoding": "raw" if raw else "jpeg",
+        **({} if s.get("has_header") else {"timestamp": "receive"}),
+    }
+
+
+def _mcap_pose_field(name: str, stamp: dict, action: bool, path: str, orient: str, used: set[str]) -> dict:
+    """A {position, orientation} sub-message pair: an EEF pose (or pose target, on a command topic)."""
+    side = _side(name)
+    return {
+        "name": _unique(_ident(name), used),
+        "kind": "pose",
+        "role": "action" if action else "state",
+        "stream": name,
+        **stamp,
+        "target": f"{side}.eef" if side else _todo("right.eef | left.eef"),
+        "position": {"path": path, "unit": _todo("m | mm")},
+        "orientation": {
+            "path": orient,
+            "rotation": {"convention": "quat", "order": "xyzw"},
+        },
+        "frame": {"parent": _todo("base_link (the canonical frame) | a frame under `frames:`")},
+        **({"action": {"type": _todo("pose_target | delta")}} if action else {}),
+    }
+
+
+def _mcap_joints_field(
+    name: str, stamp: dict, action: bool, g: dict, names: list[str] | None, limits: dict, used: set[str]
+) -> dict:
+    """An array of positions: by name where the message lists them, else by index; its first ARM_WIDTH."""
+    side = _side(name)
+    cols = list(range(min(len(g["min"]), ARM_WIDTH)))
+    f = {
+        "name": _unique(_ident(name), used),
+        "kind": "joints",
+        "role": "action" if action else "state",
+        "stream": name,
+        **stamp,
+        "path": g["path"],
+        "select": {"names": names[: len(cols)]} if names else {"indices": cols},
+        "unit": _unit_todo(g, cols, names, limits, "rad | deg | m"),
+        "target": f"{side}.joints" if side else _todo("right.joints | left.joints | body.torso | ..."),
+    }
+    if action:
+        f["action"] = {"type": "joint_target"}
+    return f
+
+
 def _mcap_fields(audit: dict, limits: dict, used: set[str], notes: list[str]):
     """Streams of a JSON/protobuf MCAP by what their schema fields and names say: an array of positions
     with a name list (by name) or on an arm-like topic (by index) as joints, a {position, orientation} pair
@@ -820,17 +928,8 @@ def _mcap_fields(audit: dict, limits: dict, used: set[str], notes: list[str]):
             notes.append(f"{name} ({t}): message encoding {s.get('message_encoding')!r} is not read")
             continue
         if s.get("image"):
-            raw = "format" not in {f["path"] for f in s.get("fields", [])} and s.get("encoding") != "jpeg"
-            cameras.append(
-                {
-                    "view": _todo("primary | wrist_left | wrist_right"),
-                    "stream": name,
-                    "encoding": "raw" if raw else "jpeg",
-                    **({} if s.get("has_header") else {"timestamp": "receive"}),
-                }
-            )
+            cameras.append(_mcap_camera(s))
             continue
-        side = _side(name)
         stamp = {} if s.get("has_header") else {"timestamp": "receive"}
         if s.get("static"):
             stamp = {**stamp, "sync": "hold"}
@@ -839,55 +938,19 @@ def _mcap_fields(audit: dict, limits: dict, used: set[str], notes: list[str]):
         mapped = False
         for path, g in groups.items():
             width = len(g["min"])
-            names = (
-                (s.get("name_lists") or {}).get(path.rpartition(".")[0]) if g.get("names") is None else None
-            )
             if g.get("names") is not None:  # scalars of one sub-message
-                keys = g["names"]
                 orient = path.rsplit(".", 1)[0] + ".orientation" if "." in path else "orientation"
-                if path.endswith("position") and keys == ["x", "y", "z"] and orient in groups:
-                    fields.append(
-                        {
-                            "name": _unique(_ident(name), used),
-                            "kind": "pose",
-                            "role": "action" if action else "state",
-                            "stream": name,
-                            **stamp,
-                            "target": f"{side}.eef" if side else _todo("right.eef | left.eef"),
-                            "position": {"path": path, "unit": _todo("m | mm")},
-                            "orientation": {
-                                "path": orient,
-                                "rotation": {"convention": "quat", "order": "xyzw"},
-                            },
-                            "frame": {
-                                "parent": _todo("base_link (the canonical frame) | a frame under `frames:`")
-                            },
-                            **({"action": {"type": _todo("pose_target | delta")}} if action else {}),
-                        }
-                    )
+                if path.endswith("position") and g["names"] == ["x", "y", "z"] and orient in groups:
+                    fields.append(_mcap_pose_field(name, stamp, action, path, orient, used))
                     mapped = True
                 continue
+            names = (s.get("name_lists") or {}).get(path.rpartition(".")[0])
             if not JOINT_ARRAY.search(path) or width < 2 or NOT_JOINTS.search(name + " " + path):
                 continue
             if names is None and not re.search(r"(arm|joint)", name + path, re.I):
                 continue
-            cols = list(range(min(width, ARM_WIDTH)))
-            f = {
-                "name": _unique(_ident(name), used),
-                "kind": "joints",
-                "role": "action" if action else "state",
-                "stream": name,
-                **stamp,
-                "path": path,
-                "select": {"names": names[: len(cols)]} if names else {"indices": cols},
-                "unit": _unit_todo(g, cols, names, limits, "rad | deg | m"),
-                "target": f"{side}.joints"
-                if side
-                else _todo("right.joints | left.joints | body.torso | ..."),
-            }
-            if action:
-                f["action"] = {"type": "joint_target"}
-            else:
+            f = _mcap_joints_field(name, stamp, action, g, names, limits, used)
+            if not action:
                 vel = groups.get(path.rpartition(".")[0] + ".velocity" if "." in path else "velocity")
                 if vel is not None and len(vel["min"]) == width:
                     f["velocity"] = {"path": vel["path"], "unit": _todo("rad/s | deg/s")}
