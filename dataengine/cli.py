@@ -173,26 +173,73 @@ def _n(k: int, noun: str) -> str:
     return f"{k} {noun}" + ("" if k == 1 else "s")
 
 
-def _print_audit(a: dict) -> None:
+def _print_folder(a: dict) -> None:
+    """A folder of recordings: how many, in how many layouts, which one the audit stands on."""
     from dataengine.audit import layout_notes
 
-    if a.get("recordings"):
-        lays = a.get("layouts") or []
-        audited = Path(lays[0]["files"][0]).name if lays else Path(a["path"]).name
-        same = len(lays[0]["files"]) if lays else len(a["recordings"])
-        many = len(lays) > 1
-        out.print(
-            f"{a['folder']}: a folder of {_n(len(a['recordings']), 'recording')} in "
-            + (
-                f"{len(lays)} layouts; {audited} stands for the {same} of its layout"
-                if many
-                else "one layout"
-            )
-            + ("" if many else f"; {audited} stands for them all"),
-            highlight=False,
+    lays = a.get("layouts") or []
+    audited = Path(lays[0]["files"][0]).name if lays else Path(a["path"]).name
+    same = len(lays[0]["files"]) if lays else len(a["recordings"])
+    many = len(lays) > 1
+    out.print(
+        f"{a['folder']}: a folder of {_n(len(a['recordings']), 'recording')} in "
+        + (f"{len(lays)} layouts; {audited} stands for the {same} of its layout" if many else "one layout")
+        + ("" if many else f"; {audited} stands for them all"),
+        highlight=False,
+    )
+    for n in layout_notes(a):
+        out.print(f"[yellow]note:[/] {n}", highlight=False)
+
+
+def _stream_details(s: dict) -> list[str]:
+    """The audit table's details column: joint names, resolution, codec, names, labels, declared count."""
+    det = []
+    if s.get("joint_names"):
+        det.append("joints: " + ", ".join(s["joint_names"]))
+    if s.get("resolution"):
+        det.append(f"{s['resolution'][0]}x{s['resolution'][1]} {s.get('encoding', '')}")
+    if s.get("type") == "video" and s.get("info"):
+        i = s["info"]
+        said, real = i.get("video.codec"), s.get("codec")  # the dataset's word, and the file's
+        codec = said if real is None else real if said in (None, real) else f"{real} (declared {said})"
+        det.append(f"{i.get('video.width')}x{i.get('video.height')} {codec}")
+    names = s.get("names")
+    if isinstance(names, dict):
+        names = next(iter(names.values()), None)
+    if names and s.get("type") != "video" and not s.get("joint_names"):
+        flat = names[0] if isinstance(names[0], list) else names
+        det.append("names: " + ", ".join(map(str, flat))[:100])
+    if s.get("labels"):  # what a vendor command's numbers are, by its first message
+        det.append(", ".join(f"{k}={v}" for k, v in s["labels"].items()))
+    if s.get("declared") is not None and s["declared"] != s["count"]:
+        det.append(f"declared {s['declared']}")
+    return det
+
+
+def _streams_table(a: dict) -> Table:
+    t = Table(show_edge=False)
+    longest = max((len(s["name"]) for s in a["streams"]), default=6)
+    t.add_column("stream", no_wrap=True, min_width=min(longest, 60))  # topic names must stay whole
+    for col in ("type", "shape", "count", "rate Hz", "dt p5/p95 ms", "span s", "details"):
+        t.add_column(col, overflow="fold")
+    for s in a["streams"]:
+        p5, p95 = s.get("dt_p5_s"), s.get("dt_p95_s")
+        t.add_row(
+            s["name"],
+            str(s.get("type")) + (f" ({s['message_encoding']})" if s.get("message_encoding") else ""),
+            str(s.get("shape", "")) if s.get("shape") is not None else "",
+            str(s.get("count", "")),
+            _rates(s.get("rate_hz"), s.get("header_rate_hz")),
+            f"{p5 * 1e3:.1f}/{p95 * 1e3:.1f}" if p5 is not None else "",
+            f"{s['span_s']:.1f}" if s.get("span_s") else "",
+            "; ".join(_stream_details(s)),
         )
-        for n in layout_notes(a):
-            out.print(f"[yellow]note:[/] {n}", highlight=False)
+    return t
+
+
+def _print_audit(a: dict) -> None:
+    if a.get("recordings"):
+        _print_folder(a)
     head = f"{a['path']}  [bold]{a['format']}[/]"
     if a.get("codebase_version"):
         head += f" {a['codebase_version']}"
@@ -210,46 +257,7 @@ def _print_audit(a: dict) -> None:
             else ""
         )
     )
-    t = Table(show_edge=False)
-    longest = max((len(s["name"]) for s in a["streams"]), default=6)
-    t.add_column("stream", no_wrap=True, min_width=min(longest, 60))  # topic names must stay whole
-    for col in ("type", "shape", "count", "rate Hz", "dt p5/p95 ms", "span s", "details"):
-        t.add_column(col, overflow="fold")
-    for s in a["streams"]:
-        rate = s.get("rate_hz")
-        hdr = s.get("header_rate_hz")
-        p5, p95 = s.get("dt_p5_s"), s.get("dt_p95_s")
-        det = []
-        if s.get("joint_names"):
-            det.append("joints: " + ", ".join(s["joint_names"]))
-        if s.get("resolution"):
-            det.append(f"{s['resolution'][0]}x{s['resolution'][1]} {s.get('encoding', '')}")
-        if s.get("type") == "video" and s.get("info"):
-            i = s["info"]
-            said, real = i.get("video.codec"), s.get("codec")  # the dataset's word, and the file's
-            codec = said if real is None else real if said in (None, real) else f"{real} (declared {said})"
-            det.append(f"{i.get('video.width')}x{i.get('video.height')} {codec}")
-        names = s.get("names")
-        if isinstance(names, dict):
-            names = next(iter(names.values()), None)
-        if names and s.get("type") != "video" and not s.get("joint_names"):
-            flat = names[0] if isinstance(names[0], list) else names
-            det.append("names: " + ", ".join(map(str, flat))[:100])
-        if s.get("labels"):  # what a vendor command's numbers are, by its first message
-            det.append(", ".join(f"{k}={v}" for k, v in s["labels"].items()))
-        if s.get("declared") is not None and s["declared"] != s["count"]:
-            det.append(f"declared {s['declared']}")
-        t.add_row(
-            s["name"],
-            str(s.get("type")) + (f" ({s['message_encoding']})" if s.get("message_encoding") else ""),
-            str(s.get("shape", "")) if s.get("shape") is not None else "",
-            str(s.get("count", "")),
-            _rates(rate, hdr),
-            f"{p5 * 1e3:.1f}/{p95 * 1e3:.1f}" if p5 is not None else "",
-            f"{s['span_s']:.1f}" if s.get("span_s") else "",
-            "; ".join(det),
-        )
-    out.print(t)
+    out.print(_streams_table(a))
     if any(s.get("header_rate_hz") for s in a["streams"]):
         out.print(
             "rates: receive clock, and (header) the messages' header.stamp clock where they differ; the engine "
@@ -890,64 +898,52 @@ def sample(
     out.print(f"samples: {save}")
 
 
-@app.command()
-def demo(
-    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
-        "build/demo"
-    ),
-    episodes: Annotated[
-        int, typer.Option("--episodes", min=6, help="per format; the first 4 carry planted defects")
-    ] = 9,
-    workers: WorkersOpt = None,
-):
-    """Synthetic sources in every format -> convert (plan + write) -> decisions checked against the truth."""
-    from dataengine.base.paths import contracts_dir
-    from dataengine.contract import check_contract_file
-    from dataengine.synth import FORMATS, SynthConfig, write_synthetic
+def _demo_format(out_dir: Path, fmt: str, episodes: int, workers) -> tuple[dict, Path, bool]:
+    """One format: synthesise with planted defects, plan and write, check the decisions against the truth
+    and validate; one line of result. (plan summary, dataset, valid)"""
+    from dataengine.synth import SynthConfig, write_synthetic
     from validator.core import validate
 
-    out.rule("MM-ABC data engine demo")
-    first = None
-    failures = 0
-    for fmt in FORMATS:
-        d = out_dir / fmt
-        s = write_synthetic(
-            d / "src",
-            SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True),
-            force=True,
-            progress=True,
-        )
-        ds = d / "dataset"
-        if ds.exists():
-            import shutil
+    d = out_dir / fmt
+    s = write_synthetic(
+        d / "src",
+        SynthConfig(fmt=fmt, episodes=episodes, seed=0, defects=True),
+        force=True,
+        progress=True,
+    )
+    ds = d / "dataset"
+    if ds.exists():
+        import shutil
 
-            shutil.rmtree(ds)
-        summary = _run_plan(d / "src" / "contract.yaml", ds, None, "local", workers)
-        w = _run_write(ds, "local", workers)
-        truth = json.loads((d / "src" / "truth.json").read_text())
-        agree = sum(
-            (e["status"], e["reason"]) == (t["expected"]["status"], t["expected"]["reason"])
-            for e, t in zip(summary["episodes_detail"], truth["episodes"], strict=True)
-        )
-        reasons = ", ".join(f"{k} x{v}" for k, v in summary["rejected_by_reason"].items()) or "none"
-        rep = validate([ds], workers=workers)  # the independent checker, as a CI job would run it
-        checked = sum(t.checked for t in rep.tallies.values())
-        verdict = (
-            f"[green]valid[/] ({checked} checks)"
-            if rep.ok
-            else f"[red]INVALID[/]: {'; '.join(f.line() for f in rep.failures[:3])}"
-        )
-        out.print(
-            f"{fmt:13s} {s['episodes']} episodes, {len(s['defects'])} planted defects -> "
-            f"[green]{summary['retained']} retained[/] ({w.frames} frames), "
-            f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}; "
-            f"{verdict}"
-        )
-        failures += not rep.ok
-        first = first or (fmt, summary, ds)
-    fmt, summary, ds = first
-    out.rule(f"plan summary, {fmt}")
-    _print_summary(summary)
+        shutil.rmtree(ds)
+    summary = _run_plan(d / "src" / "contract.yaml", ds, None, "local", workers)
+    w = _run_write(ds, "local", workers)
+    truth = json.loads((d / "src" / "truth.json").read_text())
+    agree = sum(
+        (e["status"], e["reason"]) == (t["expected"]["status"], t["expected"]["reason"])
+        for e, t in zip(summary["episodes_detail"], truth["episodes"], strict=True)
+    )
+    reasons = ", ".join(f"{k} x{v}" for k, v in summary["rejected_by_reason"].items()) or "none"
+    rep = validate([ds], workers=workers)  # the independent checker, as a CI job would run it
+    checked = sum(t.checked for t in rep.tallies.values())
+    verdict = (
+        f"[green]valid[/] ({checked} checks)"
+        if rep.ok
+        else f"[red]INVALID[/]: {'; '.join(f.line() for f in rep.failures[:3])}"
+    )
+    out.print(
+        f"{fmt:13s} {s['episodes']} episodes, {len(s['defects'])} planted defects -> "
+        f"[green]{summary['retained']} retained[/] ({w.frames} frames), "
+        f"[red]{summary['rejected']} rejected[/] ({reasons}); decisions = truth in {agree}/{episodes}; "
+        f"{verdict}"
+    )
+    return summary, ds, rep.ok
+
+
+def _print_shipped_contracts() -> None:
+    from dataengine.base.paths import contracts_dir
+    from dataengine.contract import check_contract_file
+
     for f in sorted(contracts_dir().glob("*.yaml")):
         if f.name == "canonical80.yaml":
             continue
@@ -956,15 +952,19 @@ def demo(
             f"shipped contract {f.name}: "
             + ("[green]ok[/]" if not issues else f"[yellow]not checkable here[/] ({issues[0].message})")
         )
-    # validate -> mix -> report -> view, as a training team would run them
+
+
+def _demo_outputs(out_dir: Path, datasets: list[Path], workers, fmt: str) -> bool:
+    """validate -> mix -> report -> view over every format's dataset, as a training team would run them;
+    whether all are valid. `fmt`: the format the closing hint names."""
     from dataengine.base.atomic import write_text
     from dataengine.corpus.mixture import MixtureError
     from dataengine.corpus.mixture import build as build_mixture
     from dataengine.corpus.report import build as build_report
     from dataengine.dataset.meta import DatasetMeta
     from dataengine.readers.view import from_dataset, record
+    from validator.core import validate
 
-    datasets = [out_dir / f / "dataset" for f in FORMATS]
     rep = validate(datasets, workers=workers)
     write_text(out_dir / "validation.json", rep.to_json())
     with_frames = [d for d in datasets if DatasetMeta(d).total_frames]
@@ -1000,7 +1000,35 @@ def demo(
         f"\ndatasets (LeRobot v3 layout, masked 80-D) are under {out_dir}/<format>/dataset; "
         f"check one yourself with `dataengine-validate {out_dir}/{fmt}/dataset`."
     )
-    if failures or not rep.ok:
+    return rep.ok
+
+
+@app.command()
+def demo(
+    out_dir: Annotated[Path, typer.Option("--out", help="working directory of the demo")] = Path(
+        "build/demo"
+    ),
+    episodes: Annotated[
+        int, typer.Option("--episodes", min=6, help="per format; the first 4 carry planted defects")
+    ] = 9,
+    workers: WorkersOpt = None,
+):
+    """Synthetic sources in every format -> convert (plan + write) -> decisions checked against the truth."""
+    from dataengine.synth import FORMATS
+
+    out.rule("MM-ABC data engine demo")
+    first = None
+    failures = 0
+    for fmt in FORMATS:
+        summary, ds, ok = _demo_format(out_dir, fmt, episodes, workers)
+        failures += not ok
+        first = first or (fmt, summary, ds)
+    fmt, summary, ds = first
+    out.rule(f"plan summary, {fmt}")
+    _print_summary(summary)
+    _print_shipped_contracts()
+    all_valid = _demo_outputs(out_dir, [out_dir / f / "dataset" for f in FORMATS], workers, fmt)
+    if failures or not all_valid:
         raise typer.Exit(1)
 
 
