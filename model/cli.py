@@ -40,67 +40,47 @@ def _console(stderr: bool = False) -> Console:
 out = _console()
 
 
-@app.command("train")
-def train_cmd(
-    mixture: Annotated[
-        Path, typer.Option("--mixture", help="mixture.json of `dataengine mix`, or a dataset")
-    ],
-    out_dir: Annotated[Path, typer.Option("--out", help="checkpoint directory")] = Path("ckpt"),
-    config: Annotated[str, typer.Option("--config", help="tiny or paper")] = "tiny",
-    steps: Annotated[int, typer.Option("--steps", min=1)] = 100,
-    batch_size: Annotated[int, typer.Option("--batch-size", min=1)] = 8,
-    resume: Annotated[bool, typer.Option("--resume", help="continue from the checkpoint in --out")] = False,
-    backbone: Annotated[
-        str | None,
-        typer.Option("--backbone", help="local Qwen3-VL checkpoint directory (weights, tokenizer)"),
-    ] = None,
-    teacher: Annotated[
-        str | None,
-        typer.Option(
-            "--teacher", help="future-branch teacher: a VGGT checkpoint directory or a torch.export .pt2 file"
-        ),
-    ] = None,
-    lr_backbone: Annotated[float, typer.Option("--lr-backbone")] = 1e-5,
-    lr_expert: Annotated[float, typer.Option("--lr-expert")] = 1e-4,
-    seed: Annotated[int, typer.Option("--seed")] = 0,
-    bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="autocast (default: on CUDA)")] = None,
-    ckpt_every: Annotated[int, typer.Option("--ckpt-every", min=1)] = 50,
-    force: Annotated[
-        bool, typer.Option("--force", help="start over in an --out that holds a checkpoint")
-    ] = False,
-    loss_weighting: Annotated[
-        str | None,
-        typer.Option(
-            "--loss-weighting",
-            help="inverse_d2 (the paper's d(t)^-2) or uniform (the tiny config's default)",
-        ),
-    ] = None,
-    pred: Annotated[str | None, typer.Option("--pred", help="x (the paper's) or v (the ablation)")] = None,
-    holdout: Annotated[
-        float,
-        typer.Option(
-            "--holdout",
-            min=0.0,
-            max=0.9,
-            help="keep the last fraction of each dataset's episodes for `mmabc eval`",
-        ),
-    ] = 0.0,
-):
-    """Train MM-ABC on a mixture (under torchrun: DDP, gloo on CPU, nccl on GPU)."""
-    import torch
+# the train command's longer options, declared once here so its signature reads as a list
+BackboneOpt = Annotated[
+    str | None,
+    typer.Option("--backbone", help="local Qwen3-VL checkpoint directory (weights, tokenizer)"),
+]
+TeacherOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--teacher", help="future-branch teacher: a VGGT checkpoint directory or a torch.export .pt2 file"
+    ),
+]
+LossWeightingOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--loss-weighting",
+        help="inverse_d2 (the paper's d(t)^-2) or uniform (the tiny config's default)",
+    ),
+]
+HoldoutOpt = Annotated[
+    float,
+    typer.Option(
+        "--holdout",
+        min=0.0,
+        max=0.9,
+        help="keep the last fraction of each dataset's episodes for `mmabc eval`",
+    ),
+]
 
-    from .train import train
 
+def _check_train_choices(config: str, loss_weighting: str | None, pred: str | None) -> None:
     if config not in ("tiny", "paper"):
         raise typer.BadParameter(f"--config {config!r}: choose tiny or paper")
     if loss_weighting not in (None, "inverse_d2", "uniform"):
         raise typer.BadParameter(f"--loss-weighting {loss_weighting!r}: choose inverse_d2 or uniform")
     if pred not in (None, "x", "v"):
         raise typer.BadParameter(f"--pred {pred!r}: choose x or v")
-    torch.set_num_threads(
-        max(1, int(__import__("os").environ.get("OMP_NUM_THREADS", "0")) or torch.get_num_threads())
-    )
-    lead = int(os.environ.get("RANK", "0")) == 0  # under torchrun only rank 0 reports
+
+
+def _train_progress(steps: int, lead: bool):
+    """(the progress bar, the callback that starts and advances it): shown once training runs, so a setup
+    error prints alone."""
     p = Progress(
         TextColumn("[bold]train"),
         BarColumn(),
@@ -113,10 +93,60 @@ def train_cmd(
     task = p.add_task("train", total=steps, loss="-")
 
     def report(i: int, n: int, loss: float) -> None:
-        if not p.live.is_started:  # shown once training runs, so a setup error prints alone
+        if not p.live.is_started:
             p.start()
         p.update(task, completed=i, loss=f"{loss:.4f}")
 
+    return p, report
+
+
+def _print_trained(r: dict, out_dir: Path, steps: int, resume: bool) -> None:
+    h = r["history"]
+    if resume and not r["resumed"]:
+        out.print(f"no checkpoint in {out_dir} to resume: trained from step 0")
+    if not h:
+        out.print(f"{out_dir} is already at step {r['start']} (--steps {steps}): nothing to train")
+    if h:
+        out.print(
+            f"steps {r['start']}..{r['steps']}: loss {h[0]:.4f} -> {h[-1]:.4f}; checkpoint {out_dir}/model.safetensors, log {out_dir}/loss.csv"
+        )
+
+
+@app.command("train")
+def train_cmd(
+    mixture: Annotated[
+        Path, typer.Option("--mixture", help="mixture.json of `dataengine mix`, or a dataset")
+    ],
+    out_dir: Annotated[Path, typer.Option("--out", help="checkpoint directory")] = Path("ckpt"),
+    config: Annotated[str, typer.Option("--config", help="tiny or paper")] = "tiny",
+    steps: Annotated[int, typer.Option("--steps", min=1)] = 100,
+    batch_size: Annotated[int, typer.Option("--batch-size", min=1)] = 8,
+    resume: Annotated[bool, typer.Option("--resume", help="continue from the checkpoint in --out")] = False,
+    backbone: BackboneOpt = None,
+    teacher: TeacherOpt = None,
+    lr_backbone: Annotated[float, typer.Option("--lr-backbone")] = 1e-5,
+    lr_expert: Annotated[float, typer.Option("--lr-expert")] = 1e-4,
+    seed: Annotated[int, typer.Option("--seed")] = 0,
+    bf16: Annotated[bool | None, typer.Option("--bf16/--no-bf16", help="autocast (default: on CUDA)")] = None,
+    ckpt_every: Annotated[int, typer.Option("--ckpt-every", min=1)] = 50,
+    force: Annotated[
+        bool, typer.Option("--force", help="start over in an --out that holds a checkpoint")
+    ] = False,
+    loss_weighting: LossWeightingOpt = None,
+    pred: Annotated[str | None, typer.Option("--pred", help="x (the paper's) or v (the ablation)")] = None,
+    holdout: HoldoutOpt = 0.0,
+):
+    """Train MM-ABC on a mixture (under torchrun: DDP, gloo on CPU, nccl on GPU)."""
+    import torch
+
+    from .train import train
+
+    _check_train_choices(config, loss_weighting, pred)
+    torch.set_num_threads(
+        max(1, int(__import__("os").environ.get("OMP_NUM_THREADS", "0")) or torch.get_num_threads())
+    )
+    lead = int(os.environ.get("RANK", "0")) == 0  # under torchrun only rank 0 reports
+    p, report = _train_progress(steps, lead)
     try:
         r = train(
             mixture,
@@ -141,15 +171,8 @@ def train_cmd(
     finally:
         if p.live.is_started:
             p.stop()
-    h = r["history"]
-    if lead and resume and not r["resumed"]:
-        out.print(f"no checkpoint in {out_dir} to resume: trained from step 0")
-    if lead and not h:
-        out.print(f"{out_dir} is already at step {r['start']} (--steps {steps}): nothing to train")
-    if h and lead:
-        out.print(
-            f"steps {r['start']}..{r['steps']}: loss {h[0]:.4f} -> {h[-1]:.4f}; checkpoint {out_dir}/model.safetensors, log {out_dir}/loss.csv"
-        )
+    if lead:
+        _print_trained(r, out_dir, steps, resume)
 
 
 @app.command("sample")

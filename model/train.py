@@ -212,6 +212,125 @@ def _profiles(ds) -> list[dict]:
     return out
 
 
+def _distributed() -> tuple[int, int, torch.device, bool]:
+    """(world size, rank, device, whether this call started the process group) from torchrun's env."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    rank = int(os.environ.get("RANK", "0"))
+    device = (
+        torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
+        if torch.cuda.is_available()
+        else torch.device("cpu")
+    )
+    own_group = world > 1 and not torch.distributed.is_initialized()
+    if own_group:
+        torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
+    return world, rank, device, own_group
+
+
+def _model_config(
+    config: str, loss_weighting: str | None, pred: str | None, backbone: str | None
+) -> ModelConfig:
+    cfg = CONFIGS[config]()
+    if loss_weighting is not None:
+        cfg = dataclasses.replace(cfg, loss_weighting=loss_weighting)
+    if pred is not None:
+        cfg = dataclasses.replace(cfg, pred=pred)
+    if backbone:
+        cfg = from_checkpoint(cfg, backbone)
+    return cfg
+
+
+def _resume_point(out: Path, resume: bool, force: bool, cfg: ModelConfig):
+    """(the checkpoint to continue as (state, meta, file), or None; the config to train): a checkpoint in
+    `out` is continued only when asked, and replaced only when forced."""
+    if not resume and not force and (out / CKPT).is_file():
+        raise ValueError(
+            f"{out}: holds a checkpoint (step {checkpoint_step(out)}); pass --resume to continue it or "
+            "--force to start over"
+        )
+    if not (resume and (out / CKPT).is_file()):
+        return None, cfg
+    state, meta, f = _read(out)
+    saved = _trained_config(meta, f.parent)
+    if _architecture(saved) != _architecture(cfg):
+        raise ValueError(f"{f}: trained with another model config; resume with its --config and --backbone")
+    return (state, meta, f), saved  # the backbone's weights come from the checkpoint, not from --backbone
+
+
+def _optimizer(model: MMABC, lr_backbone: float, lr_expert: float) -> torch.optim.AdamW:
+    back = [p for n, p in model.named_parameters() if n.startswith("backbone.") and p.requires_grad]
+    rest = [p for n, p in model.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
+    return torch.optim.AdamW([{"params": back, "lr": lr_backbone}, {"params": rest, "lr": lr_expert}])
+
+
+def _run_settings(batch_size: int, seed: int, teacher: str | None, mixture: Path, holdout: float) -> dict:
+    """What the data and noise streams depend on: a resume must match them (_check_resume)."""
+    return {
+        "batch_size": batch_size,
+        "seed": seed,
+        "teacher": str(Path(teacher).resolve()) if teacher else "random",
+        "mixture": _mixture_identity(mixture),
+        "holdout": holdout,
+    }
+
+
+def _sample_stream(
+    mixture: Path, seed: int, rank: int, world: int, cfg: ModelConfig, holdout: float, skip: int
+):
+    """(dataset, this rank's draws, the profiles for the checkpoint). The draws: positions rank, rank + W,
+    ... of the global sequence, past the `skip` a resumed run has consumed."""
+    from dataengine.readers.loader import MixtureIterableDataset
+
+    ds = MixtureIterableDataset(
+        mixture, seed=seed, rank=rank, world_size=world, image_size=cfg.image_size, holdout=holdout
+    )
+    draws = ds.draws(rank, world)
+    profiles = _profiles(ds)  # as the loader read them at the start
+    for _ in range(skip):
+        next(draws)
+    return ds, draws, profiles
+
+
+def _open_loss_log(out: Path, resuming: bool, start: int, rank: int):
+    """(file, csv writer) of loss.csv on rank 0 (devnull elsewhere), the header and, on resume, the rows up
+    to the checkpoint written."""
+    log_path = out / "loss.csv"
+    out.mkdir(parents=True, exist_ok=True)
+    kept = []
+    if resuming and log_path.is_file() and rank == 0:
+        # steps logged after the last checkpoint are trained again: drop them rather than log them twice
+        with open(log_path, newline="") as fh:
+            kept = [r for r in list(csv.reader(fh))[1:] if r and int(r[0]) <= start]
+    log = open(log_path, "w", newline="") if rank == 0 else open(os.devnull, "w")
+    writer = csv.writer(log)
+    writer.writerow(["step", "loss", "action", "future"])
+    writer.writerows(kept)
+    return log, writer
+
+
+@dataclasses.dataclass(frozen=True)
+class _StepSpec:
+    """What every optimiser step of a run shares."""
+
+    rows: list[int]
+    batch_size: int  # the global batch
+    device: torch.device
+    bf16: bool
+    clip: float
+
+
+def _step(wrapped, model: MMABC, opt, batch: dict, gen: torch.Generator, spec: _StepSpec) -> list[float]:
+    """One optimiser step on this rank's part of the batch; (loss, action loss, future loss)."""
+    batch = {k: v.to(spec.device) if torch.is_tensor(v) else v for k, v in batch.items()}
+    with torch.autocast(spec.device.type, dtype=torch.bfloat16, enabled=spec.bf16):
+        out_l = wrapped(batch, gen, spec.rows, spec.batch_size)
+    opt.zero_grad(set_to_none=True)
+    out_l["loss"].backward()
+    torch.nn.utils.clip_grad_norm_(model.parameters(), spec.clip)
+    opt.step()
+    return [float(out_l["loss"].detach()), float(out_l["action"]), float(out_l["future"])]
+
+
 def train(
     mixture: Path,
     out: Path,
@@ -235,99 +354,40 @@ def train(
 ) -> dict:
     """`holdout` keeps the last fraction of each dataset's episodes out of training (recorded in the
     checkpoint, so `mmabc eval` scores exactly those)."""
-    from dataengine.readers.loader import MixtureIterableDataset, collate
+    from dataengine.readers.loader import collate
 
     out = Path(out)
-    world = int(os.environ.get("WORLD_SIZE", "1"))
-    rank = int(os.environ.get("RANK", "0"))
-    device = (
-        torch.device("cuda", int(os.environ.get("LOCAL_RANK", "0")))
-        if torch.cuda.is_available()
-        else torch.device("cpu")
-    )
-    own_group = world > 1 and not torch.distributed.is_initialized()
-    if own_group:
-        torch.distributed.init_process_group("nccl" if device.type == "cuda" else "gloo")
-    cfg = CONFIGS[config]()
-    if loss_weighting is not None:
-        cfg = dataclasses.replace(cfg, loss_weighting=loss_weighting)
-    if pred is not None:
-        cfg = dataclasses.replace(cfg, pred=pred)
-    if backbone:
-        cfg = from_checkpoint(cfg, backbone)
+    world, rank, device, own_group = _distributed()
+    cfg = _model_config(config, loss_weighting, pred, backbone)
     geometry = load_teacher(teacher, cfg) if teacher else None
     if batch_size % world:
         raise ValueError(f"batch size {batch_size} does not split over {world} ranks")
     local = batch_size // world
-    start = 0
-    resuming = resume and (out / CKPT).is_file()
-    if not resume and not force and (out / CKPT).is_file():
-        raise ValueError(
-            f"{out}: holds a checkpoint (step {checkpoint_step(out)}); pass --resume to continue it or "
-            "--force to start over"
-        )
-    if resuming:
-        state, meta, f = _read(out)
-        saved = _trained_config(meta, f.parent)
-        if _architecture(saved) != _architecture(cfg):
-            raise ValueError(
-                f"{f}: trained with another model config; resume with its --config and --backbone"
-            )
-        cfg = saved  # the backbone's weights come from the checkpoint, not from --backbone
-    torch.manual_seed(seed)
+    resumed, cfg = _resume_point(out, resume, force, cfg)
+    torch.manual_seed(seed)  # the initial weights
     model = MMABC(cfg, teacher=geometry).to(device)
-    if resuming:
+    start = 0
+    if resumed:
+        state, meta, f = resumed
         _fit(model, state, f)
         start = int(meta["step"])
-    back = [p for n, p in model.named_parameters() if n.startswith("backbone.") and p.requires_grad]
-    rest = [p for n, p in model.named_parameters() if not n.startswith("backbone.") and p.requires_grad]
-    opt = torch.optim.AdamW([{"params": back, "lr": lr_backbone}, {"params": rest, "lr": lr_expert}])
-    settings = {
-        "batch_size": batch_size,
-        "seed": seed,
-        "teacher": str(Path(teacher).resolve()) if teacher else "random",
-        "mixture": _mixture_identity(mixture),
-        "holdout": holdout,
-    }
-    if resuming:
+    opt = _optimizer(model, lr_backbone, lr_expert)
+    settings = _run_settings(batch_size, seed, teacher, mixture, holdout)
+    if resumed:
         opt.load_state_dict(_check_resume(out, meta, settings)["optimizer"])
     wrapped = _LossModule(model)
     if world > 1:
         wrapped = nn.parallel.DistributedDataParallel(wrapped, find_unused_parameters=True)
-    # each rank's stream: positions rank, rank + W, ... of the global sequence; skip what was consumed
-    ds = MixtureIterableDataset(
-        mixture, seed=seed, rank=rank, world_size=world, image_size=cfg.image_size, holdout=holdout
-    )
-    draws = ds.draws(rank, world)
-    profiles = _profiles(ds)  # as the loader read them at the start
-    for _ in range(start * local):
-        next(draws)
+    ds, draws, profiles = _sample_stream(mixture, seed, rank, world, cfg, holdout, start * local)
     use_bf16 = (device.type == "cuda") if bf16 is None else bf16
-    log_path = out / "loss.csv"
-    out.mkdir(parents=True, exist_ok=True)
-    kept = []
-    if resuming and log_path.is_file() and rank == 0:
-        # steps logged after the last checkpoint are trained again: drop them rather than log them twice
-        with open(log_path, newline="") as fh:
-            kept = [r for r in list(csv.reader(fh))[1:] if r and int(r[0]) <= start]
-    log = open(log_path, "w", newline="") if rank == 0 else open(os.devnull, "w")
-    writer = csv.writer(log)
-    writer.writerow(["step", "loss", "action", "future"])
-    writer.writerows(kept)
-    history, action_history = [], []
     rows = [rank + world * j for j in range(local)]  # this rank's examples within the global batch
+    spec = _StepSpec(rows, batch_size, device, use_bf16, clip)
+    log, writer = _open_loss_log(out, resumed is not None, start, rank)
+    history, action_history = [], []
     model.train()
     for step in range(start, steps):
         batch = collate([ds.builder.build(*next(draws)) for _ in range(local)])
-        batch = {k: v.to(device) if torch.is_tensor(v) else v for k, v in batch.items()}
-        gen = torch.Generator().manual_seed(seed * 1_000_003 + step)
-        with torch.autocast(device.type, dtype=torch.bfloat16, enabled=use_bf16):
-            out_l = wrapped(batch, gen, rows, batch_size)
-        opt.zero_grad(set_to_none=True)
-        out_l["loss"].backward()
-        torch.nn.utils.clip_grad_norm_(model.parameters(), clip)
-        opt.step()
-        vals = [float(out_l["loss"].detach()), float(out_l["action"]), float(out_l["future"])]
+        vals = _step(wrapped, model, opt, batch, torch.Generator().manual_seed(seed * 1_000_003 + step), spec)
         history.append(vals[0])
         action_history.append(vals[1])
         if rank == 0:
@@ -343,7 +403,7 @@ def train(
     return {
         "steps": steps,
         "start": start,
-        "resumed": resuming,
+        "resumed": resumed is not None,
         "history": history,
         "action": action_history,
         "out": str(out),
