@@ -216,6 +216,54 @@ def _steps(values: dict, feats: dict[str, Feature]) -> int | None:
     return counts.pop() if len(counts) == 1 else None
 
 
+def _metadata_value(v):
+    """An episode-level feature as plain data: the first string, a scalar, a list, or None."""
+    return (
+        v[0].decode("utf-8", "replace")
+        if isinstance(v, list) and v
+        else (
+            v.tolist()[0]
+            if isinstance(v, np.ndarray) and v.size == 1
+            else v.tolist()
+            if isinstance(v, np.ndarray)
+            else None
+        )
+    )
+
+
+def _read_stream(ep: RawEpisode, req: StreamRequest, f: Feature, v, n: int, t, opts: ReadOptions) -> None:
+    """One requested step feature into `ep`: image bytes (or only their count), text, or a numeric array
+    of n rows; a feature of the wrong kind is an error on the episode."""
+    if req.image:
+        if f.kind != "image":
+            ep.error(req.stream, "bad_shape", f"{req.stream} is a {f.kind} feature, not an image")
+            return
+        enc = f.encoding or "jpeg"
+        frames = [
+            ImageRef(enc, data=bytes(b) if opts.keep_image_bytes else None, index=k) for k, b in enumerate(v)
+        ]
+        ep.images[req.stream] = ImageStream(req.stream, t, t, frames)
+        return
+    if f.kind == "text":
+        s = RawStream(req.stream, "rlds:text", t, t)
+        for fr in req.fields:
+            s.values[fr.key] = np.array([b.decode("utf-8", "replace") for b in v], dtype=object)
+        ep.streams[req.stream] = s
+        return
+    if f.kind != "tensor" or not f.per_step:
+        ep.error(req.stream, "bad_shape", f"{req.stream}: a {f.kind} feature cannot be a numeric stream")
+        return
+    rows = (
+        np.asarray(v, dtype=np.float64).reshape(n, *f.shape) if f.shape else np.asarray(v, dtype=np.float64)
+    )
+    s = RawStream(req.stream, f"rlds:{f.dtype}{list(f.shape)}", t, t)
+    for fr in req.fields:
+        x = select(ep, req.stream, rows, fr)
+        if x is not None:
+            s.values[fr.key] = x
+    ep.streams[req.stream] = s
+
+
 def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> RawEpisode:
     root = dataset_root(ref.source)
     ep = RawEpisode(str(ref.key[0]), ref.episode_id, ref.format)
@@ -246,18 +294,7 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
         return ep
     for name, f in feats.items():
         if not f.per_step and name in values:
-            v = values[name]
-            ep.metadata[name] = (
-                v[0].decode("utf-8", "replace")
-                if isinstance(v, list) and v
-                else (
-                    v.tolist()[0]
-                    if isinstance(v, np.ndarray) and v.size == 1
-                    else v.tolist()
-                    if isinstance(v, np.ndarray)
-                    else None
-                )
-            )
+            ep.metadata[name] = _metadata_value(values[name])
     t = row_times_ns(n, opts, None)
     for req in requests:
         f = feats.get(req.stream)
@@ -265,38 +302,7 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
             have = ", ".join(sorted(k for k in feats if k.startswith("steps/")))
             ep.error(req.stream, "missing_stream", f"{req.stream!r} is not a step feature (features: {have})")
             continue
-        v = values[req.stream]
-        if req.image:
-            if f.kind != "image":
-                ep.error(req.stream, "bad_shape", f"{req.stream} is a {f.kind} feature, not an image")
-                continue
-            enc = f.encoding or "jpeg"
-            frames = [
-                ImageRef(enc, data=bytes(b) if opts.keep_image_bytes else None, index=k)
-                for k, b in enumerate(v)
-            ]
-            ep.images[req.stream] = ImageStream(req.stream, t, t, frames)
-            continue
-        if f.kind == "text":
-            s = RawStream(req.stream, "rlds:text", t, t)
-            for fr in req.fields:
-                s.values[fr.key] = np.array([b.decode("utf-8", "replace") for b in v], dtype=object)
-            ep.streams[req.stream] = s
-            continue
-        if f.kind != "tensor" or not f.per_step:
-            ep.error(req.stream, "bad_shape", f"{req.stream}: a {f.kind} feature cannot be a numeric stream")
-            continue
-        rows = (
-            np.asarray(v, dtype=np.float64).reshape(n, *f.shape)
-            if f.shape
-            else np.asarray(v, dtype=np.float64)
-        )
-        s = RawStream(req.stream, f"rlds:{f.dtype}{list(f.shape)}", t, t)
-        for fr in req.fields:
-            x = select(ep, req.stream, rows, fr)
-            if x is not None:
-                s.values[fr.key] = x
-        ep.streams[req.stream] = s
+        _read_stream(ep, req, f, values[req.stream], n, t, opts)
     return ep
 
 

@@ -614,6 +614,82 @@ def _iter_sqlite(path: Path, topics: set[str]) -> Iterator[tuple[str, str, int, 
 # --- audit ------------------------------------------------------------------------------------------------
 
 
+class _MessagePass:
+    """What one pass over a bag's messages collects per topic: log times, each message's first 16 bytes
+    (header stamps), the first message, and every k-th message of a low-dimensional topic (value ranges)."""
+
+    def __init__(self, reader, conns, progress=None):
+        self.times: dict[str, list[int]] = {c.topic: [] for c in conns}
+        self.heads: dict[str, list[bytes]] = {c.topic: [] for c in conns}
+        self.first: dict[str, tuple[str, bytes]] = {}
+        self.total = sum(c.msgcount for c in conns)
+        stride = {c.topic: max(1, int(c.msgcount) // RANGE_MESSAGES) for c in conns if _ranged(c.msgtype)}
+        self.sampled: dict[str, list] = {t: [] for t in stride}
+        done = 0
+        for conn, t, raw in reader.messages(connections=conns) if conns else []:
+            self.times[conn.topic].append(t)
+            self.heads[conn.topic].append(bytes(raw[:16]))
+            self.first.setdefault(conn.topic, (conn.msgtype, raw))
+            k = stride.get(conn.topic)
+            if k is not None and (len(self.times[conn.topic]) - 1) % k == 0:
+                self.sampled[conn.topic].append((conn.msgtype, bytes(raw)))
+            done += 1
+            if progress and done % 5000 == 0:
+                progress(done, self.total)
+
+    def use_storage_reader_if_short(self, path: Path, conns, notes: list[str]) -> None:
+        """When rosbags iterated fewer messages than a topic declares: the storage's own reader's times
+        (and first message) instead, said in a note."""
+        declared = {c.topic: c.msgcount for c in conns}
+        if not any(len(self.times[t]) < n for t, n in declared.items()):
+            return
+        got = _audit_fallback(path, set(declared))
+        if got is None:
+            return
+        notes.append(
+            "rosbags iterated "
+            + ", ".join(
+                f"{t}: {len(self.times[t])} of {n}"
+                for t, n in sorted(declared.items())
+                if len(self.times[t]) < n
+            )
+            + "; read with the storage's own reader"
+        )
+        for topic, (ts, msgtype, msg) in got.items():
+            self.times[topic] = ts
+            if msg is not None:
+                self.first[topic] = (msgtype, msg)
+
+
+def _topic_entry(
+    reader, scan: _MessagePass, c, ts: np.ndarray, declared: int, real, ros1: bool, notes: list[str]
+) -> dict:
+    """One topic of the audit: type, counts, rate (static messages at log time 0 apart), what its first
+    message says, value ranges, and the header clock's rate (or that its stamps are all 0)."""
+    topic = c.topic
+    entry = {"name": topic, "type": c.msgtype, "count": int(len(ts)), "declared": declared}
+    n_static = int((ts == 0).sum()) if real is not None else 0
+    entry.update(rate_stats(ts[ts > 0] if n_static else ts))
+    if n_static:
+        entry["static"] = n_static
+        notes.append(
+            f"{topic}: {n_static} static message(s) logged at time 0 (latched, valid from the start): "
+            "kept out of the span, read as stamped at the recording's start"
+        )
+    if topic in scan.first:
+        msgtype, payload = scan.first[topic]
+        entry.update(_describe_first(reader, msgtype, payload, ros1))
+    if scan.sampled.get(topic):
+        entry["ranges"] = _value_ranges(reader, scan.sampled[topic])
+    if entry.get("has_header") and len(scan.heads[topic]) == len(ts):
+        hdr = _header_stamps(scan.heads[topic], ros1)
+        if hdr is not None and len(hdr) > 1 and not hdr.any():
+            entry["header_stamps_zero"] = True  # a driver that never sets them: no header clock
+        elif hdr is not None:
+            entry["header_rate_hz"] = rate_stats(hdr)["rate_hz"]
+    return entry
+
+
 def audit(path: Path, progress=None) -> dict:
     """Topics with type, count, rate and span; JointState names; camera resolution and encoding.
 
@@ -624,72 +700,28 @@ def audit(path: Path, progress=None) -> dict:
     ros1 = path.suffix == ".bag"
     try:
         conns = list(reader.connections)
-        times: dict[str, list[int]] = {c.topic: [] for c in conns}
-        heads: dict[str, list[bytes]] = {c.topic: [] for c in conns}  # each message's first 16 bytes
-        first: dict[str, tuple[str, bytes]] = {}
-        total = sum(c.msgcount for c in conns)
-        # every k-th message of a low-dimensional topic, decoded after the pass for its value ranges
-        stride = {c.topic: max(1, int(c.msgcount) // RANGE_MESSAGES) for c in conns if _ranged(c.msgtype)}
-        sampled: dict[str, list] = {t: [] for t in stride}
-        done = 0
-        for conn, t, raw in reader.messages(connections=conns) if conns else []:
-            times[conn.topic].append(t)
-            heads[conn.topic].append(bytes(raw[:16]))
-            first.setdefault(conn.topic, (conn.msgtype, raw))
-            k = stride.get(conn.topic)
-            if k is not None and (len(times[conn.topic]) - 1) % k == 0:
-                sampled[conn.topic].append((conn.msgtype, bytes(raw)))
-            done += 1
-            if progress and done % 5000 == 0:
-                progress(done, total)
+        scan = _MessagePass(reader, conns, progress)
         notes = []
-        declared = {c.topic: c.msgcount for c in conns}
-        if any(len(times[t]) < n for t, n in declared.items()):
-            got = _audit_fallback(path, set(declared))
-            if got is not None:
-                notes.append(
-                    "rosbags iterated "
-                    + ", ".join(
-                        f"{t}: {len(times[t])} of {n}"
-                        for t, n in sorted(declared.items())
-                        if len(times[t]) < n
-                    )
-                    + "; read with the storage's own reader"
-                )
-                for topic, (ts, msgtype, msg) in got.items():
-                    times[topic] = ts
-                    if msg is not None:
-                        first[topic] = (msgtype, msg)
-        topics = []
+        scan.use_storage_reader_if_short(path, conns, notes)
         declared_of: dict[str, int] = {}
         for c in conns:
             declared_of[c.topic] = declared_of.get(c.topic, 0) + int(c.msgcount)
-        every = {t: np.asarray(v, dtype=np.int64) for t, v in times.items()}
+        every = {t: np.asarray(v, dtype=np.int64) for t, v in scan.times.items()}
         real = static.recording_start(list(every.values()))  # None unless some are static at log time 0
-        for topic in sorted(declared_of):
-            c = next(c for c in conns if c.topic == topic)
-            ts = every[topic]
-            entry = {"name": topic, "type": c.msgtype, "count": int(len(ts)), "declared": declared_of[topic]}
-            n_static = int((ts == 0).sum()) if real is not None else 0
-            entry.update(rate_stats(ts[ts > 0] if n_static else ts))
-            if n_static:
-                entry["static"] = n_static
-                notes.append(
-                    f"{topic}: {n_static} static message(s) logged at time 0 (latched, valid from the start): "
-                    "kept out of the span, read as stamped at the recording's start"
-                )
-            if topic in first:
-                msgtype, payload = first[topic]
-                entry.update(_describe_first(reader, msgtype, payload, ros1))
-            if sampled.get(topic):
-                entry["ranges"] = _value_ranges(reader, sampled[topic])
-            if entry.get("has_header") and len(heads[topic]) == len(ts):
-                hdr = _header_stamps(heads[topic], ros1)
-                if hdr is not None and len(hdr) > 1 and not hdr.any():
-                    entry["header_stamps_zero"] = True  # a driver that never sets them: no header clock
-                elif hdr is not None:
-                    entry["header_rate_hz"] = rate_stats(hdr)["rate_hz"]
-            topics.append(entry)
+        topics = [
+            _topic_entry(
+                reader,
+                scan,
+                next(c for c in conns if c.topic == t),
+                every[t],
+                declared_of[t],
+                real,
+                ros1,
+                notes,
+            )
+            for t in sorted(declared_of)
+        ]
+        total = scan.total
         return {
             "format": "ros1" if ros1 else ("mcap" if path.suffix == ".mcap" else "ros2"),
             "path": str(path),
@@ -697,7 +729,7 @@ def audit(path: Path, progress=None) -> dict:
             "episodes": 1,
             "duration_s": (reader.end_time - (real or reader.start_time)) / 1e9 if total else 0.0,
             "start_ns": int(real or reader.start_time) if total else None,
-            "messages": int(sum(len(v) for v in times.values())),
+            "messages": int(sum(len(v) for v in scan.times.values())),
             "streams": topics,
             "notes": notes,
         }
