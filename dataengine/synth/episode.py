@@ -173,6 +173,7 @@ class _Recording:
         )
 
     def q(self, arm: str, t: np.ndarray) -> np.ndarray:
+        """The joint angles as recorded (a frozen joint holds), not as the arm moves."""
         q = self.motion.q(arm, t)
         if self.frozen_w and arm == "left":  # a stuck encoder: the reading holds while the arm moves
             m = _in(t, self.frozen_w)
@@ -180,6 +181,7 @@ class _Recording:
         return q
 
     def grip(self, arm: str, t: np.ndarray) -> np.ndarray:
+        """The gripper opening as recorded (chatter included)."""
         g = self.motion.grip(arm, t)
         if self.chatter_w and arm == "left":
             m = _in(t, self.chatter_w)
@@ -209,7 +211,7 @@ def _record_arms(rec: _Recording, tj: np.ndarray, dt: float, nan_burst: bool, st
         # flange pose in the arm's mount frame, mm and xyzw with random (valid) sign flips
         fl = robot.flange_in_arm_base(rec.motion.q(arm, tj))
         quat = Rotation.from_matrix(fl[:, :3, :3]).as_quat()
-        quat *= np.where(rec.rng.random(len(quat)) < 0.3, -1.0, 1.0)[:, None]
+        quat *= np.where(rec.rng.random(len(quat)) < 0.3, -1.0, 1.0)[:, None]  # drawn before its latencies
         streams[f"/{arm}_arm/flange_pose"] = rec.stream(
             tj, {"position": fl[:, :3, 3] * 1000.0, "orientation": quat}
         )
