@@ -47,6 +47,7 @@ def _counts(audit):
     return {s["name"]: s["count"] for s in audit["streams"]}
 
 
+@pytest.mark.slow
 def test_husky_bag(shared_data):
     bag = shared_data / "rosbag1/robot_localization_husky/test1.bag"
     a = ros.audit(bag)

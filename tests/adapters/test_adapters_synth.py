@@ -19,6 +19,8 @@ from dataengine.episode import sources
 from dataengine.episode.episode_sync import sync_episode
 from dataengine.synth import FORMATS, SynthConfig, write_synthetic
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 LAY = canonical_layout()
 
 

@@ -11,6 +11,8 @@ from dataengine.contract import load_contract
 from dataengine.episode import sources
 from dataengine.synth import SynthConfig, write_synthetic
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 
 @pytest.fixture(scope="module")
 def bags(tmp_path_factory):

@@ -104,6 +104,7 @@ def test_a_contract_chosen_stamp_path(recording):
     assert [e.code for e in ep.errors] == ["bad_stamp"] and "no field 'stamp'" in str(ep.errors[0])
 
 
+@pytest.mark.slow
 def test_audit_lists_topics_schemas_rates_ranges_and_the_real_span(recording):
     enc, path, tr = recording
     r = _cli("audit", path, "--json")
@@ -159,6 +160,7 @@ def _contract(root: Path, files: str = "*.mcap", **changes) -> Path:
     return p
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("enc", ENCODINGS)
 def test_convert_gives_the_values_written_and_validates(tmp_path, enc):
     truths = [fm.write(tmp_path / f"ep{k}.mcap", enc, seconds=s) for k, s in enumerate((3, 2))]
@@ -192,6 +194,7 @@ def test_convert_gives_the_values_written_and_validates(tmp_path, enc):
         assert len(frames) == n
 
 
+@pytest.mark.slow
 def test_the_draft_maps_joints_by_name_and_index_and_converts(tmp_path):
     import drafts
 
@@ -343,6 +346,7 @@ def _ros2_with_static(path: Path, n: int = 100, marks: tuple[int, ...] = ()) -> 
     return q
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("split", [False, True], ids=["per_file", "split_by_topic"])
 def test_static_messages_in_a_ros2_mcap_hold_from_the_start(tmp_path, split):
     src = tmp_path / "bag"
@@ -399,6 +403,7 @@ def test_static_messages_hold_in_every_episode_of_a_split_recording(tmp_path):
     _check_static_episodes(tmp_path / "ds", tr["q"], [0, 75])
 
 
+@pytest.mark.slow
 def test_protobuf_channels_need_the_protobuf_extra_and_json_needs_none(tmp_path):
     from test_extras import _run_hidden
 

@@ -196,6 +196,7 @@ def test_audit_lists_splits_features_and_ranges(bridge):
     assert any("put cup from counter or drying rack into sink" == t for t in a["tasks"])
 
 
+@pytest.mark.slow
 def test_bridge_converts_with_the_shipped_contract_and_validates(shared_data, tmp_path):
     from dataengine.base.paths import contracts_dir
 
@@ -274,6 +275,7 @@ def test_an_unknown_rlds_dataset_drafts_cameras_language_and_state(bridge, tmp_p
     assert [str(i) for i in check_contract_file(p)] == []
 
 
+@pytest.mark.slow
 def test_bridge_delta_actions_become_absolute_targets(shared_data, tmp_path):
     """action = state + delta: the written action's EEF position is the state's plus the recorded delta,
     and its rotation the world-frame delta applied to the state's (the convention the contract declares)."""
@@ -305,6 +307,7 @@ def test_bridge_delta_actions_become_absolute_targets(shared_data, tmp_path):
     assert np.allclose(ac[:, lay.slice("right.gripper")][:, 0], raw[:, 6], atol=1e-6)  # 1 open, 0 closed
 
 
+@pytest.mark.slow
 def test_the_fixtures_val_split_is_a_copy_of_train_and_pass_1_rejects_it(shared_data, tmp_path):
     """A real finding: Octo's debug fixture holds every train episode again, reordered, as val. Read both
     splits and pass 1 rejects each of the 25 copies as t0_duplicate_episode, naming the episode it copies;

@@ -78,6 +78,7 @@ def _cli(*args):
     return subprocess.run([sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("ros1", [True, False], ids=["ros1-bag", "ros2-mcap"])
 def test_a_message_type_defined_only_in_the_bag_reads_without_a_hook(tmp_path, ros1):
     src = tmp_path / ("arm.bag" if ros1 else "arm")
@@ -196,6 +197,7 @@ def _with_camera(tmp: Path, bag: Path, name: str) -> Path:
     )
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["jpeg", "png", "rgb8", "bgr8", "mono8"])
 def test_decodable_cameras_convert_with_the_right_pixels(camera_bag, tmp_path, name):
     import ondisk
@@ -217,6 +219,7 @@ def test_decodable_cameras_convert_with_the_right_pixels(camera_bag, tmp_path, n
     assert np.abs(red - (40 + 2 * k)).max() < 8, (red[:5], 40 + 2 * k[:5])  # not swapped with blue, not black
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "name, says",
     [

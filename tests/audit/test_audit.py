@@ -29,6 +29,7 @@ def synth_mcap(tmp_path_factory):
     return d / "source" / "episode_000"
 
 
+@pytest.mark.slow
 def test_audit_husky_bag(shared_data):
     bag = shared_data / "rosbag1/robot_localization_husky/test1.bag"
     r = _cli("audit", str(bag), "--json")

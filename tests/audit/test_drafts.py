@@ -45,6 +45,7 @@ def _retained(contract: Path, out: Path) -> list[dict]:
     return rows
 
 
+@pytest.mark.slow
 def test_ros1_husky_draft_converts(shared_data, tmp_path):
     text = _draft(shared_data / "rosbag1/robot_localization_husky", tmp_path / "d.yaml")
     doc = yaml.safe_load(text)
@@ -136,6 +137,7 @@ def test_zarr_replay_buffer_draft_converts_with_its_velocity_check(shared_data, 
     assert not [f for r in rows for f in json.loads(r["findings"]) if f["code"] == "t1_joint_velocity"]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("unit", ["rad", "deg"])
 def test_the_draft_suggests_the_joint_unit_from_the_urdf_limits(shared_data, tmp_path, unit):
     """The Lift joints, written in radians or in degrees: the Panda URDF's limits fit only one."""

@@ -110,6 +110,7 @@ def test_unknown_names_and_missing_files_are_clear_errors(tmp_path):
         inspect_urdf(bad)
 
 
+@pytest.mark.slow
 def test_urdf_inspection_is_cached_and_a_bad_entry_is_read_again(tmp_path):
     """A URDF read once is not read by yourdfpy again (its import is ~0.7 s of a small plan): a fresh
     process finds the same joints, links and limits without importing it; a corrupt entry is ignored."""

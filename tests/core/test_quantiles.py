@@ -19,6 +19,7 @@ def _arrays(rng, trials):
         ][k % 4]
 
 
+@pytest.mark.slow
 def test_percentile_and_median_equal_numpy():
     rng = np.random.default_rng(0)
     for a in _arrays(rng, 4000):

@@ -17,6 +17,8 @@ import pytest
 
 from dataengine.synth import SynthConfig, tree_digest, write_synthetic
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 
 def _cli(*args):
     return subprocess.run([sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True)

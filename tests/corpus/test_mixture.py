@@ -12,6 +12,8 @@ from hypothesis import strategies as st
 
 from dataengine.corpus.mixture import MixtureError, build, capnorm
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 
 @settings(max_examples=300, deadline=None)
 @given(

@@ -15,6 +15,7 @@ from dataengine.corpus.report import build
 from validator.core import validate
 
 
+@pytest.mark.slow
 def test_report_renders_with_plots(synth_dataset, tmp_path):
     mix = tmp_path / "mixture.json"
     mix.write_text(json.dumps(build_mixture([synth_dataset], cap=1.0)))
@@ -33,6 +34,7 @@ def test_report_renders_with_plots(synth_dataset, tmp_path):
     assert "100.0%" in text and "valid" in text and "stats.match" in text
 
 
+@pytest.mark.slow
 def test_report_cli_and_bad_input(synth_dataset, tmp_path):
     r = subprocess.run(
         [sys.executable, "-m", "dataengine.cli", "report", str(synth_dataset), "-o", str(tmp_path / "r")],

@@ -161,6 +161,7 @@ def test_an_mpeg4_source_is_re_encoded_to_av1(mpeg4_src, mpeg4_converted, tmp_pa
     assert r.returncode == 0 and rrd.stat().st_size > 0, r.stderr
 
 
+@pytest.mark.slow
 def test_h264_without_b_frames_is_copied_and_info_json_says_so(lerobot_src, tmp_path):
     """Every cut on a keyframe: each view holds the source's packets, byte for byte, and info.json records
     the source's codec and pixel format and no encoder settings (we chose none)."""
@@ -228,6 +229,7 @@ def test_a_failure_while_writing_the_rrd_leaves_no_file(mpeg4_converted, tmp_pat
 V21_UNDER_VIDEO = "video/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4"
 
 
+@pytest.mark.slow
 def test_videos_under_video_are_found_with_the_override(lerobot_src, tmp_path):
     """Files under video/ where info.json says videos/: without `source.video_path` the plan says where
     they are and what to set (one line); with it, the set converts like the original."""
@@ -263,6 +265,7 @@ def test_videos_under_video_are_found_with_the_override(lerobot_src, tmp_path):
     _frame_codes(out, lerobot_src, "primary")
 
 
+@pytest.mark.slow
 def test_a_v3_set_under_video_with_the_override(shared_data, tmp_path):
     """The real SO-101 v3.0 set with its folder renamed: the v3 fields (chunk_index, file_index) work."""
     from dataengine.base.paths import contracts_dir

@@ -193,6 +193,7 @@ def test_stats_command_rewrites_identically(synth_dataset, tmp_path):
     assert episodes.read_bytes() == columns  # the per-episode columns too
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("fmt", ["ros2-mcap", "hdf5", "lerobot"])
 def test_profile_masks_are_the_masks_canonicalize_sets(tmp_path, fmt):
     from dataengine.synth import SynthConfig, write_synthetic

@@ -21,6 +21,8 @@ from dataengine.episode.tiers import (
 )
 from dataengine.synth import FORMATS, SynthConfig, write_synthetic
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 LAY = canonical_layout()
 # which detector codes must cover each planted defect, exactly
 DEFECT_CODES = {

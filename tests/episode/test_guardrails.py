@@ -379,6 +379,7 @@ def test_a_gripper_command_with_closed_and_open_swapped_is_rejected(shared_data,
     assert f["value"] < -0.5 and "grip and grip_cmd move opposite ways" in f["message"], f["message"]
 
 
+@pytest.mark.slow
 def test_a_contract_mistake_on_many_episodes_writes_none_of_the_rest(shared_data, tmp_path):
     """The swapped gripper command rejects 17 of 25 episodes; the 8 it cannot judge are swapped too, so
     neither `convert` nor `write` writes them, and the contract's `tiers:` is the one way to insist."""
@@ -416,6 +417,7 @@ def test_contract_doubt_counts_only_judged_episodes():
     assert doubt(0, t1_joint_unit=2) is None  # nothing retained: refused as such, with every reason
 
 
+@pytest.mark.slow
 def test_synthetic_sources_gain_no_guardrail_finding(tmp_path):
     from dataengine.synth import SynthConfig, write_synthetic
 
@@ -435,6 +437,7 @@ def _cli(*args):
     return subprocess.run([sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True)
 
 
+@pytest.mark.slow
 def test_an_all_rejected_run_exits_1_but_records_every_decision(shared_data, tmp_path):
     c = _contract("husky_base_odometry", tmp_path, "order: xyzw", "order: wxyz")
     out = tmp_path / "out"
@@ -703,6 +706,7 @@ def test_a_urdf_with_double_dashes_in_comments_loads_as_ros_would(shared_data, t
     )
 
 
+@pytest.mark.slow
 def test_the_source_pin_is_verified_and_each_file_hashed_once(shared_data, tmp_path):
     import hashlib
 
@@ -788,6 +792,7 @@ def test_a_gripper_range_in_the_wrong_unit_says_so(shared_data, tmp_path):
     assert "a likely unit or range error" in f["message"] and "grip: raw values" in f["message"], f["message"]
 
 
+@pytest.mark.slow
 def test_a_folder_of_bags_is_audited_and_converted_as_its_recordings(shared_data, tmp_path):
     import re
 
@@ -824,6 +829,7 @@ def test_a_stream_a_little_faster_than_the_control_grid_is_a_plan_note(shared_da
     assert not [p for p in clean["problems"] if "control grid" in p]
 
 
+@pytest.mark.slow
 def test_the_audit_lists_a_topic_once_and_shows_the_header_clock(shared_data, tmp_path):
     """A bag's /tf recorded over several connections is one stream; the odometry's header rate is shown."""
     from dataengine.audit import audit_source

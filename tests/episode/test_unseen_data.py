@@ -81,6 +81,7 @@ def test_a_hole_shorter_than_the_streams_max_age_is_bridged_a_longer_one_is_a_ga
 # --- the real WidowX 200 diagnostic bag --------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_the_widowx_200_bag_keeps_its_whole_recording_and_validates(shared_data, tmp_path):
     """106 s where the waist swings and every other joint holds by design: before, 25.1 s were kept (the
     wrist 'frozen', a 64 ms hole and 19 jittered frames each cut it)."""
@@ -148,6 +149,7 @@ def _idle_left_arm(demo):
     demo["actions"][...] = a
 
 
+@pytest.mark.slow
 def test_an_idle_arm_with_constant_commands_is_kept_whole_and_validates(tmp_path):
     c = _synth_hdf5(tmp_path, _idle_left_arm)
     out = tmp_path / "out"
@@ -161,6 +163,7 @@ def test_an_idle_arm_with_constant_commands_is_kept_whole_and_validates(tmp_path
     assert v.returncode == 0, v.stdout[-3000:]
 
 
+@pytest.mark.slow
 def test_a_masked_command_channel_is_masked_in_the_rows_the_validator_and_the_loader(tmp_path):
     def freeze(demo):
         a = demo["actions"][()]
@@ -210,6 +213,7 @@ def _nan_burst(demo):
     demo["obs/right_joint_pos"][...] = q
 
 
+@pytest.mark.slow
 def test_the_plan_says_where_the_frames_went_and_segments_all_keeps_each_valid_segment(tmp_path):
     c = _with_tiers(_synth_hdf5(tmp_path, _nan_burst), min_length_steps=40)
     r = _cli("plan", str(c), "-o", str(tmp_path / "longest"))
@@ -239,6 +243,7 @@ def test_the_plan_says_where_the_frames_went_and_segments_all_keeps_each_valid_s
     assert v.returncode == 0, v.stdout[-3000:]
 
 
+@pytest.mark.slow
 def test_a_joint_past_its_urdf_limit_by_a_little_is_named_a_possible_overshoot_with_its_tolerance(
     shared_data, tmp_path
 ):
@@ -341,6 +346,7 @@ def _normalise(demo):
     demo["actions"][...] = a
 
 
+@pytest.mark.slow
 def test_normalised_units_declared_deg_are_rejected_until_a_calibration_states_them(tmp_path):
     c = _synth_edited(tmp_path / "wrong", _normalise, _no_urdf)
     rows = _plan_rows(c, tmp_path / "wrong/out")
@@ -444,6 +450,7 @@ def _with_hand(doc):
     )
 
 
+@pytest.mark.slow
 def test_a_hand_in_raw_counts_flicking_two_counts_has_no_spike_and_validates(tmp_path):
     """Before: 'typical step of 1e-09', and 85% of the frames cut."""
     out = tmp_path / "out"
@@ -488,6 +495,7 @@ def test_an_idle_channel_in_normalised_units_flicking_is_no_spike_for_the_generi
     assert "values.spike" in rep.failed_checks()
 
 
+@pytest.mark.slow
 def test_a_retuned_or_switched_off_spike_check_reaches_the_validator(tmp_path):
     """A contract's tiers reach the validator through meta/canonical.json: `spike_min: 1.0` keeps a 0.52 rad
     excursion, and its own validator passes it; before, `dataengine-validate` failed what the engine wrote."""
@@ -528,6 +536,7 @@ def test_an_unknown_detector_in_tiers_disable_is_a_contract_error_naming_the_kno
     assert issue.line is not None
 
 
+@pytest.mark.slow
 def test_every_detector_message_says_how_to_retune_or_switch_it_off(tmp_path):
     """The synthetic source's planted defects, every detector finding they raise: each names tiers.disable."""
     from dataengine.contract.thresholds import DETECTORS
@@ -544,6 +553,7 @@ def test_every_detector_message_says_how_to_retune_or_switch_it_off(tmp_path):
     ]
 
 
+@pytest.mark.slow
 def test_a_camera_check_disabled_in_the_contract_is_disabled_in_pass_2_and_in_the_validator(tmp_path):
     def black(demo):
         im = demo["obs/primary_image"][()]

@@ -185,6 +185,7 @@ def mixture(synth_dataset, tmp_path_factory):
     return p
 
 
+@pytest.mark.slow
 def test_training_starts_from_the_checkpoint_and_stays_self_contained(
     qwen_dir, mixture, synth_dataset, tmp_path
 ):

@@ -13,6 +13,8 @@ import torch
 from dataengine.readers.loader import MixtureIterableDataset, collate
 from model.train import load_checkpoint, train
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 torch.set_num_threads(1)
 
 

@@ -80,6 +80,7 @@ def test_bayes_denoiser_is_the_gaussian_conditional_mean(task, e, t):
     np.testing.assert_allclose(got[valid], want[valid], atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("t", [0.01, 0.2, 0.6, 0.9])
 def test_bayes_risk_matches_monte_carlo_and_nothing_nearby_beats_it(task, t):
     rng = np.random.default_rng(7)
@@ -192,6 +193,7 @@ def test_summary_directions_follow_the_numbers():
     assert d["d: seeds with x below v at 5 steps"] == 1
 
 
+@pytest.mark.slow
 def test_mmabc_toy_smoke_writes_every_panel(tmp_path):
     out = tmp_path / "toy"
     r = subprocess.run(
@@ -224,6 +226,7 @@ def test_mmabc_toy_smoke_writes_every_panel(tmp_path):
     assert set(full["summary"]["variance"]) == {str(t) for t in toy.T_VARIANCE}
 
 
+@pytest.mark.slow
 def test_mmabc_toy_refuses_an_unknown_config(tmp_path):
     r = subprocess.run(
         [sys.executable, "-m", "model.cli", "toy", "--config", "huge", "--out", str(tmp_path / "t")],

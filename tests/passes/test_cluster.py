@@ -13,6 +13,8 @@ import pytest
 
 from dataengine.synth import SynthConfig, tree_digest, write_synthetic
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 ray = pytest.importorskip("ray")
 
 

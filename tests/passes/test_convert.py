@@ -23,6 +23,8 @@ from dataengine.passes.writer import write
 from dataengine.synth import SynthConfig, tree_digest, write_synthetic
 from dataengine.synth.pattern import decode_frame
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 LAY = canonical_layout()
 
 

@@ -46,6 +46,7 @@ def test_real_contracts_pass_check(shared_data):
         assert check_contract_file(contracts_dir() / f"{name}.yaml") == [], name
 
 
+@pytest.mark.slow
 def test_so101_v30_joint_states_never_move(shared_data, tmp_path):
     """The SO-101 fixture's observation.state is constant in every episode (min == max in its own stats):
     the engine rejects all six as stationary instead of training on frozen states."""
@@ -68,6 +69,7 @@ def test_so101_v30_joint_states_never_move(shared_data, tmp_path):
     assert info["total_episodes"] == 0
 
 
+@pytest.mark.slow
 def test_g1_v21_subset(shared_data, tmp_path):
     rows, info = _convert("unitree_g1_inspire_v21", tmp_path / "g1")
     kept = [r for r in rows if r["status"] == "retained"]
@@ -121,6 +123,7 @@ def test_robosuite_lift_eef_from_fk_and_delta_actions(shared_data, tmp_path):
     assert 0.2 < np.linalg.norm(st[0, 36:39]) < 1.0  # a plausible Panda TCP from FK
 
 
+@pytest.mark.slow
 def test_husky_base_only_drive_is_kept_whole(shared_data, tmp_path):
     """The Husky odometry has two isolated intervals of about 2x its 10 Hz period (dropped messages) and
     nothing near the 3x gap factor: the 200 s drive is kept whole, only stationary ends trimmed."""

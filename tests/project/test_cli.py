@@ -2,6 +2,8 @@ import json
 import subprocess
 import sys
 
+import pytest
+
 
 def run(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", *args], capture_output=True, text=True, cwd=cwd)
@@ -19,6 +21,7 @@ def test_help_lists_commands():
         assert cmd in r.stdout
 
 
+@pytest.mark.slow
 def test_demo_runs_end_to_end(tmp_path):
     r = run("dataengine.cli", "demo", "--out", str(tmp_path / "demo"), "--episodes", "6")
     assert r.returncode == 0, r.stdout + r.stderr
@@ -39,6 +42,7 @@ def test_demo_runs_end_to_end(tmp_path):
     assert "rerun " in r.stdout
 
 
+@pytest.mark.slow
 def test_output_off_a_terminal_never_wraps_a_path_or_a_name(tmp_path):
     """In a log (stdout/stderr piped) with COLUMNS=40 and a long path, each message stays one line and the
     audit table keeps every topic and type whole: CI greps these lines."""
@@ -77,6 +81,7 @@ def test_a_section_rule_in_a_log_is_a_line_not_the_log_width():
     assert "plan summary" in line and len(line) <= 100, len(line)
 
 
+@pytest.mark.slow
 def test_the_validator_runs_in_parallel_under_a_long_temporary_directory(synth_dataset, tmp_path):
     """forkserver's Unix socket lives under TMPDIR and holds 107 bytes: a cluster job's long TMPDIR must
     not make `--workers 2` crash (AF_UNIX path too long)."""

@@ -62,6 +62,7 @@ def test_require_and_the_import_error_message_name_the_extra():
     assert missing_extra_message(ModuleNotFoundError("x", name="yaml")) is None  # a core module: a real bug
 
 
+@pytest.mark.slow
 def test_the_core_converts_and_validates_with_every_extra_hidden(tmp_path):
     r = _run_hidden(
         tmp_path, "synth", tmp_path / "src", "--format", "ros2-mcap", "--episodes", "2", "--duration", "4"

@@ -183,6 +183,7 @@ def test_collate_keeps_strings_as_lists(ds):
     assert b["state"].shape == (2, 80) and b["task"] == [ds[0]["task"], ds[1]["task"]]
 
 
+@pytest.mark.slow
 def test_sample_command_draws_a_grid(synth_dataset, tmp_path):
     pytest.importorskip("matplotlib")  # the [report] extra draws the grid
     import subprocess

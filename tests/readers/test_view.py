@@ -90,6 +90,7 @@ def _slot_paths(mask):
     return out
 
 
+@pytest.mark.slow
 def test_source_episode_shows_why_frames_are_cut(tmp_path):
     from dataengine.synth import SynthConfig, write_synthetic
 

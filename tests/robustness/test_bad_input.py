@@ -40,6 +40,7 @@ def test_truncated_parquet_is_named_by_view_report_and_sample(damaged, tmp_path)
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow
 def test_truncated_video_is_named_by_view_and_sample(damaged, tmp_path):
     pytest.importorskip("rerun")  # the command's extra
     pytest.importorskip("matplotlib")  # the command's extra
@@ -51,6 +52,7 @@ def test_truncated_video_is_named_by_view_and_sample(damaged, tmp_path):
     _one_line_error(rc, err, ".mp4: cannot decode frames")
 
 
+@pytest.mark.slow
 def test_report_refuses_a_validation_or_mixture_of_other_datasets(synth_dataset, tmp_path):
     pytest.importorskip("matplotlib")  # the command's extra
     other = tmp_path / "other"

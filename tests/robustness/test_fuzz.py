@@ -86,6 +86,7 @@ def test_mutated_contracts_fail_with_issues_never_a_traceback(contract, pick, ho
         assert e.issues and all(str(i).startswith(str(contract)) for i in e.issues)
 
 
+@pytest.mark.slow
 @settings(max_examples=200, deadline=None)
 @given(text=st.text(max_size=400))
 def test_arbitrary_text_is_a_contract_or_a_contract_error(text):

@@ -416,6 +416,7 @@ def _base(bases: Path, name: str, d: Path, shared_data: Path) -> None:
         d.mkdir(parents=True, exist_ok=True)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=[c.kind for c in CASES])
 def test_malformed_input(case, bases, tmp_path, request):
     if case.base == "rlds":

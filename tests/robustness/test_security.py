@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pyarrow.parquet as pq
+import pytest
 
 from dataengine.synth import SynthConfig, write_synthetic
 
@@ -52,6 +53,7 @@ def test_crafted_lerobot_names_stay_inside_the_output(tmp_path):
     assert [t for t in tasks if evil in t.values()], tasks
 
 
+@pytest.mark.slow
 def test_hdf5_groups_that_look_like_paths_are_not_episodes_or_paths(tmp_path):
     import h5py
 
@@ -72,6 +74,7 @@ def test_hdf5_groups_that_look_like_paths_are_not_episodes_or_paths(tmp_path):
     assert len(rows) == 2 and not any(".." in x["episode_key"] for x in rows)  # only demo_N groups are read
 
 
+@pytest.mark.slow
 def test_a_symlink_out_of_a_source_directory_is_refused_unless_followed(tmp_path):
     src = tmp_path / "s"
     write_synthetic(src, SynthConfig(fmt="lerobot", episodes=2, seed=3, duration_s=4, width=64, height=48))

@@ -14,6 +14,8 @@ import pytest
 
 from dataengine.core.layout import canonical_layout
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 LAY = canonical_layout()
 
 

@@ -17,6 +17,8 @@ from dataengine.core.layout import canonical_layout
 from dataengine.synth import FORMATS, SynthConfig, tree_digest, write_synthetic
 from dataengine.synth.pattern import decode_frame, render_frame
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 LAY = canonical_layout()
 
 

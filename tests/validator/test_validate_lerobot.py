@@ -42,6 +42,7 @@ def _lines(rep, check: str) -> list[str]:
 # --- the real fixtures, as they are ---
 
 
+@pytest.mark.slow
 def test_so101_state_never_changes_and_its_stored_std_is_not_zero(shared_data):
     rep = _run(shared_data / "lerobot/so101_v30")
     assert _failed(rep) == {"values.state_frozen": 6, "stats.match": 14}

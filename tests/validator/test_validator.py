@@ -15,6 +15,8 @@ from mutants import MUTANTS
 from validator.core import validate
 from validator.report import CHECKS
 
+pytestmark = pytest.mark.slow  # minutes of conversion or training: make test-fast leaves it out
+
 REPO = Path(__file__).resolve().parents[2]
 
 
