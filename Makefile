@@ -18,9 +18,11 @@ $(BIN)/python:
 # then every extra at the exact versions of requirements.lock (pyproject.toml holds ranges).
 LOCK ?= requirements.lock
 EXTRAS ?= all,dev
+# --no-compile: pip would byte-compile every module of every wheel (torch alone: 37 s of a 49 s install
+# here); Python compiles the modules actually imported on first use instead.
 $(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
-	$(BIN)/pip install -q "$(TORCH_SPEC)"
-	$(BIN)/pip install -q -c $(LOCK) -e ".[$(EXTRAS)]"
+	$(BIN)/pip install -q --no-compile "$(TORCH_SPEC)"
+	$(BIN)/pip install -q --no-compile -c $(LOCK) -e ".[$(EXTRAS)]"
 	touch $(STAMP)
 
 # The lock from the venv as it is now (after changing a range and installing): every package but torch

@@ -28,8 +28,10 @@ def mixture(synth_dataset, tmp_path_factory):
 
 
 def test_tiny_training_learns(mixture, tmp_path):
-    steps, bs = 300, 8  # about 3 min on one core; at 120 steps the samples do not yet beat the mean
-    r = train(mixture, tmp_path / "ck", "tiny", steps, bs, lr_expert=1e-3, lr_backbone=3e-4, ckpt_every=1000)
+    # about 1.5 min on one core. Measured (loss fall; held-out mean-chunk error / model error): 300 steps at
+    # lr 1e-3 / 3e-4: 17.4x, 9.4x; these 150 at 2e-3 / 6e-4: 7.1x, 2.2x; 120 at 3e-3 / 1e-3: 5.5x, 1.4x
+    steps, bs = 150, 8
+    r = train(mixture, tmp_path / "ck", "tiny", steps, bs, lr_expert=2e-3, lr_backbone=6e-4, ckpt_every=1000)
     a = np.array(r["action"])
     ratio = a[:5].mean() / a[-10:].mean()
     print(f"action loss {a[:5].mean():.4f} -> {a[-10:].mean():.4f}: fell {ratio:.1f}x")
@@ -287,8 +289,9 @@ def test_predicted_rotations_are_projected_onto_so3():
 @pytest.mark.slow
 def test_tiny_overfits_one_short_episode(tmp_path):
     """The policy learns what the engine feeds it: trained on one 4 s synthetic episode (100 frames), its
-    5-step samples on those frames reach 0.2x the mean chunk's error. At the paper's d(t)^-2 weighting the
-    same 200 steps reach only 0.58x (measured): the t = 0 prediction is still the mean chunk."""
+    5-step samples on those frames reach 0.2x the mean chunk's error (measured 0.063x at these 140 steps and
+    lr 1.5e-3 / 4.5e-4; 0.062x at 200 steps and 1e-3 / 3e-4). At the paper's d(t)^-2 weighting the same 140
+    steps reach only 0.91x (200 steps at 1e-3: 0.58x): the t = 0 prediction is still the mean chunk."""
     from dataengine.readers.loader import EpisodeDataset
     from dataengine.synth import SynthConfig, write_synthetic
 
@@ -307,7 +310,7 @@ def test_tiny_overfits_one_short_episode(tmp_path):
         check=True,
         capture_output=True,
     )
-    train(ds_path, tmp_path / "ck", "tiny", 200, 8, lr_expert=1e-3, lr_backbone=3e-4, ckpt_every=1000)
+    train(ds_path, tmp_path / "ck", "tiny", 140, 8, lr_expert=1.5e-3, lr_backbone=4.5e-4, ckpt_every=1000)
     ds = EpisodeDataset(ds_path, image_size=64)
     assert len(ds) == 100
     model, _ = load_checkpoint(tmp_path / "ck")

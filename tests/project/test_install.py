@@ -27,7 +27,7 @@ def _run(*cmd, ok: bool = True, **kw) -> subprocess.CompletedProcess:
 def core_venv(tmp_path_factory) -> Path:
     venv = tmp_path_factory.mktemp("install") / "core"
     _run(sys.executable, "-m", "venv", venv)
-    _run(venv / "bin" / "pip", "install", "-q", "-c", REPO / "requirements.lock", "-e", REPO)
+    _run(venv / "bin" / "pip", "install", "-q", "--no-compile", "-c", REPO / "requirements.lock", "-e", REPO)
     return venv
 
 
@@ -68,8 +68,10 @@ def test_the_core_alone_converts_and_validates_and_names_the_extra_it_lacks(core
 
 def test_the_loader_extra_reads_a_batch(core_venv, tmp_path):
     pip, py = core_venv / "bin" / "pip", core_venv / "bin" / "python"
-    _run(pip, "install", "-q", TORCH_SPEC)  # first, as the Makefile does: the range alone may pull CUDA
-    _run(pip, "install", "-q", "-c", REPO / "requirements.lock", "-e", f"{REPO}[loader]")
+    _run(
+        pip, "install", "-q", "--no-compile", TORCH_SPEC
+    )  # first, as the Makefile does: the range alone may pull CUDA
+    _run(pip, "install", "-q", "--no-compile", "-c", REPO / "requirements.lock", "-e", f"{REPO}[loader]")
     env = {**os.environ, "DATAENGINE_CACHE_DIR": str(tmp_path / "cache"), "OMP_NUM_THREADS": "1"}
     _run(core_venv / "bin" / "dataengine", "synth", tmp_path / "src", "--format", "hdf5", "--episodes", "2",
          "--duration", "4", env=env)  # fmt: skip
