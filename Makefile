@@ -54,10 +54,10 @@ demo-corpus: $(STAMP)
 
 # `make test` is what CI runs (.ci/run): everything, the slow kill -9 runs included. `make test-all` is the
 # same; `make test-fast` leaves the `slow` tests out, for the edit-test loop. Test files run on TEST_WORKERS
-# pytest-xdist workers (one more than the cores: a worker often waits on a subprocess, a lock or Ray's
-# start-up, and the spare keeps both cores busy: see the README's "Where the time goes"), a whole file per worker so module fixtures are built once, in the order conftest.py gives (the
-# longest files first; xdist would otherwise sort them by test count); TEST_WORKERS=0 runs them in this process.
-TEST_WORKERS ?= $(shell n=$$(nproc 2>/dev/null || echo 1); echo $$((n + 1)))
+# pytest-xdist workers (auto: one per core), a whole file per worker so module fixtures are built once, in
+# the order conftest.py gives (the longest files first; xdist would otherwise sort them by test count);
+# TEST_WORKERS=0 runs them in this process.
+TEST_WORKERS ?= auto
 PYTEST := $(BIN)/python -m pytest $(if $(filter 0,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist loadfile --no-loadscope-reorder)
 test: $(STAMP)
 	$(PYTEST)
