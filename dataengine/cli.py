@@ -364,16 +364,34 @@ def synth(
     ] = None,
     arms: Annotated[int, typer.Option("--arms", min=1, max=2, help="arms to find in --urdf")] = 1,
     list_robots: Annotated[bool, typer.Option("--list-robots", help="list the robots and exit")] = False,
+    dataset: Annotated[
+        str | None,
+        typer.Option(
+            "--dataset",
+            help="a replica of a public corpus dataset in its published layout, with its quirks (see "
+            "--list-datasets); converts with its shipped contract in contracts/corpus/",
+        ),
+    ] = None,
+    list_datasets: Annotated[
+        bool, typer.Option("--list-datasets", help="list the dataset replicas and exit")
+    ] = False,
 ):
-    """Write synthetic sources with ground truth: the dual-arm mobile platform (with planted defects), or a
-    corpus robot generated from its URDF (--robot NAME, --robot all, --urdf PATH)."""
+    """Write synthetic sources with ground truth: the dual-arm mobile platform (with planted defects), a
+    corpus robot generated from its URDF (--robot NAME, --robot all, --urdf PATH), or a replica of a public
+    dataset of the paper's corpus (--dataset NAME)."""
     from dataengine.synth import SynthConfig, write_synthetic
 
     if list_robots:
         _list_robots()
         return
+    if list_datasets:
+        _list_datasets()
+        return
     if out_dir is None:
         raise EngineError("synth: give an output directory")
+    if dataset is not None:
+        _synth_dataset(out_dir, dataset, episodes, seed, duration, force)
+        return
     if urdf is not None or robot != "piper":
         _synth_robot(
             out_dir, robot, urdf, arms, fmt if fmt != "ros2-mcap" or urdf else None, episodes, seed, duration
@@ -423,6 +441,29 @@ def _list_robots() -> None:
             Path(r.urdf).name + here,
             r.note,
         )
+    out.print(t)
+
+
+def _synth_dataset(
+    out_dir: Path, dataset: str, episodes: int, seed: int, duration: float, force: bool
+) -> None:
+    from dataengine.synth.replicas import write_replica
+
+    s = write_replica(out_dir, dataset, episodes, seed, duration, force)
+    print(
+        f"wrote {s['episodes']} episode(s) of the {dataset} replica to {out_dir}/source; contract "
+        f"{out_dir}/contract.yaml (the shipped {s['contract']}, pointed here); truth {out_dir}/truth.json"
+    )
+
+
+def _list_datasets() -> None:
+    from dataengine.synth.replicas import REPLICAS
+
+    t = Table(show_edge=False)
+    for col in ("dataset", "what", "layout of", "contract", "quirks"):
+        t.add_column(col)
+    for r in REPLICAS.values():
+        t.add_row(r.name, r.title, r.upstream, f"contracts/corpus/{r.contract}.yaml", ", ".join(r.quirks))
     out.print(t)
 
 

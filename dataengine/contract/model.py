@@ -498,6 +498,14 @@ class GripperField(_FieldBase):
     unit: str
     closed: float = Field(description="raw value when fully closed")
     open: float = Field(description="raw value when fully open; may be below `closed` (inverted range)")
+    tolerance: float = Field(
+        0.02,
+        ge=0.0,
+        le=0.5,
+        description="how far past closed or open, as a fraction of the range, raw values may go before "
+        "t1_gripper_range flags the frame (they are clipped to 0..1 either way); raise it for a gripper "
+        "whose measured state overshoots its command, e.g. ABC-130k's 1.03 over an open of 1",
+    )
 
     @model_validator(mode="after")
     def _range(self) -> GripperField:

@@ -471,7 +471,7 @@ def _canon_gripper(cx: _Canon, f: GripperField, arr: np.ndarray, mask: np.ndarra
         _missing(cx, f, ok, mask, sl)
         return
     scale = get_unit(f.unit).scale
-    frac, oor = normalize_gripper(_si(v[:, 0], f.unit), f.closed * scale, f.open * scale)
+    frac, oor = normalize_gripper(_si(v[:, 0], f.unit), f.closed * scale, f.open * scale, f.tolerance)
     if f.role == "action":
         frac2, ok = _action_shift(f, cx.hz, frac[:, None], ok)
         frac = frac2[:, 0]

@@ -42,6 +42,7 @@ from dataengine.episode.saturation import SATURATION
 from dataengine.episode.scales import SCALES
 from dataengine.episode.sources import field_requests
 from dataengine.episode.stale import channel_quanta, frozen_findings
+from dataengine.episode.zero_fill import ZERO_FILL
 
 # verdicts that say the contract, not the episode, is wrong (a unit, index, order or direction): when
 # they reject more than a few episodes, the episodes they could not judge are wrong in the same way
@@ -423,8 +424,9 @@ def gripper_range(c: Contract, ce: CanonicalEpisode) -> list[Finding | None]:
                 1,
                 "t1_gripper_range",
                 oor,
-                f"{name}: raw values {lo:.4g}..{hi:.4g} {g.unit} leave the declared closed {g.closed:g} / open "
-                f"{g.open:g} on {int(oor.sum())} frames{likely}: check its unit, closed and open",
+                f"{name}: raw values {lo:.4g}..{hi:.4g}{'' if g.unit == '1' else ' ' + g.unit} leave the declared closed {g.closed:g} / open "
+                f"{g.open:g} by more than its tolerance {g.tolerance:g} on {int(oor.sum())} frames{likely}: check its "
+                "unit, closed and open (or its tolerance, for a state that overshoots)",
                 f"{g.closed:g}..{g.open:g}",
                 hi if abs(hi - g.open) > abs(lo - g.closed) else lo,
             )
@@ -831,7 +833,10 @@ def decide(
             why = next((e.message for e in raw.errors), "no canonical values")
             t0 = [Finding(0, "t0_engine_error", why)]
         return Decision("rejected", t0[0].code, t0)
-    flagged = frame_findings(c, raw, se, ce, lay)
+    # zero-filled streams first, masked at once: left in, the detectors below would misread them
+    zero = [_tunable(f) for f in ZERO_FILL(Evidence(c, th, lay, ce=ce)) if f.code not in th.disable]
+    mask_suspect_slots(ce, zero)
+    flagged = zero + frame_findings(c, raw, se, ce, lay)
     findings = t0 + flagged
     if t0:
         return Decision("rejected", t0[0].code, findings)
@@ -1057,7 +1062,7 @@ ELSEWHERE = Stage(
     ),
 )
 # every stage, in judging order
-STAGES = (READ, TIER0, TIER1, TIER2, *CROSS_CHANNEL, SEGMENTING, TRIMS, TIER3, ELSEWHERE)
+STAGES = (READ, TIER0, ZERO_FILL, TIER1, TIER2, *CROSS_CHANNEL, SEGMENTING, TRIMS, TIER3, ELSEWHERE)
 
 
 def _frames(n: int, a: int, b: int) -> np.ndarray:

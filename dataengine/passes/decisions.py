@@ -209,8 +209,10 @@ class PlanSummary:
                 kept = np.zeros(r["source_frames"] or 0, dtype=bool)
                 kept[r["retained_start"] : r["retained_stop"]] = True
                 self._open = (json.loads(r["findings"] or "[]"), kept)
-                for m in json.loads(r.get("masked_slots") or "[]"):
-                    self.masked[m["code"]] = self.masked.get(m["code"], 0) + 1
+                for code in {
+                    m["code"] for m in json.loads(r.get("masked_slots") or "[]")
+                }:  # once per episode
+                    self.masked[code] = self.masked.get(code, 0) + 1
         else:
             self.reasons[r["reason"]] = self.reasons.get(r["reason"], 0) + 1
             self.rejected_frames[r["reason"]] = self.rejected_frames.get(r["reason"], 0) + (

@@ -252,7 +252,7 @@ def urdf_path(spec: RobotSpec) -> Path:
     return p if p.is_absolute() else (SHARED_URDFS / p).resolve()
 
 
-def _joints(urdf: Path) -> dict[str, JointInfo]:
+def movable_joints(urdf: Path) -> dict[str, JointInfo]:
     from dataengine.core.kinematics import inspect_urdf
 
     out = {}
@@ -269,7 +269,7 @@ def _joints(urdf: Path) -> dict[str, JointInfo]:
     return out
 
 
-def _trajectory(j: JointInfo, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def smooth_motion(j: JointInfo, t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """Smooth motion over the middle of the joint's range (never at its limits)."""
     mid, half = (j.lower + j.upper) / 2, (j.upper - j.lower) / 2
     amp = min(0.35 * half, 0.8 if j.kind != "prismatic" else 0.3 * half)
@@ -306,7 +306,7 @@ def record(spec: RobotSpec, episode: int, seed: int, duration_s: float) -> Recor
     from dataengine.core.kinematics import KinematicModel
 
     urdf = urdf_path(spec)
-    info = _joints(urdf)
+    info = movable_joints(urdf)
     missing = [j for j in mapped_joints(spec) if j not in info]
     if missing:
         raise EngineError(f"synth --robot {spec.name}: {urdf.name} has no movable joint {', '.join(missing)}")
@@ -315,7 +315,7 @@ def record(spec: RobotSpec, episode: int, seed: int, duration_s: float) -> Recor
     t = np.arange(n) / spec.control_hz
     grippers = {a.gripper for a in spec.arms if a.gripper}
     joints = {
-        j: (_gripper(info[j], t) if j in grippers else _trajectory(info[j], t, rng))
+        j: (_gripper(info[j], t) if j in grippers else smooth_motion(info[j], t, rng))
         for j in mapped_joints(spec)
     }
     rec = Recording(
@@ -517,7 +517,7 @@ def _source_section(spec: RobotSpec, source_files: list[str], urdf_rel: str) -> 
 
 
 def contract_dict(spec: RobotSpec, source_files: list[str], urdf_rel: str) -> dict:
-    info = _joints(urdf_path(spec))
+    info = movable_joints(urdf_path(spec))
     ros = spec.fmt in ("ros1", "ros2-mcap")
     src = _JointSource(spec, ros, _columns(spec, info))
     fields: list[dict] = []
@@ -773,7 +773,7 @@ def write_robot(
         raise EngineError(
             f"synth --robot {spec.name}: its URDF {urdf} is not here (the corpus URDFs live in ../shared/data/urdf)"
         )
-    info = _joints(urdf)
+    info = movable_joints(urdf)
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     src = tmp / "source"

@@ -62,7 +62,8 @@ def test_shipped_dual_piper_contract_passes(shared_data):
 
 def test_every_shipped_contract_passes(shared_data):
     shipped = [p for p in contracts_dir().glob("*.yaml") if p.name != "canonical80.yaml"]
-    assert len(shipped) >= 2
+    shipped += sorted(contracts_dir().glob("corpus/*.yaml"))  # the paper corpus's public sources
+    assert len(shipped) >= 2 and any(p.parent.name == "corpus" for p in shipped)
     for p in shipped:
         assert check_contract_file(p) == [], p
 

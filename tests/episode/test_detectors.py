@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from dataengine.contract.thresholds import DETECTORS, RETUNE, TierThresholds
-from dataengine.episode import consistency, detectors, saturation, scales, stale, tiers
+from dataengine.episode import consistency, detectors, saturation, scales, stale, tiers, zero_fill
 from dataengine.episode.detectors import code_reads, detector, listing, markdown_table, plain_lines
 
 REPO = Path(__file__).resolve().parents[2]
@@ -63,7 +63,7 @@ def test_every_threshold_a_detector_reads_exists():
 def test_every_declared_detector_is_judged_in_exactly_one_stage():
     declared = [
         fn.detector
-        for mod in (tiers, consistency, stale, scales, saturation)
+        for mod in (tiers, consistency, stale, scales, saturation, zero_fill)
         for fn in vars(mod).values()
         if callable(fn) and getattr(fn, "detector", None) is not None and fn.__module__ == mod.__name__
     ]
@@ -134,7 +134,16 @@ def test_readme_table_is_the_generated_one():
     )
 
 
-DETECTOR_MODULES = ("tiers", "consistency", "stale", "scales", "saturation", "findings", "pipeline")
+DETECTOR_MODULES = (
+    "tiers",
+    "consistency",
+    "stale",
+    "scales",
+    "saturation",
+    "zero_fill",
+    "findings",
+    "pipeline",
+)
 
 
 @pytest.mark.parametrize("path", [f"dataengine/episode/{m}.py" for m in DETECTOR_MODULES + ("detectors",)])

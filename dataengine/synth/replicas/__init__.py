@@ -1,0 +1,141 @@
+"""Faithful replicas of the paper corpus's public datasets (`dataengine synth --dataset NAME`).
+
+A replica is a small dataset in its source's documented on-disk layout (version, folders, feature names,
+dtypes, shapes, fps, codecs, `meta/` as published; ../shared/CORPUS-SOURCES.md), with motion generated from
+the robot's public URDF and its source's documented quirks planted. It is written as
+
+- `OUT/source/`: the dataset;
+- `OUT/contract.yaml`: the shipped contract (`contracts/corpus/<contract>.yaml`) with only `source.files`
+  and `source.robot.urdf` pointed at this folder;
+- `OUT/robot.urdf`: a copy of the URDF the motion came from;
+- `OUT/truth.json`: per episode, the canonical value of every slot the contract fills (SI units, the
+  gripper as 0 = closed .. 1 = open, the TCP in the canonical frame) and the quirks it carries.
+
+Output is byte-identical for a given seed, and appears atomically (a temporary sibling, renamed).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from dataengine.base.errors import EngineError
+from dataengine.base.paths import contracts_dir
+from dataengine.base.yamlio import dump_yaml
+from dataengine.synth.replicas import abc130k, droid, lerobot_v30, motion
+
+
+@dataclass(frozen=True)
+class Replica:
+    name: str
+    title: str
+    upstream: str  # the dataset and revision whose layout it follows
+    contract: str  # contracts/corpus/<contract>.yaml
+    urdf: str  # under ../shared/data/urdf
+    layout: Callable[[], lerobot_v30.Layout30]
+    episode: Callable[[int, int, float, int], tuple]
+    quirks: tuple[str, ...]
+
+
+REPLICAS = {
+    r.name: r
+    for r in (
+        Replica(
+            "abc130k",
+            "ABC-130k, LeRobot v3.0 port (2x I2RT YAM)",
+            "lerobot/abc_130k_v3_smoke@b342a0ff262195d49bae3eece6e3f40c6e1dbe15",
+            "abc130k_lerobot_v30",
+            abc130k.URDF,
+            abc130k.layout,
+            abc130k.episode,
+            ("gripper_overshoot", "zero_filled_topic"),
+        ),
+        Replica(
+            "droid",
+            "DROID 1.0.1, LeRobot v3.0 port (Franka Panda)",
+            "lerobot/droid_1.0.1 (port_droid.py @7427f318)",
+            "droid_lerobot_v30",
+            droid.URDF,
+            droid.layout,
+            droid.episode,
+            (
+                "flange_not_tcp",
+                "euler_xyz",
+                "gripper_closes_up",
+                "idle_prefix",
+                "task_category_is_building",
+                "failure_included",
+            ),
+        ),
+    )
+}
+
+
+def contract_path(name: str) -> Path:
+    return contracts_dir() / "corpus" / f"{REPLICAS[name].contract}.yaml"
+
+
+def _replica(name: str) -> Replica:
+    if name not in REPLICAS:
+        raise EngineError(
+            f"synth: unknown dataset {name!r}; choose one of {', '.join(REPLICAS)} "
+            "(`dataengine synth --list-datasets`)"
+        )
+    return REPLICAS[name]
+
+
+def _local_contract(r: Replica) -> str:
+    """The shipped contract, its source and URDF pointed at the replica's folder."""
+    doc = yaml.safe_load(contract_path(r.name).read_text())
+    doc["source"]["files"] = ["source"]
+    doc["source"]["robot"]["urdf"] = "robot.urdf"
+    head = f"# Replica of {r.title}: contracts/corpus/{r.contract}.yaml, source and URDF pointed here\n"
+    return head + dump_yaml(doc)
+
+
+def write_replica(
+    out_dir: str | Path, name: str, episodes: int = 4, seed: int = 0, duration_s: float = 6.0, force=False
+) -> dict:
+    r = _replica(name)
+    out = Path(out_dir)
+    if out.exists() and any(out.iterdir()) and not force:
+        raise EngineError(f"synth: {out} exists and is not empty (pass --force to replace it)")
+    urdf = motion.urdf(r.urdf)
+    if not urdf.is_file():
+        raise EngineError(f"synth --dataset {name}: its URDF {urdf} is not here (../shared/data/urdf)")
+    tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    (tmp / "source").mkdir(parents=True)
+    try:
+        made = [r.episode(e, seed, duration_s, episodes) for e in range(episodes)]
+        lerobot_v30.write(tmp / "source", r.layout(), [m[0] for m in made])
+        shutil.copy(urdf, tmp / "robot.urdf")
+        (tmp / "contract.yaml").write_text(_local_contract(r))
+        truth = {
+            "generator": f"dataengine synth --dataset {name}",
+            "dataset": name,
+            "upstream": r.upstream,
+            "seed": seed,
+            "quirks": list(r.quirks),
+            "episodes": [
+                {"index": e, "frames": len(m[1]["state"][next(iter(m[1]["state"]))]), **m[1]}
+                for e, m in enumerate(made)
+            ],
+        }
+        (tmp / "truth.json").write_text(json.dumps(truth, separators=(",", ":")) + "\n")
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return {"dataset": name, "episodes": episodes, "out": str(out), "contract": str(contract_path(name))}
+
+
+__all__ = ["REPLICAS", "Replica", "contract_path", "write_replica"]

@@ -1,0 +1,262 @@
+"""A LeRobot v3.0 tree as `LeRobotDataset` lays it out, for the replicas of published datasets.
+
+- `data/chunk-000/file-000.parquet`: every episode's rows in one file (fixed-size float lists, LeRobot's
+  `timestamp`, `frame_index`, `episode_index`, `index`, `task_index`, plus any per-frame scalars and strings).
+- `videos/<key>/chunk-000/file-000.mp4` per camera: the episodes one after another, AV1 (libsvtav1, g 2,
+  yuv420p, as LeRobot 0.4 encodes), each frame carrying its index within its episode in its pixels.
+- `meta/episodes/chunk-000/file-000.parquet`: one row per episode with its data span, each video's file
+  and time span, and per-episode `stats/<feature>/{min,max,mean,std,count}`.
+- `meta/tasks.parquet` (the task text as its pandas index, as LeRobot writes it), `meta/info.json`,
+  `meta/stats.json`.
+
+This writer is independent of the engine's own dataset writer (`dataengine/dataset/`), so a replica tests
+the reader against the published layout rather than against our own output.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from dataengine.synth.pattern import render_frame
+
+DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
+VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
+AV1 = {"crf": "30", "preset": "12", "svtav1-params": "lp=1"}  # one thread: the bytes repeat run to run
+GOP = 2
+
+
+@dataclass
+class Camera:
+    key: str  # e.g. observation.images.top
+    width: int
+    height: int
+    view: str = "primary"  # the tint render_frame gives it
+
+
+@dataclass
+class ReplicaEpisode:
+    """One episode's columns: feature name -> (T, k) float array, (T,) bool or int array, or a str that
+    repeats on every row."""
+
+    columns: dict[str, np.ndarray | str]
+    task: str
+    frames: int = 0
+
+    def __post_init__(self):
+        self.frames = next(len(v) for v in self.columns.values() if not isinstance(v, str))
+
+
+@dataclass
+class Layout30:
+    """What info.json declares: the features (name -> dtype, shape, names) in upstream's order."""
+
+    robot_type: str
+    fps: int
+    features: dict[str, dict]
+    cameras: list[Camera] = field(default_factory=list)
+    video_mb: int = 500
+    data_mb: int = 100
+
+
+def _column(name: str, feat: dict, values: list):
+    import pyarrow as pa
+
+    dtype = feat["dtype"]
+    if dtype == "string":
+        return pa.array([v for ep in values for v in ep], pa.string())
+    flat = np.concatenate(values)
+    if dtype == "bool":
+        return pa.array(flat.astype(bool).ravel())
+    shape = feat["shape"]
+    arr = pa.array(flat.astype(np.dtype(dtype)).ravel())
+    # LeRobot stores a shape-(1,) feature as a plain value column (datasets.Value), wider ones as lists
+    return arr if shape == [1] else pa.FixedSizeListArray.from_arrays(arr, shape[0])
+
+
+def _rows(ep: ReplicaEpisode, name: str, feat: dict):
+    v = ep.columns[name]
+    if feat["dtype"] == "string":
+        return [v] * ep.frames if isinstance(v, str) else list(v)
+    return np.asarray(v)
+
+
+def _stats(x: np.ndarray) -> dict:
+    x = np.asarray(x, dtype=np.float64).reshape(len(x), -1)
+    return {
+        "min": x.min(0).tolist(),
+        "max": x.max(0).tolist(),
+        "mean": x.mean(0).tolist(),
+        "std": x.std(0).tolist(),
+        "count": [len(x)],
+    }
+
+
+def _encode(path: Path, lengths: list[int], cam: Camera, fps: int) -> None:
+    import av
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with av.open(str(path), "w", format="mp4") as c:
+        s = c.add_stream("libsvtav1", rate=fps)
+        s.width, s.height, s.pix_fmt = cam.width, cam.height, "yuv420p"
+        s.codec_context.gop_size = GOP
+        s.options = dict(AV1)
+        for n in lengths:
+            for k in range(n):
+                img = render_frame(k, cam.width, cam.height, cam.view)
+                for p in s.encode(av.VideoFrame.from_ndarray(img, format="bgr24")):
+                    c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+
+
+OWN = ("timestamp", "frame_index", "episode_index", "index", "task_index")  # LeRobot's own columns
+
+
+@dataclass
+class _Plan:
+    """Where each episode goes: its task index and its first row in the dataset."""
+
+    lay: Layout30
+    episodes: list[ReplicaEpisode]
+    tasks: dict[str, int] = field(default_factory=dict)
+
+    def __post_init__(self):
+        for ep in self.episodes:
+            self.tasks.setdefault(ep.task, len(self.tasks))
+        self.lengths = [ep.frames for ep in self.episodes]
+        self.starts = np.r_[0, np.cumsum(self.lengths)].astype(int)
+
+    @property
+    def data_features(self) -> dict[str, dict]:
+        return {k: v for k, v in self.lay.features.items() if v["dtype"] != "video"}
+
+    @property
+    def numeric(self) -> list[str]:
+        return [k for k, v in self.data_features.items() if v["dtype"] != "string"]
+
+    def columns(self, e: int) -> dict[str, np.ndarray]:
+        """Episode e's numeric columns, LeRobot's own included (for its statistics)."""
+        ep, n, fps = self.episodes[e], self.lengths[e], self.lay.fps
+        own = {
+            "timestamp": np.arange(n) / fps,
+            "frame_index": np.arange(n),
+            "episode_index": np.full(n, e),
+            "index": self.starts[e] + np.arange(n),
+            "task_index": np.full(n, self.tasks[ep.task]),
+        }
+        return {**{k: v for k, v in ep.columns.items() if not isinstance(v, str)}, **own}
+
+
+def _write_data(root: Path, p: _Plan) -> Path:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols = {
+        name: _column(name, feat, [_rows(ep, name, feat) for ep in p.episodes])
+        for name, feat in p.data_features.items()
+        if name not in OWN
+    }
+    every = [p.columns(e) for e in range(len(p.episodes))]
+    for name, dtype in zip(OWN, (np.float32, np.int64, np.int64, np.int64, np.int64), strict=True):
+        cols[name] = pa.array(np.concatenate([c[name] for c in every]).astype(dtype))
+    data = root / DATA_PATH.format(chunk_index=0, file_index=0)
+    data.parent.mkdir(parents=True, exist_ok=True)
+    pq.write_table(pa.table(cols), data)
+    return data
+
+
+def _episode_row(p: _Plan, e: int) -> dict:
+    a, b, fps = int(p.starts[e]), int(p.starts[e + 1]), p.lay.fps
+    row = {
+        "episode_index": e,
+        "tasks": [p.episodes[e].task],
+        "length": b - a,
+        "data/chunk_index": 0,
+        "data/file_index": 0,
+        "dataset_from_index": a,
+        "dataset_to_index": b,
+    }
+    for cam in p.lay.cameras:
+        row[f"videos/{cam.key}/chunk_index"] = 0
+        row[f"videos/{cam.key}/file_index"] = 0
+        row[f"videos/{cam.key}/from_timestamp"] = a / fps
+        row[f"videos/{cam.key}/to_timestamp"] = b / fps
+    row["meta/episodes/chunk_index"] = 0
+    row["meta/episodes/file_index"] = 0
+    cols = p.columns(e)
+    for k in p.numeric:
+        for stat, v in _stats(cols[k]).items():
+            row[f"stats/{k}/{stat}"] = v
+    return row
+
+
+def _write_meta(root: Path, p: _Plan) -> list[Path]:
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    meta = root / "meta"
+    (meta / "episodes/chunk-000").mkdir(parents=True, exist_ok=True)
+    rows = [_episode_row(p, e) for e in range(len(p.episodes))]
+    pq.write_table(pa.Table.from_pylist(rows), meta / "episodes/chunk-000/file-000.parquet")
+    tasks = {
+        "task_index": pa.array(list(p.tasks.values()), pa.int64()),
+        "__index_level_0__": pa.array(list(p.tasks), pa.string()),  # pandas' index: the task text
+    }
+    pq.write_table(pa.table(tasks), meta / "tasks.parquet")
+    every = [p.columns(e) for e in range(len(p.episodes))]
+    stats = {
+        k: _stats(np.concatenate([np.asarray(c[k], dtype=np.float64) for c in every])) for k in p.numeric
+    }
+    (meta / "stats.json").write_text(json.dumps(stats, indent=4) + "\n")
+    lay = p.lay
+    info = {
+        "codebase_version": "v3.0",
+        "robot_type": lay.robot_type,
+        "total_episodes": len(p.episodes),
+        "total_frames": int(p.starts[-1]),
+        "total_tasks": len(p.tasks),
+        "chunks_size": 1000,
+        "data_files_size_in_mb": lay.data_mb,
+        "video_files_size_in_mb": lay.video_mb,
+        "fps": lay.fps,
+        "splits": {"train": f"0:{len(p.episodes)}"},
+        "data_path": DATA_PATH,
+        "video_path": VIDEO_PATH if lay.cameras else None,
+        "features": {k: _with_video_info(k, v, lay) for k, v in lay.features.items()},
+    }
+    (meta / "info.json").write_text(json.dumps(info, indent=4) + "\n")
+    return [meta / "info.json", meta / "stats.json", meta / "tasks.parquet"]
+
+
+def write(root: Path, lay: Layout30, episodes: list[ReplicaEpisode]) -> list[Path]:
+    """The whole tree under `root`; returns the files written."""
+    p = _Plan(lay, episodes)
+    files = [_write_data(root, p)]
+    for cam in lay.cameras:
+        video = root / VIDEO_PATH.format(video_key=cam.key, chunk_index=0, file_index=0)
+        _encode(video, p.lengths, cam, lay.fps)
+        files.append(video)
+    return files + _write_meta(root, p)
+
+
+def _with_video_info(key: str, feat: dict, lay: Layout30) -> dict:
+    if feat["dtype"] != "video":
+        return feat
+    cam = next(c for c in lay.cameras if c.key == key)
+    return {
+        **feat,
+        "info": {
+            "video.height": cam.height,
+            "video.width": cam.width,
+            "video.codec": "av1",
+            "video.pix_fmt": "yuv420p",
+            "video.is_depth_map": False,
+            "video.fps": lay.fps,
+            "video.channels": 3,
+            "has_audio": False,
+        },
+    }

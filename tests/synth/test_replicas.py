@@ -1,0 +1,202 @@
+"""Replicas of the paper corpus's public datasets (`dataengine synth --dataset`): each is written in its
+source's published layout, its shipped contract (contracts/corpus/) converts it to the ground truth, and
+each documented quirk is tested both ways where the data can tell: handled by the shipped contract, loud
+when a contract ignores it."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pyarrow.parquet as pq
+import pytest
+
+from dataengine.core.layout import canonical_layout
+from dataengine.synth.replicas import REPLICAS, write_replica
+
+LAY = canonical_layout()
+EPISODES = 4
+SECONDS = {"abc130k": 6.0, "droid": 10.0}  # DROID's idle second trimmed, it still beats min_length_steps
+
+
+@pytest.fixture(autouse=True)
+def _urdfs(shared_data):
+    """The URDFs are in ../shared/data: the shared_data fixture skips with its reason when it is absent."""
+
+
+def _cli(*args):
+    return subprocess.run([sys.executable, "-m", "dataengine.cli", *args], capture_output=True, text=True)
+
+
+def _convert(contract: Path, out: Path) -> list[dict]:
+    r = _cli("convert", str(contract), "-o", str(out), "--workers", "1")
+    assert r.returncode == 0, r.stdout + r.stderr
+    return pq.read_table(out / "meta/manifest.parquet").to_pylist()
+
+
+def _plan_rows(contract: Path, out: Path) -> list[dict]:
+    from dataengine.passes.plan import plan
+
+    plan(contract, out, workers=1)
+    return pq.read_table(out / "meta/manifest.parquet").to_pylist()
+
+
+def _codes(row: dict) -> set[str]:
+    return {f["code"] for f in json.loads(row["findings"])}
+
+
+def _findings(row: dict, code: str) -> list[dict]:
+    return [f for f in json.loads(row["findings"]) if f["code"] == code]
+
+
+def _edited(src: Path, old: str, new: str, count: int = -1) -> Path:
+    """The replica's contract with `old` replaced by `new` (every occurrence unless `count`)."""
+    text = (src / "contract.yaml").read_text()
+    assert old in text, old
+    p = src / f"edited_{abs(hash((old, new)))}.yaml"
+    p.write_text(text.replace(old, new, count))
+    return p
+
+
+@pytest.fixture(scope="module")
+def abc(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("abc")
+    write_replica(tmp / "src", "abc130k", EPISODES, seed=1, duration_s=SECONDS["abc130k"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def droid(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("droid")
+    write_replica(tmp / "src", "droid", EPISODES, seed=2, duration_s=SECONDS["droid"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def _state(out: Path, episode: int) -> np.ndarray:
+    import ondisk
+
+    return ondisk.vectors(ondisk.episode_table(out, episode), "observation.state")
+
+
+def _assert_truth(out: Path, rows: list[dict], truth: dict, e: int, slots: list[str], atol=1e-5):
+    """Source episode e's written state against its truth over the retained frames (manifest rows are in
+    source order; `episode_index` is the written one)."""
+    ep, row = truth["episodes"][e], rows[e]
+    assert row["episode_key"] == f"episode_{e:06d}" and row["status"] == "retained", row
+    a, b = row["retained_start"], row["retained_stop"]
+    st = _state(out, row["episode_index"])
+    for slot in slots:
+        want = np.asarray(ep["state"][slot], dtype=np.float64)[a:b]
+        got = st[:, LAY.slice(slot)][:, : (want.shape[1] if want.ndim == 2 else 1)]
+        np.testing.assert_allclose(got.reshape(want.shape), want, atol=atol, err_msg=f"episode {e} {slot}")
+
+
+def test_list_datasets_and_a_wrong_name(tmp_path):
+    r = _cli("synth", "--list-datasets")
+    assert r.returncode == 0, r.stderr
+    for name in REPLICAS:
+        assert name in r.stdout
+    bad = _cli("synth", str(tmp_path / "x"), "--dataset", "open_x")
+    assert bad.returncode == 2 and "unknown dataset 'open_x'" in bad.stderr and "Traceback" not in bad.stderr
+    assert not (tmp_path / "x").exists()
+
+
+def test_the_abc_replica_has_the_published_layout(abc):
+    from adapters.video import file_codec
+
+    src = abc[0] / "source"
+    info = json.loads((src / "meta/info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["fps"] == 30 and info["total_episodes"] == EPISODES
+    names = info["features"]["observation.state"]["names"]
+    assert names[6] == "left_gripper" and names[13] == "right_gripper" and len(names) == 14
+    assert info["features"]["action"]["names"] == names
+    views = [k for k, v in info["features"].items() if v["dtype"] == "video"]
+    assert views == [
+        "observation.images.top",
+        "observation.images.left_wrist",
+        "observation.images.right_wrist",
+    ]
+    for v in views:
+        f = src / f"videos/{v}/chunk-000/file-000.mp4"
+        assert file_codec(f)[0] == "av1" and info["features"][v]["shape"] == [224, 224, 3]
+    eps = pq.read_table(src / "meta/episodes/chunk-000/file-000.parquet").to_pylist()
+    assert [e["length"] for e in eps] == [int(SECONDS["abc130k"] * 30)] * EPISODES
+    assert eps[1]["videos/observation.images.top/from_timestamp"] == pytest.approx(SECONDS["abc130k"])
+    assert pq.read_table(src / "meta/tasks.parquet").column_names == ["task_index", "__index_level_0__"]
+
+
+def test_the_shipped_abc_contract_converts_its_replica_to_the_truth(abc):
+    """Joints by the port's own names, both arms' TCP by FK (flange + 0.1347 m) in their placed bases,
+    the gripper as 0 = closed .. 1 = open with its overshoot clipped; no gripper finding anywhere."""
+    _, out, rows, truth = abc
+    slots = ["left.joints", "right.joints", "left.gripper", "right.gripper", "left.eef_pos", "right.eef_pos"]
+    for e in (0, 1, 3):
+        assert rows[e]["status"] == "retained", rows[e]
+        assert rows[e]["retained_stop"] - rows[e]["retained_start"] >= int(SECONDS["abc130k"] * 30) - 2
+        _assert_truth(out, rows, truth, e, slots, atol=2e-5)
+        assert "t1_gripper_range" not in _codes(rows[e])
+
+
+def test_abc_zero_filled_arm_state_is_found_and_masked(abc):
+    """The exporter's zero fill of a missing /right-arm-state: the right arm's state slots are masked for
+    that episode with a finding naming the field, the rest of the episode is kept."""
+    _, out, rows, truth = abc
+    e = 2
+    assert "zero_filled_topic" in truth["episodes"][e]["quirks"]
+    (f,) = _findings(rows[e], "t1_zero_filled")
+    assert "right_q" in f["message"] and "exactly 0" in f["message"], f["message"]
+    assert rows[e]["status"] == "retained", rows[e]
+    import ondisk
+
+    t = ondisk.episode_table(out, rows[e]["episode_index"])
+    mask = np.asarray(t.column("observation.state_mask")[0].as_py(), dtype=bool)
+    assert not mask[LAY.slice("right.joints")].any() and not mask[LAY.slice("right.eef_pos")].any()
+    assert mask[LAY.slice("left.joints")][:6].all()
+    _assert_truth(out, rows, truth, e, ["left.joints", "left.eef_pos"], atol=2e-5)
+    for k in (0, 1, 3):
+        assert "t1_zero_filled" not in _codes(rows[k])
+
+
+def test_abc_gripper_overshoot_is_flagged_without_its_tolerance(abc, tmp_path):
+    """Ignoring the overshoot (the default 2 % tolerance) flags the open frames of every episode."""
+    src = abc[0]
+    rows = _plan_rows(_edited(src, "  tolerance: 0.05\n", ""), tmp_path / "o")
+    for r in rows:
+        (f, *_) = _findings(r, "t1_gripper_range")
+        assert "1.03" in f["message"] and "tolerance" in f["message"], f["message"]
+
+
+def test_the_shipped_droid_contract_converts_its_replica_to_the_truth(droid):
+    """Joints by the port's `axes` names onto the Panda's URDF joints, the flange pose from
+    cartesian_position (extrinsic xyz Euler) agreeing with FK, the gripper inverted (1 = closed), and the
+    idle prefix trimmed by Tier 3."""
+    _, out, rows, truth = droid
+    for e, row in enumerate(rows):
+        assert row["status"] == "retained", row
+        idle = truth["episodes"][e]["idle_frames"]
+        assert idle - 2 <= row["retained_start"] <= idle + 1, (row["retained_start"], idle)
+        assert "t1_fk_disagreement" not in _codes(row)
+        _assert_truth(out, rows, truth, e, ["right.joints", "right.gripper", "right.eef_pos"], atol=2e-5)
+        _assert_truth(out, rows, truth, e, ["right.eef_rot6d"], atol=2e-5)
+
+
+@pytest.mark.parametrize(
+    "old, new, what",
+    [
+        ("frame: extrinsic", "frame: intrinsic", "the Euler angles read as intrinsic XYZ"),
+        (
+            "link: panda_link8",
+            "link: panda_link7",
+            "the pose taken for the last joint's link, not the flange",
+        ),
+    ],
+)
+def test_a_droid_contract_that_ignores_the_pose_convention_fails_the_fk_check(
+    droid, tmp_path, old, new, what
+):
+    rows = _plan_rows(_edited(droid[0], old, new), tmp_path / "o")
+    hit = [r for r in rows if _findings(r, "t1_fk_disagreement")]
+    assert len(hit) == len(rows), (what, [_codes(r) for r in rows])
