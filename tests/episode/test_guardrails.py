@@ -26,6 +26,7 @@ GUARDRAILS = {
     "t1_joint_limits",
     "t1_implausible",
     "t1_zero_slot",
+    "t1_zero_filled",
     "t1_action_range",
     "t1_joint_unit",
     "t1_joint_target_swap",

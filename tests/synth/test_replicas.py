@@ -158,6 +158,8 @@ def test_abc_zero_filled_arm_state_is_found_and_masked(abc):
     _assert_truth(out, rows, truth, e, ["left.joints", "left.eef_pos"], atol=2e-5)
     for k in (0, 1, 3):
         assert "t1_zero_filled" not in _codes(rows[k])
+    summary = json.loads((out / "meta/plan_summary.json").read_text())
+    assert summary["masked_by_detector"] == {"t1_zero_filled": 1}  # episodes, not the 15 slots masked
 
 
 def test_abc_gripper_overshoot_is_flagged_without_its_tolerance(abc, tmp_path):
