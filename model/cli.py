@@ -137,11 +137,14 @@ def train_cmd(
     holdout: HoldoutOpt = 0.0,
 ):
     """Train MM-ABC on a mixture (under torchrun: DDP, gloo on CPU, nccl on GPU)."""
+    from .checkpoint_file import refuse_overwrite
+
+    _check_train_choices(config, loss_weighting, pred)  # both refusals before torch: seconds of imports
+    refuse_overwrite(out_dir, resume, force)
     import torch
 
     from .train import train
 
-    _check_train_choices(config, loss_weighting, pred)
     torch.set_num_threads(
         max(1, int(__import__("os").environ.get("OMP_NUM_THREADS", "0")) or torch.get_num_threads())
     )

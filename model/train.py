@@ -20,11 +20,10 @@ import torch
 from torch import nn
 
 from .backbone import from_checkpoint
+from .checkpoint_file import CKPT, refuse_overwrite
 from .config import CONFIGS, ModelConfig
 from .policy import MMABC
 from .teacher import load_teacher
-
-CKPT = "model.safetensors"
 
 
 class _LossModule(nn.Module):
@@ -243,11 +242,7 @@ def _model_config(
 def _resume_point(out: Path, resume: bool, force: bool, cfg: ModelConfig):
     """(the checkpoint to continue as (state, meta, file), or None; the config to train): a checkpoint in
     `out` is continued only when asked, and replaced only when forced."""
-    if not resume and not force and (out / CKPT).is_file():
-        raise ValueError(
-            f"{out}: holds a checkpoint (step {checkpoint_step(out)}); pass --resume to continue it or "
-            "--force to start over"
-        )
+    refuse_overwrite(out, resume, force)
     if not (resume and (out / CKPT).is_file()):
         return None, cfg
     state, meta, f = _read(out)
@@ -420,12 +415,3 @@ def _mixture_identity(mixture: Path) -> str:
         except (OSError, ValueError):
             return str(p.resolve())
     return str(p.resolve())
-
-
-def checkpoint_step(path: Path) -> int:
-    from safetensors import safe_open
-
-    path = Path(path)
-    f = path / CKPT if path.is_dir() else path
-    with safe_open(str(f), "pt") as h:
-        return int(h.metadata()["step"])
