@@ -77,8 +77,9 @@ def _tasks(root: Path, info: dict) -> dict[int, str]:
 
 
 def feature_names(feature: dict) -> list[str] | None:
-    """A feature's per-value names: LeRobot writes them as a list, a list of lists or {"motors": [...]}."""
-    names = feature.get("names")
+    """A feature's per-value names: LeRobot writes them as a list, a list of lists or {"motors": [...]};
+    the early RoboCOIN release spells the key `name`."""
+    names = feature.get("names", feature.get("name"))
     if isinstance(names, dict):
         names = next(iter(names.values()), None)
     if names and isinstance(names[0], list):
@@ -427,7 +428,7 @@ def audit(root: Path, progress=None) -> dict:
                 "name": k,
                 "type": v.get("dtype"),
                 "shape": v.get("shape"),
-                "names": v.get("names"),
+                "names": v.get("names", v.get("name")),
                 "info": v.get("info"),
             }
         )

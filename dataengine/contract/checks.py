@@ -113,11 +113,15 @@ def _segment_checks(i: int, f, layout: Layout) -> Iterator[Finding]:
             yield loc + ("labels",), f"{len(f.labels)} labels for {f.width} values"
     elif isinstance(f, PoseField):
         yield from _unit(loc + ("position", "unit"), f.position.unit, KIND_DIMENSIONS["eef_pos"])
-        if f.position.indices is not None and len(f.position.indices) != 3:
-            yield loc + ("position", "indices"), "a position takes exactly 3 indices"
+        for key in ("indices", "names"):
+            sel = getattr(f.position, key)
+            if sel is not None and len(sel) != 3:
+                yield loc + ("position", key), f"a position takes exactly 3 {key}"
         w = f.orientation.rotation.to_convention().width
-        if f.orientation.indices is not None and len(f.orientation.indices) != w:
-            yield loc + ("orientation", "indices"), f"{f.orientation.rotation.convention} takes {w} indices"
+        for key in ("indices", "names"):
+            sel = getattr(f.orientation, key)
+            if sel is not None and len(sel) != w:
+                yield loc + ("orientation", key), f"{f.orientation.rotation.convention} takes {w} {key}"
         if f.frame.tcp is not None:
             yield from _unit(loc + ("frame", "tcp", "unit"), f.frame.tcp.unit, {"length"})
     elif isinstance(f, FkPoseField):

@@ -439,12 +439,24 @@ class ValuePath(Strict):
     )
     unit: str
     indices: list[int] | None = Field(None, description="entries to take when the path holds an array")
+    names: list[str] | None = Field(
+        None,
+        min_length=1,
+        description="entries to take by the dataset's own per-value names (a LeRobot feature's `names`), "
+        "instead of indices",
+    )
     stream: str | None = Field(None, description="another stream than the field's (e.g. a separate HDF5 key)")
     scale: float = Field(
         1.0,
         description="extra factor before the unit, e.g. a controller's output range for "
         "normalised [-1, 1] commands",
     )
+
+    @model_validator(mode="after")
+    def _one_selection(self):
+        if self.names is not None and self.indices is not None:
+            raise ValueError("select entries by `names` or by `indices`, not both")
+        return self
 
 
 class OrientationPath(Strict):
@@ -453,8 +465,17 @@ class OrientationPath(Strict):
     )
     rotation: RotationSpec
     indices: list[int] | None = None
+    names: list[str] | None = Field(
+        None, min_length=1, description="entries by the dataset's own per-value names, instead of indices"
+    )
     stream: str | None = Field(None, description="another stream than the field's (e.g. a separate HDF5 key)")
     scale: float = Field(1.0, description="extra factor on Euler or axis-angle values (normalised commands)")
+
+    @model_validator(mode="after")
+    def _one_selection(self):
+        if self.names is not None and self.indices is not None:
+            raise ValueError("select entries by `names` or by `indices`, not both")
+        return self
 
 
 class FrameSpec(Strict):

@@ -62,10 +62,11 @@ def value_reads(c: Contract) -> list[ValueRead]:
             for part in parts:
                 vp = getattr(f, part)
                 idx = tuple(vp.indices) if vp.indices else None
+                names = tuple(vp.names) if vp.names else None
                 out.append(
                     ValueRead(
-                        f"{f.name}.{part}", f.name, f.role, vp.stream or f.stream, vp.path, None, idx,
-                        loc + (part, "indices"),
+                        f"{f.name}.{part}", f.name, f.role, vp.stream or f.stream, vp.path, names, idx,
+                        loc + (part, "names" if names else "indices"),
                     )
                 )  # fmt: skip
         elif isinstance(f, FkPoseField):

@@ -16,8 +16,13 @@ from dataengine.core.layout import canonical_layout
 from dataengine.synth.replicas import REPLICAS, write_replica
 
 LAY = canonical_layout()
+pytestmark = pytest.mark.slow  # replicas written and converted: make test-fast leaves them out
 EPISODES = 4
-SECONDS = {"abc130k": 6.0, "droid": 10.0}  # DROID's idle second trimmed, it still beats min_length_steps
+SECONDS = {
+    "abc130k": 6.0,
+    "droid": 10.0,
+    "robocoin_realman": 6.0,
+}  # DROID's idle second trimmed, it still beats min_length_steps
 
 
 @pytest.fixture(autouse=True)
@@ -202,3 +207,73 @@ def test_a_droid_contract_that_ignores_the_pose_convention_fails_the_fk_check(
     rows = _plan_rows(_edited(droid[0], old, new), tmp_path / "o")
     hit = [r for r in rows if _findings(r, "t1_fk_disagreement")]
     assert len(hit) == len(rows), (what, [_codes(r) for r in rows])
+
+
+@pytest.fixture(scope="module")
+def robocoin(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("robocoin")
+    write_replica(tmp / "src", "robocoin_realman", EPISODES, seed=3, duration_s=SECONDS["robocoin_realman"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_robocoin_replica_keeps_the_early_releases_spelling(robocoin):
+    """`states`/`actions` and their `name` key, right arm first, as the verbatim info.json in
+    ../shared/corpus-schemas/robocoin has them; per-episode files of v2.1, H.264."""
+    from adapters.video import file_codec
+
+    src = robocoin[0] / "source"
+    info = json.loads((src / "meta/info.json").read_text())
+    published = json.loads(
+        (
+            Path(__file__).parents[2] / "../shared/corpus-schemas/robocoin/example_dataset_1/meta/info.json"
+        ).read_text()
+    )
+    for key in ("codebase_version", "robot_type", "fps", "data_path", "video_path"):
+        assert info[key] == published[key], key
+    assert list(info["features"]) == list(published["features"])
+    for key in ("states", "actions"):
+        assert info["features"][key]["name"] == published["features"][key]["name"]
+        assert "names" not in info["features"][key]
+    assert file_codec(src / "videos/chunk-000/observation.images.cam_high/episode_000000.mp4")[0] == "h264"
+    assert len((src / "meta/episodes.jsonl").read_text().splitlines()) == EPISODES
+
+
+def test_the_shipped_robocoin_contract_converts_its_replica_to_the_truth(robocoin):
+    """Both arms by the `name` list (right first in the file), the recorded xyzw flange pose agreeing with
+    FK in each arm's base, the gripper joint's 0..0.8 rad onto 0..1."""
+    _, out, rows, truth = robocoin
+    slots = ["left.joints", "right.joints", "left.gripper", "right.gripper", "left.eef_pos", "right.eef_pos"]
+    for e in range(EPISODES):
+        assert "t1_fk_disagreement" not in _codes(rows[e]) and "t1_zero_slot" not in _codes(rows[e])
+        _assert_truth(out, rows, truth, e, slots + ["left.eef_rot6d", "right.eef_rot6d"], atol=2e-5)
+
+
+def test_a_robocoin_contract_reading_the_quaternion_as_wxyz_fails_the_fk_check(robocoin, tmp_path):
+    rows = _plan_rows(_edited(robocoin[0], "order: xyzw", "order: wxyz"), tmp_path / "o")  # both arms
+    assert all(_findings(r, "t1_fk_disagreement") for r in rows), [_codes(r) for r in rows]
+
+
+def test_reading_the_padded_seventh_joint_as_an_rm75_is_loud(robocoin, tmp_path):
+    """The metadata lists 7 joints per arm of an RM65-B (6-DoF): a contract that believes it and maps
+    joint 7 onto an RM75 gets t1_zero_slot (the joint never leaves 0) and t1_fk_disagreement (the recorded
+    flange is not an RM75's)."""
+    from dataengine.synth.replicas.motion import urdf
+
+    src = robocoin[0]
+    text = (
+        (src / "contract.yaml").read_text().replace("urdf: robot.urdf", f"urdf: {urdf('realman/rm_75.urdf')}")
+    )
+    for side in ("right", "left"):
+        old = f"    - {side}_arm_joint_6\n  urdf_joints:\n  - joint1\n  - joint2\n  - joint3\n  - joint4\n  - joint5\n  - joint6\n"
+        assert old in text, old
+        text = text.replace(
+            old, old.replace("_6\n  urdf", f"_6\n    - {side}_arm_joint_7\n  urdf") + "  - joint7\n"
+        )
+    p = src / "rm75.yaml"
+    p.write_text(text)
+    rows = _plan_rows(p, tmp_path / "o")
+    for r in rows:
+        zero = _findings(r, "t1_zero_slot")
+        assert zero and "joints.6" in zero[0]["message"], _codes(r)
+        assert _findings(r, "t1_fk_disagreement"), _codes(r)

@@ -28,7 +28,7 @@ import yaml
 from dataengine.base.errors import EngineError
 from dataengine.base.paths import contracts_dir
 from dataengine.base.yamlio import dump_yaml
-from dataengine.synth.replicas import abc130k, droid, lerobot_v30, motion
+from dataengine.synth.replicas import abc130k, droid, lerobot_tree, motion, robocoin
 
 
 @dataclass(frozen=True)
@@ -38,9 +38,10 @@ class Replica:
     upstream: str  # the dataset and revision whose layout it follows
     contract: str  # contracts/corpus/<contract>.yaml
     urdf: str  # under ../shared/data/urdf
-    layout: Callable[[], lerobot_v30.Layout30]
+    layout: Callable[[], lerobot_tree.ReplicaLayout]
     episode: Callable[[int, int, float, int], tuple]
     quirks: tuple[str, ...]
+    writer: Callable = lerobot_tree.write_v30  # the on-disk layout: LeRobot v3.0 or v2.1
 
 
 REPLICAS = {
@@ -72,6 +73,17 @@ REPLICAS = {
                 "task_category_is_building",
                 "failure_included",
             ),
+        ),
+        Replica(
+            "robocoin_realman",
+            "RoboCOIN early release, LeRobot v2.1 (2x RealMan RM65-B)",
+            "RoboCoin-BAAI/robocoin-dataset@6473c4c756020c6cea0dcab91b6f9c32699f4bae example_dataset_1",
+            "robocoin_realman_v21_early",
+            robocoin.URDF,
+            robocoin.layout,
+            robocoin.episode,
+            ("states_actions_keys", "name_key", "right_arm_first", "quat_xyzw", "seventh_joint_padding"),
+            lerobot_tree.write_v21,
         ),
     )
 }
@@ -114,7 +126,7 @@ def write_replica(
     (tmp / "source").mkdir(parents=True)
     try:
         made = [r.episode(e, seed, duration_s, episodes) for e in range(episodes)]
-        lerobot_v30.write(tmp / "source", r.layout(), [m[0] for m in made])
+        r.writer(tmp / "source", r.layout(), [m[0] for m in made])
         shutil.copy(urdf, tmp / "robot.urdf")
         (tmp / "contract.yaml").write_text(_local_contract(r))
         truth = {

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from dataengine.synth.replicas import motion
-from dataengine.synth.replicas.lerobot_v30 import Camera, Layout30, ReplicaEpisode
+from dataengine.synth.replicas.lerobot_tree import Camera, ReplicaEpisode, ReplicaLayout
 
 FPS = 30
 URDF = "i2rt_yam/yam.urdf"
@@ -46,11 +46,11 @@ CAMERAS = [
 TASKS = ["put the bottles in the box", "fold the towel", "stack the cups"]
 
 
-def layout() -> Layout30:
+def layout() -> ReplicaLayout:
     vec = {"dtype": "float32", "shape": [14], "names": NAMES}
     video = {"dtype": "video", "shape": [224, 224, 3], "names": ["height", "width", "channels"]}
     scalar = lambda t: {"dtype": t, "shape": [1], "names": None}  # noqa: E731
-    return Layout30(
+    return ReplicaLayout(
         robot_type="yam_bimanual",  # [I]: the port's robot_type is not in the card
         fps=FPS,
         features={

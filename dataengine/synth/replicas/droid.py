@@ -28,7 +28,7 @@ from __future__ import annotations
 import numpy as np
 
 from dataengine.synth.replicas import motion
-from dataengine.synth.replicas.lerobot_v30 import Camera, Layout30, ReplicaEpisode
+from dataengine.synth.replicas.lerobot_tree import Camera, ReplicaEpisode, ReplicaLayout
 
 FPS = 15
 URDF = "panda/urdf/panda.urdf"
@@ -50,7 +50,7 @@ def _f(shape: int, axes: list[str] | None = None, dtype: str = "float32") -> dic
     return {"dtype": dtype, "shape": [shape], "names": {"axes": axes} if axes else None}
 
 
-def layout() -> Layout30:
+def layout() -> ReplicaLayout:
     video = {"dtype": "video", "shape": [180, 320, 3], "names": ["height", "width", "channels"]}
     feats = {
         "is_first": _f(1, dtype="bool"),
@@ -86,7 +86,7 @@ def layout() -> Layout30:
         "index": _f(1, dtype="int64"),
         "task_index": _f(1, dtype="int64"),
     }
-    return Layout30(robot_type="Franka", fps=FPS, features=feats, cameras=CAMERAS)
+    return ReplicaLayout(robot_type="Franka", fps=FPS, features=feats, cameras=CAMERAS)
 
 
 def _euler_xyz(poses: np.ndarray) -> np.ndarray:

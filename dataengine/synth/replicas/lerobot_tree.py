@@ -1,5 +1,6 @@
-"""A LeRobot v3.0 tree as `LeRobotDataset` lays it out, for the replicas of published datasets.
+"""LeRobot trees as `LeRobotDataset` lays them out, for the replicas of published datasets.
 
+v3.0 (`write_v30`):
 - `data/chunk-000/file-000.parquet`: every episode's rows in one file (fixed-size float lists, LeRobot's
   `timestamp`, `frame_index`, `episode_index`, `index`, `task_index`, plus any per-frame scalars and strings).
 - `videos/<key>/chunk-000/file-000.mp4` per camera: the episodes one after another, AV1 (libsvtav1, g 2,
@@ -9,8 +10,13 @@
 - `meta/tasks.parquet` (the task text as its pandas index, as LeRobot writes it), `meta/info.json`,
   `meta/stats.json`.
 
-This writer is independent of the engine's own dataset writer (`dataengine/dataset/`), so a replica tests
-the reader against the published layout rather than against our own output.
+v2.1 (`write_v21`): `data/chunk-000/episode_NNNNNN.parquet` and `videos/chunk-000/<key>/episode_NNNNNN.mp4`
+(H.264, as the early RoboCOIN release) per episode; `meta/info.json`, `episodes.jsonl`,
+`episodes_stats.jsonl`, `tasks.jsonl`. A layout's features are written to info.json as given, so a
+replica keeps its source's own spelling (the early RoboCOIN `name` key for `names`).
+
+These writers are is independent of the engine's own dataset writer (`dataengine/dataset/`), so a replica tests
+the reader against the published layouts rather than against our own output.
 """
 
 from __future__ import annotations
@@ -51,13 +57,14 @@ class ReplicaEpisode:
 
 
 @dataclass
-class Layout30:
+class ReplicaLayout:
     """What info.json declares: the features (name -> dtype, shape, names) in upstream's order."""
 
     robot_type: str
     fps: int
     features: dict[str, dict]
     cameras: list[Camera] = field(default_factory=list)
+    codec: str = "av1"  # av1 (LeRobot 0.4's libsvtav1) or h264 (libx264, no B-frames)
     video_mb: int = 500
     data_mb: int = 100
 
@@ -95,15 +102,18 @@ def _stats(x: np.ndarray) -> dict:
     }
 
 
-def _encode(path: Path, lengths: list[int], cam: Camera, fps: int) -> None:
+H264 = {"crf": "18", "preset": "veryfast", "threads": "1", "x264-params": "bframes=0"}
+
+
+def _encode(path: Path, lengths: list[int], cam: Camera, fps: int, codec: str = "av1") -> None:
     import av
 
     path.parent.mkdir(parents=True, exist_ok=True)
     with av.open(str(path), "w", format="mp4") as c:
-        s = c.add_stream("libsvtav1", rate=fps)
+        s = c.add_stream("libsvtav1" if codec == "av1" else "libx264", rate=fps)
         s.width, s.height, s.pix_fmt = cam.width, cam.height, "yuv420p"
-        s.codec_context.gop_size = GOP
-        s.options = dict(AV1)
+        s.codec_context.gop_size = GOP if codec == "av1" else 10
+        s.options = dict(AV1 if codec == "av1" else H264)
         for n in lengths:
             for k in range(n):
                 img = render_frame(k, cam.width, cam.height, cam.view)
@@ -120,7 +130,7 @@ OWN = ("timestamp", "frame_index", "episode_index", "index", "task_index")  # Le
 class _Plan:
     """Where each episode goes: its task index and its first row in the dataset."""
 
-    lay: Layout30
+    lay: ReplicaLayout
     episodes: list[ReplicaEpisode]
     tasks: dict[str, int] = field(default_factory=dict)
 
@@ -151,9 +161,8 @@ class _Plan:
         return {**{k: v for k, v in ep.columns.items() if not isinstance(v, str)}, **own}
 
 
-def _write_data(root: Path, p: _Plan) -> Path:
+def _data_table(p: _Plan):
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     cols = {
         name: _column(name, feat, [_rows(ep, name, feat) for ep in p.episodes])
@@ -163,9 +172,15 @@ def _write_data(root: Path, p: _Plan) -> Path:
     every = [p.columns(e) for e in range(len(p.episodes))]
     for name, dtype in zip(OWN, (np.float32, np.int64, np.int64, np.int64, np.int64), strict=True):
         cols[name] = pa.array(np.concatenate([c[name] for c in every]).astype(dtype))
+    return pa.table(cols)
+
+
+def _write_data(root: Path, p: _Plan) -> Path:
+    import pyarrow.parquet as pq
+
     data = root / DATA_PATH.format(chunk_index=0, file_index=0)
     data.parent.mkdir(parents=True, exist_ok=True)
-    pq.write_table(pa.table(cols), data)
+    pq.write_table(_data_table(p), data)
     return data
 
 
@@ -232,18 +247,75 @@ def _write_meta(root: Path, p: _Plan) -> list[Path]:
     return [meta / "info.json", meta / "stats.json", meta / "tasks.parquet"]
 
 
-def write(root: Path, lay: Layout30, episodes: list[ReplicaEpisode]) -> list[Path]:
+def write_v30(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) -> list[Path]:
     """The whole tree under `root`; returns the files written."""
     p = _Plan(lay, episodes)
     files = [_write_data(root, p)]
     for cam in lay.cameras:
         video = root / VIDEO_PATH.format(video_key=cam.key, chunk_index=0, file_index=0)
-        _encode(video, p.lengths, cam, lay.fps)
+        _encode(video, p.lengths, cam, lay.fps, lay.codec)
         files.append(video)
     return files + _write_meta(root, p)
 
 
-def _with_video_info(key: str, feat: dict, lay: Layout30) -> dict:
+V21_DATA = "data/chunk-{episode_chunk:03d}/episode_{episode_index:06d}.parquet"
+V21_VIDEO = "videos/chunk-{episode_chunk:03d}/{video_key}/episode_{episode_index:06d}.mp4"
+
+
+def _jsonl(path: Path, rows: list[dict]) -> Path:
+    path.write_text("".join(json.dumps(r) + "\n" for r in rows))
+    return path
+
+
+def write_v21(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) -> list[Path]:
+    """A v2.1 tree: one parquet and one MP4 per camera per episode, the JSON-lines metadata."""
+    import pyarrow.parquet as pq
+
+    p = _Plan(lay, episodes)
+    table, files = _data_table(p), []
+    for e, n in enumerate(p.lengths):
+        data = root / V21_DATA.format(episode_chunk=0, episode_index=e)
+        data.parent.mkdir(parents=True, exist_ok=True)
+        pq.write_table(table.slice(int(p.starts[e]), n), data)
+        files.append(data)
+        for cam in lay.cameras:
+            video = root / V21_VIDEO.format(episode_chunk=0, video_key=cam.key, episode_index=e)
+            _encode(video, [n], cam, lay.fps, lay.codec)
+            files.append(video)
+    meta = root / "meta"
+    meta.mkdir(parents=True, exist_ok=True)
+    stats = [{k: _stats(p.columns(e)[k]) for k in p.numeric} for e in range(len(episodes))]
+    info = {
+        "codebase_version": "v2.1",
+        "robot_type": lay.robot_type,
+        "total_episodes": len(episodes),
+        "total_frames": int(p.starts[-1]),
+        "total_tasks": len(p.tasks),
+        "total_videos": len(episodes) * len(lay.cameras),
+        "total_chunks": 1,
+        "chunks_size": 1000,
+        "fps": lay.fps,
+        "splits": {"train": f"0:{len(episodes)}"},
+        "data_path": V21_DATA,
+        "video_path": V21_VIDEO if lay.cameras else None,
+        "features": {k: _with_video_info(k, v, lay) for k, v in lay.features.items()},
+    }
+    (meta / "info.json").write_text(json.dumps(info, indent=4) + "\n")
+    return files + [
+        meta / "info.json",
+        _jsonl(meta / "episodes.jsonl", [_episode_line(p, e) for e in range(len(episodes))]),
+        _jsonl(
+            meta / "episodes_stats.jsonl", [{"episode_index": e, "stats": s} for e, s in enumerate(stats)]
+        ),
+        _jsonl(meta / "tasks.jsonl", [{"task_index": i, "task": t} for t, i in p.tasks.items()]),
+    ]
+
+
+def _episode_line(p: _Plan, e: int) -> dict:
+    return {"episode_index": e, "tasks": [p.episodes[e].task], "length": p.lengths[e]}
+
+
+def _with_video_info(key: str, feat: dict, lay: ReplicaLayout) -> dict:
     if feat["dtype"] != "video":
         return feat
     cam = next(c for c in lay.cameras if c.key == key)
@@ -252,7 +324,7 @@ def _with_video_info(key: str, feat: dict, lay: Layout30) -> dict:
         "info": {
             "video.height": cam.height,
             "video.width": cam.width,
-            "video.codec": "av1",
+            "video.codec": lay.codec,
             "video.pix_fmt": "yuv420p",
             "video.is_depth_map": False,
             "video.fps": lay.fps,
