@@ -509,6 +509,20 @@ class FkPoseField(Strict):
     tcp: Transform | None = None
 
 
+class GripperEncoding(Strict):
+    """Another unit and range the same key may be recorded in, episode by episode."""
+
+    unit: str
+    closed: float
+    open: float
+
+    @model_validator(mode="after")
+    def _range(self) -> GripperEncoding:
+        if self.closed == self.open:
+            raise ValueError("`closed` and `open` must differ")
+        return self
+
+
 class GripperField(_FieldBase):
     """Gripper opening, normalised with the declared range and direction to 0 = closed, 1 = open."""
 
@@ -526,6 +540,13 @@ class GripperField(_FieldBase):
         description="how far past closed or open, as a fraction of the range, raw values may go before "
         "t1_gripper_range flags the frame (they are clipped to 0..1 either way); raise it for a gripper "
         "whose measured state overshoots its command, e.g. ABC-130k's 1.03 over an open of 1",
+    )
+    alternatives: list[GripperEncoding] = Field(
+        default_factory=list,
+        description="other encodings the key holds in some episodes (InternData-A1's Franka: metres in some, "
+        "0..1 in others): each episode is read in the one whose range its values fit and span best, "
+        "recorded as t1_gripper_encoding; an episode that fits several and opens less than half of each "
+        "cannot be told, and its gripper slot is masked",
     )
 
     @model_validator(mode="after")

@@ -26,6 +26,7 @@ DETECTORS = {
     "t1_frozen": "a stale stream (every channel held) or a stuck channel (held while its velocity or command moves)",
     "t1_gripper_chatter": "gripper open/close switching faster than gripper_max_switch_hz",
     "t1_gripper_range": "gripper raw values outside the declared closed..open",
+    "t1_gripper_encoding": "which of a gripper key's per-episode encodings an episode is in; masked if it cannot be told",
     "t1_twist_pose": "base twist against the base pose's motion (unit, order)",
     "t1_base_not_planar": "a planar base tilted (a misread quaternion order)",
     "t1_joint_limits": "joints outside their URDF limits (state and action)",
@@ -69,6 +70,7 @@ RETUNE = {
     "t1_delta_action": ("delta_action_ratio_max",),
     "t1_delta_direction": ("delta_direction_min_cos", "delta_direction_max_lag"),
     "t1_gripper_direction": ("gripper_direction_min_anticorrelation",),
+    "t1_gripper_encoding": ("gripper_encoding_min_coverage",),
     "t1_action_range": ("action_range_factor", "action_range_min"),
     "t1_action_scale": ("action_scale_ratio_max", "action_scale_min_span"),
     "t1_spike": ("spike_factor", "spike_min", "spike_range_fraction"),
@@ -147,6 +149,13 @@ class TierThresholds(BaseModel):
         1e-9,
         ge=0,
         description="changes smaller than this (SI units) are float noise: neither motion nor a new value",
+    )
+    gripper_encoding_min_coverage: float = Field(
+        0.5,
+        gt=0,
+        le=1,
+        description="an episode whose gripper values fit several of its key's encodings is read in the one "
+        "they span this fraction of; below it in all, its gripper slot is masked (t1_gripper_encoding)",
     )
     gripper_max_switch_hz: float = Field(
         2.0, gt=0, description="open/close switches per second over the window"

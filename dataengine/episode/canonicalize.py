@@ -37,7 +37,7 @@ from dataengine.contract.model import (
     Transform,
 )
 from dataengine.core import rotations, se3
-from dataengine.core.gripper import normalize_gripper
+from dataengine.core.gripper import normalize_gripper, pick_encoding
 from dataengine.core.kinematics import KinematicModel, resolve_urdf
 from dataengine.core.layout import Layout, canonical_layout
 from dataengine.core.temporal import apply_delay, delay_to_steps
@@ -62,6 +62,9 @@ class CanonicalEpisode:
     rotation_error: dict[str, np.ndarray] = field(default_factory=dict)  # field -> (T,) before projection
     gripper_out_of_range: dict[str, np.ndarray] = field(default_factory=dict)
     gripper_raw_range: dict[str, tuple[float, float]] = field(default_factory=dict)  # field -> raw min, max
+    # gripper field with alternatives -> (the encoding read: 0 the field's own, k its k-th alternative, None
+    # when the episode cannot be told; which encodings fit; the fraction of each range the values span)
+    gripper_encoding: dict[str, tuple[int | None, list[bool], list[float]]] = field(default_factory=dict)
     base_pose_absolute: np.ndarray | None = None  # (T, 3) x, y, yaw (unwrapped) in the odometry frame
     base_tilt: np.ndarray | None = None  # (T,) angle of the base's z axis from vertical, rad
     joint_velocity: dict[str, np.ndarray] = field(default_factory=dict)  # joints field -> (T, w) SI rates
@@ -464,14 +467,32 @@ def _canon_scalar(cx: _Canon, f: ScalarField, arr: np.ndarray, mask: np.ndarray)
     _write_segment(cx, f, _si(v, f.unit), ok, arr, mask)
 
 
+def _gripper_encoding(cx: _Canon, f: GripperField, raw: np.ndarray) -> tuple[str, float, float]:
+    """(unit, closed, open) this episode's gripper values are in: the field's own, or for a key whose
+    encoding changes between episodes the alternative its values fit and span best (recorded)."""
+    own = (f.unit, f.closed, f.open)
+    if not f.alternatives:
+        return own
+    encodings = [own] + [(a.unit, a.closed, a.open) for a in f.alternatives]
+    k, fits, cover = pick_encoding(
+        raw, [(c, o) for _, c, o in encodings], f.tolerance, cx.c.tiers.gripper_encoding_min_coverage
+    )
+    cx.ce.gripper_encoding[f.name] = (k, fits, cover)
+    return encodings[k] if k is not None else own
+
+
 def _canon_gripper(cx: _Canon, f: GripperField, arr: np.ndarray, mask: np.ndarray) -> None:
     v, ok = cx.synced(f.name)
     sl = cx.lay.slice(f.target)
     if v is None:
         _missing(cx, f, ok, mask, sl)
         return
-    scale = get_unit(f.unit).scale
-    frac, oor = normalize_gripper(_si(v[:, 0], f.unit), f.closed * scale, f.open * scale, f.tolerance)
+    unit, closed, open_ = _gripper_encoding(cx, f, np.where(ok, v[:, 0], np.nan))
+    scale = get_unit(unit).scale
+    frac, oor = normalize_gripper(_si(v[:, 0], unit), closed * scale, open_ * scale, f.tolerance)
+    told = cx.ce.gripper_encoding.get(f.name)
+    if told is not None and told[0] is None and sum(told[1]) > 1:
+        oor[:] = False  # fits several encodings but cannot be told: masked (t1_gripper_encoding), not cut
     if f.role == "action":
         frac2, ok = _action_shift(f, cx.hz, frac[:, None], ok)
         frac = frac2[:, 0]

@@ -434,6 +434,53 @@ def gripper_range(c: Contract, ce: CanonicalEpisode) -> list[Finding | None]:
     return out
 
 
+def _encoding_text(g, k: int) -> str:
+    e = g if k == 0 else g.alternatives[k - 1]  # the field's own encoding, or its k-th alternative
+    return f"{e.unit} {e.closed:g}..{e.open:g}"
+
+
+@detector("t1_gripper_encoding", tier=1, reads=("gripper_encoding_min_coverage",))
+def gripper_encoding(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Layout) -> list[Finding]:
+    """Which of a gripper key's declared encodings this episode was read in (a warning, for the record),
+    or, when its values fit several and span less than half of each, its gripper slot masked."""
+    out = []
+    for name, (k, fits, cover) in ce.gripper_encoding.items():
+        g = c.field(name)
+        lo, hi = ce.gripper_raw_range.get(name, (float("nan"), float("nan")))
+        if k is not None:
+            if k:  # the field's own encoding needs no record
+                out.append(
+                    Finding(
+                        1,
+                        "t1_gripper_encoding",
+                        f"{name}: raw values {lo:.4g}..{hi:.4g} read as its alternative {_encoding_text(g, k)} "
+                        f"(they span {cover[k]:.0%} of it) in this episode",
+                        th.gripper_encoding_min_coverage,
+                        cover[k],
+                        np.zeros(ce.num_frames, dtype=bool),
+                    )
+                )
+            continue
+        if sum(fits) < 2:
+            continue  # fits none: t1_gripper_range says so
+        told = ", ".join(_encoding_text(g, j) for j, ok in enumerate(fits) if ok)
+        d = lay.slice(g.target).start
+        out.append(
+            Finding(
+                1,
+                "t1_gripper_encoding",
+                f"{name}: raw values {lo:.4g}..{hi:.4g} fit several of its encodings ({told}) and span less than "
+                f"{th.gripper_encoding_min_coverage:.0%} of any: this episode's unit cannot be told, so its gripper "
+                "slot is masked",
+                th.gripper_encoding_min_coverage,
+                max(c_ for c_, ok in zip(cover, fits, strict=True) if ok),
+                np.zeros(ce.num_frames, dtype=bool),
+                masked=((g.role, d),),
+            )
+        )
+    return out
+
+
 TIER1 = Stage(
     "Tier 1, per frame",
     tcp_motion,
@@ -441,6 +488,7 @@ TIER1 = Stage(
     frozen_findings,  # stale streams and stuck channels, not idle ones
     gripper_chatter,
     gripper_range,
+    gripper_encoding,
 )
 
 

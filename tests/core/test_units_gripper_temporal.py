@@ -105,3 +105,19 @@ def test_se3_inverse_compose_and_tcp():
     p = se3.planar(np.array([1.0]), np.array([2.0]), np.array([np.pi / 2]))[0]
     np.testing.assert_allclose(p[:3, 3], [1, 2, 0])
     np.testing.assert_allclose(p[:2, 0], [0, 1], atol=1e-15)
+
+
+def test_pick_encoding_reads_each_episode_in_the_range_it_fits_and_spans():
+    from dataengine.core.gripper import pick_encoding
+
+    metres, unit = (0.0, 0.08), (0.0, 1.0)
+    assert pick_encoding(np.linspace(0, 0.08, 50), [metres, unit])[0] == 0  # fits both, spans all of 0.08 m
+    assert pick_encoding(np.linspace(0, 1.0, 50), [metres, unit])[0] == 1  # only 0..1 holds 1.0
+    k, fits, cover = pick_encoding(np.linspace(0, 0.03, 50), [metres, unit])
+    assert k is None and fits == [True, True] and cover[0] == pytest.approx(0.375)  # cannot be told
+    assert pick_encoding(np.linspace(0, 0.03, 50), [metres, unit], min_coverage=0.3)[0] == 0  # retuned
+    assert pick_encoding(np.array([0.0, 5.0]), [metres, unit])[:2] == (None, [False, False])  # fits none
+    assert pick_encoding(np.array([np.nan]), [metres, unit])[0] is None
+    assert (
+        pick_encoding(np.array([1.0, 0.4]), [(0.4, 1.0), unit])[0] == 0
+    )  # an inverted range, e.g. 0.4 closed

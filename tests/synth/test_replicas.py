@@ -18,11 +18,8 @@ from dataengine.synth.replicas import REPLICAS, write_replica
 LAY = canonical_layout()
 pytestmark = pytest.mark.slow  # replicas written and converted: make test-fast leaves them out
 EPISODES = 4
-SECONDS = {
-    "abc130k": 6.0,
-    "droid": 10.0,
-    "robocoin_realman": 6.0,
-}  # DROID's idle second trimmed, it still beats min_length_steps
+# seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
+SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0}
 
 
 @pytest.fixture(autouse=True)
@@ -277,3 +274,40 @@ def test_reading_the_padded_seventh_joint_as_an_rm75_is_loud(robocoin, tmp_path)
         zero = _findings(r, "t1_zero_slot")
         assert zero and "joints.6" in zero[0]["message"], _codes(r)
         assert _findings(r, "t1_fk_disagreement"), _codes(r)
+
+
+@pytest.fixture(scope="module")
+def interndata(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("interndata")
+    write_replica(tmp / "src", "interndata_franka", EPISODES, seed=4, duration_s=SECONDS["interndata_franka"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_interndata_gripper_units_are_told_per_episode(interndata):
+    """Metres in episodes 0 and 2, 0..1 in 1 (recorded as its alternative), and 3, which fits both and
+    opens 3 % of 0..1 (or 38 % of 0.08 m), masked: every other slot of it kept."""
+    _, out, rows, truth = interndata
+    for e in (0, 1, 2):
+        _assert_truth(out, rows, truth, e, ["right.joints", "right.gripper", "right.eef_pos"], atol=2e-5)
+    assert not _findings(rows[0], "t1_gripper_encoding") and not _findings(rows[2], "t1_gripper_encoding")
+    (alt, *_) = _findings(rows[1], "t1_gripper_encoding")
+    assert "read as its alternative 1 0..1" in alt["message"], alt["message"]
+    masked = _findings(rows[3], "t1_gripper_encoding")
+    assert {m["masked"][0][0] for m in masked} == {"state", "action"}, masked
+    assert "cannot be told" in masked[0]["message"] and "m 0..0.08, 1 0..1" in masked[0]["message"]
+    import ondisk
+
+    t = ondisk.episode_table(out, rows[3]["episode_index"])
+    mask = np.asarray(t.column("observation.state_mask")[0].as_py(), dtype=bool)
+    assert not mask[LAY.slice("right.gripper")].any() and mask[LAY.slice("right.joints")][:7].all()
+    _assert_truth(out, rows, truth, 3, ["right.joints", "right.eef_pos"], atol=2e-5)
+
+
+def test_an_interndata_contract_with_one_gripper_unit_is_loud(interndata, tmp_path):
+    """Without the alternative, the 0..1 episode leaves the 0..0.08 m range by far more than a tolerance."""
+    rows = _plan_rows(_edited(interndata[0], "  alternatives:\n  - unit: '1'\n    closed: 0.0\n    open: 1.0\n", ""),
+                      tmp_path / "o")  # fmt: skip
+    (f, *_) = _findings(rows[1], "t1_gripper_range")
+    assert "a likely unit or range error" in f["message"], f["message"]
+    assert not _findings(rows[0], "t1_gripper_range")

@@ -28,7 +28,7 @@ import yaml
 from dataengine.base.errors import EngineError
 from dataengine.base.paths import contracts_dir
 from dataengine.base.yamlio import dump_yaml
-from dataengine.synth.replicas import abc130k, droid, lerobot_tree, motion, robocoin
+from dataengine.synth.replicas import abc130k, droid, interndata, lerobot_tree, motion, robocoin
 
 
 @dataclass(frozen=True)
@@ -83,6 +83,17 @@ REPLICAS = {
             robocoin.layout,
             robocoin.episode,
             ("states_actions_keys", "name_key", "right_arm_first", "quat_xyzw", "seventh_joint_padding"),
+            lerobot_tree.write_v21,
+        ),
+        Replica(
+            "interndata_franka",
+            "InternData-A1 simulated Franka, LeRobot v2.1 (Panda)",
+            "InternRobotics/InternData-A1 sim/*/franka (HF card)",
+            "interndata_a1_franka_v21",
+            interndata.URDF,
+            interndata.layout,
+            interndata.episode,
+            ("gripper_units_per_episode",),
             lerobot_tree.write_v21,
         ),
     )
