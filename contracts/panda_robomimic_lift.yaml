@@ -64,9 +64,13 @@ fields:
     sync: hold
     target: right.eef
     position: {unit: m, indices: [0, 1, 2], scale: 0.05}
-    orientation: {rotation: {convention: axis_angle, unit: rad}, indices: [3, 4, 5], scale: 0.5}
+    # -0.5 in the world frame, as robosuite's OSC_POSE controller (which made robomimic's demos) was measured
+    # on the robosuite Lift fixture (contracts/robosuite_lift_panda.yaml: per-axis correlation -0.96 / -0.88
+    # / -0.99 with +0.5). Not verified on a robomimic file here: on yours, a wrong sign fails
+    # t1_delta_direction on nearly every episode and the plan is refused, so the data decides.
+    orientation: {rotation: {convention: axis_angle, unit: rad}, indices: [3, 4, 5], scale: -0.5}
     frame: {parent: world}
-    action: {type: delta, delta_reference: state}
+    action: {type: delta, delta_reference: state, rotation_delta_frame: world}
   - name: grip_cmd
     kind: gripper
     role: action
