@@ -177,8 +177,8 @@ BREAKAGES = [
     (
         "two delays",
         (
-            "action: {type: delta, delta_reference: state}",
-            "action: {type: delta, delta_reference: state, delay_steps: 1, delay_s: 0.05}",
+            "action: {type: delta, delta_reference: state, rotation_delta_frame: world}",
+            "action: {type: delta, delta_reference: state, rotation_delta_frame: world, delay_steps: 1, delay_s: 0.05}",
         ),
         "action: {type: delta, delta_reference: state, delay",
         "fields[3].action",
