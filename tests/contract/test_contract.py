@@ -180,7 +180,7 @@ BREAKAGES = [
             "action: {type: delta, delta_reference: state, rotation_delta_frame: world}",
             "action: {type: delta, delta_reference: state, rotation_delta_frame: world, delay_steps: 1, delay_s: 0.05}",
         ),
-        "action: {type: delta, delta_reference: state, delay",
+        "action: {type: delta, delta_reference: state, rotation_delta_frame: world, delay",
         "fields[3].action",
         r"not both",
     ),
