@@ -8,7 +8,7 @@ DEMO_OUT ?= build/demo
 
 export OMP_NUM_THREADS ?= 1
 
-.PHONY: demo demo-corpus test test-fast test-all lint bench install clean schema lock
+.PHONY: demo demo-corpus demo-paper-corpus test test-fast test-all lint bench install clean schema lock
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -51,6 +51,13 @@ demo-corpus: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/mmabc train --mixture $(CORPUS_OUT)/src/corpus/mixture.json --config tiny --steps 60 \
 		--lr-expert 1e-3 --lr-backbone 3e-4 --out $(CORPUS_OUT)/ckpt --force
 	@echo "corpus: $(CORPUS_OUT)/src/corpus (report: $(CORPUS_OUT)/src/corpus/report/index.html); checkpoint: $(CORPUS_OUT)/ckpt"
+
+# The replicas of the paper corpus's public sources (ABC-130k, DROID, RoboCOIN, InternData-A1 so far), each
+# converted by its shipped contract, validated, mixed and reported.
+demo-paper-corpus: $(STAMP)
+	$(BIN)/dataengine synth $(CORPUS_OUT)/paper --dataset all --episodes 3 --duration 10
+	$(BIN)/dataengine corpus build $(CORPUS_OUT)/paper/corpus.yaml
+	@echo "corpus: $(CORPUS_OUT)/paper/corpus (report: $(CORPUS_OUT)/paper/corpus/report/index.html)"
 
 # `make test` is what CI runs (.ci/run): everything, the slow kill -9 runs included. `make test-all` is the
 # same; `make test-fast` leaves the `slow` tests out, for the edit-test loop. Test files run on TEST_WORKERS

@@ -369,7 +369,7 @@ def synth(
         typer.Option(
             "--dataset",
             help="a replica of a public corpus dataset in its published layout, with its quirks (see "
-            "--list-datasets); converts with its shipped contract in contracts/corpus/",
+            "--list-datasets), converted by its shipped contract in contracts/corpus/; all: every one and a corpus",
         ),
     ] = None,
     list_datasets: Annotated[
@@ -447,7 +447,12 @@ def _list_robots() -> None:
 def _synth_dataset(
     out_dir: Path, dataset: str, episodes: int, seed: int, duration: float, force: bool
 ) -> None:
-    from dataengine.synth.replicas import write_replica
+    from dataengine.synth.replicas import REPLICAS, write_all, write_replica
+
+    if dataset == "all":
+        spec = write_all(out_dir, episodes, seed, duration)
+        print(f"wrote {len(REPLICAS)} replicas to {out_dir}; corpus {spec} (`dataengine corpus build {spec}`)")
+        return
 
     s = write_replica(out_dir, dataset, episodes, seed, duration, force)
     print(

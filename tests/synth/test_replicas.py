@@ -311,3 +311,37 @@ def test_an_interndata_contract_with_one_gripper_unit_is_loud(interndata, tmp_pa
     (f, *_) = _findings(rows[1], "t1_gripper_range")
     assert "a likely unit or range error" in f["message"], f["message"]
     assert not _findings(rows[0], "t1_gripper_range")
+
+
+def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
+    """`synth --dataset all` and `corpus build`, as `make demo-paper-corpus` runs them: each profile read
+    by its shipped contract, validated, mixed, and one row per embodiment in the report."""
+    r = _cli("synth", str(tmp_path / "p"), "--dataset", "all", "--episodes", "2", "--duration", "10")
+    assert r.returncode == 0, r.stderr
+    r = _cli("corpus", "build", str(tmp_path / "p" / "corpus.yaml"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    corpus = tmp_path / "p" / "corpus"
+    mix = json.loads((corpus / "mixture.json").read_text())
+    assert (
+        len(mix["profiles"]) == len(REPLICAS)
+        and abs(sum(p["probability"] for p in mix["profiles"]) - 1) < 1e-9
+    )
+    for name in REPLICAS:
+        report = json.loads((corpus / "validation" / f"{name}.json").read_text())
+        assert report["ok"] and report["episodes_checked"] == 2, (name, report["failures"])
+    page = (corpus / "report" / "index.html").read_text()
+    for emb in ("abc_yam_bimanual", "droid_franka", "robocoin_realman", "interndata_franka"):
+        assert emb in page.split("<h2>Embodiments</h2>")[1].split("<h2>")[0], emb
+
+
+def test_the_paper_corpus_recipe_names_shipped_contracts_and_waits_for_the_downloads():
+    """contracts/corpora/mmabc.yaml: every contract it names exists; what is missing is the data, said
+    one line per source."""
+    from dataengine.base.errors import ContractError
+    from dataengine.base.paths import contracts_dir
+    from dataengine.corpus.spec import load_corpus
+
+    with pytest.raises(ContractError) as e:
+        load_corpus(contracts_dir() / "corpora" / "mmabc.yaml")
+    lines = str(e.value).splitlines()
+    assert lines and all("no such source" in line for line in lines), lines

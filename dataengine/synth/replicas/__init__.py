@@ -161,4 +161,29 @@ def write_replica(
     return {"dataset": name, "episodes": episodes, "out": str(out), "contract": str(contract_path(name))}
 
 
-__all__ = ["REPLICAS", "Replica", "contract_path", "write_replica"]
+def write_all(out_dir: str | Path, episodes: int = 3, seed: int = 0, duration_s: float = 10.0) -> Path:
+    """Every replica under OUT/<name>/ and OUT/corpus.yaml: a corpus of the shipped contracts themselves
+    (contracts/corpus/), each reading its replica, for `dataengine corpus build` (output: OUT/corpus)."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    for name in REPLICAS:
+        write_replica(out / name, name, episodes, seed, duration_s, force=True)
+    n = len(REPLICAS)
+    doc = {
+        "name": "paper_corpus_replicas",
+        "output": "corpus",
+        "profiles": [{"contract": str(contract_path(k)), "sources": [f"{k}/source"]} for k in REPLICAS],
+        # the paper's alpha; its cap of 0.2 needs five profiles or more, so fewer share 1.5 / n each
+        "mixture": {"alpha": 0.4, "cap": 0.2 if n >= 5 else round(1.5 / n, 2)},
+        "packing": {"data_file_mb": 100, "video_file_mb": 500},
+        "executor": {"kind": "local", "workers": 2},
+    }
+    spec = out / "corpus.yaml"
+    spec.write_text(
+        "# The replicas of the paper corpus's public sources (`dataengine synth OUT --dataset all`), each read\n"
+        "# by its shipped contract in contracts/corpus/\n" + dump_yaml(doc)
+    )
+    return spec
+
+
+__all__ = ["REPLICAS", "Replica", "contract_path", "write_all", "write_replica"]

@@ -1,0 +1,22 @@
+# The paper's pretraining corpus (Section 5: 5,166 h, 12 datasets, 51 subsets, 17 embodiments), as far as
+# its sources have shipped contracts: `dataengine corpus build contracts/corpora/mmabc.yaml` once each
+# source below is downloaded under `sources`. Mixture: the paper's h^0.4 duration weighting with every
+# profile's probability capped at 0.2 (Eq. 3), which needs five profiles or more.
+#
+# Contracts so far (contracts/corpus/, each tested on a replica: `dataengine synth OUT --dataset NAME`):
+#   ABC-130k (LeRobot v3.0 port), DROID 1.0.1 (LeRobot v3.0 port), RoboCOIN (the early realman release),
+#   InternData-A1 (the simulated Franka), and MM-30 (self-collected; contracts/mm30_dual_piper.yaml).
+# Not yet: RoboCOIN's current release (one contract per platform), InternData-A1's genie1 / lift2 /
+#   split_aloha, BEHAVIOR-1K 2025 and 2026, Hy-Embodied (Lance), AgiBot World Beta and 2026 (one per archive
+#   family), RealSource World, Galaxea Open-World, HIW-500. See ../../../shared/CORPUS-SOURCES.md §13.
+name: mmabc
+output: ../../build/mmabc_corpus   # relative to this file
+profiles:
+  - {contract: ../corpus/abc130k_lerobot_v30.yaml, sources: [../../data/abc_130k_v3_train]}
+  - {contract: ../corpus/droid_lerobot_v30.yaml, sources: [../../data/droid_1.0.1]}
+  - {contract: ../corpus/robocoin_realman_v21_early.yaml, sources: [../../data/robocoin_realman]}
+  - {contract: ../corpus/interndata_a1_franka_v21.yaml, sources: [../../data/interndata_a1_franka]}
+  - {contract: ../mm30_dual_piper.yaml, sources: [../../data/mm30]}
+mixture: {alpha: 0.4, cap: 0.2}
+packing: {data_file_mb: 100, video_file_mb: 500}
+executor: {kind: ray, workers: 16}
