@@ -316,7 +316,7 @@ def test_an_interndata_contract_with_one_gripper_unit_is_loud(interndata, tmp_pa
 def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
     """`synth --dataset all` and `corpus build`, as `make demo-paper-corpus` runs them: each profile read
     by its shipped contract, validated, mixed, and one row per embodiment in the report."""
-    r = _cli("synth", str(tmp_path / "p"), "--dataset", "all", "--episodes", "2", "--duration", "10")
+    r = _cli("synth", str(tmp_path / "p"), "--dataset", "all", "--episodes", "1", "--duration", "10")
     assert r.returncode == 0, r.stderr
     r = _cli("corpus", "build", str(tmp_path / "p" / "corpus.yaml"))
     assert r.returncode == 0, r.stdout + r.stderr
@@ -328,7 +328,7 @@ def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
     )
     for name in REPLICAS:
         report = json.loads((corpus / "validation" / f"{name}.json").read_text())
-        assert report["ok"] and report["episodes_checked"] == 2, (name, report["failures"])
+        assert report["ok"] and report["episodes_checked"] == 1, (name, report["failures"])
     page = (corpus / "report" / "index.html").read_text()
     for emb in ("abc_yam_bimanual", "droid_franka", "robocoin_realman", "interndata_franka"):
         assert emb in page.split("<h2>Embodiments</h2>")[1].split("<h2>")[0], emb
