@@ -451,7 +451,9 @@ def _synth_dataset(
 
     if dataset == "all":
         spec = write_all(out_dir, episodes, seed, duration)
-        print(f"wrote {len(REPLICAS)} replicas to {out_dir}; corpus {spec} (`dataengine corpus build {spec}`)")
+        print(
+            f"wrote {len(REPLICAS)} replicas to {out_dir}; corpus {spec} (`dataengine corpus build {spec}`)"
+        )
         return
 
     s = write_replica(out_dir, dataset, episodes, seed, duration, force)

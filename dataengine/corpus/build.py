@@ -232,7 +232,13 @@ def _report(out: Path, datasets: list[Path], mixture: str | None) -> None:
     from dataengine.corpus.report import build as build_report
 
     if datasets:
-        build_report(datasets, out / "report", Path(mixture) if mixture else None)
+        checked = [out / "validation" / f"{Path(d).name}.json" for d in datasets]
+        build_report(
+            datasets,
+            out / "report",
+            Path(mixture) if mixture else None,
+            profile_validations=[f for f in checked if f.is_file()] or None,
+        )
 
 
 def status(corpus: LoadedCorpus) -> list[tuple[str, str, str]]:

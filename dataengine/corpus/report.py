@@ -291,8 +291,14 @@ def _same_datasets(file: Path, theirs: list[str], ours: list[Path]) -> None:
 
 
 def build(
-    datasets: list[Path], out: Path, mixture_file: Path | None = None, validation_file: Path | None = None
+    datasets: list[Path],
+    out: Path,
+    mixture_file: Path | None = None,
+    validation_file: Path | None = None,
+    profile_validations: list[Path] | None = None,
 ) -> Path:
+    """`validation_file`: one validator report over the datasets (`report --validation`);
+    `profile_validations`: one per dataset, as `corpus build` writes them (OUTPUT/validation/NAME.json)."""
     out = Path(out)
     profiles, rendered = [], {}
     for d in datasets:  # one profile's frame sample in memory at a time: a corpus has dozens
@@ -308,6 +314,8 @@ def build(
     if validation_file is not None:
         validation = _read_report(validation_file, "the validator report")
         _same_datasets(validation_file, validation.get("datasets", []), datasets)
+    if profile_validations:
+        validation = _merged_validations(profile_validations)
     out.mkdir(parents=True, exist_ok=True)  # only once every input has been read
     _hours_and_mixture(profiles, mixture, out)
     _episodes(profiles, out)
@@ -388,6 +396,25 @@ def _overview_html(profiles: list, mixture: dict | None) -> list[str]:
     ]
 
 
+def _merged_validations(files: list[Path]) -> dict:
+    """One verdict over per-profile validator reports: each check's counts summed, failed where any
+    profile failed it, each failure named by its profile; `profiles`: each one's own verdict."""
+    merged: dict = {"ok": True, "checks": {}, "failures": [], "profiles": []}
+    for f in files:
+        rep = _read_report(f, "a profile's validator report")
+        name = Path(f).stem
+        merged["ok"] &= bool(rep.get("ok"))
+        merged["profiles"].append((name, bool(rep.get("ok")), rep.get("episodes_checked", 0)))
+        for code, v in rep.get("checks", {}).items():
+            m = merged["checks"].setdefault(code, {"checked": 0, "failed": 0, "status": v["status"]})
+            m["checked"] += v["checked"]
+            m["failed"] += v["failed"]
+            if v["status"] == "failed" or m["status"] == "skipped":
+                m["status"] = v["status"]
+        merged["failures"] += [{**x, "where": f"{name}: {x['where']}"} for x in rep.get("failures", [])]
+    return merged
+
+
 def _validation_html(validation: dict | None) -> list[str]:
     """The validator's verdict, its checks and its first failures, or a note that none was given."""
     parts = ["<h2>Validation</h2>"]
@@ -395,6 +422,13 @@ def _validation_html(validation: dict | None) -> list[str]:
         parts.append("<p class='muted'>no validator report given (--validation report.json)</p>")
         return parts
     ok = validation.get("ok")
+    if validation.get("profiles"):  # a corpus: each profile's own verdict first
+        parts.append(
+            _table(
+                ["profile", "verdict", "episodes checked"],
+                [[n, "valid" if good else "INVALID", k] for n, good, k in validation["profiles"]],
+            )
+        )
     parts.append(
         f"<p class='{'ok' if ok else 'bad'}'>{'valid' if ok else 'INVALID'}</p>"
         + _table(

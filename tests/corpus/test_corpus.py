@@ -63,7 +63,11 @@ def test_build_gives_validated_profiles_a_mixture_a_report_and_one_manifest(buil
         assert f"{rep['episodes_checked']} episodes checked" in card
     mix = json.loads((built / "mixture.json").read_text())
     assert {q["profile"] for q in mix["profiles"]} == set(state)
-    assert (built / "report" / "index.html").is_file()
+    page = (built / "report" / "index.html").read_text()
+    validation = page.split("<h2>Validation</h2>")[1]  # each profile's own verdict, not "none given"
+    assert "no validator report given" not in validation
+    for name in state:
+        assert f"<td>{name}</td><td>valid</td><td>{state[name]['retained']}</td>" in validation, name
     t = pq.read_table(built / "manifest.parquet")
     assert t.num_rows == sum(v["episodes"] for v in state.values())
     assert {
