@@ -19,7 +19,7 @@ LAY = canonical_layout()
 pytestmark = pytest.mark.slow  # replicas written and converted: make test-fast leaves them out
 EPISODES = 4
 # seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
-SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0}
+SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
 
 
 @pytest.fixture(autouse=True)
@@ -326,11 +326,17 @@ def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
         len(mix["profiles"]) == len(REPLICAS)
         and abs(sum(p["probability"] for p in mix["profiles"]) - 1) < 1e-9
     )
-    for name in REPLICAS:
+    for name in (q["profile"] for q in mix["profiles"]):  # each contract's name
         report = json.loads((corpus / "validation" / f"{name}.json").read_text())
         assert report["ok"] and report["episodes_checked"] == 1, (name, report["failures"])
     page = (corpus / "report" / "index.html").read_text()
-    for emb in ("abc_yam_bimanual", "droid_franka", "robocoin_realman", "interndata_franka"):
+    for emb in (
+        "abc_yam_bimanual",
+        "droid_franka",
+        "robocoin_realman",
+        "interndata_franka",
+        "galaxea_r1_lite",
+    ):
         assert emb in page.split("<h2>Embodiments</h2>")[1].split("<h2>")[0], emb
 
 
@@ -345,3 +351,50 @@ def test_the_paper_corpus_recipe_names_shipped_contracts_and_waits_for_the_downl
         load_corpus(contracts_dir() / "corpora" / "mmabc.yaml")
     lines = str(e.value).splitlines()
     assert lines and all("no such source" in line for line in lines), lines
+
+
+@pytest.fixture(scope="module")
+def galaxea(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("galaxea")
+    write_replica(tmp / "src", "galaxea", 3, seed=5, duration_s=SECONDS["galaxea"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_shipped_galaxea_contract_converts_its_replica_to_the_truth(galaxea):
+    """float64 split keys at 15 fps; the state arm's first 6 of 7 values; the torso in the FK chain of both
+    TCPs; the 0..100 gripper onto 0..1; the velocities agree with the positions (t1_joint_velocity)."""
+    src, out, rows, truth = galaxea
+    schema = pq.read_schema(src / "source/data/chunk-000/episode_000000.parquet")
+    assert str(schema.field("observation.state.left_arm").type) == "fixed_size_list<element: double>[7]"
+    assert json.loads((src / "source/meta/info.json").read_text())["fps"] == 15
+    slots = [
+        "left.joints",
+        "right.joints",
+        "body.torso",
+        "left.gripper",
+        "right.gripper",
+        "left.eef_pos",
+        "right.eef_pos",
+    ]
+    for e in range(3):
+        assert not {"t1_joint_velocity", "t1_gripper_range", "t1_joint_limits"} & _codes(rows[e]), _codes(
+            rows[e]
+        )
+        _assert_truth(out, rows, truth, e, slots, atol=2e-5)
+
+
+@pytest.mark.parametrize(
+    "old, new, code",
+    [
+        (  # the velocities read one entry further on
+            "    - 0\n    - 1\n    - 2\n    - 3\n    - 4\n    - 5\n    unit: rad/s",
+            "    - 1\n    - 2\n    - 3\n    - 4\n    - 5\n    - 6\n    unit: rad/s",
+            "t1_joint_velocity",
+        ),
+        ("open: 100.0", "open: 1.0", "t1_gripper_range"),  # the gripper taken for 0..1
+    ],
+)
+def test_a_galaxea_contract_that_misreads_its_split_keys_is_loud(galaxea, tmp_path, old, new, code):
+    rows = _plan_rows(_edited(galaxea[0], old, new), tmp_path / "o")
+    assert all(_findings(r, code) for r in rows), [_codes(r) for r in rows]

@@ -28,7 +28,7 @@ import yaml
 from dataengine.base.errors import EngineError
 from dataengine.base.paths import contracts_dir
 from dataengine.base.yamlio import dump_yaml
-from dataengine.synth.replicas import abc130k, droid, interndata, lerobot_tree, motion, robocoin
+from dataengine.synth.replicas import abc130k, droid, galaxea, interndata, lerobot_tree, motion, robocoin
 
 
 @dataclass(frozen=True)
@@ -94,6 +94,17 @@ REPLICAS = {
             interndata.layout,
             interndata.episode,
             ("gripper_units_per_episode",),
+            lerobot_tree.write_v21,
+        ),
+        Replica(
+            "galaxea",
+            "Galaxea Open-World, LeRobot v2.1 (R1 Lite; the R1's URDF stands in)",
+            "OpenGalaxea/GalaxeaVLA@de4599e1 docs/dataset.md",
+            "galaxea_open_world_v21",
+            galaxea.URDF,
+            galaxea.layout,
+            galaxea.episode,
+            ("arm_state_7_of_6", "float64", "gripper_0_100"),
             lerobot_tree.write_v21,
         ),
     )
