@@ -7,6 +7,10 @@ STAMP := $(VENV)/.installed
 DEMO_OUT ?= build/demo
 
 export OMP_NUM_THREADS ?= 1
+# Python caches compiled modules (__pycache__, git-ignored). An environment that turns that off makes every
+# process compile what it imports again: torch and transformers' Qwen3-VL alone cost 9 s per process, and a
+# test run starts hundreds of processes.
+unexport PYTHONDONTWRITEBYTECODE
 
 .PHONY: demo demo-corpus demo-paper-corpus test test-fast test-all lint bench install clean schema lock
 
@@ -19,7 +23,7 @@ $(BIN)/python:
 LOCK ?= requirements.lock
 EXTRAS ?= all,dev
 # --no-compile: pip would byte-compile every module of every wheel (torch alone: 37 s of a 49 s install
-# here); Python compiles the modules actually imported on first use instead.
+# here); Python compiles the modules actually imported on first use instead, once (see above).
 $(STAMP): pyproject.toml $(LOCK) | $(BIN)/python
 	$(BIN)/pip install -q --no-compile "$(TORCH_SPEC)"
 	$(BIN)/pip install -q --no-compile -c $(LOCK) -e ".[$(EXTRAS)]"

@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 os.environ.setdefault("MKL_NUM_THREADS", "1")
+# The suite starts hundreds of Python processes (CLI runs, kill -9 resumes, training, fresh venvs). Where the
+# environment turns Python's bytecode cache off, each would compile what it imports again (torch and Qwen3-VL:
+# 9 CPU-s a process), so the cache is on for this process, its workers and their subprocesses.
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
+sys.dont_write_bytecode = False
 if "DATAENGINE_CACHE_DIR" not in os.environ:  # the source-hash cache of test runs stays out of ~/.cache
     import atexit
     import shutil
