@@ -124,6 +124,7 @@ def pytest_terminal_summary(terminalreporter):
 # listed keeps its place; a stale entry only costs balance, never a test.
 LONGEST_FIRST = (
     "tests/model/test_model_train.py",
+    "tests/model/test_model_overfit.py",
     "tests/passes/test_faults.py",
     "tests/validator/test_validator.py",
     "tests/project/test_install.py",

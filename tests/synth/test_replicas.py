@@ -20,6 +20,8 @@ pytestmark = pytest.mark.slow  # replicas written and converted: make test-fast 
 EPISODES = 4
 # seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
 SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
+DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
+SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL})
 
 
 @pytest.fixture(autouse=True)
@@ -335,6 +337,7 @@ def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
         "droid_franka",
         "robocoin_realman",
         "interndata_franka",
+        *(f"interndata_{r}" for r in DUAL),
         "galaxea_r1_lite",
     ):
         assert emb in page.split("<h2>Embodiments</h2>")[1].split("<h2>")[0], emb
@@ -398,3 +401,70 @@ def test_the_shipped_galaxea_contract_converts_its_replica_to_the_truth(galaxea)
 def test_a_galaxea_contract_that_misreads_its_split_keys_is_loud(galaxea, tmp_path, old, new, code):
     rows = _plan_rows(_edited(galaxea[0], old, new), tmp_path / "o")
     assert all(_findings(r, code) for r in rows), [_codes(r) for r in rows]
+
+
+@pytest.fixture(scope="module", params=DUAL)
+def dual(request, tmp_path_factory):
+    name = f"interndata_{request.param}"
+    tmp = tmp_path_factory.mktemp(name)
+    write_replica(tmp / "src", name, 3, seed=6, duration_s=SECONDS[name])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return request.param, tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_interndata_dual_arm_replicas_have_the_cards_keys(dual):
+    robot, src, *_ = dual
+    info = json.loads((src / "source/meta/info.json").read_text())
+    n = 7 if robot == "genie1" else 6
+    assert info["codebase_version"] == "v2.1" and info["fps"] == 30 and info["robot_type"] == robot
+    for kind in ("states", "actions"):
+        for side in ("left", "right"):
+            assert info["features"][f"{kind}.{side}_joint.position"]["shape"] == [n]
+            assert info["features"][f"{kind}.{side}_tcp_to_robot_pose"]["shape"] == [7]
+    views = [k for k, v in info["features"].items() if v["dtype"] == "video"]
+    assert views == ["images.rgb.head", "images.rgb.hand_left", "images.rgb.hand_right"]
+    first = pq.read_table(src / "source/data/chunk-000/episode_000000.parquet")
+    quat = np.asarray(first.column("states.left_tcp_to_robot_pose").to_pylist())[:, 3:]
+    np.testing.assert_allclose(np.linalg.norm(quat, axis=1), 1.0, atol=1e-6)
+
+
+def test_the_shipped_interndata_dual_arm_contracts_convert_their_replicas_to_the_truth(dual):
+    """Both arms' joints, the wxyz TCP pose agreeing with FK (genie1: through its body at 0; the two-arm
+    rigs: each in its placed base), and each robot's own gripper encoding onto 0..1."""
+    robot, _, out, rows, truth = dual
+    slots = [f"{s}.{k}" for s in ("left", "right") for k in ("joints", "gripper", "eef_pos", "eef_rot6d")]
+    for e, row in enumerate(rows):
+        assert row["status"] == "retained", row
+        assert not {"t1_fk_disagreement", "t1_gripper_range", "t1_joint_limits"} & _codes(row), (
+            robot,
+            _codes(row),
+        )
+        _assert_truth(out, rows, truth, e, slots, atol=2e-5)
+
+
+def test_an_interndata_dual_arm_contract_reading_the_quaternion_as_xyzw_fails_the_fk_check(dual, tmp_path):
+    rows = _plan_rows(_edited(dual[1], "order: wxyz", "order: xyzw"), tmp_path / "o")  # both arms
+    assert all(_findings(r, "t1_fk_disagreement") for r in rows), [_codes(r) for r in rows]
+
+
+@pytest.mark.parametrize(
+    "robot, old, new",
+    [
+        ("split_aloha", "open: 0.1", "open: 0.088"),  # lift2's 0.088 m for the Piper's 0.10 m
+        (
+            "genie1",
+            "unit: '1'\n  closed: 0.4\n  open: 1.0",
+            "unit: m\n  closed: 0.0\n  open: 0.1",
+        ),  # a Piper's
+    ],
+)
+def test_an_interndata_gripper_encoding_copied_from_another_robot_is_loud(robot, old, new, tmp_path):
+    """Another robot's encoding under the same key leaves the range by more than the tolerance. (Not every
+    swap can be: lift2's 0..0.088 m read as the Piper's 0..0.10 m stays inside it, and so does genie1's
+    0.4..1.0 read as 0..1; `dataengine audit` shows the range to check.)"""
+    name = f"interndata_{robot}"
+    write_replica(tmp_path / "src", name, 2, seed=7, duration_s=SECONDS[name])
+    rows = _plan_rows(_edited(tmp_path / "src", old, new), tmp_path / "o")
+    for r in rows:
+        (f, *_) = _findings(r, "t1_gripper_range")
+        assert "grip" in f["message"], f["message"]

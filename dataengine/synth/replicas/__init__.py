@@ -28,7 +28,16 @@ import yaml
 from dataengine.base.errors import EngineError
 from dataengine.base.paths import contracts_dir
 from dataengine.base.yamlio import dump_yaml
-from dataengine.synth.replicas import abc130k, droid, galaxea, interndata, lerobot_tree, motion, robocoin
+from dataengine.synth.replicas import (
+    abc130k,
+    droid,
+    galaxea,
+    interndata,
+    interndata_dual,
+    lerobot_tree,
+    motion,
+    robocoin,
+)
 
 
 @dataclass(frozen=True)
@@ -95,6 +104,24 @@ REPLICAS = {
             interndata.episode,
             ("gripper_units_per_episode",),
             lerobot_tree.write_v21,
+        ),
+        *(
+            Replica(
+                f"interndata_{robot}",
+                f"InternData-A1 simulated {title}, LeRobot v2.1",
+                f"InternRobotics/InternData-A1 sim/*/{robot} (HF card)",
+                f"interndata_a1_{robot}_v21",
+                interndata_dual.ROBOTS[robot].urdf,
+                interndata_dual.layout_of(robot),
+                interndata_dual.episode_of(robot),
+                ("quat_wxyz", "gripper_per_robot", "actions_mirror_states"),
+                lerobot_tree.write_v21,
+            )
+            for robot, title in (
+                ("genie1", "AgiBot Genie-1 (2x 7-DoF)"),
+                ("lift2", "ARX Lift2 (2x R5A; ARX5 X5's URDF stands in)"),
+                ("split_aloha", "split ALOHA (2x AgileX Piper)"),
+            )
         ),
         Replica(
             "galaxea",
