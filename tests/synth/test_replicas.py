@@ -21,7 +21,7 @@ EPISODES = 4
 # seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
 SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
 DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
-SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL})
+SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0)
 
 
 @pytest.fixture(autouse=True)
@@ -338,6 +338,7 @@ def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
         "robocoin_realman",
         "interndata_franka",
         *(f"interndata_{r}" for r in DUAL),
+        "behavior_r1_pro",
         "galaxea_r1_lite",
     ):
         assert emb in page.split("<h2>Embodiments</h2>")[1].split("<h2>")[0], emb
@@ -435,10 +436,7 @@ def test_the_shipped_interndata_dual_arm_contracts_convert_their_replicas_to_the
     slots = [f"{s}.{k}" for s in ("left", "right") for k in ("joints", "gripper", "eef_pos", "eef_rot6d")]
     for e, row in enumerate(rows):
         assert row["status"] == "retained", row
-        assert not {"t1_fk_disagreement", "t1_gripper_range", "t1_joint_limits"} & _codes(row), (
-            robot,
-            _codes(row),
-        )
+        assert not _codes(row), (robot, _codes(row))  # clean data: not one finding
         _assert_truth(out, rows, truth, e, slots, atol=2e-5)
 
 
@@ -447,24 +445,123 @@ def test_an_interndata_dual_arm_contract_reading_the_quaternion_as_xyzw_fails_th
     assert all(_findings(r, "t1_fk_disagreement") for r in rows), [_codes(r) for r in rows]
 
 
-@pytest.mark.parametrize(
-    "robot, old, new",
-    [
-        ("split_aloha", "open: 0.1", "open: 0.088"),  # lift2's 0.088 m for the Piper's 0.10 m
-        (
-            "genie1",
-            "unit: '1'\n  closed: 0.4\n  open: 1.0",
-            "unit: m\n  closed: 0.0\n  open: 0.1",
-        ),  # a Piper's
-    ],
-)
-def test_an_interndata_gripper_encoding_copied_from_another_robot_is_loud(robot, old, new, tmp_path):
-    """Another robot's encoding under the same key leaves the range by more than the tolerance. (Not every
-    swap can be: lift2's 0..0.088 m read as the Piper's 0..0.10 m stays inside it, and so does genie1's
-    0.4..1.0 read as 0..1; `dataengine audit` shows the range to check.)"""
-    name = f"interndata_{robot}"
-    write_replica(tmp_path / "src", name, 2, seed=7, duration_s=SECONDS[name])
-    rows = _plan_rows(_edited(tmp_path / "src", old, new), tmp_path / "o")
+# another robot's gripper encoding under the same key: (old, new, whether the numbers can show it)
+SWAPS = {
+    "split_aloha": ("open: 0.1", "open: 0.088", True),  # the Lift2's 0.088 m for the Piper's 0.10 m
+    "genie1": ("unit: '1'\n  closed: 0.4\n  open: 1.0", "unit: m\n  closed: 0.0\n  open: 0.1", True),
+    "lift2": ("open: 0.088", "open: 0.1", False),  # the Piper's 0.10 m: 0..0.088 stays inside it
+}
+
+
+def test_an_interndata_gripper_encoding_copied_from_another_robot(dual, tmp_path):
+    """Read with another robot's encoding, a gripper that leaves the range by more than the tolerance fails
+    t1_gripper_range on every episode; one that stays inside it (Lift2 read as the Piper's, as genie1's
+    0.4..1.0 would be as 0..1) cannot be seen in the numbers: `dataengine audit` shows the range to check."""
+    robot, src = dual[0], dual[1]
+    old, new, loud = SWAPS[robot]
+    rows = _plan_rows(_edited(src, old, new), tmp_path / "o")
     for r in rows:
-        (f, *_) = _findings(r, "t1_gripper_range")
-        assert "grip" in f["message"], f["message"]
+        hits = _findings(r, "t1_gripper_range")
+        assert bool(hits) == loud, (robot, _codes(r))
+        assert all("leave the declared closed" in f["message"] for f in hits), hits
+
+
+@pytest.fixture(scope="module")
+def behavior(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("behavior")
+    write_replica(tmp / "src", "behavior_2026", 3, seed=8, duration_s=SECONDS["behavior_2026"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_behavior_replica_has_the_2026_layout(behavior):
+    src = behavior[0] / "source"
+    info = json.loads((src / "meta/info.json").read_text())
+    assert info["codebase_version"] == "v3.0" and info["robot_type"] == "R1Pro" and info["fps"] == 30
+    assert info["features"]["observation.state"] == {"dtype": "float32", "shape": [61], "names": None}
+    assert info["features"]["action"] == {"dtype": "float32", "shape": [23], "names": None}
+    rows = pq.read_table(src / "data/chunk-000/file-000.parquet").slice(0, 5)
+    act = np.asarray(rows.column("action").to_pylist())
+    assert np.all(np.abs(act[:, :3]) <= 1) and np.all(np.abs(act[:, [14, 22]]) <= 1)  # normalised commands
+
+
+def test_the_shipped_behavior_contract_converts_its_replica_to_the_truth(behavior):
+    """The 61 values by index: trunk and both arms with their measured velocities (t1_joint_velocity
+    quiet), the xyzw EEF pose in the root agreeing with FK through the moving trunk, one finger's 0..0.05 m
+    onto 0..1, the base twist."""
+    _, out, rows, truth = behavior
+    slots = ["body.torso", "body.base_vel"] + [
+        f"{s}.{k}" for s in ("left", "right") for k in ("joints", "gripper", "eef_pos", "eef_rot6d")
+    ]
+    for e, row in enumerate(rows):
+        assert row["status"] == "retained", row
+        assert not _codes(row), _codes(row)  # clean data: not one finding
+        _assert_truth(out, rows, truth, e, slots, atol=2e-5)
+
+
+def test_the_behavior_base_command_is_scaled_to_metres_per_second(behavior):
+    """action[t] = the twist of state t + 1: vx, vy at 0.75 m/s per unit command, wz at 1 rad/s."""
+    import ondisk
+
+    _, out, rows, truth = behavior
+    row = rows[0]
+    a, b = row["retained_start"], row["retained_stop"]
+    act = ondisk.vectors(ondisk.episode_table(out, row["episode_index"]), "action")
+    want = np.asarray(truth["episodes"][0]["state"]["body.base_vel"])[a + 1 : b]
+    np.testing.assert_allclose(act[: len(want), LAY.slice("body.base_vel")], want, atol=2e-6)
+
+
+def test_a_behavior_contract_reading_the_quaternion_as_wxyz_fails_the_fk_check(behavior, tmp_path):
+    rows = _plan_rows(_edited(behavior[0], "order: xyzw", "order: wxyz"), tmp_path / "o")  # both arms
+    assert all(_findings(r, "t1_fk_disagreement") for r in rows), [_codes(r) for r in rows]
+
+
+def test_a_behavior_select_one_block_off_is_refused_by_contract_check(behavior):
+    """The arm's qvel block (10:17) read as its positions: two fields on the same 7 values, refused when
+    the contract is loaded, one line per overlap naming the file, the line and both fields."""
+    old = "select:\n    indices:\n    - 3\n    - 4\n    - 5\n    - 6\n    - 7\n    - 8\n    - 9\n"
+    new = "select:\n    indices:\n" + "".join(f"    - {k}\n" for k in range(10, 17))
+    p = _edited(behavior[0], old, new, 1)
+    r = _cli("contract", "check", str(p))
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stdout + r.stderr
+    assert f"{p.name}:" in r.stderr and "is also read by 'left_q'" in r.stderr, r.stderr
+    assert "a select shifted into its neighbour's columns" in r.stderr
+
+
+def test_behavior_data_from_before_the_tag_fails_the_velocity_check(behavior, tmp_path):
+    """#2325: before the v3.0 tag the trunk and arm qvel were not velocities. Planted here by writing the
+    positions into the velocity slots of a copy: every episode rejected by t1_joint_velocity, naming the
+    fields whose positions and "velocities" disagree (both arms among them)."""
+    import shutil
+
+    import pyarrow as pa
+
+    src = tmp_path / "src"
+    shutil.copytree(behavior[0], src)
+    f = src / "source/data/chunk-000/file-000.parquet"
+    t = pq.read_table(f)
+    st = np.asarray(t.column("observation.state").to_pylist(), dtype=np.float32)
+    st[:, 57:61] = st[:, 53:57]  # trunk
+    st[:, 10:17] = st[:, 3:10]  # left arm
+    st[:, 35:42] = st[:, 28:35]  # right arm
+    col = pa.FixedSizeListArray.from_arrays(pa.array(st.ravel()), 61)
+    pq.write_table(t.set_column(t.column_names.index("observation.state"), "observation.state", col), f)
+    rows = _plan_rows(src / "contract.yaml", tmp_path / "o")
+    seen = set()
+    for r in rows:
+        names = {m["message"].split(" positions travel")[0] for m in _findings(r, "t1_joint_velocity")}
+        assert r["reason"] == "t1_joint_velocity" and names <= {"trunk", "left_q", "right_q"}, (names, r)
+        seen |= names
+    assert {"left_q", "right_q"} <= seen, seen
+
+
+def test_the_2025_state_layout_on_2026_data_is_one_clear_error(behavior, tmp_path):
+    """The 2025 release's 256-value indices (arm_left_qpos 158:165) on a 61-value state: every episode
+    rejected, naming the field and the width, and nothing written."""
+    old = "    - 3\n    - 4\n    - 5\n    - 6\n    - 7\n    - 8\n    - 9\n"
+    new = "".join(f"    - {k}\n" for k in range(158, 165))
+    rows = _plan_rows(_edited(behavior[0], old, new, 1), tmp_path / "o")
+    for r in rows:
+        assert r["status"] == "rejected", r
+        msg = " ".join(f["message"] for f in json.loads(r["findings"]))
+        assert "left_q" in msg and "61" in msg, msg

@@ -30,6 +30,7 @@ from dataengine.base.paths import contracts_dir
 from dataengine.base.yamlio import dump_yaml
 from dataengine.synth.replicas import (
     abc130k,
+    behavior,
     droid,
     galaxea,
     interndata,
@@ -122,6 +123,22 @@ REPLICAS = {
                 ("lift2", "ARX Lift2 (2x R5A; ARX5 X5's URDF stands in)"),
                 ("split_aloha", "split ALOHA (2x AgileX Piper)"),
             )
+        ),
+        Replica(
+            "behavior_2026",
+            "BEHAVIOR-1K 2026 challenge demos, LeRobot v3.0 (Galaxea R1 Pro in OmniGibson)",
+            "behavior-1k/2026-challenge-demos@4f50b44796641a4d526a19d9aeadc8aa51e2f2c2 (tag v3.0)",
+            "behavior_1k_2026_v30",
+            behavior.URDF,
+            behavior.layout,
+            behavior.episode,
+            (
+                "state_by_index",
+                "base_action_normalised",
+                "gripper_action_minus1_plus1",
+                "eef_in_root_xyzw",
+                "velocities_valid_at_the_tag",
+            ),
         ),
         Replica(
             "galaxea",
