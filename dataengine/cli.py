@@ -757,6 +757,22 @@ def write_cmd(
         f"wrote {r.written} episode(s), {r.skipped} already done; {r.episodes} episodes, "
         f"{r.frames} frames in {r.files} data and video file(s) in {out_dir}"
     )
+    _refuse_emptied(out_dir, r, allow_empty)
+
+
+def _refuse_emptied(out_dir: Path, r, allow_empty: bool) -> None:
+    """Pass 2 rejected every episode pass 1 kept (each source failed where pass 1 does not look, e.g. its
+    video): as much a mistake as an empty plan, so exit 1 the same way, after the manifest recorded why."""
+    if r.episodes or allow_empty or not r.unreadable:
+        return
+    from dataengine.base.errors import NothingRetained
+    from dataengine.dataset import format as fmt
+
+    raise NothingRetained(
+        f"{out_dir}: no episode retained: pass 2 rejected all {len(r.unreadable)} (the first: "
+        f"{r.unreadable[0][:300]}); every reason is in {out_dir / fmt.MANIFEST}; pass --allow-empty to "
+        "accept an empty dataset"
+    )
 
 
 def _planned(out_dir: Path) -> dict:
@@ -789,7 +805,7 @@ def _planned(out_dir: Path) -> dict:
 
 def _print_unreadable(r) -> None:
     for message in r.unreadable:
-        out.print(f"[red]rejected in pass 2 (t0_unreadable):[/] {escape(message)}", highlight=False)
+        out.print(f"[red]rejected in pass 2:[/] {escape(message)}", highlight=False)  # the manifest: its code
 
 
 @app.command()
@@ -818,6 +834,7 @@ def convert(
         f"wrote {r.written} episode(s), {r.skipped} already done; {r.frames} frames in {r.files} data and "
         f"video file(s) in {out_dir}"
     )
+    _refuse_emptied(out_dir, r, allow_empty)
 
 
 @app.command()

@@ -237,10 +237,24 @@ class SourceSpec(Strict):
         return self
 
 
+class CameraCrop(Strict):
+    """A region of the recorded frame, in pixels: e.g. the left image of a side-by-side stereo pair."""
+
+    x: int = Field(ge=0, description="left edge")
+    y: int = Field(ge=0, description="top edge")
+    width: int = Field(gt=0, multiple_of=2, description="even: the written video is 4:2:0")
+    height: int = Field(gt=0, multiple_of=2, description="even: the written video is 4:2:0")
+
+
 class CameraSpec(Strict):
     view: Literal["primary", "wrist_left", "wrist_right"]
     stream: str = Field(description="topic, HDF5 key or LeRobot video key")
     encoding: Literal["jpeg", "png", "raw", "video"] = "jpeg"
+    crop: CameraCrop | None = Field(
+        None,
+        description="write only this region of each frame (a packed stereo pair's left half); the view is "
+        "then encoded again, never stream-copied",
+    )
     timestamp: StampSource = "header"
     max_age_s: float | None = Field(
         None, gt=0, description="as-of staleness limit; default: tier stale_max_age_s"

@@ -19,6 +19,7 @@ ACTION_CHUNK = 64  # the model's action horizon (paper, Section 4)
 DETECTORS = {
     "t0_camera_black": "a black or flat camera frame (pass 2, decoded pixels)",
     "t0_camera_frozen": "a camera whose pictures stay alike while the robot moves (pass 2)",
+    "t0_camera_stereo_pair": "a view that is a side-by-side stereo pair without a `crop` (pass 2)",
     "t1_eef_speed": "TCP speed above eef_speed_max_mps",
     "t1_workspace": "TCP outside the workspace box",
     "t1_fk_disagreement": "a recorded TCP pose against FK of the recorded joints",

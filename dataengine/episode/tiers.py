@@ -1101,7 +1101,13 @@ TIER3 = Stage("Tier 3, motion", motionless, too_short_after_trim, mostly_still, 
 # judged elsewhere, listed with the others (`dataengine contract detectors`)
 ELSEWHERE = Stage(
     "elsewhere",
-    declared("t0_camera_black", "t0_camera_frozen", tier=0, where="dataengine/passes/episode_writer.py"),
+    declared(
+        "t0_camera_black",
+        "t0_camera_frozen",
+        "t0_camera_stereo_pair",
+        tier=0,
+        where="dataengine/passes/episode_writer.py",
+    ),
     declared(
         "t0_engine_error",
         tier=0,

@@ -164,6 +164,10 @@ BLACK_LEVEL = 20  # 8-bit: a frame no brighter than this shows nothing
 FLAT_STD = 1.0
 FROZEN_FRAMES = 30  # pictures alike this long while the robot moves: a frozen camera
 FROZEN_DIFF = 0.25  # mean absolute change of a 16x16 grey thumbnail
+STEREO_MIN_ASPECT = 1.9  # a frame this much wider than high may be a pair (a single 16:9 is 1.78)
+STEREO_MAX_SHIFT = 0.125  # of a half's width: the disparities searched
+STEREO_MAX_RATIO = 0.35  # best left-right difference / the left image's own variation: below, one scene twice
+STEREO_PROBES = 5  # frames of the episode compared
 
 
 def _moving(ce, a: int, b: int) -> np.ndarray:
@@ -241,42 +245,104 @@ def _stage(unit: EpisodeUnit) -> DoneRecord:
             f"{ref.source}: episode {ref.episode_id}: pass 2 decides {d.status} {d.retained}, the "
             f"manifest says {p.retained[0]}..{p.retained[1]}; the source changed, plan again"
         )
-    fps = c.source.control_hz
-    a, b = p.retained
     folder = staged_dir(p.uid)
     parts = []
     data_rel = f"{folder}/data.parquet"
-    write_parquet([rows_table(o.canonical, o.synced, p, fps)], out / data_rel)
+    write_parquet([rows_table(o.canonical, o.synced, p, c.source.control_hz)], out / data_rel)
     parts.append(StagedPart("data", data_rel, sha256_file(out / data_rel), (out / data_rel).stat().st_size))
     for cam in c.cameras:
-        m = o.synced.cameras.get(cam.view)
-        im = o.raw.images.get(cam.stream)
-        if m is None or im is None:
-            continue
-        pos = m.index[a:b]
-        if (pos < 0).any():
-            raise OutputError(
-                f"{ref.source}: episode {ref.episode_id}: camera {cam.view} has no frame for "
-                f"{int((pos < 0).sum())} retained steps"
-            )
-        key = fmt.view_key(cam.view)
-        rel = f"{folder}/{key}.mp4"
-        what = f"camera {cam.view}"
-        forced = key in unit.encode
-        copyable = _reading(what, out, stream_copy, im, pos, fps, out / rel, forced)
-        if copyable is None or forced:
-            frames, pix = _reading(what, out, decode_frames, im, pos)
-            problem = camera_problem(frames, _moving(o.canonical, a, b))
-            if (
-                problem is not None and problem[0] not in c.tiers.disable
-            ):  # what video.black/frozen would fail
-                raise SourceReadError(
-                    f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
-                )
-            encode_video(out / rel, frames, pix, fps, unit.encoder_threads)
-        copied = copyable is not None and not forced
-        size = (out / rel).stat().st_size
-        parts.append(StagedPart(key, rel, sha256_file(out / rel), size, copied, copyable))
+        part = _stage_camera(unit, c, o, cam, folder)
+        if part is not None:
+            parts.append(part)
     record = DoneRecord.of(p, parts)
     write_done(out, record)  # last: its presence means every file above is complete
     return record
+
+
+def _cropped(cam, frames: list[np.ndarray]) -> list[np.ndarray]:
+    """The contract's region of each frame; one that leaves the frame is the source's error, not a guess."""
+    r = cam.crop
+    h, w = frames[0].shape[:2] if frames else (0, 0)
+    if frames and (r.x + r.width > w or r.y + r.height > h):
+        raise SourceReadError(
+            f"camera {cam.view} ({cam.stream}): crop x {r.x}..{r.x + r.width}, y {r.y}..{r.y + r.height} "
+            f"leaves its {w} x {h} frames: check cameras[].crop"
+        )
+    return [f[r.y : r.y + r.height, r.x : r.x + r.width] for f in frames]
+
+
+def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | None:
+    """One view of the episode: stream-copied where that is exact (and no crop is asked for), decoded,
+    checked for black and frozen frames and encoded otherwise."""
+    out, fps = Path(unit.out), c.source.control_hz
+    a, b = unit.placement.retained
+    m, im = o.synced.cameras.get(cam.view), o.raw.images.get(cam.stream)
+    if m is None or im is None:
+        return None
+    pos = m.index[a:b]
+    if (pos < 0).any():
+        raise OutputError(
+            f"{unit.ref.source}: episode {unit.ref.episode_id}: camera {cam.view} has no frame for "
+            f"{int((pos < 0).sum())} retained steps"
+        )
+    key = fmt.view_key(cam.view)
+    rel = f"{folder}/{key}.mp4"
+    what = f"camera {cam.view}"
+    forced = key in unit.encode or cam.crop is not None
+    copyable = None if cam.crop else _reading(what, out, stream_copy, im, pos, fps, out / rel, forced)
+    frames = None
+    if copyable is None or forced:
+        frames, pix = _reading(what, out, decode_frames, im, pos)
+        if cam.crop is not None:
+            frames = _cropped(cam, frames)
+        problem = camera_problem(frames, _moving(o.canonical, a, b))
+        if problem is not None and problem[0] not in c.tiers.disable:  # what video.black/frozen would fail
+            raise SourceReadError(
+                f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
+            )
+        encode_video(out / rel, frames, pix, fps, unit.encoder_threads)
+    if cam.crop is None and "t0_camera_stereo_pair" not in c.tiers.disable:
+        probe = frames or _reading(what, out, decode_frames, im, pos[:1])[0]  # a copy: one frame's shape
+        if not frames and probe and probe[0].shape[1] >= STEREO_MIN_ASPECT * probe[0].shape[0]:
+            probe = _reading(what, out, decode_frames, im, pos[:: max(1, len(pos) // STEREO_PROBES)])[0]
+        why = stereo_pair(probe)
+        if why is not None:
+            code = "t0_camera_stereo_pair"
+            raise SourceReadError(f"camera {cam.view} ({cam.stream}): {why} ({how_to_tune(code)})", code)
+    copied = copyable is not None and not forced
+    size = (out / rel).stat().st_size
+    return StagedPart(key, rel, sha256_file(out / rel), size, copied, copyable)
+
+
+def stereo_pair(frames: list[np.ndarray]) -> str | None:
+    """A side-by-side stereo pair written as one view (HIW-500's head camera): at least 1.9 times as wide as
+    high, and its right half is its left half shifted by some disparity, within 0.35 of the picture's own
+    variation, on the median of 5 frames. Judged against each frame's own contrast, so a dim or a busy
+    scene is neither; a flat frame is left to t0_camera_black."""
+    h, w = frames[0].shape[:2] if frames else (0, 0)
+    if not frames or w < STEREO_MIN_ASPECT * h:
+        return None
+    ratios = []
+    for k in np.linspace(0, len(frames) - 1, min(STEREO_PROBES, len(frames))).astype(int):
+        f = frames[k]
+        g = (f.mean(axis=2) if f.ndim == 3 else f).astype(np.float32)[::4, ::4]
+        half = g.shape[1] // 2
+        left, right = g[:, :half], g[:, half : 2 * half]
+        spread = float(np.abs(left - left.mean()).mean())
+        if spread < 2.0:
+            continue
+        shifts = range(0, max(1, int(half * STEREO_MAX_SHIFT)) + 1)
+        best = min(
+            min(
+                np.abs(left[:, d:] - right[:, : half - d]).mean(),
+                np.abs(left[:, : half - d] - right[:, d:]).mean(),
+            )
+            for d in shifts
+        )
+        ratios.append(best / spread)
+    if not ratios or float(np.median(ratios)) >= STEREO_MAX_RATIO:
+        return None
+    return (
+        f"its {w} x {h} frames are two views of one scene side by side (left-right difference "
+        f"{float(np.median(ratios)):.2f} of the picture's own variation): keep one with cameras[].crop"
+    )

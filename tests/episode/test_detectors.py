@@ -37,7 +37,7 @@ def test_every_switchable_code_is_a_detector_of_the_contract_and_the_reverse():
 
 def test_the_camera_checks_are_declared_as_judged_in_pass_2():
     (cams,) = [d for d in tiers.ELSEWHERE.detectors if "t0_camera_black" in d.codes]
-    assert cams.codes == ("t0_camera_black", "t0_camera_frozen")
+    assert cams.codes == ("t0_camera_black", "t0_camera_frozen", "t0_camera_stereo_pair")
     assert cams.judge is None and cams.where == "dataengine/passes/episode_writer.py"
     assert (REPO / cams.where).is_file()
     source = (REPO / cams.where).read_text()

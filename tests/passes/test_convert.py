@@ -520,7 +520,7 @@ def test_a_source_video_unreadable_in_pass_2_rejects_that_episode_only(tmp_path)
     out = tmp_path / "o"
     r = _cli("convert", str(src / "contract.yaml"), "-o", str(out), "--workers", "1")
     assert r.returncode == 0, r.stderr
-    assert "rejected in pass 2 (t0_unreadable)" in r.stdout and victim.name in r.stdout.replace("\n", "")
+    assert "rejected in pass 2: " in r.stdout and victim.name in r.stdout.replace("\n", "")
     rows = pq.read_table(out / "meta" / "manifest.parquet").to_pylist()
     bad = [x for x in rows if x["reason"] == "t0_unreadable"]
     assert len(bad) == 1 and bad[0]["status"] == "rejected" and "found in pass 2" in bad[0]["findings"]

@@ -21,7 +21,7 @@ EPISODES = 4
 # seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
 SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
 DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
-SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0)
+SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
 
 
 @pytest.fixture(autouse=True)
@@ -339,6 +339,7 @@ def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
         "interndata_franka",
         *(f"interndata_{r}" for r in DUAL),
         "behavior_r1_pro",
+        "hiw500_g1",
         "galaxea_r1_lite",
     ):
         assert emb in page.split("<h2>Embodiments</h2>")[1].split("<h2>")[0], emb
@@ -565,3 +566,92 @@ def test_the_2025_state_layout_on_2026_data_is_one_clear_error(behavior, tmp_pat
         assert r["status"] == "rejected", r
         msg = " ".join(f["message"] for f in json.loads(r["findings"]))
         assert "left_q" in msg and "61" in msg, msg
+
+
+@pytest.fixture(scope="module")
+def hiw(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("hiw500")
+    write_replica(tmp / "src", "hiw500", 2, seed=9, duration_s=SECONDS["hiw500"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_hiw500_replica_has_the_published_layout(hiw):
+    src = hiw[0] / "source"
+    info = json.loads((src / "meta/info.json").read_text())
+    assert info["robot_type"] == "unitree_g1" and info["codebase_version"] == "v3.0"
+    names = info["features"]["observation.state"]["names"]
+    assert len(names) == 29 and names[21] == "kLeftWristyaw.q" and names[-1] == "kRightWristYaw.q"
+    assert info["features"]["action"]["names"][:3] == ["pivot_vx", "pivot_vy", "pivot_vyaw"]
+    assert info["features"]["language_events"]["dtype"] == "language"
+    head = info["features"]["observation.images.head"]["shape"]
+    assert head[1] == 2 * info["features"]["observation.images.left_wrist"]["shape"][1]  # the packed pair
+    events = pq.read_table(src / "data/chunk-000/file-000.parquet").column("language_events").to_pylist()
+    assert events[0] == "subtask 0" and events[1] == ""
+
+
+def test_the_shipped_hiw500_contract_converts_its_replica_to_the_truth(hiw):
+    """Waist and arms by the released names (the typo included), both wrists by FK from the pelvis, the
+    next frame's joints as the action; the one finding is the last frame, which has no next state."""
+    import ondisk
+
+    _, out, rows, truth = hiw
+    slots = ["body.torso"] + [
+        f"{s}.{k}" for s in ("left", "right") for k in ("joints", "eef_pos", "eef_rot6d")
+    ]
+    for e, row in enumerate(rows):
+        assert row["status"] == "retained" and _codes(row) <= {"t2_unsynced"}, (row, _codes(row))
+        n = len(truth["episodes"][e]["state"]["left.joints"])
+        assert (row["retained_start"], row["retained_stop"]) == (0, n - 1)
+        _assert_truth(out, rows, truth, e, slots, atol=2e-5)
+        act = ondisk.vectors(ondisk.episode_table(out, row["episode_index"]), "action")
+        want = np.asarray(truth["episodes"][e]["state"]["left.joints"])[1:n]
+        np.testing.assert_allclose(act[:, LAY.slice("left.joints")], want, atol=2e-5)
+
+
+def test_the_hiw500_primary_view_is_the_left_image_of_the_pair(hiw):
+    """The crop keeps the left half: each written frame is nearer the left image than the right one."""
+    import ondisk
+
+    from dataengine.synth.pattern import render_frame
+
+    out = hiw[1]
+    info = json.loads((out / "meta/info.json").read_text())
+    h, w = info["features"]["observation.images.primary"]["shape"][:2]
+    assert (h, w) == (120, 160)
+    frames, _ = ondisk.episode_frames(out, 0, "primary")
+    for k in (0, 50, 150):
+        got = frames[k].to_ndarray(format="bgr24").astype(float)
+        left = np.abs(got - render_frame(k, w, h, "primary")).mean()
+        right = np.abs(got - render_frame(k, w, h, "aux")).mean()
+        assert left < 8 and right > 4 * left, (k, left, right)
+
+
+@pytest.mark.parametrize(
+    "old, new, message",
+    [
+        ("kLeftWristyaw.q", "kLeftWristYaw.q", "name(s) kLeftWristYaw.q not in its feature names"),
+        (
+            "  crop:\n    x: 0\n",
+            "  crop:\n    x: 200\n",
+            "crop x 200..360, y 0..120 leaves its 320 x 120 frames",
+        ),
+        (  # no crop: the packed pair itself as the primary view
+            "  crop:\n    x: 0\n    y: 0\n    width: 160\n    height: 120\n",
+            "",
+            "its 320 x 120 frames are two views of one scene side by side",
+        ),
+    ],
+)
+def test_a_hiw500_contract_that_misses_a_quirk_rejects_every_episode_saying_why(
+    hiw, tmp_path, old, new, message
+):
+    """The typo "corrected", a crop off the frame, or no crop (t0_camera_stereo_pair): every episode
+    rejected with one message naming the field (or camera) and what to check; `convert` exits 1."""
+    p = _edited(hiw[0], old, new, 1)
+    r = _cli("convert", str(p), "-o", str(tmp_path / "o"), "--workers", "1")
+    assert r.returncode == 1 and "no episode retained" in r.stderr and "Traceback" not in r.stderr, r.stderr
+    rows = pq.read_table(tmp_path / "o/meta/manifest.parquet").to_pylist()
+    for row in rows:
+        assert row["status"] == "rejected", row
+        assert any(message in f["message"] for f in json.loads(row["findings"])), row["findings"]

@@ -33,6 +33,7 @@ from dataengine.synth.replicas import (
     behavior,
     droid,
     galaxea,
+    hiw500,
     interndata,
     interndata_dual,
     lerobot_tree,
@@ -52,6 +53,8 @@ class Replica:
     episode: Callable[[int, int, float, int], tuple]
     quirks: tuple[str, ...]
     writer: Callable = lerobot_tree.write_v30  # the on-disk layout: LeRobot v3.0 or v2.1
+    # what the replica's local contract changes beyond its paths (e.g. a crop for its smaller cameras)
+    adapt: Callable[[dict], str] | None = None
 
 
 REPLICAS = {
@@ -141,6 +144,17 @@ REPLICAS = {
             ),
         ),
         Replica(
+            "hiw500",
+            "HIW-500, LeRobot v3.0 (Unitree G1 29-DoF)",
+            "BitRobot/HIW-500-LeRobot (meta/info.json, HF card)",
+            "hiw500_lerobot_v30",
+            hiw500.URDF,
+            hiw500.layout,
+            hiw500.episode,
+            ("packed_stereo_head", "joint_name_typo", "wbc_action", "language_dtype"),
+            adapt=hiw500.adapt_contract,
+        ),
+        Replica(
             "galaxea",
             "Galaxea Open-World, LeRobot v2.1 (R1 Lite; the R1's URDF stands in)",
             "OpenGalaxea/GalaxeaVLA@de4599e1 docs/dataset.md",
@@ -174,6 +188,8 @@ def _local_contract(r: Replica) -> str:
     doc["source"]["files"] = ["source"]
     doc["source"]["robot"]["urdf"] = "robot.urdf"
     head = f"# Replica of {r.title}: contracts/corpus/{r.contract}.yaml, source and URDF pointed here\n"
+    if r.adapt is not None:
+        head += f"# and {r.adapt(doc)}\n"
     return head + dump_yaml(doc)
 
 
@@ -216,9 +232,18 @@ def write_replica(
     return {"dataset": name, "episodes": episodes, "out": str(out), "contract": str(contract_path(name))}
 
 
+def _profile(name: str) -> dict:
+    """The shipped contract reading the replica; the replica's own where it adapts more than paths (HIW-500's
+    crop, for its quarter-size head camera)."""
+    if REPLICAS[name].adapt is not None:
+        return {"contract": f"{name}/contract.yaml"}
+    return {"contract": str(contract_path(name)), "sources": [f"{name}/source"]}
+
+
 def write_all(out_dir: str | Path, episodes: int = 3, seed: int = 0, duration_s: float = 10.0) -> Path:
     """Every replica under OUT/<name>/ and OUT/corpus.yaml: a corpus of the shipped contracts themselves
-    (contracts/corpus/), each reading its replica, for `dataengine corpus build` (output: OUT/corpus)."""
+    (contracts/corpus/), each reading its replica (or the replica's adapted copy, see `_profile`), for
+    `dataengine corpus build` (output: OUT/corpus)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     for name in REPLICAS:
@@ -227,7 +252,7 @@ def write_all(out_dir: str | Path, episodes: int = 3, seed: int = 0, duration_s:
     doc = {
         "name": "paper_corpus_replicas",
         "output": "corpus",
-        "profiles": [{"contract": str(contract_path(k)), "sources": [f"{k}/source"]} for k in REPLICAS],
+        "profiles": [_profile(k) for k in REPLICAS],
         # the paper's alpha; its cap of 0.2 needs five profiles or more, so fewer share 1.5 / n each
         "mixture": {"alpha": 0.4, "cap": 0.2 if n >= 5 else round(1.5 / n, 2)},
         "packing": {"data_file_mb": 100, "video_file_mb": 500},

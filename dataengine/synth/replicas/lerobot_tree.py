@@ -36,6 +36,7 @@ DATA_PATH = "data/chunk-{chunk_index:03d}/file-{file_index:03d}.parquet"
 VIDEO_PATH = "videos/{video_key}/chunk-{chunk_index:03d}/file-{file_index:03d}.mp4"
 AV1 = {"crf": "30", "preset": "12", "svtav1-params": "lp=1"}  # one thread: the bytes repeat run to run
 GOP = 2
+TEXT = ("string", "language")  # `language`: LeRobot's newer per-frame text dtype (HIW-500's subtask events)
 
 
 @dataclass
@@ -44,6 +45,7 @@ class Camera:
     width: int
     height: int
     view: str = "primary"  # the tint render_frame gives it
+    packed_stereo: bool = False  # a stereo pair side by side (HIW-500's head): the right image shifted
 
 
 @dataclass
@@ -76,7 +78,7 @@ def _column(name: str, feat: dict, values: list):
     import pyarrow as pa
 
     dtype = feat["dtype"]
-    if dtype == "string":
+    if dtype in TEXT:
         return pa.array([v for ep in values for v in ep], pa.string())
     flat = np.concatenate(values)
     if dtype == "bool":
@@ -89,7 +91,7 @@ def _column(name: str, feat: dict, values: list):
 
 def _rows(ep: ReplicaEpisode, name: str, feat: dict):
     v = ep.columns[name]
-    if feat["dtype"] == "string":
+    if feat["dtype"] in TEXT:
         return [v] * ep.frames if isinstance(v, str) else list(v)
     return np.asarray(v)
 
@@ -103,6 +105,14 @@ def _stats(x: np.ndarray) -> dict:
         "std": x.std(0).tolist(),
         "count": [len(x)],
     }
+
+
+def _frame(k: int, cam: Camera) -> np.ndarray:
+    if not cam.packed_stereo:
+        return render_frame(k, cam.width, cam.height, cam.view)
+    left = render_frame(k, cam.width // 2, cam.height, cam.view)
+    right = np.roll(left, -max(2, cam.width // 50), axis=1)  # the same scene, a disparity to the left
+    return np.concatenate([left, right], axis=1)
 
 
 H264 = {"crf": "18", "preset": "veryfast", "threads": "1", "x264-params": "bframes=0"}
@@ -119,7 +129,7 @@ def _encode(path: Path, lengths: list[int], cam: Camera, fps: int, codec: str = 
         s.options = dict(AV1 if codec == "av1" else H264)
         for n in lengths:
             for k in range(n):
-                img = render_frame(k, cam.width, cam.height, cam.view)
+                img = _frame(k, cam)
                 for p in s.encode(av.VideoFrame.from_ndarray(img, format="bgr24")):
                     c.mux(p)
         for p in s.encode():
@@ -149,7 +159,7 @@ class _Plan:
 
     @property
     def numeric(self) -> list[str]:
-        return [k for k, v in self.data_features.items() if v["dtype"] != "string"]
+        return [k for k, v in self.data_features.items() if v["dtype"] not in TEXT]
 
     def columns(self, e: int) -> dict[str, np.ndarray]:
         """Episode e's numeric columns, LeRobot's own included (for its statistics)."""
