@@ -12,6 +12,8 @@ channel at a time:
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from dataengine.contract.model import Contract, JointsField
@@ -210,7 +212,8 @@ def action_scale(c: Contract, ce: CanonicalEpisode, th: TierThresholds, lay: Lay
         if not dims:
             continue
         s, a = ce.state[:, dims], ce.action[:, dims]
-        with np.errstate(invalid="ignore"):
+        with warnings.catch_warnings():  # an all-NaN column (a field that read nothing) is not judged
+            warnings.simplefilter("ignore", RuntimeWarning)
             ss = np.nanmax(s, axis=0) - np.nanmin(s, axis=0)
             sa = np.nanmax(a, axis=0) - np.nanmin(a, axis=0)
         judged = np.isfinite(ss) & np.isfinite(sa) & (np.maximum(ss, sa) >= least) & (np.minimum(ss, sa) > 0)
