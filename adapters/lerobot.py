@@ -87,6 +87,15 @@ def feature_names(feature: dict) -> list[str] | None:
     return [str(n) for n in names] if isinstance(names, list) else None
 
 
+def frame_shape(root: Path, key: str) -> tuple[int, int] | None:
+    """(height, width) that info.json declares for a video feature, or None when it declares none."""
+    try:
+        shape = _info(root)["features"][key].get("shape") or []
+    except (AdapterError, KeyError, AttributeError):
+        return None
+    return (int(shape[0]), int(shape[1])) if len(shape) >= 2 else None
+
+
 def video_keys(info: dict) -> list[str]:
     return [k for k, v in info.get("features", {}).items() if v.get("dtype") == "video"]
 

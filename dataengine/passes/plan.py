@@ -166,6 +166,7 @@ def plan(
         raise EngineError(str(listing.problems[0]))
     if not follow_symlinks:
         _refuse_links_outside(listing)
+    _refuse_crops_off_the_frame(lc, listing)
     notes = fk_notes(lc)  # contract-wide, so said once here rather than per episode
     hashes, source_sha = _hash_sources(lc, listing, sources, executor, workers, notes)
     if on_listed:
@@ -194,6 +195,24 @@ def plan(
             + "\n",
         )
     return s
+
+
+def _refuse_crops_off_the_frame(lc: LoadedContract, listing) -> None:
+    """A camera crop that leaves the frame, refused before anything is written where the frame size is
+    declared (a LeRobot dataset's info.json); other sources find it when pass 2 decodes the frames."""
+    crops = [(k, cam) for k, cam in enumerate(lc.contract.cameras) if cam.crop is not None]
+    if not crops or lc.contract.source.format != "lerobot":
+        return
+    from adapters.lerobot import frame_shape
+
+    for root in sorted({Path(ref.source) for ref in listing.refs}):
+        for k, cam in crops:
+            shape, r = frame_shape(root, cam.stream), cam.crop
+            if shape is not None and (r.x + r.width > shape[1] or r.y + r.height > shape[0]):
+                raise EngineError(
+                    f"{lc.path}: cameras[{k}].crop x {r.x}..{r.x + r.width}, y {r.y}..{r.y + r.height} leaves "
+                    f"{cam.stream}'s {shape[1]} x {shape[0]} frames (as the LeRobot dataset {root} declares them)"
+                )
 
 
 def _refuse_links_outside(listing) -> None:

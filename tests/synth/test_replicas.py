@@ -631,11 +631,6 @@ def test_the_hiw500_primary_view_is_the_left_image_of_the_pair(hiw):
     "old, new, message",
     [
         ("kLeftWristyaw.q", "kLeftWristYaw.q", "name(s) kLeftWristYaw.q not in its feature names"),
-        (
-            "  crop:\n    x: 0\n",
-            "  crop:\n    x: 200\n",
-            "crop x 200..360, y 0..120 leaves its 320 x 120 frames",
-        ),
         (  # no crop: the packed pair itself as the primary view
             "  crop:\n    x: 0\n    y: 0\n    width: 160\n    height: 120\n",
             "",
@@ -646,8 +641,8 @@ def test_the_hiw500_primary_view_is_the_left_image_of_the_pair(hiw):
 def test_a_hiw500_contract_that_misses_a_quirk_rejects_every_episode_saying_why(
     hiw, tmp_path, old, new, message
 ):
-    """The typo "corrected", a crop off the frame, or no crop (t0_camera_stereo_pair): every episode
-    rejected with one message naming the field (or camera) and what to check; `convert` exits 1."""
+    """The typo "corrected", or no crop (t0_camera_stereo_pair): every episode rejected with one message
+    naming the field (or camera) and what to check; `convert` exits 1."""
     p = _edited(hiw[0], old, new, 1)
     r = _cli("convert", str(p), "-o", str(tmp_path / "o"), "--workers", "1")
     assert r.returncode == 1 and "no episode retained" in r.stderr and "Traceback" not in r.stderr, r.stderr
@@ -655,3 +650,35 @@ def test_a_hiw500_contract_that_misses_a_quirk_rejects_every_episode_saying_why(
     for row in rows:
         assert row["status"] == "rejected", row
         assert any(message in f["message"] for f in json.loads(row["findings"])), row["findings"]
+
+
+def test_a_hiw500_crop_off_the_frame_is_refused_before_anything_is_written(hiw, tmp_path):
+    """The shipped crop (the published 640 x 480 half) on the replica's quarter-size head: info.json gives
+    the frame size, so the plan refuses it in one line, exit 2, nothing written."""
+    from dataengine.synth.replicas import contract_path
+
+    r = _cli("convert", str(contract_path("hiw500")), str(hiw[0] / "source"), "-o", str(tmp_path / "o"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert "cameras[0].crop x 0..640, y 0..480 leaves observation.images.head's 320 x 120 frames" in line, (
+        line
+    )
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_crop_off_the_frame_where_no_size_is_declared_rejects_each_episode_in_pass_2(hiw, tmp_path):
+    """Without a declared shape (here info.json's removed from a copy) the plan cannot tell; pass 2 decodes
+    the frames and rejects each episode naming the camera and the crop."""
+    import shutil
+
+    src = tmp_path / "src"
+    shutil.copytree(hiw[0], src)
+    info = json.loads((src / "source/meta/info.json").read_text())
+    info["features"]["observation.images.head"].pop("shape")
+    (src / "source/meta/info.json").write_text(json.dumps(info))
+    p = _edited(src, "  crop:\n    x: 0\n", "  crop:\n    x: 200\n", 1)
+    r = _cli("convert", str(p), "-o", str(tmp_path / "o"), "--workers", "1")
+    assert r.returncode == 1 and "no episode retained" in r.stderr, r.stdout + r.stderr
+    for row in pq.read_table(tmp_path / "o/meta/manifest.parquet").to_pylist():
+        assert row["status"] == "rejected" and row["reason"] == "t0_unreadable", row
+        assert "crop x 200..360, y 0..120 leaves its 320 x 120 frames" in row["findings"]
