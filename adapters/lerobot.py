@@ -78,13 +78,57 @@ def _tasks(root: Path, info: dict) -> dict[int, str]:
 
 def feature_names(feature: dict) -> list[str] | None:
     """A feature's per-value names: LeRobot writes them as a list, a list of lists or {"motors": [...]};
-    the early RoboCOIN release spells the key `name`."""
+    the early RoboCOIN release spells the key `name`. A feature with `field_descriptions` (AgiBot World
+    2026: named blocks whose positions change from archive to archive) is named by them instead, value k
+    of block `state/end/position` as `state/end/position[k]`, so a contract reads each archive's own map.
+    Raises ValueError on a map that does not fit the feature."""
+    if isinstance(feature.get("field_descriptions"), dict):
+        return described_names(feature["field_descriptions"], (feature.get("shape") or [None])[0])
     names = feature.get("names", feature.get("name"))
     if isinstance(names, dict):
         names = next(iter(names.values()), None)
     if names and isinstance(names[0], list):
         names = names[0]
     return [str(n) for n in names] if isinstance(names, list) else None
+
+
+def described_names(blocks: dict, width: int | None) -> list[str]:
+    """Per-value names from `field_descriptions` ({block: {dimensions, indices, description}}). `indices`
+    lists the block's positions, or gives them as a half-open [start, end] pair (both spellings are in
+    third-party readers of the release); a zero-width block names nothing. Every position is named once."""
+    size = int(width) if width else 0
+    named: dict[int, str] = {}
+    for block, d in blocks.items():
+        dims = int(d.get("dimensions", len(d.get("indices") or [])))
+        pos = _block_positions(block, d.get("indices"), dims)
+        size = max(size, max(pos, default=-1) + 1) if not width else size
+        for k, i in enumerate(pos):
+            if not 0 <= i < size:
+                raise ValueError(
+                    f"field_descriptions {block!r}: index {i} is outside the feature's {size} values"
+                )
+            if i in named:
+                raise ValueError(
+                    f"field_descriptions {block!r} and {named[i].rsplit('[', 1)[0]!r} both claim value {i}"
+                )
+            named[i] = f"{block}[{k}]"
+    return [named.get(i, f"[{i}]") for i in range(size)]
+
+
+def _block_positions(block: str, idx, dims: int) -> list[int]:
+    if dims == 0:
+        return []
+    if isinstance(idx, str) and ":" in idx:  # "2:8"
+        a, b = (int(x) for x in idx.split(":"))
+        idx = [a, b]
+    if not isinstance(idx, list) or not all(isinstance(i, int) for i in idx):
+        raise ValueError(f"field_descriptions {block!r}: indices {idx!r} are not a list of integers")
+    consecutive = all(b == a + 1 for a, b in zip(idx, idx[1:], strict=False))
+    if len(idx) == dims and (consecutive or not (len(idx) == 2 and idx[1] - idx[0] == dims)):
+        return list(idx)
+    if len(idx) == 2 and idx[1] - idx[0] == dims:  # half-open [start, end]
+        return list(range(idx[0], idx[1]))
+    raise ValueError(f"field_descriptions {block!r}: indices {idx} do not give its {dims} dimensions")
 
 
 def frame_shape(root: Path, key: str) -> tuple[int, int] | None:
@@ -369,7 +413,11 @@ def read(ref: EpisodeRef, requests: list[StreamRequest], opts: ReadOptions) -> R
             continue
         col = table.column(req.stream)
         vals = np.array(col.to_pylist(), dtype=np.float64)
-        flat = feature_names(features.get(req.stream, {}))
+        try:
+            flat = feature_names(features.get(req.stream, {}))
+        except ValueError as e:
+            ep.error(req.stream, "bad_shape", f"{root / 'meta' / 'info.json'}: features.{req.stream}: {e}")
+            continue
         s = RawStream(req.stream, f"parquet:{col.type}", t, t)
         for fr in req.fields:
             v = select(ep, req.stream, vals, fr, flat)
@@ -437,7 +485,7 @@ def audit(root: Path, progress=None) -> dict:
                 "name": k,
                 "type": v.get("dtype"),
                 "shape": v.get("shape"),
-                "names": v.get("names", v.get("name")),
+                "names": _audit_names(v),
                 "info": v.get("info"),
             }
         )
@@ -481,6 +529,15 @@ def audit(root: Path, progress=None) -> dict:
         "video_path": moved,
         "notes": notes,
     }
+
+
+def _audit_names(feature: dict):
+    if "field_descriptions" not in feature:
+        return feature.get("names", feature.get("name"))
+    try:
+        return feature_names(feature)
+    except ValueError as e:
+        return [f"(field_descriptions unreadable: {e})"]
 
 
 def suggested_video_path(root: Path, info: dict, rows: list[dict]) -> str | None:

@@ -599,9 +599,12 @@ def _print_summary(s: dict) -> None:
     for col in ("episode", "status", "reason", "retained frames"):
         t.add_column(col)
     shown = s["episodes_detail"][:EPISODES_SHOWN]  # a corpus-sized plan is the manifest's to list, not ours
+    # sources that each number their episodes from 0 (AgiBot World 2026's shards): name the source too
+    keys = [e["episode"] for e in shown]
+    several = len(set(keys)) < len(keys)
     for e in shown:
         t.add_row(
-            e["episode"],
+            f"{Path(e['source']).name}/{e['episode']}" if several and e.get("source") else e["episode"],
             e["status"],
             e["reason"] or "",
             f"{e['retained'][0]}-{e['retained'][1]}" if e["status"] == "retained" else "",

@@ -405,5 +405,21 @@ def semantic_findings(c: Contract, layout: Layout, base_dir: Path) -> list[Findi
     out.extend(_shared_value_checks(c))
     out.extend(_reference_checks(c))
     out.extend(_control_checks(c))
+    out.extend(_base_checks(c))
     out.extend(_urdf_checks(c, base_dir))
     return out
+
+
+def _base_checks(c: Contract) -> Iterator[Finding]:
+    """A twist with one linear value is a differential base's forward speed (vy is 0 by construction): on
+    any other base the sideways speed would be invented."""
+    for i, f in enumerate(c.fields):
+        if not isinstance(f, BaseVelocityField):
+            continue
+        sel = f.linear.indices or f.linear.names
+        if sel is not None and len(sel) == 1 and c.source.robot.base != "differential":
+            yield (
+                ("fields", i, "linear"),
+                f"one linear value is a differential base's forward speed, but source.robot.base is "
+                f"{c.source.robot.base!r}: select vx and vy, or set base: differential",
+            )

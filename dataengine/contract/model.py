@@ -246,6 +246,13 @@ class CameraCrop(Strict):
     height: int = Field(gt=0, multiple_of=2, description="even: the written video is 4:2:0")
 
 
+class CameraSize(Strict):
+    """The size every frame of a view is scaled to, in pixels (after any crop)."""
+
+    width: int = Field(gt=0, multiple_of=2, description="even: the written video is 4:2:0")
+    height: int = Field(gt=0, multiple_of=2, description="even: the written video is 4:2:0")
+
+
 class CameraSpec(Strict):
     view: Literal["primary", "wrist_left", "wrist_right"]
     stream: str = Field(description="topic, HDF5 key or LeRobot video key")
@@ -254,6 +261,12 @@ class CameraSpec(Strict):
         None,
         description="write only this region of each frame (a packed stereo pair's left half); the view is "
         "then encoded again, never stream-copied",
+    )
+    size: CameraSize | None = Field(
+        None,
+        description="scale every frame to this size, for a view recorded at several sizes across a "
+        "profile's sources (AgiBot World 2026's archives): one dataset holds one size per view. Episodes "
+        "already at this size (and without a crop) are still stream-copied",
     )
     timestamp: StampSource = "header"
     max_age_s: float | None = Field(
@@ -359,6 +372,18 @@ class JointVelocity(Strict):
         min_length=1,
         description="array entries, in slot order; default: the positions' `select` (JointState names)",
     )
+    names: list[str] | None = Field(
+        None,
+        min_length=1,
+        description="entries by the dataset's own per-value names, in slot order (a LeRobot feature's "
+        "`names` or `field_descriptions`), when they differ from the positions'",
+    )
+
+    @model_validator(mode="after")
+    def _one(self) -> JointVelocity:
+        if self.names is not None and self.indices is not None:
+            raise ValueError("select velocities by `names` or by `indices`, not both")
+        return self
 
 
 class Calibration(Strict):
@@ -428,9 +453,11 @@ class JointsField(_FieldBase):
             return self
         if self.role != "state":
             raise ValueError("`velocity:` applies to state joints only")
-        if v.indices is not None and len(v.indices) != self.width:
-            raise ValueError(f"velocity.indices has {len(v.indices)} entries for {self.width} joints")
-        if v.indices is None and self.select.names is None:
+        for key in ("indices", "names"):
+            sel = getattr(v, key)
+            if sel is not None and len(sel) != self.width:
+                raise ValueError(f"velocity.{key} has {len(sel)} entries for {self.width} joints")
+        if v.indices is None and v.names is None and self.select.names is None:
             raise ValueError("velocity needs `indices` when the positions are selected by index")
         return self
 
@@ -577,7 +604,10 @@ class BaseVelocityField(_FieldBase):
 
     kind: Literal["base_velocity"]
     target: Literal["body.base_vel"] = "body.base_vel"
-    linear: ValuePath = Field(description="path to the linear velocity; x and y are used")
+    linear: ValuePath = Field(
+        description="path to the linear velocity; x and y are used (one value: a differential base's "
+        "forward speed, vy = 0)"
+    )
     angular: ValuePath = Field(description="path to the angular velocity; z is used")
     frame: Literal["base", "odom"] = Field(
         "base", description="frame the twist is expressed in; odom twists are rotated by the base yaw"

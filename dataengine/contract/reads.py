@@ -50,7 +50,10 @@ def value_reads(c: Contract) -> list[ValueRead]:
             out.append(ValueRead(f.name, f.name, f.role, f.stream, f.path, names, idx, loc + ("select",)))
             v = getattr(f, "velocity", None)
             if v is not None:  # the same joints' rates, by index or by the positions' names
-                vn, vi = (None, tuple(v.indices)) if v.indices else (names, idx)
+                if v.indices or v.names:
+                    vn, vi = (tuple(v.names) if v.names else None), (tuple(v.indices) if v.indices else None)
+                else:
+                    vn, vi = names, idx
                 out.append(
                     ValueRead(
                         f"{f.name}.velocity", f.name, f.role, v.stream or f.stream, v.path, vn, vi,

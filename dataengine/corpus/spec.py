@@ -4,7 +4,9 @@ one output root. A strict pydantic model like contracts, with its JSON Schema in
 
 from __future__ import annotations
 
+import glob
 import json
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -14,6 +16,7 @@ from pydantic import BaseModel, ConfigDict, Field
 from dataengine.base.errors import ContractError, Issue
 
 SCHEMA_ID = "https://mmabc.dev/schemas/corpus-v1.json"
+_GLOB = re.compile(r"[*?[]")
 
 
 class _Strict(BaseModel):
@@ -23,7 +26,8 @@ class _Strict(BaseModel):
 class ProfileSpec(_Strict):
     contract: str = Field(description="frame contract, relative to the corpus file")
     sources: list[str] | None = Field(
-        None, description="source files (default: the contract's `source.files`)"
+        None,
+        description="source files or globs, relative to the corpus file (default: the contract's `source.files`)",
     )
 
 
@@ -71,7 +75,16 @@ class LoadedCorpus:
         return (self.base_dir / p.contract).resolve()
 
     def sources(self, p: ProfileSpec) -> list[Path] | None:
-        return [(self.base_dir / s).resolve() for s in p.sources] if p.sources else None
+        """The profile's sources, globs expanded in sorted order (AgiBot World 2026's shards); a glob that
+        matches nothing stays as written, so it is reported as a missing source."""
+        if not p.sources:
+            return None
+        out: list[Path] = []
+        for s in p.sources:
+            full = self.base_dir / s
+            hits = sorted(Path(h).resolve() for h in glob.glob(str(full))) if _GLOB.search(s) else []
+            out.extend(h for h in hits or [full.resolve()] if h not in out)
+        return out
 
 
 def load_corpus(path: str | Path) -> LoadedCorpus:

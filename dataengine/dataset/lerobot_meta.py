@@ -11,7 +11,7 @@ from pathlib import Path
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from dataengine.base.atomic import sha256_file, write_bytes, write_text
+from dataengine.base.atomic import OutputError, sha256_file, write_bytes, write_text
 from dataengine.core.kinematics import resolve_urdf
 from dataengine.core.layout import canonical_layout
 from dataengine.dataset import format as fmt
@@ -99,8 +99,15 @@ def _video_features(out: Path, plan: PackPlan, copied: set[str]) -> dict[str, di
         if f.key == "data":
             continue
         s = probe(out / f.rel)
-        v = videos.setdefault(f.key, {"shape": [s.height, s.width, 3], "files": {}})
+        v = videos.setdefault(f.key, {"shape": [s.height, s.width, 3], "files": {}, "first": f.rel})
+        if v["shape"][:2] != [s.height, s.width]:  # packed apart by format, but one feature has one shape
+            raise OutputError(
+                f"{out / f.rel}: {s.width} x {s.height} frames, but {v['first']} of the same view has "
+                f"{v['shape'][1]} x {v['shape'][0]}: set the view's cameras[].size in the contract"
+            )
         v["files"][f.rel] = fmt.file_facts(s.codec, s.pix_fmt, f.rel in copied)
+    for v in videos.values():
+        del v["first"]
     return videos
 
 

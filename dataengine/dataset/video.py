@@ -246,13 +246,19 @@ def concat(parts: list[tuple[Path, int]], fps: float, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
         with av.open(str(tmp), "w", format="mp4") as dst:
-            out = None
+            out, first = None, None
             before = 0
             for file, frames in parts:
                 with av.open(str(file)) as src:
                     s = src.streams.video[0]
+                    size = (s.codec_context.width, s.codec_context.height)
                     if out is None:
-                        out = dst.add_stream_from_template(s, opaque=True)
+                        out, first = dst.add_stream_from_template(s, opaque=True), (size, file)
+                    elif size != first[0]:  # one stream, one size: a remux would hide the other's
+                        raise OutputError(
+                            f"{file}: {size[0]} x {size[1]} frames, but {first[1]} in the same packed file "
+                            f"has {first[0][0]} x {first[0][1]}: set the view's cameras[].size in the contract"
+                        )
                     shift = _offset(before, fps, s.time_base)
                     n = 0
                     for p in src.demux(s):

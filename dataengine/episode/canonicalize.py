@@ -590,9 +590,9 @@ def _canon_base_velocity(cx: _Canon, f: BaseVelocityField, arr: np.ndarray, mask
         return
     mask[sl] = True
     ok = ok_l & ok_a
-    v = np.c_[
-        _si(lin[:, :2], f.linear.unit, f.linear.scale), _si(ang[:, -1:], f.angular.unit, f.angular.scale)
-    ]
+    # one linear value: a differential base's forward speed, whose sideways speed is 0 by construction
+    xy = lin[:, :2] if lin.shape[1] >= 2 else np.c_[lin[:, :1], np.zeros(len(lin))]
+    v = np.c_[_si(xy, f.linear.unit, f.linear.scale), _si(ang[:, -1:], f.angular.unit, f.angular.scale)]
     if f.frame == "odom":
         v, yaw_ok = _odom_twist_in_base(cx, f, v)
         ok &= yaw_ok

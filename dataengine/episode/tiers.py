@@ -906,7 +906,7 @@ def decide(
     dec = Decision("retained", None, findings, (a, b), (a, b), masked=masked)
     short = SEGMENTING.first(Evidence(c, th, lay, ce=ce, segment=(a, b)))
     if short is not None:
-        return _rejected(dec, short)
+        return _rejected(dec, _with_main_cause(short, flagged, len(bad)))
     return judge_segment(c, ce, th, lay, dec)
 
 
@@ -923,6 +923,16 @@ def segment_too_short(th: TierThresholds, segment: tuple[int, int]) -> Finding |
 
 
 SEGMENTING = Stage("segmenting", segment_too_short)
+
+
+def _with_main_cause(short: Finding, flagged: list[Finding], frames: int) -> Finding:
+    """A too-short segment names the frame-level finding that cut the most frames (a wrong quaternion order
+    flags every frame of t1_fk_disagreement): the reason a summary prints should lead to the fix."""
+    cut = [(int(f.frames.sum()), f.code) for f in flagged if f.frames is not None and f.frames.any()]
+    if not cut:
+        return short
+    n, code = max(cut)
+    return replace(short, message=f"{short.message}: {code} flags {n} of {frames} frames")
 
 
 def _rejected(dec: Decision, why: Finding) -> Decision:

@@ -224,6 +224,7 @@ class PlanSummary:
             self.detail.append(
                 {
                     "episode": r["episode_key"],
+                    "source": r.get("source"),
                     "status": r["status"],
                     "reason": r["reason"],
                     "retained": [r["retained_start"], r["retained_stop"]],

@@ -20,7 +20,7 @@ from dataengine.contract.thresholds import how_to_tune
 from dataengine.core.layout import canonical_layout
 from dataengine.dataset import format as fmt
 from dataengine.dataset.resume import DoneRecord, StagedPart, staged_dir, write_done
-from dataengine.dataset.video import decode_frames, encode_video, stream_copy
+from dataengine.dataset.video import decode_frames, encode_video, probe, stream_copy
 from dataengine.episode.canonicalize import rebase
 from dataengine.episode.pipeline import process
 
@@ -271,6 +271,39 @@ def _cropped(cam, frames: list[np.ndarray]) -> list[np.ndarray]:
     return [f[r.y : r.y + r.height, r.x : r.x + r.width] for f in frames]
 
 
+def _needs_scaling(cam, im) -> bool:
+    """Whether the view must be scaled to `cameras[].size`: a video already at that size is not (and stays
+    copyable); frames of another kind, or a file that cannot be probed, are decoded and scaled anyway."""
+    if cam.size is None:
+        return False
+    ref = im.frames[0] if im.frames else None
+    if ref is None or ref.encoding != "video" or not ref.file:
+        return True
+    try:
+        s = probe(Path(ref.file))
+    except Exception:  # noqa: BLE001 - the decode below reports an unreadable file with its name
+        return True
+    return (s.width, s.height) != (cam.size.width, cam.size.height)
+
+
+def _scaled(cam, frames: list[np.ndarray]) -> list[np.ndarray]:
+    """Every frame at the contract's size (area interpolation: the common case is a smaller size). A slower
+    camera's repeated frame stays one array, as the encoder expects."""
+    import cv2
+
+    w, h = cam.size.width, cam.size.height
+    done: dict[int, np.ndarray] = {}
+    out = []
+    for f in frames:
+        if f.shape[1] == w and f.shape[0] == h:
+            out.append(f)
+            continue
+        if id(f) not in done:
+            done[id(f)] = cv2.resize(f, (w, h), interpolation=cv2.INTER_AREA)
+        out.append(done[id(f)])
+    return out
+
+
 def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | None:
     """One view of the episode: stream-copied where that is exact (and no crop is asked for), decoded,
     checked for black and frozen frames and encoded otherwise."""
@@ -288,13 +321,16 @@ def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | Non
     key = fmt.view_key(cam.view)
     rel = f"{folder}/{key}.mp4"
     what = f"camera {cam.view}"
-    forced = key in unit.encode or cam.crop is not None
-    copyable = None if cam.crop else _reading(what, out, stream_copy, im, pos, fps, out / rel, forced)
+    reshaped = cam.crop is not None or _needs_scaling(cam, im)
+    forced = key in unit.encode or reshaped
+    copyable = None if reshaped else _reading(what, out, stream_copy, im, pos, fps, out / rel, forced)
     frames = None
     if copyable is None or forced:
         frames, pix = _reading(what, out, decode_frames, im, pos)
         if cam.crop is not None:
             frames = _cropped(cam, frames)
+        if cam.size is not None:
+            frames = _scaled(cam, frames)
         problem = camera_problem(frames, _moving(o.canonical, a, b))
         if problem is not None and problem[0] not in c.tiers.disable:  # what video.black/frozen would fail
             raise SourceReadError(

@@ -167,6 +167,7 @@ def plan(
     if not follow_symlinks:
         _refuse_links_outside(listing)
     _refuse_crops_off_the_frame(lc, listing)
+    _refuse_mixed_frame_sizes(lc, listing)
     notes = fk_notes(lc)  # contract-wide, so said once here rather than per episode
     hashes, source_sha = _hash_sources(lc, listing, sources, executor, workers, notes)
     if on_listed:
@@ -213,6 +214,32 @@ def _refuse_crops_off_the_frame(lc: LoadedContract, listing) -> None:
                     f"{lc.path}: cameras[{k}].crop x {r.x}..{r.x + r.width}, y {r.y}..{r.y + r.height} leaves "
                     f"{cam.stream}'s {shape[1]} x {shape[0]} frames (as the LeRobot dataset {root} declares them)"
                 )
+
+
+def _refuse_mixed_frame_sizes(lc: LoadedContract, listing) -> None:
+    """A view whose LeRobot sources declare different frame sizes (AgiBot World 2026's archives), refused
+    before anything is written unless the contract scales it (`cameras[].size`) or crops it to one size:
+    one dataset holds one size per view. Other sources meet the same rule when pass 2 packs the view."""
+    if lc.contract.source.format != "lerobot":
+        return
+    from adapters.lerobot import frame_shape
+
+    roots = sorted({Path(ref.source) for ref in listing.refs})
+    for k, cam in enumerate(lc.contract.cameras):
+        if cam.size is not None or cam.crop is not None:
+            continue
+        seen: dict[tuple[int, int], Path] = {}
+        for root in roots:
+            shape = frame_shape(root, cam.stream)
+            if shape is not None:
+                seen.setdefault(shape, root)
+        if len(seen) > 1:
+            (a, ra), (b, rb) = list(seen.items())[:2]
+            raise EngineError(
+                f"{lc.path}: cameras[{k}] ({cam.stream}) is {a[1]} x {a[0]} in {ra} but {b[1]} x {b[0]} in {rb}, "
+                f"and one dataset holds one size per view: set cameras[{k}].size, e.g. "
+                f"{{width: {a[1]}, height: {a[0]}}}, to scale every episode to it"
+            )
 
 
 def _refuse_links_outside(listing) -> None:

@@ -21,7 +21,9 @@ EPISODES = 4
 # seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
 SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
 DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
-SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
+SECONDS.update(
+    {f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0, agibot_2026=4.0, realsource=4.0
+)
 
 
 @pytest.fixture(autouse=True)
@@ -682,3 +684,217 @@ def test_a_crop_off_the_frame_where_no_size_is_declared_rejects_each_episode_in_
     for row in pq.read_table(tmp_path / "o/meta/manifest.parquet").to_pylist():
         assert row["status"] == "rejected" and row["reason"] == "t0_unreadable", row
         assert "crop x 200..360, y 0..120 leaves its 320 x 120 frames" in row["findings"]
+
+
+@pytest.fixture(scope="module")
+def agibot(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("agibot")
+    write_replica(tmp / "src", "agibot_2026", EPISODES, seed=7, duration_s=SECONDS["agibot_2026"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def _yaml_edited(src: Path, tmp_path: Path, edit, sources: str) -> Path:
+    """The replica's contract edited as a document (`edit(doc)`), reading `src/sources` from anywhere."""
+    import yaml
+
+    doc = yaml.safe_load((src / "contract.yaml").read_text())
+    doc["source"]["files"] = [str(src / sources)]
+    if doc["source"]["robot"].get("urdf"):
+        doc["source"]["robot"]["urdf"] = str(src / "robot.urdf")
+    edit(doc)
+    p = tmp_path / "edited.yaml"
+    p.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return p
+
+
+def _names_to_indices(dataset: Path):
+    """An edit that turns every selection by name into the positions those names have in `dataset`."""
+    from adapters.lerobot import feature_names
+
+    info = json.loads((dataset / "meta/info.json").read_text())
+    at = {
+        s: {n: k for k, n in enumerate(feature_names(info["features"][s]))}
+        for s in ("observation.state", "action")
+    }
+
+    def by_index(node, stream=None):
+        if isinstance(node, dict):
+            stream = node.get("stream", stream)
+            names = node.get("names")
+            if isinstance(names, list) and stream in at and all(n in at[stream] for n in names):
+                node["indices"] = [at[stream][n] for n in node.pop("names")]
+            for v in node.values():
+                by_index(v, stream)
+        elif isinstance(node, list):
+            for v in node:
+                by_index(v, stream)
+
+    return by_index
+
+
+def test_the_agibot_2026_replica_is_two_shards_with_their_own_index_maps(agibot):
+    shards = [agibot[0] / "source/task_1001" / s for s in ("0_1", "2_3")]
+    infos = [json.loads((s / "meta/info.json").read_text()) for s in shards]
+    maps = [i["features"]["observation.state"]["field_descriptions"] for i in infos]
+    for i in infos:
+        assert i["codebase_version"] == "v2.1" and i["robot_type"] == "g2a" and i["total_episodes"] == 2
+        assert i["features"]["observation.state"]["shape"] == [159] and i["features"]["action"]["shape"] == [
+            40
+        ]
+        assert i["features"]["observation.state"]["names"] is None
+    assert (
+        maps[0]["state/joint/position"]["indices"][0] == 30
+        and maps[1]["state/joint/position"]["indices"][0] == 16
+    )
+    assert maps[0]["state/end/wrench"]["dimensions"] == 0
+    hands = [i["features"]["observation.images.hand_left"]["shape"] for i in infos]
+    assert hands == [[132, 160, 3], [264, 320, 3]]  # the second shard's hands at twice the size
+
+
+def test_the_shipped_agibot_2026_contract_reads_each_shards_map_to_the_truth(agibot):
+    """Every slot of every episode from both shards, the grippers 0 = open .. -0.91 = closed normalised,
+    the base's forward speed and yaw rate; one size per view, the second shard's hands scaled (encoded),
+    the first's copied."""
+    import ondisk
+
+    _, out, rows, truth = agibot
+    assert [(Path(r["source"]).name, r["episode_key"], r["status"]) for r in rows] == [
+        (s, f"episode_{k:06d}", "retained") for s in ("0_1", "2_3") for k in (0, 1)
+    ]
+    for e, row in enumerate(rows):
+        a, b = row["retained_start"], row["retained_stop"]
+        table = ondisk.episode_table(out, row["episode_index"])
+        for slot, want in truth["episodes"][e]["state"].items():
+            got = ondisk.vectors(table, "action" if slot.startswith("action:") else "observation.state")
+            want = np.asarray(want, dtype=np.float64)[a:b].reshape(b - a, -1)
+            got = got[:, LAY.slice(slot.split(":")[-1])][:, : want.shape[1]]
+            np.testing.assert_allclose(got, want, atol=1e-5, err_msg=f"episode {e} {slot}")
+    info = json.loads((out / "meta/info.json").read_text())
+    wrist = info["features"]["observation.images.wrist_left"]
+    assert wrist["shape"] == [132, 160, 3]
+    files = sorted(wrist["info"]["video.files"].items())
+    assert [f.get("video.copied", False) for _, f in files] == [True, False], files
+
+
+def test_an_agibot_2026_contract_with_one_shards_indices_is_loud_on_the_other(agibot, tmp_path):
+    """Fixed positions taken from the first shard's map read the second shard's velocities as positions:
+    the first shard's episodes pass, the second's are rejected by the joint checks (which of them fires
+    first depends on the motion: the velocities' integral, the targets' range, or whose joint they follow)."""
+    by_index = _names_to_indices(agibot[0] / "source/task_1001/0_1")
+    rows = _plan_rows(_yaml_edited(agibot[0], tmp_path, by_index, "source/task_*/*_*"), tmp_path / "o")
+    assert [r["status"] for r in rows] == ["retained", "retained", "rejected", "rejected"]
+    joint_checks = {"t1_joint_velocity", "t1_action_range", "t1_joint_target_swap"}
+    for r in rows[2:]:
+        assert r["reason"] in joint_checks and "select" in json.loads(r["findings"])[0]["message"], r
+
+
+def test_an_agibot_2026_contract_with_betas_gripper_encoding_is_loud(agibot, tmp_path):
+    def betas(doc):
+        for f in doc["fields"]:
+            if f["kind"] == "gripper":
+                f["closed"], f["open"] = (
+                    0.0,
+                    1.0,
+                )  # AgiBot World Beta's action: 0 = open .. 1 = closed, here reversed too
+
+    rows = _plan_rows(_yaml_edited(agibot[0], tmp_path, betas, "source/task_*/*_*"), tmp_path / "o")
+    for r in rows:  # the out-of-range frames are cut, and what is left of a 4 s episode is too short
+        assert r["status"] == "rejected" and r["reason"] in ("t1_gripper_range", "seg_too_short"), r
+        assert (
+            "raw values -0.91..-0 leave the declared closed 0 / open 1"
+            in _findings(r, "t1_gripper_range")[0]["message"]
+        )
+
+
+def test_an_agibot_2026_contract_without_camera_sizes_is_refused_at_plan(agibot, tmp_path):
+    """The shards' hand cameras differ in size: without `cameras[].size` the plan refuses in one line,
+    naming both shards and the fix, before anything is written."""
+
+    def no_size(doc):
+        for cam in doc["cameras"]:
+            cam.pop("size")
+
+    p = _yaml_edited(agibot[0], tmp_path, no_size, "source/task_*/*_*")
+    r = _cli("convert", str(p), "-o", str(tmp_path / "o"))
+    assert r.returncode == 2 and "Traceback" not in r.stderr, r.stderr
+    (line,) = r.stderr.strip().splitlines()
+    assert (
+        "cameras[1] (observation.images.hand_left) is 160 x 132 in" in line and "0_1 but 320 x 264 in" in line
+    )
+    assert "set cameras[1].size, e.g. {width: 160, height: 132}" in line
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.fixture(scope="module")
+def realsource(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("realsource")
+    write_replica(tmp / "src", "realsource", EPISODES, seed=8, duration_s=SECONDS["realsource"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_realsource_replica_has_a_57_and_a_71_value_copy(realsource):
+    tasks = ("Arrange_the_flowers", "Fold_the_towel")
+    infos = [json.loads((realsource[0] / "source" / t / "meta/info.json").read_text()) for t in tasks]
+    states = [i["features"]["observation.state"] for i in infos]
+    assert [s["shape"] for s in states] == [[57], [71]]
+    assert states[0]["names"][:17] == states[1]["names"][:17] and states[0]["names"][16] == "Lift.position"
+    assert states[0]["names"][-4:] == ["RightEnd_Qw", "RightEnd_Qx", "RightEnd_Qy", "RightEnd_Qz"]
+    assert infos[0]["features"]["action"]["names"][-1] == "Lift.command" and infos[0]["fps"] == 30
+
+
+def test_the_shipped_realsource_contract_reads_both_copies_to_the_truth(realsource):
+    """Joints from degrees, the wxyz flange pose agreeing with FK of the stand-in RM75 in each arm's base,
+    the grippers' 0..1000, the lift from mm; both state widths alike; not one finding."""
+    import ondisk
+
+    _, out, rows, truth = realsource
+    assert [r["status"] for r in rows] == ["retained"] * EPISODES
+    assert not any(json.loads(r["findings"]) for r in rows), [r["findings"] for r in rows]
+    for e, row in enumerate(rows):
+        a, b = row["retained_start"], row["retained_stop"]
+        table = ondisk.episode_table(out, row["episode_index"])
+        for slot, want in truth["episodes"][e]["state"].items():
+            got = ondisk.vectors(table, "action" if slot.startswith("action:") else "observation.state")
+            want = np.asarray(want, dtype=np.float64)[a:b].reshape(b - a, -1)
+            got = got[:, LAY.slice(slot.split(":")[-1])][:, : want.shape[1]]
+            np.testing.assert_allclose(got, want, atol=1e-5, err_msg=f"episode {e} {slot}")
+
+
+def _in_radians(doc):
+    for f in doc["fields"]:
+        if f.get("unit") == "deg":
+            f["unit"] = "rad"
+        if f.get("velocity"):  # the velocities too, so their ratio to the positions holds
+            f["velocity"]["unit"] = "rad/s"
+
+
+def _as_xyzw(doc):
+    for f in doc["fields"]:
+        if f["kind"] == "pose":
+            f["orientation"]["rotation"]["order"] = "xyzw"
+
+
+@pytest.mark.parametrize(
+    "edit, codes",
+    [(_in_radians, {"t1_joint_limits", "t1_fk_disagreement"}), (_as_xyzw, {"t1_fk_disagreement"})],
+    ids=["radians", "xyzw"],
+)
+def test_a_realsource_contract_that_misreads_a_quirk_rejects_every_episode(realsource, tmp_path, edit, codes):
+    """Degrees read as radians break the URDF limits and FK; the quaternion read as xyzw breaks FK on every
+    frame, and a rejection for the segment left too short names the finding that cut it."""
+    rows = _plan_rows(_yaml_edited(realsource[0], tmp_path, edit, "source/*"), tmp_path / "o")
+    for r in rows:
+        assert r["status"] == "rejected" and codes <= _codes(r), (r["reason"], _codes(r))
+        if r["reason"] == "seg_too_short":
+            assert "t1_fk_disagreement flags" in _findings(r, "seg_too_short")[0]["message"], r["findings"]
+
+
+def test_realsource_positions_from_the_57_value_copy_fail_on_the_71_value_one(realsource, tmp_path):
+    """Indices taken from the 57-D copy read the 71-D copy's velocities and end poses 14 values early."""
+    by_index = _names_to_indices(realsource[0] / "source/Arrange_the_flowers")
+    rows = _plan_rows(_yaml_edited(realsource[0], tmp_path, by_index, "source/*"), tmp_path / "o")
+    assert [r["status"] for r in rows] == ["retained", "retained", "rejected", "rejected"]
+    for r in rows[2:]:
+        assert "t1_fk_disagreement" in _codes(r), r["findings"]

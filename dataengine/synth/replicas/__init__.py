@@ -7,7 +7,8 @@ the robot's public URDF and its source's documented quirks planted. It is writte
 - `OUT/source/`: the dataset;
 - `OUT/contract.yaml`: the shipped contract (`contracts/corpus/<contract>.yaml`) with only `source.files`
   and `source.robot.urdf` pointed at this folder;
-- `OUT/robot.urdf`: a copy of the URDF the motion came from;
+- `OUT/robot.urdf`: a copy of the URDF the motion came from (none where ../shared/data has no URDF of the
+  robot: AgiBot World 2026's G2, whose poses are generated as poses);
 - `OUT/truth.json`: per episode, the canonical value of every slot the contract fills (SI units, the
   gripper as 0 = closed .. 1 = open, the TCP in the canonical frame) and the quirks it carries.
 
@@ -30,6 +31,7 @@ from dataengine.base.paths import contracts_dir
 from dataengine.base.yamlio import dump_yaml
 from dataengine.synth.replicas import (
     abc130k,
+    agibot2026,
     behavior,
     droid,
     galaxea,
@@ -38,6 +40,7 @@ from dataengine.synth.replicas import (
     interndata_dual,
     lerobot_tree,
     motion,
+    realsource,
     robocoin,
 )
 
@@ -48,7 +51,7 @@ class Replica:
     title: str
     upstream: str  # the dataset and revision whose layout it follows
     contract: str  # contracts/corpus/<contract>.yaml
-    urdf: str  # under ../shared/data/urdf
+    urdf: str | None  # under ../shared/data/urdf; None: no public URDF here (poses generated as poses)
     layout: Callable[[], lerobot_tree.ReplicaLayout]
     episode: Callable[[int, int, float, int], tuple]
     quirks: tuple[str, ...]
@@ -155,6 +158,43 @@ REPLICAS = {
             adapt=hiw500.adapt_contract,
         ),
         Replica(
+            "agibot_2026",
+            "AgiBot World 2026, LeRobot v2.1 shards (AgiBot G2; no URDF here: poses generated as poses)",
+            "agibot-world/AgiBotWorld2026 ImitationLearning shards (HF card; per-archive info.json as read by "
+            "third-party converters)",
+            "agibot_world_2026_v21",
+            agibot2026.URDF,
+            agibot2026.layout,
+            agibot2026.episode,
+            (
+                "index_map_per_archive",
+                "camera_size_per_archive",
+                "gripper_negative_closing",
+                "arm_pose_in_moving_waist_frame",
+                "differential_base_command",
+            ),
+            agibot2026.write_archives,
+            adapt=agibot2026.adapt_contract,
+        ),
+        Replica(
+            "realsource",
+            "RealSource World, LeRobot v2.1 task folders (RS-02; the RealMan RM75's URDF stands in for its arms)",
+            "RealSourceData/RealSource-World (HF card; vectors from a third-party converter)",
+            "realsource_world_v21",
+            realsource.URDF,
+            realsource.layout,
+            realsource.episode,
+            (
+                "state_width_per_copy",
+                "quat_wxyz",
+                "joints_in_degrees",
+                "leader_arm_action",
+                "lift_command_discrete",
+            ),
+            realsource.write_tasks,
+            adapt=realsource.adapt_contract,
+        ),
+        Replica(
             "galaxea",
             "Galaxea Open-World, LeRobot v2.1 (R1 Lite; the R1's URDF stands in)",
             "OpenGalaxea/GalaxeaVLA@de4599e1 docs/dataset.md",
@@ -186,7 +226,8 @@ def _local_contract(r: Replica) -> str:
     """The shipped contract, its source and URDF pointed at the replica's folder."""
     doc = yaml.safe_load(contract_path(r.name).read_text())
     doc["source"]["files"] = ["source"]
-    doc["source"]["robot"]["urdf"] = "robot.urdf"
+    if r.urdf is not None:
+        doc["source"]["robot"]["urdf"] = "robot.urdf"
     head = f"# Replica of {r.title}: contracts/corpus/{r.contract}.yaml, source and URDF pointed here\n"
     if r.adapt is not None:
         head += f"# and {r.adapt(doc)}\n"
@@ -200,8 +241,8 @@ def write_replica(
     out = Path(out_dir)
     if out.exists() and any(out.iterdir()) and not force:
         raise EngineError(f"synth: {out} exists and is not empty (pass --force to replace it)")
-    urdf = motion.urdf(r.urdf)
-    if not urdf.is_file():
+    urdf = motion.urdf(r.urdf) if r.urdf is not None else None
+    if urdf is not None and not urdf.is_file():
         raise EngineError(f"synth --dataset {name}: its URDF {urdf} is not here (../shared/data/urdf)")
     tmp = out.parent / f".{out.name}.tmp-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
@@ -209,7 +250,8 @@ def write_replica(
     try:
         made = [r.episode(e, seed, duration_s, episodes) for e in range(episodes)]
         r.writer(tmp / "source", r.layout(), [m[0] for m in made])
-        shutil.copy(urdf, tmp / "robot.urdf")
+        if urdf is not None:
+            shutil.copy(urdf, tmp / "robot.urdf")
         (tmp / "contract.yaml").write_text(_local_contract(r))
         truth = {
             "generator": f"dataengine synth --dataset {name}",
