@@ -143,6 +143,10 @@ class ReadOptions:
     video_pairing: str = "index"  # LeRobot: rows meet video frames by frame_index, or by timestamp
     stamp_paths: tuple[tuple[str, str], ...] = ()  # JSON/protobuf MCAP: (topic, path of its own stamp)
     video_path: str | None = None  # LeRobot: the video path template, instead of info.json's
+    # HDF5: templates of the episode's sidecar video and metadata files, and the key naming a record
+    sidecar_videos: str | None = None
+    sidecar_metadata: str | None = None
+    sidecar_match: str = "episode_id"
 
     def time_scale_ns(self) -> float:
         return {"s": 1e9, "ms": 1e6, "us": 1e3, "ns": 1.0}[self.time_unit]

@@ -7,9 +7,10 @@
 #   ABC-130k (LeRobot v3.0 port), DROID 1.0.1 (LeRobot v3.0 port), RoboCOIN (the early realman release),
 #   InternData-A1 (the simulated Franka, Genie-1, Lift2 and split ALOHA), BEHAVIOR-1K 2026 (tag v3.0),
 #   HIW-500, Galaxea Open-World, AgiBot World 2026 (every unpacked shard, each read by its own index
-#   map), RealSource World (every task folder), and MM-30 (self-collected; contracts/mm30_dual_piper.yaml).
+#   map), AgiBot World Beta (HDF5 with sidecar videos and task JSON), RealSource World (every task
+#   folder), and MM-30 (self-collected; contracts/mm30_dual_piper.yaml).
 # Not yet: RoboCOIN's current release (one contract per platform), InternData-A1's real Genie-1,
-#   BEHAVIOR-1K 2025, Hy-Embodied (Lance), AgiBot World Beta. See ../../../shared/CORPUS-SOURCES.md §13.
+#   BEHAVIOR-1K 2025, Hy-Embodied (Lance). See ../../../shared/CORPUS-SOURCES.md §13.
 name: mmabc
 output: ../../build/mmabc_corpus   # relative to this file
 profiles:
@@ -24,6 +25,7 @@ profiles:
   - {contract: ../corpus/hiw500_lerobot_v30.yaml, sources: [../../data/hiw500_lerobot]}
   - {contract: ../corpus/galaxea_open_world_v21.yaml, sources: [../../data/open_galaxea_task]}
   - {contract: ../corpus/agibot_world_2026_v21.yaml, sources: ["../../data/agibot_world_2026/*/*/task_*/*_*"]}
+  - {contract: ../corpus/agibot_world_beta_h5.yaml, sources: ["../../data/agibot_world_beta/proprio_stats/*/*/proprio_stats.h5"]}
   - {contract: ../corpus/realsource_world_v21.yaml, sources: ["../../data/realsource_world/*"]}
   - {contract: ../mm30_dual_piper.yaml, sources: [../../data/mm30]}
 mixture: {alpha: 0.4, cap: 0.2}

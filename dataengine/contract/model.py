@@ -169,6 +169,49 @@ class EpisodeSplit(Strict):
 VIDEO_PATH_FIELDS = {"video_key", "chunk_index", "file_index", "episode_chunk", "episode_index"}
 
 
+SIDECAR_FIELDS = {"episode", "task", "video_key"}
+
+
+class SidecarSpec(Strict):
+    """Files beside each episode's HDF5 file, for a release that ships them in archives of their own
+    (AgiBot World Beta: `observations/<task>/<episode>/videos/*.mp4` and `task_info/task_<task>.json` beside
+    `proprio_stats/<task>/<episode>/proprio_stats.h5`). Templates are relative to the HDF5 file's folder:
+    `{episode}` is that folder's name, `{task}` its parent's, `{video_key}` a camera's `stream`."""
+
+    videos: str | None = Field(
+        None,
+        description="each camera's video, e.g. ../../../observations/{task}/{episode}/videos/{video_key}.mp4; "
+        "row k meets frame k",
+    )
+    metadata: str | None = Field(
+        None,
+        description="a JSON file of the episode's metadata (language, labels), e.g. "
+        "../../../task_info/task_{task}.json: an object, or a list of objects of which the one whose "
+        "`match` key equals {episode}",
+    )
+    match: str = Field("episode_id", description="the key that names the episode in a list of records")
+
+    @model_validator(mode="after")
+    def _fields(self) -> SidecarSpec:
+        for name in ("videos", "metadata"):
+            t = getattr(self, name)
+            if t is None:
+                continue
+            try:
+                used = {f for _, f, _, _ in string.Formatter().parse(t) if f is not None}
+            except ValueError as e:
+                raise ValueError(f"sidecars.{name} {t!r}: {e}") from None
+            unknown = sorted(used - SIDECAR_FIELDS)
+            if unknown:
+                raise ValueError(
+                    f"sidecars.{name} {t!r}: unknown field(s) {', '.join(unknown)}; it may use "
+                    f"{', '.join(sorted(SIDECAR_FIELDS))}"
+                )
+            if name == "videos" and "video_key" not in used:
+                raise ValueError(f"sidecars.videos {t!r} needs {{video_key}}")
+        return self
+
+
 class SourceSpec(Strict):
     format: SourceFormat
     files: list[str] = Field(min_length=1, description="globs relative to the contract's directory")
@@ -202,6 +245,9 @@ class SourceSpec(Strict):
         "file-{file_index:03d}.mp4 (v3.0) or video/chunk-{episode_chunk:03d}/{video_key}/"
         "episode_{episode_index:06d}.mp4 (v2.1)",
     )
+    sidecars: SidecarSpec | None = Field(
+        None, description="HDF5: each episode's videos and metadata in files of their own beside it"
+    )
     hook: str | None = Field(
         None,
         description="name of a registered source hook (entry point "
@@ -212,6 +258,12 @@ class SourceSpec(Strict):
     def _pinned(self) -> SourceSpec:
         if not (self.revision or self.sha256):
             raise ValueError("pin the source with `revision` or `sha256`")
+        return self
+
+    @model_validator(mode="after")
+    def _sidecars(self) -> SourceSpec:
+        if self.sidecars is not None and self.format != "hdf5":
+            raise ValueError(f"sidecars are for HDF5 sources, not format {self.format}")
         return self
 
     @model_validator(mode="after")

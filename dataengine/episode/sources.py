@@ -88,6 +88,9 @@ def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
         video_pairing=c.source.video_pairing,
         stamp_paths=tuple(sorted(c.source.stamps.items())),
         video_path=c.source.video_path,
+        sidecar_videos=c.source.sidecars.videos if c.source.sidecars else None,
+        sidecar_metadata=c.source.sidecars.metadata if c.source.sidecars else None,
+        sidecar_match=c.source.sidecars.match if c.source.sidecars else "episode_id",
     )
 
 

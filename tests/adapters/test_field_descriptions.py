@@ -94,3 +94,21 @@ def test_corpus_sources_may_be_globs(tmp_path):
     spec.write_text(spec.read_text().replace("data/task_*", "data/nothing_*"))
     with pytest.raises(ContractError, match=r"no such source: .*nothing_\*"):
         load_corpus(spec)
+
+
+def test_sidecars_are_for_hdf5_and_name_only_their_fields(tmp_path):
+    doc = yaml.safe_load((contracts_dir() / "corpus" / "agibot_world_beta_h5.yaml").read_text())
+    assert check_contract_file(contracts_dir() / "corpus" / "agibot_world_beta_h5.yaml") == []
+    cases = [
+        ({"videos": "../{task}/{episode}/{camera}.mp4"}, "unknown field(s) camera"),
+        ({"videos": "../{task}/{episode}/head.mp4"}, "needs {video_key}"),
+    ]
+    for sidecars, message in cases:
+        doc["source"]["sidecars"] = sidecars
+        p = tmp_path / "c.yaml"
+        p.write_text(yaml.safe_dump(doc, sort_keys=False))
+        assert any(message in i.message for i in check_contract_file(p)), (sidecars, check_contract_file(p))
+    lerobot = yaml.safe_load(AGIBOT_2026.read_text())
+    lerobot["source"]["sidecars"] = {"metadata": "x.json"}
+    p.write_text(yaml.safe_dump(lerobot, sort_keys=False))
+    assert any("sidecars are for HDF5 sources" in i.message for i in check_contract_file(p))

@@ -21,9 +21,8 @@ EPISODES = 4
 # seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
 SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
 DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
-SECONDS.update(
-    {f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0, agibot_2026=4.0, realsource=4.0
-)
+SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
+SECONDS.update(agibot_2026=4.0, realsource=4.0, agibot_beta=4.0)
 
 
 @pytest.fixture(autouse=True)
@@ -898,3 +897,110 @@ def test_realsource_positions_from_the_57_value_copy_fail_on_the_71_value_one(re
     assert [r["status"] for r in rows] == ["retained", "retained", "rejected", "rejected"]
     for r in rows[2:]:
         assert "t1_fk_disagreement" in _codes(r), r["findings"]
+
+
+@pytest.fixture(scope="module")
+def beta(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("beta")
+    write_replica(tmp / "src", "agibot_beta", EPISODES, seed=9, duration_s=SECONDS["agibot_beta"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+BETA_FILES = "source/proprio_stats/*/*/proprio_stats.h5"
+
+
+def test_the_agibot_beta_replica_is_the_unpacked_release(beta):
+    import h5py
+
+    src = beta[0] / "source"
+    with h5py.File(src / "proprio_stats/390/648640/proprio_stats.h5") as f:
+        assert "data" not in f and f["timestamp"].dtype == np.int64
+        assert f["state/end/position"].shape[1:] == (2, 3) and f["state/end/orientation"].shape[1:] == (2, 4)
+        assert f["state/joint/position"].shape[1:] == (14,) and not f["state/robot/position"][()].any()
+    assert sorted(p.name for p in (src / "observations/390/648640/videos").iterdir()) == [
+        "hand_left_color.mp4",
+        "hand_right_color.mp4",
+        "head_color.mp4",
+    ]
+    records = json.loads((src / "task_info/task_390.json").read_text())
+    assert [r["episode_id"] for r in records] == [648640, 648641, 648642, 648643]
+    assert records[0]["label_info"]["action_config"][0]["skill"] == "Reach"
+
+
+def test_the_shipped_agibot_beta_contract_converts_the_release_to_the_truth(beta):
+    """One episode per HDF5 file, its videos and language from the sidecars, the waist as pitch then lift,
+    the flange 0.3 m below FK, the grippers' two encodings; the dirty last episode (more action rows than
+    state rows) rejected naming the key and both counts."""
+    import ondisk
+
+    _, out, rows, truth = beta
+    assert [r["status"] for r in rows] == ["retained"] * 3 + ["rejected"]
+    assert rows[3]["reason"] == "t0_field_missing" and "has 125 rows, the episode 120" in rows[3]["findings"]
+    for e, row in enumerate(rows[:3]):
+        assert row["episode_key"] == f"{648640 + e}/proprio_stats" and not json.loads(row["findings"]), row
+        a, b = row["retained_start"], row["retained_stop"]
+        table = ondisk.episode_table(out, row["episode_index"])
+        for slot, want in truth["episodes"][e]["state"].items():
+            got = ondisk.vectors(table, "action" if slot.startswith("action:") else "observation.state")
+            want = np.asarray(want, dtype=np.float64)[a:b].reshape(b - a, -1)
+            got = got[:, LAY.slice(slot.split(":")[-1])][:, : want.shape[1]]
+            np.testing.assert_allclose(got, want, atol=2e-5, err_msg=f"episode {e} {slot}")
+    tasks = pq.read_table(out / "meta/tasks.parquet").to_pylist()
+    assert [t.get("task", t.get("__index_level_0__")) for t in tasks] == ["Pickup items in the supermarket"]
+
+
+def _beta_parent_base(doc):
+    for f in doc["fields"]:
+        if f["kind"] == "pose":
+            f["frame"]["parent"] = "base_link"  # no 0.3 m
+
+
+def _beta_waist_in_urdf_order(doc):
+    for f in doc["fields"]:
+        if f["name"] in ("lift", "waist_pitch"):
+            f["select"]["indices"] = [1 - f["select"]["indices"][0]]
+
+
+def _beta_state_gripper_reversed(doc):
+    for f in doc["fields"]:
+        if f["name"] in ("left_grip", "right_grip"):
+            f["closed"], f["open"] = 120.0, 35.0  # the other reading of the contested state
+
+
+@pytest.mark.parametrize(
+    "edit, code, message",
+    [
+        (_beta_parent_base, "t1_fk_disagreement", "up to 300.0 mm"),
+        (_beta_waist_in_urdf_order, "t1_joint_limits", "outside its URDF limits [0, 0.55]"),
+        (_beta_state_gripper_reversed, "t1_gripper_direction", "move opposite ways"),
+    ],
+    ids=["no_z_offset", "waist_order", "gripper_state_direction"],
+)
+def test_an_agibot_beta_contract_that_misses_a_quirk_rejects_every_episode(
+    beta, tmp_path, edit, code, message
+):
+    rows = _plan_rows(_yaml_edited(beta[0], tmp_path, edit, BETA_FILES), tmp_path / "o")
+    for r in rows[:3]:
+        assert r["status"] == "rejected", r
+        assert any(message in f["message"] for f in _findings(r, code)), (code, r["findings"])
+
+
+def test_agibot_beta_sidecars_that_are_missing_reject_their_episode_naming_the_file(beta, tmp_path):
+    """A task's video deleted, and one episode's record taken out of task_info: each episode concerned is
+    rejected with the file in its reason; the others convert."""
+    import shutil
+
+    src = tmp_path / "src"
+    shutil.copytree(beta[0], src)
+    (src / "source/observations/390/648640/videos/head_color.mp4").unlink()
+    info = src / "source/task_info/task_390.json"
+    info.write_text(json.dumps([r for r in json.loads(info.read_text()) if r["episode_id"] != 648641]))
+    rows = _plan_rows(_yaml_edited(src, tmp_path, lambda d: None, BETA_FILES), tmp_path / "o")
+    assert [(r["status"], r["reason"]) for r in rows[:3]] == [
+        ("rejected", "t0_camera_missing"),
+        ("rejected", "t0_unreadable"),
+        ("retained", None),
+    ]
+    assert "videos/head_color.mp4 is missing" in rows[0]["findings"]
+    assert "task_390.json: no record with episode_id 648641" in rows[1]["findings"]

@@ -118,7 +118,8 @@ def _frame(k: int, cam: Camera) -> np.ndarray:
 H264 = {"crf": "18", "preset": "veryfast", "threads": "1", "x264-params": "bframes=0"}
 
 
-def _encode(path: Path, lengths: list[int], cam: Camera, fps: int, codec: str = "av1") -> None:
+def encode(path: Path, lengths: list[int], cam: Camera, fps: int, codec: str = "av1") -> None:
+    """The episodes one after another in one file, each frame carrying its index within its episode."""
     import av
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -266,7 +267,7 @@ def write_v30(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) ->
     files = [_write_data(root, p)]
     for cam in lay.cameras:
         video = root / VIDEO_PATH.format(video_key=cam.key, chunk_index=0, file_index=0)
-        _encode(video, p.lengths, cam, lay.fps, lay.codec)
+        encode(video, p.lengths, cam, lay.fps, lay.codec)
         files.append(video)
     return files + _write_meta(root, p)
 
@@ -293,7 +294,7 @@ def write_v21(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) ->
         files.append(data)
         for cam in lay.cameras:
             video = root / V21_VIDEO.format(episode_chunk=0, video_key=cam.key, episode_index=e)
-            _encode(video, [n], cam, lay.fps, lay.codec)
+            encode(video, [n], cam, lay.fps, lay.codec)
             files.append(video)
     meta = root / "meta"
     meta.mkdir(parents=True, exist_ok=True)
