@@ -22,7 +22,9 @@ EPISODES = 4
 SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
 DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
 SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
-SECONDS.update(agibot_2026=4.0, realsource=4.0, agibot_beta=4.0)
+SECONDS.update(
+    agibot_2026=4.0, realsource=4.0, agibot_beta=4.0, robocoin_split_aloha=4.0, interndata_real_genie1=4.0
+)
 
 
 @pytest.fixture(autouse=True)
@@ -1004,3 +1006,90 @@ def test_agibot_beta_sidecars_that_are_missing_reject_their_episode_naming_the_f
     ]
     assert "videos/head_color.mp4 is missing" in rows[0]["findings"]
     assert "task_390.json: no record with episode_id 648641" in rows[1]["findings"]
+
+
+@pytest.fixture(scope="module")
+def split_aloha(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("robocoin_current")
+    write_replica(tmp / "src", "robocoin_split_aloha", 3, seed=10, duration_s=SECONDS["robocoin_split_aloha"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_shipped_robocoin_split_aloha_contract_converts_its_replica_to_the_truth(split_aloha):
+    """The current release's unit-suffixed names, the SDK's extrinsic-xyz Euler flange pose agreeing with
+    FK in each arm's base, the 0..1 gripper; the annotation features beside them are not read."""
+    import ondisk
+
+    src, out, rows, truth = split_aloha
+    info = json.loads((src / "source/meta/info.json").read_text())
+    assert info["robot_type"] == "Split_aloha" and info["features"]["subtask_annotation"]["dtype"] == "int32"
+    assert info["features"]["observation.state"]["names"][6] == "left_gripper_open"
+    assert [r["status"] for r in rows] == ["retained"] * 3 and not any(
+        json.loads(r["findings"]) for r in rows
+    )
+    for e, row in enumerate(rows):
+        a, b = row["retained_start"], row["retained_stop"]
+        table = ondisk.episode_table(out, row["episode_index"])
+        for slot, want in truth["episodes"][e]["state"].items():
+            got = ondisk.vectors(table, "action" if slot.startswith("action:") else "observation.state")
+            want = np.asarray(want, dtype=np.float64)[a:b].reshape(b - a, -1)
+            got = got[:, LAY.slice(slot.split(":")[-1])][:, : want.shape[1]]
+            np.testing.assert_allclose(got, want, atol=1e-5, err_msg=f"episode {e} {slot}")
+
+
+def test_a_robocoin_split_aloha_contract_with_intrinsic_euler_fails_the_fk_check(split_aloha, tmp_path):
+    def intrinsic(doc):
+        for f in doc["fields"]:
+            if f["kind"] == "pose":
+                f["orientation"]["rotation"]["frame"] = "intrinsic"
+
+    for r in _plan_rows(_yaml_edited(split_aloha[0], tmp_path, intrinsic, "source"), tmp_path / "o"):
+        assert r["status"] == "rejected" and "t1_fk_disagreement" in _codes(r), r
+
+
+@pytest.fixture(scope="module")
+def real_genie1(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("real_genie1")
+    write_replica(
+        tmp / "src", "interndata_real_genie1", 3, seed=11, duration_s=SECONDS["interndata_real_genie1"]
+    )
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_shipped_interndata_real_genie1_contract_reads_the_2d_a2d_features_to_the_truth(real_genie1):
+    """The a2d keys as LeRobot features, the end pose's [2, 3] and [2, 4] lists of lists read in their
+    flattened order; the flange 0.3 m below FK, the waist as pitch then lift, the two gripper encodings."""
+    import ondisk
+
+    src, out, rows, truth = real_genie1
+    schema = pq.read_schema(src / "source/data/chunk-000/episode_000000.parquet")
+    kind = schema.field("observation.states.end.orientation").type
+    assert (kind.list_size, kind.value_type.list_size) == (2, 4)
+    assert [r["status"] for r in rows] == ["retained"] * 3 and not any(
+        json.loads(r["findings"]) for r in rows
+    )
+    for e, row in enumerate(rows):
+        a, b = row["retained_start"], row["retained_stop"]
+        table = ondisk.episode_table(out, row["episode_index"])
+        for slot, want in truth["episodes"][e]["state"].items():
+            got = ondisk.vectors(table, "action" if slot.startswith("action:") else "observation.state")
+            want = np.asarray(want, dtype=np.float64)[a:b].reshape(b - a, -1)
+            got = got[:, LAY.slice(slot.split(":")[-1])][:, : want.shape[1]]
+            np.testing.assert_allclose(got, want, atol=2e-5, err_msg=f"episode {e} {slot}")
+
+
+def test_an_interndata_real_genie1_contract_reading_the_wrong_arm_rows_fails_the_fk_check(
+    real_genie1, tmp_path
+):
+    """The [2, 4] orientation's rows swapped (the right arm's quaternion for the left) breaks FK."""
+
+    def swapped(doc):
+        for f in doc["fields"]:
+            if f["kind"] == "pose":
+                idx = f["orientation"]["indices"]
+                f["orientation"]["indices"] = [(k + 4) % 8 for k in idx]
+
+    for r in _plan_rows(_yaml_edited(real_genie1[0], tmp_path, swapped, "source"), tmp_path / "o"):
+        assert r["status"] == "rejected" and "t1_fk_disagreement" in _codes(r), r

@@ -39,10 +39,12 @@ from dataengine.synth.replicas import (
     hiw500,
     interndata,
     interndata_dual,
+    interndata_real,
     lerobot_tree,
     motion,
     realsource,
     robocoin,
+    robocoin_current,
 )
 
 
@@ -103,6 +105,23 @@ REPLICAS = {
             lerobot_tree.write_v21,
         ),
         Replica(
+            "robocoin_split_aloha",
+            "RoboCOIN current release, Split ALOHA, LeRobot v2.1 (2x AgileX Piper)",
+            "FlagOpen/RoboCOIN-DataManager@775ad10417fb03962dcdd2430a2203ecc812ff97 Split_aloha_fold_the_pants",
+            "robocoin_split_aloha_v21",
+            robocoin_current.URDF,
+            robocoin_current.layout,
+            robocoin_current.episode,
+            (
+                "suffixed_names",
+                "gripper_open_0_1",
+                "vendor_sdk_euler_pose",
+                "annotation_features",
+                "views_of_two_sizes",
+            ),
+            lerobot_tree.write_v21,
+        ),
+        Replica(
             "interndata_franka",
             "InternData-A1 simulated Franka, LeRobot v2.1 (Panda)",
             "InternRobotics/InternData-A1 sim/*/franka (HF card)",
@@ -130,6 +149,23 @@ REPLICAS = {
                 ("lift2", "ARX Lift2 (2x R5A; ARX5 X5's URDF stands in)"),
                 ("split_aloha", "split ALOHA (2x AgileX Piper)"),
             )
+        ),
+        Replica(
+            "interndata_real_genie1",
+            "InternData-A1 real Genie-1, LeRobot v2.1 with AgiBot's a2d keys (G1_omnipicker.urdf)",
+            "InternRobotics/InternData-A1 real/genie1 (HF card; a2d keys as Tavish9/any4lerobot@69373154 ports them)",
+            "interndata_a1_real_genie1_v21",
+            interndata_real.URDF,
+            interndata_real.layout,
+            interndata_real.episode,
+            (
+                "two_d_features",
+                "gripper_a2d",
+                "waist_pitch_then_lift",
+                "end_pose_z_offset",
+                "odometry_all_zeros",
+            ),
+            lerobot_tree.write_v21,
         ),
         Replica(
             "behavior_2026",

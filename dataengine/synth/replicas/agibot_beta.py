@@ -71,6 +71,17 @@ def _xyzw(poses: np.ndarray) -> np.ndarray:
 
 
 def episode(e: int, seed: int, duration_s: float, episodes: int) -> tuple[ReplicaEpisode, dict]:
+    extra = EXTRA_ACTION_ROWS if e == episodes - 1 and episodes > 1 else 0
+    cols, truth = recorded(e, seed, duration_s, extra)
+    quirks = ["per_file_root_layout", "sidecar_videos_and_language", "waist_pitch_then_lift"]
+    quirks += ["end_pose_z_offset", "gripper_state_direction_contested", "odometry_all_zeros"]
+    quirks += ["action_len_gt_state_len"] if extra else []
+    return ReplicaEpisode(cols, TASK), {"state": truth, "quirks": quirks, "task": TASK}
+
+
+def recorded(e: int, seed: int, duration_s: float, extra: int = 0) -> tuple[dict, dict]:
+    """One episode of the a2d platform: its recorded arrays by the HDF5 keys (`extra` more action rows than
+    state rows), and the canonical truth."""
     path = motion.urdf(URDF)
     n = int(round(duration_s * FPS))
     t = np.arange(n + 1) / FPS
@@ -95,7 +106,6 @@ def episode(e: int, seed: int, duration_s: float, episodes: int) -> tuple[Replic
     truth["action:body.base_vel"] = np.c_[cmd[1:, :1], np.zeros(n), cmd[1:, 1:]].tolist()
     grip_state = GRIP_CLOSED + (GRIP_OPEN - GRIP_CLOSED) * frac
     s, a = slice(0, n), slice(1, n + 1)
-    extra = EXTRA_ACTION_ROWS if e == episodes - 1 and episodes > 1 else 0
     a_rows = lambda x: np.concatenate([x[a], np.repeat(x[-1:], extra, axis=0)]) if extra else x[a]  # noqa: E731
     both = lambda f: np.stack([f("left"), f("right")], axis=1)  # noqa: E731 - [N, 2, ...] as released
     cols = {
@@ -117,10 +127,7 @@ def episode(e: int, seed: int, duration_s: float, episodes: int) -> tuple[Replic
         "action/waist/position": a_rows(body[:, ::-1]),
         "action/robot/velocity": a_rows(cmd),
     }
-    quirks = ["per_file_root_layout", "sidecar_videos_and_language", "waist_pitch_then_lift"]
-    quirks += ["end_pose_z_offset", "gripper_state_direction_contested", "odometry_all_zeros"]
-    quirks += ["action_len_gt_state_len"] if extra else []
-    return ReplicaEpisode(cols, TASK), {"state": truth, "quirks": quirks, "task": TASK}
+    return cols, truth
 
 
 def episode_id(e: int) -> int:

@@ -85,8 +85,13 @@ def _column(name: str, feat: dict, values: list):
         return pa.array(flat.astype(bool).ravel())
     shape = feat["shape"]
     arr = pa.array(flat.astype(np.dtype(dtype)).ravel())
-    # LeRobot stores a shape-(1,) feature as a plain value column (datasets.Value), wider ones as lists
-    return arr if shape == [1] else pa.FixedSizeListArray.from_arrays(arr, shape[0])
+    # LeRobot stores a shape-(1,) feature as a plain value column (datasets.Value), wider ones as lists,
+    # and a 2-D one ([2, 4]: two arms' quaternions) as lists of lists (datasets.Array2D)
+    if shape == [1]:
+        return arr
+    for width in reversed(shape):
+        arr = pa.FixedSizeListArray.from_arrays(arr, width)
+    return arr
 
 
 def _rows(ep: ReplicaEpisode, name: str, feat: dict):
