@@ -7,11 +7,11 @@
 #   ABC-130k (LeRobot v3.0 port), DROID 1.0.1 (LeRobot v3.0 port), RoboCOIN (the early realman release
 #   and the current release's Split ALOHA tasks),
 #   InternData-A1 (the simulated Franka, Genie-1, Lift2 and split ALOHA, and the real Genie-1),
-#   BEHAVIOR-1K 2026 (tag v3.0),
+#   BEHAVIOR-1K 2025 and 2026 (tag v3.0),
 #   HIW-500, Galaxea Open-World, AgiBot World 2026 (every unpacked shard, each read by its own index
 #   map), AgiBot World Beta (HDF5 with sidecar videos and task JSON), RealSource World (every task
 #   folder), and MM-30 (self-collected; contracts/mm30_dual_piper.yaml).
-# Not yet: RoboCOIN's other platforms (one contract each), BEHAVIOR-1K 2025, Hy-Embodied (Lance).
+# Not yet: RoboCOIN's other platforms (one contract each), Hy-Embodied (Lance).
 #   See ../../../shared/CORPUS-SOURCES.md §13.
 name: mmabc
 output: ../../build/mmabc_corpus   # relative to this file
@@ -25,6 +25,7 @@ profiles:
   - {contract: ../corpus/interndata_a1_lift2_v21.yaml, sources: [../../data/interndata_a1_lift2]}
   - {contract: ../corpus/interndata_a1_split_aloha_v21.yaml, sources: [../../data/interndata_a1_split_aloha]}
   - {contract: ../corpus/interndata_a1_real_genie1_v21.yaml, sources: [../../data/interndata_a1_real_genie1]}
+  - {contract: ../corpus/behavior_1k_2025_v21.yaml, sources: [../../data/behavior_2025_challenge_demos]}
   - {contract: ../corpus/behavior_1k_2026_v30.yaml, sources: [../../data/behavior_2026_challenge_demos]}
   - {contract: ../corpus/hiw500_lerobot_v30.yaml, sources: [../../data/hiw500_lerobot]}
   - {contract: ../corpus/galaxea_open_world_v21.yaml, sources: [../../data/open_galaxea_task]}

@@ -22,9 +22,9 @@ EPISODES = 4
 SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
 DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
 SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
-SECONDS.update(
-    agibot_2026=4.0, realsource=4.0, agibot_beta=4.0, robocoin_split_aloha=4.0, interndata_real_genie1=4.0
-)
+# the later replicas are shorter: every second is CPU in `make test`
+SECONDS.update({k: 4.0 for k in ("agibot_2026", "realsource", "agibot_beta", "robocoin_split_aloha")})
+SECONDS.update({k: 4.0 for k in ("interndata_real_genie1", "behavior_2025")})
 
 
 @pytest.fixture(autouse=True)
@@ -1093,3 +1093,60 @@ def test_an_interndata_real_genie1_contract_reading_the_wrong_arm_rows_fails_the
 
     for r in _plan_rows(_yaml_edited(real_genie1[0], tmp_path, swapped, "source"), tmp_path / "o"):
         assert r["status"] == "rejected" and "t1_fk_disagreement" in _codes(r), r
+
+
+@pytest.fixture(scope="module")
+def behavior_2025(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("behavior_2025")
+    write_replica(tmp / "src", "behavior_2025", 3, seed=12, duration_s=SECONDS["behavior_2025"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_behavior_2025_replica_keeps_the_customised_v21_layout(behavior_2025):
+    from adapters.video import file_codec
+
+    src = behavior_2025[0] / "source"
+    info = json.loads((src / "meta/info.json").read_text())
+    assert info["data_path"] == "data/task-{episode_chunk:04d}/episode_{episode_index:08d}.parquet"
+    assert info["chunks_size"] == 10000 and info["features"]["observation.state"]["shape"] == [256]
+    assert "frame_index" not in info["features"] and "task_index" not in info["features"]
+    assert info["features"]["observation.images.rgb.head"]["info"]["video.codec"] == "libx265"
+    names = pq.read_schema(src / "data/task-0001/episode_00010000.parquet").names
+    assert "frame_index" not in names and "task_index" not in names and "episode_index" in names
+    assert file_codec(src / "videos/task-0001/observation.images.rgb.head/episode_00010002.mp4")[0] == "hevc"
+
+
+def test_the_shipped_behavior_2025_contract_converts_its_replica_to_the_truth(behavior_2025):
+    """The 256 values by the maintainers' indices (the effort block not read), rows paired with the HEVC
+    frames in order without a frame_index, the videos re-encoded to AV1 (HEVC is not copied)."""
+    import ondisk
+
+    _, out, rows, truth = behavior_2025
+    assert [r["episode_key"] for r in rows] == ["episode_010000", "episode_010001", "episode_010002"]
+    assert [r["status"] for r in rows] == ["retained"] * 3 and not any(
+        json.loads(r["findings"]) for r in rows
+    )
+    for e, row in enumerate(rows):
+        a, b = row["retained_start"], row["retained_stop"]
+        table = ondisk.episode_table(out, row["episode_index"])
+        for slot, want in truth["episodes"][e]["state"].items():
+            got = ondisk.vectors(table, "action" if slot.startswith("action:") else "observation.state")
+            want = np.asarray(want, dtype=np.float64)[a:b].reshape(b - a, -1)
+            got = got[:, LAY.slice(slot.split(":")[-1])][:, : want.shape[1]]
+            np.testing.assert_allclose(got, want, atol=1e-5, err_msg=f"episode {e} {slot}")
+    info = json.loads((out / "meta/info.json").read_text())
+    assert info["features"]["observation.images.primary"]["info"]["video.codec"] == "av1"
+
+
+def test_the_older_258_value_copy_read_with_the_256_contract_is_loud(tmp_path):
+    """grasp_left/grasp_right shift everything after 193: the 256 indices then read the wrong blocks, and
+    every episode fails FK (and more)."""
+    from dataengine.synth.replicas import contract_path
+    from dataengine.synth.replicas.behavior_2025 import write_258
+
+    write_258(tmp_path / "src", 2, seed=3, duration_s=4.0)
+    r = _cli("plan", str(contract_path("behavior_2025")), str(tmp_path / "src"), "-o", str(tmp_path / "o"))
+    assert r.returncode == 1 and "no episode retained of 2" in r.stderr, r.stderr
+    for row in pq.read_table(tmp_path / "o/meta/manifest.parquet").to_pylist():
+        assert row["status"] == "rejected" and "t1_fk_disagreement" in _codes(row), row

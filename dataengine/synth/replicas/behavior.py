@@ -75,7 +75,7 @@ def layout() -> ReplicaLayout:
     )
 
 
-def _base_twist(t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+def base_twist(t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """(T, 3) a slow drive and turn, inside the command range."""
     v = rng.uniform(0.1, 0.3)
     return np.c_[
@@ -83,7 +83,7 @@ def _base_twist(t: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     ]
 
 
-def _xyzw(poses: np.ndarray) -> np.ndarray:
+def xyzw(poses: np.ndarray) -> np.ndarray:
     from scipy.spatial.transform import Rotation
 
     return Rotation.from_matrix(poses[:, :3, :3]).as_quat()
@@ -98,7 +98,7 @@ def episode(e: int, seed: int, duration_s: float, episodes: int) -> tuple[Replic
     trunk = trunk.mean(0) + 0.3 * (trunk - trunk.mean(0))  # a slow trunk: it carries both arms' whole reach
     frac = motion.gripper_open_fraction(t)
     vel = lambda x: np.gradient(x, 1 / FPS, axis=0)  # noqa: E731
-    twist = _base_twist(t, rng)
+    twist = base_twist(t, rng)
     s, a = slice(0, n), slice(1, n + 1)
     state, action = [twist[s]], [twist[a] / BASE_SCALE, trunk[a]]
     truth = {"body.torso": trunk[s].tolist(), "body.base_vel": twist[s].tolist()}
@@ -106,7 +106,7 @@ def episode(e: int, seed: int, duration_s: float, episodes: int) -> tuple[Replic
         q = motion.joint_motion(path, ARM[side], t, rng)
         eef = motion.fk(path, TRUNK + ARM[side], np.c_[trunk, q], EEF[side])  # in base_link, the root
         fingers = np.c_[frac, frac] * FINGER_OPEN
-        state += [q[s], vel(q)[s], eef[s, :3, 3], _xyzw(eef[s]), fingers[s], vel(fingers)[s]]
+        state += [q[s], vel(q)[s], eef[s, :3, 3], xyzw(eef[s]), fingers[s], vel(fingers)[s]]
         action += [q[a], (2 * frac[a] - 1)[:, None]]  # -1 = close, +1 = open
         truth[f"{side}.joints"] = q[s].tolist()
         truth[f"{side}.gripper"] = frac[s].tolist()

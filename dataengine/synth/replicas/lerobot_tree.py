@@ -69,9 +69,16 @@ class ReplicaLayout:
     fps: int
     features: dict[str, dict]
     cameras: list[Camera] = field(default_factory=list)
-    codec: str = "av1"  # av1 (LeRobot 0.4's libsvtav1) or h264 (libx264, no B-frames)
+    codec: str = "av1"  # av1 (LeRobot 0.4's libsvtav1), h264 (libx264, no B-frames) or hevc (libx265)
     video_mb: int = 500
     data_mb: int = 100
+    # v2.1 trees laid out otherwise (BEHAVIOR-1K 2025: the chunk is the task, 8-digit episode numbers)
+    data_path: str | None = None  # default V21_DATA
+    video_path: str | None = None  # default V21_VIDEO
+    own: tuple[str, ...] = ("timestamp", "frame_index", "episode_index", "index", "task_index")
+    first_episode: int = 0
+    chunks_size: int = 1000
+    info_extra: dict = field(default_factory=dict)
 
 
 def _column(name: str, feat: dict, values: list):
@@ -121,6 +128,8 @@ def _frame(k: int, cam: Camera) -> np.ndarray:
 
 
 H264 = {"crf": "18", "preset": "veryfast", "threads": "1", "x264-params": "bframes=0"}
+HEVC = {"crf": "23", "preset": "ultrafast", "x265-params": "log-level=error:pools=1:frame-threads=1"}
+ENCODERS = {"av1": ("libsvtav1", AV1), "h264": ("libx264", H264), "hevc": ("libx265", HEVC)}
 
 
 def encode(path: Path, lengths: list[int], cam: Camera, fps: int, codec: str = "av1") -> None:
@@ -129,10 +138,11 @@ def encode(path: Path, lengths: list[int], cam: Camera, fps: int, codec: str = "
 
     path.parent.mkdir(parents=True, exist_ok=True)
     with av.open(str(path), "w", format="mp4") as c:
-        s = c.add_stream("libsvtav1" if codec == "av1" else "libx264", rate=fps)
+        name, options = ENCODERS[codec]
+        s = c.add_stream(name, rate=fps)
         s.width, s.height, s.pix_fmt = cam.width, cam.height, "yuv420p"
         s.codec_context.gop_size = GOP if codec == "av1" else 10
-        s.options = dict(AV1 if codec == "av1" else H264)
+        s.options = dict(options)
         for n in lengths:
             for k in range(n):
                 img = _frame(k, cam)
@@ -173,7 +183,7 @@ class _Plan:
         own = {
             "timestamp": np.arange(n) / fps,
             "frame_index": np.arange(n),
-            "episode_index": np.full(n, e),
+            "episode_index": np.full(n, self.lay.first_episode + e),
             "index": self.starts[e] + np.arange(n),
             "task_index": np.full(n, self.tasks[ep.task]),
         }
@@ -190,7 +200,8 @@ def _data_table(p: _Plan):
     }
     every = [p.columns(e) for e in range(len(p.episodes))]
     for name, dtype in zip(OWN, (np.float32, np.int64, np.int64, np.int64, np.int64), strict=True):
-        cols[name] = pa.array(np.concatenate([c[name] for c in every]).astype(dtype))
+        if name in p.lay.own:
+            cols[name] = pa.array(np.concatenate([c[name] for c in every]).astype(dtype))
     return pa.table(cols)
 
 
@@ -292,13 +303,16 @@ def write_v21(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) ->
 
     p = _Plan(lay, episodes)
     table, files = _data_table(p), []
+    data_path, video_path = lay.data_path or V21_DATA, lay.video_path or V21_VIDEO
     for e, n in enumerate(p.lengths):
-        data = root / V21_DATA.format(episode_chunk=0, episode_index=e)
+        index = lay.first_episode + e
+        chunk = index // lay.chunks_size
+        data = root / data_path.format(episode_chunk=chunk, episode_index=index)
         data.parent.mkdir(parents=True, exist_ok=True)
         pq.write_table(table.slice(int(p.starts[e]), n), data)
         files.append(data)
         for cam in lay.cameras:
-            video = root / V21_VIDEO.format(episode_chunk=0, video_key=cam.key, episode_index=e)
+            video = root / video_path.format(episode_chunk=chunk, video_key=cam.key, episode_index=index)
             encode(video, [n], cam, lay.fps, lay.codec)
             files.append(video)
     meta = root / "meta"
@@ -312,11 +326,12 @@ def write_v21(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) ->
         "total_tasks": len(p.tasks),
         "total_videos": len(episodes) * len(lay.cameras),
         "total_chunks": 1,
-        "chunks_size": 1000,
+        "chunks_size": lay.chunks_size,
         "fps": lay.fps,
         "splits": {"train": f"0:{len(episodes)}"},
-        "data_path": V21_DATA,
-        "video_path": V21_VIDEO if lay.cameras else None,
+        "data_path": data_path,
+        "video_path": video_path if lay.cameras else None,
+        **lay.info_extra,
         "features": {k: _with_video_info(k, v, lay) for k, v in lay.features.items()},
     }
     (meta / "info.json").write_text(json.dumps(info, indent=4) + "\n")
@@ -324,14 +339,15 @@ def write_v21(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) ->
         meta / "info.json",
         _jsonl(meta / "episodes.jsonl", [_episode_line(p, e) for e in range(len(episodes))]),
         _jsonl(
-            meta / "episodes_stats.jsonl", [{"episode_index": e, "stats": s} for e, s in enumerate(stats)]
+            meta / "episodes_stats.jsonl",
+            [{"episode_index": lay.first_episode + e, "stats": s} for e, s in enumerate(stats)],
         ),
         _jsonl(meta / "tasks.jsonl", [{"task_index": i, "task": t} for t, i in p.tasks.items()]),
     ]
 
 
 def _episode_line(p: _Plan, e: int) -> dict:
-    return {"episode_index": e, "tasks": [p.episodes[e].task], "length": p.lengths[e]}
+    return {"episode_index": p.lay.first_episode + e, "tasks": [p.episodes[e].task], "length": p.lengths[e]}
 
 
 def _with_video_info(key: str, feat: dict, lay: ReplicaLayout) -> dict:
@@ -343,7 +359,7 @@ def _with_video_info(key: str, feat: dict, lay: ReplicaLayout) -> dict:
         "info": {
             "video.height": cam.height,
             "video.width": cam.width,
-            "video.codec": lay.codec,
+            "video.codec": ENCODERS[lay.codec][0] if lay.codec == "hevc" else lay.codec,  # BEHAVIOR: libx265
             "video.pix_fmt": "yuv420p",
             "video.is_depth_map": False,
             "video.fps": lay.fps,
