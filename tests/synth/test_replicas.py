@@ -321,7 +321,7 @@ def test_an_interndata_contract_with_one_gripper_unit_is_loud(interndata, tmp_pa
 def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
     """`synth --dataset all` and `corpus build`, as `make demo-paper-corpus` runs them: each profile read
     by its shipped contract, validated, mixed, and one row per embodiment in the report."""
-    r = _cli("synth", str(tmp_path / "p"), "--dataset", "all", "--episodes", "1", "--duration", "10")
+    r = _cli("synth", str(tmp_path / "p"), "--dataset", "all", "--episodes", "1", "--duration", "8")
     assert r.returncode == 0, r.stderr
     r = _cli("corpus", "build", str(tmp_path / "p" / "corpus.yaml"))
     assert r.returncode == 0, r.stdout + r.stderr
@@ -344,6 +344,11 @@ def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
         "behavior_r1_pro",
         "hiw500_g1",
         "galaxea_r1_lite",
+        "agibot_g2",
+        "agibot_g1",
+        "realsource_rs02",
+        "robocoin_split_aloha",
+        "interndata_real_genie1",
     ):
         assert emb in page.split("<h2>Embodiments</h2>")[1].split("<h2>")[0], emb
 
