@@ -57,8 +57,8 @@ demo-corpus: $(STAMP)
 	@echo "corpus: $(CORPUS_OUT)/src/corpus (report: $(CORPUS_OUT)/src/corpus/report/index.html); checkpoint: $(CORPUS_OUT)/ckpt"
 
 # The replicas of the paper corpus's public sources (ABC-130k, DROID, RoboCOIN early and Split ALOHA,
-# InternData-A1 x5, BEHAVIOR-1K 2025 and 2026, HIW-500, Galaxea, AgiBot World Beta and 2026, RealSource), each converted
-# by its shipped contract, validated, mixed and reported.
+# InternData-A1 x5, BEHAVIOR-1K 2025 and 2026, HIW-500, Galaxea, AgiBot World Beta and 2026, RealSource,
+# Hy-Embodied), each converted by its shipped contract, validated, mixed and reported.
 demo-paper-corpus: $(STAMP)
 	$(BIN)/dataengine synth $(CORPUS_OUT)/paper --dataset all --episodes 3 --duration 10
 	$(BIN)/dataengine corpus build $(CORPUS_OUT)/paper/corpus.yaml

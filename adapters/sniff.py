@@ -25,6 +25,7 @@ COMPATIBLE = {
     "lerobot": {"lerobot"},
     "zarr": {"zarr"},
     "rlds": {"rlds"},
+    "lance": {"lance"},
 }
 NAMES = {
     "ros1": "a ROS 1 bag",
@@ -35,6 +36,7 @@ NAMES = {
     "lerobot": "a LeRobot dataset",
     "zarr": "a zarr store",
     "rlds": "an RLDS/TFDS dataset",
+    "lance": "a Lance table",
 }
 
 
@@ -71,6 +73,8 @@ def detect(path: Path) -> str | None:
         return "zarr"
     if (path / "dataset_info.json").is_file() and (path / "features.json").is_file():
         return "rlds"
+    if (path / "_versions").is_dir() and any((path / "data").glob("*.lance")):
+        return "lance"
     return None
 
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from adapters import hdf5, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
+from adapters import hdf5, lance_table, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
 from adapters.ranges import saturated_columns
 from adapters.types import AdapterError
 from dataengine.base.errors import EngineError
@@ -42,8 +42,8 @@ def detect_format(path: Path) -> str:
         return "hdf5"
     if path.is_dir() and ((path / ".zgroup").is_file() or (path / "zarr.json").is_file()):
         return "zarr"
-    if sniff.detect(path) == "rlds":
-        return "rlds"
+    if sniff.detect(path) in ("rlds", "lance"):
+        return sniff.detect(path)
     if path.is_dir():
         inner = [p for p in path.iterdir() if p.suffix == ".zarr"]
         if len(inner) == 1:
@@ -95,6 +95,11 @@ def audit_source(path: Path, progress=None) -> dict:
             a = hdf5.audit(path, progress)
         elif fmt == "rlds":
             a = rlds.audit(path, progress)
+        elif fmt == "lance":
+            from dataengine.base.extras import require
+
+            require("lance", "auditing a Lance table")
+            a = lance_table.audit(path, progress)
         else:
             a = zarr_store.audit(_zarr_root(path), progress)
     except AdapterError as e:

@@ -10,8 +10,9 @@
 #   BEHAVIOR-1K 2025 and 2026 (tag v3.0),
 #   HIW-500, Galaxea Open-World, AgiBot World 2026 (every unpacked shard, each read by its own index
 #   map), AgiBot World Beta (HDF5 with sidecar videos and task JSON), RealSource World (every task
-#   folder), and MM-30 (self-collected; contracts/mm30_dual_piper.yaml).
-# Not yet: RoboCOIN's other platforms (one contract each), Hy-Embodied (Lance).
+#   folder), Hy-Embodied (Lance tables, the [lance] extra), and MM-30 (self-collected;
+#   contracts/mm30_dual_piper.yaml).
+# Not yet: RoboCOIN's other platforms (one contract each).
 #   See ../../../shared/CORPUS-SOURCES.md §13.
 name: mmabc
 output: ../../build/mmabc_corpus   # relative to this file
@@ -32,6 +33,7 @@ profiles:
   - {contract: ../corpus/agibot_world_2026_v21.yaml, sources: ["../../data/agibot_world_2026/*/*/task_*/*_*"]}
   - {contract: ../corpus/agibot_world_beta_h5.yaml, sources: ["../../data/agibot_world_beta/proprio_stats/*/*/proprio_stats.h5"]}
   - {contract: ../corpus/realsource_world_v21.yaml, sources: ["../../data/realsource_world/*"]}
+  - {contract: ../corpus/hy_embodied_lance.yaml, sources: ["../../data/hy_embodied/table_*"]}
   - {contract: ../mm30_dual_piper.yaml, sources: [../../data/mm30]}
 mixture: {alpha: 0.4, cap: 0.2}
 packing: {data_file_mb: 100, video_file_mb: 500}

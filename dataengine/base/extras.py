@@ -20,6 +20,7 @@ EXTRA_OF = {
     "safetensors": "model",
     "google": "protobuf",  # google.protobuf: protobuf MCAP channels; [rlds] installs it too
     "google_crc32c": "rlds",
+    "lance": "lance",  # Lance tables (Hy-Embodied)
 }
 
 

@@ -50,6 +50,7 @@ SPLITS_BY_FORMAT = {
     "lerobot": {"per_group"},
     "zarr": {"per_group"},
     "rlds": {"per_group"},  # one record, one episode
+    "lance": {"per_group"},  # a table's episodes, from its LeRobot metadata
 }
 
 

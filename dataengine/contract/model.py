@@ -21,7 +21,9 @@ from dataengine.contract.thresholds import TierThresholds
 from dataengine.core.rotations import RotationConvention
 
 CANONICAL_VIEWS = ("primary", "wrist_left", "wrist_right")
-SourceFormat = Literal["ros1", "ros2-sqlite3", "ros2-mcap", "mcap", "hdf5", "lerobot", "zarr", "rlds"]
+SourceFormat = Literal[
+    "ros1", "ros2-sqlite3", "ros2-mcap", "mcap", "hdf5", "lerobot", "zarr", "rlds", "lance"
+]
 Role = Literal["state", "action"]
 SyncMode = Literal["asof", "interp", "hold"]
 StampSource = Literal["header", "receive"]

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
 
-from adapters import hdf5, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
+from adapters import hdf5, lance_table, lerobot, mcap_msgs, rlds, ros, sniff, zarr_store
 from adapters.types import (
     AdapterError,
     EpisodeError,
@@ -37,6 +37,7 @@ READERS: dict[str, ModuleType] = {
     "lerobot": lerobot,
     "zarr": zarr_store,
     "rlds": rlds,
+    "lance": lance_table,
 }
 
 
@@ -44,8 +45,11 @@ class SourceError(EngineError):
     """A source named by a contract cannot be found or opened."""
 
 
-NEEDS = {"rlds": ("google.protobuf", "google_crc32c")}  # format -> optional modules its reader imports
-EXTRA_FOR = {"rlds": "rlds"}  # format -> the extra that installs all of them
+NEEDS = {
+    "rlds": ("google.protobuf", "google_crc32c"),
+    "lance": ("lance",),
+}  # format -> optional modules it imports
+EXTRA_FOR = {"rlds": "rlds", "lance": "lance"}  # format -> the extra that installs all of them
 
 
 def reader_for(fmt: str) -> ModuleType:

@@ -23,6 +23,7 @@ DIST_OF = {  # module -> the distribution that installs it
     "safetensors": "safetensors",
     "google": "protobuf",
     "google_crc32c": "google-crc32c",
+    "lance": "pylance",
 }
 
 # a subprocess in which the optional modules cannot be imported, as in a core-only install
@@ -83,12 +84,17 @@ def test_the_core_converts_and_validates_with_every_extra_hidden(tmp_path):
         (["report", "DS", "-o", "report"], "report"),
         (["sample", "DS", "--save", "s.png"], "loader"),
         (["plan", "SRC/contract.yaml", "-o", "out", "--executor", "ray"], "cluster"),
+        (["plan", str(REPO / "contracts/corpus/hy_embodied_lance.yaml"), "SRC", "-o", "out"], "lance"),
+        (["audit", "SRC/table_000"], "lance"),  # a Lance table, told by its layout
     ],
 )
 def test_a_command_whose_extra_is_missing_says_which_in_one_line(tmp_path, argv, extra):
     (tmp_path / "DS").mkdir()
     (tmp_path / "SRC").mkdir()
     (tmp_path / "SRC" / "contract.yaml").write_text("contract_version: 1\n")
+    (tmp_path / "SRC/table_000/_versions").mkdir(parents=True)
+    (tmp_path / "SRC/table_000/data").mkdir()
+    (tmp_path / "SRC/table_000/data/0.lance").write_bytes(b"")
     r = _run_hidden(tmp_path, *argv)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]

@@ -24,7 +24,7 @@ DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm r
 SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
 # the later replicas are shorter: every second is CPU in `make test`
 SECONDS.update({k: 4.0 for k in ("agibot_2026", "realsource", "agibot_beta", "robocoin_split_aloha")})
-SECONDS.update({k: 4.0 for k in ("interndata_real_genie1", "behavior_2025")})
+SECONDS.update({k: 4.0 for k in ("interndata_real_genie1", "behavior_2025", "hy_embodied")})
 
 
 @pytest.fixture(autouse=True)
@@ -1155,3 +1155,57 @@ def test_the_older_258_value_copy_read_with_the_256_contract_is_loud(tmp_path):
     assert r.returncode == 1 and "no episode retained of 2" in r.stderr, r.stderr
     for row in pq.read_table(tmp_path / "o/meta/manifest.parquet").to_pylist():
         assert row["status"] == "rejected" and "t1_fk_disagreement" in _codes(row), row
+
+
+@pytest.fixture(scope="module")
+def hy(tmp_path_factory):
+    pytest.importorskip("lance", reason="the [lance] extra is not installed")
+    tmp = tmp_path_factory.mktemp("hy")
+    write_replica(tmp / "src", "hy_embodied", 3, seed=13, duration_s=SECONDS["hy_embodied"])
+    rows = _convert(tmp / "src" / "contract.yaml", tmp / "out")
+    return tmp / "src", tmp / "out", rows, json.loads((tmp / "src" / "truth.json").read_text())
+
+
+def test_the_hy_embodied_replica_is_a_lance_table_with_its_metadata_beside_it(hy):
+    import lance
+
+    table = hy[0] / "source/table_000"
+    ds = lance.dataset(str(table))
+    assert "observation_state" in ds.schema.names and "observation_images_cam_high" in ds.schema.names
+    first = ds.take([0], columns=["observation_images_cam_high"]).column(0)[0].as_py()
+    assert first[:2] == b"\xff\xd8"  # JPEG bytes, not a video
+    info = json.loads((table / "table_000_meta/info.json").read_text())
+    assert info["features"]["observation.state"]["shape"] == [16] and info["features"]["action"]["shape"] == [
+        2
+    ]
+
+
+def test_the_shipped_hy_embodied_contract_converts_its_replica_to_the_truth(hy):
+    """Both fingertips' xyzw poses in the UMI frame, the 0 = open .. 90 mm = closed grippers, the JPEG
+    columns as views; the action from the next state (the recorded gripper targets are not read)."""
+    import ondisk
+
+    _, out, rows, truth = hy
+    assert [r["status"] for r in rows] == ["retained"] * 3
+    for row in rows:  # only the last frame (no next state) and stationary end frames are cut
+        assert _codes(row) <= {"t2_unsynced", "t3_trim_prefix", "t3_trim_suffix"}, row["findings"]
+    for e, row in enumerate(rows):
+        a, b = row["retained_start"], row["retained_stop"]
+        table = ondisk.episode_table(out, row["episode_index"])
+        for slot, want in truth["episodes"][e]["state"].items():
+            got = ondisk.vectors(table, "observation.state")
+            want = np.asarray(want, dtype=np.float64)[a:b].reshape(b - a, -1)
+            got = got[:, LAY.slice(slot)][:, : want.shape[1]]
+            np.testing.assert_allclose(got, want, atol=1e-5, err_msg=f"episode {e} {slot}")
+    info = json.loads((out / "meta/info.json").read_text())
+    assert info["features"]["observation.images.wrist_left"]["shape"] == [60, 106, 3]
+
+
+def test_a_hy_embodied_contract_reading_the_gripper_in_metres_is_loud(hy, tmp_path):
+    def metres(doc):
+        for f in doc["fields"]:
+            if f["kind"] == "gripper":
+                f["unit"], f["closed"] = "m", 0.09
+
+    for r in _plan_rows(_yaml_edited(hy[0], tmp_path, metres, "source/table_000"), tmp_path / "o"):
+        assert r["status"] == "rejected" and "t1_gripper_range" in _codes(r), r
