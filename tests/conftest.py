@@ -126,7 +126,10 @@ LONGEST_FIRST = (
     "tests/model/test_model_train.py",
     "tests/model/test_model_overfit.py",
     "tests/passes/test_faults.py",
+    "tests/synth/test_replicas.py",  # about 5 min on one worker: started early, not left for last
     "tests/validator/test_validator.py",
+    "tests/synth/test_replicas_agibot.py",
+    "tests/synth/test_replicas_more.py",
     "tests/project/test_install.py",
     "tests/corpus/test_corpus.py",
     "tests/synth/test_embodiments.py",
