@@ -27,6 +27,7 @@ from .types import (
     RawStream,
     ReadOptions,
     StreamRequest,
+    sidecar_path,
 )
 
 _DEMO = re.compile(r"^demo_(\d+)$")
@@ -153,8 +154,7 @@ def _where(ref: EpisodeRef) -> str:
 
 
 def _sidecar(ref: EpisodeRef, template: str, **fields) -> Path:
-    folder = Path(ref.source).parent
-    return folder / template.format(episode=folder.name, task=folder.parent.name, **fields)
+    return sidecar_path(ref.source, template, **fields)
 
 
 _JSON_CACHE: dict[tuple[str, int], object] = {}  # a task's metadata file serves all its episodes

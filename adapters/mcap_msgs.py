@@ -27,7 +27,17 @@ from . import mcap_index, static
 from .mcap_decode import ENCODINGS, DecodeError, MessageDecoders
 from .paths import PathError, joint_indices, parse_path
 from .ranges import MAX_COLUMNS, RangeAccumulator, rate_stats
-from .types import AdapterError, EpisodeRef, ImageRef, ImageStream, RawEpisode, RawStream, ReadOptions
+from .ros import VIDEO_CHUNKS
+from .types import (
+    AdapterError,
+    EpisodeRef,
+    ImageRef,
+    ImageStream,
+    RawEpisode,
+    RawStream,
+    ReadOptions,
+    sidecar_path,
+)
 
 FORMATS = ("mcap",)
 RANGE_MESSAGES = 2000  # value ranges in the audit come from about this many messages per topic
@@ -538,23 +548,65 @@ def read(ref: EpisodeRef, requests, opts: ReadOptions | None = None) -> RawEpiso
     by_stream: dict[str, list] = {}
     for req in requests:
         by_stream.setdefault(req.stream, []).append(req)
+    side = _sidecar_topics(ref, opts, set(by_stream) - set(found))
     stamp_paths = dict(opts.stamp_paths)
     for stream, reqs in by_stream.items():
-        t = found.get(stream)
+        t, st = (found[stream], store) if stream in found else side.get(stream, (None, None))
         if t is None:
-            ep.error(
-                stream,
-                "missing_stream",
-                f"topic {stream!r} is not in the file (topics: {', '.join(sorted(found)) or 'none'})",
-            )
+            ep.error(stream, "missing_stream", _missing_topic(ref, stream, found, side, opts))
             continue
         try:
-            _read_stream(ep, t, reqs, store, ref.key, wall, stamp_paths.get(stream), opts)
+            _read_stream(
+                ep, t, reqs, st, ref.key if st is store else None, wall, stamp_paths.get(stream), opts
+            )
         except Exception as e:  # whatever a damaged file does to a decoder: this stream's error, not a crash
             ep.error(stream, "unreadable", f"{stream}: cannot read: {type(e).__name__}: {e}")
     static.settle(ep)
-    ep.metadata["reader"] = "mcap-" + "+".join(sorted({found[s].encoding for s in by_stream if s in found}))
+    used = {
+        found[s].encoding if s in found else side[s][0].encoding for s in by_stream if s in found or s in side
+    }
+    ep.metadata["reader"] = "mcap-" + "+".join(sorted(used))
     return ep
+
+
+def _chunk_resolution(data: bytes, fmt: str) -> list[int] | None:
+    """Width and height from a CompressedVideo stream's first chunk (its parameter sets), or None."""
+    import av
+
+    codec = av.CodecContext.create("h264" if fmt == "h264" else "hevc", "r")
+    try:
+        frames = codec.decode(av.Packet(data)) + codec.decode(None)
+    except av.error.FFmpegError:
+        return None
+    return [frames[0].width, frames[0].height] if frames else None
+
+
+def _sidecar_topics(ref: EpisodeRef, opts: ReadOptions, wanted: set[str]) -> dict[str, tuple]:
+    """topic -> (Topic, store) of the requested topics that are not in the episode's file but in its
+    sidecar MCAP (ABC-130k's annotation.mcap); empty when there is none or it does not open (said by
+    `_missing_topic` for each topic then missing)."""
+    if not opts.sidecar_topics or not wanted:
+        return {}
+    path = sidecar_path(ref.source, opts.sidecar_topics)
+    try:
+        side, store = topics(path)
+    except (AdapterError, OSError):
+        return {}
+    return {k: (side[k], store) for k in wanted if k in side}
+
+
+def _missing_topic(ref: EpisodeRef, stream: str, found: dict, side: dict, opts: ReadOptions) -> str:
+    msg = f"topic {stream!r} is not in the file (topics: {', '.join(sorted(found)) or 'none'})"
+    if not opts.sidecar_topics:
+        return msg
+    path = sidecar_path(ref.source, opts.sidecar_topics)
+    if not path.is_file():
+        return f"{msg}, and its sidecar {path} is missing"
+    try:
+        there = sorted(topics(path)[0])
+    except (AdapterError, OSError) as e:
+        return f"{msg}, and its sidecar {path} does not open: {e}"
+    return f"{msg} nor in its sidecar {path} (topics: {', '.join(there) or 'none'})"
 
 
 def _read_stream(ep: RawEpisode, t: Topic, reqs: list, store, key, wall: bool, stamp_path, opts) -> None:
@@ -825,7 +877,10 @@ def _describe(entry: dict, msgs: list, t: Topic) -> None:
         entry["name_lists"] = names
     view = _image_view(msgs[0])
     if view.data and (hasattr(view, "format") or getattr(view, "encoding", None)):
-        if hasattr(view, "format"):
+        if hasattr(view, "format") and str(view.format).lower() in VIDEO_CHUNKS:
+            entry["encoding"] = str(view.format)
+            entry["resolution"] = _chunk_resolution(view.data, str(view.format).lower())
+        elif hasattr(view, "format"):
             import cv2
 
             img = cv2.imdecode(np.frombuffer(view.data, np.uint8), cv2.IMREAD_COLOR)

@@ -410,10 +410,31 @@ RAW_COLOUR = ("rgb8", "bgr8", "rgba8", "bgra8", "mono8")  # sensor_msgs/Image en
 DEPTH = ("16uc1", "32fc1", "16sc1", "mono16", "32sc1")
 
 
+# foxglove.CompressedVideo formats read here (one access unit per message, Annex B): name -> the NAL unit
+# type of the parameter set a stream must start with (H.264 SPS, H.265 VPS)
+VIDEO_CHUNKS = {"h264": 7, "h265": 32}
+
+
+def _starts_decodable(data: bytes, fmt: str) -> bool:
+    """Whether an Annex B chunk carries the parameter set decoding starts from (a mid-stream start does not)."""
+    want, at = VIDEO_CHUNKS[fmt], data.find(b"\x00\x00\x01")
+    while 0 <= at < len(data) - 3:
+        b = data[at + 3]
+        if (b & 0x1F if fmt == "h264" else (b >> 1) & 0x3F) == want:
+            return True
+        at = data.find(b"\x00\x00\x01", at + 3)
+    return False
+
+
 def image_problem(msg) -> str | None:
     """Why a camera message cannot become a colour view, or None. Judged from the first message of a
     topic in pass 1, so a wrong camera is a clear error, never a crash in pass 2 or a black video."""
     fmt = getattr(msg, "format", None)
+    if fmt is not None and str(fmt).lower() in VIDEO_CHUNKS:  # foxglove.CompressedVideo
+        f = str(fmt).lower()
+        if not _starts_decodable(bytes(msg.data), f):
+            return f"its first {f} chunk has no parameter set (SPS/VPS): the stream cannot be decoded from its start"
+        return None
     if fmt is not None:  # CompressedImage: the bytes' magic decides, the format string explains
         head = bytes(msg.data[:8])
         f = str(fmt).lower()
@@ -421,7 +442,10 @@ def image_problem(msg) -> str | None:
             return f"a compressed depth image (format {fmt!r}, compressedDepth): depth is not a colour view"
         if head.startswith(b"\xff\xd8\xff") or head.startswith(b"\x89PNG"):
             return None
-        return f"CompressedImage format {fmt!r} is not an encoding this engine decodes (jpeg, png)"
+        return (
+            f"CompressedImage format {fmt!r} is not an encoding this engine decodes (jpeg, png; "
+            f"CompressedVideo: {', '.join(VIDEO_CHUNKS)})"
+        )
     enc = str(getattr(msg, "encoding", ""))
     if enc.lower() in DEPTH:
         return f"a depth image ({enc}): depth is not a colour view, so this camera is refused"
@@ -431,6 +455,9 @@ def image_problem(msg) -> str | None:
 
 
 def image_ref(msg, keep_bytes: bool, stream: str, index: int) -> ImageRef:
+    fmt = str(getattr(msg, "format", "")).lower()
+    if fmt in VIDEO_CHUNKS:  # one frame of a video stream: decodable only after the ones before it
+        return ImageRef(fmt, data=bytes(msg.data) if keep_bytes else None, key=stream, index=index)
     if getattr(msg, "format", None) is not None:
         enc = "png" if bytes(msg.data[:4]) == b"\x89PNG" else "jpeg"
         return ImageRef(enc, data=bytes(msg.data) if keep_bytes else None, key=stream, index=index)

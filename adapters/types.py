@@ -147,9 +147,17 @@ class ReadOptions:
     sidecar_videos: str | None = None
     sidecar_metadata: str | None = None
     sidecar_match: str = "episode_id"
+    sidecar_topics: str | None = None  # MCAP: another MCAP file beside the episode's, whose topics join it
 
     def time_scale_ns(self) -> float:
         return {"s": 1e9, "ms": 1e6, "us": 1e3, "ns": 1.0}[self.time_unit]
+
+
+def sidecar_path(episode_file: Path, template: str, **fields) -> Path:
+    """A sidecar template (ReadOptions.sidecar_*) resolved beside an episode's file: `{episode}` is the
+    file's folder name, `{task}` its parent's."""
+    folder = Path(episode_file).parent
+    return folder / template.format(episode=folder.name, task=folder.parent.name, **fields)
 
 
 @dataclass(frozen=True)

@@ -447,12 +447,14 @@ def _list_robots() -> None:
 def _synth_dataset(
     out_dir: Path, dataset: str, episodes: int, seed: int, duration: float, force: bool
 ) -> None:
-    from dataengine.synth.replicas import REPLICAS, write_all, write_replica
+    from dataengine.synth.replicas import corpus_replicas, write_all, write_replica
 
     if dataset == "all":
         spec = write_all(out_dir, episodes, seed, duration)
         print(
-            f"wrote {len(REPLICAS)} replicas to {out_dir}; corpus {spec} (`dataengine corpus build {spec}`)"
+            f"wrote {len(corpus_replicas())} replicas to {out_dir} (one per source release; the raw "
+            f"releases of the same episodes are written one by one); corpus {spec} "
+            f"(`dataengine corpus build {spec}`)"
         )
         return
 
@@ -470,7 +472,8 @@ def _list_datasets() -> None:
     for col in ("dataset", "what", "layout of", "contract", "quirks"):
         t.add_column(col)
     for r in REPLICAS.values():
-        t.add_row(r.name, r.title, r.upstream, f"contracts/corpus/{r.contract}.yaml", ", ".join(r.quirks))
+        what = r.title + (f" (the episodes of `{r.release_of}`; not in `all`)" if r.release_of else "")
+        t.add_row(r.name, what, r.upstream, f"contracts/corpus/{r.contract}.yaml", ", ".join(r.quirks))
     out.print(t)
 
 
@@ -599,12 +602,14 @@ def _print_summary(s: dict) -> None:
     for col in ("episode", "status", "reason", "retained frames"):
         t.add_column(col)
     shown = s["episodes_detail"][:EPISODES_SHOWN]  # a corpus-sized plan is the manifest's to list, not ours
-    # sources that each number their episodes from 0 (AgiBot World 2026's shards): name the source too
+    # sources that each number their episodes from 0 (AgiBot World 2026's shards, ABC-130k's episode.mcap
+    # files): name the source too, by the shortest tail of its path that tells the sources apart
     keys = [e["episode"] for e in shown]
     several = len(set(keys)) < len(keys)
+    label = _source_labels([e.get("source") or "" for e in shown]) if several else {}
     for e in shown:
         t.add_row(
-            f"{Path(e['source']).name}/{e['episode']}" if several and e.get("source") else e["episode"],
+            f"{label[e['source']]}/{e['episode']}" if several and e.get("source") else e["episode"],
             e["status"],
             e["reason"] or "",
             f"{e['retained'][0]}-{e['retained'][1]}" if e["status"] == "retained" else "",
@@ -619,6 +624,16 @@ def _print_summary(s: dict) -> None:
         )
     for p in s.get("problems", []):
         out.print(f"[yellow]note:[/] {escape(p)}")
+
+
+def _source_labels(sources: list[str]) -> dict[str, str]:
+    """Each source path -> the shortest tail of it (1, 2, ... parts) that no other source shares."""
+    parts = {s: Path(s).parts for s in set(sources)}
+    for k in range(1, max((len(p) for p in parts.values()), default=1) + 1):
+        tails = {s: "/".join(p[-k:]) for s, p in parts.items()}
+        if len(set(tails.values())) == len(tails):
+            return tails
+    return {s: s for s in parts}
 
 
 def _print_losses(s: dict) -> None:

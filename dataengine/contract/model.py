@@ -175,10 +175,11 @@ SIDECAR_FIELDS = {"episode", "task", "video_key"}
 
 
 class SidecarSpec(Strict):
-    """Files beside each episode's HDF5 file, for a release that ships them in archives of their own
+    """Files beside each episode's file, for a release that ships them in files or archives of their own
     (AgiBot World Beta: `observations/<task>/<episode>/videos/*.mp4` and `task_info/task_<task>.json` beside
-    `proprio_stats/<task>/<episode>/proprio_stats.h5`). Templates are relative to the HDF5 file's folder:
-    `{episode}` is that folder's name, `{task}` its parent's, `{video_key}` a camera's `stream`."""
+    `proprio_stats/<task>/<episode>/proprio_stats.h5`; ABC-130k: `annotation.mcap` beside `episode.mcap`).
+    Templates are relative to the episode file's folder: `{episode}` is that folder's name, `{task}` its
+    parent's, `{video_key}` a camera's `stream`."""
 
     videos: str | None = Field(
         None,
@@ -192,10 +193,15 @@ class SidecarSpec(Strict):
         "`match` key equals {episode}",
     )
     match: str = Field("episode_id", description="the key that names the episode in a list of records")
+    topics: str | None = Field(
+        None,
+        description="MCAP: another MCAP file whose topics join the episode's, e.g. annotation.mcap (ABC-130k's "
+        "/instruction); a topic in both is read from the episode's own file",
+    )
 
     @model_validator(mode="after")
     def _fields(self) -> SidecarSpec:
-        for name in ("videos", "metadata"):
+        for name in ("videos", "metadata", "topics"):
             t = getattr(self, name)
             if t is None:
                 continue
@@ -248,7 +254,9 @@ class SourceSpec(Strict):
         "episode_{episode_index:06d}.mp4 (v2.1)",
     )
     sidecars: SidecarSpec | None = Field(
-        None, description="HDF5: each episode's videos and metadata in files of their own beside it"
+        None,
+        description="HDF5: each episode's videos and metadata in files of their own beside it; MCAP: a "
+        "second MCAP file of topics beside it",
     )
     hook: str | None = Field(
         None,
@@ -264,8 +272,18 @@ class SourceSpec(Strict):
 
     @model_validator(mode="after")
     def _sidecars(self) -> SourceSpec:
-        if self.sidecars is not None and self.format != "hdf5":
-            raise ValueError(f"sidecars are for HDF5 sources, not format {self.format}")
+        sc = self.sidecars
+        if sc is None:
+            return self
+        if self.format == "mcap":
+            if sc.videos or sc.metadata:
+                raise ValueError(
+                    "an MCAP source's sidecars are `topics` (another MCAP file), not videos or metadata"
+                )
+        elif self.format != "hdf5":
+            raise ValueError(f"sidecars are for HDF5 and MCAP sources, not format {self.format}")
+        elif sc.topics:
+            raise ValueError("sidecars.topics is for MCAP sources (another MCAP file beside each episode)")
         return self
 
     @model_validator(mode="after")
@@ -333,6 +351,11 @@ class LanguageSpec(Strict):
     source: Literal["constant", "stream", "metadata", "none"]
     value: str | None = Field(None, description="the instruction, for source: constant")
     stream: str | None = Field(None, description="topic or key holding the instruction, for source: stream")
+    path: str = Field(
+        "data",
+        description="for source: stream, the field of a message holding the text (std_msgs/String's `data`; "
+        "a protobuf or JSON message's own field)",
+    )
     key: str | None = Field(None, description="metadata key (HDF5 attr, LeRobot task), for source: metadata")
 
     @model_validator(mode="after")

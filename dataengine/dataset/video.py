@@ -40,6 +40,9 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
             out.append(img)
         out = _same_size(stream.name, refs, out)
         return [out[k] for k in inv], "bgr24"
+    if enc in ("h264", "h265"):  # MCAP CompressedVideo: decoded from the stream's start, message k = frame k
+        out = _decoded_chunks(stream, enc, int(uniq.max()) + 1)
+        return [out[int(i)] for i in positions], "rgb24"
     if enc == "raw" and frames[0].data is not None:  # a ROS sensor_msgs/Image: laid out by its encoding
         out = _same_size(stream.name, refs, [_raw_pixels(stream.name, f) for f in refs])
         return [out[k] for k in inv], "rgb24"
@@ -63,6 +66,34 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
 
     arr = zarr.open_array(str(Path(file) / key), mode="r")
     return [arr[int(i)] for i in idx], "rgb24"
+
+
+def _decoded_chunks(stream, enc: str, upto: int) -> list[np.ndarray]:
+    """The first `upto` frames of a stream of encoded chunks (one access unit per message, Annex B, in
+    presentation order: no B-frames), each message one packet. A count that does not match is the
+    source's error, never a shifted video."""
+    import av
+
+    codec = av.CodecContext.create("h264" if enc == "h264" else "hevc", "r")
+    out: list[np.ndarray] = []
+
+    def take(decoded):
+        for f in decoded:
+            img = f.to_ndarray(format="rgb24")
+            img.flags.writeable = False
+            out.append(img)
+
+    try:
+        for ref in stream.frames[:upto]:
+            take(codec.decode(av.Packet(ref.data)))
+        take(codec.decode(None))
+    except av.error.FFmpegError as e:
+        raise ValueError(f"{stream.name}: {enc} frame {len(out)} does not decode: {e}") from None
+    if len(out) < upto:
+        raise ValueError(
+            f"{stream.name}: {upto} {enc} messages decode to {len(out)} frames (B-frames, or damage)"
+        )
+    return _same_size(stream.name, stream.frames[:upto], out[:upto])
 
 
 def _same_size(stream: str, refs, images: list[np.ndarray]) -> list[np.ndarray]:

@@ -95,6 +95,7 @@ def read_options(c: Contract, keep_image_bytes: bool = False) -> ReadOptions:
         sidecar_videos=c.source.sidecars.videos if c.source.sidecars else None,
         sidecar_metadata=c.source.sidecars.metadata if c.source.sidecars else None,
         sidecar_match=c.source.sidecars.match if c.source.sidecars else "episode_id",
+        sidecar_topics=c.source.sidecars.topics if c.source.sidecars else None,
     )
 
 
@@ -143,7 +144,9 @@ def stream_requests(c: Contract, cameras: bool = True) -> list[StreamRequest]:
     for stream, fr in field_requests(c):
         by_stream.setdefault(stream, []).append(fr)
     if c.language.source == "stream":
-        by_stream.setdefault(c.language.stream, []).append(FieldRequest("language", "data", text=True))
+        by_stream.setdefault(c.language.stream, []).append(
+            FieldRequest("language", c.language.path, text=True)
+        )
     reqs = [StreamRequest(s, tuple(frs)) for s, frs in by_stream.items()]
     if cameras:
         reqs += [StreamRequest(cam.stream, image=True) for cam in c.cameras]

@@ -180,10 +180,17 @@ def too_short(se: SyncedEpisode, th: TierThresholds) -> Finding | None:
 
 
 def _named(e, message: str | None = None) -> str:
-    """A reader's message with the file it is about, once (a truncated bag says `cannot open bag: ...`)."""
+    """A reader's message with the file it is about, once (a truncated bag says `cannot open bag: ...`): its
+    folder and name, which tell apart releases that name every episode's file alike (ABC-130k's
+    episode_<uuid>/episode.mcap)."""
     msg = message if message is not None else e.message
-    name = Path(e.file).name if e.file else ""
-    return msg if not name or name in msg else f"{name}: {msg}"
+    if not e.file:
+        return msg
+    p = Path(e.file)
+    if str(p) in msg:
+        return msg
+    name = f"{p.parent.name}/{p.name}" if p.parent.name else p.name
+    return msg if name in msg else f"{name}: {msg}"
 
 
 @detector("t0_length_mismatch", tier=0, structural="state and action streams covering different spans")

@@ -96,7 +96,7 @@ def test_corpus_sources_may_be_globs(tmp_path):
         load_corpus(spec)
 
 
-def test_sidecars_are_for_hdf5_and_name_only_their_fields(tmp_path):
+def test_sidecars_are_for_hdf5_and_mcap_and_name_only_their_fields(tmp_path):
     doc = yaml.safe_load((contracts_dir() / "corpus" / "agibot_world_beta_h5.yaml").read_text())
     assert check_contract_file(contracts_dir() / "corpus" / "agibot_world_beta_h5.yaml") == []
     cases = [
@@ -111,4 +111,11 @@ def test_sidecars_are_for_hdf5_and_name_only_their_fields(tmp_path):
     lerobot = yaml.safe_load(AGIBOT_2026.read_text())
     lerobot["source"]["sidecars"] = {"metadata": "x.json"}
     p.write_text(yaml.safe_dump(lerobot, sort_keys=False))
-    assert any("sidecars are for HDF5 sources" in i.message for i in check_contract_file(p))
+    assert any("sidecars are for HDF5 and MCAP sources" in i.message for i in check_contract_file(p))
+    doc["source"]["sidecars"] = {"topics": "annotation.mcap"}  # another MCAP file: for MCAP sources only
+    p.write_text(yaml.safe_dump(doc, sort_keys=False))
+    assert any("sidecars.topics is for MCAP sources" in i.message for i in check_contract_file(p))
+    raw = yaml.safe_load((contracts_dir() / "corpus" / "abc130k_raw_mcap.yaml").read_text())
+    raw["source"]["sidecars"] = {"topics": "annotation.mcap", "metadata": "task.json"}
+    p.write_text(yaml.safe_dump(raw, sort_keys=False))
+    assert any("an MCAP source's sidecars are `topics`" in i.message for i in check_contract_file(p))

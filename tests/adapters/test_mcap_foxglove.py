@@ -405,22 +405,22 @@ def test_static_messages_hold_in_every_episode_of_a_split_recording(tmp_path):
 
 @pytest.mark.slow
 def test_protobuf_channels_need_the_protobuf_extra_and_json_needs_none(tmp_path):
-    from test_extras import _run_hidden
+    from hidden_extras import run_hidden
 
     for enc in ENCODINGS:
         (tmp_path / enc).mkdir()
         fm.write(tmp_path / enc / "ep0.mcap", enc, seconds=2, camera=False)
         _contract(tmp_path / enc, cameras=[])
-    r = _run_hidden(tmp_path, "plan", tmp_path / "protobuf/contract.yaml", "-o", tmp_path / "out")
+    r = run_hidden(tmp_path, "plan", tmp_path / "protobuf/contract.yaml", "-o", tmp_path / "out")
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
     assert (
         "ep0.mcap: reading its protobuf channels needs google.protobuf, from the [protobuf] extra" in lines[0]
     )
     assert not (tmp_path / "out").exists()
-    r = _run_hidden(tmp_path, "audit", tmp_path / "protobuf/ep0.mcap")
+    r = run_hidden(tmp_path, "audit", tmp_path / "protobuf/ep0.mcap")
     assert r.returncode == 2 and "[protobuf] extra" in r.stderr and "Traceback" not in r.stderr
-    r = _run_hidden(tmp_path, "plan", tmp_path / "json/contract.yaml", "-o", tmp_path / "out")
+    r = run_hidden(tmp_path, "plan", tmp_path / "json/contract.yaml", "-o", tmp_path / "out")
     assert r.returncode == 0, r.stderr[-2000:]
 
 

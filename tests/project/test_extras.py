@@ -2,13 +2,11 @@
 seconds by hiding the optional modules from a subprocess (tests/project/test_install.py does it for real, in
 fresh venvs), and against pyproject.toml's extras."""
 
-import os
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
 import pytest
+from hidden_extras import run_hidden
 
 from dataengine.base.errors import EngineError
 from dataengine.base.extras import EXTRA_OF, missing_extra_message, require
@@ -25,25 +23,6 @@ DIST_OF = {  # module -> the distribution that installs it
     "google_crc32c": "google-crc32c",
     "lance": "pylance",
 }
-
-# a subprocess in which the optional modules cannot be imported, as in a core-only install
-HIDE = """
-import sys, runpy
-class Hide:
-    def find_spec(self, name, path=None, target=None):
-        if name.split(".")[0] in {hidden!r}:
-            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
-sys.meta_path.insert(0, Hide())
-sys.argv = {argv!r}
-runpy.run_module({module!r}, run_name="__main__")
-"""
-
-
-def _run_hidden(tmp_path, *argv, module="dataengine.cli", hidden=tuple(EXTRA_OF)):
-    code = HIDE.format(hidden=set(hidden), argv=[module, *map(str, argv)], module=module)
-    env = dict(os.environ, DATAENGINE_CACHE_DIR=str(tmp_path / "cache"))
-    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path)
-
 
 def test_every_optional_module_names_an_extra_that_installs_it():
     extras = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["optional-dependencies"]
@@ -65,15 +44,15 @@ def test_require_and_the_import_error_message_name_the_extra():
 
 @pytest.mark.slow
 def test_the_core_converts_and_validates_with_every_extra_hidden(tmp_path):
-    r = _run_hidden(
+    r = run_hidden(
         tmp_path, "synth", tmp_path / "src", "--format", "ros2-mcap", "--episodes", "2", "--duration", "4"
     )
     assert r.returncode == 0, r.stderr[-2000:]
-    r = _run_hidden(
+    r = run_hidden(
         tmp_path, "convert", tmp_path / "src" / "contract.yaml", "-o", tmp_path / "ds", "--workers", "1"
     )
     assert r.returncode == 0, r.stderr[-2000:]
-    r = _run_hidden(tmp_path, tmp_path / "ds", module="validator.cli")
+    r = run_hidden(tmp_path, tmp_path / "ds", module="validator.cli")
     assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
 
 
@@ -95,7 +74,7 @@ def test_a_command_whose_extra_is_missing_says_which_in_one_line(tmp_path, argv,
     (tmp_path / "SRC/table_000/_versions").mkdir(parents=True)
     (tmp_path / "SRC/table_000/data").mkdir()
     (tmp_path / "SRC/table_000/data/0.lance").write_bytes(b"")
-    r = _run_hidden(tmp_path, *argv)
+    r = run_hidden(tmp_path, *argv)
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
     assert f"from the [{extra}] extra: pip install 'mmabc-dataengine[{extra}]'" in lines[0], lines
@@ -103,6 +82,6 @@ def test_a_command_whose_extra_is_missing_says_which_in_one_line(tmp_path, argv,
 
 
 def test_mmabc_without_torch_names_the_model_extra(tmp_path):
-    r = _run_hidden(tmp_path, "train", "--mixture", tmp_path, "--steps", "1", module="model.cli")
+    r = run_hidden(tmp_path, "train", "--mixture", tmp_path, "--steps", "1", module="model.cli")
     lines = r.stderr.strip().splitlines()
     assert r.returncode == 2 and len(lines) == 1 and "mmabc-dataengine[model]" in lines[0], r.stderr[-2000:]

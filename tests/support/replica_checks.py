@@ -16,12 +16,20 @@ from dataengine.synth.replicas import write_replica
 LAY = canonical_layout()
 EPISODES = 4
 # seconds per episode: DROID's idle first second trimmed, it still beats min_length_steps
-SECONDS = {"abc130k": 6.0, "droid": 10.0, "robocoin_realman": 6.0, "interndata_franka": 6.0, "galaxea": 8.0}
+SECONDS = {
+    "abc130k": 6.0,
+    "droid": 10.0,
+    "droid_rlds": 10.0,
+    "robocoin_realman": 6.0,
+    "interndata_franka": 6.0,
+    "galaxea": 8.0,
+}
 DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm robots
 SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
 # the later replicas are shorter: every second is CPU in `make test`
 SECONDS.update({k: 4.0 for k in ("agibot_2026", "realsource", "agibot_beta", "robocoin_split_aloha")})
 SECONDS.update({k: 4.0 for k in ("interndata_real_genie1", "behavior_2025", "hy_embodied")})
+SECONDS["abc130k_mcap"] = SECONDS["abc130k"]  # the port's episodes, for the raw-against-port check
 
 
 def cli(*args):

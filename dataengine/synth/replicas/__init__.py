@@ -31,11 +31,13 @@ from dataengine.base.paths import contracts_dir
 from dataengine.base.yamlio import dump_yaml
 from dataengine.synth.replicas import (
     abc130k,
+    abc130k_mcap,
     agibot2026,
     agibot_beta,
     behavior,
     behavior_2025,
     droid,
+    droid_rlds,
     galaxea,
     hiw500,
     hy_embodied,
@@ -63,6 +65,9 @@ class Replica:
     writer: Callable = lerobot_tree.write_v30  # the on-disk layout: LeRobot v3.0 or v2.1
     # what the replica's local contract changes beyond its paths (e.g. a crop for its smaller cameras)
     adapt: Callable[[dict], str] | None = None
+    # a raw release of another replica's episodes (DROID's RLDS beside its LeRobot port): left out of
+    # `--dataset all`'s corpus, which counts each source once
+    release_of: str | None = None
 
 
 REPLICAS = {
@@ -77,6 +82,25 @@ REPLICAS = {
             abc130k.layout,
             abc130k.episode,
             ("gripper_overshoot", "zero_filled_topic"),
+        ),
+        Replica(
+            "abc130k_mcap",
+            "ABC-130k, raw MCAP with protobuf messages (2x I2RT YAM): the abc130k replica's episodes, unresampled",
+            "XDOF/ABC-130k raw release (exporter amazon-far/abc@e5e1fbc692e43a52009bef38cf3f6cf02902c9d8)",
+            "abc130k_raw_mcap",
+            abc130k_mcap.URDF,
+            abc130k_mcap.layout,
+            abc130k_mcap.episode,
+            (
+                "streams_at_their_own_rates",
+                "topic_missing",
+                "language_in_annotation_mcap",
+                "h264_chunks",
+                "gripper_overshoot",
+            ),
+            abc130k_mcap.write_release,
+            adapt=abc130k_mcap.adapt_contract,
+            release_of="abc130k",
         ),
         Replica(
             "droid",
@@ -94,6 +118,29 @@ REPLICAS = {
                 "task_category_is_building",
                 "failure_included",
             ),
+        ),
+        Replica(
+            "droid_rlds",
+            "DROID 1.0.1, RLDS release (Franka Panda): the droid replica's episodes as TFDS",
+            "gs://gresearch/robotics/droid/1.0.1 (features as posted in droid-dataset/droid#12)",
+            "droid_rlds",
+            droid_rlds.URDF,
+            droid_rlds.layout,
+            droid_rlds.episode,
+            (
+                "flange_not_tcp",
+                "euler_xyz",
+                "gripper_closes_up",
+                "idle_prefix",
+                "failure_included",
+                "action_is_cartesian_velocity",
+                "success_in_file_path",
+                "float64_as_float32",
+                "no_timestamps",
+            ),
+            droid_rlds.write_tfds,
+            adapt=droid_rlds.adapt_contract,
+            release_of="droid",
         ),
         Replica(
             "robocoin_realman",
@@ -378,19 +425,25 @@ def _profile(name: str) -> dict:
     return {"contract": str(contract_path(name)), "sources": [f"{name}/source"]}
 
 
+def corpus_replicas() -> list[str]:
+    """The replicas of `--dataset all`: one per source release in the corpus (no second copy of DROID)."""
+    return [k for k, r in REPLICAS.items() if r.release_of is None]
+
+
 def write_all(out_dir: str | Path, episodes: int = 3, seed: int = 0, duration_s: float = 10.0) -> Path:
-    """Every replica under OUT/<name>/ and OUT/corpus.yaml: a corpus of the shipped contracts themselves
+    """Every replica of the corpus (`corpus_replicas`) under OUT/<name>/ and OUT/corpus.yaml: a corpus of the shipped contracts themselves
     (contracts/corpus/), each reading its replica (or the replica's adapted copy, see `_profile`), for
     `dataengine corpus build` (output: OUT/corpus)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    for name in REPLICAS:
+    names = corpus_replicas()
+    for name in names:
         write_replica(out / name, name, episodes, seed, duration_s, force=True)
-    n = len(REPLICAS)
+    n = len(names)
     doc = {
         "name": "paper_corpus_replicas",
         "output": "corpus",
-        "profiles": [_profile(k) for k in REPLICAS],
+        "profiles": [_profile(k) for k in names],
         # the paper's alpha; its cap of 0.2 needs five profiles or more, so fewer share 1.5 / n each
         "mixture": {"alpha": 0.4, "cap": 0.2 if n >= 5 else round(1.5 / n, 2)},
         "packing": {"data_file_mb": 100, "video_file_mb": 500},
@@ -404,4 +457,4 @@ def write_all(out_dir: str | Path, episodes: int = 3, seed: int = 0, duration_s:
     return spec
 
 
-__all__ = ["REPLICAS", "Replica", "contract_path", "write_all", "write_replica"]
+__all__ = ["REPLICAS", "Replica", "contract_path", "corpus_replicas", "write_all", "write_replica"]

@@ -108,7 +108,8 @@ def episode(e: int, seed: int, duration_s: float, episodes: int) -> tuple[Replic
     grip = 1.0 - open_frac  # DROID: 0 = open, 1 = closed
     flange = motion.fk(path, JOINTS, q, FLANGE)
     cart = _euler_xyz(flange)
-    qd, cd, gd = (np.gradient(x, 1 / FPS, axis=0) for x in (q, cart, grip[:, None]))
+    unwrapped = np.c_[cart[:, :3], np.unwrap(cart[:, 3:], axis=0)]  # no velocity spike where roll wraps at pi
+    qd, cd, gd = (np.gradient(x, 1 / FPS, axis=0) for x in (q, unwrapped, grip[:, None]))
     success = not (e == episodes - 1 and episodes > 1)
     task = TASKS[e % len(TASKS)]
     building = BUILDINGS[e % len(BUILDINGS)]

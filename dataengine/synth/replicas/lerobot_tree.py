@@ -119,7 +119,7 @@ def _stats(x: np.ndarray) -> dict:
     }
 
 
-def _frame(k: int, cam: Camera) -> np.ndarray:
+def frame(k: int, cam: Camera) -> np.ndarray:
     if not cam.packed_stereo:
         return render_frame(k, cam.width, cam.height, cam.view)
     left = render_frame(k, cam.width // 2, cam.height, cam.view)
@@ -145,7 +145,7 @@ def encode(path: Path, lengths: list[int], cam: Camera, fps: int, codec: str = "
         s.options = dict(options)
         for n in lengths:
             for k in range(n):
-                img = _frame(k, cam)
+                img = frame(k, cam)
                 for p in s.encode(av.VideoFrame.from_ndarray(img, format="bgr24")):
                     c.mux(p)
         for p in s.encode():
