@@ -24,6 +24,7 @@ DIST_OF = {  # module -> the distribution that installs it
     "lance": "pylance",
 }
 
+
 def test_every_optional_module_names_an_extra_that_installs_it():
     extras = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]["optional-dependencies"]
     for module, extra in EXTRA_OF.items():

@@ -275,7 +275,9 @@ def test_a_corpus_of_every_replica_builds_validates_mixes_and_reports(tmp_path):
     corpus = tmp_path / "p" / "corpus"
     mix = json.loads((corpus / "mixture.json").read_text())
     assert (
-        len(mix["profiles"]) == len(corpus_replicas()) == len(REPLICAS) - 2  # the raw releases (ABC-130k MCAP, DROID RLDS) left out
+        len(mix["profiles"])
+        == len(corpus_replicas())
+        == len(REPLICAS) - 2  # the raw releases (ABC-130k MCAP, DROID RLDS) left out
         and abs(sum(p["probability"] for p in mix["profiles"]) - 1) < 1e-9
     )
     for name in (q["profile"] for q in mix["profiles"]):  # each contract's name
