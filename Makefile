@@ -56,9 +56,10 @@ demo-corpus: $(STAMP)
 		--lr-expert 1e-3 --lr-backbone 3e-4 --out $(CORPUS_OUT)/ckpt --force
 	@echo "corpus: $(CORPUS_OUT)/src/corpus (report: $(CORPUS_OUT)/src/corpus/report/index.html); checkpoint: $(CORPUS_OUT)/ckpt"
 
-# The replicas of the paper corpus's public sources (ABC-130k, DROID, RoboCOIN early and Split ALOHA,
-# InternData-A1 x5, BEHAVIOR-1K 2025 and 2026, HIW-500, Galaxea, AgiBot World Beta and 2026, RealSource,
-# Hy-Embodied), each converted by its shipped contract, validated, mixed and reported.
+# The replicas of the paper corpus's public sources (ABC-130k, DROID, RoboCOIN early and Split ALOHA at
+# 30 and 50 fps, InternData-A1 x5, BEHAVIOR-1K 2025 and 2026, HIW-500, Galaxea, AgiBot World Beta and 2026,
+# RealSource, Hy-Embodied: 18 profiles), each converted by its shipped contract, validated, mixed and
+# reported. The raw releases (ABC-130k MCAP, DROID RLDS) repeat their ports' episodes: `synth --dataset`.
 demo-paper-corpus: $(STAMP)
 	$(BIN)/dataengine synth $(CORPUS_OUT)/paper --dataset all --episodes 3 --duration 10
 	$(BIN)/dataengine corpus build $(CORPUS_OUT)/paper/corpus.yaml

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import hashlib
+import io
 import sys
 from dataclasses import dataclass
 from functools import lru_cache
@@ -18,6 +19,7 @@ import yaml
 from pydantic import BaseModel, ValidationError
 
 from dataengine.base.errors import ContractError, Issue
+from dataengine.contract import extends
 from dataengine.contract import model as m
 from dataengine.contract.checks import semantic_findings
 from dataengine.contract.model import Contract
@@ -179,6 +181,20 @@ def _expanded(root: yaml.Node) -> tuple[int, int]:
 _SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 
 
+class _Named(io.StringIO):
+    """The text as a stream named after its file: every node's mark then says which file it came from (a
+    contract that `extends` another mixes both)."""
+
+    def __init__(self, text: str, name: str):
+        super().__init__(text)
+        self.name = name
+
+
+def _file_of(node: yaml.Node | None, default: str) -> str:
+    name = getattr(getattr(node, "start_mark", None), "name", None)
+    return name if name and not name.startswith("<") else default
+
+
 def _compose(text: str, file: str) -> yaml.Node:
     """The YAML node tree, refusing what a contract never needs and a parser must not be made to do."""
     if len(text) > MAX_CONTRACT_BYTES:
@@ -200,11 +216,11 @@ def _compose(text: str, file: str) -> yaml.Node:
         raise ContractError([Issue(file, None, "", f"nesting {depth} levels deep: at most {MAX_DEPTH}")])
     try:
         try:
-            root = yaml.compose(text, Loader=_SAFE_LOADER)
+            root = yaml.compose(_Named(text, file), Loader=_SAFE_LOADER)
         except yaml.YAMLError:
             # the pure-Python parser says what is wrong more plainly ("found character '\t'"): a bad file
             # is parsed again by it, to raise its error instead
-            root = yaml.compose(text, Loader=yaml.SafeLoader)
+            root = yaml.compose(_Named(text, file), Loader=yaml.SafeLoader)
     except RecursionError:
         raise ContractError(
             [Issue(file, None, "", f"nesting too deep to parse: at most {MAX_DEPTH} levels")]
@@ -227,10 +243,9 @@ def _compose(text: str, file: str) -> yaml.Node:
     return root
 
 
-def parse_contract_text(
-    text: str, file: str, base_dir: Path | None = None, layout: Layout | None = None, semantic: bool = True
-) -> Contract:
-    """Parse and check a contract; raises ContractError with every issue found."""
+def _composed_contract(text: str, file: str) -> tuple[yaml.MappingNode, list[Issue]]:
+    """One contract file's node tree and its duplicate keys, refusing invalid YAML, a non-mapping and TODOs
+    (a draft: what is left to fill in, and nothing else)."""
     try:
         root = _compose(text, file)
     except yaml.YAMLError as e:
@@ -242,10 +257,46 @@ def parse_contract_text(
         raise ContractError([Issue(file, _line_of(root) or 1, "", "a contract must be a YAML mapping")])
     issues = _duplicate_keys(root, (), file)
     todos = _todos(root, (), file)
-    if todos:  # a draft: report what is left to fill in, and nothing else
+    if todos:
         raise ContractError(issues + todos)
+    return root, issues
+
+
+def _base_contract(text: str, file: str) -> yaml.MappingNode:
+    root, issues = _composed_contract(text, file)
+    if issues:
+        raise ContractError(issues)
+    return root
+
+
+def parse_contract_text(
+    text: str, file: str, base_dir: Path | None = None, layout: Layout | None = None, semantic: bool = True
+) -> Contract:
+    """Parse and check a contract; raises ContractError with every issue found."""
+    return parse_contract_document(text, file, base_dir, layout, semantic)[0]
+
+
+def parse_contract_document(
+    text: str, file: str, base_dir: Path | None = None, layout: Layout | None = None, semantic: bool = True
+) -> tuple[Contract, dict | None]:
+    """The contract and, when it `extends` another, the merged document it stands for (else None)."""
+    root, issues = _composed_contract(text, file)
+    merged = None
+    if extends.extends_of(root) is not None:
+        root = extends.resolve(root, file, _base_contract)
+        try:
+            merged = _SAFE_LOADER("").construct_document(root)
+        except yaml.YAMLError as e:
+            mark = getattr(e, "problem_mark", None)
+            raise ContractError(
+                [
+                    Issue(
+                        getattr(mark, "name", file), mark.line + 1 if mark else None, "", f"invalid YAML: {e}"
+                    )
+                ]
+            ) from None
     try:
-        data = yaml.load(text, Loader=_SAFE_LOADER)
+        data = merged if merged is not None else yaml.load(text, Loader=_SAFE_LOADER)
     except yaml.YAMLError as e:  # e.g. a python/object tag: composes, but safe loading refuses it
         mark = getattr(e, "problem_mark", None)
         raise ContractError(
@@ -266,15 +317,15 @@ def parse_contract_text(
             if err["type"] in ("union_tag_invalid", "union_tag_not_found"):
                 loc += (str(err.get("ctx", {}).get("discriminator", "")).strip("'"),)  # point at `kind:`
             node, used = _locate(root, loc)
-            issues.append(Issue(file, _line_of(node), _fmt_loc(used), _pydantic_message(err)))
-        raise ContractError(sorted(issues, key=lambda i: (i.line or 0, i.field))) from None
+            issues.append(Issue(_file_of(node, file), _line_of(node), _fmt_loc(used), _pydantic_message(err)))
+        raise ContractError(sorted(issues, key=lambda i: (i.file != file, i.line or 0, i.field))) from None
     if semantic:
         for loc, msg in semantic_findings(contract, layout or canonical_layout(), base_dir or Path(".")):
             node, used = _locate(root, loc)
-            issues.append(Issue(file, _line_of(node), _fmt_loc(loc), msg))
+            issues.append(Issue(_file_of(node, file), _line_of(node), _fmt_loc(loc), msg))
     if issues:
-        raise ContractError(sorted(issues, key=lambda i: (i.line or 0, i.field)))
-    return contract
+        raise ContractError(sorted(issues, key=lambda i: (i.file != file, i.line or 0, i.field)))
+    return contract, merged
 
 
 def load_contract(path: str | Path, layout: Layout | None = None, semantic: bool = True) -> LoadedContract:
@@ -289,8 +340,21 @@ def load_contract(path: str | Path, layout: Layout | None = None, semantic: bool
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise ContractError([Issue(str(p), None, "", "contract is not UTF-8 text")]) from None
-    contract = parse_contract_text(text, str(p), p.parent, layout, semantic=semantic)
+    contract, merged = parse_contract_document(text, str(p), p.parent, layout, semantic=semantic)
+    if merged is not None:  # what the contract stands for, self-contained: recorded and pinned as such
+        text = merged_text(p, merged)
+        raw = text.encode()
     return LoadedContract(contract, p, text, hashlib.sha256(raw).hexdigest())
+
+
+def merged_text(path: Path, merged: dict) -> str:
+    from dataengine.base.yamlio import dump_yaml
+
+    head = (
+        f"# {path.name} merged onto the contract it extends (`extends` resolved, paths relative to "
+        f"{path.name}'s folder)\n"
+    )
+    return head + dump_yaml(merged)
 
 
 def check_contract_file(path: str | Path) -> list[Issue]:

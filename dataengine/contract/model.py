@@ -741,6 +741,11 @@ class Contract(Strict):
     """One source dataset or subset, described completely enough to convert it without code."""
 
     contract_version: Literal[1] = 1
+    extends: str | None = Field(
+        None,
+        description="a base contract (path relative to this one) that this one changes: mappings merge key by "
+        "key, fields and frames by name, cameras by view; resolved when loading (dataengine.contract.extends)",
+    )
     name: str = Field(pattern=r"^[a-z0-9][a-z0-9_.-]*$", description="profile id, lowercase")
     description: str | None = None
     source: SourceSpec

@@ -80,12 +80,14 @@ class StreamRates:
 
     FASTER = 1.05  # 5 % above the grid: more than clock jitter
     ON_PURPOSE = 2.0
+    SLOWER = 0.95  # 5 % below: every grid point not a sample (a 30 fps subset read at 50 Hz)
     OFFSET_TOL_S = 1e-3  # float32 timestamps round to about 1 us
 
     def __init__(self, lc: LoadedContract):
         self.hz = lc.contract.source.control_hz
         self.cameras = {cam.stream for cam in lc.contract.cameras}
         self.ratio: dict[str, float] = {}
+        self.slowest: dict[str, float] = {}
         self.offset: float | None = None  # the largest row-to-video offset of any episode
         self.pairing = lc.contract.source.video_pairing
 
@@ -96,6 +98,10 @@ class StreamRates:
             r = d["samples"] / d["grid_points"]
             if r > self.ratio.get(d["stream"], 0.0):
                 self.ratio[d["stream"]] = r
+            covered = d["grid_points"] - d.get("before_first", 0)  # a stream that starts late is not slow
+            slow = d["samples"] / covered if covered >= 10 else 1.0
+            if slow < self.slowest.get(d["stream"], float("inf")):
+                self.slowest[d["stream"]] = slow
 
     def add_offset(self, row: dict) -> None:
         off = row.get("video_offset_s")
@@ -116,13 +122,23 @@ class StreamRates:
                 f"video: row timestamps are up to {self.offset:+.3f} s off the video clock at the same "
                 f"frame_index (manifest column video_offset_s); {how}"
             )
-        return out + [
-            f"{s}: about {r * self.hz:.1f} Hz on the {self.hz:g} Hz control grid ({r:.2f}x): it is resampled, "
-            "and samples between grid points are not used; if it is the control stream, control_hz should be "
-            "its rate (`dataengine audit` shows its header-clock rate)"
-            for s, r in sorted(self.ratio.items())
-            if self.FASTER < r < self.ON_PURPOSE
-        ]
+        return (
+            out
+            + [
+                f"{s}: about {r * self.hz:.1f} Hz on the {self.hz:g} Hz control grid ({r:.2f}x): it is resampled, "
+                "and samples between grid points are not used; if it is the control stream, control_hz should be "
+                "its rate (`dataengine audit` shows its header-clock rate)"
+                for s, r in sorted(self.ratio.items())
+                if self.FASTER < r < self.ON_PURPOSE
+            ]
+            + [
+                f"{s}: about {r * self.hz:.1f} Hz on the {self.hz:g} Hz control grid ({r:.2f}x): the grid has points "
+                "between its samples, filled by its sync mode (interpolated or held); if it is the control stream, "
+                "control_hz should be its rate (`dataengine audit` shows it)"
+                for s, r in sorted(self.slowest.items())
+                if 1 / self.ON_PURPOSE < r < self.SLOWER
+            ]
+        )
 
 
 def _refuse_foreign_directory(out: Path) -> None:

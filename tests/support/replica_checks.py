@@ -28,6 +28,7 @@ DUAL = ("genie1", "lift2", "split_aloha")  # InternData-A1's simulated two-arm r
 SECONDS.update({f"interndata_{r}": 6.0 for r in DUAL}, behavior_2026=6.0, hiw500=6.0)
 # the later replicas are shorter: every second is CPU in `make test`
 SECONDS.update({k: 4.0 for k in ("agibot_2026", "realsource", "agibot_beta", "robocoin_split_aloha")})
+SECONDS["robocoin_split_aloha_50fps"] = 4.0
 SECONDS.update({k: 4.0 for k in ("interndata_real_genie1", "behavior_2025", "hy_embodied")})
 SECONDS["abc130k_mcap"] = SECONDS["abc130k"]  # the port's episodes, for the raw-against-port check
 

@@ -117,6 +117,29 @@ def test_a_robocoin_split_aloha_contract_with_intrinsic_euler_fails_the_fk_check
         assert r["status"] == "rejected" and "t1_fk_disagreement" in codes(r), r
 
 
+def test_the_50fps_split_aloha_subset_converts_with_the_contract_that_extends_the_30fps_one(
+    split_aloha, tmp_path_factory
+):
+    """A subset contract of two changed keys (`extends`): the 50 fps replica to its truth at 50 Hz. Read
+    with the other one's rate, either way, the plan says in a note that the stream and the grid differ."""
+    src, out, rows, truth = converted(tmp_path_factory, "robocoin_split_aloha_50fps", 2, 11)
+    assert json.loads((src / "source/meta/info.json").read_text())["fps"] == 50
+    assert [r["status"] for r in rows] == ["retained"] * 2 and rows[0]["retained_stop"] == 200  # 4 s
+    assert_all_truth(out, rows, truth, atol=1e-5)
+    tmp = tmp_path_factory.mktemp("swapped")
+    notes = [
+        json.loads((tmp / k / "meta/plan_summary.json").read_text())["problems"]
+        for k, contract, data in (("a", split_aloha[0], src), ("b", src, split_aloha[0]))
+        if cli("plan", str(contract / "contract.yaml"), str(data / "source"), "-o", str(tmp / k)).returncode
+        == 0
+    ]
+    assert len(notes) == 2, notes
+    assert any("about 50.0 Hz on the 30 Hz control grid" in n for n in notes[0]), notes[0]
+    assert any(
+        "about 30.0 Hz on the 50 Hz control grid" in n or "about 30.2 Hz on the 50 Hz" in n for n in notes[1]
+    ), notes[1]
+
+
 @pytest.fixture(scope="module")
 def behavior_2025(tmp_path_factory):
     return converted(tmp_path_factory, "behavior_2025", 3, 12)

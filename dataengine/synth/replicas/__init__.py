@@ -17,6 +17,7 @@ Output is byte-identical for a given seed, and appears atomically (a temporary s
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import shutil
@@ -168,6 +169,17 @@ REPLICAS = {
                 "annotation_features",
                 "views_of_two_sizes",
             ),
+            lerobot_tree.write_v21,
+        ),
+        Replica(
+            "robocoin_split_aloha_50fps",
+            "RoboCOIN current release, a Split ALOHA subset at 50 fps, LeRobot v2.1 (2x AgileX Piper)",
+            "FlagOpen/RoboCOIN-DataManager@775ad10417fb03962dcdd2430a2203ecc812ff97 (the 50 fps AgileX subsets)",
+            "robocoin_split_aloha_50fps_v21",
+            robocoin_current.URDF,
+            functools.partial(robocoin_current.layout, fps=50),
+            functools.partial(robocoin_current.episode, fps=50),
+            ("fps_per_subset", "suffixed_names", "gripper_open_0_1", "vendor_sdk_euler_pose"),
             lerobot_tree.write_v21,
         ),
         Replica(
@@ -366,8 +378,11 @@ def _replica(name: str) -> Replica:
 
 
 def _local_contract(r: Replica) -> str:
-    """The shipped contract, its source and URDF pointed at the replica's folder."""
-    doc = yaml.safe_load(contract_path(r.name).read_text())
+    """The shipped contract (merged onto its base where it `extends` one), its source and URDF pointed at the
+    replica's folder."""
+    from dataengine.contract.loader import load_contract
+
+    doc = yaml.safe_load(load_contract(contract_path(r.name), semantic=False).text)
     doc["source"]["files"] = ["source"]
     if r.urdf is not None:
         doc["source"]["robot"]["urdf"] = "robot.urdf"

@@ -18,9 +18,11 @@ Quirks reproduced:
   angles [I: the README warns that the SDK frames differ per platform]; the FK check decides on real data.
 - `annotation_features`: int32 per-frame features beside the vectors, not read.
 - `views_of_two_sizes`: the high camera and the wrists differ in size (each view keeps its own).
+- `fps_per_subset`: some AgileX Split ALOHA subsets are recorded at 50 fps, not 30 [D, their info.json]:
+  `layout(50)` and `episode(..., fps=50)` write one (`--dataset robocoin_split_aloha_50fps`), read by the
+  contract that extends the 30 fps one with `control_hz: 50`.
 Not reproduced: `eef_sim_pose_*` holds the unified-frame pose only as the SDK pose again here (its per-
-platform origin is not published: not read); the 50 fps AgileX subsets (their own contract: `control_hz`
-must match info.json's fps); `annotations/*.jsonl`.
+platform origin is not published: not read); `annotations/*.jsonl`.
 
 Motion: piper_description.urdf for both arms, their bases at y = +-0.3 m [I]; the flange `link6`.
 """
@@ -54,7 +56,9 @@ def names() -> list[str]:
     return out
 
 
-def layout() -> ReplicaLayout:
+def layout(fps: int = FPS) -> ReplicaLayout:
+    """The layout at `fps`: 30, or 50 for the AgileX subsets recorded at 50 fps."""
+
     def video(c: Camera) -> dict:
         return {"dtype": "video", "shape": [c.height, c.width, 3], "names": ["height", "width", "channels"]}
 
@@ -93,7 +97,7 @@ def layout() -> ReplicaLayout:
         "dtype": "int32",
         "shape": [2],
     }
-    return ReplicaLayout(robot_type="Split_aloha", fps=FPS, features=feats, cameras=CAMERAS)
+    return ReplicaLayout(robot_type="Split_aloha", fps=fps, features=feats, cameras=CAMERAS)
 
 
 def _euler_xyz(poses: np.ndarray) -> np.ndarray:
@@ -102,10 +106,12 @@ def _euler_xyz(poses: np.ndarray) -> np.ndarray:
     return Rotation.from_matrix(poses[:, :3, :3]).as_euler("xyz")  # scipy: lower case = extrinsic
 
 
-def episode(e: int, seed: int, duration_s: float, episodes: int) -> tuple[ReplicaEpisode, dict]:
+def episode(
+    e: int, seed: int, duration_s: float, episodes: int, fps: int = FPS
+) -> tuple[ReplicaEpisode, dict]:
     path = motion.urdf(URDF)
-    n = int(round(duration_s * FPS))
-    t = np.arange(n + 1) / FPS
+    n = int(round(duration_s * fps))
+    t = np.arange(n + 1) / fps
     rng = np.random.default_rng([seed, e, 26])
     frac = motion.gripper_open_fraction(t)
     blocks, sim, truth = [], [], {}
