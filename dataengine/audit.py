@@ -867,10 +867,11 @@ JOINT_ARRAY = re.compile(r"(^|\.)(position|positions|joint_positions|qpos|q)$")
 
 def _mcap_camera(s: dict) -> dict:
     raw = "format" not in {f["path"] for f in s.get("fields", [])} and s.get("encoding") != "jpeg"
+    video = str(s.get("encoding", "")).lower() in ("h264", "h265")  # CompressedVideo chunks
     return {
         "view": _todo("primary | wrist_left | wrist_right"),
         "stream": s["name"],
-        "encoding": "raw" if raw else "jpeg",
+        "encoding": "video" if video else "raw" if raw else "jpeg",
         **({} if s.get("has_header") else {"timestamp": "receive"}),
     }
 

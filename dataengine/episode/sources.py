@@ -7,7 +7,9 @@ contract's fields and cameras name, under keys the canonicaliser looks up again.
 
 from __future__ import annotations
 
+import fnmatch
 import glob
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from types import ModuleType
@@ -105,6 +107,40 @@ class EpisodeListing:
     problems: list[EpisodeError]  # sources that could not be listed, dataset-wide inconsistencies
 
 
+MAX_SEARCH_DEPTH = 8  # a download's folders down to its recordings (ABC-130k: data/train/task=*/episode_*/)
+
+
+def recordings_in(path: Path, c: Contract) -> list[Path]:
+    """The recordings a folder given as a source stands for, sorted; [] when it is itself one (or not a
+    folder). Those directly inside it (a folder of bags, of rosbag2 directories, of HDF5 files), else those
+    below it whose names the contract's `source.files` end with (a whole download: ABC-130k's
+    `episode.mcap`, `task=*/episode_*/` down); a sidecar file (`source.sidecars.topics`) is never one. A
+    folder with none is refused in one line, not read as a broken recording."""
+    path = Path(path)
+    if not path.is_dir() or sniff.detect(path) is not None:
+        return []
+    side = {Path(c.source.sidecars.topics).name} if c.source.sidecars and c.source.sidecars.topics else set()
+    direct = [p for p in sniff.recordings(path) if p.name not in side]
+    if direct:
+        return direct
+    names = [Path(f).name for f in c.source.files]
+    found = []
+    for root, dirs, _files in os.walk(path):
+        depth = len(Path(root).relative_to(path).parts)
+        dirs[:] = sorted(d for d in dirs if not d.startswith(".")) if depth < MAX_SEARCH_DEPTH else []
+        for p in sniff.recordings(Path(root)):
+            if p.name not in side and any(fnmatch.fnmatch(p.name, n) for n in names):
+                found.append(p)
+                if p.is_dir() and p.name in dirs:
+                    dirs.remove(p.name)  # a recording directory is not searched inside
+    if not found:
+        raise SourceError(
+            f"{path}: no {c.source.format} recording in this folder or below it (the contract's source.files "
+            f"name {', '.join(sorted(set(names)))}): pass the recordings, or their folder"
+        )
+    return sorted(set(found))
+
+
 def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> EpisodeListing:
     """Every episode of the contract's sources. An unopenable source becomes a problem, not an exception,
     so the other sources are still listed."""
@@ -115,7 +151,7 @@ def list_episodes(lc: LoadedContract, sources: list[Path] | None = None) -> Epis
     problems: list[EpisodeError] = []
     paths = sources if sources is not None else resolve_files(lc)
     # a folder of recordings (bags, rosbag2 directories, HDF5 files) is each of them, not one source
-    paths = [r for p in paths for r in (sniff.recordings(p) or [p])]
+    paths = [r for p in paths for r in (recordings_in(p, c) or [p])]
     for path in paths:
         wrong = sniff.mismatch(path, c.source.format)
         if wrong:  # a reader that copes with the other format would hide the contract's mistake

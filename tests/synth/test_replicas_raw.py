@@ -247,3 +247,28 @@ def test_a_compressed_video_topic_that_starts_between_keyframes_is_refused_in_on
     whole = mcap_msgs.read(mcap_msgs.episodes(src, "mcap")[0], [StreamRequest("/top-camera", (), image=True)],
                            ReadOptions(keep_image_bytes=True))  # fmt: skip
     assert not whole.errors and [f.encoding for f in whole.images["/top-camera"].frames[:1]] == ["h264"]
+
+
+def test_a_download_folder_passed_as_the_source_is_searched_for_the_contracts_episode_files(
+    abc_raw, tmp_path
+):
+    """`dataengine plan CONTRACT DOWNLOAD`: the episode.mcap files below it, never annotation.mcap (a
+    sidecar); a folder with none is one line, exit 2, not a broken recording."""
+    from replica_checks import cli
+
+    from dataengine.base.paths import contracts_dir
+
+    contract = contracts_dir() / "corpus" / "abc130k_raw_mcap.yaml"
+    src = abc_raw[0] / "source"
+    r = cli("plan", str(contract), str(src), "-o", str(tmp_path / "all"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    rows = pq.read_table(tmp_path / "all/meta/manifest.parquet").to_pylist()
+    assert len(rows) == EPISODES and all(r["source"].endswith("/episode.mcap") for r in rows)
+    one = next(src.glob("data/train/task=*/episode_*"))
+    r = cli("plan", str(contract), str(one), "-o", str(tmp_path / "one"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert len(pq.read_table(tmp_path / "one/meta/manifest.parquet")) == 1
+    (tmp_path / "empty").mkdir()
+    r = cli("plan", str(contract), str(tmp_path / "empty"), "-o", str(tmp_path / "none"))
+    assert r.returncode == 2 and "no mcap recording in this folder or below it" in r.stderr, r.stderr
+    assert not (tmp_path / "none").exists()
