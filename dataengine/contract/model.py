@@ -220,13 +220,28 @@ class SidecarSpec(Strict):
         return self
 
 
+def ntsc_exact(hz: float) -> float:
+    """29.97 -> 30000/1001 (and 59.94, 23.976, 119.88 alike): a rate within 5e-5 of n * 1000 / 1001 for a
+    whole n, but not itself whole, is that NTSC rate; any other rate is kept as written."""
+    n = round(hz * 1.001)
+    if n >= 1 and abs(hz - round(hz)) > 1e-3 and abs(hz - n * 1000 / 1001) <= 5e-5 * hz:
+        return n * 1000 / 1001
+    return hz
+
+
 class SourceSpec(Strict):
     format: SourceFormat
     files: list[str] = Field(min_length=1, description="globs relative to the contract's directory")
     revision: str | None = Field(None, description="upstream revision (git commit, dataset version)")
     sha256: str | None = Field(None, pattern=r"^[0-9a-f]{64}$", description="checksum pinning the source")
     schema_version: str | None = Field(None, description="source schema, e.g. LeRobot codebase_version")
-    control_hz: float = Field(gt=0, le=1000, description="the control clock every stream is synced to")
+    control_hz: float = Field(
+        gt=0,
+        le=1000,
+        description="the control clock every stream is synced to; an NTSC rate written short (29.97, 59.94, "
+        "23.976) is read as the exact n * 1000 / 1001 its cameras run at, so that the video's timestamps, the "
+        "rows' and from_timestamp never drift apart",
+    )
     robot: RobotSpec
     episodes: EpisodeSplit = EpisodeSplit()
     time_key: str | None = Field(
@@ -263,6 +278,11 @@ class SourceSpec(Strict):
         description="name of a registered source hook (entry point "
         "`dataengine.hooks`); a last resort, never a module path",
     )
+
+    @field_validator("control_hz")
+    @classmethod
+    def _exact_ntsc(cls, v: float) -> float:
+        return ntsc_exact(v)
 
     @model_validator(mode="after")
     def _pinned(self) -> SourceSpec:

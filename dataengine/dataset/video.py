@@ -130,6 +130,13 @@ def _raw_pixels(stream: str, f) -> np.ndarray:
     return np.ascontiguousarray(px[..., :3])
 
 
+def video_rate(fps: float) -> Fraction:
+    """The exact frame rate of a control rate: 30 -> 30, 12.5 -> 25/2, 29.97002997 (an NTSC contract's
+    control_hz) -> 30000/1001. The encoder's time base, the packed files' offsets and stream-copy's rate
+    check all use it, so timestamps stay exact over any length (no rounding to whole fps: lerobot#3177)."""
+    return Fraction(fps).limit_denominator(1001)
+
+
 def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, threads: int = 0) -> None:
     """AV1 at the dataset's settings (format.VIDEO); `threads` bounds the encoder's threads (0: SVT-AV1
     takes every core). FFmpeg's thread_count does not reach SVT-AV1: its own `lp` parameter does, and the
@@ -141,7 +148,7 @@ def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, thr
     path.parent.mkdir(parents=True, exist_ok=True)
     try:
         with av.open(str(tmp), "w", format="mp4") as c:
-            s = c.add_stream(VIDEO["codec"], rate=int(round(fps)))
+            s = c.add_stream(VIDEO["codec"], rate=video_rate(fps))
             s.width, s.height, s.pix_fmt = w - w % 2, h - h % 2, VIDEO["pix_fmt"]
             s.codec_context.gop_size = VIDEO["gop"]
             s.options = {"crf": VIDEO["crf"], "preset": VIDEO["preset"]}
@@ -199,7 +206,7 @@ def stream_copy(
         codec = codec_name(s)
         if codec not in COPY_CODECS or s.codec_context.has_b_frames:
             return None
-        if abs(float(s.average_rate or 0) - fps) > 1e-6:
+        if Fraction(s.average_rate or 0) != video_rate(fps):  # exact: 29.97 is not 30000/1001
             return None
         tb = float(s.time_base)
         packets = [p for p in src.demux(s) if p.size and p.pts is not None]
@@ -265,7 +272,7 @@ def probe(path: Path) -> StreamFormat:
 
 def _offset(frames_before: int, fps: float, time_base: Fraction) -> int:
     """An episode's start inside a packed file, in the stream's time base: exactly frames_before / fps."""
-    return round(Fraction(frames_before) / Fraction(fps).limit_denominator(1_000_000) / time_base)
+    return round(Fraction(frames_before) / video_rate(fps) / time_base)
 
 
 def concat(parts: list[tuple[Path, int]], fps: float, path: Path) -> None:

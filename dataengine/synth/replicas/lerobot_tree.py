@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import os
 from dataclasses import dataclass, field
+from fractions import Fraction
 from pathlib import Path
 
 import numpy as np
@@ -66,7 +67,7 @@ class ReplicaLayout:
     """What info.json declares: the features (name -> dtype, shape, names) in upstream's order."""
 
     robot_type: str
-    fps: int
+    fps: int | Fraction  # a camera at 30000/1001 (NTSC) is a Fraction
     features: dict[str, dict]
     cameras: list[Camera] = field(default_factory=list)
     codec: str = "av1"  # av1 (LeRobot 0.4's libsvtav1), h264 (libx264, no B-frames) or hevc (libx265)
@@ -79,6 +80,11 @@ class ReplicaLayout:
     first_episode: int = 0
     chunks_size: int = 1000
     info_extra: dict = field(default_factory=dict)
+
+
+def _json_fps(fps):
+    """info.json's fps: a whole number as it is, an NTSC rate as its float (29.97002997002997)."""
+    return float(fps) if isinstance(fps, Fraction) else fps
 
 
 def _column(name: str, feat: dict, values: list):
@@ -179,7 +185,7 @@ class _Plan:
 
     def columns(self, e: int) -> dict[str, np.ndarray]:
         """Episode e's numeric columns, LeRobot's own included (for its statistics)."""
-        ep, n, fps = self.episodes[e], self.lengths[e], self.lay.fps
+        ep, n, fps = self.episodes[e], self.lengths[e], float(self.lay.fps)
         own = {
             "timestamp": np.arange(n) / fps,
             "frame_index": np.arange(n),
@@ -215,7 +221,7 @@ def _write_data(root: Path, p: _Plan) -> Path:
 
 
 def _episode_row(p: _Plan, e: int) -> dict:
-    a, b, fps = int(p.starts[e]), int(p.starts[e + 1]), p.lay.fps
+    a, b, fps = int(p.starts[e]), int(p.starts[e + 1]), float(p.lay.fps)
     row = {
         "episode_index": e,
         "tasks": [p.episodes[e].task],
@@ -267,7 +273,7 @@ def _write_meta(root: Path, p: _Plan) -> list[Path]:
         "chunks_size": 1000,
         "data_files_size_in_mb": lay.data_mb,
         "video_files_size_in_mb": lay.video_mb,
-        "fps": lay.fps,
+        "fps": _json_fps(lay.fps),
         "splits": {"train": f"0:{len(p.episodes)}"},
         "data_path": DATA_PATH,
         "video_path": VIDEO_PATH if lay.cameras else None,
@@ -327,7 +333,7 @@ def write_v21(root: Path, lay: ReplicaLayout, episodes: list[ReplicaEpisode]) ->
         "total_videos": len(episodes) * len(lay.cameras),
         "total_chunks": 1,
         "chunks_size": lay.chunks_size,
-        "fps": lay.fps,
+        "fps": _json_fps(lay.fps),
         "splits": {"train": f"0:{len(episodes)}"},
         "data_path": data_path,
         "video_path": video_path if lay.cameras else None,
@@ -362,7 +368,7 @@ def _with_video_info(key: str, feat: dict, lay: ReplicaLayout) -> dict:
             "video.codec": ENCODERS[lay.codec][0] if lay.codec == "hevc" else lay.codec,  # BEHAVIOR: libx265
             "video.pix_fmt": "yuv420p",
             "video.is_depth_map": False,
-            "video.fps": lay.fps,
+            "video.fps": _json_fps(lay.fps),
             "video.channels": 3,
             "has_audio": False,
         },

@@ -111,7 +111,7 @@ def episode(
 ) -> tuple[ReplicaEpisode, dict]:
     path = motion.urdf(URDF)
     n = int(round(duration_s * fps))
-    t = np.arange(n + 1) / fps
+    t = np.arange(n + 1) / float(fps)  # fps may be a Fraction (30000/1001)
     rng = np.random.default_rng([seed, e, 26])
     frac = motion.gripper_open_fraction(t)
     blocks, sim, truth = [], [], {}
