@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import av
 
-from .registry import check
+from .registry import OURS, check
 from .report import Failure, Report
 
 # container tags and encoder spellings PyAV does not resolve to a codec
@@ -81,3 +81,61 @@ def judge(dataset: str, key: str, feature: dict, seen: dict[str, str], rep: Repo
             else "the file is what a decoder reads: info.json names another codec",
         )
         rep.warn(f) if warn or mixed else rep.fail(f)
+
+
+ENCODER_KEYS = ("video.g", "video.crf", "video.preset", "video.preset_requested", "video.svt_av1")
+
+
+def file_facts(feature: dict, rel: str) -> dict:
+    """info.json's `video.*` facts of one file: the view's, with the file's own under `video.files`."""
+    info = dict(feature.get("info") or {})
+    own = (info.pop("video.files", None) or {}).get(rel) or {}
+    return {**info, **own}
+
+
+def stream_facts(container) -> dict:
+    """What a file holds that info.json states: its pixel format and the longest run of frames between
+    keyframes (packets only: nothing is decoded)."""
+    s = container.streams.video[0]
+    longest, run = 0, 0
+    for p in container.demux(s):
+        if not p.size:
+            continue
+        run = 1 if p.is_keyframe else run + 1
+        longest = max(longest, run)
+    return {"pix_fmt": str(s.codec_context.pix_fmt), "gop": longest}
+
+
+@check(
+    "video.encoder",
+    level="file",
+    kinds=(OURS,),
+    reads="each video file's pixel format and keyframes, info.json's video.*",
+)
+def judge_encoder(dataset: str, key: str, feature: dict, held: dict[str, dict], rep: Report) -> None:
+    """info.json's video facts are true of each file: its pix_fmt, a keyframe at least every `video.g`
+    frames for our encodes, and no encoder settings for a stream copy (we chose none: they would be
+    invented)."""
+    rep.ran("video.encoder", len(held))
+    for rel, got in sorted(held.items()):
+        facts = file_facts(feature, rel)
+        where = f"meta/info.json features.{key}.info"
+        if facts.get("video.pix_fmt") and facts["video.pix_fmt"] != got["pix_fmt"]:
+            rep.fail(
+                Failure(
+                    "video.encoder",
+                    dataset,
+                    None,
+                    rel,
+                    f"pix_fmt {facts['video.pix_fmt']} ({where})",
+                    got["pix_fmt"],
+                )
+            )
+        if facts.get("video.copied"):
+            invented = [k for k in ENCODER_KEYS if k in facts]
+            if invented:
+                rep.fail(Failure("video.encoder", dataset, None, rel, f"no encoder settings for a stream copy ({where})",
+                                 ", ".join(invented), "the packets are the source's: we chose no settings"))  # fmt: skip
+        elif isinstance(facts.get("video.g"), int) and got["gop"] > facts["video.g"]:
+            rep.fail(Failure("video.encoder", dataset, None, rel, f"a keyframe every {facts['video.g']} frames or sooner "
+                             f"(video.g, {where})", f"{got['gop']} frames between keyframes"))  # fmt: skip

@@ -67,6 +67,7 @@ def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
             )
             by_file.setdefault(rel, []).append(e)
         codecs: dict[str, str] = {}
+        held: dict[str, dict] = {}  # rel -> what the file holds that info.json's video.* states (ours)
         slack: list[tuple[int, float]] = []  # (episode, to_timestamp's error in frames), foreign: a warning
         for rel, members in sorted(by_file.items()):
             frames = sum(int(e["length"]) for e in members)  # what the file must hold, whatever its spans say
@@ -74,6 +75,8 @@ def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
                 with av.open(str(ds.root / rel)) as c:
                     n = c.streams.video[0].frames
                     codecs[rel] = codec.of_stream(c.streams.video[0])
+                    if not foreign:
+                        held[rel] = codec.stream_facts(c)
             except Exception:
                 n = None  # video.open reports it, per episode
             holds = n is not None and n in (0, frames)  # 0: the container does not say; the decode checks
@@ -83,6 +86,8 @@ def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
         if slack:
             _warn_slack(ds, rep, key, slack)
         codec.judge(ds.name, key, feats[key], codecs, rep, warn=foreign)
+        if not foreign:
+            codec.judge_encoder(ds.name, key, feats[key], held, rep)
 
 
 @check("video.frames", level="file", reads="each video file's frame count, its episodes' lengths")

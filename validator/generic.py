@@ -69,6 +69,7 @@ NOT_APPLICABLE = {
     "time.source_monotonic": "no source_timestamp_ns column",
     "time.gap": "no source_timestamp_ns column (time.sync bounds every step)",
     "video.content": "not a synthetic source",
+    "video.encoder": "LeRobot's info.json records no encoder facts of its own files (only the codec: video.codec)",
 }
 
 

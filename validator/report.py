@@ -40,6 +40,8 @@ CHECKS: dict[str, str] = {
     "video.seek": "each episode starts on a keyframe; seeking to random frames decodes the sequential picture",
     "video.resolution": "frames decode at the declared height and width",
     "video.codec": "every video file holds the codec meta/info.json states (the file's, as PyAV reads it)",
+    "video.encoder": "info.json's video facts are the file's: pix_fmt, a keyframe at least every video.g frames for "
+    "our encodes, and no encoder settings stated for a stream copy",
     "video.black": "no black or near-empty frame (luma at most 20, or flat)",
     "video.frozen": "no camera frozen (consecutive frames alike) for 30+ frames while the state moves",
     "video.content": "synthetic sources: the frame's code blocks and tint match its view and order",

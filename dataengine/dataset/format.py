@@ -90,9 +90,11 @@ class FileLocation:
         return EPISODES_PATH.format(chunk_index=self.chunk_index, file_index=self.file_index)
 
 
-def file_facts(codec: str, pix_fmt: str, copied: bool) -> dict:
-    """What one video file holds, in info.json's `video.*` terms: our encode's settings, or for a stream
-    copy the source's codec and pixel format and no encoder settings (we did not choose them)."""
+def file_facts(codec: str, pix_fmt: str, copied: bool, encoder: dict | None = None) -> dict:
+    """What one video file holds, in info.json's `video.*` terms: our encode's settings and what the encoder
+    says it ran (`encoder`: dataset.encoder_facts.svt_facts: the effective preset, the SVT-AV1 and PyAV
+    versions), or for a stream copy the source's codec and pixel format and no encoder settings (we did not
+    choose them)."""
     if copied:
         return {"video.codec": codec, "video.pix_fmt": pix_fmt, "video.copied": True}
     return {
@@ -100,6 +102,7 @@ def file_facts(codec: str, pix_fmt: str, copied: bool) -> dict:
         "video.pix_fmt": pix_fmt,
         "video.g": VIDEO["gop"],
         "video.crf": int(VIDEO["crf"]),
+        **(encoder or {}),
     }
 
 

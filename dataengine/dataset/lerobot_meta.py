@@ -15,6 +15,7 @@ from dataengine.base.atomic import OutputError, sha256_file, write_bytes, write_
 from dataengine.core.kinematics import resolve_urdf
 from dataengine.core.layout import canonical_layout
 from dataengine.dataset import format as fmt
+from dataengine.dataset.encoder_facts import svt_facts
 from dataengine.dataset.manifest import write_manifest
 from dataengine.dataset.packing import PackPlan
 from dataengine.dataset.video import probe
@@ -105,7 +106,9 @@ def _video_features(out: Path, plan: PackPlan, copied: set[str]) -> dict[str, di
                 f"{out / f.rel}: {s.width} x {s.height} frames, but {v['first']} of the same view has "
                 f"{v['shape'][1]} x {v['shape'][0]}: set the view's cameras[].size in the contract"
             )
-        v["files"][f.rel] = fmt.file_facts(s.codec, s.pix_fmt, f.rel in copied)
+        encoded = f.rel not in copied
+        facts = svt_facts(fmt.VIDEO["preset"]) if encoded else None  # probed once per PyAV build
+        v["files"][f.rel] = fmt.file_facts(s.codec, s.pix_fmt, not encoded, facts)
     for v in videos.values():
         del v["first"]
     return videos

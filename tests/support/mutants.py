@@ -466,6 +466,29 @@ def wrong_resolution(ds):
     edit_json(ds / "meta/info.json", fn)
 
 
+def _edit_video_info(ds, edit):
+    def fn(d):
+        for f in d["features"].values():
+            if f.get("dtype") == "video":
+                edit(f["info"])
+
+    edit_json(ds / "meta/info.json", fn)
+
+
+def keyframes_rarer_than_stated(ds):
+    """info.json says a keyframe every frame (video.g 1); the encode has one every 2."""
+    _edit_video_info(ds, lambda i: i.__setitem__("video.g", 1))
+
+
+def copy_with_invented_settings(ds):
+    """Every view called a stream copy while info.json keeps the encoder's settings for it."""
+    _edit_video_info(ds, lambda i: i.__setitem__("video.copied", True))
+
+
+def wrong_pix_fmt(ds):
+    _edit_video_info(ds, lambda i: i.__setitem__("video.pix_fmt", "yuv444p"))
+
+
 def video_time_offset(ds):
     def fn(rows):
         for k in rows[0]:
@@ -650,7 +673,9 @@ class Mutant:
     plant: Callable[[Path], None]
     expect: str  # the check that must catch it
     also: tuple[str, ...] = ()  # other checks the same defect legitimately trips
-    needs: tuple[str, ...] = ()  # what the base dataset must have: video, rotation, urdf, gripper, episodes2
+    needs: tuple[
+        str, ...
+    ] = ()  # what the base must have: video, encoded (our AV1), rotation, urdf, gripper, episodes2
 
 
 MUTANTS = [
@@ -691,6 +716,19 @@ MUTANTS = [
         needs=("episodes2", "packed"),
     ),
     Mutant("views of one episode swapped", swapped_views, "video.content", needs=("video", "synthetic")),
+    Mutant(
+        "info.json: keyframes rarer than video.g",
+        keyframes_rarer_than_stated,
+        "video.encoder",
+        needs=("video", "encoded"),
+    ),
+    Mutant(
+        "info.json: a stream copy with encoder settings",
+        copy_with_invented_settings,
+        "video.encoder",
+        needs=("video", "encoded"),
+    ),
+    Mutant("info.json: another pix_fmt", wrong_pix_fmt, "video.encoder", needs=("video",)),
     Mutant(
         "non-orthonormal 6-D", non_orthonormal_6d, "rot.orthonormal", ("rot.continuity",), needs=("rotation",)
     ),

@@ -44,7 +44,7 @@ def _convert(contract: Path, out: Path, *args: str) -> Path:
 @pytest.fixture(scope="module")
 def bases(synth_dataset, tmp_path_factory, request):
     """name -> (dataset, what it has). Real fixtures join when ../shared/data is present."""
-    synth = {"video", "rotation", "urdf", "gripper", "episodes2", "synthetic", "joints"}
+    synth = {"video", "rotation", "urdf", "gripper", "episodes2", "synthetic", "joints", "encoded"}
     # the default packing (every episode in one file per kind) and one episode per file
     one_each = _convert(
         synth_dataset.parent / "src" / "contract.yaml",
