@@ -182,31 +182,68 @@ def _moving(ce, a: int, b: int) -> np.ndarray:
 def camera_problem(frames: list[np.ndarray], moving: np.ndarray) -> tuple[str, str] | None:
     """(reason code, message) for a camera that shows nothing or stops, found when its pixels are decoded
     in pass 2: the episode is rejected, never written for the validator to fail."""
-    if not frames:
-        return None
-    rows: dict[int, int] = {}  # a message serving several grid steps is one shared image: checked once
-    picks, order = [], []
-    s0, s1 = max(1, frames[0].shape[0] // 16), max(1, frames[0].shape[1] // 16)
-    for k, f in enumerate(frames):
-        j = rows.get(id(f))
+    check = CameraCheck(moving)
+    for f in frames:  # a message serving several grid steps is one shared image: checked once
+        problem = check.add(f, id(f))
+        if problem is not None:
+            return problem
+    return check.result()
+
+
+class CameraCheck:
+    """The black/flat and frozen-camera checks, one frame at a time: over the frames about to be encoded,
+    or over a stream copy decoded frame by frame (never held whole)."""
+
+    def __init__(self, moving: np.ndarray):
+        self.moving = moving
+        self.rows: dict[int, int] = {}  # a shared image's key -> its thumbnail
+        self.picks: list[np.ndarray] = []
+        self.order: list[int] = []
+
+    def add(self, f: np.ndarray, shared: int | None = None) -> tuple[str, str] | None:
+        """Frame k = the number added before it; `shared`: a key equal for frames that are one image."""
+        j = self.rows.get(shared) if shared is not None else None
         if j is None:
             problem = _black_or_flat(f)
             if problem is not None:
-                return "t0_camera_black", f"frame {k} is black or flat ({problem})"
-            j = rows[id(f)] = len(picks)
-            picks.append(f[::s0, ::s1][:16, :16])
-        order.append(j)
-    thumbs = np.stack(picks)
-    thumbs = (thumbs.mean(axis=3) if thumbs.ndim == 4 else thumbs).astype(np.float32)[order]
-    alike = (np.abs(np.diff(thumbs, axis=0)).mean(axis=(1, 2)) < FROZEN_DIFF).tolist()
-    run = 0
-    for k, same in enumerate(alike):
-        run = run + 1 if same else 0
-        if run >= FROZEN_FRAMES - 1:
-            s = k + 1 - run
-            if k < len(moving) and moving[s : k + 1].mean() > 0.5:
-                return "t0_camera_frozen", f"frames {s}..{k + 1} show one picture while the robot moves"
-    return None
+                return "t0_camera_black", f"frame {len(self.order)} is black or flat ({problem})"
+            s0, s1 = max(1, f.shape[0] // 16), max(1, f.shape[1] // 16)
+            j = len(self.picks)
+            if shared is not None:
+                self.rows[shared] = j
+            self.picks.append(np.array(f[::s0, ::s1][:16, :16]))
+        self.order.append(j)
+        return None
+
+    def result(self) -> tuple[str, str] | None:
+        if not self.picks:
+            return None
+        thumbs = np.stack(self.picks)
+        thumbs = (thumbs.mean(axis=3) if thumbs.ndim == 4 else thumbs).astype(np.float32)[self.order]
+        alike = (np.abs(np.diff(thumbs, axis=0)).mean(axis=(1, 2)) < FROZEN_DIFF).tolist()
+        run = 0
+        for k, same in enumerate(alike):
+            run = run + 1 if same else 0
+            if run >= FROZEN_FRAMES - 1:
+                s = k + 1 - run
+                if k < len(self.moving) and self.moving[s : k + 1].mean() > 0.5:
+                    return "t0_camera_frozen", f"frames {s}..{k + 1} show one picture while the robot moves"
+        return None
+
+
+def copied_camera_problem(path: Path, moving: np.ndarray) -> tuple[str, str] | None:
+    """camera_problem of a stream copy: its frames decoded one at a time (dav1d, a fraction of an encode)."""
+    import av
+
+    check = CameraCheck(moving)
+    with av.open(str(path)) as c:
+        s = c.streams.video[0]
+        s.thread_type = "AUTO"
+        for f in c.decode(s):
+            problem = check.add(f.to_ndarray(format="rgb24"))
+            if problem is not None:
+                return problem
+    return check.result()
 
 
 def _black_or_flat(f: np.ndarray) -> str | None:
@@ -346,6 +383,14 @@ def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | Non
             code = "t0_camera_stereo_pair"
             raise SourceReadError(f"camera {cam.view} ({cam.stream}): {why} ({how_to_tune(code)})", code)
     copied = copyable is not None and not forced
+    checked = {"t0_camera_black", "t0_camera_frozen"} - set(c.tiers.disable)
+    if copied and checked:  # the copy is checked as an encode would be, from its own decoded frames
+        problem = _reading(what, out, copied_camera_problem, out / rel, _moving(o.canonical, a, b))
+        if problem is not None and problem[0] not in c.tiers.disable:
+            (out / rel).unlink(missing_ok=True)
+            raise SourceReadError(
+                f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
+            )
     size = (out / rel).stat().st_size
     return StagedPart(key, rel, sha256_file(out / rel), size, copied, copyable)
 

@@ -207,6 +207,28 @@ def _shorter_video(root: Path, episode: int) -> None:
             c.mux(p)
 
 
+def _copyable_video(root: Path, episode: int, picture) -> None:
+    """The episode's primary view re-encoded as the synthetic LeRobot writer encodes it (H.264, no B-frames,
+    the control rate: pass 2 stream-copies it), every frame `picture(first frame)`."""
+    import av
+
+    f = next(root.glob(f"videos/chunk-000/observation.images.primary/episode_{episode:06d}.mp4"))
+    with av.open(str(f)) as c:
+        frames = [fr.to_ndarray(format="rgb24") for fr in c.decode(video=0)]
+        fps = c.streams.video[0].average_rate
+    still = picture(frames[0])
+    with av.open(str(f), "w", format="mp4") as c:
+        s = c.add_stream("libx264", rate=fps)
+        s.width, s.height, s.pix_fmt = still.shape[1], still.shape[0], "yuv420p"
+        s.codec_context.gop_size = 10
+        s.options = {"crf": "18", "preset": "veryfast", "threads": "1", "x264-params": "bframes=0"}
+        for _ in frames:
+            for p in s.encode(av.VideoFrame.from_ndarray(still, format="rgb24")):
+                c.mux(p)
+        for p in s.encode():
+            c.mux(p)
+
+
 def _zarr(d: Path, damage: str | None) -> None:
     import zarr
 
@@ -308,6 +330,12 @@ CASES = [
          episode="episode_000001"),
     Case("LeRobot video shorter than its rows", "lerobot", lambda d: _shorter_video(d / "source", 1), "rejected",
          "found in pass 2", ("t0_unreadable",), pass2=True, episode="episode_000001"),
+    Case("LeRobot camera frozen in a video pass 2 stream-copies", "lerobot",
+         lambda d: _copyable_video(d / "source", 1, lambda f: f), "rejected",
+         "show one picture while the robot moves", ("t0_camera_frozen",), pass2=True, episode="episode_000001"),
+    Case("LeRobot camera black in a video pass 2 stream-copies", "lerobot",
+         lambda d: _copyable_video(d / "source", 1, np.zeros_like), "rejected", "is black or flat",
+         ("t0_camera_black",), pass2=True, episode="episode_000001"),
     Case("zarr missing array", "", lambda d: _zarr(d, "missing_array"), "rejected", "data/joint_pos",
          ("t0_field_missing",), episode="*"),  # the store lacks it: every episode
     Case("zarr episode_ends past the data", "", lambda d: _zarr(d, "short"), "rejected", "episode_ends reaches 300",
