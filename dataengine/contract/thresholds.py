@@ -50,6 +50,7 @@ DETECTORS = {
     "t2_gap": "a gap in a stream's samples",
     "t2_jitter": "sustained irregular sample intervals",
     "t2_camera_stale": "a required camera without a frame within its max age",
+    "t3_keyframe_start": "the retained start moved to the source videos' next common keyframe, so they are copied",
 }
 
 
@@ -83,6 +84,7 @@ RETUNE = {
     "t2_gap": ("gap_factor", "stale_max_age_s"),
     "t2_jitter": ("jitter_max_frac", "jitter_min_count", "jitter_chance"),
     "t2_camera_stale": ("stale_max_age_s",),
+    "t3_keyframe_start": ("keyframe_shift_max_frames",),
 }
 
 
@@ -122,6 +124,13 @@ class TierThresholds(BaseModel):
         ACTION_CHUNK + 16, ge=1, description="shortest retained segment, in control steps"
     )
     require_language: bool = Field(True, description="reject episodes without a language instruction")
+    keyframe_shift_max_frames: int = Field(
+        15,
+        ge=0,
+        description="an already-encoded source whose retained start falls between keyframes: move the start "
+        "to the next keyframe all its views share, at most this many frames on, so they are stream-copied "
+        "(t3_keyframe_start); further, or 0, and the views are re-encoded from the exact start",
+    )
     # Tier 1, physical
     eef_speed_max_mps: float = Field(2.0, gt=0, description="TCP speed limit, m/s")
     workspace_min_m: list[float] = Field(

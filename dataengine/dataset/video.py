@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from dataengine.base.atomic import OutputError, commit, tmp_name
+from dataengine.core.video import COPY_CODECS, video_rate  # noqa: F401 - COPY_CODECS: part of this module's API
 from dataengine.dataset.format import VIDEO
 
 os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its whole configuration per stream otherwise
@@ -130,13 +131,6 @@ def _raw_pixels(stream: str, f) -> np.ndarray:
     return np.ascontiguousarray(px[..., :3])
 
 
-def video_rate(fps: float) -> Fraction:
-    """The exact frame rate of a control rate: 30 -> 30, 12.5 -> 25/2, 29.97002997 (an NTSC contract's
-    control_hz) -> 30000/1001. The encoder's time base, the packed files' offsets and stream-copy's rate
-    check all use it, so timestamps stay exact over any length (no rounding to whole fps: lerobot#3177)."""
-    return Fraction(fps).limit_denominator(1001)
-
-
 def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, threads: int = 0) -> None:
     """AV1 at the dataset's settings (format.VIDEO); `threads` bounds the encoder's threads (0: SVT-AV1
     takes every core). FFmpeg's thread_count does not reach SVT-AV1: its own `lp` parameter does, and the
@@ -172,11 +166,6 @@ def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, thr
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
-
-
-# What a stream copy may carry into the dataset: codecs that both LeRobot's loader (torchcodec or PyAV) and
-# rerun's video assets decode. Anything else (MPEG-4 Part 2, HEVC, VP9, MJPEG, ...) is re-encoded to AV1.
-COPY_CODECS = ("av1", "h264")
 
 
 def stream_copy(

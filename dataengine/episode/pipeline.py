@@ -10,6 +10,7 @@ from adapters.types import EpisodeRef, RawEpisode
 from dataengine.contract import LoadedContract
 from dataengine.episode.canonicalize import CanonicalEpisode, canonicalize
 from dataengine.episode.episode_sync import SyncedEpisode, sync_episode
+from dataengine.episode.keyframes import keyframe_start
 from dataengine.episode.sources import read_episode
 from dataengine.episode.sync import control_grid
 from dataengine.episode.tiers import Decision, Finding, decide
@@ -50,6 +51,9 @@ def process(lc: LoadedContract, ref: EpisodeRef, with_images: bool = False) -> E
             raw.error("", "canonicalize", f"{type(e).__name__}: {e}")
     # without canonical values only the Tier 0 verdicts apply (unreadable, field missing, too short, ...)
     d = decide(lc.contract, raw, se, ce)
+    if ce is not None:  # a start between keyframes would re-encode views pass 2 can otherwise copy
+        d = keyframe_start(lc.contract, raw, se, d)
+        d.pieces = [keyframe_start(lc.contract, raw, se, p) for p in getattr(d, "pieces", None) or []]
     return EpisodeOutcome(ref, raw, se, ce, d)
 
 

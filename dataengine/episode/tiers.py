@@ -1126,6 +1126,12 @@ ELSEWHERE = Stage(
         where="dataengine/passes/episode_writer.py",
     ),
     declared(
+        "t3_keyframe_start",
+        tier=3,
+        where="dataengine/episode/keyframes.py",
+        reads=("keyframe_shift_max_frames",),
+    ),
+    declared(
         "t0_engine_error",
         tier=0,
         where="decide and pipeline.failed_outcome",

@@ -411,9 +411,10 @@ def test_no_detector_rejects_or_cuts_the_clean_real_fixtures(shared_data, tmp_pa
     rows = _rows(tmp_path / "out")
     assert not [r["reason"] for r in rows if r["reason"] in DETECTORS], name
     assert set(s["rejected_by_reason"]) <= {"t0_unreadable", "t3_stationary"}, s["rejected_by_reason"]
-    assert set(s["lost_frames_by_reason"]) <= {"t3_trim_prefix", "t3_trim_suffix", "t2_unsynced"}, s[
-        "lost_frames_by_reason"
-    ]
+    # t3_keyframe_start is no detector's doubt: a start moved on to the next keyframe so the views are copied
+    lost = s["lost_frames_by_reason"]
+    assert set(lost) <= {"t3_trim_prefix", "t3_trim_suffix", "t2_unsynced", "t3_keyframe_start"}, lost
+    assert lost.get("t3_keyframe_start", 0) <= s["retained"], lost  # one frame an episode at LeRobot's g = 2
     assert s.get("lost_frames_by_reason", {}).get("t2_unsynced", 0) <= 1 and not s["masked_by_detector"]
     assert s["retained"] >= (0 if name == "so101_follower_v30" else 1)
 

@@ -85,27 +85,61 @@ def test_g1_v21_subset(shared_data, tmp_path):
         frames, codec = ondisk.episode_frames(tmp_path / "g1", k, "primary")
         assert len(frames) == e["length"] == data.num_rows and codec in ("libdav1d", "av1")
         assert info["features"][key]["shape"] == [480, 640, 3]
-    # episode 29's cut (frame 8) is on a keyframe: its AV1 packets are the source's; episode 30's (frame 1)
-    # is not: encoded. info.json says what is true of both files, and what each holds of its own
+    # episode 29's cut (frame 8) is on a keyframe; episode 30's (frame 1) is not, so its start moves on to
+    # frame 2 (t3_keyframe_start): both copy their AV1 packets from the source, and info.json says so
     src = shared_data / "lerobot/unitree_g1_inspire_v21_subset/videos/chunk-000/observation.images.cam_high"
     cuts = {r["episode_index"]: (r["episode_key"], r["retained_start"]) for r in kept}
     vi = info["features"]["observation.images.primary"]["info"]
-    assert (vi["video.codec"], vi["video.pix_fmt"]) == ("av1", "yuv420p") and "video.g" not in vi
+    assert (vi["video.codec"], vi["video.pix_fmt"], vi.get("video.copied")) == ("av1", "yuv420p", True)
+    assert not any(k in vi for k in ("video.g", "video.crf", "video.preset", "video.files")), vi
     for k, (name, a) in cuts.items():
-        ours = _packets(ondisk.video_file(tmp_path / "g1", k, "primary"))
-        rel = ondisk.video_file(tmp_path / "g1", k, "primary").relative_to(tmp_path / "g1").as_posix()
-        if name == "episode_000029":
-            assert a == 8 and ours == _packets(src / f"{name}.mp4")[a : a + len(ours)]
-            assert vi["video.files"][rel] == {"video.copied": True}
+        ours = _packets(
+            ondisk.video_file(tmp_path / "g1", k, "primary"), ondisk.span(tmp_path / "g1", k, "primary")
+        )
+        assert (
+            a == (8 if name == "episode_000029" else 2)
+            and ours == _packets(src / f"{name}.mp4")[a : a + len(ours)]
+        )
+    (moved,) = [r for r in kept if r["episode_key"] == "episode_000030"]
+    assert [f["value"] for f in json.loads(moved["findings"]) if f["code"] == "t3_keyframe_start"] == [1.0]
+    # with the start kept exact, episode 30 is encoded: info.json then says per file which is which, and
+    # what the encoder ran
+    text = (
+        (contracts_dir() / "unitree_g1_inspire_v21.yaml")
+        .read_text()
+        .replace("../../shared/data", str(shared_data))
+    )
+    assert "\ntiers:" not in text
+    (tmp_path / "exact.yaml").write_text(text + "\ntiers:\n  keyframe_shift_max_frames: 0\n")
+    r = subprocess.run([sys.executable, "-m", "dataengine.cli", "convert", str(tmp_path / "exact.yaml"), "-o",
+                        str(tmp_path / "exact"), "--workers", "2"], capture_output=True, text=True)  # fmt: skip
+    assert r.returncode == 0, r.stdout + r.stderr
+    info = json.loads((tmp_path / "exact/meta/info.json").read_text())
+    vi = info["features"]["observation.images.primary"]["info"]
+    rows = pq.read_table(tmp_path / "exact/meta/manifest.parquet").to_pylist()
+    for row in (r for r in rows if r["status"] == "retained"):
+        rel = ondisk.video_file(tmp_path / "exact", row["episode_index"], "primary").relative_to(
+            tmp_path / "exact"
+        )
+        own = vi["video.files"][rel.as_posix()]
+        if row["episode_key"] == "episode_000029":
+            assert own == {"video.copied": True}
         else:
-            assert a == 1 and vi["video.files"][rel] == {"video.g": 2, "video.crf": 30}
+            assert row["retained_start"] == 1 and (own["video.g"], own["video.crf"]) == (2, 30), own
+            assert isinstance(own["video.preset"], int) and own["video.svt_av1"] and own["video.pyav"], own
 
 
-def _packets(path) -> list[bytes]:
+def _packets(path, span: tuple[float, float] | None = None) -> list[bytes]:
+    """The file's packets, or those presented in [from, to) of a packed file's episode."""
     import av
 
     with av.open(str(path)) as c:
-        return [bytes(p) for p in c.demux(c.streams.video[0]) if p.size]
+        s = c.streams.video[0]
+        return [
+            bytes(p)
+            for p in c.demux(s)
+            if p.size and (span is None or span[0] - 1e-4 <= float(p.pts * s.time_base) < span[1] - 1e-4)
+        ]
 
 
 def test_robosuite_lift_eef_from_fk_and_delta_actions(shared_data, tmp_path):

@@ -4,6 +4,8 @@ each documented quirk is tested both ways where the data can tell: handled by th
 when a contract ignores it."""
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -164,6 +166,29 @@ def test_a_droid_contract_that_ignores_the_pose_convention_fails_the_fk_check(
     rows = plan_rows(_edited(droid[0], old, new), tmp_path / "o")
     hit = [r for r in rows if findings(r, "t1_fk_disagreement")]
     assert len(hit) == len(rows), (what, [codes(r) for r in rows])
+
+
+def test_a_start_between_keyframes_moves_to_the_next_one_so_the_views_are_copied(droid, tmp_path):
+    """DROID's idle second trimmed ends on frame 15, between the AV1 keyframes (g = 2): the start moves one
+    frame on (t3_keyframe_start, in the manifest) and every view is stream-copied, not re-encoded. With
+    the shift bounded to 0 the start stays and the views are encoded, as before."""
+    src, out, rows, _ = droid
+    for r in rows:
+        (f,) = findings(r, "t3_keyframe_start")
+        assert r["retained_start"] % 2 == 0 and f["value"] == 1 and "stream-copied" in f["message"], r
+    info = json.loads((out / "meta/info.json").read_text())
+    views = [f["info"] for f in info["features"].values() if f["dtype"] == "video"]
+    assert views and all(v.get("video.copied") is True and "video.g" not in v for v in views), views
+    text = (src / "contract.yaml").read_text() + "tiers:\n  keyframe_shift_max_frames: 0\n"
+    (src / "no_shift.yaml").write_text(text)
+    rows0 = convert(src / "no_shift.yaml", tmp_path / "o")
+    assert [r["retained_start"] for r in rows0] == [r["retained_start"] - 1 for r in rows]
+    assert not any(findings(r, "t3_keyframe_start") for r in rows0)
+    info = json.loads((tmp_path / "o/meta/info.json").read_text())
+    assert all(f["info"].get("video.g") == 2 for f in info["features"].values() if f["dtype"] == "video")
+    for ds in (out, tmp_path / "o"):
+        r = subprocess.run([sys.executable, "-m", "validator.cli", str(ds)], capture_output=True, text=True)
+        assert r.returncode == 0, r.stdout[-2000:]
 
 
 @pytest.fixture(scope="module")

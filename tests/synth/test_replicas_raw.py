@@ -75,14 +75,21 @@ def test_the_shipped_droid_rlds_contract_converts_its_replica_to_the_truth(droid
 def test_droid_through_rlds_and_through_its_lerobot_port_gives_the_same_canonical_data(
     droid_rlds, droid_port
 ):
-    """The same episodes, from TFRecords of JPEG steps and from parquet + AV1: the same retained frames and
-    the same 80-D state, action and masks, to the bit (both hold float32 numbers)."""
-    rlds_rows, port_rows = droid_rlds[2], droid_port[2]
-    spans = [(r["retained_start"], r["retained_stop"], r["language"]) for r in rlds_rows]
-    assert spans == [(r["retained_start"], r["retained_stop"], r["language"]) for r in port_rows]
-    a, b = _data(droid_rlds[1]), _data(droid_port[1])
-    for col in ("observation.state", "action", "observation.state_mask", "action_mask", "timestamp"):
-        np.testing.assert_array_equal(a[col], b[col], err_msg=col)
+    """The same episodes, from TFRecords of JPEG steps and from parquet + AV1: the same frames and the same
+    80-D state, action and masks, to the bit (both hold float32 numbers). The port's AV1 views are copied,
+    so its start waits for their next keyframe (t3_keyframe_start, one frame at g = 2); the RLDS path,
+    re-encoded from JPEG, starts where Tier 3's trim ends."""
+    import ondisk
+
+    for r, p in zip(droid_rlds[2], droid_port[2], strict=True):
+        assert r["language"] == p["language"] and r["retained_stop"] == p["retained_stop"], (r, p)
+        shift = p["retained_start"] - r["retained_start"]
+        assert shift == (findings(p, "t3_keyframe_start") or [{"value": 0}])[0]["value"] and 0 <= shift <= 1
+        assert not findings(r, "t3_keyframe_start")
+        a = ondisk.episode_table(droid_rlds[1], r["episode_index"])
+        b = ondisk.episode_table(droid_port[1], p["episode_index"])
+        for col in ("observation.state", "action", "observation.state_mask", "action_mask"):
+            np.testing.assert_array_equal(ondisk.vectors(a, col)[shift:], ondisk.vectors(b, col), err_msg=col)
 
 
 @pytest.mark.parametrize(
