@@ -108,7 +108,15 @@ class EpisodeListing:
 
 
 # files that make a folder a recording of some format, whole or damaged
-RECORDING_MARKERS = ("metadata.yaml", "meta", "dataset_info.json", "features.json", ".zgroup", "zarr.json", "_versions")
+RECORDING_MARKERS = (
+    "metadata.yaml",
+    "meta",
+    "dataset_info.json",
+    "features.json",
+    ".zgroup",
+    "zarr.json",
+    "_versions",
+)
 MAX_SEARCH_DEPTH = 8  # a download's folders down to its recordings (ABC-130k: data/train/task=*/episode_*/)
 
 
