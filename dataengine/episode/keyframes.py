@@ -89,6 +89,8 @@ def keyframe_start(c, raw, se, dec: Decision) -> Decision:
         pos = m.index[a:b]
         if len(pos) == 0 or (pos < 0).any():
             continue
+        if im.frames[int(pos[0])].index == 0:
+            return dec  # the episode's first frame: a keyframe in every file LeRobot writes (none opened)
         cand = _copy_candidate(im, pos, c.source.control_hz)
         if cand is None:
             continue
