@@ -26,6 +26,7 @@ from dataengine.base.errors import ContractError, Issue
 KEY = "extends"
 MAX_CHAIN = 8  # bases of bases: more is a loop or a mistake
 NAMED_LISTS = {("fields",): "name", ("frames",): "name", ("cameras",): "view"}
+NEW_ITEM_NEEDS = {("fields",): "kind", ("frames",): "parent", ("cameras",): "stream"}  # else: a misspelt name
 PATHS = (("source", "files"), ("source", "robot", "urdf"))
 
 
@@ -91,6 +92,7 @@ def _merge(base: yaml.Node, over: yaml.Node, path: tuple) -> yaml.Node:
         for item in over.value:
             name = _scalar(item, key)
             if name is None or name not in at:
+                _check_new(item, name, path, list(at), base)
                 items.append(item)
                 continue
             old = items[at[name]]
@@ -100,6 +102,26 @@ def _merge(base: yaml.Node, over: yaml.Node, path: tuple) -> yaml.Node:
             )
         return yaml.SequenceNode(base.tag, items, base.start_mark, base.end_mark, flow_style=base.flow_style)
     return over
+
+
+def _check_new(item: yaml.Node, name: str | None, path: tuple, names: list[str], base: yaml.Node) -> None:
+    """An item the base does not have is a new one, which must be complete enough to be one: a change to a
+    misspelt name says so, instead of failing as an item without its `kind`."""
+    need = NEW_ITEM_NEEDS[path]
+    if name is None or _scalar(item, need) is not None:
+        return
+    mark, where = item.start_mark, base.start_mark.name
+    raise ContractError(
+        [
+            Issue(
+                mark.name,
+                mark.line + 1,
+                path[0],
+                f"no {path[0][:-1]} {name!r} in {where} to change (it has {', '.join(names) or 'none'}); "
+                f"a new one needs its `{need}`",
+            )
+        ]
+    )
 
 
 def _scalar(node: yaml.Node, key: str) -> str | None:

@@ -96,6 +96,17 @@ def test_errors_point_at_the_file_and_line_to_edit(shared_data, tmp_path):
     assert str(theirs).startswith(f"{base}:{line}: source.colour:"), str(theirs)
 
 
+def test_a_change_to_a_misspelt_field_names_the_bases_fields(shared_data, tmp_path):
+    _write(tmp_path / "base.yaml", _here(shared_data))
+    sub = _write(
+        tmp_path / "sub.yaml", "extends: base.yaml\nname: sub\nfields:\n  - {name: left_gripp, open: 100.0}\n"
+    )
+    (issue,) = check_contract_file(sub)
+    assert (issue.file, issue.line, issue.field) == (str(sub), 4, "fields"), issue
+    assert "no field 'left_gripp' in" in issue.message and "left_grip," in issue.message, issue.message
+    assert "a new one needs its `kind`" in issue.message
+
+
 def test_a_missing_base_or_a_loop_is_refused_in_one_line(tmp_path):
     sub = _write(tmp_path / "sub.yaml", "name: sub\nextends: nowhere.yaml\n")
     (issue,) = check_contract_file(sub)
