@@ -78,6 +78,24 @@ def detect(path: Path) -> str | None:
     return None
 
 
+# files that make a folder a recording of some format, whole or damaged (a rosbag2 folder naming a missing file)
+RECORDING_MARKERS = (
+    "metadata.yaml",
+    "meta",
+    "dataset_info.json",
+    "features.json",
+    ".zgroup",
+    "zarr.json",
+    "_versions",
+)
+
+
+def looks_like_recording(path: Path) -> bool:
+    """Whether a folder that `detect` does not recognise still has a recording's own files: a damaged one,
+    for its reader to explain, rather than a folder of recordings."""
+    return any((Path(path) / m).exists() for m in RECORDING_MARKERS)
+
+
 def recordings(path: Path) -> list[Path]:
     """The recordings directly inside a directory that is not itself one (a folder of bags, of rosbag2
     directories, of HDF5 files): each one an episode source, sorted; [] when there are none."""

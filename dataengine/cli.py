@@ -562,6 +562,7 @@ def _run_write(
     workers: int | None,
     data_mb: float | None = None,
     video_mb: float | None = None,
+    video_preset: int | None = None,
 ):
 
     from dataengine.base.atomic import OutputError
@@ -582,6 +583,7 @@ def _run_write(
             lambda _: p.update(task, advance=1),
             data_mb=data_mb,
             video_mb=video_mb,
+            video_preset=video_preset,
         )
 
 
@@ -694,6 +696,17 @@ VideoMbOpt = Annotated[
         show_default=False,
     ),
 ]
+VideoPresetOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--video-preset",
+        min=0,
+        max=13,
+        help="SVT-AV1 preset of the AV1 encodes, 0 (slowest) to 13 [default: as written before, else 10]; "
+        "the dataset's metadata records the one SVT-AV1 runs (4.x runs 12 and 13 as 11). Copied views are not encoded",
+        show_default=False,
+    ),
+]
 FollowSymlinksOpt = Annotated[
     bool,
     typer.Option(
@@ -763,13 +776,14 @@ def write_cmd(
     workers: WorkersOpt = None,
     data_mb: DataMbOpt = None,
     video_mb: VideoMbOpt = None,
+    video_preset: VideoPresetOpt = None,
     ray_address: RayAddressOpt = None,
     allow_empty: AllowEmptyOpt = False,
 ):
     """Pass 2: write the retained segments (parquet + AV1 video, packed); resumes where a run stopped."""
     _use_ray_address(ray_address)
     _refuse_unwritable(out_dir, _planned(out_dir), allow_empty)
-    r = _run_write(out_dir, executor, workers, data_mb, video_mb)
+    r = _run_write(out_dir, executor, workers, data_mb, video_mb, video_preset)
     _print_unreadable(r)
     out.print(
         f"wrote {r.written} episode(s), {r.skipped} already done; {r.episodes} episodes, "
@@ -837,6 +851,7 @@ def convert(
     workers: WorkersOpt = None,
     data_mb: DataMbOpt = None,
     video_mb: VideoMbOpt = None,
+    video_preset: VideoPresetOpt = None,
     ray_address: RayAddressOpt = None,
     follow_symlinks: FollowSymlinksOpt = False,
     allow_empty: AllowEmptyOpt = False,
@@ -846,7 +861,7 @@ def convert(
     s = _run_plan(contract, out_dir, sources, executor, workers, follow_symlinks)
     _print_summary(s)
     _refuse_unwritable(out_dir, s, allow_empty)  # before pass 2: an empty dataset is written only when asked
-    r = _run_write(out_dir, executor, workers, data_mb, video_mb)
+    r = _run_write(out_dir, executor, workers, data_mb, video_mb, video_preset)
     _print_unreadable(r)
     out.print(
         f"wrote {r.written} episode(s), {r.skipped} already done; {r.frames} frames in {r.files} data and "

@@ -7,4 +7,5 @@ profiles:
   - contract: ../husky_base_odometry.yaml
 mixture: {alpha: 0.4, cap: 0.6}    # two profiles: a cap below 0.5 is infeasible
 packing: {data_file_mb: 100, video_file_mb: 500}
+video: {preset: 10}              # SVT-AV1 preset of every profile's encodes (a change rebuilds them)
 executor: {kind: local, workers: 2}

@@ -43,6 +43,7 @@ class ProfileState:
     frames: int = 0
     hours: float = 0.0
     contract_sha256: str = ""
+    video_preset: int = 10  # the corpus's `video.preset` it was written with
 
 
 @dataclass
@@ -101,7 +102,10 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
         write_record(out, name, inputs)  # the hashes are cached even if this build does not finish
         old = before.get(name)
         final = (out / name / fmt.FINAL).is_file()
-        if old and old["status"] == "done" and old["inputs_sha256"] == inputs.digest and final:
+        same = (
+            old and old["inputs_sha256"] == inputs.digest and old.get("video_preset", 10) == spec.video.preset
+        )
+        if same and old["status"] == "done" and final:
             states[name] = ProfileState(**old)
             if on_profile:
                 on_profile(name, "up to date", states[name].hours)
@@ -134,7 +138,13 @@ def _build_profile(
     ex = spec.executor
     dataset = out / name
     st = ProfileState(
-        name, str(corpus.contract_path(p)), str(dataset), digest, "failed", contract_sha256=lc.sha256
+        name,
+        str(corpus.contract_path(p)),
+        str(dataset),
+        digest,
+        "failed",
+        contract_sha256=lc.sha256,
+        video_preset=spec.video.preset,
     )
     try:
         if on_profile:
@@ -151,7 +161,13 @@ def _build_profile(
         if on_profile:
             on_profile(name, "write", 0.0)
         w = write(
-            dataset, ex.kind, ex.workers, on_episode, spec.packing.data_file_mb, spec.packing.video_file_mb
+            dataset,
+            ex.kind,
+            ex.workers,
+            on_episode,
+            spec.packing.data_file_mb,
+            spec.packing.video_file_mb,
+            spec.video.preset,
         )
         hours = w.frames / lc.contract.source.control_hz / 3600
         if on_profile:
@@ -262,6 +278,9 @@ def status(corpus: LoadedCorpus) -> list[tuple[str, str, str]]:
         elif old["inputs_sha256"] != (now := profile_inputs(lc, corpus.sources(p), record)).digest:
             why = changes(old.get("contract_sha256", ""), record, now)
             out.append((name, "stale", why or "its contract or sources changed since it was built"))
+        elif old.get("video_preset", 10) != corpus.spec.video.preset:
+            out.append((name, "stale", f"written at video preset {old.get('video_preset', 10)}, the corpus asks "
+                        f"for {corpus.spec.video.preset}"))  # fmt: skip
         elif old["status"] == "done":
             out.append((name, "done", f"{old['retained']} episodes, {old['hours'] * 3600:.1f} s"))
         else:

@@ -43,6 +43,16 @@ class PackingSpec(_Strict):
     video_file_mb: float = Field(500.0, ge=0, description="video files of at most this size per view")
 
 
+class VideoSpec(_Strict):
+    preset: int = Field(
+        10,
+        ge=0,
+        le=13,
+        description="SVT-AV1 preset of every profile's AV1 encodes (10: the format's; 4.x runs 12 and 13 as "
+        "11, and the metadata records what ran); copied views are not encoded",
+    )
+
+
 class ExecutorSpec(_Strict):
     kind: Literal["local", "ray"] = "local"
     workers: int | None = Field(None, ge=1, description="workers (local) or tasks in flight (a Ray cluster)")
@@ -55,6 +65,7 @@ class CorpusSpec(_Strict):
     profiles: list[ProfileSpec] = Field(min_length=1)
     mixture: MixtureSpec = MixtureSpec()
     packing: PackingSpec = PackingSpec()
+    video: VideoSpec = VideoSpec()
     executor: ExecutorSpec = ExecutorSpec()
 
 

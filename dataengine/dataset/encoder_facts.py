@@ -82,7 +82,8 @@ def svt_facts(preset: str) -> dict:
                 tmp.replace(path)
             except OSError:
                 pass  # a read-only cache: probe again next time
-    out = {**facts, "video.pyav": av.__version__}
+    # one key order whether the facts came from the probe or the cache: info.json's bytes must not depend on it
+    out = {k: facts[k] for k in ("video.preset", "video.svt_av1") if k in facts}
     if "video.preset" in out and str(out["video.preset"]) != str(preset):
         out["video.preset_requested"] = int(preset)
-    return out
+    return {**out, "video.pyav": av.__version__}

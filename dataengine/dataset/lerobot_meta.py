@@ -71,13 +71,15 @@ def write_metadata(
     executor: str = "local",
     workers: int | None = None,
     copied: set[str] = frozenset(),
+    preset: str = fmt.VIDEO["preset"],
 ) -> None:
-    """`copied`: the packed video files that hold a source's packets rather than our encode."""
+    """`copied`: the packed video files that hold a source's packets rather than our encode; `preset`: the
+    SVT-AV1 preset our encodes ran at."""
     from dataengine.dataset.stats import compute as compute_stats
 
     c = lc.contract
     lay = canonical_layout()
-    videos = _video_features(out, plan, copied)
+    videos = _video_features(out, plan, copied, preset)
     ep_rows = _episode_rows(placements, plan, tasks_of, c.source.control_hz)
     info = _info(c, lay, ep_rows, len(tasks), sizes, videos)
     write_text(out / fmt.INFO, json.dumps(info, indent=4) + "\n")
@@ -93,7 +95,7 @@ def write_metadata(
     write_outputs(out, placements, plan, shas, manifest_rows)
 
 
-def _video_features(out: Path, plan: PackPlan, copied: set[str]) -> dict[str, dict]:
+def _video_features(out: Path, plan: PackPlan, copied: set[str], preset: str) -> dict[str, dict]:
     """Each view's shape from its first packed file, and what every file holds."""
     videos: dict[str, dict] = {}
     for f in plan.files:
@@ -107,7 +109,7 @@ def _video_features(out: Path, plan: PackPlan, copied: set[str]) -> dict[str, di
                 f"{v['shape'][1]} x {v['shape'][0]}: set the view's cameras[].size in the contract"
             )
         encoded = f.rel not in copied
-        facts = svt_facts(fmt.VIDEO["preset"]) if encoded else None  # probed once per PyAV build
+        facts = svt_facts(str(preset)) if encoded else None  # probed once per PyAV build and preset
         v["files"][f.rel] = fmt.file_facts(s.codec, s.pix_fmt, not encoded, facts)
     for v in videos.values():
         del v["first"]

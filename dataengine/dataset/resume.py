@@ -32,6 +32,9 @@ class StagedPart:
     # codec when a copy was possible (also when this view had to be encoded: what decides that is in writer)
     copied: bool | None = None
     copyable: str | None = None
+    preset: str | None = (
+        None  # our encode's SVT-AV1 preset (None: a copy, or staged before presets were options)
+    )
 
 
 @dataclass(frozen=True)
@@ -118,9 +121,12 @@ def verified_pack(out: Path, rel: str, members: list) -> str | None:
 # --- the finished dataset ---------------------------------------------------------------------------------
 
 
-def fingerprint(placements, data_mb: float, video_mb: float) -> str:
-    """Everything that decides the written files: each episode's placement, the contract, the file sizes."""
-    h = hashlib.sha256(json.dumps([data_mb, video_mb]).encode())
+def fingerprint(placements, data_mb: float, video_mb: float, preset: str = fmt.VIDEO["preset"]) -> str:
+    """Everything that decides the written files: each episode's placement, the contract, the file sizes and
+    the encoder's preset (left out at the default, so that a dataset written before it was an option keeps
+    its fingerprint)."""
+    sizes = [data_mb, video_mb] + ([] if str(preset) == fmt.VIDEO["preset"] else [str(preset)])
+    h = hashlib.sha256(json.dumps(sizes).encode())
     for p in placements:
         h.update(json.dumps([p.uid, *DoneRecord.key_of(p)]).encode())
     return h.hexdigest()
@@ -134,13 +140,16 @@ def read_final(out: Path) -> dict | None:
 
 
 def write_final(
-    out: Path, fingerprint_: str, files: dict[str, str], meta: dict[str, str], sizes, copied=()
+    out: Path, fingerprint_: str, files: dict[str, str], meta: dict[str, str], sizes, copied=(), preset=None
 ) -> None:
     """`copied`: the video files holding a source's packets, not our encode. Kept here because a rebuild of a
-    finished dataset writes info.json again when the staging that said so is long gone."""
+    finished dataset writes info.json again when the staging that said so is long gone. `preset`: the
+    encoder's, where it is not the default (a later `write` keeps it)."""
     doc = {"fingerprint": fingerprint_, "files": files, "meta": meta, "sizes": list(sizes)}
     if copied:  # only then, so that a dataset without copies keeps its bytes
         doc["copied"] = sorted(copied)
+    if preset is not None and str(preset) != fmt.VIDEO["preset"]:
+        doc["preset"] = str(preset)
     write_text(out / fmt.FINAL, json.dumps(doc, indent=0, sort_keys=True) + "\n")
 
 

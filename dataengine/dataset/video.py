@@ -131,7 +131,9 @@ def _raw_pixels(stream: str, f) -> np.ndarray:
     return np.ascontiguousarray(px[..., :3])
 
 
-def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, threads: int = 0) -> None:
+def encode_video(
+    path: Path, frames: list[np.ndarray], fmt: str, fps: float, threads: int = 0, preset: str | None = None
+) -> None:
     """AV1 at the dataset's settings (format.VIDEO); `threads` bounds the encoder's threads (0: SVT-AV1
     takes every core). FFmpeg's thread_count does not reach SVT-AV1: its own `lp` parameter does, and the
     bitstream does not depend on it (checked by tests/test_video_decode.py)."""
@@ -145,7 +147,7 @@ def encode_video(path: Path, frames: list[np.ndarray], fmt: str, fps: float, thr
             s = c.add_stream(VIDEO["codec"], rate=video_rate(fps))
             s.width, s.height, s.pix_fmt = w - w % 2, h - h % 2, VIDEO["pix_fmt"]
             s.codec_context.gop_size = VIDEO["gop"]
-            s.options = {"crf": VIDEO["crf"], "preset": VIDEO["preset"]}
+            s.options = {"crf": VIDEO["crf"], "preset": str(preset or VIDEO["preset"])}
             if threads > 0:
                 s.options = {**s.options, "svtav1-params": f"lp={threads}"}
             last, vf = None, None

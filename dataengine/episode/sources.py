@@ -107,16 +107,6 @@ class EpisodeListing:
     problems: list[EpisodeError]  # sources that could not be listed, dataset-wide inconsistencies
 
 
-# files that make a folder a recording of some format, whole or damaged
-RECORDING_MARKERS = (
-    "metadata.yaml",
-    "meta",
-    "dataset_info.json",
-    "features.json",
-    ".zgroup",
-    "zarr.json",
-    "_versions",
-)
 MAX_SEARCH_DEPTH = 8  # a download's folders down to its recordings (ABC-130k: data/train/task=*/episode_*/)
 
 
@@ -144,7 +134,7 @@ def recordings_in(path: Path, c: Contract) -> list[Path]:
                 if p.is_dir() and p.name in dirs:
                     dirs.remove(p.name)  # a recording directory is not searched inside
     if not found:
-        if any((path / m).exists() for m in RECORDING_MARKERS):
+        if sniff.looks_like_recording(path):
             return []  # a damaged recording (a rosbag2 folder naming a missing file): its reader says what
         raise SourceError(
             f"{path}: no {c.source.format} recording in this folder or below it (the contract's source.files "

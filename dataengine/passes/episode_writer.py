@@ -54,6 +54,7 @@ class EpisodeUnit:
     placement: Placement
     encoder_threads: int = 1  # the AV1 encoder's threads (executors.threads_per_unit)
     encode: tuple[str, ...] = ()  # video keys to encode even where a copy is possible (one codec per view)
+    preset: str = fmt.VIDEO["preset"]  # the SVT-AV1 preset of our encodes (`write --video-preset`)
 
 
 @dataclass(frozen=True)
@@ -373,7 +374,7 @@ def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | Non
             raise SourceReadError(
                 f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
             )
-        encode_video(out / rel, frames, pix, fps, unit.encoder_threads)
+        encode_video(out / rel, frames, pix, fps, unit.encoder_threads, unit.preset)
     if cam.crop is None and "t0_camera_stereo_pair" not in c.tiers.disable:
         probe = frames or _reading(what, out, decode_frames, im, pos[:1])[0]  # a copy: one frame's shape
         if not frames and probe and probe[0].shape[1] >= STEREO_MIN_ASPECT * probe[0].shape[0]:
@@ -392,7 +393,9 @@ def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | Non
                 f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
             )
     size = (out / rel).stat().st_size
-    return StagedPart(key, rel, sha256_file(out / rel), size, copied, copyable)
+    return StagedPart(
+        key, rel, sha256_file(out / rel), size, copied, copyable, None if copied else unit.preset
+    )
 
 
 def stereo_pair(frames: list[np.ndarray]) -> str | None:

@@ -54,6 +54,8 @@ from dataengine.passes.decisions import summary
 from dataengine.passes.episode_writer import EpisodeUnit, Placement, Unreadable, stage_episode
 from dataengine.passes.plan import pinned_contract
 
+MAX_PRESET = 13  # SVT-AV1's fastest (which 4.x runs as 11, 3.0 as 10: info.json records the effective one)
+
 
 @dataclass(frozen=True)
 class WriteResult:
@@ -99,11 +101,20 @@ def write(
     on_episode=None,
     data_mb: float | None = None,
     video_mb: float | None = None,
+    video_preset: int | None = None,
 ) -> WriteResult:
     """`data_mb`/`video_mb`: the packed files' size limits; by default the ones this dataset was packed
-    with (meta/final.json), else LeRobot's 100 and 500. 0 gives one file per episode."""
+    with (meta/final.json), else LeRobot's 100 and 500. 0 gives one file per episode. `video_preset`: the
+    SVT-AV1 preset of our encodes (copies are not encoded); by default the one it was written with, else
+    the format's 10. Another preset than the staged episodes' stages them again."""
     out = Path(out)
-    packed_with = (read_final(out) or {}).get("sizes") or [fmt.DATA_FILE_MB, fmt.VIDEO_FILE_MB]
+    final = read_final(out) or {}
+    packed_with = final.get("sizes") or [fmt.DATA_FILE_MB, fmt.VIDEO_FILE_MB]
+    preset = str(final.get("preset", fmt.VIDEO["preset"]) if video_preset is None else video_preset)
+    if not preset.isdigit() or not 0 <= int(preset) <= MAX_PRESET:
+        raise EngineError(
+            f"video preset {preset!r}: SVT-AV1 presets run 0 (slowest) to {MAX_PRESET} (fastest)"
+        )
     data_mb = float(packed_with[0] if data_mb is None else data_mb)
     video_mb = float(packed_with[1] if video_mb is None else video_mb)
     if data_mb < 0 or video_mb < 0:
@@ -116,7 +127,7 @@ def write(
     with DirectoryLock(out):
         clean_temporaries(out)
         check_shared_output(out, executor, workers)
-        return _write(out, plan_info, rows, executor, workers, on_episode, (data_mb, video_mb))
+        return _write(out, plan_info, rows, executor, workers, on_episode, (data_mb, video_mb), preset)
 
 
 class _Stager:
@@ -124,8 +135,10 @@ class _Stager:
     run staged itself, and which sources changed since pass 1. Called with placements (and the video keys
     to encode per uid, or None: any staging that verifies will do); returns the episodes that failed."""
 
-    def __init__(self, out: Path, plan_info: dict, rows: list[dict], lc, executor, workers, on_episode):
-        self.out, self.plan_info, self.lc = out, plan_info, lc
+    def __init__(
+        self, out: Path, plan_info: dict, rows: list[dict], lc, executor, workers, on_episode, preset
+    ):
+        self.out, self.plan_info, self.lc, self.preset = out, plan_info, lc, preset
         self.executor, self.workers, self.on_episode = executor, workers, on_episode
         self.staged: dict[str, object] = {}  # uid -> DoneRecord
         self.fresh: set[str] = set()  # uids staged by this run
@@ -154,10 +167,20 @@ class _Stager:
         rec = self.staged.get(p.uid)
         if rec is None or list(rec.placement) != list(DoneRecord.key_of(p)):  # renumbered: not this one
             rec = verified_done(self.out, p)
-        if rec is not None and (encode is None or staged_as(rec, encode.get(p.uid, set()))):
+        if (
+            rec is not None
+            and (encode is None or staged_as(rec, encode.get(p.uid, set())))
+            and self._same_preset(rec)
+        ):
             self.staged[p.uid] = rec
             return True
         return False
+
+    def _same_preset(self, rec) -> bool:
+        """Its encodes ran at this write's preset (a part staged before presets were options: the default)."""
+        return all(
+            x.copied or (x.preset or fmt.VIDEO["preset"]) == self.preset for x in rec.parts if x.key != "data"
+        )
 
     def _source_changed(self, p: Placement) -> str | None:
         if p.source not in self.changed:
@@ -188,6 +211,7 @@ class _Stager:
                     p,
                     threads,
                     tuple(sorted((encode or {}).get(p.uid, ()))),
+                    self.preset,
                 ),
             )
             for ref, p in todo
@@ -205,14 +229,14 @@ class _Stager:
         return failed
 
 
-def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteResult:
+def _write(out, plan_info, rows, executor, workers, on_episode, sizes, preset) -> WriteResult:
     contract_sha = plan_info["contract_sha256"]
     lc = pinned_contract(plan_info["contract_path"], contract_sha)
-    stage = _Stager(out, plan_info, rows, lc, executor, workers, on_episode)
+    stage = _Stager(out, plan_info, rows, lc, executor, workers, on_episode, preset)
     unreadable: list[str] = []
     placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
     final = read_final(out)
-    finished = final is not None and final.get("fingerprint") == fingerprint(placements, *sizes)
+    finished = final is not None and final.get("fingerprint") == fingerprint(placements, *sizes, preset)
     bad = damaged_files(out, final.get("files") or {}) if finished else set()
     plan = _repair(out, bad, placements, stage.staged, stage) if finished else None
     if plan is None:
@@ -231,9 +255,9 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes) -> WriteR
         write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
     else:
         write_metadata(
-            out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes, executor, workers, copied
+            out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes, executor, workers, copied, preset
         )
-    write_final(out, fingerprint(placements, *sizes), shas, meta_hashes(out), sizes, copied)
+    write_final(out, fingerprint(placements, *sizes, preset), shas, meta_hashes(out), sizes, copied, preset)
     remove_staging(out)
     remove_orphans(out, set(shas))
     return WriteResult(

@@ -115,6 +115,24 @@ def test_a_rerun_skips_done_profiles_and_status_sees_a_changed_source(sources, b
     assert r.stdout.count(" done ") == 2, r.stdout
 
 
+def test_the_corpus_video_preset_rebuilds_the_profiles_at_that_preset(sources, built, tmp_path):
+    """`video: {preset: N}`: status says a profile written at another preset is stale, a build writes
+    it again, and its info.json records the preset SVT-AV1 ran."""
+    from dataengine.dataset.encoder_facts import svt_facts
+
+    shutil.copytree(built, sources / "p11")
+    f = _corpus(sources, "p11", "video: {preset: 11}\n")
+    r = _cli("corpus", "status", str(f))
+    assert r.stdout.count("stale") == 2 and "written at video preset 10, the corpus asks for 11" in r.stdout
+    r = _cli("corpus", "build", str(f))
+    assert r.returncode == 0 and "up to date" not in r.stdout, r.stdout + r.stderr
+    for name in ("synth_ros2_mcap", "synth_hdf5"):
+        info = json.loads((sources / "p11" / name / "meta/info.json").read_text())
+        views = [v["info"] for v in info["features"].values() if v["dtype"] == "video"]
+        assert views and all(v["video.preset"] == svt_facts("11")["video.preset"] for v in views), views
+    assert _cli("corpus", "status", str(f)).stdout.count(" done ") == 2
+
+
 def test_a_failing_profile_is_reported_and_the_others_go_on(sources, tmp_path):
     bad = sources / "a" / "broken.yaml"  # beside its URDF
     bad.write_text((sources / "a" / "contract.yaml").read_text().replace("unit: deg", "unit: degs", 1))

@@ -14,6 +14,7 @@ import ondisk
 import pyarrow.parquet as pq
 import pytest
 import yaml
+from exact_starts import exact_starts
 
 from dataengine.audit import audit_source
 from dataengine.contract import check_contract_file
@@ -336,6 +337,7 @@ def test_a_kill_while_a_copy_is_encoded_again_resumes_byte_identical(tmp_path):
 
     src = tmp_path / "src"
     write_synthetic(src, SynthConfig(fmt="lerobot", episodes=6, seed=0, defects=True, width=64, height=48))
+    exact_starts(src / "contract.yaml")  # cuts that miss a keyframe stay there (t3_keyframe_start off)
     planned = tmp_path / "planned"
     assert _cli("plan", str(src / "contract.yaml"), "-o", str(planned)).returncode == 0
     ref, log = tmp_path / "ref", tmp_path / "publish.log"

@@ -15,6 +15,7 @@ import numpy as np
 import ondisk
 import pyarrow.parquet as pq
 import pytest
+from exact_starts import exact_starts
 
 from dataengine.core.layout import canonical_layout
 from dataengine.episode.canonicalize import rebase
@@ -176,6 +177,30 @@ def test_rerun_skips_done_episodes_and_redoes_damaged_ones(src, converted, tmp_p
     (small / "videos/observation.images.primary/chunk-000/file-002.mp4").write_bytes(b"garbage")
     r = write(small, workers=1)  # packed as before: the sizes it was packed with
     assert r.written == 1 and _outputs_digest(small) == before
+
+
+def test_the_video_preset_is_an_option_kept_by_later_writes_and_recorded_as_it_ran(src, converted, tmp_path):
+    """`write --video-preset N`: the encodes run at N, info.json records the preset SVT-AV1 really ran (and
+    the one asked for where they differ), a later write keeps it, another one stages the episodes again,
+    and the default again gives the default dataset, byte for byte."""
+    from dataengine.dataset.encoder_facts import svt_facts
+
+    out = tmp_path / "p12"
+    shutil.copytree(converted, out)
+    r = _cli("write", str(out), "--workers", "1", "--video-preset", "12")
+    assert r.returncode == 0, r.stdout + r.stderr
+    info = json.loads((out / "meta/info.json").read_text())
+    ran = svt_facts("12")["video.preset"]
+    for f in (f for f in info["features"].values() if f["dtype"] == "video"):
+        assert f["info"]["video.preset"] == ran and f["info"].get("video.preset_requested", 12) == 12, f[
+            "info"
+        ]
+    assert json.loads((out / "meta/final.json").read_text())["preset"] == "12"
+    assert write(out, workers=1).written == 0  # kept: nothing staged again
+    assert write(out, workers=1, video_preset=10).written == 6  # another preset: every encode again
+    assert _outputs_digest(out) == _outputs_digest(converted)
+    r = _cli("write", str(out), "--video-preset", "14")
+    assert r.returncode == 2 and "--video-preset" in r.stderr
 
 
 @pytest.mark.parametrize("after_done", [0, 3])
@@ -362,6 +387,7 @@ def test_lerobot_views_hold_one_codec_when_some_cuts_miss_a_keyframe(tmp_path):
     byte for byte."""
     src = tmp_path / "lr"
     write_synthetic(src, SynthConfig(fmt="lerobot", episodes=9, seed=0, defects=True))
+    exact_starts(src / "contract.yaml")  # else every start moves on to a keyframe and every view is copied
     out = tmp_path / "o"
     assert _cli("convert", str(src / "contract.yaml"), "-o", str(out), "--workers", "1").returncode == 0
     truth = json.loads((src / "truth.json").read_text())
