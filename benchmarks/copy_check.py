@@ -51,10 +51,9 @@ def _cpu(fn, *args) -> float:
     return time.process_time() - t
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--reps", type=int, default=3)
-    args = ap.parse_args()
+def measure(reps: int) -> tuple[dict[str, list[float]], int, float]:
+    """CPU seconds per frame of the copy, its check and the encode it avoids, `reps` times each in
+    alternating order; the clip's frame count and fps. project.py uses these rates too."""
     if not CLIP.is_file():
         raise SystemExit(f"{CLIP}: the G1 fixture is not here (../shared/data)")
     import av
@@ -74,10 +73,18 @@ def main() -> None:
         "check": lambda: copied_camera_problem(tmp / "copy.mp4", moving),
         "encode": lambda: encode_video(tmp / "enc.mp4", frames, "rgb24", fps, threads=1),
     }
-    for r in range(args.reps):
+    for r in range(reps):
         order = ["copy", "check", "encode"] if r % 2 == 0 else ["encode", "copy", "check"]
         for k in order:
             runs[k].append(_cpu(jobs[k]) / n)
+    return runs, n, fps
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--reps", type=int, default=3)
+    args = ap.parse_args()
+    runs, n, fps = measure(args.reps)
     print(f"clip: {CLIP.name}, {n} frames 640x480 at {fps:g} fps; CPU ms per frame, median of {args.reps}")
     for k, v in runs.items():
         print(

@@ -24,7 +24,21 @@ cluster overhead. Assumptions, printed with the result:
   every frame distinct) are encoded at the dataset's settings on one thread, and the projection is
   repeated at the synthetic rate times (synthetic encode cost / real encode cost): real content.
 
+By the real mix (`--mix`): the same wall time from the per-core rates of the three things a control step
+costs, each measured here and applied to the sources of `corpus_mix.py` (hours, rate, views, copy or encode,
+every figure with its basis in ../shared/CORPUS-SOURCES.md or the paper):
+- a copied view: its check (decoded frame by frame with dav1d, RGB, the camera checks) plus the copy;
+  an encoded view: the same decode and checks plus the AV1 encode at the dataset's settings, one thread.
+  Both per frame of the G1 fixture's real 640x480 head camera (`copy_check.measure`), scaled to each
+  view by its pixels (decode and encode cost grow with the pixels);
+- everything else of a step (reading, sync, Tier 0-3, canonical rows, parquet, packing, statistics): the
+  marginal core-seconds per step of `dataengine convert` of the ABC-130k port's replica (LeRobot v3.0, 3
+  views 224x224, copied) from 4 to 12 episodes of 250 frames, less its three views' copy and check.
+The hours are scaled to the corpus's 5,166.2 (see corpus_mix.py); `--hours abc130k=900,...` sets any.
+It prints each source's core-hours and share, which sources dominate, and the projection against 1 h.
+
 Usage: python benchmarks/project.py [--nodes 100 --cores 16 --reps 3 --seconds 8]
+       python benchmarks/project.py --mix [--hours NAME=H,...] [--nodes 100 --cores 16 --reps 3]
 """
 
 import argparse
@@ -72,8 +86,92 @@ def content_factor(out: Path, n: int = 150) -> float | None:
     return min(c[0] for c in costs) / min(c[1] for c in costs)
 
 
+G1_PIXELS = 640 * 480  # the clip the per-frame video costs are measured on
+
+
+def step_cost(tmp: Path, reps: int) -> list[float]:
+    """Core-seconds per control step of a whole conversion, marginal (4 -> 12 episodes), per repetition:
+    the ABC-130k port's replica, every view copied."""
+    from dataengine.synth.replicas import write_replica
+
+    sizes = {4: tmp / "abc4", 12: tmp / "abc12"}
+    for n, src in sizes.items():
+        write_replica(src, "abc130k", n, seed=0, duration_s=250 / 30)
+    out = []
+    for r in range(reps):
+        walls = {n: convert_wall(src, tmp / f"abc_out{n}_{r}") for n, src in sizes.items()}
+        out.append((walls[12] - walls[4]) * CORES / (8 * 250))
+    return out
+
+
+def _hours(spec: str | None, sources) -> dict[str, float]:
+    hours = {s.name: s.hours for s in sources}
+    for item in filter(None, (spec or "").split(",")):
+        name, _, h = item.partition("=")
+        if name not in hours:
+            raise SystemExit(f"--hours: no source {name!r}; the sources: {', '.join(hours)}")
+        hours[name] = float(h)
+    return hours
+
+
+def project_mix(a) -> None:
+    from copy_check import measure
+    from corpus_mix import CORPUS_HOURS, SOURCES
+
+    hours = _hours(a.hours, SOURCES)
+    scale = CORPUS_HOURS / sum(hours.values())
+    video, _, _ = measure(a.reps)
+    with tempfile.TemporaryDirectory() as tmp:
+        steps = step_cost(Path(tmp), a.reps)
+    abc_views = 3 * 224 * 224 / G1_PIXELS
+    cases = {
+        "median": {k: statistics.median(v) for k, v in video.items()} | {"step": statistics.median(steps)},
+        "worst": {k: max(v) for k, v in video.items()} | {"step": max(steps)},
+    }
+    for case in cases.values():  # the step's own part: the measured step less its views' copy and check
+        case["rest"] = max(case["step"] - abc_views * (case["copy"] + case["check"]), 0.0)
+    m = cases["median"]
+    print(
+        f"measured ({a.reps} repetitions, median): per 640x480 frame, check {m['check'] * 1e3:.2f} ms, copy "
+        f"{m['copy'] * 1e3:.2f} ms, encode {m['encode'] * 1e3:.2f} ms (CPU, one thread); a step of the ABC "
+        f"replica {m['step'] * 1e3:.2f} core-ms, of which {m['rest'] * 1e3:.2f} ms is not video"
+    )
+    print(f"hours scaled by {scale:.3f} to the corpus's {CORPUS_HOURS:,} h (each source keeps its share)")
+    cores = a.nodes * a.cores
+    for name, c in cases.items():
+        rows = []
+        for s in SOURCES:
+            px = sum(w * ht for w, ht in s.views) / G1_PIXELS
+            per_step = c["rest"] + px * (c["check"] + (c["copy"] if s.copied else c["encode"]))
+            rows.append((s, hours[s.name] * scale, hours[s.name] * scale * 3600 * s.hz * per_step / 3600))
+        total = sum(r[2] for r in rows)
+        wall = total / cores * a.overhead
+        print(
+            f"\n{name}: {total:,.0f} core-hours; on {a.nodes} x {a.cores} cores {wall:.2f} h "
+            f"(goal <= 1 h: {'met' if wall <= 1 else 'not met'})"
+        )
+        for s, h, ch in sorted(rows, key=lambda r: -r[2]):
+            print(
+                f"  {s.name:20s} {h:7.0f} h  {s.hz:g} Hz  {'copy  ' if s.copied else 'encode'}  "
+                f"{ch:8,.0f} core-h  {ch / total:6.1%}   hours: {s.hours_basis}; video: {s.video_basis}"
+            )
+        for s, h, _ in rows:  # what an encoded source costs: the projection if it could be copied
+            if not s.copied:
+                px = sum(w * ht for w, ht in s.views) / G1_PIXELS
+                saved = h * s.hz * px * (c["encode"] - c["copy"])
+                print(f"  if {s.name} were copied: {(total - saved) / cores * a.overhead:.2f} h")
+        enc = sum(r[2] for r in rows if not r[0].copied)
+        print(
+            f"  encoded sources: {enc / total:.1%} of the core-hours, {sum(r[1] for r in rows if not r[0].copied) / CORPUS_HOURS:.1%} of the hours"
+        )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
+    ap.add_argument(
+        "--mix", action="store_true", help="project the paper's corpus by its sources (corpus_mix.py)"
+    )
+    ap.add_argument("--hours", help="with --mix: NAME=H,... replaces sources' hours before scaling")
     ap.add_argument("--nodes", type=int, default=100)
     ap.add_argument("--cores", type=int, default=16)
     ap.add_argument("--reps", type=int, default=3)
@@ -81,6 +179,9 @@ def main() -> None:
     ap.add_argument("--episodes", type=int, default=CORES, help="episodes of each source (one per worker)")
     ap.add_argument("--overhead", type=float, default=1.02, help="cluster / local wall (corpus.py's Ray run)")
     a = ap.parse_args()
+    if a.mix:
+        project_mix(a)
+        return
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cfg = SynthConfig(

@@ -15,6 +15,7 @@ import uuid
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+from importlib import import_module
 from itertools import islice
 from multiprocessing import get_context
 from pathlib import Path
@@ -69,8 +70,11 @@ def run_units(
     units: Iterable[tuple],
     executor: str = "local",
     workers: int | None = None,
+    preload: tuple[str, ...] = (),
 ) -> Iterator:
-    """Yield fn(*unit) for every unit, in order."""
+    """Yield fn(*unit) for every unit, in order. `preload`: modules the units import on first use (the
+    video and kinematics libraries), imported in the driver before a local pool forks, so that each
+    worker inherits them instead of importing them again (about 0.2 s a worker)."""
     check_executor(executor)
     units = iter(units)
     if executor == "ray":
@@ -83,6 +87,8 @@ def run_units(
             yield fn(*u)
         return
     # fork keeps start-up cheap; each worker imports nothing new
+    for module in preload:
+        import_module(module)
     with ProcessPoolExecutor(
         max_workers=workers, mp_context=get_context("fork"), initializer=_die_with_parent
     ) as pool:

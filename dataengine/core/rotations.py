@@ -103,7 +103,7 @@ def rot6d_to_matrix(x: np.ndarray, layout: Literal["rows", "columns"] = "columns
 # --- conventions -------------------------------------------------------------------------------------
 
 
-def _rotation():
+def scipy_rotation():
     """scipy's Rotation, imported on first use: scipy.spatial costs ~0.4 s, and a contract check (which
     only needs RotationConvention) never converts a rotation."""
     from scipy.spatial.transform import Rotation
@@ -137,11 +137,11 @@ def to_matrix(values: np.ndarray, c: RotationConvention, orthonormalize: bool = 
     if len(vv) == 0:
         return out
     if c.kind == "quat":
-        r = _rotation().from_quat(vv, scalar_first=(c.quat_order == "wxyz")).as_matrix()
+        r = scipy_rotation().from_quat(vv, scalar_first=(c.quat_order == "wxyz")).as_matrix()
     elif c.kind == "euler":
-        r = _rotation().from_euler(_scipy_seq(c), vv, degrees=c.degrees).as_matrix()
+        r = scipy_rotation().from_euler(_scipy_seq(c), vv, degrees=c.degrees).as_matrix()
     elif c.kind == "axis_angle":
-        r = _rotation().from_rotvec(vv, degrees=c.degrees).as_matrix()
+        r = scipy_rotation().from_rotvec(vv, degrees=c.degrees).as_matrix()
     elif c.kind == "matrix":
         m = vv.reshape(-1, 3, 3)
         if c.layout == "columns":  # column-major storage
@@ -165,7 +165,7 @@ def from_matrix(r: np.ndarray, c: RotationConvention) -> np.ndarray:
     if c.kind == "matrix":
         m = np.swapaxes(r, -1, -2) if c.layout == "columns" else r
         return m.reshape(-1, 9)
-    rot = _rotation().from_matrix(r)
+    rot = scipy_rotation().from_matrix(r)
     if c.kind == "quat":
         return rot.as_quat(scalar_first=(c.quat_order == "wxyz"))
     if c.kind == "euler":

@@ -39,6 +39,21 @@ def episode_uid(ref: EpisodeRef, contract_sha256: str) -> str:
     return hashlib.sha256(ident.encode()).hexdigest()[:32]
 
 
+def worker_imports(lc: LoadedContract, with_images: bool) -> tuple[str, ...]:
+    """The libraries `process` (and pass 2's writing) import on first use for this contract: what a local
+    pool's driver imports before it forks (executors.run_units `preload`). A module listed needlessly
+    only costs the driver its import once."""
+    c = lc.contract
+    mods = ["pyarrow.compute"] if c.source.format == "lerobot" else []
+    if c.source.robot.urdf:
+        mods.append("pinocchio")  # forward kinematics
+    if c.cameras:
+        mods.append("av")  # keyframes in pass 1; decoding, copying and encoding in pass 2
+        if with_images:
+            mods.append("cv2")
+    return tuple(mods)
+
+
 def process(lc: LoadedContract, ref: EpisodeRef, with_images: bool = False) -> EpisodeOutcome:
     """`with_images=False` (pass 1) never decodes or even keeps an image payload."""
     raw = read_episode(lc, ref, keep_image_bytes=with_images)

@@ -18,9 +18,9 @@ from dataclasses import asdict, dataclass
 from typing import Literal
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from dataengine.core import quantiles
+from dataengine.core.rotations import scipy_rotation
 
 Mode = Literal["asof", "interp", "hold"]
 
@@ -203,6 +203,7 @@ def _resample_interp(s, v, finite, grid, k0, k0c, age, max_age, rotation, out) -
 def _interpolate(v0: np.ndarray, v1: np.ndarray, w: np.ndarray, rotation: bool) -> np.ndarray:
     """Values a fraction `w` of the way from v0 to v1: slerp for rotation matrices, linear otherwise."""
     if rotation:
+        Rotation = scipy_rotation()
         q = _slerp(Rotation.from_matrix(v0).as_quat(), Rotation.from_matrix(v1).as_quat(), w)
         r = Rotation.from_quat(q).as_matrix()
         same = (v0 == v1).all(axis=(1, 2))

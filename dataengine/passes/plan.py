@@ -15,7 +15,7 @@ from dataengine.contract import LoadedContract, load_contract
 from dataengine.dataset import format as fmt
 from dataengine.dataset.manifest import ManifestWriter
 from dataengine.episode.canonicalize import fk_notes
-from dataengine.episode.pipeline import failed_outcome, process
+from dataengine.episode.pipeline import failed_outcome, process, worker_imports
 from dataengine.episode.saturation import SaturationNote
 from dataengine.episode.sources import list_episodes, resolve_files
 from dataengine.episode.tiers import contract_doubt
@@ -296,7 +296,11 @@ def _decide_all(
     acc, rates, clipped = PlanSummary(), StreamRates(lc), SaturationNote()
     first_of: dict[str, tuple[str, str]] = {}  # content sha256 -> the first episode that has it
     with ManifestWriter(out / fmt.MANIFEST) as manifest:
-        for row in (r for rows in run_units(plan_unit, units, executor, workers) for r in rows):
+        for row in (
+            r
+            for rows in run_units(plan_unit, units, executor, workers, worker_imports(lc, False))
+            for r in rows
+        ):
             row["source_sha256"] = source_sha[row["source"]]
             digest = row.get("content_sha256")
             if row["status"] == "retained" and digest:  # listing order: the first copy stays

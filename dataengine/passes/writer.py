@@ -49,6 +49,7 @@ from dataengine.dataset.resume import (
     write_final,
 )
 from dataengine.dataset.video import probe
+from dataengine.episode.pipeline import worker_imports
 from dataengine.episode.sources import list_episodes
 from dataengine.passes.decisions import summary
 from dataengine.passes.episode_writer import EpisodeUnit, Placement, Unreadable, stage_episode
@@ -217,7 +218,8 @@ class _Stager:
             for ref, p in todo
         ]
         failed = []
-        for result in run_units(stage_episode, units, self.executor, self.workers):
+        preload = worker_imports(self.lc, with_images=True)
+        for result in run_units(stage_episode, units, self.executor, self.workers, preload):
             if isinstance(result, Unreadable):
                 failed.append(result)
                 continue
