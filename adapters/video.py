@@ -45,8 +45,17 @@ def file_codec(path: str | Path) -> tuple[str, str]:
         raise VideoError(f"{path}: cannot open video: {e}") from None
 
 
+def decoder_threads(stream, threads: int = 0) -> None:
+    """Frame and slice threads on `threads` threads (0: FFmpeg's choice), or none at all for 1."""
+    stream.codec_context.thread_count = threads
+    if threads != 1:
+        stream.thread_type = "AUTO"
+
+
 class VideoReader:
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, threads: int = 0):
+        """`threads`: the decoder's; 0 lets FFmpeg choose (every core). A worker that shares the machine
+        with one worker per core passes 1: dav1d then spends a third less CPU per frame."""
         import av
 
         self.path = Path(path)
@@ -57,7 +66,7 @@ class VideoReader:
         if not self._c.streams.video:
             raise VideoError(f"{self.path}: no video stream")
         self._s = self._c.streams.video[0]
-        self._s.thread_type = "AUTO"
+        decoder_threads(self._s, threads)
 
     @property
     def fps(self) -> float:

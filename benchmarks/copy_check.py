@@ -70,7 +70,7 @@ def measure(reps: int) -> tuple[dict[str, list[float]], int, float]:
     runs = {"copy": [], "check": [], "encode": []}
     jobs = {
         "copy": lambda: stream_copy(stream, np.arange(n), fps, tmp / "copy.mp4"),
-        "check": lambda: copied_camera_problem(tmp / "copy.mp4", moving),
+        "check": lambda: copied_camera_problem(tmp / "copy.mp4", moving, threads=1),
         "encode": lambda: encode_video(tmp / "enc.mp4", frames, "rgb24", fps, threads=1),
     }
     for r in range(reps):

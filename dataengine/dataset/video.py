@@ -18,8 +18,9 @@ from dataengine.dataset.format import VIDEO
 os.environ.setdefault("SVT_LOG", "1")  # SVT-AV1 prints its whole configuration per stream otherwise
 
 
-def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]:
-    """Frames at the given positions of an image stream, and their pixel format (rgb24 or bgr24)."""
+def decode_frames(stream, positions: np.ndarray, threads: int = 0) -> tuple[list[np.ndarray], str]:
+    """Frames at the given positions of an image stream, and their pixel format (rgb24 or bgr24).
+    `threads`: a video decoder's (adapters.video.VideoReader)."""
     import cv2
 
     positions = np.asarray(positions, dtype=np.int64)
@@ -50,7 +51,7 @@ def decode_frames(stream, positions: np.ndarray) -> tuple[list[np.ndarray], str]
     if enc == "video":
         from adapters.video import VideoReader
 
-        with VideoReader(frames[0].file) as v:
+        with VideoReader(frames[0].file, threads) as v:
             return v.frames([f.timestamp_s for f in frames], fmt="rgb24"), "rgb24"
     # raw arrays in an HDF5 file or a zarr store
     file, key = frames[0].file, frames[0].key

@@ -52,7 +52,7 @@ class EpisodeUnit:
     contract_path: str
     ref: EpisodeRef
     placement: Placement
-    encoder_threads: int = 1  # the AV1 encoder's threads (executors.threads_per_unit)
+    encoder_threads: int = 1  # the AV1 encoder's and video decoders' threads (executors.threads_per_unit)
     encode: tuple[str, ...] = ()  # video keys to encode even where a copy is possible (one codec per view)
     preset: str = fmt.VIDEO["preset"]  # the SVT-AV1 preset of our encodes (`write --video-preset`)
 
@@ -232,14 +232,17 @@ class CameraCheck:
         return None
 
 
-def copied_camera_problem(path: Path, moving: np.ndarray) -> tuple[str, str] | None:
-    """camera_problem of a stream copy: its frames decoded one at a time (dav1d, a fraction of an encode)."""
+def copied_camera_problem(path: Path, moving: np.ndarray, threads: int = 0) -> tuple[str, str] | None:
+    """camera_problem of a stream copy: its frames decoded one at a time (dav1d, a fraction of an encode),
+    on the unit's `threads` (0: every core)."""
     import av
+
+    from adapters.video import decoder_threads
 
     check = CameraCheck(moving)
     with av.open(str(path)) as c:
         s = c.streams.video[0]
-        s.thread_type = "AUTO"
+        decoder_threads(s, threads)
         for f in c.decode(s):
             problem = check.add(f.to_ndarray(format="rgb24"))
             if problem is not None:
@@ -364,7 +367,7 @@ def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | Non
     copyable = None if reshaped else _reading(what, out, stream_copy, im, pos, fps, out / rel, forced)
     frames = None
     if copyable is None or forced:
-        frames, pix = _reading(what, out, decode_frames, im, pos)
+        frames, pix = _reading(what, out, decode_frames, im, pos, unit.encoder_threads)
         if cam.crop is not None:
             frames = _cropped(cam, frames)
         if cam.size is not None:
@@ -386,7 +389,8 @@ def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | Non
     copied = copyable is not None and not forced
     checked = {"t0_camera_black", "t0_camera_frozen"} - set(c.tiers.disable)
     if copied and checked:  # the copy is checked as an encode would be, from its own decoded frames
-        problem = _reading(what, out, copied_camera_problem, out / rel, _moving(o.canonical, a, b))
+        moving = _moving(o.canonical, a, b)
+        problem = _reading(what, out, copied_camera_problem, out / rel, moving, unit.encoder_threads)
         if problem is not None and problem[0] not in c.tiers.disable:
             (out / rel).unlink(missing_ok=True)
             raise SourceReadError(
