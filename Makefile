@@ -86,6 +86,8 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	@for b in benchmarks/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+	@echo "== benchmarks/vs_lerobot.py --source lerobot"; $(BIN)/python benchmarks/vs_lerobot.py --source lerobot
+	@echo "== benchmarks/project.py --mix"; $(BIN)/python benchmarks/project.py --mix
 
 schema: $(STAMP)
 	$(BIN)/dataengine contract schema --write

@@ -28,6 +28,7 @@ class Source:
     copied: bool  # stream copy (True) or decode and AV1 encode (False)
     video_basis: str
     views: tuple[tuple[int, int], ...]  # (width, height) of the three converted views
+    assumed: bool = False  # the codec (so copy or encode) is not published: project.py shows the other way
 
 
 SOURCES = [
@@ -54,9 +55,11 @@ SOURCES = [
         2206.0,
         "20,000 episodes [§3b] at the 2025 release's 11,909 frames an episode (119,094,660 / 10,000, 30 fps) [§3a]",
         30,
-        False,
-        "v3.0; codec not named on the 2026 card, the 2025 release is libx265: HEVC is re-encoded [§3a]",
+        True,
+        "v3.0; codec not named on the 2026 card: AV1 assumed, as the replica does [I]; the 2025 release is "
+        "libx265, which pass 2 re-encodes [§3a]",
         ((720, 720), (480, 480), (480, 480)),
+        assumed=True,
     ),
     Source(
         "hy_embodied",
@@ -84,6 +87,7 @@ SOURCES = [
         True,
         "v2.1 at 30 fps [§6]; codec and size not documented: assumed LeRobot's AV1 at 640x480",
         ((640, 480),) * 3,
+        assumed=True,
     ),
     Source(
         "realsource_world",
@@ -120,6 +124,7 @@ SOURCES = [
         True,
         "v2.1, AV1 (one converter template says hevc), head 400x640, hands 1056x1280 [§10]",
         ((640, 400), (1280, 1056), (1280, 1056)),
+        assumed=True,
     ),
     Source(
         "hiw500",

@@ -155,11 +155,14 @@ def project_mix(a) -> None:
                 f"  {s.name:20s} {h:7.0f} h  {s.hz:g} Hz  {'copy  ' if s.copied else 'encode'}  "
                 f"{ch:8,.0f} core-h  {ch / total:6.1%}   hours: {s.hours_basis}; video: {s.video_basis}"
             )
-        for s, h, _ in rows:  # what an encoded source costs: the projection if it could be copied
-            if not s.copied:
+        for s, h, _ in rows:  # a source whose codec is assumed: the projection the other way
+            if s.assumed:
                 px = sum(w * ht for w, ht in s.views) / G1_PIXELS
-                saved = h * s.hz * px * (c["encode"] - c["copy"])
-                print(f"  if {s.name} were copied: {(total - saved) / cores * a.overhead:.2f} h")
+                delta = h * s.hz * px * (c["encode"] - c["copy"]) * (1 if s.copied else -1)
+                other = "encoded" if s.copied else "copied"
+                print(
+                    f"  if {s.name} (codec assumed) had to be {other}: {(total + delta) / cores * a.overhead:.2f} h"
+                )
         enc = sum(r[2] for r in rows if not r[0].copied)
         print(
             f"  encoded sources: {enc / total:.1%} of the core-hours, {sum(r[1] for r in rows if not r[0].copied) / CORPUS_HOURS:.1%} of the hours"

@@ -33,13 +33,16 @@ def default_workers() -> int:
 
 
 def threads_per_unit(executor: str, workers: int | None, units: int) -> int:
-    """Threads each unit may use (the AV1 encoder's `lp`), so that workers x threads fills the machine.
+    """Threads each unit may use (the AV1 encoder's `lp`, and pass 2's video decoders), so that workers x
+    threads fills the machine.
 
     Locally, the cores are split between the units that run at once: `--workers 1` lets one encoder use
     every core, the default (one worker per core) gives each encoder one thread. Measured here on 2 cores,
     both splits encode at the same rate (benchmarks/convert.py); on 16 cores one encoder per core is the
     choice, because SVT-AV1 at 640x480 keeps few threads busy (a frame has few superblock rows to work on
-    at once) while episodes are independent. A Ray task holds one CPU in Ray's accounting, so it gets one.
+    at once) while episodes are independent. A decoder on one thread spends less CPU per frame than on
+    FFmpeg's automatic threads (dav1d, 640x480: 1.96 against 2.49 ms, benchmarks/copy_check.py), which
+    only pays where cores are idle. A Ray task holds one CPU in Ray's accounting, so it gets one.
     """
     if executor == "ray":
         return 1

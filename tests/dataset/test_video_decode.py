@@ -75,6 +75,56 @@ def test_threads_per_unit_splits_the_cores_between_the_units_that_run_at_once(mo
     assert split("ray", None, 1000) == 1  # a Ray task holds one CPU
 
 
+def test_the_decoder_thread_count_does_not_change_the_frames_or_the_camera_checks(tmp_path):
+    """Pass 2 decodes on the unit's thread budget (one thread on a full node): the frames it checks and
+    encodes must be the same whatever the budget, and so must the verdict on a frozen copy."""
+    from dataengine.passes.episode_writer import FROZEN_FRAMES, copied_camera_problem
+
+    n = FROZEN_FRAMES + 10
+    rng = np.random.default_rng(1)
+    moving = [rng.integers(0, 255, (48, 64, 3), dtype=np.uint8) for _ in range(n)]
+    frozen = moving[:4] + [moving[4]] * (n - 4)
+    for name, frames in (("moving", moving), ("frozen", frozen)):
+        video.encode_video(tmp_path / f"{name}.mp4", frames, "rgb24", 25.0, 1)
+        refs = [
+            ImageRef("video", file=str(tmp_path / f"{name}.mp4"), index=k, timestamp_s=k / 25)
+            for k in range(n)
+        ]
+        ns = np.arange(n, dtype=np.int64) * 40_000_000
+        stream = ImageStream("cam", ns, ns, refs)
+        decoded = {t: video.decode_frames(stream, np.arange(n), threads=t)[0] for t in (0, 1, 2)}
+        assert all(np.array_equal(a, b) for a, b in zip(decoded[0], decoded[1], strict=True))
+        assert all(np.array_equal(a, b) for a, b in zip(decoded[0], decoded[2], strict=True))
+        still = np.ones(n - 1, dtype=bool)
+        verdicts = {t: copied_camera_problem(tmp_path / f"{name}.mp4", still, t) for t in (0, 1, 2)}
+        assert len(set(verdicts.values())) == 1, verdicts
+        assert (verdicts[1] is not None and verdicts[1][0] == "t0_camera_frozen") == (name == "frozen"), (
+            verdicts
+        )
+
+
+def _loaded_before_the_unit(module: str) -> bool:
+    import sys
+
+    return module in sys.modules
+
+
+def test_a_local_pool_inherits_the_modules_its_units_import():
+    """run_units(preload=...) imports them in the driver before forking, so no worker imports them again.
+    `tomllib` stands in for PyAV or pinocchio: a module nothing here imports by itself."""
+    import subprocess
+    import sys
+
+    code = (
+        "from dataengine.base.executors import run_units\n"
+        "from tests.dataset.test_video_decode import _loaded_before_the_unit as f\n"
+        "units = [('tomllib',)] * 4\n"
+        "print(list(run_units(f, units, workers=2)), list(run_units(f, units, workers=2, preload=('tomllib',))))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == str([False] * 4) + " " + str([True] * 4), out
+
+
 def _reference_black_or_flat(f: np.ndarray) -> bool:
     g = f.mean(axis=2)
     return bool(g.max() <= 20 or g.std() < 1.0)
