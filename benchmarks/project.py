@@ -110,7 +110,10 @@ def _hours(spec: str | None, sources) -> dict[str, float]:
         name, _, h = item.partition("=")
         if name not in hours:
             raise SystemExit(f"--hours: no source {name!r}; the sources: {', '.join(hours)}")
-        hours[name] = float(h)
+        try:
+            hours[name] = float(h)
+        except ValueError:
+            raise SystemExit(f"--hours {item}: not NAME=HOURS (for example abc130k=900)") from None
     return hours
 
 
