@@ -16,7 +16,7 @@ from . import (
     generic_stats,
     video,
 )
-from .registry import KINDS, LEVELS, REGISTRY, Check
+from .registry import DEPTHS, KINDS, LEVELS, REGISTRY, Check
 from .report import CHECKS
 
 README_BEGIN = "<!-- checks: generated from the registry by validator.catalog.markdown(); do not edit -->"
@@ -52,26 +52,33 @@ def levels_of(code: str) -> list[str]:
     return [lv for lv in LEVELS if any(c.level == lv for c in by_code()[code])]
 
 
-def _rows() -> list[tuple[str, str, str, str]]:
+def depths_of(code: str) -> list[str]:
+    """The --level depths its parts run from (a part of depth meta runs at every level)."""
+    return [d for d in DEPTHS if any(c.depth == d for c in by_code()[code])]
+
+
+def _rows() -> list[tuple[str, str, str, str, str]]:
     problems = mismatches()
     if problems:
         raise AssertionError("the registry does not match report.CHECKS: " + "; ".join(problems))
     return [
-        (code, ", ".join(kinds_of(code)), ", ".join(levels_of(code)), what) for code, what in CHECKS.items()
+        (code, ", ".join(kinds_of(code)), ", ".join(levels_of(code)), ", ".join(depths_of(code)), what)
+        for code, what in CHECKS.items()
     ]
 
 
 def lines() -> list[str]:
-    """One line per check: code, the kinds it applies to, where it runs, what it checks (never wrapped)."""
-    rows = [("check", "applies to", "runs per", "what")] + _rows()
-    w = [max(len(r[k]) for r in rows) for k in range(3)]
-    return [f"{a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  {d}" for a, b, c, d in rows]
+    """One line per check: code, the kinds it applies to, where it runs, from which --level, what it checks
+    (never wrapped)."""
+    rows = [("check", "applies to", "runs per", "--level", "what")] + _rows()
+    w = [max(len(r[k]) for r in rows) for k in range(4)]
+    return [f"{a:<{w[0]}}  {b:<{w[1]}}  {c:<{w[2]}}  {d:<{w[3]}}  {e}" for a, b, c, d, e in rows]
 
 
 def markdown() -> str:
     """The README's table, between its markers."""
-    out = [README_BEGIN, "", "| check | applies to | runs per | what |", "|---|---|---|---|"]
-    out += [f"| `{a}` | {b} | {c} | {_cell(d)} |" for a, b, c, d in _rows()]
+    out = [README_BEGIN, "", "| check | applies to | runs per | `--level` | what |", "|---|---|---|---|---|"]
+    out += [f"| `{a}` | {b} | {c} | {d} | {_cell(e)} |" for a, b, c, d, e in _rows()]
     return "\n".join([*out, "", README_END])
 
 

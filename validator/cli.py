@@ -74,6 +74,15 @@ def main_cmd(
         int | None, typer.Option("--sample", min=1, help="check N random episodes per dataset")
     ] = None,
     workers: Annotated[int | None, typer.Option("--workers", min=1, help="parallel workers")] = None,
+    level: Annotated[
+        str,
+        typer.Option(
+            "--level",
+            help="how deep to read: meta (metadata, parquet footers, container headers, file hashes; no row "
+            "value, no frame), data (also the rows' values and the statistics) or full (also decodes every "
+            "frame)",
+        ),
+    ] = "full",
     seed: Annotated[int, typer.Option("--seed", help="seed of --sample and of the random seeks")] = 0,
     allow_empty: Annotated[
         bool, typer.Option("--allow-empty", help="a dataset with no episode is valid (default: it fails)")
@@ -117,27 +126,32 @@ def main_cmd(
         if not d.is_dir():
             err.print(f"error: {d}: not a dataset directory")
             raise typer.Exit(2)
-    part = None
-    if shard is not None:
-        try:
-            i, n = (int(x) for x in shard.split("/"))
-            if not 0 <= i < n:
-                raise ValueError
-        except ValueError:
-            print(f"error: --shard {shard}: expected I/N with 0 <= I < N", file=sys.stderr)
-            raise typer.Exit(2) from None
-        if json_out is None:
-            print("error: --shard needs --json: the partial report is what `merge` reads", file=sys.stderr)
-            raise typer.Exit(2)
-        part = (i, n)
+    part = _shard(shard, json_out)
     try:
         rep = validate(
-            datasets, sample, workers, seed, allow_empty, part, _keys(state_key), _keys(action_key)
+            datasets, sample, workers, seed, allow_empty, part, _keys(state_key), _keys(action_key), level
         )
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         raise typer.Exit(2) from None
     _emit(rep, json_out, junit, partial=part is not None, strict=strict)
+
+
+def _shard(shard: str | None, json_out: Path | None) -> tuple[int, int] | None:
+    """--shard I/N as (I, N); a malformed one, or one without --json, is a usage error."""
+    if shard is None:
+        return None
+    try:
+        i, n = (int(x) for x in shard.split("/"))
+        if not 0 <= i < n:
+            raise ValueError
+    except ValueError:
+        print(f"error: --shard {shard}: expected I/N with 0 <= I < N", file=sys.stderr)
+        raise typer.Exit(2) from None
+    if json_out is None:
+        print("error: --shard needs --json: the partial report is what `merge` reads", file=sys.stderr)
+        raise typer.Exit(2)
+    return i, n
 
 
 def _keys(given: list[str] | None) -> list[str] | None:

@@ -14,8 +14,9 @@ from .contract_view import urdf_limits, view_of
 from .dataset import Dataset, load
 from .episode import Context, check_episode, file_hash
 from .files import check_duplicates, check_video_files, data_file_offsets
+from .levels import left_out
 from .pools import pool_context
-from .registry import OURS, check
+from .registry import DEPTHS, OURS, check
 from .report import Failure, Report
 from .tiers_view import thresholds_of
 
@@ -196,7 +197,7 @@ def _check_hashes(
             rep.ran("manifest.sha256")
 
 
-def _context(ds: Dataset, dims: int, seed: int, rep: Report) -> Context:
+def _context(ds: Dataset, dims: int, seed: int, rep: Report, depth: str = "full") -> Context:
     prof = ds.profile or {}
     masks = {}
     for key, name in (("observation.state", "state_mask"), ("action", "action_mask")):
@@ -234,6 +235,7 @@ def _context(ds: Dataset, dims: int, seed: int, rep: Report) -> Context:
         quantiles=stats_check.targets(ds.stats or {}),
         seed=seed,
         thresholds=thresholds_of(prof),
+        depth=depth,
     )
 
 
@@ -261,8 +263,9 @@ def validate_dataset(
     shard: tuple[int, int] | None = None,
     state_keys: list[str] | None = None,
     action_keys: list[str] | None = None,
+    level: str = "full",
 ) -> Report:
-    """Every check of one dataset. With `shard=(i, n)`, only the episodes whose index is i modulo n, and the
+    """Every check of one dataset that `level` reads (registry.DEPTHS: meta, data or full). With `shard=(i, n)`, only the episodes whose index is i modulo n, and the
     dataset-level checks (metadata, counts, manifest, file hashes) only on shard 0; the statistics and the
     duplicate digests are kept as mergeable partials (`merge_partials`) instead of being judged.
     `state_keys`, `action_keys`: the features another writer's dataset keeps its state and action in."""
@@ -271,7 +274,9 @@ def validate_dataset(
             raise ValueError(
                 f"--shard: {root} was not written by this engine (no meta/canonical.json): validate it whole"
             )
-        return generic.validate(Path(root), sample, workers, seed, allow_empty, state_keys, action_keys)
+        return generic.validate(
+            Path(root), sample, workers, seed, allow_empty, state_keys, action_keys, level
+        )
     i, n = shard or (0, 1)
     rep = Report(datasets=[str(Path(root).resolve())])  # absolute: read from anywhere
     _note_unused_keys(rep, Path(root), state_keys, action_keys)
@@ -292,7 +297,7 @@ def validate_dataset(
     rows = _check_manifest(ds, meta) if ds.manifest is not None else {}
     first_row = data_file_offsets(ds, meta)
     check_video_files(ds, meta)
-    ctx = _context(ds, dims, seed, meta)
+    ctx = _context(ds, dims, seed, meta, level)
     eps = sorted(ds.episodes, key=lambda e: e["episode_index"])
     if sample is not None and sample < len(eps):
         rng = np.random.default_rng(seed)
@@ -300,14 +305,16 @@ def validate_dataset(
         rep.sampled = True
     if i == 0:
         _check_hashes(ds, rows, eps, rep, workers)
+    if level == "meta":  # no episode's rows or frames are read
+        return left_out(rep, level, OURS)
     mine = [e for e in eps if int(e["episode_index"]) % n == i]
     units = [(ctx, _with_masked(e, rows), first_row.get(int(e["episode_index"]), 0)) for e in mine]
     total, complete = _check_episodes(rep, units, workers)
     if shard is not None:
-        return _as_partial(rep, shard, total, complete, ds)
+        return _as_partial(left_out(rep, level, OURS), shard, total, complete, ds)
     check_duplicates(ds, rep)
     _judge_stats(ds, rep, total, complete)
-    return rep
+    return left_out(rep, level, OURS)
 
 
 def _note_unused_keys(rep: Report, root: Path, state_keys, action_keys) -> None:
@@ -356,7 +363,11 @@ def _check_episodes(rep: Report, units: list, workers: int):
 
 
 @check(
-    "stats.match", level="dataset", kinds=(OURS,), reads="meta/stats.json, every episode's partial statistics"
+    "stats.match",
+    level="dataset",
+    kinds=(OURS,),
+    reads="meta/stats.json, every episode's partial statistics",
+    depth="data",
 )
 def _judge_stats(ds, rep: Report, total, complete: bool) -> None:
     if rep.sampled:
@@ -436,17 +447,26 @@ def validate(
     shard: tuple[int, int] | None = None,
     state_keys: list[str] | None = None,
     action_keys: list[str] | None = None,
+    level: str = "full",
 ) -> Report:
     workers = workers or min(os.cpu_count() or 1, 8)
+    if level not in DEPTHS:
+        raise ValueError(f"--level {level}: choose one of {', '.join(DEPTHS)}")
     if shard is not None:
         if len(paths) != 1 or sample is not None:
             raise ValueError("--shard validates one dataset, every episode of its shard (not with --sample)")
+        if level == "meta":
+            raise ValueError(
+                "--shard splits the episodes, which --level meta does not read: validate it whole"
+            )
         return validate_dataset(
-            Path(paths[0]), None, workers, seed, allow_empty, shard, state_keys, action_keys
+            Path(paths[0]), None, workers, seed, allow_empty, shard, state_keys, action_keys, level
         )
     total = Report()
     for p in paths:
-        r = validate_dataset(Path(p), sample, workers, seed, allow_empty, None, state_keys, action_keys)
+        r = validate_dataset(
+            Path(p), sample, workers, seed, allow_empty, None, state_keys, action_keys, level
+        )
         total.datasets += r.datasets
         total.sampled |= r.sampled
         total.merge(r)

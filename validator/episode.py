@@ -63,6 +63,7 @@ class Context:
     quantiles: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)  # stats.json values to verify
     seed: int = 0
     thresholds: Thresholds = field(default_factory=Thresholds)  # the engine's, as the dataset records them
+    depth: str = "full"  # --level: the episode checks that read more are left out (registry.DEPTHS)
 
 
 def file_hash(path: Path) -> str:
@@ -209,7 +210,7 @@ class Episode:
 
 def check_episode(ctx: Context, ep: dict, first_row: int = 0) -> tuple[Report, Partial | None]:
     e = Episode(ctx, ep, first_row)
-    if not run(checks("episode", OURS), e):
+    if not run(checks("episode", OURS, ctx.depth), e):
         return e.rep, None
     return e.rep, Partial.of(e.x, e.m, ctx.quantiles)
 
@@ -610,6 +611,7 @@ def gripper_range(e: Episode) -> None:
     level="episode",
     kinds=(OURS,),
     each="views",
+    depth="full",
     reads="episodes metadata videos/<view>/*, then the file (the video level's checks)",
 )
 def view_video(e: Episode, view: tuple[str, tuple[int, int]]) -> None:
@@ -651,7 +653,11 @@ def view_video(e: Episode, view: tuple[str, tuple[int, int]]) -> None:
 
 
 @check(
-    "video.content", level="episode", kinds=(OURS,), reads="the synthetic code of every frame of each view"
+    "video.content",
+    level="episode",
+    kinds=(OURS,),
+    reads="the synthetic code of every frame of each view",
+    depth="full",
 )
 def views_in_step(e: Episode) -> None:
     """Synthetic cameras share one clock: every view shows the same counter per row."""

@@ -148,7 +148,7 @@ def _check_span(
     return slack
 
 
-@check("values.duplicate_episode", level="dataset", reads="every episode's digest")
+@check("values.duplicate_episode", level="dataset", reads="every episode's digest", depth="data")
 def check_duplicates(ds, rep: Report) -> None:
     """Two episodes with byte-identical state and action: one source episode listed twice, or a copy."""
     rep.ran("values.duplicate_episode", max(len(rep.digests), 1))

@@ -46,6 +46,7 @@ from .generic_meta import (
 )
 from .generic_stats import dataset_stats, targets
 from .keys import MotionKeys, choose
+from .levels import left_out
 from .pools import pool_context
 from .registry import FOREIGN, check
 from .report import Failure, Report, ranges
@@ -351,9 +352,11 @@ def validate(
     allow_empty: bool = False,
     state_keys: list[str] | None = None,
     action_keys: list[str] | None = None,
+    level: str = "full",
 ) -> Report:
     """`state_keys`, `action_keys`: the features the motion checks read (default: LeRobot's names, else
-    those proposed from the features' names); a key the dataset lacks is a ValueError (a usage error)."""
+    those proposed from the features' names); a key the dataset lacks is a ValueError (a usage error).
+    `level`: how deep it reads (validator.levels)."""
     rep = Report(datasets=[str(Path(root).resolve())])
     ds = load(root)
     for f in ds.problems:
@@ -385,7 +388,15 @@ def validate(
         pick = np.random.default_rng(seed).choice(len(eps), sample, replace=False)
         eps = [eps[k] for k in sorted(pick)]
         rep.sampled = True
-    per = _check_episodes(ds, rep, eps, first_row, views, keys, seed, workers)
+    if level == "meta":  # no episode's rows or frames are read
+        if ds.version != "v3.0" and ds.info.get("video_path"):
+            rep.note(
+                f"{ds.root.name}: --level meta: a {ds.version} video file per episode is opened by the "
+                "episode checks, which this level leaves out (their codecs and frame counts are not checked)"
+            )
+        return left_out(rep, level, FOREIGN)
+    per = _check_episodes(ds, rep, eps, first_row, views, keys, seed, workers, level)
+    left_out(rep, level, FOREIGN)  # first: a video check --level data leaves out says so, not "no file"
     _judge_dataset(ds, rep, per)
     if not ds.episodes:
         return _unreached(rep, "the dataset holds no episode")
@@ -427,7 +438,9 @@ def _check_files(ds: Foreign, rep: Report) -> dict[int, int]:
     return first_row
 
 
-def _check_episodes(ds: Foreign, rep: Report, eps, first_row, views, keys, seed: int, workers: int) -> list:
+def _check_episodes(
+    ds: Foreign, rep: Report, eps, first_row, views, keys, seed: int, workers: int, level: str = "full"
+) -> list:
     """Every episode's checks (validator.generic_episode), in workers; their reports merged into `rep`.
     Returns what the dataset level needs of each episode whose rows read."""
     start, acc = {}, 0
@@ -436,7 +449,7 @@ def _check_episodes(ds: Foreign, rep: Report, eps, first_row, views, keys, seed:
         start[k] = int(e.get("dataset_from_index", acc)) if ds.version == "v3.0" else acc
         acc += int(e["length"])
     ctx = Context(
-        ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks, seed, ds.stats_file, targets(ds), keys
+        ds.root, ds.name, ds.version, ds.fps, ds.info, ds.tasks, seed, ds.stats_file, targets(ds), keys, level
     )
     units = []
     for e in eps:

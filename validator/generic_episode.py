@@ -47,6 +47,7 @@ class Context:
     stats_file: str
     targets: dict = field(default_factory=dict)  # feature -> quantile -> (stats.json value, tolerance)
     keys: MotionKeys = field(default_factory=lambda: MotionKeys(("observation.state",), ("action",)))
+    depth: str = "full"  # --level: the episode checks that read more are left out (registry.DEPTHS)
 
 
 @dataclass
@@ -169,7 +170,7 @@ class ForeignEpisode:
 
 def check_episode(ctx: Context, ep: dict, first_row: int, start: int, views: set[str], stored: dict | None):
     e = ForeignEpisode(ctx, ep, first_row, start, views, stored)
-    if not run(checks("episode", FOREIGN), e):
+    if not run(checks("episode", FOREIGN, ctx.depth), e):
         return e.rep, None
     s = e.statistics
     return e.rep, EpisodeStats(e.n, s.moments, s.quantiles, e.worst, s.below, s.upto, e.codecs)
@@ -422,6 +423,7 @@ def digest(e: ForeignEpisode) -> None:
     level="episode",
     kinds=(FOREIGN,),
     each="view_keys",
+    depth="full",
     reads="the view's file (the video level's checks)",
 )
 def view_video(e: ForeignEpisode, key: str) -> None:

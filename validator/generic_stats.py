@@ -76,6 +76,7 @@ def targets(ds) -> dict:
     level="dataset",
     kinds=(FOREIGN,),
     reads="meta/stats.json, every episode's moments and quantiles",
+    depth="data",
 )
 def dataset_stats(ds, rep: Report, per: list, complete: bool) -> None:
     """stats.json against LeRobot's aggregate of the episodes: count-weighted means (the pooled mean and

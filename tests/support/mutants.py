@@ -112,7 +112,9 @@ def first_unmasked(ds: Path, feature: str = "observation.state") -> int:
 
 def _reencode_without(path: Path, drop: int) -> None:
     """The file re-encoded without its frame `drop`; every other frame keeps its time (so the other
-    episodes of a packed file are untouched) and is a keyframe."""
+    episodes of a packed file are untouched) and is a keyframe. On one SVT-AV1 thread, as the engine's
+    workers encode: on SVT-AV1's default threads this flush once hung for good in a CI run (12-25; SVT-AV1
+    3.1+ has reported deadlocks), while the engine's one-thread encodes never have."""
     with av.open(str(path)) as c:
         s = c.streams.video[0]
         rate, tb = s.average_rate, s.time_base
@@ -124,7 +126,7 @@ def _reencode_without(path: Path, drop: int) -> None:
         s.width, s.height, s.pix_fmt = frames[0][1].shape[1], frames[0][1].shape[0], "yuv420p"
         s.time_base = tb
         s.codec_context.time_base = tb
-        s.options = {"crf": "30", "preset": "10"}
+        s.options = {"crf": "30", "preset": "10", "svtav1-params": "lp=1"}
         s.codec_context.gop_size = 1
         for pts, img in frames:
             vf = av.VideoFrame.from_ndarray(img, format="rgb24")
@@ -149,7 +151,7 @@ def _reencode_with(path: Path, fn) -> None:
         s.width, s.height, s.pix_fmt = frames[0][1].shape[1], frames[0][1].shape[0], "yuv420p"
         s.time_base = tb
         s.codec_context.time_base = tb
-        s.options = {"crf": "30", "preset": "10"}
+        s.options = {"crf": "30", "preset": "10", "svtav1-params": "lp=1"}
         s.codec_context.gop_size = 1
         for pts, img in frames:
             vf = av.VideoFrame.from_ndarray(np.ascontiguousarray(img), format="rgb24")
