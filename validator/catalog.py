@@ -14,6 +14,7 @@ from . import (
     generic_episode,
     generic_meta,
     generic_stats,
+    stats_check,
     video,
 )
 from .registry import DEPTHS, KINDS, LEVELS, REGISTRY, Check
@@ -22,7 +23,19 @@ from .report import CHECKS
 README_BEGIN = "<!-- checks: generated from the registry by validator.catalog.markdown(); do not edit -->"
 README_END = "<!-- checks: end -->"
 # every module that registers checks: imported for that (a test holds this to the @check users)
-MODULES = (codec, core, dataset, episode, files, generic, generic_episode, generic_meta, generic_stats, video)
+MODULES = (
+    codec,
+    core,
+    dataset,
+    episode,
+    files,
+    generic,
+    generic_episode,
+    generic_meta,
+    generic_stats,
+    stats_check,
+    video,
+)
 
 
 def by_code() -> dict[str, list[Check]]:

@@ -232,7 +232,7 @@ def _context(ds: Dataset, dims: int, seed: int, rep: Report, depth: str = "full"
         tasks=ds.tasks or {},
         gap_factor=float(gap),
         synthetic=synthetic,
-        quantiles=stats_check.targets(ds.stats or {}),
+        quantiles=stats_check.targets(ds.stats or {}, dims),
         seed=seed,
         thresholds=thresholds_of(prof),
         depth=depth,
@@ -306,6 +306,7 @@ def validate_dataset(
     if i == 0:
         _check_hashes(ds, rows, eps, rep, workers)
     if level == "meta":  # no episode's rows or frames are read
+        stats_check.shapes(ds.stats, ds.info.get("features") or {}, meta, ds.name)
         return left_out(rep, level, OURS)
     mine = [e for e in eps if int(e["episode_index"]) % n == i]
     units = [(ctx, _with_masked(e, rows), first_row.get(int(e["episode_index"]), 0)) for e in mine]

@@ -50,6 +50,7 @@ from .levels import left_out
 from .pools import pool_context
 from .registry import FOREIGN, check
 from .report import Failure, Report, ranges
+from .stats_check import shapes
 
 NOT_APPLICABLE = {
     "manifest.episodes": "no meta/manifest.parquet: a LeRobot dataset not written by this engine",
@@ -394,6 +395,7 @@ def validate(
                 f"{ds.root.name}: --level meta: a {ds.version} video file per episode is opened by the "
                 "episode checks, which this level leaves out (their codecs and frame counts are not checked)"
             )
+        shapes(ds.stats, ds.info.get("features") or {}, rep, ds.name)
         return left_out(rep, level, FOREIGN)
     per = _check_episodes(ds, rep, eps, first_row, views, keys, seed, workers, level)
     left_out(rep, level, FOREIGN)  # first: a video check --level data leaves out says so, not "no file"

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .registry import check
 from .report import Failure, Report
 
 QUANTILES = {"q01": 0.01, "q10": 0.10, "q50": 0.50, "q90": 0.90, "q99": 0.99}
@@ -75,8 +76,9 @@ class Partial:
         )
 
 
-def targets(stats: dict) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
-    """The quantile values stats.json claims, each with the tolerance its stated bound allows."""
+def targets(stats: dict, dims: int | None = None) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    """The quantile values stats.json claims, each with the tolerance its stated bound allows. One of
+    another shape than `dims` values is left out: compare reports it (and no episode check trips on it)."""
     out = {}
     for key, s in stats.items():
         if not isinstance(s, dict):
@@ -87,8 +89,47 @@ def targets(stats: dict) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
         for q in QUANTILES:
             if q in s:
                 v = np.asarray(s[q], dtype=np.float64)
+                if dims is not None and v.shape != (dims,):
+                    continue
                 out[key][q] = (v, alpha * (np.abs(v) + z) / (1 - alpha) + z + 1e-12)
     return out
+
+
+ONE_VALUE = ("count", "quantile_relative_error", "quantile_zero_threshold")
+PER_CHANNEL = ("min", "max", "mean", "std", "count_per_dim", *QUANTILES)
+NOT_NUMERIC = ("video", "image", "string")
+
+
+@check(
+    "stats.match",
+    level="dataset",
+    reads="meta/stats.json's array shapes, info.json's feature shapes",
+    depth="meta",
+)
+def shapes(stats: dict | None, features: dict, rep: Report, dataset: str) -> None:
+    """--level meta's part of stats.match: each numeric feature's statistics in stats.json have its shape
+    (a count, one value). Image and video statistics follow LeRobot's own (C, 1, 1) and are not judged.
+    The values are --level data's (compare), which checks these shapes too."""
+    for key, s in sorted((stats or {}).items()):
+        f = features.get(key)
+        if not isinstance(f, dict) or f.get("dtype") in NOT_NUMERIC or not isinstance(s, dict):
+            continue
+        rep.ran("stats.match")
+        channels = tuple(int(x) for x in f.get("shape") or (1,))
+        for name, value in s.items():
+            want = (1,) if name in ONE_VALUE else channels if name in PER_CHANNEL else None
+            got = np.shape(value)
+            if want is not None and got != want and not (want == (1,) and got == ()):
+                rep.fail(
+                    Failure(
+                        "stats.match",
+                        dataset,
+                        None,
+                        f"meta/stats.json {key}.{name}",
+                        f"shape {list(want)} (info.json's {key})",
+                        f"shape {list(got)}",
+                    )
+                )
 
 
 def compare(stats: dict, total: Partial, rep: Report, dataset: str) -> None:
@@ -127,6 +168,9 @@ def compare(stats: dict, total: Partial, rep: Report, dataset: str) -> None:
                 d = int(np.flatnonzero(bad)[0])
                 fail(f"stats.json {key}.{name}[{d}]", f"{value[d]:.9g}", f"{got[d]:.9g}")
         for q in QUANTILES:
+            if q in s and np.shape(s[q]) != mom.n.shape:
+                fail(f"stats.json {key}.{q}", f"{len(mom.n)} values", f"{np.shape(s[q])}")
+                continue
             if q not in total.below.get(key, {}):
                 fail(f"stats.json {key}.{q}", "a quantile", "none")
                 continue

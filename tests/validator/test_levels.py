@@ -2,6 +2,7 @@
 frame), catches every planted defect its checks can see, passes the ones only a deeper level can see,
 and reports what it left out as skipped, never as passed."""
 
+import json
 import shutil
 import subprocess
 import sys
@@ -80,8 +81,9 @@ def test_a_level_reads_nothing_deeper_and_says_what_it_left_out(synth_dataset, s
     deeper = [c for c, t in rep.tallies.items() if t.skipped.startswith(f"--level {level}")]
     assert "video.content" in deeper and "video.black" in deeper, deeper
     if level == "meta":
-        assert {"values.finite", "stats.match", "rot.orthonormal"} <= set(deeper), deeper
+        assert {"values.finite", "rot.orthonormal"} <= set(deeper), deeper
         assert rep.tallies["schema.counts"].checked and rep.tallies["manifest.sha256"].checked
+        assert rep.tallies["stats.match"].checked  # stats.json's shapes; its values are --level data's
         assert any("--level meta" in n and "schema.counts" in n for n in rep.notes), rep.notes
     else:
         assert rep.tallies["values.finite"].checked and rep.tallies["stats.match"].checked
@@ -98,6 +100,21 @@ def test_a_foreign_dataset_at_meta_reads_no_row_and_no_frame(shared_data, shallo
     assert rep.ok, [f.line() for f in rep.failures]
     assert rep.tallies["video.frames"].checked and rep.tallies["schema.counts"].checked
     assert rep.tallies["values.finite"].skipped.startswith("--level meta"), rep.tallies["values.finite"]
+
+
+@pytest.mark.parametrize("level", LEVELS)
+def test_a_stats_json_of_the_wrong_shape_fails_at_every_level(synth_dataset, tmp_path, level):
+    """meta checks stats.json's shapes against info.json's features (data and full compare the values,
+    shapes included): a statistic of 79 channels for an 80-D feature is caught without reading a row."""
+    ds = tmp_path / "ds"
+    shutil.copytree(synth_dataset, ds)
+    path = ds / "meta" / "stats.json"
+    stats = json.loads(path.read_text())
+    stats["action"]["q50"] = stats["action"]["q50"][:-1]
+    path.write_text(json.dumps(stats))
+    rep = validate([ds], workers=1, level=level)
+    assert rep.failed_checks() == ["stats.match"], [f.line() for f in rep.failures]
+    assert any("action.q50" in f.where for f in rep.failures), [f.line() for f in rep.failures]
 
 
 def test_level_errors_are_one_line(synth_dataset, tmp_path):
