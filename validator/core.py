@@ -295,8 +295,8 @@ def validate_dataset(
     _check_counts(ds, meta)
     _check_not_empty(ds, meta, allow_empty)
     rows = _check_manifest(ds, meta) if ds.manifest is not None else {}
-    first_row = data_file_offsets(ds, meta)
-    check_video_files(ds, meta)
+    first_row = data_file_offsets(ds, meta, unread=level == "meta")
+    check_video_files(ds, meta, unread=level != "full")  # the episodes open the videos at full only
     ctx = _context(ds, dims, seed, meta, level)
     eps = sorted(ds.episodes, key=lambda e: e["episode_index"])
     if sample is not None and sample < len(eps):

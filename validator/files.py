@@ -11,9 +11,10 @@ from .video import PTS_TOL_S
 
 
 @check("schema.counts", level="file", reads="each data file's row count, its episodes' lengths")
-def data_file_offsets(ds, rep: Report) -> dict[int, int]:
+def data_file_offsets(ds, rep: Report, unread: bool = False, foreign: bool = False) -> dict[int, int]:
     """Episodes share data files (LeRobot v3 packing): each file holds its episodes' rows, in episode order.
-    Returns each episode's first row inside its file."""
+    Returns each episode's first row inside its file. `unread`: no episode check will open the files
+    (--level meta), so a file whose footer does not read is reported here."""
     import pyarrow.parquet as pq
 
     by_file: dict[str, list[dict]] = {}
@@ -30,8 +31,10 @@ def data_file_offsets(ds, rep: Report) -> dict[int, int]:
         rep.ran("schema.counts")
         try:
             rows = pq.ParquetFile(ds.root / rel).metadata.num_rows
-        except Exception:
-            continue  # schema.parquet reports it, per episode
+        except Exception as e:
+            if unread:
+                unreadable_file(ds, rep, "schema.parquet", rel, members, e, foreign)
+            continue  # else schema.parquet reports it, per episode
         want = sum(int(e["length"]) for e in members)
         if rows != want:
             rep.fail(
@@ -47,11 +50,13 @@ def data_file_offsets(ds, rep: Report) -> dict[int, int]:
     return first_row
 
 
-def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
+def check_video_files(ds, rep: Report, foreign: bool = False, unread: bool = False) -> None:
     """Each video file's episodes tile it in episode order, the file holds exactly their frames, and it holds
     the codec info.json states. `foreign`: a dataset someone else wrote, judged by LeRobot's rules: its
     loader seeks an episode from `from_timestamp` and never reads `to_timestamp`, so a `to_timestamp` up to
-    one frame off (the file holding the frames) and a misnamed codec are warnings there, failures in ours."""
+    one frame off (the file holding the frames) and a misnamed codec are warnings there, failures in ours.
+    `unread`: no episode check will decode the files (--level meta or data): one that does not open is
+    reported here."""
     import av
 
     feats = ds.info.get("features") or {}
@@ -77,8 +82,10 @@ def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
                     codecs[rel] = codec.of_stream(c.streams.video[0])
                     if not foreign:
                         held[rel] = codec.stream_facts(c)
-            except Exception:
-                n = None  # video.open reports it, per episode
+            except Exception as e:
+                n = None  # video.open reports it, per episode (--level meta: here)
+                if unread:
+                    unreadable_file(ds, rep, "video.open", rel, members, e, foreign)
             holds = n is not None and n in (0, frames)  # 0: the container does not say; the decode checks
             slack += _check_span(ds, rep, key, rel, members, foreign and holds)
             if n is not None:
@@ -88,6 +95,24 @@ def check_video_files(ds, rep: Report, foreign: bool = False) -> None:
         codec.judge(ds.name, key, feats[key], codecs, rep, warn=foreign)
         if not foreign:
             codec.judge_encoder(ds.name, key, feats[key], held, rep)
+
+
+@check(
+    "schema.parquet", "video.open", level="file", reads="each data file's footer, each video file's header"
+)
+def unreadable_file(
+    ds, rep: Report, code: str, rel: str, members: list[dict], err: Exception, foreign: bool
+) -> None:
+    """A data or video file that does not open, where no episode check will open it (--level meta; for a
+    video, data too). A missing file of a foreign dataset is already the dataset level's finding
+    (generic._present)."""
+    missing = not (ds.root / rel).is_file()
+    if missing and foreign:
+        return
+    rep.ran(code)
+    ks = [int(e["episode_index"]) for e in members]
+    why = "missing" if missing else f"does not open ({type(err).__name__})"
+    rep.fail(Failure(code, ds.name, None, rel, f"the file of episodes {ranges(ks)}", why))
 
 
 @check("video.frames", level="file", reads="each video file's frame count, its episodes' lengths")

@@ -383,7 +383,7 @@ def validate(
     _check_episode_tasks(ds, rep)
     _check_not_empty(ds, rep, allow_empty)
     have, views = _present(ds, rep)
-    first_row = _check_files(ds, rep)
+    first_row = _check_files(ds, rep, level)
     eps = have
     if sample is not None and sample < len(eps):
         pick = np.random.default_rng(seed).choice(len(eps), sample, replace=False)
@@ -428,15 +428,15 @@ def _check_not_empty(ds: Foreign, rep: Report, allow_empty: bool) -> None:
         )
 
 
-def _check_files(ds: Foreign, rep: Report) -> dict[int, int]:
+def _check_files(ds: Foreign, rep: Report, level: str = "full") -> dict[int, int]:
     """v3.0's packed files: rows per data file, episodes tiling each video file. Returns each episode's
-    first row inside its data file."""
+    first row inside its data file. At --level meta a file that does not open is reported here."""
     if ds.version != "v3.0":
         rep.skip("video.span", f"LeRobot {ds.version}: one video file per episode, nothing to tile")
         return {}
-    first_row = data_file_offsets(ds, rep)
+    first_row = data_file_offsets(ds, rep, unread=level == "meta", foreign=True)
     if ds.info.get("video_path"):
-        check_video_files(ds, rep, foreign=True)
+        check_video_files(ds, rep, foreign=True, unread=level != "full")
     return first_row
 
 

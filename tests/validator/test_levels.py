@@ -25,6 +25,8 @@ SEEN_FROM = {
     "info.json: a stream copy with encoder settings": "meta",
     "packed: from_timestamp off by one frame": "meta",
     "missing meta file": "meta",
+    "corrupt parquet footer": "meta",
+    "truncated video": "meta",
     "nan in an unmasked slot": "data",
     "timestamp drift": "data",
     "stale stats.json": "data",
