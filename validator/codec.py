@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import av
 
+from .mp4 import longest_keyframe_run
 from .registry import OURS, check
 from .report import Failure, Report
 
@@ -93,17 +94,26 @@ def file_facts(feature: dict, rel: str) -> dict:
     return {**info, **own}
 
 
-def stream_facts(container) -> dict:
+def stream_facts(container, path=None) -> dict:
     """What a file holds that info.json states: its pixel format and the longest run of frames between
-    keyframes (packets only: nothing is decoded)."""
+    keyframes, from the MP4's sample table where it says (validator.mp4), else from the packets (nothing
+    is decoded either way)."""
     s = container.streams.video[0]
+    longest = longest_keyframe_run(path) if path is not None else None
+    if longest is None:
+        longest = demuxed_keyframe_run(container)
+    return {"pix_fmt": str(s.codec_context.pix_fmt), "gop": longest}
+
+
+def demuxed_keyframe_run(container) -> int:
+    """The longest run of frames from a keyframe to the next, counting the packets."""
     longest, run = 0, 0
-    for p in container.demux(s):
+    for p in container.demux(container.streams.video[0]):
         if not p.size:
             continue
         run = 1 if p.is_keyframe else run + 1
         longest = max(longest, run)
-    return {"pix_fmt": str(s.codec_context.pix_fmt), "gop": longest}
+    return longest
 
 
 @check(

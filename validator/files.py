@@ -81,7 +81,7 @@ def check_video_files(ds, rep: Report, foreign: bool = False, unread: bool = Fal
                     n = c.streams.video[0].frames
                     codecs[rel] = codec.of_stream(c.streams.video[0])
                     if not foreign:
-                        held[rel] = codec.stream_facts(c)
+                        held[rel] = codec.stream_facts(c, ds.root / rel)
             except Exception as e:
                 n = None  # video.open reports it, per episode (--level meta: here)
                 if unread:
