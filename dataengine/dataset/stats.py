@@ -89,42 +89,43 @@ class FeatureStats:
         self.sketch = np.zeros((d, _NB), dtype=np.int64)
 
     def add(self, x: np.ndarray, mask: np.ndarray) -> None:
-        """x: (N, D) values; mask: (N, D) bool, True where the entry counts."""
+        """x: (N, D) values; mask: (N, D) bool, True where the entry counts. The sketch's counts are added in
+        place (a D x 8,291 array: a batch's own copy of it would cost more than the batch)."""
         x = np.asarray(x, dtype=np.float64)
         mask = np.asarray(mask, dtype=bool) & np.isfinite(x)
-        part = FeatureStats(self.dims)
-        part.frames = len(x)
         n = mask.sum(axis=0)
-        part.count = n.astype(np.int64)
         safe = np.where(mask, x, 0.0)
         with np.errstate(invalid="ignore", divide="ignore"):
             mean = np.where(n > 0, safe.sum(axis=0) / np.maximum(n, 1), 0.0)
-        part.mean = mean
-        part.m2 = (np.where(mask, x - mean, 0.0) ** 2).sum(axis=0)  # two-pass within the batch
-        part.min = np.where(mask, x, np.inf).min(axis=0) if len(x) else part.min
-        part.max = np.where(mask, x, -np.inf).max(axis=0) if len(x) else part.max
+        m2 = (np.where(mask, x - mean, 0.0) ** 2).sum(axis=0)  # two-pass within the batch
+        lo = np.where(mask, x, np.inf).min(axis=0) if len(x) else np.full(self.dims, np.inf)
+        hi = np.where(mask, x, -np.inf).max(axis=0) if len(x) else np.full(self.dims, -np.inf)
+        self._merge_moments(n.astype(np.int64), mean, m2, lo, hi, len(x))
         rows, cols = np.nonzero(mask)
         if len(rows):
-            ids = _bucket_ids(x[rows, cols]) + cols * _NB
-            part.sketch = np.bincount(ids, minlength=self.dims * _NB).reshape(self.dims, _NB)
-        self.merge(part)
+            ids, counts = np.unique(_bucket_ids(x[rows, cols]) + cols * _NB, return_counts=True)
+            self.sketch.reshape(-1)[ids] += counts  # unique ids: one increment each
 
     def merge(self, other: FeatureStats) -> FeatureStats:
         if other.dims != self.dims:
             raise ValueError(f"cannot merge stats of {other.dims} dims into {self.dims}")
-        na, nb = self.count.astype(np.float64), other.count.astype(np.float64)
+        self._merge_moments(other.count, other.mean, other.m2, other.min, other.max, other.frames)
+        self.sketch += other.sketch
+        return self
+
+    def _merge_moments(self, count, mean_b, m2_b, lo, hi, frames: int) -> None:
+        """Chan et al.'s pairwise update of count, mean and M2, and the exact min, max and frames."""
+        na, nb = self.count.astype(np.float64), count.astype(np.float64)
         n = na + nb
         with np.errstate(invalid="ignore", divide="ignore"):
-            delta = other.mean - self.mean
+            delta = mean_b - self.mean
             mean = np.where(n > 0, self.mean + delta * np.where(n > 0, nb / n, 0.0), 0.0)
-            m2 = self.m2 + other.m2 + np.where(n > 0, delta**2 * na * nb / np.where(n > 0, n, 1.0), 0.0)
+            m2 = self.m2 + m2_b + np.where(n > 0, delta**2 * na * nb / np.where(n > 0, n, 1.0), 0.0)
         self.mean, self.m2 = mean, m2
-        self.count = self.count + other.count
-        self.min = np.minimum(self.min, other.min)
-        self.max = np.maximum(self.max, other.max)
-        self.sketch = self.sketch + other.sketch
-        self.frames += other.frames
-        return self
+        self.count = self.count + count
+        self.min = np.minimum(self.min, lo)
+        self.max = np.maximum(self.max, hi)
+        self.frames += frames
 
     @property
     def std(self) -> np.ndarray:
@@ -190,14 +191,25 @@ def episode_summary(t) -> dict[str, list]:
     return out
 
 
-def file_stats(path: Path, dims: int) -> tuple[dict[str, FeatureStats], list[tuple[int, dict]]]:
-    """One data file's statistics, a row group at a time (one episode in our packed files): memory holds
-    one episode. Also each episode's own summary, in row order. A work unit: files are summed on the
-    executor, then merged in file order."""
-    import pyarrow.parquet as pq
+def summaries_table(summaries: list[dict]) -> pa.Table:
+    """Episode summaries (episode_summary's dicts, with their `episode_index`) as meta/episodes columns."""
+    cols = {"episode_index": pa.array([s.pop("episode_index") for s in summaries], pa.int64())}
+    for name in summaries[0] if summaries else ():
+        typ = pa.list_(pa.int64() if name.endswith("/count") else pa.float64())
+        cols[name] = pa.array([s[name] for s in summaries], typ)
+    return pa.table(cols)
 
+
+def file_stats(path: Path, dims: int, side: str) -> tuple[dict[str, FeatureStats], int]:
+    """One data file's statistics, a row group at a time (one episode in our packed files), and the number
+    of episodes in it. Each episode's own summary goes, in row order, to the parquet file `side` in row
+    groups of EPISODE_ROW_GROUP episodes: memory holds one row group of rows and one of summaries, however
+    many episodes the file packs (a summary is about 100 KiB as Python lists: a packed file of 10,000
+    episodes would otherwise come back to the driver as 1 GB). A work unit: files are summed on the
+    executor, then merged in file order."""
     acc = {k: FeatureStats(dims) for k in FEATURES}
-    episodes: list[tuple[int, dict]] = []
+    pending: list[dict] = []
+    episodes, writer = 0, None
     try:
         f = pq.ParquetFile(path)
         for g in range(f.num_row_groups):
@@ -207,9 +219,18 @@ def file_stats(path: Path, dims: int) -> tuple[dict[str, FeatureStats], list[tup
             cuts = [0, *(np.flatnonzero(np.diff(ep)) + 1).tolist(), len(ep)]
             for a, b in zip(cuts[:-1], cuts[1:], strict=False):
                 if b > a:
-                    episodes.append((int(ep[a]), episode_summary(t.slice(a, b - a))))
+                    pending.append({"episode_index": int(ep[a])} | episode_summary(t.slice(a, b - a)))
+            if len(pending) >= EPISODE_ROW_GROUP or (g == f.num_row_groups - 1 and pending):
+                part = summaries_table(pending)
+                writer = writer or pq.ParquetWriter(side, part.schema)
+                writer.write_table(part, row_group_size=EPISODE_ROW_GROUP)
+                episodes += part.num_rows
+                pending = []
     except (OSError, ValueError, KeyError) as e:
         raise EngineError(f"{path}: cannot read for statistics: {e}") from None
+    finally:
+        if writer is not None:
+            writer.close()
     return acc, episodes
 
 
@@ -219,23 +240,33 @@ def accumulate(
     progress=None,
     executor: str = "local",
     workers: int | None = None,
-    on_episode=None,
+    on_episodes=None,
 ) -> dict[str, FeatureStats]:
     """One pass over the data files: per-file statistics (on the executor), merged in file order, so the
-    result does not depend on the executor or the worker count. `on_episode(episode_index, summary)` gets
-    each episode's own statistics as its file arrives, in row order."""
+    result does not depend on the executor or the worker count. `on_episodes(table)` gets each file's
+    episode summaries (summaries_table's columns), a row group at a time, in row order, as the file
+    arrives; their side files (hidden siblings of the data files, so a killed run's are cleaned as
+    temporaries) are removed once read."""
     from dataengine.base.executors import run_units
 
     acc = {k: FeatureStats(dims) for k in FEATURES}
-    units = ((path, dims) for path in files)
-    for i, (part, eps) in enumerate(run_units(file_stats, units, executor, workers)):
-        for k in FEATURES:
-            acc[k].merge(part[k])
-        if on_episode is not None:
-            for e, summary in eps:
-                on_episode(e, summary)
-        if progress:
-            progress(i + 1, len(files))
+    sides = [tmp_name(p.with_name(p.name + ".episode-stats")) for p in files]
+    units = ((path, dims, str(side)) for path, side in zip(files, sides, strict=True))
+    try:
+        for i, (part, episodes) in enumerate(run_units(file_stats, units, executor, workers)):
+            for k in FEATURES:
+                acc[k].merge(part[k])
+            if episodes:
+                pf = pq.ParquetFile(sides[i])
+                for g in range(pf.num_row_groups):
+                    if on_episodes is not None:
+                        on_episodes(pf.read_row_group(g))
+            sides[i].unlink(missing_ok=True)
+            if progress:
+                progress(i + 1, len(files))
+    finally:
+        for side in sides:
+            side.unlink(missing_ok=True)
     return acc
 
 
@@ -305,8 +336,9 @@ def compute(root: Path, progress=None, executor: str = "local", workers: int | N
 
 class EpisodeStatsWriter:
     """Adds each episode's `stats/<feature>/<stat>` columns to meta/episodes as the summaries arrive, in
-    episode order: a row group of EPISODE_ROW_GROUP rows at a time (memory holds one row group), each file
-    published atomically once its last row is in. Columns it wrote before are replaced."""
+    episode order (tables of summaries_table's columns, of any length): a row group of EPISODE_ROW_GROUP
+    rows at a time (memory holds one row group), each file published atomically once its last row is in.
+    Columns it wrote before are replaced."""
 
     def __init__(self, root: Path):
         self.group = EPISODE_ROW_GROUP
@@ -322,32 +354,38 @@ class EpisodeStatsWriter:
         self.path = self.queue.pop(0)
         t = pq.ParquetFile(self.path).read()
         self.base = t.select([c for c in t.column_names if not c.startswith("stats/")])
-        self.order = self.base.column("episode_index").to_pylist()
+        self.order = self.base.column("episode_index").to_numpy()
         self.pos, self.pending = 0, []
         self.tmp = tmp_name(self.path)
 
-    def push(self, episode: int, summary: dict) -> None:
-        if self.path is None:
-            self._open()
-        want = self.order[self.pos + len(self.pending)]
-        if episode != want:
-            raise EngineError(
-                f"{self.path}: row {self.pos + len(self.pending)} is episode {want}, "
-                f"but the data files hold episode {episode} next"
-            )
-        self.pending.append(summary)
-        if len(self.pending) == self.group or self.pos + len(self.pending) == len(self.order):
-            self._flush()
+    def push(self, summaries: pa.Table) -> None:
+        while summaries.num_rows:
+            if self.path is None:
+                self._open()
+            at = self.pos + sum(p.num_rows for p in self.pending)
+            take = min(summaries.num_rows, len(self.order) - at, self.group - (at - self.pos))
+            got = summaries.column("episode_index").to_numpy()[:take]
+            want = self.order[at : at + take]
+            if not np.array_equal(got, want):
+                k = int(np.flatnonzero(got != want)[0])
+                raise EngineError(
+                    f"{self.path}: row {at + k} is episode {want[k]}, but the data files hold episode "
+                    f"{got[k]} next"
+                )
+            self.pending.append(summaries.slice(0, take).drop_columns(["episode_index"]))
+            summaries = summaries.slice(take)
+            if at + take - self.pos == self.group or at + take == len(self.order):
+                self._flush()
 
     def _flush(self) -> None:
-        part = self.base.slice(self.pos, len(self.pending))
-        for name in self.pending[0]:
-            typ = pa.list_(pa.int64() if name.endswith("/count") else pa.float64())
-            part = part.append_column(name, pa.array([p[name] for p in self.pending], typ))
+        stats = pa.concat_tables(self.pending)
+        part = self.base.slice(self.pos, stats.num_rows)
+        for name in stats.column_names:
+            part = part.append_column(name, stats.column(name))
         if self.writer is None:
             self.writer = pq.ParquetWriter(self.tmp, part.schema)
         self.writer.write_table(part, row_group_size=self.group)
-        self.pos += len(self.pending)
+        self.pos += stats.num_rows
         self.pending = []
         if self.pos == len(self.order):
             self.writer.close()

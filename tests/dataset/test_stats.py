@@ -148,6 +148,41 @@ def test_per_episode_stats_columns_are_each_episodes_own(synth_dataset):
     assert not any(k.startswith("stats/") for k in DatasetMeta(synth_dataset).episode_rows[0])
 
 
+def test_episode_summaries_stream_through_side_files_in_row_groups(synth_dataset, tmp_path, monkeypatch):
+    """Per-episode summaries never gather per data file: they go through a side file in row groups, then
+    into meta/episodes in row groups. With groups of 2 (5 episodes in one data file), the columns are the
+    same values as the one-group build's, in 3 row groups, and no side file is left behind; a table of
+    summaries that crosses a row group's end is split where it must be."""
+    import shutil
+
+    import pyarrow.parquet as pq
+
+    ds = tmp_path / "ds"
+    shutil.copytree(synth_dataset, ds)
+    episodes = ds / "meta/episodes/chunk-000/file-000.parquet"
+    want = pq.read_table(episodes)
+    monkeypatch.setattr(stats, "EPISODE_ROW_GROUP", 2)
+    stats.compute(ds, workers=1)
+    got = pq.ParquetFile(episodes)
+    assert got.metadata.num_row_groups == 3 and got.metadata.num_rows == 5
+    assert got.read().equals(want)
+    assert not list(ds.rglob(".*.tmp-*"))
+    # the writer itself, fed tables of 3 and 2 summaries: the first crosses its group of 2
+    summaries = pq.read_table(episodes).select(
+        ["episode_index", *[c for c in want.column_names if c.startswith("stats/")]]
+    )
+    w = stats.EpisodeStatsWriter(ds)
+    w.push(summaries.slice(0, 3))
+    w.push(summaries.slice(3))
+    w.close()
+    assert pq.ParquetFile(episodes).metadata.num_row_groups == 3 and pq.read_table(episodes).equals(want)
+    w = stats.EpisodeStatsWriter(ds)
+    with pytest.raises(stats.EngineError, match="row 1 is episode 1, but the data files hold episode 2 next"):
+        w.push(summaries.take([0, 2]))
+    w.abort()
+    assert pq.read_table(episodes).equals(want) and not list(ds.rglob(".*.tmp-*"))
+
+
 def test_stats_command_refuses_data_out_of_episode_order(synth_dataset, tmp_path):
     """Rows of two episodes swapped in their data file: no statistics are written, one line says why."""
     import shutil
