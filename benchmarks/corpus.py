@@ -5,7 +5,13 @@ falls or stays flat), peak RSS of the build (goal: flat) and the file count. The
 built on a simulated two-node Ray cluster (ray.cluster_utils) against the local build: same datasets, and
 the overhead ratio. One run; ratios only.
 
+`--at-once 1,4`: instead, a corpus of `--profiles` small profiles (`--episodes` each, alternating ROS 2
+MCAP and HDF5) built with `executor.profiles_at_once` at each value, `--reps` times in rotating order:
+median wall time of each against the first (one after another), and whether every dataset and the corpus
+manifest are byte-identical between the settings (issue 36, item 2).
+
 Usage: python benchmarks/corpus.py [--sizes 10,100,1000] [--workers 2]
+       python benchmarks/corpus.py --at-once 1,4 [--profiles 10 --episodes 10 --reps 3]
 """
 
 import argparse
@@ -24,9 +30,9 @@ PY = sys.executable
 PROFILES = [("p0", "ros2-mcap", 0), ("p1", "ros2-mcap", 1), ("p2", "hdf5", 0), ("p3", "hdf5", 1)]
 
 
-def corpus_file(root: Path, out: str, executor: str) -> Path:
+def corpus_file(root: Path, out: str, executor: str, profiles=PROFILES) -> Path:
     lines = [f"name: bench\noutput: {out}\nprofiles:"]
-    lines += [f"  - contract: {name}/contract.yaml" for name, _, _ in PROFILES]
+    lines += [f"  - contract: {name}/contract.yaml" for name, _, _ in profiles]
     lines.append(f"mixture: {{cap: 0.3}}\nexecutor: {executor}\n")
     f = root / f"{out}.yaml"
     f.write_text("\n".join(lines))
@@ -47,11 +53,71 @@ def files(d: Path) -> int:
     return sum(1 for p in d.rglob("*") if p.is_file())
 
 
+def synth_profiles(root: Path, profiles, episodes: int) -> None:
+    for name, fmt, seed in profiles:
+        cfg = SynthConfig(fmt=fmt, episodes=episodes, seed=seed, duration_s=4.0, width=64, height=48)
+        write_synthetic(root / name, cfg)
+        c = root / name / "contract.yaml"  # each profile its own name (synth names them by format)
+        c.write_text(
+            re.sub(r"(?m)^name: .*$", f"name: {name}_{fmt.replace('-', '_')}", c.read_text(), count=1)
+        )
+
+
+def at_once(a) -> None:
+    """The same corpus built with each profiles_at_once setting: wall time and identical outputs."""
+    import statistics
+
+    import pyarrow.parquet as pq
+
+    settings = [int(x) for x in a.at_once.split(",")]
+    profiles = [(f"p{i}", ("ros2-mcap", "hdf5")[i % 2], i) for i in range(a.profiles)]
+    with tempfile.TemporaryDirectory() as tmp:
+        root = Path(tmp)
+        synth_profiles(root, profiles, a.episodes)
+        times: dict[int, list[float]] = {k: [] for k in settings}
+        for r in range(a.reps):
+            for k in settings[r % len(settings) :] + settings[: r % len(settings)]:
+                out = f"at{k}_r{r}"
+                ex = f"{{kind: local, workers: {a.workers}, profiles_at_once: {k}}}"
+                wall, _, _ = build(corpus_file(root, out, ex, profiles))
+                times[k].append(wall)
+        digests = {
+            k: {
+                d.name: tree_digest(d)
+                for d in sorted((root / f"at{k}_r0").iterdir())
+                if (d / "meta").is_dir()
+            }
+            for k in settings
+        }
+        manifests = {
+            k: pq.read_table(root / f"at{k}_r0" / "manifest.parquet").drop(["dataset"]) for k in settings
+        }
+        base = statistics.median(times[settings[0]])
+        print(f"{a.profiles} profiles x {a.episodes} episodes (4 s, 3 views 64x48), --workers {a.workers}:")
+        for k in settings:
+            m = statistics.median(times[k])
+            print(
+                f"  profiles_at_once {k}: {m:6.1f} s (range {min(times[k]):.1f}-{max(times[k]):.1f}); "
+                f"{base / m:.2f}x the speed of profiles_at_once {settings[0]}"
+            )
+        same = all(digests[k] == digests[settings[0]] for k in settings) and all(
+            manifests[k].equals(manifests[settings[0]]) for k in settings
+        )
+        print(f"  every dataset and the corpus manifest byte-identical between the settings: {same}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--sizes", default="10,100,1000")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--at-once", default=None, help="e.g. 1,4: compare profiles_at_once settings")
+    ap.add_argument("--profiles", type=int, default=10)
+    ap.add_argument("--episodes", type=int, default=10)
+    ap.add_argument("--reps", type=int, default=3)
     a = ap.parse_args()
+    if a.at_once:
+        at_once(a)
+        return
     sizes = [int(x) for x in a.sizes.split(",")]
     local = f"{{kind: local, workers: {a.workers}}}"
     with tempfile.TemporaryDirectory() as tmp:
@@ -59,20 +125,7 @@ def main() -> None:
         rows = []
         for n in sizes:
             root = tmp / f"n{n}"
-            for name, fmt, seed in PROFILES:
-                cfg = SynthConfig(
-                    fmt=fmt,
-                    episodes=max(1, n // len(PROFILES)),
-                    seed=seed,
-                    duration_s=4.0,
-                    width=64,
-                    height=48,
-                )
-                write_synthetic(root / name, cfg)
-                c = root / name / "contract.yaml"  # each profile its own name (synth names them by format)
-                c.write_text(
-                    re.sub(r"(?m)^name: .*$", f"name: {name}_{fmt.replace('-', '_')}", c.read_text(), count=1)
-                )
+            synth_profiles(root, PROFILES, max(1, n // len(PROFILES)))
             wall, rss, largest = build(corpus_file(root, "out", local))
             frames = sum(
                 int(json.loads((d / "meta/info.json").read_text())["total_frames"])

@@ -10,6 +10,7 @@ import json
 import os
 import re
 import sys
+import threading
 from pathlib import Path
 from typing import Annotated
 
@@ -501,7 +502,8 @@ def _synth_robot(out_dir, robot, urdf, arms, fmt, episodes, seed, duration) -> N
     )
 
 
-def _progress_bar(label: str):
+def _progress_bar(label: str, named: bool = False):
+    """A progress display on stderr (nothing off a terminal); `named`: each task's description too."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -513,6 +515,7 @@ def _progress_bar(label: str):
 
     return Progress(
         TextColumn(label),
+        *([TextColumn("{task.description}")] if named else []),
         BarColumn(),
         MofNCompleteColumn(),
         TextColumn("{task.fields[note]}"),
@@ -1156,20 +1159,25 @@ def corpus_build(corpus: Annotated[Path, typer.Argument(help="corpus file (YAML)
 
     lc = load_corpus(corpus)
     done = {"episodes": 0, "hours": 0.0}
-    with _progress_bar("corpus") as p:
-        task = p.add_task("profiles", total=len(lc.spec.profiles), note="")
+    lock = threading.Lock()  # profiles build in threads of their own: their callbacks come from there
+    with _progress_bar("corpus", named=True) as p:
+        task = p.add_task("all profiles", total=len(lc.spec.profiles), note="")
+        rows: dict[str, object] = {}  # one line per profile, from its first event
 
         def on_profile(name, stage, hours):
-            if stage in ("up to date", "validate", "failed"):
-                done["hours"] += hours
-                p.update(task, advance=1)
-            p.update(
-                task,
-                note=f"{name}: {stage}; {done['episodes']} episodes written, {done['hours']:.2f} h built",
-            )
+            with lock:
+                if name not in rows:
+                    rows[name] = p.add_task(name, total=None, note="")
+                if stage in ("up to date", "validate", "failed"):
+                    done["hours"] += hours
+                    p.update(task, advance=1)
+                p.update(rows[name], note=stage)
+                p.update(task, note=f"{done['episodes']} episodes written, {done['hours']:.2f} h built")
 
-        def on_episode(_):
-            done["episodes"] += 1
+        def on_episode(name):
+            with lock:
+                done["episodes"] += 1
+                p.update(rows[name], advance=1)
 
         r = build(lc, on_profile, on_episode)
     t = Table(show_edge=False)

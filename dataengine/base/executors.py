@@ -5,16 +5,23 @@ Units are plain top-level functions with picklable arguments; results come back 
 outputs never depend on the executor or the worker count. Units are submitted through a bounded window
 (a few per worker), so a million episodes never mean a million pending futures or object refs in the
 driver, and the units themselves may come from a generator.
+
+Inside `shared(...)`, every run_units call of that executor, from any thread, submits to one pool (or one
+Ray connection) and all of them together keep at most one window in flight, shared fairly between the
+calls running at once: `corpus build` builds several profiles at a time this way, so a small profile's
+tail or its driver-side steps never leave the workers idle.
 """
 
 from __future__ import annotations
 
 import atexit
 import os
+import threading
 import uuid
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from importlib import import_module
 from itertools import islice
 from multiprocessing import get_context
@@ -46,6 +53,8 @@ def threads_per_unit(executor: str, workers: int | None, units: int) -> int:
     """
     if executor == "ray":
         return 1
+    if _shared is not None and _shared.executor == executor:  # the pool is busy with other callers' units
+        units = _shared.workers
     running = max(1, min(workers or default_workers(), units))
     return max(1, default_workers() // running)
 
@@ -80,6 +89,9 @@ def run_units(
     worker inherits them instead of importing them again (about 0.2 s a worker)."""
     check_executor(executor)
     units = iter(units)
+    if _shared is not None and _shared.executor == executor:
+        yield from _shared.run(fn, units)
+        return
     if executor == "ray":
         yield from _ray(fn, units, workers)
         return
@@ -101,6 +113,119 @@ def run_units(
             _chain(head, units),
             IN_FLIGHT_PER_WORKER * workers,
         )
+
+
+class SharedExecutor:
+    """One local pool or Ray connection for every run_units call inside `shared`, from any thread. All calls
+    together hold at most `window` units in flight; a call holds at most its fair share (the window over
+    the calls running at once, at least 1), so none starves. A call that cannot take a slot while it holds
+    some collects its own oldest result first, so no call ever waits on a slot that only it could free."""
+
+    def __init__(self, executor: str, workers: int | None, preload: tuple[str, ...] = ()):
+        self.executor = executor
+        self.cancelled: str | None = None
+        self._cond = threading.Condition()
+        self._used = self._active = 0
+        self._pool = None
+        if executor == "ray":
+            ray = _connect(workers)
+            self.workers = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
+            self.window = _tasks_in_flight(ray, workers)
+            self._ray, self._remotes = ray, {}
+            return
+        self.workers = workers or default_workers()
+        self.window = IN_FLIGHT_PER_WORKER * self.workers
+        for module in preload:
+            import_module(module)
+        self._pool = ProcessPoolExecutor(
+            max_workers=self.workers, mp_context=get_context("fork"), initializer=_die_with_parent
+        )
+        self._pool.submit(os.getpid).result()  # fork every worker now, before the callers' threads start
+
+    def _submit(self, fn: Callable, unit: tuple):
+        if self._pool is not None:
+            return self._pool.submit(fn, *unit)
+        remote = self._remotes.get(fn)
+        if remote is None:
+            remote = self._remotes[fn] = self._ray.remote(max_retries=MAX_RETRIES)(fn)
+        return remote.remote(*unit)
+
+    def _result(self, handle):
+        return handle.result() if self._pool is not None else self._ray.get(handle)
+
+    def _take(self, held: int) -> bool:
+        """A slot for one more unit of a call holding `held`; False when it must collect one first."""
+        with self._cond:
+            while self._used >= self.window or held >= max(1, self.window // max(1, self._active)):
+                if held or self.cancelled:
+                    return False
+                self._cond.wait()
+            self._used += 1
+            return True
+
+    def _give(self) -> None:
+        with self._cond:
+            self._used -= 1
+            self._cond.notify_all()
+
+    def _collect(self, handle):
+        try:
+            return self._result(handle)
+        finally:
+            self._give()
+
+    def run(self, fn: Callable, units: Iterator) -> Iterator:
+        with self._cond:
+            self._active += 1
+        pending: deque = deque()
+        try:
+            for u in units:
+                while not self._take(len(pending)):
+                    if self.cancelled:
+                        raise EngineError(self.cancelled)
+                    yield self._collect(pending.popleft())
+                pending.append(self._submit(fn, u))
+            while pending:
+                yield self._collect(pending.popleft())
+        finally:
+            for h in pending:  # a caller that stopped early (an error): its units still end, unread
+                try:
+                    self._collect(h)
+                except Exception:  # noqa: BLE001 - the caller is already leaving with its own error
+                    pass
+            with self._cond:
+                self._active -= 1
+                self._cond.notify_all()
+
+    def cancel(self, why: str) -> None:
+        """Every call raises EngineError(why) at its next submission instead of going on."""
+        with self._cond:
+            self.cancelled = why
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+
+
+_shared: SharedExecutor | None = None
+
+
+@contextmanager
+def shared(executor: str, workers: int | None = None, preload: tuple[str, ...] = ()):
+    """Within the block, run_units calls of `executor` share one SharedExecutor (see the module's doc).
+    `preload`: every caller's worker imports, imported before the local pool forks."""
+    global _shared
+    check_executor(executor)
+    if _shared is not None:
+        raise RuntimeError("executors.shared is not reentrant")
+    pool = SharedExecutor(executor, workers, preload)
+    _shared = pool
+    try:
+        yield pool
+    finally:
+        _shared = None
+        pool.close()
 
 
 def _die_with_parent() -> None:

@@ -17,6 +17,7 @@ go on. `OUTPUT/corpus.json` holds each profile's state; `corpus status` compares
 from __future__ import annotations
 
 import json
+import threading
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from dataengine.corpus.spec import LoadedCorpus, ProfileSpec
 from dataengine.dataset import format as fmt
 
 STATE = "corpus.json"
+_ONE_VALIDATION = threading.Lock()
 MANIFEST = "manifest.parquet"
 
 
@@ -75,7 +77,8 @@ def _profile_name(corpus: LoadedCorpus, p: ProfileSpec) -> tuple[object, str]:
 
 def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResult:
     """on_profile(name, stage, hours) as each profile advances (hours: its retained hours once known);
-    on_episode() per episode written."""
+    on_episode(name) per episode written. Profiles to build run `executor.profiles_at_once` at a time, on
+    one shared executor (executors.shared): the callbacks come from their threads."""
     import os
 
     spec, out = corpus.spec, corpus.output
@@ -84,7 +87,7 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
     out.mkdir(parents=True, exist_ok=True)
     before = read_state(out)
     states: dict[str, ProfileState] = {}
-    names = []
+    names, todo, order = [], [], []
     for p in spec.profiles:
         try:
             lc, name = _profile_name(corpus, p)
@@ -93,10 +96,12 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
             states[name] = ProfileState(
                 name, str(corpus.contract_path(p)), "", "", "failed", str(e).splitlines()[0]
             )
+            order.append(name)
             continue
         if name in names:
             raise EngineError(f"{corpus.path}: profile {name!r} appears twice (each contract is one profile)")
         names.append(name)
+        order.append(name)
         sources = corpus.sources(p)
         inputs = profile_inputs(lc, sources, read_record(out, name))
         write_record(out, name, inputs)  # the hashes are cached even if this build does not finish
@@ -110,20 +115,52 @@ def build(corpus: LoadedCorpus, on_profile=None, on_episode=None) -> CorpusResul
             if on_profile:
                 on_profile(name, "up to date", states[name].hours)
             continue
-        states[name] = _build_profile(corpus, p, lc, name, inputs.digest, sources, on_profile, on_episode)
-        _write_state(
-            out,
-            corpus,
-            states | {k: ProfileState(**v) for k, v in before.items() if k not in states and k in names},
-        )
+        todo.append((p, lc, name, inputs.digest, sources))
+    kept = {k: ProfileState(**v) for k, v in before.items() if k in names}
+    for name, st in _build_profiles(corpus, todo, on_profile, on_episode):
+        states[name] = st
+        _write_state(out, corpus, kept | states)  # as each profile ends: a kill keeps what is done
     _write_state(out, corpus, states)
-    result = CorpusResult(list(states.values()))
-    good = [Path(s.dataset) for s in states.values() if s.status == "done" and s.frames]
-    _corpus_manifest(out, [s for s in states.values() if s.status == "done"])
+    result = CorpusResult([states[k] for k in order])  # the corpus file's order, whatever ended first
+    good = [Path(s.dataset) for s in result.profiles if s.status == "done" and s.frames]
+    _corpus_manifest(out, [s for s in result.profiles if s.status == "done"])
     result.mixture, result.mixture_error = _mixture(out, good, spec.mixture.alpha, spec.mixture.cap)
     _report(out, good, result.mixture)
-    result.ok = all(s.status == "done" for s in states.values()) and result.mixture_error is None
+    result.ok = all(s.status == "done" for s in result.profiles) and result.mixture_error is None
     return result
+
+
+def _build_profiles(corpus: LoadedCorpus, todo: list, on_profile, on_episode):
+    """(name, state) of each profile to build, as each ends: up to `profiles_at_once` at a time, each in
+    a thread of its own, all on one shared executor. A profile's EngineError fails that profile only;
+    anything else (or Ctrl-C) cancels the others at their next unit and is raised once they have stopped."""
+    from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
+
+    from dataengine.base.executors import shared
+    from dataengine.episode.pipeline import worker_imports
+
+    if not todo:
+        return
+    ex = corpus.spec.executor
+    at_once = min(len(todo), ex.profiles_at_once)
+    if at_once == 1:  # one at a time: each step spreads over the executor on its own, as it always did
+        for p, lc, name, digest, sources in todo:
+            yield name, _build_profile(corpus, p, lc, name, digest, sources, on_profile, on_episode)
+        return
+    preload = tuple(sorted({m for _, lc, *_ in todo for m in worker_imports(lc, with_images=True)}))
+    with shared(ex.kind, ex.workers, preload) as pool, ThreadPoolExecutor(at_once) as threads:
+        running = {
+            threads.submit(_build_profile, corpus, p, lc, name, digest, sources, on_profile, on_episode): name
+            for p, lc, name, digest, sources in todo
+        }
+        try:
+            while running:
+                done, _ = wait(running, return_when=FIRST_COMPLETED)
+                for f in done:
+                    yield running.pop(f), f.result()
+        except BaseException:
+            pool.cancel("cancelled: another profile of the corpus build failed")
+            raise
 
 
 def _build_profile(
@@ -164,7 +201,7 @@ def _build_profile(
             dataset,
             ex.kind,
             ex.workers,
-            on_episode,
+            (lambda _placement: on_episode(name)) if on_episode else None,
             spec.packing.data_file_mb,
             spec.packing.video_file_mb,
             spec.video.preset,
@@ -173,7 +210,8 @@ def _build_profile(
         if on_profile:
             on_profile(name, "validate", hours)
         report = out / "validation" / f"{name}.json"
-        valid = _validate(dataset, report, ex.workers)
+        with _ONE_VALIDATION:  # the validator runs its own pool: one at a time, beside the shared one
+            valid = _validate(dataset, report, ex.workers)
         st.status = "done" if valid else "invalid"
         st.error = None if valid else f"the validator failed it: {report}"
         st.episodes, st.retained, st.frames = s["episodes"], w.episodes, w.frames

@@ -57,6 +57,11 @@ class ExecutorSpec(_Strict):
     kind: Literal["local", "ray"] = "local"
     workers: int | None = Field(None, ge=1, description="workers (local) or tasks in flight (a Ray cluster)")
     ray_address: str | None = Field(None, description="an existing Ray cluster (else RAY_ADDRESS)")
+    profiles_at_once: int = Field(
+        4,
+        ge=1,
+        description="profiles built at the same time, on one shared executor (1: one after another)",
+    )
 
 
 class CorpusSpec(_Strict):

@@ -16,7 +16,7 @@ from dataengine.core.kinematics import resolve_urdf
 from dataengine.core.layout import canonical_layout
 from dataengine.dataset import format as fmt
 from dataengine.dataset.encoder_facts import svt_facts
-from dataengine.dataset.manifest import write_manifest
+from dataengine.dataset.manifest import iter_manifest, rewrite_manifest
 from dataengine.dataset.packing import PackPlan
 from dataengine.dataset.video import probe
 from dataengine.episode.canonicalize import profile_masks
@@ -64,7 +64,6 @@ def write_metadata(
     placements: list,
     plan: PackPlan,
     shas: dict[str, str],
-    manifest_rows: list[dict],
     tasks: dict[str, int],
     tasks_of: dict[str, str],
     sizes: tuple[float, float],
@@ -92,7 +91,7 @@ def write_metadata(
     write_text(out / fmt.CONTRACT, lc.text)
     write_text(out / fmt.CONTRACT_SHA, lc.sha256 + "\n")
     compute_stats(out, executor=executor, workers=workers)  # from the parquet just written, never from memory
-    write_outputs(out, placements, plan, shas, manifest_rows)
+    write_outputs(out, placements, plan, shas)
 
 
 def _video_features(out: Path, plan: PackPlan, copied: set[str], preset: str) -> dict[str, dict]:
@@ -165,32 +164,50 @@ def _profile(c, lay, urdf: dict | None) -> dict:
     }
 
 
-def write_outputs(
-    out: Path, placements: list, plan: PackPlan, shas: dict[str, str], rows: list[dict]
-) -> None:
-    """The manifest with each retained episode's files and their sha256, and the dataset card."""
-    outputs = {p.uid: json.dumps(episode_outputs(plan, p.uid, shas), sort_keys=True) for p in placements}
-    for r in rows:
-        if r["episode_uid"] in outputs:
-            r["outputs"] = outputs[r["episode_uid"]]
-    write_manifest(out / fmt.MANIFEST, rows)
-    write_text(out / fmt.CARD, dataset_card(out, rows))
+def write_outputs(out: Path, placements: list, plan: PackPlan, shas: dict[str, str]) -> None:
+    """The manifest with each retained episode's place and files (with their sha256), streamed a batch at a
+    time (placements are the retained rows in manifest order), and the dataset card."""
+    order = iter(placements)
+
+    def place(r: dict) -> None:
+        if r["status"] != "retained":
+            return
+        p = next(order, None)
+        if p is None or p.uid != r["episode_uid"]:
+            raise OutputError(f"{out / fmt.MANIFEST}: episode {r['episode_uid']} is retained but not placed")
+        r["episode_index"], r["dataset_from_index"] = p.episode_index, p.from_index
+        r["outputs"] = json.dumps(episode_outputs(plan, p.uid, shas), sort_keys=True)
+
+    rewrite_manifest(out / fmt.MANIFEST, place)
+    write_text(out / fmt.CARD, dataset_card(out))
 
 
-def dataset_card(out: Path, rows: list[dict], verdict: dict | None = None) -> str:
+def manifest_counts(out: Path) -> tuple[int, int, float, dict[str, int]]:
+    """(episodes, retained, retained hours, rejected by reason) from the manifest, a batch at a time."""
+    from collections import Counter
+
+    rows = retained = 0
+    seconds, reasons = 0.0, Counter()
+    for r in iter_manifest(out / fmt.MANIFEST, ("status", "reason", "duration_s")):
+        rows += 1
+        if r["status"] == "retained":
+            retained += 1
+            seconds += r["duration_s"] or 0.0
+        else:
+            reasons[r["reason"]] += 1
+    return rows, retained, seconds / 3600, dict(reasons)
+
+
+def dataset_card(out: Path, verdict: dict | None = None) -> str:
     """README.md in the dataset root, as LeRobot's writer leaves one: what this is and where it came from.
     Derived from the metadata and the manifest only (no clock), so a resumed run writes the same bytes. With
     `verdict` (the validator's JSON report), the validator's verdict too: `corpus build` validates each
     dataset it writes. The card is no part of meta/final.json: writing the verdict changes no fingerprint."""
-    from collections import Counter
-
     info = json.loads((out / fmt.INFO).read_text())
     canonical = json.loads((out / fmt.CANONICAL).read_text())
     name, prof = next(iter(canonical["profiles"].items()))
     robot = prof.get("robot") or {}
-    kept = [r for r in rows if r["status"] == "retained"]
-    reasons = Counter(r["reason"] for r in rows if r["status"] != "retained")
-    hours = sum(r.get("duration_s") or 0.0 for r in kept) / 3600
+    rows, kept, hours, reasons = manifest_counts(out)
     sha = (out / fmt.CONTRACT_SHA).read_text().strip() if (out / fmt.CONTRACT_SHA).is_file() else "?"
     lines = [
         f"# {name}",
@@ -204,7 +221,7 @@ def dataset_card(out: Path, rows: list[dict], verdict: dict | None = None) -> st
         f"| robot | {robot.get('name', '?')}: {robot.get('arms', '?')} arm(s), base {robot.get('base', '?')} |",
         f"| control rate | {info.get('fps')} Hz |",
         f"| contract | `meta/contract.yaml`, sha256 `{sha}` |",
-        f"| episodes | {len(kept)} retained of {len(rows)} ({len(rows) - len(kept)} rejected) |",
+        f"| episodes | {kept} retained of {rows} ({rows - kept} rejected) |",
         f"| frames | {info.get('total_frames')} ({hours:.4f} h) |",
     ]
     if reasons:
@@ -239,10 +256,7 @@ def dataset_card(out: Path, rows: list[dict], verdict: dict | None = None) -> st
 
 def write_card_verdict(out: Path, verdict: dict) -> None:
     """The dataset card again, with the validator's verdict (after `corpus build` validated the dataset)."""
-    from dataengine.base.tables import read_table
-
-    rows = read_table(out / fmt.MANIFEST).to_pylist()
-    write_text(out / fmt.CARD, dataset_card(out, rows, verdict))
+    write_text(out / fmt.CARD, dataset_card(out, verdict))
 
 
 def _write_episodes(out: Path, ep_rows: list[dict]) -> None:

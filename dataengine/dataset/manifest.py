@@ -115,5 +115,30 @@ def write_manifest(path: Path, rows) -> None:
             w.add(r)
 
 
-def read_manifest(path: Path) -> list[dict]:
-    return read_table(path).to_pylist()
+def read_manifest(path: Path, columns: tuple[str, ...] | None = None) -> list[dict]:
+    """Every row as a dict; with `columns`, only those (pass 2 reads the few it decides by: a full row is
+    about 7 KB, mostly sync diagnostics, so a million of them would not fit a driver)."""
+    return read_table(path, list(columns) if columns else None).to_pylist()
+
+
+def iter_manifest(path: Path, columns: tuple[str, ...] | None = None):
+    """The rows a batch of ManifestWriter.BATCH_ROWS at a time (memory holds one batch)."""
+    import pyarrow as pa
+
+    try:
+        f = pq.ParquetFile(path)
+        for batch in f.iter_batches(batch_size=ManifestWriter.BATCH_ROWS, columns=columns):
+            yield from batch.to_pylist()
+    except FileNotFoundError:
+        raise OutputError(f"{path}: missing") from None
+    except (OSError, pa.ArrowException) as e:
+        raise OutputError(f"{path}: unreadable parquet ({type(e).__name__}: {e})") from None
+
+
+def rewrite_manifest(path: Path, update) -> None:
+    """The manifest again with `update(row)` applied to each row in place, streamed a batch at a time and
+    published whole: the same bytes write_manifest gives for the updated rows."""
+    with ManifestWriter(path) as w:
+        for r in iter_manifest(path):
+            update(r)
+            w.add(r)

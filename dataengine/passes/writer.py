@@ -25,7 +25,7 @@ from dataengine.base.errors import EngineError
 from dataengine.base.executors import check_shared_output, run_units, threads_per_unit
 from dataengine.dataset import format as fmt
 from dataengine.dataset.lerobot_meta import write_metadata, write_outputs
-from dataengine.dataset.manifest import read_manifest, write_manifest
+from dataengine.dataset.manifest import iter_manifest, read_manifest, rewrite_manifest
 from dataengine.dataset.meta import DatasetMeta
 from dataengine.dataset.packing import (
     PackPlan,
@@ -55,6 +55,18 @@ from dataengine.passes.decisions import summary
 from dataengine.passes.episode_writer import EpisodeUnit, Placement, Unreadable, stage_episode
 from dataengine.passes.plan import pinned_contract
 
+# the manifest columns pass 2 decides by: a full row is about 7 KB (mostly sync diagnostics), so pass 2 never
+# holds one; the manifest's other columns are streamed through when it is rewritten
+PASS2_COLUMNS = (
+    "episode_uid",
+    "source",
+    "episode_key",
+    "status",
+    "language",
+    "retained_start",
+    "retained_stop",
+    "source_sha256",
+)
 MAX_PRESET = 13  # SVT-AV1's fastest (which 4.x runs as 11, 3.0 as 10: info.json records the effective one)
 
 
@@ -122,7 +134,7 @@ def write(
         raise EngineError(f"file sizes must be >= 0 MB (got data {data_mb}, video {video_mb})")
     try:
         plan_info = json.loads((out / fmt.PLAN).read_text())
-        rows = read_manifest(out / fmt.MANIFEST)
+        rows = read_manifest(out / fmt.MANIFEST, PASS2_COLUMNS)
     except (OSError, ValueError):
         raise OutputError(f"{out}: no plan here (run `dataengine plan` first)") from None
     with DirectoryLock(out):
@@ -146,6 +158,7 @@ class _Stager:
         self.refs = None  # listed only when an episode has to be staged
         self.pinned = {r["episode_uid"]: r.get("source_sha256") for r in rows}
         self.changed: dict[str, str | None] = {}  # source -> why it is not pass 1's file (None: unchanged)
+        self.hash_cache: dict | None = None  # the plan's source hashes (path -> size, mtime, sha256)
 
     def __call__(
         self, placements: list[Placement], encode: dict[str, set[str]] | None = None
@@ -185,8 +198,12 @@ class _Stager:
 
     def _source_changed(self, p: Placement) -> str | None:
         if p.source not in self.changed:
+            if self.hash_cache is None:  # read once: per source, it would be quadratic in the sources
+                from dataengine.passes.provenance import cache_path, read_cache
+
+                self.hash_cache = read_cache(cache_path(self.lc.path))
             self.changed[p.source] = source_change(
-                self.lc, Path(p.source), self.pinned.get(p.uid), self.executor, self.workers
+                Path(p.source), self.pinned.get(p.uid), self.hash_cache, self.executor, self.workers
             )
         return self.changed[p.source]
 
@@ -254,10 +271,10 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes, preset) -
     copied = _copied_files(plan, stage.staged, known, set((final or {}).get("copied", ())))
     meta_intact = finished and bool(final.get("meta")) and not damaged_files(out, final["meta"])
     if meta_intact and not stage.fresh:
-        write_outputs(out, placements, plan, shas, rows)  # only the manifest can be stale (planned again)
+        write_outputs(out, placements, plan, shas)  # only the manifest can be stale (planned again)
     else:
         write_metadata(
-            out, lc, placements, plan, shas, rows, tasks, tasks_of, sizes, executor, workers, copied, preset
+            out, lc, placements, plan, shas, tasks, tasks_of, sizes, executor, workers, copied, preset
         )
     write_final(out, fingerprint(placements, *sizes, preset), shas, meta_hashes(out), sizes, copied, preset)
     remove_staging(out)
@@ -290,11 +307,11 @@ def _stage_all(
             if encode == asked:  # staging just ran with these: it cannot disagree with them
                 raise OutputError(f"{out}: staged videos disagree with the codec chosen for their view")
             continue
+        row_of = {r["episode_uid"]: r for r in rows}
         for f in failed:
-            _reject_in_pass2(next(r for r in rows if r["episode_uid"] == f.placement.uid), f.message, f.code)
+            row_of[f.placement.uid]["status"] = "rejected"  # left out of the placements from here on
             unreadable.append(f.message)
-        write_manifest(out / fmt.MANIFEST, rows)  # the decision is recorded before the rewrite
-        _update_plan_summary(out, rows)
+        _record_rejections(out, {f.placement.uid: f for f in failed})  # before the rewrite
         placements, tasks, tasks_of = placements_from_manifest(rows, contract_sha)
 
 
@@ -357,28 +374,40 @@ def _pack(out: Path, plan: PackPlan, fps: float, known: dict[str, str], executor
     return {f.rel: shas[f.rel] for f in plan.files}
 
 
-def source_change(lc, source: Path, pinned: str | None, executor: str, workers) -> str | None:
+def source_change(source: Path, pinned: str | None, cache: dict, executor: str, workers) -> str | None:
     """Why a source is not the file pass 1 decided on, or None. Its files are hashed through the plan's
-    cache (by size and mtime), so an unchanged source costs a stat per file; a file that is gone says so."""
-    from dataengine.passes.provenance import cache_path, files_of, hash_files, read_cache, source_sha256
+    `cache` (by size and mtime), so an unchanged source costs a stat per file; a file that is gone says so."""
+    from dataengine.passes.provenance import files_of, hash_files, source_sha256
 
     if pinned is None:  # planned before sources were hashed
         return None
     if not source.exists():
         return f"{source} is gone since pass 1"
-    hashes = hash_files(files_of(source), read_cache(cache_path(lc.path)), executor, workers)
+    hashes = hash_files(files_of(source), cache, executor, workers)
     now = source_sha256(source, {h.path: h for h in hashes})
     if now != pinned:
         return f"the source changed since pass 1 (sha256 {pinned[:12]}... -> {now[:12]}...)"
     return None
 
 
-def _update_plan_summary(out: Path, rows: list[dict]) -> None:
+def _record_rejections(out: Path, rejected: dict[str, Unreadable]) -> None:
+    """The episodes pass 2 could not read, rejected in the manifest (streamed) and in the plan summary."""
+
+    def reject(r: dict) -> None:
+        f = rejected.get(r["episode_uid"])
+        if f is not None:
+            _reject_in_pass2(r, f.message, f.code)
+
+    rewrite_manifest(out / fmt.MANIFEST, reject)
+    _update_plan_summary(out)
+
+
+def _update_plan_summary(out: Path) -> None:
     try:
         old = json.loads((out / fmt.PLAN_SUMMARY).read_text())
     except (OSError, ValueError):
         old = {}
-    new = summary(rows)
+    new = summary(iter_manifest(out / fmt.MANIFEST))
     new.update({k: old[k] for k in ("problems", "contract") if k in old})
     write_text(out / fmt.PLAN_SUMMARY, json.dumps(new, indent=2) + "\n")
 

@@ -145,6 +145,22 @@ def test_a_failing_profile_is_reported_and_the_others_go_on(sources, tmp_path):
     assert (sources / "with_bad" / "mixture.json").is_file()
 
 
+def test_profiles_one_at_a_time_give_the_bytes_of_profiles_built_together(sources, built):
+    """`executor.profiles_at_once: 1` (one after another, each step on its own pool) and the default (both
+    profiles at once on one shared pool, as `built` was): the same datasets and corpus manifest."""
+    f = _corpus(sources, "sequential").read_text().replace("workers: 2}", "workers: 2, profiles_at_once: 1}")
+    (sources / "sequential.yaml").write_text(f)
+    r = _cli("corpus", "build", str(sources / "sequential.yaml"))
+    assert r.returncode == 0, r.stdout + r.stderr
+    for name in ("synth_ros2_mcap", "synth_hdf5"):
+        assert tree_digest(sources / "sequential" / name) == tree_digest(built / name), _differing(
+            sources / "sequential" / name, built / name
+        )
+    a, b = (pq.read_table(d / "manifest.parquet").drop(["dataset"]) for d in (built, sources / "sequential"))
+    assert a.equals(b)
+    shutil.rmtree(sources / "sequential")
+
+
 def test_kill_9_during_a_build_then_resume_gives_the_same_datasets(sources, built):
     f = _corpus(sources, "killed")
     proc = subprocess.Popen(
