@@ -7,7 +7,12 @@ The sources are variants of 20 synthetic episodes: each copied without its two w
 compressed chunks, about 3 ms an episode) and its first three actions moved by at most 0.01 (units of the
 channel, degrees) so that no two are duplicates. Every episode is read, decided, encoded and packed for real.
 
-Usage: python benchmarks/pass2_scale.py [--sizes 1000,5000] [--workers 2]
+Packed files of at most `--file-mb` (10 MB by default, for data and video alike): from 500 episodes on,
+every size packs several files, as a corpus does at LeRobot's 100 / 500 MB from some 3,000 of these
+episodes on. A data file's parquet footer grows with the episodes in it (a row group each: about 1 KB of
+metadata in memory per episode and column), so the driver's memory is flat only once the files are full.
+
+Usage: python benchmarks/pass2_scale.py [--sizes 500,4000] [--workers 2] [--file-mb 10]
 """
 
 import argparse
@@ -58,9 +63,10 @@ def sources(root: Path, n: int, seed_dir: Path) -> Path:
     return root / "contract.yaml"
 
 
-def command(step: str, contract: Path, out: Path, workers: int) -> tuple[float, float]:
+def command(step: str, contract: Path, out: Path, workers: int, mb: float) -> tuple[float, float]:
     """(seconds, driver peak MiB) of `dataengine plan` or `dataengine write`."""
-    target = [str(contract), "-o", str(out)] if step == "plan" else [str(out)]
+    sizes = ["--data-file-mb", str(mb), "--video-file-mb", str(mb)]
+    target = [str(contract), "-o", str(out)] if step == "plan" else [str(out), *sizes]
     cmd = [sys.executable, "-m", "dataengine.cli", step, *target, "--workers", str(workers)]
     wall, driver, _, code, err = run_measured(cmd, os.environ | {"OMP_NUM_THREADS": "1"})
     if code != 0:
@@ -70,7 +76,8 @@ def command(step: str, contract: Path, out: Path, workers: int) -> tuple[float, 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--sizes", default="1000,5000")
+    ap.add_argument("--sizes", default="500,4000")
+    ap.add_argument("--file-mb", type=float, default=10.0)
     ap.add_argument("--workers", type=int, default=2)
     a = ap.parse_args()
     sizes = [int(x) for x in a.sizes.split(",")]
@@ -82,8 +89,8 @@ def main() -> None:
         for n in sizes:
             contract = sources(tmp / f"n{n}", n, seed)
             out = tmp / f"n{n}" / "out"
-            command("plan", contract, out, a.workers)
-            wall, mib = command("write", contract, out, a.workers)
+            command("plan", contract, out, a.workers, a.file_mb)
+            wall, mib = command("write", contract, out, a.workers, a.file_mb)
             kept = pq.read_table(out / "meta" / "manifest.parquet", columns=["status"]).column(0)
             retained = kept.to_pylist().count("retained")
             assert retained == n, (retained, n)  # the clean sources are all kept

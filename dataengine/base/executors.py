@@ -20,7 +20,8 @@ import threading
 import uuid
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from contextlib import contextmanager
 from importlib import import_module
 from itertools import islice
@@ -109,7 +110,7 @@ def run_units(
     ) as pool:
         yield from _windowed(
             lambda u: pool.submit(fn, *u),
-            lambda f: f.result(),
+            _pool_result,
             _chain(head, units),
             IN_FLIGHT_PER_WORKER * workers,
         )
@@ -135,6 +136,9 @@ class SharedExecutor:
             return
         self.workers = workers or default_workers()
         self.window = IN_FLIGHT_PER_WORKER * self.workers
+        if self.workers <= 1:  # as run_units with one worker: units run in this process, one at a time
+            self._inline = threading.Lock()
+            return
         for module in preload:
             import_module(module)
         self._pool = ProcessPoolExecutor(
@@ -145,13 +149,15 @@ class SharedExecutor:
     def _submit(self, fn: Callable, unit: tuple):
         if self._pool is not None:
             return self._pool.submit(fn, *unit)
+        if self.executor == "local":
+            return _run_inline(self._inline, fn, unit)
         remote = self._remotes.get(fn)
         if remote is None:
             remote = self._remotes[fn] = self._ray.remote(max_retries=MAX_RETRIES)(fn)
         return remote.remote(*unit)
 
     def _result(self, handle):
-        return handle.result() if self._pool is not None else self._ray.get(handle)
+        return _pool_result(handle) if self.executor == "local" else self._ray.get(handle)
 
     def _take(self, held: int) -> bool:
         """A slot for one more unit of a call holding `held`; False when it must collect one first."""
@@ -226,6 +232,29 @@ def shared(executor: str, workers: int | None = None, preload: tuple[str, ...] =
     finally:
         _shared = None
         pool.close()
+
+
+def _run_inline(lock: threading.Lock, fn: Callable, unit: tuple) -> Future:
+    """fn(*unit) run now in the calling thread, one unit at a time whichever thread calls, as a done Future
+    (its error, if any, raised where the result is collected, as a pool's would be)."""
+    done: Future = Future()
+    with lock:
+        try:
+            done.set_result(fn(*unit))
+        except Exception as e:  # noqa: BLE001 - handed to the collector, as a pool future does
+            done.set_exception(e)
+    return done
+
+
+def _pool_result(future: Future):
+    """A pool unit's result; a worker that died (killed, out of memory) is one line, not a traceback."""
+    try:
+        return future.result()
+    except BrokenProcessPool:
+        raise EngineError(
+            "a worker process died abruptly (killed, or out of memory?); what was finished is kept: run the "
+            "same command again to resume"
+        ) from None
 
 
 def _die_with_parent() -> None:

@@ -67,7 +67,7 @@ def view_of_key(key: str) -> str:
     return key.rsplit(".", 1)[-1]
 
 
-@dataclass(frozen=True, order=True)
+@dataclass(frozen=True, order=True, slots=True)
 class FileLocation:
     """A packed file's place: file number n is chunk n // CHUNKS_SIZE, file n % CHUNKS_SIZE."""
 

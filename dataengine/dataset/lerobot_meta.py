@@ -31,9 +31,10 @@ def episode_outputs(plan: PackPlan, uid: str, shas: dict[str, str]) -> dict[str,
     return out
 
 
-def _episode_rows(placements, plan: PackPlan, tasks_of: dict[str, str], fps: float) -> list[dict]:
+def _episode_rows(placements, plan: PackPlan, tasks_of: dict[str, str], fps: float, start: int) -> list[dict]:
+    """meta/episodes rows of `placements`, the episodes from number `start` on (one meta/episodes file's)."""
     rows = []
-    for k, p in enumerate(placements):
+    for k, p in enumerate(placements, start):
         slots = plan.slots[p.uid]
         d = slots["data"].location
         e = {
@@ -79,10 +80,9 @@ def write_metadata(
     c = lc.contract
     lay = canonical_layout()
     videos = _video_features(out, plan, copied, preset)
-    ep_rows = _episode_rows(placements, plan, tasks_of, c.source.control_hz)
-    info = _info(c, lay, ep_rows, len(tasks), sizes, videos)
+    info = _info(c, lay, placements, len(tasks), sizes, videos)
     write_text(out / fmt.INFO, json.dumps(info, indent=4) + "\n")
-    _write_episodes(out, ep_rows)
+    _write_episodes(out, placements, plan, tasks_of, c.source.control_hz)
     buf = io.BytesIO()
     pq.write_table(tasks_table(tasks), buf)
     write_bytes(out / fmt.TASKS, buf.getvalue())
@@ -115,20 +115,20 @@ def _video_features(out: Path, plan: PackPlan, copied: set[str], preset: str) ->
     return videos
 
 
-def _info(c, lay, ep_rows: list[dict], n_tasks: int, sizes: tuple[float, float], videos: dict) -> dict:
+def _info(c, lay, placements: list, n_tasks: int, sizes: tuple[float, float], videos: dict) -> dict:
     """LeRobot v3's info.json."""
     fps = c.source.control_hz
     return {
         "codebase_version": fmt.CODEBASE_VERSION,
         "robot_type": c.source.robot.name,
-        "total_episodes": len(ep_rows),
-        "total_frames": sum(e["length"] for e in ep_rows),
+        "total_episodes": len(placements),
+        "total_frames": sum(p.length for p in placements),
         "total_tasks": n_tasks,
         "chunks_size": fmt.CHUNKS_SIZE,
         "data_files_size_in_mb": sizes[0],
         "video_files_size_in_mb": sizes[1],
         "fps": fps,
-        "splits": {"train": f"0:{len(ep_rows)}"},
+        "splits": {"train": f"0:{len(placements)}"},
         "data_path": fmt.DATA_PATH,
         "video_path": fmt.VIDEO_PATH if videos else None,
         "features": fmt.features(lay.dims, lay.slot_names(), videos, fps),
@@ -259,12 +259,15 @@ def write_card_verdict(out: Path, verdict: dict) -> None:
     write_text(out / fmt.CARD, dataset_card(out, verdict))
 
 
-def _write_episodes(out: Path, ep_rows: list[dict]) -> None:
-    """meta/episodes in files of EPISODES_PER_META_FILE rows; files left from a larger dataset removed."""
+def _write_episodes(
+    out: Path, placements: list, plan: PackPlan, tasks_of: dict[str, str], fps: float
+) -> None:
+    """meta/episodes in files of EPISODES_PER_META_FILE rows, each built when it is written (a million rows
+    as dicts would be about 1.5 GB); files left from a larger dataset removed."""
     written = set()
     per = fmt.EPISODES_PER_META_FILE
-    for start in range(0, max(len(ep_rows), 1), per):
-        part = ep_rows[start : start + per]
+    for start in range(0, max(len(placements), 1), per):
+        part = _episode_rows(placements[start : start + per], plan, tasks_of, fps, start)
         rel = fmt.FileLocation.of(start // per).episodes_path()
         buf = io.BytesIO()
         table = pa.Table.from_pylist(part) if part else pa.table({"episode_index": pa.array([], pa.int64())})

@@ -17,7 +17,7 @@ from dataengine.dataset.resume import DoneRecord, verified_pack, write_pack_reco
 from dataengine.dataset.video import StreamFormat, concat, probe
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Member:
     uid: str
     episode_index: int
@@ -26,7 +26,7 @@ class Member:
     frames: int
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class PackedFile:
     key: str  # "data" or a video key
     location: fmt.FileLocation
@@ -54,7 +54,7 @@ class Packed:
     reused: bool
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Slot:
     """An episode's place in one packed file: the file and the frames of the episodes before it there."""
 

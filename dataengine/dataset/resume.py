@@ -22,7 +22,7 @@ from dataengine.base.atomic import sha256_file, write_text
 from dataengine.dataset import format as fmt
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class StagedPart:
     key: str  # "data" or a video key
     rel: str  # path relative to the dataset root
@@ -37,7 +37,7 @@ class StagedPart:
     )
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class DoneRecord:
     uid: str
     placement: tuple  # (episode_index, from_index, task_index, retained, contract_sha256)

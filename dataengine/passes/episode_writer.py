@@ -25,7 +25,7 @@ from dataengine.episode.canonicalize import rebase
 from dataengine.episode.pipeline import process
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Placement:
     """Where a retained episode goes, decided from the manifest alone (so independent of workers and order),
     and what decides its content: another contract or another cut is another episode."""

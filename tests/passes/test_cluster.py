@@ -181,3 +181,30 @@ def test_a_node_that_cannot_see_the_output_is_refused_before_any_work(cluster, t
         assert "\n" not in msg and "cannot write the output directory" in msg and "Permission denied" in msg
     finally:
         ray.shutdown()
+
+
+def test_a_corpus_builds_its_profiles_at_once_on_the_cluster_as_locally(cluster, source, tmp_path):
+    """Two profiles at once on one shared Ray connection (executors.shared): the datasets and the corpus
+    manifest equal those of the same corpus built on the local pool."""
+    import pyarrow.parquet as pq
+
+    second = source / "second.yaml"
+    second.write_text((source / "contract.yaml").read_text().replace("name: synth_hdf5", "name: synth_b", 1))
+    outs = {}
+    for kind, executor in (
+        ("local", "{kind: local, workers: 2}"),
+        ("ray", f"{{kind: ray, ray_address: '{cluster.address}', workers: 2}}"),
+    ):
+        f = source / f"corpus_{kind}.yaml"
+        out = tmp_path / kind
+        f.write_text(
+            f"name: two\noutput: {out}\nprofiles:\n  - contract: contract.yaml\n  - contract: second.yaml\n"
+            f"mixture: {{cap: 0.6}}\nexecutor: {executor}\n"
+        )
+        r = _cli("corpus", "build", str(f))
+        assert r.returncode == 0, r.stdout + r.stderr
+        outs[kind] = out
+    for name in ("synth_hdf5", "synth_b"):
+        assert tree_digest(outs["ray"] / name) == tree_digest(outs["local"] / name)
+    a, b = (pq.read_table(d / "manifest.parquet").drop(["dataset"]) for d in outs.values())
+    assert a.equals(b)

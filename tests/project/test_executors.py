@@ -109,3 +109,47 @@ def test_shared_is_not_reentrant_and_names_a_bad_executor():
             with executors.shared("local", 2):
                 pass
     assert executors._shared is None
+
+
+def test_one_worker_runs_every_callers_units_in_this_process_one_at_a_time():
+    """As run_units with `--workers 1`: no pool, so a unit sees the driver's state (the crash tests count
+    the driver's file publishes) and units of concurrent callers never overlap."""
+    running, overlap = [0], [0]
+    guard = threading.Lock()
+
+    def tracked(x):
+        with guard:
+            running[0] += 1
+            overlap[0] = max(overlap[0], running[0])
+        time.sleep(0.005)
+        with guard:
+            running[0] -= 1
+        return slow_square(x, 0)
+
+    with executors.shared("local", 1):
+        got = _threads(
+            {
+                n: (lambda: list(executors.run_units(tracked, ((i,) for i in range(6)), "local", 1)))
+                for n in "ab"
+            }
+        )
+    for name in "ab":
+        assert got[name] == [(i * i, os.getpid()) for i in range(6)]
+    assert overlap[0] == 1
+
+
+def dies(x: int) -> int:
+    if x == 2:
+        os.kill(os.getpid(), 9)
+    return x
+
+
+def test_a_worker_killed_mid_unit_is_one_line_naming_the_resume():
+    for shared in (True, False):
+        with pytest.raises(EngineError, match="worker process died abruptly") as e:
+            if shared:
+                with executors.shared("local", 2):
+                    list(executors.run_units(dies, ((i,) for i in range(6)), "local", 2))
+            else:
+                list(executors.run_units(dies, ((i,) for i in range(6)), "local", 2))
+        assert "\n" not in str(e.value) and "run the same command again" in str(e.value)
