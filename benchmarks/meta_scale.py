@@ -107,6 +107,20 @@ def step(cmd: list[str]) -> tuple[float, float]:
     return wall, driver
 
 
+def incremental(contract: Path, out: Path, w: list[str]) -> tuple[float, float, str]:
+    """The contract's description edited (its sha256 changes, no value does), then plan and write again:
+    (plan s, write s, what the write says it staged from source and from the previous output)."""
+    text = contract.read_text()
+    contract.write_text(text.replace("description: ", "description: (edited) ", 1))
+    plan_s, _ = step([PY, "-m", "dataengine.cli", "plan", str(contract), "-o", str(out), *w])
+    t = time.perf_counter()
+    r = subprocess.run([PY, "-m", "dataengine.cli", "write", str(out), *w], capture_output=True, text=True)
+    if r.returncode != 0:
+        raise SystemExit(f"the incremental write failed: {r.stderr[-600:]}")
+    said = r.stdout.strip().splitlines()[-1].split(";")[0]
+    return plan_s, time.perf_counter() - t, said
+
+
 FIRST_BATCH = """
 import sys, time
 t = time.perf_counter()
@@ -161,6 +175,7 @@ def main() -> None:
                 if r.returncode != 0:
                     raise SystemExit(f"--level meta failed on {out}: {r.stdout[-800:]}{r.stderr[-400:]}")
             batch, batch_cmd = first_batch(out)
+            again = incremental(contract, out, w)
             rows.append((n, write_s, write_mib, statistics.median(meta)))
             print(
                 f"{n:>7} episodes (sources made in {made:.0f} s): plan {plan_s:.0f} s ({n / plan_s:.0f} episodes/s, "
@@ -168,6 +183,12 @@ def main() -> None:
                 f"peak {write_mib:.0f} MiB); peak disk {disk.peak / 2**20:.0f} MiB = {disk.peak / final:.2f}x the "
                 f"final {final / 2**20:.0f} MiB; --level meta {statistics.median(meta):.2f} s (range "
                 f"{min(meta):.2f}-{max(meta):.2f}); loader first batch {batch:.2f} s ({batch_cmd:.2f} s as a command)",
+                flush=True,
+            )
+            replan_s, rewrite_s, line = again
+            print(
+                f"{'':>7} after a one-field contract edit: plan {replan_s:.0f} s, write {rewrite_s:.0f} s "
+                f"({rewrite_s / write_s:.2f}x the first write): {line}",
                 flush=True,
             )
         if len(rows) >= 2:

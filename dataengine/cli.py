@@ -789,10 +789,14 @@ def write_cmd(
     r = _run_write(out_dir, executor, workers, data_mb, video_mb, video_preset)
     _print_unreadable(r)
     out.print(
-        f"wrote {r.written} episode(s), {r.skipped} already done; {r.episodes} episodes, "
+        f"wrote {r.written} episode(s){_reused(r)}, {r.skipped} already done; {r.episodes} episodes, "
         f"{r.frames} frames in {r.files} data and video file(s) in {out_dir}"
     )
     _refuse_emptied(out_dir, r, allow_empty)
+
+
+def _reused(r) -> str:
+    return f" from their source, {r.reused} from the previous output (unchanged)" if r.reused else ""
 
 
 def _refuse_emptied(out_dir: Path, r, allow_empty: bool) -> None:
@@ -867,7 +871,7 @@ def convert(
     r = _run_write(out_dir, executor, workers, data_mb, video_mb, video_preset)
     _print_unreadable(r)
     out.print(
-        f"wrote {r.written} episode(s), {r.skipped} already done; {r.frames} frames in {r.files} data and "
+        f"wrote {r.written} episode(s){_reused(r)}, {r.skipped} already done; {r.frames} frames in {r.files} data and "
         f"video file(s) in {out_dir}"
     )
     _refuse_emptied(out_dir, r, allow_empty)

@@ -4,6 +4,7 @@ registered at the `video` level judge that pass, in order; seeks come after."""
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -14,6 +15,24 @@ import numpy as np
 from . import codec, pattern
 from .registry import OURS, check, checks, run
 from .report import Failure
+
+_INHERITED: list = []
+
+
+def _drop_shared_reformatter() -> None:
+    """PyAV converts every frame of a thread through one shared VideoReformatter; a process forked after its
+    parent converted inherits it with libswscale threads that did not survive the fork, and hangs at its
+    first conversion, or when it frees it. A forked child sets it aside, never freed, and makes its own (the
+    engine's dataengine.base.forksafe does the same)."""
+    import sys
+
+    local = getattr(sys.modules.get("av.video.frame"), "_thread_local", None)
+    if local is not None and getattr(local, "reformatter", None) is not None:
+        _INHERITED.append(local.reformatter)
+        local.reformatter = None
+
+
+os.register_at_fork(after_in_child=_drop_shared_reformatter)
 
 SEEKS = 3  # random frames per episode and view
 PTS_TOL_S = 1e-4

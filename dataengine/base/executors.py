@@ -28,6 +28,7 @@ from itertools import islice
 from multiprocessing import get_context
 from pathlib import Path
 
+from dataengine.base import forksafe  # noqa: F401 - registers its fork hook
 from dataengine.base.errors import EngineError
 from dataengine.base.extras import require
 

@@ -35,7 +35,8 @@ def _cache_file() -> Path:
     return Path(root) / "encoder-facts.json"
 
 
-def _build() -> str:
+def encoder_build() -> str:
+    """The PyAV and libavcodec versions: what, with the preset, decides the bytes of an encode."""
     import av
 
     libs = getattr(av, "library_versions", {}) or {}
@@ -64,7 +65,7 @@ def svt_facts(preset: str) -> dict:
     video.preset_requested where SVT-AV1 runs another preset than the one asked for."""
     import av
 
-    key = f"{_build()} preset {preset}"
+    key = f"{encoder_build()} preset {preset}"
     path = _cache_file()
     try:
         cache = json.loads(path.read_text())

@@ -37,6 +37,7 @@ ROBOT_URDF = "meta/robot.urdf"
 PLAN = "meta/plan.json"
 PLAN_SUMMARY = "meta/plan_summary.json"
 FINAL = "meta/final.json"
+REUSE = "meta/reuse.parquet"  # each episode's content keys and place, for incremental rebuilds
 STAGING = "staging"
 LOCK = ".dataengine.lock"
 

@@ -40,6 +40,7 @@ SCHEMA = pa.schema(
         ("contract_sha256", pa.string()),
         ("source_sha256", pa.string()),  # the source file's sha256 (a directory source: over its files)
         ("content_sha256", pa.string()),  # sha256 of the retained state and action: exact duplicates
+        ("stage_keys", pa.string()),  # JSON {part: key} of what decides its staged files (passes.reuse)
         ("engine_version", pa.string()),
         # JSON [{feature, slot, name, code}]: slots masked for this episode only (one suspect channel)
         ("masked_slots", pa.string()),

@@ -35,6 +35,7 @@ class StagedPart:
     preset: str | None = (
         None  # our encode's SVT-AV1 preset (None: a copy, or staged before presets were options)
     )
+    content: str | None = None  # the key of what decided these bytes (passes.reuse), None: not reusable
 
 
 @dataclass(frozen=True, slots=True)
@@ -155,7 +156,16 @@ def write_final(
 
 def meta_hashes(out: Path) -> dict[str, str]:
     """sha256 of the metadata a finished dataset keeps (the manifest aside: planning again rewrites it)."""
-    rels = [fmt.INFO, fmt.STATS, fmt.TASKS, fmt.CANONICAL, fmt.CONTRACT, fmt.CONTRACT_SHA, fmt.NORMALIZATION]
+    rels = [
+        fmt.INFO,
+        fmt.STATS,
+        fmt.TASKS,
+        fmt.CANONICAL,
+        fmt.CONTRACT,
+        fmt.CONTRACT_SHA,
+        fmt.NORMALIZATION,
+        fmt.REUSE,
+    ]
     rels += sorted(p.relative_to(out).as_posix() for p in (out / "meta" / "episodes").rglob("*.parquet"))
     if (out / fmt.ROBOT_URDF).is_file():
         rels.append(fmt.ROBOT_URDF)

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dataengine.base import forksafe  # noqa: F401 - registers its fork hook
 from dataengine.base.atomic import OutputError, commit, tmp_name
 from dataengine.core.video import COPY_CODECS, video_rate  # noqa: F401 - COPY_CODECS: part of this module's API
 from dataengine.dataset.format import VIDEO

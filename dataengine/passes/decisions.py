@@ -112,6 +112,7 @@ def row_from_outcome(o: EpisodeOutcome, profile: str, embodiment: str, contract_
         "contract_sha256": contract_sha,
         "source_sha256": None,  # set by the plan, which hashes each source once
         "content_sha256": content_sha256(o.canonical, ra, rb) if d.status == "retained" else None,
+        "stage_keys": None,  # set by the plan (passes.reuse.stage_keys), which has the contract
         "engine_version": __version__,
         "masked_slots": masked_slots(d) if d.status == "retained" else None,
         "segment_of": None,

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import errno
 import io
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +20,10 @@ from dataengine.contract.thresholds import how_to_tune
 from dataengine.core.layout import canonical_layout
 from dataengine.dataset import format as fmt
 from dataengine.dataset.resume import DoneRecord, StagedPart, staged_dir, write_done
-from dataengine.dataset.video import decode_frames, encode_video, probe, stream_copy
+from dataengine.dataset.video import concat, decode_frames, encode_video, probe, stream_copy
 from dataengine.episode.canonicalize import rebase
 from dataengine.episode.pipeline import process
+from dataengine.passes.reuse import data_key, view_keys
 
 
 @dataclass(frozen=True, slots=True)
@@ -289,12 +290,16 @@ def _stage(unit: EpisodeUnit) -> DoneRecord:
     folder = staged_dir(p.uid)
     parts = []
     data_rel = f"{folder}/data.parquet"
-    write_parquet([rows_table(o.canonical, o.synced, p, c.source.control_hz)], out / data_rel)
-    parts.append(StagedPart("data", data_rel, sha256_file(out / data_rel), (out / data_rel).stat().st_size))
+    table = rows_table(o.canonical, o.synced, p, c.source.control_hz)
+    write_parquet([table], out / data_rel)
+    key = data_key(table)
+    size = (out / data_rel).stat().st_size
+    parts.append(StagedPart("data", data_rel, sha256_file(out / data_rel), size, content=key))
+    views = view_keys(lc, o, p.retained, key)
     for cam in c.cameras:
         part = _stage_camera(unit, c, o, cam, folder)
         if part is not None:
-            parts.append(part)
+            parts.append(replace(part, content=views.get(part.key)))
     record = DoneRecord.of(p, parts)
     write_done(out, record)  # last: its presence means every file above is complete
     return record
@@ -396,6 +401,8 @@ def _stage_camera(unit: EpisodeUnit, c, o, cam, folder: str) -> StagedPart | Non
             raise SourceReadError(
                 f"camera {cam.view} ({cam.stream}): {problem[1]} ({how_to_tune(problem[0])})", problem[0]
             )
+    # remuxed once, as a part cut from a packed file is (passes.reuse): the same packets, the same bytes
+    concat([(out / rel, b - a)], fps, out / rel)
     size = (out / rel).stat().st_size
     return StagedPart(
         key, rel, sha256_file(out / rel), size, copied, copyable, None if copied else unit.preset

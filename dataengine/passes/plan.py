@@ -30,6 +30,7 @@ from dataengine.passes.provenance import (
     source_sha256,
     write_cache,
 )
+from dataengine.passes.reuse import stage_keys
 
 _CHECKED: dict[tuple[str, str], LoadedContract] = {}  # loaded in full by this process (or its fork parent)
 
@@ -68,7 +69,11 @@ def plan_unit(unit: PlanUnit) -> list[dict]:
         raise
     except Exception as e:  # one pathological episode must not stop a corpus-sized run: record it
         o = failed_outcome(ref, f"{type(e).__name__}: {e}")
-    return rows_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
+    rows = rows_from_outcome(o, c.name, c.source.robot.embodiment, lc.sha256, c.source.control_hz)
+    for r in rows:
+        if r["status"] == "retained":
+            r["stage_keys"] = stage_keys(lc, o, (r["retained_start"], r["retained_stop"]))
+    return rows
 
 
 class StreamRates:

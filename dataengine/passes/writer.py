@@ -54,6 +54,7 @@ from dataengine.episode.sources import list_episodes
 from dataengine.passes.decisions import summary
 from dataengine.passes.episode_writer import EpisodeUnit, Placement, Unreadable, stage_episode
 from dataengine.passes.plan import pinned_contract
+from dataengine.passes.reuse import Previous, RestageUnit, file_sha, restage_episode, wanted, write_listing
 
 # the manifest columns pass 2 decides by: a full row is about 7 KB (mostly sync diagnostics), so pass 2 never
 # holds one; the manifest's other columns are streamed through when it is rewritten
@@ -66,13 +67,15 @@ PASS2_COLUMNS = (
     "retained_start",
     "retained_stop",
     "source_sha256",
+    "stage_keys",  # absent from a manifest planned before incremental rebuilds: then nothing is reused
 )
 MAX_PRESET = 13  # SVT-AV1's fastest (which 4.x runs as 11, 3.0 as 10: info.json records the effective one)
 
 
 @dataclass(frozen=True)
 class WriteResult:
-    written: int  # episodes staged by this run (from their source)
+    written: int  # episodes staged by this run from their source
+    reused: int  # episodes staged by this run from the previous output (passes.reuse)
     skipped: int  # episodes whose files were already complete
     episodes: int
     frames: int
@@ -134,13 +137,20 @@ def write(
         raise EngineError(f"file sizes must be >= 0 MB (got data {data_mb}, video {video_mb})")
     try:
         plan_info = json.loads((out / fmt.PLAN).read_text())
-        rows = read_manifest(out / fmt.MANIFEST, PASS2_COLUMNS)
-    except (OSError, ValueError):
+        rows = read_manifest(out / fmt.MANIFEST, _present(out / fmt.MANIFEST, PASS2_COLUMNS))
+    except (OSError, ValueError, EngineError):
         raise OutputError(f"{out}: no plan here (run `dataengine plan` first)") from None
     with DirectoryLock(out):
         clean_temporaries(out)
         check_shared_output(out, executor, workers)
         return _write(out, plan_info, rows, executor, workers, on_episode, (data_mb, video_mb), preset)
+
+
+def _present(path: Path, columns: tuple[str, ...]) -> tuple[str, ...]:
+    import pyarrow.parquet as pq
+
+    names = set(pq.read_schema(path).names)
+    return tuple(c for c in columns if c in names)
 
 
 class _Stager:
@@ -157,6 +167,9 @@ class _Stager:
         self.fresh: set[str] = set()  # uids staged by this run
         self.refs = None  # listed only when an episode has to be staged
         self.pinned = {r["episode_uid"]: r.get("source_sha256") for r in rows}
+        self.keys = {r["episode_uid"]: r.get("stage_keys") for r in rows if r.get("stage_keys")}
+        self.previous: Previous | None = None  # the output this run replaces (set by _write)
+        self.reused: set[str] = set()  # uids this run staged from the previous output
         self.changed: dict[str, str | None] = {}  # source -> why it is not pass 1's file (None: unchanged)
         self.hash_cache: dict | None = None  # the plan's source hashes (path -> size, mtime, sha256)
 
@@ -173,8 +186,41 @@ class _Stager:
                     Unreadable(p, f"{p.source}: episode {p.episode_key}: {why}", "t0_source_changed")
                 )
                 continue
-            todo.append((self._ref(p), p))
-        return failed + self._run(todo, encode)
+            todo.append(p)
+        todo, cut = self._from_previous(todo, encode)
+        failed += self._run([(self._ref(p), p) for p in todo], encode, cut)
+        return failed
+
+    def _from_previous(self, todo: list[Placement], encode) -> tuple[list[Placement], list]:
+        """(the placements to stage from their source, the RestageUnits of those the previous output has
+        with every key the plan asks for, in the form `encode` asks for, in files that verify)."""
+        if self.previous is None or not todo:
+            return todo, []
+        fps = self.lc.contract.source.control_hz
+        hits = {}
+        for p in todo:
+            old = self.previous.match(wanted(self.keys.get(p.uid), self.pinned.get(p.uid)), p.length)
+            if old is not None and all(self._form_ok(p, v, encode) for v in old.views):
+                hits[p.uid] = old
+        need = self.previous.unverified(r for old in hits.values() for r in self.previous.files_of(old))
+        paths = [(str(self.out / r),) for r in need]
+        for rel, sha in zip(need, run_units(file_sha, paths, self.executor, self.workers), strict=True):
+            self.previous.record(rel, sha)
+        cut = [
+            RestageUnit(str(self.out), p, hits[p.uid], json.loads(self.keys[p.uid]), fps)
+            for p in todo
+            if p.uid in hits and self.previous.intact(hits[p.uid])
+        ]
+        taken = {u.placement.uid for u in cut}
+        return [p for p in todo if p.uid not in taken], cut
+
+    def _form_ok(self, p: Placement, view: tuple, encode) -> bool:
+        """An old view is what staging would give now: a copy exactly where staging would copy (`staged_as`),
+        an encode at this run's preset."""
+        key, _, _, _, copied, copyable, preset = view
+        if encode is not None and copied != (copyable is not None and key not in encode.get(p.uid, set())):
+            return False
+        return bool(copied) or (preset or fmt.VIDEO["preset"]) == self.preset
 
     def _reuse(self, p: Placement, encode: dict[str, set[str]] | None) -> bool:
         """Whether the episode is already staged, verified, and with the videos `encode` asks for."""
@@ -216,9 +262,10 @@ class _Stager:
             raise OutputError(f"{p.source}: episode {p.episode_key} is no longer in the sources")
         return ref
 
-    def _run(self, todo: list, encode: dict[str, set[str]] | None) -> list[Unreadable]:
-        """Stage the episodes on the executor; the ones that fail to read."""
-        threads = threads_per_unit(self.executor, self.workers, len(todo))
+    def _run(self, todo: list, encode: dict[str, set[str]] | None, cut: list = ()) -> list[Unreadable]:
+        """Stage the episodes on the executor, those of `cut` from the previous output (any the old files
+        turn out not to hold, from their source after all); the ones that fail to read."""
+        threads = threads_per_unit(self.executor, self.workers, len(todo) + len(cut))
         contract_path = self.plan_info["contract_path"]
         units = [
             (
@@ -234,9 +281,14 @@ class _Stager:
             )
             for ref, p in todo
         ]
-        failed = []
+        failed, missed = [], []
         preload = worker_imports(self.lc, with_images=True)
-        for result in run_units(stage_episode, units, self.executor, self.workers, preload):
+        work = [(restage_episode, u) for u in cut] + [(stage_episode, u) for (u,) in units]
+        results = run_units(_call, work, self.executor, self.workers, preload)
+        for (fn, unit), result in zip(work, results, strict=True):
+            if result is None:  # the old files do not hold what the listing says
+                missed.append(unit.placement)
+                continue
             if isinstance(result, Unreadable):
                 failed.append(result)
                 continue
@@ -245,7 +297,18 @@ class _Stager:
             if self.on_episode and uid not in self.fresh:  # a renumbered rewrite is not progress
                 self.on_episode(result.placement)
             self.fresh.add(uid)
+            if fn is restage_episode:
+                self.reused.add(uid)
+            else:
+                self.reused.discard(uid)
+        if missed:
+            failed += self._run([(self._ref(p), p) for p in missed], encode)
         return failed
+
+
+def _call(fn, unit):
+    """Runs in a worker: one unit of either kind (staging from the source, or from the previous output)."""
+    return fn(unit)
 
 
 def _write(out, plan_info, rows, executor, workers, on_episode, sizes, preset) -> WriteResult:
@@ -260,6 +323,7 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes, preset) -
     plan = _repair(out, bad, placements, stage.staged, stage) if finished else None
     if plan is None:
         finished = False
+        stage.previous = Previous.keep(out, final)  # before its final record goes: what it can lend
         (out / fmt.FINAL).unlink(missing_ok=True)
         placements, tasks, tasks_of = _stage_all(
             out, rows, contract_sha, (placements, tasks, tasks_of), stage, unreadable
@@ -276,11 +340,14 @@ def _write(out, plan_info, rows, executor, workers, on_episode, sizes, preset) -
         write_metadata(
             out, lc, placements, plan, shas, tasks, tasks_of, sizes, executor, workers, copied, preset
         )
+    if not finished:  # every episode is staged now: the listing a later re-plan reuses them by
+        write_listing(out, placements, stage.staged, plan.slots, stage.pinned)
     write_final(out, fingerprint(placements, *sizes, preset), shas, meta_hashes(out), sizes, copied, preset)
     remove_staging(out)
     remove_orphans(out, set(shas))
     return WriteResult(
-        written=len(stage.fresh),
+        written=len(stage.fresh - stage.reused),
+        reused=len(stage.reused),
         skipped=len(placements) - len(stage.fresh),
         episodes=len(placements),
         frames=sum(p.length for p in placements),

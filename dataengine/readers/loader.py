@@ -42,6 +42,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dataengine.base import forksafe  # noqa: F401 - registers its fork hook
 from dataengine.base.errors import EngineError
 from dataengine.core.layout import canonical_layout
 from dataengine.dataset.normalization import Normalizer, project_rotations  # noqa: F401  (the loader's public API)

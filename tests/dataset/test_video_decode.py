@@ -199,3 +199,40 @@ def test_a_frame_serving_several_steps_is_converted_once_and_encodes_the_same_by
     with av.open(str(tmp_path / "ours.mp4")) as c:
         pts = [f.pts for f in c.decode(video=0)]
     assert len(pts) == len(frames) and pts == sorted(set(pts))  # one picture per step, in order
+
+
+def encode_and_decode(path: str) -> int:
+    """Runs in a pool worker: every pixel conversion the engine makes (encode: RGB to YUV; decode: back)."""
+    from pathlib import Path
+
+    frames = [np.full((48, 64, 3), 40 * k, dtype=np.uint8) for k in range(4)]
+    video.encode_video(Path(path), frames, "rgb24", 25.0, 1)
+    return len(video.decode_frames(_file_stream(Path(path)), np.arange(4))[0])
+
+
+def _file_stream(path) -> ImageStream:
+    frames = [ImageRef(encoding="video", file=str(path), index=k, timestamp_s=k / 25.0) for k in range(4)]
+    return ImageStream("cam", None, np.arange(4, dtype=np.int64), frames)
+
+
+def test_pixel_conversions_in_the_driver_leave_a_forked_pool_working(tmp_path):
+    """PyAV converts every frame of a thread through one shared reformatter; a pool forked after the driver
+    converted (`--workers 1` before, a notebook, the loader before its workers fork) inherited it with
+    libswscale threads that did not survive the fork, and every worker hung at its first conversion
+    (dataengine.base.forksafe). The driver here converts as the engine does and as a user's own code
+    does, then a forked pool encodes and decodes. In a subprocess with a generous guard: a regression fails
+    instead of hanging the run."""
+    import subprocess
+    import sys
+
+    code = (
+        "import av, numpy as np\n"
+        "from dataengine.base.executors import run_units\n"
+        "from tests.dataset.test_video_decode import encode_and_decode as f\n"
+        f"f({str(tmp_path / 'driver.mp4')!r})\n"
+        "av.VideoFrame.from_ndarray(np.zeros((48, 64, 3), np.uint8), format='rgb24').to_ndarray(format='gray')\n"
+        f"print(list(run_units(f, [({str(tmp_path)!r} + f'/w{{k}}.mp4',) for k in range(4)], workers=2)))\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-800:]
+    assert r.stdout.strip() == str([4] * 4)

@@ -1,0 +1,300 @@
+"""Incremental rebuilds: after a re-plan (a contract edit, a subset, a new source file), pass 2 takes each
+episode whose staged files would be the same from the previous finished output instead of staging it again
+from its source, and only changed or new episodes are read, decoded and encoded.
+
+What decides an episode's staged files is keyed by content, never by mtimes or names:
+- **data**: the sha256 of its retained rows' values (state, action, masks, timestamps, source times), every
+  column but the three numbering ones, which are rewritten;
+- **a view**: the sha256 of the camera's contract entry, the camera checks left on, the source frames the
+  retained steps show, the data key (the frozen-camera check reads the motion), the encoder build, then the
+  source's sha256 (its bytes); the preset and copy-or-encode are compared as they are.
+
+Pass 1 records the keys in the manifest (`stage_keys`). Pass 2 records the keys of what it staged in each
+part's done record, and a finished dataset lists every episode's keys and place in `meta/reuse.parquet`.
+A later pass 2 for another plan keeps that listing and the old final record in `staging/previous/` (so a
+kill -9 does not lose them), and for an episode whose manifest keys equal an old episode's, cuts the old
+rows (one row group) and packets (a stream copy) out of the old packed files, which verify against the old
+final record first. Staged videos are remuxed once (`video.concat`), so a part cut from a packed file and
+one encoded afresh are the same bytes, and so is everything packed from them: the output is byte-identical
+to a build from scratch (tested). STAGE_VERSION is raised whenever staging writes other bytes for the same
+inputs, so nothing written by an older engine is taken for a newer one's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from dataengine.base.atomic import sha256_file, write_bytes
+from dataengine.dataset import format as fmt
+from dataengine.dataset.resume import DoneRecord, StagedPart, staged_dir, write_done
+
+STAGE_VERSION = "1"
+INDEX_COLUMNS = ("episode_index", "index", "task_index")  # rewritten for the episode's new place
+CAMERA_CHECKS = ("t0_camera_black", "t0_camera_frozen", "t0_camera_stereo_pair")
+PREVIOUS = f"{fmt.STAGING}/previous"  # the old final record and reuse listing, while pass 2 runs
+
+
+# --- keys ---------------------------------------------------------------------------------------------------
+
+
+def data_key(table) -> str:
+    """sha256 of a staged data table's values, its numbering columns aside: equal for the rows staged from
+    the source and for the same rows read back from a packed file."""
+    h = hashlib.sha256(STAGE_VERSION.encode())
+    for name in table.column_names:
+        if name in INDEX_COLUMNS:
+            continue
+        col = table.column(name).combine_chunks()
+        values = col.flatten() if hasattr(col, "flatten") else col
+        h.update(name.encode())
+        h.update(np.ascontiguousarray(values.to_numpy(zero_copy_only=False)).tobytes())
+    return h.hexdigest()
+
+
+def view_keys(lc, o, retained: tuple[int, int], data: str) -> dict[str, str]:
+    """video key -> the view's key before the source's sha256 is mixed in (`with_source`)."""
+    c = lc.contract
+    if not c.cameras:
+        return {}
+    from dataengine.dataset.encoder_facts import encoder_build
+
+    a, b = retained
+    checks = sorted(set(CAMERA_CHECKS) - set(c.tiers.disable))
+    head = json.dumps([STAGE_VERSION, encoder_build(), c.source.control_hz, checks, data]).encode()
+    out = {}
+    for cam in c.cameras:
+        m = o.synced.cameras.get(cam.view)
+        if m is None:
+            continue
+        h = hashlib.sha256(head)
+        h.update(json.dumps(cam.model_dump(mode="json"), sort_keys=True).encode())
+        h.update(np.ascontiguousarray(m.index[a:b], np.int64).tobytes())
+        out[fmt.view_key(cam.view)] = h.hexdigest()
+    return out
+
+
+def with_source(view: str, source_sha256: str | None) -> str | None:
+    if view is None or source_sha256 is None:
+        return None
+    return hashlib.sha256(f"{view}|{source_sha256}".encode()).hexdigest()
+
+
+def stage_keys(lc, o, retained: tuple[int, int]) -> str | None:
+    """Pass 1: the manifest's `stage_keys` of one retained episode (JSON {part key: key})."""
+    from dataengine.passes.episode_writer import Placement, rows_table
+
+    if o.canonical is None:
+        return None
+    zero = Placement("", "", "", 0, 0, 0, tuple(retained), "")
+    data = data_key(rows_table(o.canonical, o.synced, zero, lc.contract.source.control_hz))
+    return json.dumps({"data": data, **view_keys(lc, o, retained, data)}, sort_keys=True)
+
+
+def wanted(stage_keys_json: str | None, source_sha256: str | None) -> dict[str, str] | None:
+    """The manifest row's keys as reuse.parquet holds them (the views with the source's sha256 mixed in)."""
+    if not stage_keys_json:
+        return None
+    keys = json.loads(stage_keys_json)
+    out = {k: (v if k == "data" else with_source(v, source_sha256)) for k, v in keys.items()}
+    return None if None in out.values() else out
+
+
+# --- the listing a finished dataset keeps ---------------------------------------------------------------------
+
+
+def write_listing(out: Path, placements, records: dict, slots: dict, source_sha: dict) -> None:
+    """meta/reuse.parquet: per episode, its keys and where its rows and each view's packets are."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    cols: dict[str, list] = {k: [] for k in ("episode_index", "length", "data_key", "data_file", "data_row")}
+    cols["views"] = []
+    for p in placements:
+        rec, where = records[p.uid], slots[p.uid]
+        data = rec.part("data")
+        views = []
+        for part in rec.parts:
+            if part.key == "data":
+                continue
+            s = where[part.key]
+            views.append(
+                [
+                    part.key,
+                    with_source(part.content, source_sha.get(p.uid)),
+                    s.location.video_path(part.key),
+                    s.frames_before,
+                    part.copied,
+                    part.copyable,
+                    part.preset,
+                ]
+            )
+        cols["episode_index"].append(p.episode_index)
+        cols["length"].append(p.length)
+        cols["data_key"].append(data.content)
+        cols["data_file"].append(where["data"].location.data_path())
+        cols["data_row"].append(where["data"].frames_before)
+        cols["views"].append(json.dumps(views))
+    import io
+
+    buf = io.BytesIO()
+    pq.write_table(pa.table(cols), buf, row_group_size=50_000)
+    write_bytes(out / fmt.REUSE, buf.getvalue())
+
+
+@dataclass(frozen=True)
+class OldEpisode:
+    data_file: str
+    data_row: int
+    data_key: str
+    length: int
+    views: tuple  # (key, view key, file, frames_before, copied, copyable, preset) per view
+
+
+class Previous:
+    """The previous finished output of this directory, as far as its listing and files still verify."""
+
+    def __init__(self, out: Path, final: dict, listing):
+        self.out, self.files = out, final.get("files") or {}
+        self._rows = listing
+        keys = listing.column("data_key").to_pylist()
+        self._by_data = {k: i for i, k in enumerate(keys) if k is not None}
+        self._verified: dict[str, bool] = {}
+
+    @classmethod
+    def keep(cls, out: Path, final: dict | None) -> Previous | None:
+        """Before pass 2 replaces a finished dataset: its final record and listing moved aside into staging
+        (once: a resumed run finds them there), then read. None when there is nothing to reuse."""
+        prev = out / PREVIOUS
+        if final is not None and not (prev / "final.json").is_file():
+            listing = out / fmt.REUSE
+            if not listing.is_file() or sha256_file(listing) != (final.get("meta") or {}).get(fmt.REUSE):
+                return None
+            tmp = out / fmt.STAGING / ".previous.tmp"
+            shutil.rmtree(tmp, ignore_errors=True)
+            tmp.mkdir(parents=True)
+            shutil.copyfile(listing, tmp / "reuse.parquet")
+            shutil.copyfile(out / fmt.FINAL, tmp / "final.json")  # last: its presence means both are whole
+            tmp.rename(prev)
+        import pyarrow.parquet as pq
+
+        try:
+            final = json.loads((prev / "final.json").read_text())
+            return cls(out, final, pq.read_table(prev / "reuse.parquet"))
+        except (OSError, ValueError):  # none kept, or not whole: nothing to reuse, everything is staged
+            return None
+
+    def match(self, want: dict[str, str] | None, length: int) -> OldEpisode | None:
+        """The old episode whose every part has the keys the new plan asks for."""
+        if not want:
+            return None
+        i = self._by_data.get(want["data"])
+        if i is None:
+            return None
+        row = self._rows.slice(i, 1).to_pylist()[0]
+        views = tuple(tuple(v) for v in json.loads(row["views"]))
+        if row["length"] != length or {v[0]: v[1] for v in views} != {
+            k: v for k, v in want.items() if k != "data"
+        }:
+            return None
+        return OldEpisode(row["data_file"], row["data_row"], row["data_key"], row["length"], views)
+
+    def files_of(self, old: OldEpisode) -> list[str]:
+        return [old.data_file, *(v[2] for v in old.views)]
+
+    def unverified(self, rels) -> list[str]:
+        return sorted({r for r in rels if r not in self._verified})
+
+    def record(self, rel: str, sha: str | None) -> None:
+        self._verified[rel] = sha is not None and sha == self.files.get(rel)
+
+    def intact(self, old: OldEpisode) -> bool:
+        return all(self._verified.get(r) for r in self.files_of(old))
+
+
+def file_sha(path: str) -> str | None:
+    """Runs in a worker: an old packed file's sha256, None when it is gone."""
+    try:
+        return sha256_file(Path(path))
+    except OSError:
+        return None
+
+
+def drop_previous(out: Path) -> None:
+    shutil.rmtree(out / PREVIOUS, ignore_errors=True)
+
+
+# --- cutting an episode out of the old files ------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RestageUnit:
+    out: str
+    placement: object  # episode_writer.Placement
+    old: OldEpisode
+    keys: dict  # the manifest's stage keys (the views' before the source's sha256 is mixed in)
+    fps: float
+
+
+def restage_episode(unit: RestageUnit):
+    """Runs in a worker: stage the episode from the old packed files. None when they do not hold what the
+    listing says (then it is staged from its source)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from dataengine.dataset.video import clip, concat
+    from dataengine.passes.episode_writer import Staged, write_parquet
+
+    out, p, old = Path(unit.out), unit.placement, unit.old
+    table = _row_group_at(pq.ParquetFile(out / old.data_file), old.data_row, old.length)
+    if table is None or data_key(table) != old.data_key:
+        return None
+    n = table.num_rows
+    numbering = {
+        "episode_index": np.full(n, p.episode_index, dtype=np.int64),
+        "index": p.from_index + np.arange(n, dtype=np.int64),
+        "task_index": np.full(n, p.task_index, dtype=np.int64),
+    }
+    columns = {}
+    for name in table.column_names:
+        col = pa.array(numbering[name]) if name in numbering else table.column(name).combine_chunks()
+        if pa.types.is_fixed_size_list(col.type):  # read back, its child is parquet's "element": as staged
+            col = pa.FixedSizeListArray.from_arrays(col.flatten(), col.type.list_size)
+        columns[name] = col
+    table = pa.table(columns)
+    folder = staged_dir(p.uid)
+    rel = f"{folder}/data.parquet"
+    write_parquet([table], out / rel)
+    parts = [
+        StagedPart("data", rel, sha256_file(out / rel), (out / rel).stat().st_size, content=old.data_key)
+    ]
+    keys = unit.keys
+    for key, _, file, before, copied, copyable, preset in old.views:
+        vrel = f"{folder}/{key}.mp4"
+        cut = out / f"{folder}/.{key}.cut.mp4"
+        write_bytes(cut, clip(out / file, before / unit.fps, old.length, unit.fps))
+        concat([(cut, old.length)], unit.fps, out / vrel)  # as staging leaves every video (see above)
+        cut.unlink()
+        size = (out / vrel).stat().st_size
+        parts.append(
+            StagedPart(key, vrel, sha256_file(out / vrel), size, copied, copyable, preset, keys[key])
+        )
+    record = DoneRecord.of(p, parts)
+    write_done(out, record)
+    return Staged(p, record)
+
+
+def _row_group_at(f, row: int, length: int):
+    """The row group that starts at `row` with `length` rows (a packed data file has one per episode)."""
+    start = 0
+    for i in range(f.metadata.num_row_groups):
+        n = f.metadata.row_group(i).num_rows
+        if start == row:
+            return f.read_row_group(i) if n == length else None
+        start += n
+    return None
