@@ -110,7 +110,7 @@ def run_units(
         max_workers=workers, mp_context=get_context("fork"), initializer=_die_with_parent
     ) as pool:
         yield from _windowed(
-            lambda u: pool.submit(fn, *u),
+            lambda u: _pool_submit(pool, fn, u),
             _pool_result,
             _chain(head, units),
             IN_FLIGHT_PER_WORKER * workers,
@@ -149,7 +149,7 @@ class SharedExecutor:
 
     def _submit(self, fn: Callable, unit: tuple):
         if self._pool is not None:
-            return self._pool.submit(fn, *unit)
+            return _pool_submit(self._pool, fn, unit)
         if self.executor == "local":
             return _run_inline(self._inline, fn, unit)
         remote = self._remotes.get(fn)
@@ -247,15 +247,26 @@ def _run_inline(lock: threading.Lock, fn: Callable, unit: tuple) -> Future:
     return done
 
 
+WORKER_DIED = (
+    "a worker process died abruptly (killed, or out of memory?); what was finished is kept: run the same "
+    "command again to resume"
+)
+
+
 def _pool_result(future: Future):
     """A pool unit's result; a worker that died (killed, out of memory) is one line, not a traceback."""
     try:
         return future.result()
     except BrokenProcessPool:
-        raise EngineError(
-            "a worker process died abruptly (killed, or out of memory?); what was finished is kept: run the "
-            "same command again to resume"
-        ) from None
+        raise EngineError(WORKER_DIED) from None
+
+
+def _pool_submit(pool: ProcessPoolExecutor, fn: Callable, unit: tuple) -> Future:
+    """pool.submit, where a pool broken by a worker's death since the last result says so in one line."""
+    try:
+        return pool.submit(fn, *unit)
+    except BrokenProcessPool:
+        raise EngineError(WORKER_DIED) from None
 
 
 def _die_with_parent() -> None:

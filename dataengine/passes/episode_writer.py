@@ -10,7 +10,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
-import pyarrow as pa
 import pyarrow.parquet as pq
 
 from adapters.types import EpisodeRef
@@ -21,9 +20,9 @@ from dataengine.core.layout import canonical_layout
 from dataengine.dataset import format as fmt
 from dataengine.dataset.resume import DoneRecord, StagedPart, staged_dir, write_done
 from dataengine.dataset.video import concat, decode_frames, encode_video, probe, stream_copy
-from dataengine.episode.canonicalize import rebase
 from dataengine.episode.pipeline import process
-from dataengine.passes.reuse import data_key, view_keys
+from dataengine.passes.rows import rows_table
+from dataengine.passes.stage_keys import data_key, view_keys
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,40 +125,6 @@ def write_parquet(tables, path: Path) -> None:
         for t in tables:
             w.write_table(t, row_group_size=max(t.num_rows, 1))
     write_bytes(path, buf.getvalue())
-
-
-def rows_table(ce, se, p: Placement, fps: float) -> pa.Table:
-    lay = canonical_layout()
-    a, b = p.retained
-    n = b - a
-    bp = lay.slice("body.base_pose")
-    state, action = ce.state.copy(), ce.action.copy()
-    if ce.state_mask[bp].all():  # base pose relative to the first retained frame, state and action alike
-        ref_pose = state[a, bp].copy()
-        state = rebase(state, a, lay, ref_pose)
-        if ce.action_mask[bp].all():
-            action = rebase(action, a, lay, ref_pose)
-    # + 0.0 turns -0.0 (e.g. an inverted gripper range at its end) into +0.0: no sign on a zero
-    state, action = state[a:b].astype(np.float32) + 0.0, action[a:b].astype(np.float32) + 0.0
-    fi = np.arange(n, dtype=np.int64)
-
-    def vec(x):
-        return pa.FixedSizeListArray.from_arrays(pa.array(x.ravel()), lay.dims)
-
-    return pa.table(
-        {
-            "observation.state": vec(state),
-            "action": vec(action),
-            "observation.state_mask": vec(np.tile(ce.state_mask, n)),
-            "action_mask": vec(np.tile(ce.action_mask, n)),
-            "timestamp": pa.array((fi / fps).astype(np.float32)),
-            "frame_index": pa.array(fi),
-            "episode_index": pa.array(np.full(n, p.episode_index, dtype=np.int64)),
-            "index": pa.array(p.from_index + fi),
-            "task_index": pa.array(np.full(n, p.task_index, dtype=np.int64)),
-            "source_timestamp_ns": pa.array(se.grid_ns[a:b].astype(np.int64)),
-        }
-    )
 
 
 BLACK_LEVEL = 20  # 8-bit: a frame no brighter than this shows nothing

@@ -30,7 +30,7 @@ from dataengine.passes.provenance import (
     source_sha256,
     write_cache,
 )
-from dataengine.passes.reuse import stage_keys
+from dataengine.passes.stage_keys import stage_keys
 
 _CHECKED: dict[tuple[str, str], LoadedContract] = {}  # loaded in full by this process (or its fork parent)
 

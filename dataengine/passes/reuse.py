@@ -2,27 +2,19 @@
 episode whose staged files would be the same from the previous finished output instead of staging it again
 from its source, and only changed or new episodes are read, decoded and encoded.
 
-What decides an episode's staged files is keyed by content, never by mtimes or names:
-- **data**: the sha256 of its retained rows' values (state, action, masks, timestamps, source times), every
-  column but the three numbering ones, which are rewritten;
-- **a view**: the sha256 of the camera's contract entry, the camera checks left on, the source frames the
-  retained steps show, the data key (the frozen-camera check reads the motion), the encoder build, then the
-  source's sha256 (its bytes); the preset and copy-or-encode are compared as they are.
-
-Pass 1 records the keys in the manifest (`stage_keys`). Pass 2 records the keys of what it staged in each
-part's done record, and a finished dataset lists every episode's keys and place in `meta/reuse.parquet`.
-A later pass 2 for another plan keeps that listing and the old final record in `staging/previous/` (so a
-kill -9 does not lose them), and for an episode whose manifest keys equal an old episode's, cuts the old
-rows (one row group) and packets (a stream copy) out of the old packed files, which verify against the old
-final record first. Staged videos are remuxed once (`video.concat`), so a part cut from a packed file and
-one encoded afresh are the same bytes, and so is everything packed from them: the output is byte-identical
-to a build from scratch (tested). STAGE_VERSION is raised whenever staging writes other bytes for the same
-inputs, so nothing written by an older engine is taken for a newer one's.
+Whether they would be the same is decided by content keys (`passes.stage_keys`): pass 1 records them in
+the manifest, pass 2 in each staged part's done record, and a finished dataset lists every episode's keys
+and place in `meta/reuse.parquet`. A later pass 2 for another plan keeps that listing and the old final
+record in `staging/previous/` (so a kill -9 does not lose them), and for an episode whose manifest keys
+equal an old episode's, in the form this run stages (copy or encode, the preset), cuts the old rows (one
+row group, renumbered) and packets (a stream copy) out of the old packed files, which verify against the
+old final record first. Staged videos are remuxed once (`video.concat`), so a part cut from a packed file
+and one encoded afresh are the same bytes, and so is everything packed from them: the output is
+byte-identical to a build from scratch (tests/passes/test_incremental.py).
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
 import shutil
 from dataclasses import dataclass
@@ -33,76 +25,11 @@ import numpy as np
 from dataengine.base.atomic import sha256_file, write_bytes
 from dataengine.dataset import format as fmt
 from dataengine.dataset.resume import DoneRecord, StagedPart, staged_dir, write_done
+from dataengine.dataset.video import clip, concat
+from dataengine.passes.episode_writer import Staged, write_parquet
+from dataengine.passes.stage_keys import data_key, with_source
 
-STAGE_VERSION = "1"
-INDEX_COLUMNS = ("episode_index", "index", "task_index")  # rewritten for the episode's new place
-CAMERA_CHECKS = ("t0_camera_black", "t0_camera_frozen", "t0_camera_stereo_pair")
 PREVIOUS = f"{fmt.STAGING}/previous"  # the old final record and reuse listing, while pass 2 runs
-
-
-# --- keys ---------------------------------------------------------------------------------------------------
-
-
-def data_key(table) -> str:
-    """sha256 of a staged data table's values, its numbering columns aside: equal for the rows staged from
-    the source and for the same rows read back from a packed file."""
-    h = hashlib.sha256(STAGE_VERSION.encode())
-    for name in table.column_names:
-        if name in INDEX_COLUMNS:
-            continue
-        col = table.column(name).combine_chunks()
-        values = col.flatten() if hasattr(col, "flatten") else col
-        h.update(name.encode())
-        h.update(np.ascontiguousarray(values.to_numpy(zero_copy_only=False)).tobytes())
-    return h.hexdigest()
-
-
-def view_keys(lc, o, retained: tuple[int, int], data: str) -> dict[str, str]:
-    """video key -> the view's key before the source's sha256 is mixed in (`with_source`)."""
-    c = lc.contract
-    if not c.cameras:
-        return {}
-    from dataengine.dataset.encoder_facts import encoder_build
-
-    a, b = retained
-    checks = sorted(set(CAMERA_CHECKS) - set(c.tiers.disable))
-    head = json.dumps([STAGE_VERSION, encoder_build(), c.source.control_hz, checks, data]).encode()
-    out = {}
-    for cam in c.cameras:
-        m = o.synced.cameras.get(cam.view)
-        if m is None:
-            continue
-        h = hashlib.sha256(head)
-        h.update(json.dumps(cam.model_dump(mode="json"), sort_keys=True).encode())
-        h.update(np.ascontiguousarray(m.index[a:b], np.int64).tobytes())
-        out[fmt.view_key(cam.view)] = h.hexdigest()
-    return out
-
-
-def with_source(view: str, source_sha256: str | None) -> str | None:
-    if view is None or source_sha256 is None:
-        return None
-    return hashlib.sha256(f"{view}|{source_sha256}".encode()).hexdigest()
-
-
-def stage_keys(lc, o, retained: tuple[int, int]) -> str | None:
-    """Pass 1: the manifest's `stage_keys` of one retained episode (JSON {part key: key})."""
-    from dataengine.passes.episode_writer import Placement, rows_table
-
-    if o.canonical is None:
-        return None
-    zero = Placement("", "", "", 0, 0, 0, tuple(retained), "")
-    data = data_key(rows_table(o.canonical, o.synced, zero, lc.contract.source.control_hz))
-    return json.dumps({"data": data, **view_keys(lc, o, retained, data)}, sort_keys=True)
-
-
-def wanted(stage_keys_json: str | None, source_sha256: str | None) -> dict[str, str] | None:
-    """The manifest row's keys as reuse.parquet holds them (the views with the source's sha256 mixed in)."""
-    if not stage_keys_json:
-        return None
-    keys = json.loads(stage_keys_json)
-    out = {k: (v if k == "data" else with_source(v, source_sha256)) for k, v in keys.items()}
-    return None if None in out.values() else out
 
 
 # --- the listing a finished dataset keeps ---------------------------------------------------------------------
@@ -246,9 +173,6 @@ def restage_episode(unit: RestageUnit):
     listing says (then it is staged from its source)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-
-    from dataengine.dataset.video import clip, concat
-    from dataengine.passes.episode_writer import Staged, write_parquet
 
     out, p, old = Path(unit.out), unit.placement, unit.old
     table = _row_group_at(pq.ParquetFile(out / old.data_file), old.data_row, old.length)

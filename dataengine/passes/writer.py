@@ -54,7 +54,8 @@ from dataengine.episode.sources import list_episodes
 from dataengine.passes.decisions import summary
 from dataengine.passes.episode_writer import EpisodeUnit, Placement, Unreadable, stage_episode
 from dataengine.passes.plan import pinned_contract
-from dataengine.passes.reuse import Previous, RestageUnit, file_sha, restage_episode, wanted, write_listing
+from dataengine.passes.reuse import Previous, RestageUnit, file_sha, restage_episode, write_listing
+from dataengine.passes.stage_keys import wanted
 
 # the manifest columns pass 2 decides by: a full row is about 7 KB (mostly sync diagnostics), so pass 2 never
 # holds one; the manifest's other columns are streamed through when it is rewritten
@@ -283,32 +284,33 @@ class _Stager:
         ]
         failed, missed = [], []
         preload = worker_imports(self.lc, with_images=True)
-        work = [(restage_episode, u) for u in cut] + [(stage_episode, u) for (u,) in units]
-        results = run_units(_call, work, self.executor, self.workers, preload)
-        for (fn, unit), result in zip(work, results, strict=True):
+        # the cuts first (reads and a remux each), then the episodes staged from their source
+        for result, unit in zip(
+            run_units(restage_episode, [(u,) for u in cut], self.executor, self.workers), cut, strict=True
+        ):
             if result is None:  # the old files do not hold what the listing says
                 missed.append(unit.placement)
-                continue
+            else:
+                self._staged(result, reused=True)
+        for result in run_units(stage_episode, units, self.executor, self.workers, preload):
             if isinstance(result, Unreadable):
                 failed.append(result)
-                continue
-            uid = result.placement.uid
-            self.staged[uid] = result.record
-            if self.on_episode and uid not in self.fresh:  # a renumbered rewrite is not progress
-                self.on_episode(result.placement)
-            self.fresh.add(uid)
-            if fn is restage_episode:
-                self.reused.add(uid)
             else:
-                self.reused.discard(uid)
+                self._staged(result, reused=False)
         if missed:
             failed += self._run([(self._ref(p), p) for p in missed], encode)
         return failed
 
-
-def _call(fn, unit):
-    """Runs in a worker: one unit of either kind (staging from the source, or from the previous output)."""
-    return fn(unit)
+    def _staged(self, result, reused: bool) -> None:
+        uid = result.placement.uid
+        self.staged[uid] = result.record
+        if self.on_episode and uid not in self.fresh:  # a renumbered rewrite is not progress
+            self.on_episode(result.placement)
+        self.fresh.add(uid)
+        if reused:
+            self.reused.add(uid)
+        else:
+            self.reused.discard(uid)
 
 
 def _write(out, plan_info, rows, executor, workers, on_episode, sizes, preset) -> WriteResult:

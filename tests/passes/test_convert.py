@@ -523,14 +523,16 @@ def test_a_reused_dataset_directory_ends_as_a_fresh_conversion(src, converted, t
     )
     assert _outputs_digest(out) == _outputs_digest(fresh)
     assert validate([out], workers=1).ok
-    # an edited contract changes the content: the episodes are written again, not kept as "already done"
+    # an edited contract is another plan: the episodes are written again, not kept as "already done", and
+    # since this edit changes no value, from the previous output (passes.reuse), not from their source
     edited = src / "edited.yaml"  # beside the original: its URDF is found relative to it
     edited.write_text((src / "contract.yaml").read_text() + "\n# edited\n")
     try:
         r = _cli("convert", str(edited), str(src / "source" / keys[2]), "-o", str(out))
     finally:
         edited.unlink()
-    assert r.returncode == 0 and "wrote 1 episode(s), 0 already done" in r.stdout, r.stdout + r.stderr
+    said = "wrote 0 episode(s) from their source, 1 from the previous output (unchanged), 0 already done"
+    assert r.returncode == 0 and said in r.stdout, r.stdout + r.stderr
 
 
 def test_a_source_video_unreadable_in_pass_2_rejects_that_episode_only(tmp_path):
