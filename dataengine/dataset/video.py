@@ -312,12 +312,22 @@ def concat(parts: list[tuple[Path, int]], fps: float, path: Path) -> None:
 def clip(path: Path, from_timestamp: float, frames: int, fps: float) -> bytes:
     """One episode's frames of a packed file as a stand-alone mp4 (stream copy, timestamps from 0): what a
     viewer needs instead of the whole packed file."""
+
+    import av
+
+    with av.open(str(path)) as src:
+        return clip_from(src, from_timestamp, frames, fps)
+
+
+def clip_from(src, from_timestamp: float, frames: int, fps: float) -> bytes:
+    """`clip` of an open container: one opened once cuts many episodes (opening parses the whole sample
+    table, which grows with the file's episodes)."""
     import io
 
     import av
 
     buf = io.BytesIO()
-    with av.open(str(path)) as src, av.open(buf, "w", format="mp4") as dst:
+    with av.open(buf, "w", format="mp4") as dst:
         s = src.streams.video[0]
         out = dst.add_stream_from_template(s, opaque=True)
         start = _offset(0, fps, s.time_base) + round(Fraction(from_timestamp) / s.time_base)

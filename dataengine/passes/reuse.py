@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import shutil
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +26,7 @@ import numpy as np
 from dataengine.base.atomic import sha256_file, write_bytes
 from dataengine.dataset import format as fmt
 from dataengine.dataset.resume import DoneRecord, StagedPart, staged_dir, write_done
-from dataengine.dataset.video import clip, concat
+from dataengine.dataset.video import clip_from, concat
 from dataengine.passes.episode_writer import Staged, write_parquet
 from dataengine.passes.stage_keys import data_key, with_source
 
@@ -95,25 +96,27 @@ class Previous:
 
     @classmethod
     def keep(cls, out: Path, final: dict | None) -> Previous | None:
-        """Before pass 2 replaces a finished dataset: its final record and listing moved aside into staging
-        (once: a resumed run finds them there), then read. None when there is nothing to reuse."""
+        """Before pass 2 replaces a finished dataset (`final`: its final record): its final record and listing
+        copied aside into staging, replacing any older ones, then read. With no final record (a run killed
+        after it went), the ones kept aside before. None when there is nothing to reuse."""
         prev = out / PREVIOUS
-        if final is not None and not (prev / "final.json").is_file():
+        if final is not None:
+            shutil.rmtree(prev, ignore_errors=True)
             listing = out / fmt.REUSE
             if not listing.is_file() or sha256_file(listing) != (final.get("meta") or {}).get(fmt.REUSE):
-                return None
+                return None  # written before listings, or damaged: everything is staged from source
             tmp = out / fmt.STAGING / ".previous.tmp"
             shutil.rmtree(tmp, ignore_errors=True)
             tmp.mkdir(parents=True)
             shutil.copyfile(listing, tmp / "reuse.parquet")
-            shutil.copyfile(out / fmt.FINAL, tmp / "final.json")  # last: its presence means both are whole
-            tmp.rename(prev)
+            shutil.copyfile(out / fmt.FINAL, tmp / "final.json")
+            tmp.rename(prev)  # whole or not at all
         import pyarrow.parquet as pq
 
         try:
             final = json.loads((prev / "final.json").read_text())
             return cls(out, final, pq.read_table(prev / "reuse.parquet"))
-        except (OSError, ValueError):  # none kept, or not whole: nothing to reuse, everything is staged
+        except (OSError, ValueError):  # none kept: nothing to reuse, everything is staged from source
             return None
 
     def match(self, want: dict[str, str] | None, length: int) -> OldEpisode | None:
@@ -172,10 +175,9 @@ def restage_episode(unit: RestageUnit):
     """Runs in a worker: stage the episode from the old packed files. None when they do not hold what the
     listing says (then it is staged from its source)."""
     import pyarrow as pa
-    import pyarrow.parquet as pq
 
     out, p, old = Path(unit.out), unit.placement, unit.old
-    table = _row_group_at(pq.ParquetFile(out / old.data_file), old.data_row, old.length)
+    table = _row_group_at(out / old.data_file, old.data_row, old.length)
     if table is None or data_key(table) != old.data_key:
         return None
     n = table.num_rows
@@ -201,7 +203,9 @@ def restage_episode(unit: RestageUnit):
     for key, _, file, before, copied, copyable, preset in old.views:
         vrel = f"{folder}/{key}.mp4"
         cut = out / f"{folder}/.{key}.cut.mp4"
-        write_bytes(cut, clip(out / file, before / unit.fps, old.length, unit.fps))
+        write_bytes(
+            cut, clip_from(_opened_video(*_version(out / file)), before / unit.fps, old.length, unit.fps)
+        )
         concat([(cut, old.length)], unit.fps, out / vrel)  # as staging leaves every video (see above)
         cut.unlink()
         size = (out / vrel).stat().st_size
@@ -213,12 +217,36 @@ def restage_episode(unit: RestageUnit):
     return Staged(p, record)
 
 
-def _row_group_at(f, row: int, length: int):
-    """The row group that starts at `row` with `length` rows (a packed data file has one per episode)."""
-    start = 0
+def _version(path: Path) -> tuple[str, int, int]:
+    st = path.stat()
+    return str(path), st.st_size, st.st_mtime_ns
+
+
+@lru_cache(maxsize=4)
+def _row_groups(path: str, size: int, mtime_ns: int):
+    """An old packed data file opened once per worker, and where each row group starts: cutting each of its
+    episodes from a fresh open would parse its footer (a row group per episode) every time: quadratic."""
+    import pyarrow.parquet as pq
+
+    f = pq.ParquetFile(path)
+    starts, start = {}, 0
     for i in range(f.metadata.num_row_groups):
         n = f.metadata.row_group(i).num_rows
-        if start == row:
-            return f.read_row_group(i) if n == length else None
+        starts[start] = (i, n)
         start += n
-    return None
+    return f, starts
+
+
+@lru_cache(maxsize=4)
+def _opened_video(path: str, size: int, mtime_ns: int):
+    """An old packed video opened once per worker (opening parses its whole sample table)."""
+    import av
+
+    return av.open(path)
+
+
+def _row_group_at(path: Path, row: int, length: int):
+    """The row group that starts at `row` with `length` rows (a packed data file has one per episode)."""
+    f, starts = _row_groups(*_version(path))
+    i, n = starts.get(row, (None, None))
+    return f.read_row_group(i) if i is not None and n == length else None
