@@ -96,7 +96,8 @@ def test_corpus_sources_may_be_globs(tmp_path):
         load_corpus(spec)
 
 
-def test_sidecars_are_for_hdf5_and_mcap_and_name_only_their_fields(tmp_path):
+def test_sidecars_are_for_hdf5_and_mcap_and_name_only_their_fields(tmp_path, shared_data):
+    """`shared_data`: the contract's URDF is the AgiBot G1's in ../shared/data (skipped without it)."""
     doc = yaml.safe_load((contracts_dir() / "corpus" / "agibot_world_beta_h5.yaml").read_text())
     assert check_contract_file(contracts_dir() / "corpus" / "agibot_world_beta_h5.yaml") == []
     cases = [
