@@ -21,32 +21,14 @@ import sys
 import tempfile
 from pathlib import Path
 
-import h5py
 import pyarrow.parquet as pq
 import yaml
+from meta_scale import variant  # the same variants, with the primary view
 from peak import run_measured
 
 from dataengine.synth import SynthConfig, write_synthetic
 
 DISTINCT = 20
-
-
-def variant(seed: Path, dest: Path, i: int) -> None:
-    """Episode i: the seed's rows and primary view, its actions moved by i's digits in 1e-4 steps."""
-    with h5py.File(seed) as s, h5py.File(dest, "w") as d:
-        demo = d.create_group("data/demo_0")
-        demo.attrs.update(s["data/demo_0"].attrs)  # the language instruction
-        obs = demo.create_group("obs")
-        for k, v in s["data/demo_0"].items():
-            if k != "obs":
-                s.copy(v, demo, k)
-        for k, v in s["data/demo_0/obs"].items():
-            if not k.startswith("wrist"):
-                s.copy(v, obs, k)
-        a = demo["actions"][...]
-        for row, digits in enumerate((i % 100, i // 100 % 100, i // 10000 % 100)):
-            a[row, 0] += digits * 1e-4
-        demo["actions"][...] = a
 
 
 def sources(root: Path, n: int, seed_dir: Path) -> Path:
@@ -55,7 +37,7 @@ def sources(root: Path, n: int, seed_dir: Path) -> Path:
     src.mkdir(parents=True)
     originals = sorted((seed_dir / "source").glob("*.hdf5"))
     for i in range(n):
-        variant(originals[i % len(originals)], src / f"episode_{i:06d}.hdf5", i)
+        variant(originals[i % len(originals)], src / f"episode_{i:06d}.hdf5", i, camera=True)
     c = yaml.safe_load((seed_dir / "contract.yaml").read_text())
     c["cameras"] = c["cameras"][:1]
     (root / "contract.yaml").write_text(yaml.safe_dump(c, sort_keys=False))
